@@ -1,0 +1,221 @@
+//! The command line: `respmap run`, `respmap plan`, `respmap simulate`. Parses flags, builds
+//! the plan, sets up the worker pool and the progress bar, and reports. No physics here.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::{Error, Result};
+use crate::model::Param;
+use crate::output::{write_csv, ColData, Column, ParquetOut};
+use crate::plan::{Plan, DEFAULT_MAX_POINTS};
+use crate::spec::SpecFile;
+use crate::time::step_response;
+
+#[derive(Parser, Debug)]
+#[command(name = "respmap", version, about = "Exact response maps of suspensions with an inerter")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run every grid point of a sweep spec and write <out>/<name>/time.parquet.
+    Run {
+        /// The sweep spec (TOML).
+        spec: String,
+        /// Output folder; the map goes to <out>/<name>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar and no summary line.
+        #[arg(long)]
+        quiet: bool,
+        /// Largest grid allowed.
+        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+        max_points: u64,
+    },
+    /// Show the axes, the point count and the estimated work, without running.
+    Plan {
+        spec: String,
+        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+        max_points: u64,
+    },
+    /// Write one time history (the spec's base point, with --set overrides).
+    Simulate {
+        spec: String,
+        /// Override a value: a model parameter, layout, law, sensor, height or duration.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Sampling step of the history, s.
+        #[arg(long, default_value_t = 0.001)]
+        dt_out: f64,
+        /// Output file, .parquet or .csv (default: CSV on standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn load(spec: &str, max_points: u64) -> Result<Plan> {
+    let sf = SpecFile::read(spec)?;
+    Plan::new(&sf, max_points)
+}
+
+pub fn main_with(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Run {
+            spec,
+            out,
+            threads,
+            quiet,
+            max_points,
+        } => {
+            let plan = load(&spec, max_points)?;
+            let mut builder = rayon::ThreadPoolBuilder::new();
+            if let Some(n) = threads {
+                if n == 0 {
+                    return Err(Error::input("--threads", "must be at least 1"));
+                }
+                builder = builder.num_threads(n);
+            }
+            let pool = builder
+                .build()
+                .map_err(|e| Error::Internal(format!("worker pool: {e}")))?;
+            let bar = if quiet || !std::io::stderr().is_terminal() {
+                indicatif::ProgressBar::hidden()
+            } else {
+                let b = indicatif::ProgressBar::new(plan.total);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{spinner} {msg} [{bar:40}] {pos}/{len} points, {per_sec}, eta {eta}",
+                    )
+                    .expect("valid template")
+                    .progress_chars("=> "),
+                );
+                b.set_message(plan.name.clone());
+                b
+            };
+            let started = std::time::Instant::now();
+            let summary = pool.install(|| crate::run::run_plan(&plan, &out, &|done| bar.set_position(done)))?;
+            bar.finish_and_clear();
+            if !quiet {
+                let secs = started.elapsed().as_secs_f64();
+                eprintln!(
+                    "{}: {} points ({} failed) in {:.2} s, {:.0} points/s",
+                    summary.path.display(),
+                    summary.points,
+                    summary.failed,
+                    secs,
+                    summary.points as f64 / secs.max(1e-9)
+                );
+            }
+            Ok(())
+        }
+        Command::Plan { spec, max_points } => {
+            let plan = load(&spec, max_points)?;
+            print!("{}", describe(&plan));
+            Ok(())
+        }
+        Command::Simulate {
+            spec,
+            set,
+            dt_out,
+            out,
+        } => {
+            let mut plan = load(&spec, u64::MAX)?;
+            for kv in &set {
+                let (k, v) = kv
+                    .split_once('=')
+                    .ok_or_else(|| Error::input("--set", format!("{kv:?} is not KEY=VALUE")))?;
+                plan.set(k.trim(), v.trim())?;
+            }
+            if !(dt_out.is_finite() && dt_out > 0.0) {
+                return Err(Error::input("--dt-out", "must be a positive number of seconds"));
+            }
+            let job = plan.job(&plan.base);
+            let resp = step_response(&job)
+                .map_err(|e| Error::input("simulate", format!("this point has no valid response: {e}")))?;
+            let hist = resp.history(dt_out);
+            match out {
+                None => {
+                    let names: Vec<&str> = hist.columns.iter().map(|c| c.0).collect();
+                    println!("{}", names.join(","));
+                    let rows = hist.columns[0].1.len();
+                    for r in 0..rows {
+                        let line: Vec<String> = hist.columns.iter().map(|c| format!("{}", c.1[r])).collect();
+                        println!("{}", line.join(","));
+                    }
+                }
+                Some(path) => {
+                    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+                    match ext {
+                        "csv" => write_csv(&path, &hist.columns)?,
+                        "parquet" => {
+                            let cols: Vec<Column> = hist
+                                .columns
+                                .iter()
+                                .map(|(n, v)| Column::new(n, false, ColData::F64(v.iter().map(|x| Some(*x)).collect())))
+                                .collect();
+                            let meta = [
+                                ("respmap.spec", plan.spec_text.clone()),
+                                ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
+                                ("respmap.overrides", set.join(" ")),
+                            ];
+                            let mut w = ParquetOut::create(&path, &cols, &meta)?;
+                            w.write_group(&cols)?;
+                            w.finish()?;
+                        }
+                        _ => {
+                            return Err(Error::input(
+                                "--out",
+                                format!("{}: use a .parquet or .csv file name", path.display()),
+                            ))
+                        }
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The text of `respmap plan`.
+pub fn describe(plan: &Plan) -> String {
+    let mut s = String::new();
+    s.push_str(&format!("sweep {}", plan.name));
+    if !plan.description.is_empty() {
+        s.push_str(&format!(": {}", plan.description));
+    }
+    s.push('\n');
+    s.push_str(&format!(
+        "base: layout {}, law {}, sensor {}, step height {} m, horizon {} s\n",
+        plan.base.layout,
+        plan.base.law.name(),
+        plan.base.sensor.name(),
+        plan.height,
+        plan.duration
+    ));
+    let fixed: Vec<String> = Param::ALL
+        .iter()
+        .filter(|p| !plan.axes.iter().any(|a| a.key == p.name()))
+        .map(|p| format!("{} = {}", p.name(), plan.base.values[p.index()]))
+        .collect();
+    s.push_str(&format!("fixed: {}\n", fixed.join(", ")));
+    if plan.axes.is_empty() {
+        s.push_str("axes: none (one point)\n");
+    }
+    for a in &plan.axes {
+        s.push_str(&format!("axis {} ({} values): {}\n", a.key, a.len(), a.describe()));
+    }
+    s.push_str(&format!("points: {}\n", plan.total));
+    s.push_str(&format!(
+        "work: {} step responses of {} s each\n",
+        plan.total, plan.duration
+    ));
+    s.push_str(&format!("output: <out>/{}/time.parquet\n", plan.name));
+    s
+}

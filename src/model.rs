@@ -1,0 +1,599 @@
+//! Suspensions as data: a mechanical network of two-terminal elements (spring, damper, inerter)
+//! between named nodes, its assembly into M, C, K and the road input, and its reduction to a
+//! first-order state-space system `x' = A x + g z_r` that stays valid for massless nodes.
+//!
+//! The nodes are the sprung mass `s`, the unsprung mass `u`, internal massless nodes (the
+//! inerter node `b` of the ISD layout) and the prescribed road. A layout is a table entry
+//! ([`Layout`]); the seed's ISD strut and the conventional spring-damper are presets of it.
+//!
+//! Massless nodes are reduced exactly, without regularisation:
+//! - a node with inertance (a mass, or an inerter of non-zero value) keeps position and velocity
+//!   as states;
+//! - a node without inertance but with damping keeps only its position (a first-order state):
+//!   its velocity follows from the force balance `C v + K q = f` at that node;
+//! - a node with neither is algebraic: its position is condensed out of the stiffness matrix.
+//!
+//! So `b = 0` turns the ISD inerter node into a first-order node whose branch carries no force,
+//! and no singular matrix is ever inverted. A node with no element of non-zero value at all
+//! (it floats) is reported as a [`PhysicsError`], which becomes a status row, not a crash.
+
+use faer::linalg::solvers::DenseSolveCore;
+use faer::Mat;
+
+/// A model parameter. Values are SI: kg, N/m, Ns/m.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Param {
+    Ms,
+    Mu,
+    Kt,
+    K1,
+    K2,
+    C,
+    B,
+    CMin,
+    CMax,
+}
+
+/// What a parameter measures; decides its validation and unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    Mass,
+    Stiffness,
+    Damping,
+    Inertance,
+}
+
+impl Quantity {
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::Mass | Quantity::Inertance => "kg",
+            Quantity::Stiffness => "N/m",
+            Quantity::Damping => "Ns/m",
+        }
+    }
+}
+
+impl Param {
+    pub const ALL: [Param; 9] = [
+        Param::Ms,
+        Param::Mu,
+        Param::Kt,
+        Param::K1,
+        Param::K2,
+        Param::C,
+        Param::B,
+        Param::CMin,
+        Param::CMax,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::Ms => "m_s",
+            Param::Mu => "m_u",
+            Param::Kt => "k_t",
+            Param::K1 => "k1",
+            Param::K2 => "k2",
+            Param::C => "c",
+            Param::B => "b",
+            Param::CMin => "c_min",
+            Param::CMax => "c_max",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Param> {
+        Param::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// The seed study's Table 1.
+    pub fn default_value(self) -> f64 {
+        match self {
+            Param::Ms => 350.0,
+            Param::Mu => 50.0,
+            Param::Kt => 200_000.0,
+            Param::K1 => 42_000.0,
+            Param::K2 => 10_000.0,
+            Param::C => 944.0,
+            Param::B => 220.0,
+            Param::CMin => 800.0,
+            Param::CMax => 1500.0,
+        }
+    }
+
+    pub fn quantity(self) -> Quantity {
+        match self {
+            Param::Ms | Param::Mu => Quantity::Mass,
+            Param::Kt | Param::K1 | Param::K2 => Quantity::Stiffness,
+            Param::C | Param::CMin | Param::CMax => Quantity::Damping,
+            Param::B => Quantity::Inertance,
+        }
+    }
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// One value per [`Param`], indexed by [`Param::index`].
+pub type Values = [f64; 9];
+
+pub fn default_values() -> Values {
+    Param::ALL.map(Param::default_value)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ElementKind {
+    Spring,
+    Damper,
+    Inerter,
+}
+
+/// One end of an element: a node of the layout or the road.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Terminal {
+    Node(usize),
+    Road,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Element {
+    pub kind: ElementKind,
+    pub from: Terminal,
+    pub to: Terminal,
+    pub value: Param,
+}
+
+/// Node 0 is always the sprung mass `s`, node 1 the unsprung mass `u`.
+pub const NODE_S: usize = 0;
+pub const NODE_U: usize = 1;
+
+/// A suspension layout: nodes, the masses on them and the elements between them.
+/// The damper whose value is [`Param::C`] is the one the damping law controls.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub name: &'static str,
+    pub nodes: Vec<&'static str>,
+    pub masses: Vec<(usize, Param)>,
+    pub elements: Vec<Element>,
+}
+
+fn el(kind: ElementKind, from: Terminal, to: Terminal, value: Param) -> Element {
+    Element {
+        kind,
+        from,
+        to,
+        value,
+    }
+}
+
+impl Layout {
+    pub const PRESETS: [&'static str; 2] = ["shen-isd", "conventional"];
+
+    pub fn preset(name: &str) -> Option<Layout> {
+        use ElementKind::*;
+        use Terminal::*;
+        let (s, u) = (Node(NODE_S), Node(NODE_U));
+        let masses = vec![(NODE_S, Param::Ms), (NODE_U, Param::Mu)];
+        match name {
+            // k1 between the masses; k2 ‖ c from s to the inerter node b; inerter b from b to u.
+            "shen-isd" => Some(Layout {
+                name: "shen-isd",
+                nodes: vec!["s", "u", "b"],
+                masses,
+                elements: vec![
+                    el(Spring, s, u, Param::K1),
+                    el(Spring, s, Node(2), Param::K2),
+                    el(Damper, s, Node(2), Param::C),
+                    el(Inerter, Node(2), u, Param::B),
+                    el(Spring, u, Road, Param::Kt),
+                ],
+            }),
+            "conventional" => Some(Layout {
+                name: "conventional",
+                nodes: vec!["s", "u"],
+                masses,
+                elements: vec![
+                    el(Spring, s, u, Param::K1),
+                    el(Damper, s, u, Param::C),
+                    el(Spring, u, Road, Param::Kt),
+                ],
+            }),
+            _ => None,
+        }
+    }
+
+    /// The parameters this layout reads (the law adds c_min/c_max or c).
+    pub fn uses(&self, p: Param) -> bool {
+        self.masses.iter().any(|&(_, q)| q == p) || self.elements.iter().any(|e| e.value == p)
+    }
+
+    pub fn controlled_damper(&self) -> Option<&Element> {
+        self.elements
+            .iter()
+            .find(|e| e.kind == ElementKind::Damper && e.value == Param::C)
+    }
+
+    pub fn node_index(&self, name: &str) -> Option<usize> {
+        self.nodes.iter().position(|n| *n == name)
+    }
+
+    /// Assembles M, C, K and the road vector r (force on each node per metre of road height,
+    /// from springs to the road) with `c` as the controlled damper's value.
+    pub fn assemble(&self, v: &Values, c: f64) -> Network {
+        let n = self.nodes.len();
+        let mut net = Network {
+            m: Mat::zeros(n, n),
+            c: Mat::zeros(n, n),
+            k: Mat::zeros(n, n),
+            r: vec![0.0; n],
+        };
+        for &(node, p) in &self.masses {
+            net.m[(node, node)] += v[p.index()];
+        }
+        for e in &self.elements {
+            let value = if e.kind == ElementKind::Damper && e.value == Param::C {
+                c
+            } else {
+                v[e.value.index()]
+            };
+            let mat = match e.kind {
+                ElementKind::Spring => &mut net.k,
+                ElementKind::Damper => &mut net.c,
+                ElementKind::Inerter => &mut net.m,
+            };
+            match (e.from, e.to) {
+                (Terminal::Node(i), Terminal::Node(j)) => {
+                    mat[(i, i)] += value;
+                    mat[(j, j)] += value;
+                    mat[(i, j)] -= value;
+                    mat[(j, i)] -= value;
+                }
+                (Terminal::Node(i), Terminal::Road) | (Terminal::Road, Terminal::Node(i)) => {
+                    mat[(i, i)] += value;
+                    if e.kind == ElementKind::Spring {
+                        net.r[i] += value;
+                    }
+                }
+                (Terminal::Road, Terminal::Road) => {}
+            }
+        }
+        net
+    }
+}
+
+/// `M q'' + C q' + K q = r z_r` in node coordinates.
+#[derive(Clone, Debug)]
+pub struct Network {
+    pub m: Mat<f64>,
+    pub c: Mat<f64>,
+    pub k: Mat<f64>,
+    pub r: Vec<f64>,
+}
+
+/// Why a grid point has no valid linear model. Becomes the row's `status`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PhysicsError {
+    #[error("node {0} floats: no mass, inerter, damper or spring of non-zero value holds it")]
+    Floating(String),
+    #[error("the {0} matrix of nodes {1} is singular")]
+    Singular(&'static str, String),
+    #[error("no unique static equilibrium: a node has no stiffness path to the road")]
+    NoEquilibrium,
+    #[error("non-finite value in the {0}")]
+    NonFinite(&'static str),
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// How each node is reduced; the same for every damping mode of a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reduction {
+    /// Nodes with inertance: position and velocity are states.
+    pub inertial: Vec<usize>,
+    /// Nodes with damping but no inertance: position is a state.
+    pub damped: Vec<usize>,
+    /// Nodes with neither: position condensed out.
+    pub algebraic: Vec<usize>,
+}
+
+impl Reduction {
+    /// Classifies the nodes from the networks of all modes (a node is damped if any mode damps it).
+    pub fn classify(nets: &[Network], names: &[&str]) -> Result<Reduction, PhysicsError> {
+        let n = names.len();
+        let (mut inertial, mut damped, mut algebraic) = (vec![], vec![], vec![]);
+        for i in 0..n {
+            let has = |f: &dyn Fn(&Network) -> f64| nets.iter().any(|net| f(net) > 0.0);
+            if has(&|net| net.m[(i, i)]) {
+                inertial.push(i);
+            } else if has(&|net| net.c[(i, i)]) {
+                damped.push(i);
+            } else if has(&|net| net.k[(i, i)]) {
+                algebraic.push(i);
+            } else {
+                return Err(PhysicsError::Floating(names[i].to_string()));
+            }
+        }
+        Ok(Reduction {
+            inertial,
+            damped,
+            algebraic,
+        })
+    }
+
+    pub fn state_len(&self) -> usize {
+        2 * self.inertial.len() + self.damped.len()
+    }
+}
+
+/// A linear time-invariant mode `x' = A x + g z_r` with output rows for node positions:
+/// `q_j = pos[j] · x + pos_u[j] z_r`.
+#[derive(Clone, Debug)]
+pub struct StateSpace {
+    pub a: Mat<f64>,
+    pub g: Vec<f64>,
+    pub pos: Mat<f64>,
+    pub pos_u: Vec<f64>,
+}
+
+fn select(m: &Mat<f64>, rows: &[usize], cols: &[usize]) -> Mat<f64> {
+    Mat::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+}
+
+/// Inverse of a small matrix, or None when it is singular to working precision.
+pub fn checked_inverse(m: &Mat<f64>) -> Option<Mat<f64>> {
+    let n = m.nrows();
+    if n == 0 {
+        return Some(Mat::zeros(0, 0));
+    }
+    let inv = m.partial_piv_lu().inverse();
+    if !inv.col_iter().all(|c| c.iter().all(|x| x.is_finite())) {
+        return None;
+    }
+    let prod = m * &inv;
+    let mut err: f64 = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            let e = prod[(i, j)] - if i == j { 1.0 } else { 0.0 };
+            err = err.max(e.abs());
+        }
+    }
+    (err < 1e-8).then_some(inv)
+}
+
+fn names(layout_names: &[&str], idx: &[usize]) -> String {
+    idx.iter()
+        .map(|&i| layout_names[i])
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+impl StateSpace {
+    /// Reduces one mode's network. State order: positions of inertial nodes, their velocities,
+    /// then positions of damped massless nodes.
+    pub fn reduce(
+        net: &Network,
+        red: &Reduction,
+        node_names: &[&str],
+    ) -> Result<StateSpace, PhysicsError> {
+        let (ii, dd, aa) = (&red.inertial, &red.damped, &red.algebraic);
+        let (ni, nd) = (ii.len(), dd.len());
+        let nx = red.state_len();
+        let n = node_names.len();
+        // R = I ∪ D, in state order.
+        let rr: Vec<usize> = ii.iter().chain(dd.iter()).copied().collect();
+        let nr = rr.len();
+        // Position of each R node as a state index.
+        let state_of_r = |k: usize| if k < ni { k } else { 2 * ni + (k - ni) };
+
+        // Static condensation of algebraic nodes: q_A = Kaa⁻¹ (r_A u − K_AR q_R).
+        let kaa = select(&net.k, aa, aa);
+        let kaa_inv = checked_inverse(&kaa)
+            .ok_or_else(|| PhysicsError::Singular("stiffness", names(node_names, aa)))?;
+        let kar = select(&net.k, aa, &rr);
+        let r_a = Mat::from_fn(aa.len(), 1, |i, _| net.r[aa[i]]);
+        let qa_q = -(&kaa_inv * &kar); // nA × nR
+        let qa_u = &kaa_inv * &r_a; // nA × 1
+        let kra = select(&net.k, &rr, aa);
+        let k_hat = select(&net.k, &rr, &rr) + &kra * &qa_q; // K_RR − K_RA Kaa⁻¹ K_AR
+        let r_r = Mat::from_fn(nr, 1, |i, _| net.r[rr[i]]);
+        let r_hat = r_r + &kra * &qa_u;
+
+        // Rows over the state for q_R.
+        let mut q_r_rows = Mat::<f64>::zeros(nr, nx);
+        for k in 0..nr {
+            q_r_rows[(k, state_of_r(k))] = 1.0;
+        }
+        let k_hat_x = &k_hat * &q_r_rows; // nR × nx: K̂ q_R as rows over x
+        let mut v_i_rows = Mat::<f64>::zeros(ni, nx);
+        for k in 0..ni {
+            v_i_rows[(k, ni + k)] = 1.0;
+        }
+
+        // Damped massless nodes: v_D = Cdd⁻¹ (r̂_D u − C_DI v_I − K̂_D q_R).
+        let cdd = select(&net.c, dd, dd);
+        let cdd_inv = checked_inverse(&cdd)
+            .ok_or_else(|| PhysicsError::Singular("damping", names(node_names, dd)))?;
+        let cdi = select(&net.c, dd, ii);
+        let k_hat_d = Mat::from_fn(nd, nx, |i, j| k_hat_x[(ni + i, j)]);
+        let r_hat_d = Mat::from_fn(nd, 1, |i, _| r_hat[(ni + i, 0)]);
+        let vd_x = -(&cdd_inv * (&cdi * &v_i_rows + &k_hat_d)); // nD × nx
+        let vd_u = &cdd_inv * &r_hat_d; // nD × 1
+
+        // Inertial nodes: a_I = Mii⁻¹ (r̂_I u − C_II v_I − C_ID v_D − K̂_I q_R).
+        let mii = select(&net.m, ii, ii);
+        let mii_inv = checked_inverse(&mii)
+            .ok_or_else(|| PhysicsError::Singular("inertance", names(node_names, ii)))?;
+        let cii = select(&net.c, ii, ii);
+        let cid = select(&net.c, ii, dd);
+        let k_hat_i = Mat::from_fn(ni, nx, |i, j| k_hat_x[(i, j)]);
+        let r_hat_i = Mat::from_fn(ni, 1, |i, _| r_hat[(i, 0)]);
+        let force_x = -(&cii * &v_i_rows + &cid * &vd_x + &k_hat_i);
+        let force_u = r_hat_i - &cid * &vd_u;
+        let ai_x = &mii_inv * &force_x;
+        let ai_u = &mii_inv * &force_u;
+
+        let mut a = Mat::<f64>::zeros(nx, nx);
+        let mut g = vec![0.0; nx];
+        for k in 0..ni {
+            a[(k, ni + k)] = 1.0;
+            for j in 0..nx {
+                a[(ni + k, j)] = ai_x[(k, j)];
+            }
+            g[ni + k] = ai_u[(k, 0)];
+        }
+        for k in 0..nd {
+            for j in 0..nx {
+                a[(2 * ni + k, j)] = vd_x[(k, j)];
+            }
+            g[2 * ni + k] = vd_u[(k, 0)];
+        }
+
+        // Output rows for every node's position.
+        let mut pos = Mat::<f64>::zeros(n, nx);
+        let mut pos_u = vec![0.0; n];
+        for (k, &node) in rr.iter().enumerate() {
+            pos[(node, state_of_r(k))] = 1.0;
+        }
+        for (k, &node) in aa.iter().enumerate() {
+            for kr in 0..nr {
+                pos[(node, state_of_r(kr))] = qa_q[(k, kr)];
+            }
+            pos_u[node] = qa_u[(k, 0)];
+        }
+
+        let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
+            && g.iter().all(|x| x.is_finite());
+        if !finite {
+            return Err(PhysicsError::NonFinite("state matrix"));
+        }
+        Ok(StateSpace { a, g, pos, pos_u })
+    }
+
+    pub fn len(&self) -> usize {
+        self.g.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.g.is_empty()
+    }
+}
+
+/// The linear modes of one grid point: one per damper value the law can select.
+#[derive(Clone, Debug)]
+pub struct PointModel {
+    pub layout: Layout,
+    pub reduction: Reduction,
+    pub modes: Vec<StateSpace>,
+    pub dampers: Vec<f64>,
+}
+
+impl PointModel {
+    /// Builds one mode per controlled-damper value in `dampers`.
+    pub fn new(layout: &Layout, values: &Values, dampers: &[f64]) -> Result<Self, PhysicsError> {
+        let nets: Vec<Network> = dampers
+            .iter()
+            .map(|&c| layout.assemble(values, c))
+            .collect();
+        let reduction = Reduction::classify(&nets, &layout.nodes)?;
+        let modes = nets
+            .iter()
+            .map(|net| StateSpace::reduce(net, &reduction, &layout.nodes))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PointModel {
+            layout: layout.clone(),
+            reduction,
+            modes,
+            dampers: dampers.to_vec(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seed() -> Values {
+        default_values()
+    }
+
+    #[test]
+    fn isd_matrices_match_the_seed_equations() {
+        let v = seed();
+        let net = Layout::preset("shen-isd").unwrap().assemble(&v, 944.0);
+        // M = diag(m_s, m_u, 0) + b [[0,0,0],[0,1,-1],[0,-1,1]]
+        assert_eq!(net.m[(0, 0)], 350.0);
+        assert_eq!(net.m[(1, 1)], 50.0 + 220.0);
+        assert_eq!(net.m[(1, 2)], -220.0);
+        assert_eq!(net.m[(2, 2)], 220.0);
+        assert_eq!(net.k[(0, 0)], 42_000.0 + 10_000.0);
+        assert_eq!(net.k[(1, 1)], 42_000.0 + 200_000.0);
+        assert_eq!(net.k[(0, 2)], -10_000.0);
+        assert_eq!(net.c[(0, 2)], -944.0);
+        assert_eq!(net.c[(1, 1)], 0.0);
+        assert_eq!(net.r, vec![0.0, 200_000.0, 0.0]);
+    }
+
+    #[test]
+    fn isd_state_matrix_reproduces_the_force_balance() {
+        // Pick a state and check m_s a_s = −k1 (zs−zu) − F with F = k2 (zs−zb) + c (vs−vb).
+        let v = seed();
+        let pm = PointModel::new(&Layout::preset("shen-isd").unwrap(), &v, &[944.0]).unwrap();
+        let ss = &pm.modes[0];
+        assert_eq!(ss.len(), 6);
+        let x = [0.01, -0.003, 0.004, 0.2, -0.1, 0.3]; // zs zu zb vs vu vb
+        let zr = 0.02;
+        let acc: Vec<f64> = (0..6)
+            .map(|i| (0..6).map(|j| ss.a[(i, j)] * x[j]).sum::<f64>() + ss.g[i] * zr)
+            .collect();
+        let f = 10_000.0 * (x[0] - x[2]) + 944.0 * (x[3] - x[5]);
+        let want_s = (-42_000.0 * (x[0] - x[1]) - f) / 350.0;
+        // Inerter: b (ab − au) = F; unsprung: m_u a_u = −k_t (zu − zr) + k1 (zs − zu) + F.
+        let want_u = (-200_000.0 * (x[1] - zr) + 42_000.0 * (x[0] - x[1]) + f) / 50.0;
+        let want_b = want_u + f / 220.0;
+        assert!((acc[3] - want_s).abs() < 1e-9 * want_s.abs().max(1.0));
+        assert!((acc[4] - want_u).abs() < 1e-9 * want_u.abs().max(1.0));
+        assert!((acc[5] - want_b).abs() < 1e-9 * want_b.abs().max(1.0));
+    }
+
+    #[test]
+    fn zero_inertance_makes_the_inerter_node_first_order_and_forceless() {
+        let mut v = seed();
+        v[Param::B.index()] = 0.0;
+        let pm = PointModel::new(&Layout::preset("shen-isd").unwrap(), &v, &[944.0]).unwrap();
+        assert_eq!(pm.reduction.damped, vec![2]);
+        let ss = &pm.modes[0];
+        assert_eq!(ss.len(), 5);
+        // The masses see only k1 and the tyre: same rows as the conventional layout with c = 0.
+        let conv = PointModel::new(&Layout::preset("conventional").unwrap(), &v, &[0.0]).unwrap();
+        for i in 2..4 {
+            for j in 0..4 {
+                assert!((ss.a[(i, j)] - conv.modes[0].a[(i, j)]).abs() < 1e-9);
+            }
+            assert_eq!(ss.a[(i, 4)], 0.0);
+        }
+        // z_b' = z_s' + (k2/c)(z_s − z_b)
+        assert!((ss.a[(4, 2)] - 1.0).abs() < 1e-12);
+        assert!((ss.a[(4, 0)] - 10_000.0 / 944.0).abs() < 1e-9);
+        assert!((ss.a[(4, 4)] + 10_000.0 / 944.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn zero_inertance_and_damping_condenses_the_node() {
+        let mut v = seed();
+        v[Param::B.index()] = 0.0;
+        let pm = PointModel::new(&Layout::preset("shen-isd").unwrap(), &v, &[0.0]).unwrap();
+        assert_eq!(pm.reduction.algebraic, vec![2]);
+        let ss = &pm.modes[0];
+        assert_eq!(ss.len(), 4);
+        // z_b = z_s
+        assert!((ss.pos[(2, 0)] - 1.0).abs() < 1e-12 && ss.pos[(2, 1)].abs() < 1e-12);
+    }
+
+    #[test]
+    fn floating_node_is_an_error_not_a_nan() {
+        let mut v = seed();
+        v[Param::B.index()] = 0.0;
+        v[Param::K2.index()] = 0.0;
+        let err = PointModel::new(&Layout::preset("shen-isd").unwrap(), &v, &[0.0]).unwrap_err();
+        assert_eq!(err, PhysicsError::Floating("b".into()));
+    }
+}

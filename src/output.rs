@@ -1,0 +1,197 @@
+//! Writers: response maps as Parquet (ZSTD, spec and version in the file metadata) and time
+//! histories as Parquet or CSV. Every file is written to a hidden temporary name in its
+//! destination folder and renamed into place, so readers never see a partial file.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::parser::parse_message_type;
+
+use crate::error::{Error, Result};
+
+/// One column's values for a row group.
+#[derive(Clone, Debug)]
+pub enum ColData {
+    U64(Vec<u64>),
+    I64(Vec<Option<i64>>),
+    F64(Vec<Option<f64>>),
+    Str(Vec<Option<String>>),
+}
+
+/// Column name, whether nulls are allowed, and values.
+#[derive(Clone, Debug)]
+pub struct Column {
+    pub name: String,
+    pub nullable: bool,
+    pub data: ColData,
+}
+
+impl Column {
+    pub fn new(name: &str, nullable: bool, data: ColData) -> Column {
+        Column {
+            name: name.to_string(),
+            nullable,
+            data,
+        }
+    }
+
+    fn schema_line(&self) -> String {
+        let rep = if self.nullable { "optional" } else { "required" };
+        let ty = match self.data {
+            ColData::U64(_) => "int64 {} (INTEGER(64,false))",
+            ColData::I64(_) => "int64 {}",
+            ColData::F64(_) => "double {}",
+            ColData::Str(_) => "binary {} (STRING)",
+        };
+        format!("  {rep} {};", ty.replace("{}", &self.name))
+    }
+}
+
+fn pq(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::file(path, format!("cannot write Parquet: {e}"))
+}
+
+/// A temporary file beside `dest` that becomes `dest` on [`Staged::commit`] and is removed
+/// if dropped uncommitted.
+pub struct Staged {
+    pub tmp: PathBuf,
+    pub dest: PathBuf,
+    done: bool,
+}
+
+impl Staged {
+    pub fn create(dest: &Path) -> Result<(Staged, File)> {
+        let dir = dest.parent().unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Error::file(dir, format!("cannot create the output folder: {e}")))?;
+        let fname = dest.file_name().and_then(|s| s.to_str()).unwrap_or("out");
+        let tmp = dir.join(format!(".{fname}.tmp-{}", std::process::id()));
+        let file = File::create(&tmp)
+            .map_err(|e| Error::file(dir, format!("cannot write in the output folder: {e}")))?;
+        Ok((
+            Staged {
+                tmp,
+                dest: dest.to_path_buf(),
+                done: false,
+            },
+            file,
+        ))
+    }
+
+    pub fn commit(mut self) -> Result<()> {
+        std::fs::rename(&self.tmp, &self.dest)
+            .map_err(|e| Error::file(&self.dest, format!("cannot move the output into place: {e}")))?;
+        self.done = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// A Parquet file being written row group by row group.
+pub struct ParquetOut {
+    writer: SerializedFileWriter<File>,
+    staged: Staged,
+}
+
+impl ParquetOut {
+    /// `schema_of` gives the column layout (values are ignored); `meta` the key-value pairs.
+    pub fn create(dest: &Path, schema_of: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
+        let (staged, file) = Staged::create(dest)?;
+        let lines: Vec<String> = schema_of.iter().map(Column::schema_line).collect();
+        let msg = format!("message respmap {{\n{}\n}}", lines.join("\n"));
+        let schema = Arc::new(parse_message_type(&msg).map_err(|e| Error::Internal(format!("schema: {e}")))?);
+        let kv = meta
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.to_string(), v.clone()))
+            .collect();
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid level")))
+            .set_created_by(format!("respmap {}", env!("CARGO_PKG_VERSION")))
+            .set_key_value_metadata(Some(kv))
+            .build();
+        let writer = SerializedFileWriter::new(file, schema, Arc::new(props)).map_err(|e| pq(dest, e))?;
+        Ok(ParquetOut { writer, staged })
+    }
+
+    pub fn write_group(&mut self, cols: &[Column]) -> Result<()> {
+        let dest = self.staged.dest.clone();
+        let mut rg = self.writer.next_row_group().map_err(|e| pq(&dest, e))?;
+        for c in cols {
+            let mut cw = rg
+                .next_column()
+                .map_err(|e| pq(&dest, e))?
+                .ok_or_else(|| Error::Internal("more columns than the schema".into()))?;
+            let defs = |present: Vec<bool>| -> Vec<i16> { present.into_iter().map(i16::from).collect() };
+            let res = match &c.data {
+                ColData::U64(v) => {
+                    let vals: Vec<i64> = v.iter().map(|&x| x as i64).collect();
+                    cw.typed::<Int64Type>().write_batch(&vals, None, None)
+                }
+                ColData::I64(v) => {
+                    let vals: Vec<i64> = v.iter().flatten().copied().collect();
+                    let d = defs(v.iter().map(Option::is_some).collect());
+                    cw.typed::<Int64Type>().write_batch(&vals, Some(&d), None)
+                }
+                ColData::F64(v) => {
+                    let vals: Vec<f64> = v.iter().flatten().copied().collect();
+                    if c.nullable {
+                        let d = defs(v.iter().map(Option::is_some).collect());
+                        cw.typed::<DoubleType>().write_batch(&vals, Some(&d), None)
+                    } else {
+                        cw.typed::<DoubleType>().write_batch(&vals, None, None)
+                    }
+                }
+                ColData::Str(v) => {
+                    let vals: Vec<ByteArray> = v.iter().flatten().map(|s| ByteArray::from(s.as_str())).collect();
+                    if c.nullable {
+                        let d = defs(v.iter().map(Option::is_some).collect());
+                        cw.typed::<ByteArrayType>().write_batch(&vals, Some(&d), None)
+                    } else {
+                        cw.typed::<ByteArrayType>().write_batch(&vals, None, None)
+                    }
+                }
+            };
+            res.map_err(|e| pq(&dest, e))?;
+            cw.close().map_err(|e| pq(&dest, e))?;
+        }
+        rg.close().map_err(|e| pq(&dest, e))?;
+        Ok(())
+    }
+
+    pub fn finish(self) -> Result<()> {
+        let dest = self.staged.dest.clone();
+        self.writer.close().map_err(|e| pq(&dest, e))?;
+        self.staged.commit()
+    }
+}
+
+/// Writes named f64 columns as CSV (header line, then rows; shortest round-trip formatting).
+pub fn write_csv(dest: &Path, cols: &[(&str, Vec<f64>)]) -> Result<()> {
+    use std::io::Write;
+    let (staged, file) = Staged::create(dest)?;
+    let mut w = std::io::BufWriter::new(file);
+    let io = |e: std::io::Error| Error::file(dest, format!("cannot write CSV: {e}"));
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    writeln!(w, "{}", names.join(",")).map_err(io)?;
+    let rows = cols.first().map(|c| c.1.len()).unwrap_or(0);
+    for r in 0..rows {
+        let line: Vec<String> = cols.iter().map(|c| format!("{}", c.1[r])).collect();
+        writeln!(w, "{}", line.join(",")).map_err(io)?;
+    }
+    w.flush().map_err(io)?;
+    drop(w);
+    staged.commit()
+}

@@ -1,0 +1,506 @@
+//! The checked plan: the spec's grid expanded (Cartesian product of the sweep axes, the last
+//! axis varying fastest) with every value validated before any work is done. A plan hands out
+//! grid points by index, so huge grids are never materialised.
+
+use crate::error::{Error, Result};
+use crate::model::{default_values, Layout, Param, Quantity, Values};
+use crate::spec::SpecFile;
+use crate::time::{Law, Sensor, StepJob};
+
+/// Default cap on the number of grid points (`--max-points` overrides it).
+pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum AxisValues {
+    Param(Param, Vec<f64>),
+    Layout(Vec<String>),
+    Law(Vec<Law>),
+    Sensor(Vec<Sensor>),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    pub key: String,
+    pub values: AxisValues,
+    /// "linear", "log" or "list".
+    pub spacing: &'static str,
+}
+
+impl Axis {
+    pub fn len(&self) -> usize {
+        match &self.values {
+            AxisValues::Param(_, v) => v.len(),
+            AxisValues::Layout(v) => v.len(),
+            AxisValues::Law(v) => v.len(),
+            AxisValues::Sensor(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn describe(&self) -> String {
+        match &self.values {
+            AxisValues::Param(p, v) => {
+                let unit = p.quantity().unit();
+                if v.len() <= 6 {
+                    let list: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
+                    format!("{} [{}] {unit}", self.spacing, list.join(", "))
+                } else {
+                    format!("{} {} .. {} {unit}, {} values", self.spacing, v[0], v[v.len() - 1], v.len())
+                }
+            }
+            AxisValues::Layout(v) => v.join(", "),
+            AxisValues::Law(v) => v.iter().map(|l| l.name()).collect::<Vec<_>>().join(", "),
+            AxisValues::Sensor(v) => v.iter().map(|l| l.name()).collect::<Vec<_>>().join(", "),
+        }
+    }
+}
+
+/// One grid point, fully specified.
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub index: u64,
+    pub layout: String,
+    pub law: Law,
+    pub sensor: Sensor,
+    pub values: Values,
+}
+
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub name: String,
+    pub description: String,
+    pub spec_text: String,
+    pub axes: Vec<Axis>,
+    pub base: Point,
+    pub height: f64,
+    pub duration: f64,
+    pub total: u64,
+    layouts: Vec<Layout>,
+}
+
+fn key_err(key: &str, msg: impl Into<String>) -> Error {
+    Error::input(key, msg)
+}
+
+/// Checks one parameter value; `key` names where it came from.
+pub fn check_value(key: &str, p: Param, v: f64) -> Result<()> {
+    if !v.is_finite() {
+        return Err(key_err(key, format!("{v} is not a finite number")));
+    }
+    match p.quantity() {
+        Quantity::Mass if v <= 0.0 => Err(key_err(
+            key,
+            format!("mass must be positive (kg), got {v}"),
+        )),
+        q if v < 0.0 => Err(key_err(
+            key,
+            format!("must be zero or positive ({}), got {v}", q.unit()),
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn check_name(name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && name != "."
+        && name != ".."
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.');
+    if ok {
+        Ok(())
+    } else {
+        Err(key_err(
+            "name",
+            format!("{name:?} must be a plain file name (letters, digits, '-', '_', '.')"),
+        ))
+    }
+}
+
+fn parse_layout(key: &str, s: &str) -> Result<String> {
+    if Layout::preset(s).is_some() {
+        Ok(s.to_string())
+    } else {
+        Err(key_err(
+            key,
+            format!("unknown layout {s:?}; expected one of {}", Layout::PRESETS.join(", ")),
+        ))
+    }
+}
+
+fn parse_law(key: &str, s: &str) -> Result<Law> {
+    Law::from_name(s).ok_or_else(|| {
+        key_err(key, format!("unknown law {s:?}; expected one of {}", Law::NAMES.join(", ")))
+    })
+}
+
+fn parse_sensor(key: &str, s: &str) -> Result<Sensor> {
+    Sensor::from_name(s).ok_or_else(|| {
+        key_err(
+            key,
+            format!("unknown sensor {s:?}; expected one of {}", Sensor::NAMES.join(", ")),
+        )
+    })
+}
+
+fn number(key: &str, v: &toml::Value) -> Result<f64> {
+    match v {
+        toml::Value::Float(f) => Ok(*f),
+        toml::Value::Integer(i) => Ok(*i as f64),
+        other => Err(key_err(key, format!("expected a number, got {}", other.type_str()))),
+    }
+}
+
+/// Expands `{ start, stop, steps, spacing }`: both ends included.
+pub fn expand_range(key: &str, t: &toml::Table) -> Result<(Vec<f64>, &'static str)> {
+    for k in t.keys() {
+        if !["start", "stop", "steps", "spacing"].contains(&k.as_str()) {
+            return Err(key_err(
+                &format!("{key}.{k}"),
+                "unknown key; a range takes start, stop, steps and spacing",
+            ));
+        }
+    }
+    let get = |k: &str| -> Result<f64> {
+        let v = t
+            .get(k)
+            .ok_or_else(|| key_err(key, format!("a range needs `{k}`")))?;
+        number(&format!("{key}.{k}"), v)
+    };
+    let (start, stop) = (get("start")?, get("stop")?);
+    let steps = match t.get("steps") {
+        Some(toml::Value::Integer(i)) => *i,
+        Some(_) => return Err(key_err(&format!("{key}.steps"), "must be a whole number")),
+        None => return Err(key_err(key, "a range needs `steps`")),
+    };
+    if steps < 1 {
+        return Err(key_err(key, "steps must be at least 1"));
+    }
+    if !start.is_finite() || !stop.is_finite() {
+        return Err(key_err(key, "start and stop must be finite numbers"));
+    }
+    let spacing = match t.get("spacing").map(|v| v.as_str()) {
+        None | Some(Some("linear")) => "linear",
+        Some(Some("log")) => "log",
+        _ => {
+            return Err(key_err(
+                &format!("{key}.spacing"),
+                "must be \"linear\" or \"log\"",
+            ))
+        }
+    };
+    let n = steps as usize;
+    if spacing == "log" && !(start * stop > 0.0) {
+        return Err(key_err(
+            key,
+            "log spacing needs start and stop of the same sign, neither zero; use linear spacing through 0",
+        ));
+    }
+    let vals = (0..n)
+        .map(|i| {
+            if n == 1 || i == 0 {
+                return start;
+            }
+            if i == n - 1 {
+                return stop;
+            }
+            let f = i as f64 / (n - 1) as f64;
+            if spacing == "log" {
+                let s = start.signum();
+                s * ((start.abs().ln()) + f * (stop.abs().ln() - start.abs().ln())).exp()
+            } else {
+                start + f * (stop - start)
+            }
+        })
+        .collect();
+    Ok((vals, spacing))
+}
+
+impl Plan {
+    pub fn new(sf: &SpecFile, max_points: u64) -> Result<Plan> {
+        let spec = &sf.spec;
+        check_name(&spec.name)?;
+        let time = spec.time.as_ref().ok_or_else(|| {
+            key_err(
+                "time",
+                "the spec asks for no job: add a [time] table (e.g. duration = 5.0)",
+            )
+        })?;
+        let duration = time.duration.unwrap_or(5.0);
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(key_err("time.duration", format!("must be a positive number of seconds, got {duration}")));
+        }
+        match spec.road.kind.as_deref() {
+            None | Some("step") => {}
+            Some(k) => {
+                return Err(key_err(
+                    "road.kind",
+                    format!("unknown road kind {k:?}; expected \"step\""),
+                ))
+            }
+        }
+        let height = spec.road.height.unwrap_or(0.02);
+        if !(height.is_finite() && height != 0.0) {
+            return Err(key_err("road.height", format!("must be a non-zero finite height in m, got {height}")));
+        }
+        let mut values = default_values();
+        for p in Param::ALL {
+            if let Some(v) = spec.model.get(p.name()) {
+                check_value(&format!("model.{}", p.name()), p, v)?;
+                values[p.index()] = v;
+            }
+        }
+        let layout = parse_layout("model.layout", spec.model.layout.as_deref().unwrap_or("shen-isd"))?;
+        let law = parse_law("control.law", spec.control.law.as_deref().unwrap_or("passive"))?;
+        let sensor = parse_sensor("control.sensor", spec.control.sensor.as_deref().unwrap_or("suspension"))?;
+        let base = Point {
+            index: 0,
+            layout,
+            law,
+            sensor,
+            values,
+        };
+
+        let mut axes = vec![];
+        for (name, v) in &spec.sweep {
+            let key = format!("sweep.{name}");
+            let strings = |v: &toml::Value| -> Result<Vec<String>> {
+                let arr = v.as_array().ok_or_else(|| key_err(&key, "expected a list of names"))?;
+                if arr.is_empty() {
+                    return Err(key_err(&key, "the list is empty; give at least one value"));
+                }
+                arr.iter()
+                    .map(|x| {
+                        x.as_str()
+                            .map(str::to_string)
+                            .ok_or_else(|| key_err(&key, "expected a list of strings"))
+                    })
+                    .collect()
+            };
+            let (values, spacing) = match name.as_str() {
+                "layout" => (
+                    AxisValues::Layout(
+                        strings(v)?
+                            .iter()
+                            .map(|s| parse_layout(&key, s))
+                            .collect::<Result<_>>()?,
+                    ),
+                    "list",
+                ),
+                "law" => (
+                    AxisValues::Law(strings(v)?.iter().map(|s| parse_law(&key, s)).collect::<Result<_>>()?),
+                    "list",
+                ),
+                "sensor" => (
+                    AxisValues::Sensor(
+                        strings(v)?.iter().map(|s| parse_sensor(&key, s)).collect::<Result<_>>()?,
+                    ),
+                    "list",
+                ),
+                other => {
+                    let p = Param::from_name(other).ok_or_else(|| {
+                        key_err(
+                            &key,
+                            format!(
+                                "unknown sweep key; expected a model parameter ({}) or layout, law, sensor",
+                                Param::ALL.map(|p| p.name()).join(", ")
+                            ),
+                        )
+                    })?;
+                    let (vals, spacing) = match v {
+                        toml::Value::Table(t) => expand_range(&key, t)?,
+                        toml::Value::Array(a) => {
+                            if a.is_empty() {
+                                return Err(key_err(&key, "the list is empty; give at least one value"));
+                            }
+                            (a.iter().map(|x| number(&key, x)).collect::<Result<Vec<_>>>()?, "list")
+                        }
+                        _ => {
+                            return Err(key_err(
+                                &key,
+                                "expected { start, stop, steps[, spacing] } or a list of values",
+                            ))
+                        }
+                    };
+                    for x in &vals {
+                        check_value(&key, p, *x)?;
+                    }
+                    (AxisValues::Param(p, vals), spacing)
+                }
+            };
+            axes.push(Axis {
+                key: name.clone(),
+                values,
+                spacing,
+            });
+        }
+
+        // c_min ≤ c_max in every combination.
+        let range = |p: Param| -> (f64, f64) {
+            axes.iter()
+                .find_map(|a| match &a.values {
+                    AxisValues::Param(q, v) if *q == p => Some((
+                        v.iter().copied().fold(f64::INFINITY, f64::min),
+                        v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                    )),
+                    _ => None,
+                })
+                .unwrap_or((base.values[p.index()], base.values[p.index()]))
+        };
+        let (_, cmin_hi) = range(Param::CMin);
+        let (cmax_lo, _) = range(Param::CMax);
+        if cmin_hi > cmax_lo {
+            return Err(key_err(
+                "c_min/c_max",
+                format!(
+                    "c_min {cmin_hi} exceeds c_max {cmax_lo} in some grid points; every combination needs c_min ≤ c_max"
+                ),
+            ));
+        }
+
+        let mut total: u64 = 1;
+        for a in &axes {
+            total = total.checked_mul(a.len() as u64).unwrap_or(u64::MAX);
+        }
+        if total > max_points {
+            return Err(key_err(
+                "sweep",
+                format!(
+                    "the grid has {total} points, more than the limit of {max_points}; shrink the axes or pass --max-points"
+                ),
+            ));
+        }
+        let mut layouts: Vec<Layout> = vec![];
+        for name in Layout::PRESETS {
+            layouts.push(Layout::preset(name).expect("presets exist"));
+        }
+        Ok(Plan {
+            name: spec.name.clone(),
+            description: spec.description.clone(),
+            spec_text: sf.text.clone(),
+            axes,
+            base,
+            height,
+            duration,
+            total,
+            layouts,
+        })
+    }
+
+    /// Grid point `index` (row-major over the axes, the last axis fastest).
+    pub fn point(&self, index: u64) -> Point {
+        let mut p = self.base.clone();
+        p.index = index;
+        let mut rest = index;
+        for a in self.axes.iter().rev() {
+            let n = a.len() as u64;
+            let k = (rest % n) as usize;
+            rest /= n;
+            match &a.values {
+                AxisValues::Param(q, v) => p.values[q.index()] = v[k],
+                AxisValues::Layout(v) => p.layout = v[k].clone(),
+                AxisValues::Law(v) => p.law = v[k],
+                AxisValues::Sensor(v) => p.sensor = v[k],
+            }
+        }
+        p
+    }
+
+    pub fn layout(&self, name: &str) -> &Layout {
+        self.layouts
+            .iter()
+            .find(|l| l.name == name)
+            .expect("layout names are checked in the plan")
+    }
+
+    pub fn job(&self, p: &Point) -> StepJob {
+        StepJob {
+            layout: self.layout(&p.layout).clone(),
+            values: p.values,
+            law: p.law,
+            sensor: p.sensor,
+            height: self.height,
+            duration: self.duration,
+        }
+    }
+
+    /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
+    pub fn uses(&self, pt: &Point, p: Param) -> bool {
+        match p {
+            Param::C | Param::CMin | Param::CMax => pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C),
+            _ => self.layout(&pt.layout).uses(p),
+        }
+    }
+
+    /// Applies `key=value` overrides (for `respmap simulate --set`).
+    pub fn set(&mut self, key: &str, value: &str) -> Result<()> {
+        let flag = format!("--set {key}");
+        match key {
+            "layout" => self.base.layout = parse_layout(&flag, value)?,
+            "law" => self.base.law = parse_law(&flag, value)?,
+            "sensor" => self.base.sensor = parse_sensor(&flag, value)?,
+            "height" | "duration" => {
+                let v: f64 = value
+                    .parse()
+                    .map_err(|_| key_err(&flag, format!("{value:?} is not a number")))?;
+                if !(v.is_finite() && v != 0.0) || (key == "duration" && v <= 0.0) {
+                    return Err(key_err(&flag, "must be a finite, non-zero number (duration > 0)"));
+                }
+                if key == "height" {
+                    self.height = v
+                } else {
+                    self.duration = v
+                }
+            }
+            other => {
+                let p = Param::from_name(other).ok_or_else(|| {
+                    key_err(
+                        &flag,
+                        "unknown key; expected a model parameter, layout, law, sensor, height or duration",
+                    )
+                })?;
+                let v: f64 = value
+                    .parse()
+                    .map_err(|_| key_err(&flag, format!("{value:?} is not a number")))?;
+                check_value(&flag, p, v)?;
+                self.base.values[p.index()] = v;
+            }
+        }
+        if self.base.values[Param::CMin.index()] > self.base.values[Param::CMax.index()] {
+            return Err(key_err(&flag, "c_min must not exceed c_max"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(s: &str) -> toml::Table {
+        s.parse::<toml::Table>().unwrap()
+    }
+
+    #[test]
+    fn ranges_include_both_ends() {
+        let (v, _) = expand_range("sweep.b", &table("start = 0.0\nstop = 1000.0\nsteps = 51")).unwrap();
+        assert_eq!(v.len(), 51);
+        assert_eq!((v[0], v[50], v[1]), (0.0, 1000.0, 20.0));
+        let (v, s) = expand_range("sweep.k2", &table("start = 1e3\nstop = 1e5\nsteps = 3\nspacing = \"log\"")).unwrap();
+        assert_eq!(s, "log");
+        assert_eq!(v[0], 1e3);
+        assert!((v[1] - 1e4).abs() < 1e-9);
+        assert_eq!(v[2], 1e5);
+    }
+
+    #[test]
+    fn bad_ranges_name_the_key() {
+        let e = expand_range("sweep.b", &table("start = 0.0\nstop = 1.0\nsteps = 0")).unwrap_err();
+        assert_eq!(e.to_string(), "sweep.b: steps must be at least 1");
+        let e = expand_range("sweep.k2", &table("start = 0.0\nstop = 1.0\nsteps = 3\nspacing = \"log\"")).unwrap_err();
+        assert!(e.to_string().starts_with("sweep.k2: log spacing"));
+    }
+}

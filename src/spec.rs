@@ -1,0 +1,114 @@
+//! The sweep spec: TOML text → typed tables, with unknown keys rejected. Values are checked
+//! in [`crate::plan`]; this module only owns the file format.
+
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// Output goes to `<out>/<name>/`.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub model: ModelSpec,
+    #[serde(default)]
+    pub control: ControlSpec,
+    #[serde(default)]
+    pub road: RoadSpec,
+    pub time: Option<TimeSpec>,
+    /// Axis name → `{ start, stop, steps, spacing }` or a list of values; kept in file order.
+    #[serde(default)]
+    pub sweep: toml::Table,
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    pub layout: Option<String>,
+    pub m_s: Option<f64>,
+    pub m_u: Option<f64>,
+    pub k_t: Option<f64>,
+    pub k1: Option<f64>,
+    pub k2: Option<f64>,
+    pub c: Option<f64>,
+    pub b: Option<f64>,
+    pub c_min: Option<f64>,
+    pub c_max: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlSpec {
+    pub law: Option<String>,
+    pub sensor: Option<String>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadSpec {
+    pub kind: Option<String>,
+    pub height: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    pub duration: Option<f64>,
+}
+
+impl ModelSpec {
+    pub fn get(&self, name: &str) -> Option<f64> {
+        match name {
+            "m_s" => self.m_s,
+            "m_u" => self.m_u,
+            "k_t" => self.k_t,
+            "k1" => self.k1,
+            "k2" => self.k2,
+            "c" => self.c,
+            "b" => self.b,
+            "c_min" => self.c_min,
+            "c_max" => self.c_max,
+            _ => None,
+        }
+    }
+}
+
+/// A spec with its source text (stored in the output's metadata).
+#[derive(Clone, Debug)]
+pub struct SpecFile {
+    pub path: String,
+    pub text: String,
+    pub spec: Spec,
+}
+
+impl Spec {
+    pub fn parse(text: &str, path: &str) -> Result<Spec> {
+        toml::from_str(text).map_err(|e| {
+            let msg = e.message().to_string();
+            let at = e
+                .span()
+                .map(|s| {
+                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+                    format!(" (line {line})")
+                })
+                .unwrap_or_default();
+            Error::file(path, format!("{msg}{at}"))
+        })
+    }
+}
+
+impl SpecFile {
+    pub fn read(path: &str) -> Result<SpecFile> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::file(path, format!("cannot read the spec: {e}")))?;
+        let spec = Spec::parse(&text, path)?;
+        Ok(SpecFile {
+            path: path.to_string(),
+            text,
+            spec,
+        })
+    }
+}

@@ -1,0 +1,1195 @@
+//! Exact time-domain step responses of piecewise-linear suspensions.
+//!
+//! Every damping mode (the passive damper, c_min, c_max, and Filippov sliding on either factor
+//! of the on-off law) is an affine LTI system `x' = A x + g`, solved in closed form through its
+//! modal decomposition. Each segment is probed on a step of π/(8 ω_max) (ω_max the fastest
+//! oscillation of the point's modes); sign changes of the switching factors, of the
+//! derivatives of the metrics and of the settling band are refined by safeguarded Newton on the
+//! analytic expressions, so switch instants and peaks are located to a few ulps of time.
+//!
+//! Sliding: with the controlled damper between two nodes with inertia, the state matrix is
+//! affine in c (`A(c) = A_min + (c − c_min) e dᵀ`). While a factor `f = hᵀx` is held at zero
+//! the extra damper force φ that keeps `hᵀx' = 0` is *linear* in x, so sliding is itself an
+//! LTI mode `x' = (I − e hᵀ/(hᵀe)) (A_min x + g)`, solved exactly like the others. It ends
+//! when the equivalent damper `c_eq = c_min + φ/(dᵀx)` reaches c_min or c_max, or the other
+//! factor changes sign.
+
+use faer::{c64, Mat};
+
+use crate::linalg::{int_exp, refine_root, Modal, ModalError};
+use crate::model::{
+    ElementKind, Layout, Param, PhysicsError, PointModel, Terminal, Values, NODE_S, NODE_U,
+};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Law {
+    Passive,
+    OnOff,
+}
+
+impl Law {
+    pub const NAMES: [&'static str; 2] = ["passive", "on-off"];
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::Passive => "passive",
+            Law::OnOff => "on-off",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Law> {
+        match s {
+            "passive" => Some(Law::Passive),
+            "on-off" => Some(Law::OnOff),
+            _ => None,
+        }
+    }
+    pub fn uses(self, p: Param) -> bool {
+        match self {
+            Law::Passive => p == Param::C,
+            Law::OnOff => p == Param::CMin || p == Param::CMax,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sensor {
+    /// v_rel = z_s' − z_u' (the seed's equation 4).
+    Suspension,
+    /// v_rel = the controlled damper's own relative velocity.
+    Damper,
+}
+
+impl Sensor {
+    pub const NAMES: [&'static str; 2] = ["suspension", "damper"];
+    pub fn name(self) -> &'static str {
+        match self {
+            Sensor::Suspension => "suspension",
+            Sensor::Damper => "damper",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Sensor> {
+        match s {
+            "suspension" => Some(Sensor::Suspension),
+            "damper" => Some(Sensor::Damper),
+            _ => None,
+        }
+    }
+}
+
+/// One step-response job.
+#[derive(Clone, Debug)]
+pub struct StepJob {
+    pub layout: Layout,
+    pub values: Values,
+    pub law: Law,
+    pub sensor: Sensor,
+    pub height: f64,
+    pub duration: f64,
+}
+
+/// The time-domain metrics of one grid point (README: "Time-domain metrics").
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepMetrics {
+    pub zs_peak: f64,
+    pub zs_peak_time: f64,
+    pub zs_overshoot: f64,
+    pub settling_time: f64,
+    pub acc_peak: f64,
+    pub acc_rms: f64,
+    pub travel_peak: f64,
+    pub tyre_force_peak: f64,
+    pub tyre_force_rms: f64,
+    pub switches: u64,
+    pub sliding: u64,
+}
+
+/// Why a point's simulation failed; becomes the row's `status`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    #[error(transparent)]
+    Modal(#[from] ModalError),
+    #[error("unstable: a mode grows (max Re λ = {0:.3e} 1/s)")]
+    Unstable(f64),
+    #[error("switching does not progress (Zeno) near t = {0:.6} s")]
+    Zeno(f64),
+    #[error("non-finite response near t = {0:.6} s")]
+    NonFinite(f64),
+}
+
+// Tracked functionals: (position row, order of derivative).
+const ZS: usize = 0;
+const ZS1: usize = 1;
+const ACC: usize = 2;
+const JERK: usize = 3;
+const TR: usize = 4;
+const TR1: usize = 5;
+const TY: usize = 6;
+const TY1: usize = 7;
+const VREL: usize = 8;
+const SA: usize = 9;
+const SB: usize = 10;
+const NF_FIXED: usize = 9;
+
+/// A scalar output `row · x^(order) (+ cst when order = 0)`.
+#[derive(Clone, Debug)]
+struct FDef {
+    row: Vec<f64>,
+    cst: f64,
+    order: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Fixed,
+    /// Sliding on factor `factor` (ZS1 or VREL), the other factor being `other`.
+    Slide {
+        factor: usize,
+        other: usize,
+    },
+}
+
+struct Mode {
+    a: Mat<f64>,
+    g: Vec<f64>,
+    xss: Vec<f64>,
+    kind: Kind,
+    /// Closed form: modal (diagonalisable modes) or matrix exponential (defective ones, such
+    /// as sliding on the travel, where the inerter node becomes a double integrator).
+    repr: Repr,
+    nf: usize,
+    fdefs: Vec<FDef>,
+    /// The damper value of a fixed mode (c_min for sliding modes).
+    c_fixed: f64,
+    events: Vec<usize>,
+}
+
+enum Repr {
+    Modal {
+        modal: Modal,
+        /// (row V) ∘ λ^order per functional, nf × n.
+        cv: Vec<c64>,
+        yss: Vec<f64>,
+    },
+    Expm {
+        aug: Mat<f64>,
+        /// e^{Ã δ} for the probe step δ, computed on first use.
+        step: std::cell::OnceCell<(f64, Mat<f64>)>,
+    },
+}
+
+/// One piece of the solution, kept for time histories.
+#[derive(Clone, Debug)]
+pub struct Segment {
+    pub t0: f64,
+    pub len: f64,
+    mode: usize,
+    x0: Vec<f64>,
+}
+
+/// The exact trajectory of a step response plus its metrics.
+pub struct StepResponse {
+    pub metrics: StepMetrics,
+    pub segments: Vec<Segment>,
+    sim: Sim,
+}
+
+struct SlideData {
+    e: Vec<f64>,
+    d_row: Vec<f64>,
+    d_c: f64,
+    dc: f64,
+}
+
+struct Sim {
+    nx: usize,
+    fdefs: Vec<FDef>,
+    modes: Vec<Option<Mode>>,
+    h: f64,
+    duration: f64,
+    law: Law,
+    c_min: f64,
+    pos: Mat<f64>,
+    pos_u: Vec<f64>,
+    node_b: Option<usize>,
+    slide: Option<SlideData>,
+    kt: f64,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn row_times(row: &[f64], a: &Mat<f64>) -> Vec<f64> {
+    (0..a.ncols())
+        .map(|j| (0..a.nrows()).map(|i| row[i] * a[(i, j)]).sum())
+        .collect()
+}
+
+fn mat_vec(a: &Mat<f64>, x: &[f64]) -> Vec<f64> {
+    (0..a.nrows())
+        .map(|i| (0..a.ncols()).map(|j| a[(i, j)] * x[j]).sum())
+        .collect()
+}
+
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+impl Sim {
+    fn new(job: &StepJob) -> Result<Sim, SimError> {
+        let v = &job.values;
+        let dampers = match job.law {
+            Law::Passive => vec![v[Param::C.index()]],
+            Law::OnOff => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
+        };
+        let pm = PointModel::new(&job.layout, v, &dampers)?;
+        let nx = pm.reduction.state_len();
+        let h = job.height;
+        let pos = pm.modes[0].pos.clone();
+        let pos_u = pm.modes[0].pos_u.clone();
+        let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
+        let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+        let zs = prow(NODE_S);
+        let zu = prow(NODE_U);
+        let tyre = job
+            .layout
+            .elements
+            .iter()
+            .find(|e| {
+                e.kind == ElementKind::Spring
+                    && matches!(
+                        (e.from, e.to),
+                        (Terminal::Node(NODE_U), Terminal::Road) | (Terminal::Road, Terminal::Node(NODE_U))
+                    )
+            })
+            .map(|e| v[e.value.index()])
+            .unwrap_or(0.0);
+        let travel = diff(&zs, &zu);
+        let vrel_row = match job.sensor {
+            Sensor::Suspension => travel.clone(),
+            Sensor::Damper => match job.layout.controlled_damper() {
+                Some(e) => terminal_row(&pos, nx, e.from, e.to),
+                None => travel.clone(),
+            },
+        };
+        let kt_zu: Vec<f64> = zu.iter().map(|x| x * tyre).collect();
+        let f = |row: &Vec<f64>, cst: f64, order: u32| FDef {
+            row: row.clone(),
+            cst,
+            order,
+        };
+        let fdefs = vec![
+            f(&zs, pos_u[NODE_S] * h, 0),
+            f(&zs, 0.0, 1),
+            f(&zs, 0.0, 2),
+            f(&zs, 0.0, 3),
+            f(&travel, (pos_u[NODE_S] - pos_u[NODE_U]) * h, 0),
+            f(&travel, 0.0, 1),
+            f(&kt_zu, tyre * (pos_u[NODE_U] * h - h), 0),
+            f(&kt_zu, 0.0, 1),
+            f(&vrel_row, 0.0, 1),
+        ];
+        let events = match job.law {
+            Law::Passive => vec![],
+            Law::OnOff => vec![ZS1, VREL],
+        };
+        let mut modes = vec![];
+        for (ss, &c) in pm.modes.iter().zip(&dampers) {
+            let gh: Vec<f64> = ss.g.iter().map(|x| x * h).collect();
+            let xss = equilibrium(&ss.a, &gh)?;
+            let mode = Mode::new(ss.a.clone(), gh, xss, Kind::Fixed, fdefs.clone(), c, events.clone());
+            if let Repr::Modal { modal, .. } = &mode.repr {
+                let grow = modal.max_growth();
+                let scale = modal.lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+                if grow > 1e-9 * scale.max(1.0) {
+                    return Err(SimError::Unstable(grow));
+                }
+            }
+            modes.push(Some(mode));
+        }
+        let node_b = job.layout.node_index("b");
+        let mut sim = Sim {
+            nx,
+            fdefs,
+            modes,
+            h,
+            duration: job.duration,
+            law: job.law,
+            c_min: dampers[0],
+            pos,
+            pos_u,
+            node_b,
+            slide: None,
+            kt: tyre,
+        };
+        sim.modes.resize_with(4, || None);
+        if job.law == Law::OnOff {
+            sim.slide = sim.slide_data(&job.layout);
+        }
+        Ok(sim)
+    }
+
+    /// The affine structure `A_max − A_min = Δc e dᵀ`, when the controlled damper acts
+    /// between nodes with inertia (otherwise sliding is not supported).
+    fn slide_data(&self, layout: &Layout) -> Option<SlideData> {
+        let (m0, m1) = (self.modes[0].as_ref()?, self.modes[1].as_ref()?);
+        let dc = m1.c_fixed - m0.c_fixed;
+        let e_el = layout.controlled_damper()?;
+        if dc <= 0.0 {
+            return None;
+        }
+        let disp = terminal_row(&self.pos, self.nx, e_el.from, e_el.to);
+        let d_row = row_times(&disp, &m0.a);
+        let d_c = dot(&disp, &m0.g);
+        let n = self.nx;
+        let dd = dot(&d_row, &d_row);
+        if dd == 0.0 {
+            return None;
+        }
+        let da = Mat::from_fn(n, n, |i, j| m1.a[(i, j)] - m0.a[(i, j)]);
+        let e: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| da[(i, j)] * d_row[j]).sum::<f64>() / (dc * dd))
+            .collect();
+        let mut resid: f64 = 0.0;
+        let mut norm: f64 = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                resid = resid.max((da[(i, j)] - dc * e[i] * d_row[j]).abs());
+                norm = norm.max(da[(i, j)].abs());
+            }
+        }
+        let dg: f64 = (0..n)
+            .map(|i| (m1.g[i] - m0.g[i]).abs())
+            .fold(0.0, f64::max);
+        (resid <= 1e-9 * norm && dg <= 1e-12 * (1.0 + norm)).then_some(SlideData {
+            e,
+            d_row,
+            d_c,
+            dc,
+        })
+    }
+
+    fn mode(&self, m: usize) -> &Mode {
+        self.modes[m].as_ref().expect("mode built before use")
+    }
+
+    /// Index of the sliding mode on `factor`, building it on first use.
+    fn slide_mode(&mut self, factor: usize) -> Result<usize, SimError> {
+        let idx = if factor == ZS1 { 2 } else { 3 };
+        if self.modes[idx].is_some() {
+            return Ok(idx);
+        }
+        let sd = self.slide.as_ref().ok_or_else(|| {
+            PhysicsError::Unsupported(
+                "sliding mode needs the controlled damper between nodes with inertia".into(),
+            )
+        })?;
+        let m0 = self.mode(0);
+        let n = self.nx;
+        let a0 = &m0.a;
+        let g0 = &m0.g;
+        let p = &self.fdefs[factor].row;
+        let h_row = row_times(p, a0);
+        let h_c = dot(p, g0);
+        let he = dot(&h_row, &sd.e);
+        let ha = row_times(&h_row, a0);
+        let scale = h_row.iter().map(|x| x.abs()).sum::<f64>() * sd.e.iter().map(|x| x.abs()).sum::<f64>();
+        if he.abs() <= 1e-12 * scale {
+            return Err(PhysicsError::Unsupported("the damper cannot hold the switching surface".into()).into());
+        }
+        // P = I − e hᵀ/(hᵀe). On the surface the frozen displacement (z_s, or the travel)
+        // and its held velocity form a Jordan block at 0; the term −σ q (hᵀx + h_c), zero on
+        // the surface, turns the held velocity into a decaying mode (σ) so the modal form
+        // stays diagonalisable, and pulls rounding drift back onto the surface.
+        let sigma = 1.618_033_988_75 * m0.omega_scale();
+        let hh = dot(&h_row, &h_row);
+        let q: Vec<f64> = h_row.iter().map(|x| x / hh).collect();
+        let a_sl = Mat::from_fn(n, n, |i, j| {
+            a0[(i, j)] - sd.e[i] * ha[j] / he - sigma * q[i] * h_row[j]
+        });
+        let hg = dot(&h_row, g0);
+        let g_sl: Vec<f64> = (0..n)
+            .map(|i| g0[i] - sd.e[i] * hg / he - sigma * q[i] * h_c)
+            .collect();
+        // Equilibrium on the surface: x_ss,min + β A_min⁻¹ e.
+        let xs0 = &m0.xss;
+        let ainv = crate::model::checked_inverse(a0).ok_or(ModalError::NoEquilibrium)?;
+        let ae = mat_vec(&ainv, &sd.e);
+        let hae = dot(&h_row, &ae);
+        let beta = if hae.abs() > 0.0 {
+            -(dot(&h_row, xs0) + h_c) / hae
+        } else {
+            0.0
+        };
+        let xss: Vec<f64> = (0..n).map(|i| xs0[i] + beta * ae[i]).collect();
+        let mut fdefs = self.fdefs.clone();
+        // φ(x) = −hᵀ(A_min x + g)/(hᵀe); SB = φ − Δc (dᵀx + d_c).
+        let phi_row: Vec<f64> = ha.iter().map(|x| -x / he).collect();
+        let phi_c = -hg / he;
+        fdefs.push(FDef {
+            row: phi_row.clone(),
+            cst: phi_c,
+            order: 0,
+        });
+        fdefs.push(FDef {
+            row: phi_row.iter().zip(&sd.d_row).map(|(p, d)| p - sd.dc * d).collect(),
+            cst: phi_c - sd.dc * sd.d_c,
+            order: 0,
+        });
+        let other = if factor == ZS1 { VREL } else { ZS1 };
+        let c_min = self.c_min;
+        let mode = Mode::new(a_sl, g_sl, xss, Kind::Slide { factor, other }, fdefs, c_min, vec![other, SA, SB]);
+        self.modes[idx] = Some(mode);
+        Ok(idx)
+    }
+
+    /// Sign of a functional just after the current instant under mode `m` (value, or the
+    /// first non-negligible derivative).
+    fn sign_after(&self, f: &FDef, m: usize, x: &[f64], skip_value: bool) -> f64 {
+        let md = self.mode(m);
+        let a = &md.a;
+        let n = self.nx;
+        let mut z = x.to_vec();
+        let mut mag: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+        let rowmag: Vec<f64> = f.row.iter().map(|v| v.abs()).collect();
+        for k in 0..=(2 * n + 3) as u32 {
+            if k >= f.order {
+                let extra = if k == 0 { f.cst } else { 0.0 };
+                let y = dot(&f.row, &z) + extra;
+                let scale = dot(&rowmag, &mag) + extra.abs();
+                let first = k == f.order;
+                if !(first && skip_value) && y.abs() > 1e-10 * scale {
+                    return sign(y);
+                }
+            }
+            let zn: Vec<f64> = (0..n)
+                .map(|i| {
+                    (0..n).map(|j| a[(i, j)] * z[j]).sum::<f64>() + if k == 0 { md.g[i] } else { 0.0 }
+                })
+                .collect();
+            let mn: Vec<f64> = (0..n)
+                .map(|i| {
+                    (0..n).map(|j| a[(i, j)].abs() * mag[j]).sum::<f64>()
+                        + if k == 0 { md.g[i].abs() } else { 0.0 }
+                })
+                .collect();
+            z = zn;
+            mag = mn;
+        }
+        0.0
+    }
+
+    /// The on-off law's choice at an instant where factors may be zero (`crossed`).
+    fn select(&mut self, x: &[f64], prev: usize, crossed: &[usize]) -> Result<usize, SimError> {
+        let mut consistent = [false; 2];
+        for (m, ok) in consistent.iter_mut().enumerate() {
+            let s1 = self.sign_after(&self.fdefs[ZS1], m, x, crossed.contains(&ZS1));
+            let s2 = self.sign_after(&self.fdefs[VREL], m, x, crossed.contains(&VREL));
+            let want_max = s1 * s2 > 0.0;
+            *ok = want_max == (m == 1);
+        }
+        Ok(match consistent {
+            [true, false] => 0,
+            [false, true] => 1,
+            [true, true] => {
+                if prev < 2 {
+                    prev
+                } else {
+                    0
+                }
+            }
+            [false, false] => {
+                let factor = if crossed.contains(&ZS1) { ZS1 } else { VREL };
+                if crossed.is_empty() || self.slide.is_none() {
+                    0
+                } else {
+                    self.slide_mode(factor)?
+                }
+            }
+        })
+    }
+
+    fn run(mut self) -> Result<StepResponse, SimError> {
+        let n = self.nx;
+        let t_end = self.duration;
+        let omega = (0..2)
+            .filter_map(|m| self.modes[m].as_ref())
+            .map(|m| m.omega_max())
+            .fold(0.0, f64::max);
+        let mut delta = t_end / 500.0;
+        if omega > 0.0 {
+            delta = delta.min(std::f64::consts::PI / (8.0 * omega));
+        }
+        let mut tr = Tracker::new(self.h);
+        let mut x = vec![0.0; n];
+        let mut t = 0.0;
+        let mut mode = match self.law {
+            Law::Passive => 0,
+            Law::OnOff => self.select(&x, 0, &[ZS1, VREL])?,
+        };
+        let mut metrics = StepMetrics::default();
+        if mode >= 2 {
+            metrics.sliding += 1;
+        }
+        let mut segments = vec![];
+        let mut tiny = 0usize;
+        let mut first = true;
+        // Factors known to be zero at the current instant (both at rest at t = 0, the crossed
+        // one after a switch): their sign just after comes from their derivatives.
+        let mut zero: Vec<usize> = vec![ZS1, VREL];
+        loop {
+            let md = self.mode(mode);
+            let seg = Seg::new(md, &x);
+            let len_max = t_end - t;
+            // Initial labels of the event functionals.
+            let labels: Vec<f64> = md
+                .events
+                .iter()
+                .map(|&f| {
+                    let fd = if f >= NF_FIXED {
+                        md.fdefs[f].clone()
+                    } else {
+                        self.fdefs[f].clone()
+                    };
+                    self.sign_after(&fd, mode, &x, zero.contains(&f))
+                })
+                .collect();
+            let (len, hit) = seg.advance(md, t, len_max, delta, &labels, &mut tr, first);
+            first = false;
+            tr.integrate(md, &seg, len);
+            segments.push(Segment {
+                t0: t,
+                len,
+                mode,
+                x0: x.clone(),
+            });
+            let mut xn = vec![0.0; n];
+            seg.state(md, len, &mut xn);
+            if !xn.iter().all(|v| v.is_finite()) {
+                return Err(SimError::NonFinite(t + len));
+            }
+            t += len;
+            x = xn;
+            if hit.is_empty() || t >= t_end {
+                break;
+            }
+            if len < 1e-12 {
+                tiny += 1;
+                if tiny > 1000 {
+                    return Err(SimError::Zeno(t));
+                }
+            } else {
+                tiny = 0;
+            }
+            if segments.len() > 1_000_000 {
+                return Err(SimError::Zeno(t));
+            }
+            let (next, now_zero) = match self.mode(mode).kind {
+                Kind::Fixed => (self.select(&x, mode, &hit)?, hit.clone()),
+                Kind::Slide { factor, other } => {
+                    if hit.contains(&other) {
+                        (self.select(&x, mode, &[factor, other])?, vec![factor, other])
+                    } else if hit.contains(&SA) {
+                        (0, vec![factor])
+                    } else {
+                        (1, vec![factor])
+                    }
+                }
+            };
+            zero = now_zero;
+            if next != mode {
+                metrics.switches += 1;
+                if next >= 2 {
+                    metrics.sliding += 1;
+                }
+            }
+            mode = next;
+        }
+        tr.finish(t_end, &mut metrics);
+        Ok(StepResponse {
+            metrics,
+            segments,
+            sim: self,
+        })
+    }
+}
+
+fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<f64> {
+    let r = |t: Terminal| -> Vec<f64> {
+        match t {
+            Terminal::Node(i) => (0..nx).map(|j| pos[(i, j)]).collect(),
+            Terminal::Road => vec![0.0; nx],
+        }
+    };
+    r(from).iter().zip(r(to)).map(|(a, b)| a - b).collect()
+}
+
+fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
+    let inv = crate::model::checked_inverse(a).ok_or(PhysicsError::NoEquilibrium)?;
+    Ok(mat_vec(&inv, g).into_iter().map(|v| -v).collect())
+}
+
+impl Mode {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        a: Mat<f64>,
+        g: Vec<f64>,
+        xss: Vec<f64>,
+        kind: Kind,
+        fdefs: Vec<FDef>,
+        c_fixed: f64,
+        events: Vec<usize>,
+    ) -> Mode {
+        let nf = fdefs.len();
+        let repr = match Modal::new(a.clone(), g.clone(), Some(xss.clone())) {
+            Ok(modal) => {
+                let n = modal.n;
+                let mut cv = Vec::with_capacity(nf * n);
+                let mut yss = Vec::with_capacity(nf);
+                for f in &fdefs {
+                    let proj = modal.project_row(&f.row);
+                    for (i, p) in proj.iter().enumerate() {
+                        cv.push(*p * modal.lam[i].powu(f.order));
+                    }
+                    yss.push(if f.order == 0 {
+                        dot(&f.row, &modal.xss) + f.cst
+                    } else {
+                        0.0
+                    });
+                }
+                Repr::Modal { modal, cv, yss }
+            }
+            Err(_) => Repr::Expm {
+                aug: crate::linalg::augmented(&a, &g),
+                step: std::cell::OnceCell::new(),
+            },
+        };
+        Mode {
+            a,
+            g,
+            xss,
+            kind,
+            repr,
+            nf,
+            fdefs,
+            c_fixed,
+            events,
+        }
+    }
+
+    /// The fastest oscillation, rad/s (0 for the exponential form, which never sets the probe).
+    fn omega_max(&self) -> f64 {
+        match &self.repr {
+            Repr::Modal { modal, .. } => modal.omega_max(),
+            Repr::Expm { .. } => 0.0,
+        }
+    }
+
+    /// A rate scale of the mode (1/s): the largest eigenvalue modulus, or the matrix norm.
+    fn omega_scale(&self) -> f64 {
+        match &self.repr {
+            Repr::Modal { modal, .. } => modal.lam.iter().map(|l| l.norm()).fold(1.0, f64::max),
+            Repr::Expm { .. } => {
+                let n = self.a.nrows();
+                (0..n)
+                    .map(|j| (0..n).map(|i| self.a[(i, j)].abs()).sum::<f64>())
+                    .fold(1.0, f64::max)
+            }
+        }
+    }
+
+    /// Values of all functionals from the state and its derivatives.
+    fn values_from_state(&self, x: &[f64], out: &mut [f64]) {
+        let d1: Vec<f64> = mat_vec(&self.a, x).iter().zip(&self.g).map(|(a, g)| a + g).collect();
+        let d2 = mat_vec(&self.a, &d1);
+        let d3 = mat_vec(&self.a, &d2);
+        let d4 = mat_vec(&self.a, &d3);
+        let ds = [x, &d1[..], &d2[..], &d3[..], &d4[..]];
+        for (f, o) in self.fdefs.iter().zip(out.iter_mut()) {
+            let mut v = dot(&f.row, ds[f.order as usize]);
+            if f.order == 0 {
+                v += f.cst;
+            }
+            *o = v;
+        }
+    }
+
+    fn propagate(&self, x0: &[f64], tau: f64, out: &mut [f64]) {
+        let Repr::Expm { aug, .. } = &self.repr else {
+            unreachable!("propagate is the exponential form")
+        };
+        let n = x0.len();
+        let e = crate::linalg::expm(&(aug * tau));
+        for i in 0..n {
+            out[i] = (0..n).map(|j| e[(i, j)] * x0[j]).sum::<f64>() + e[(i, n)];
+        }
+    }
+}
+
+/// One segment's closed form: functional f at τ is `yss[f] + Re Σ_i w[f,i] e^{λ_i τ}` in the
+/// modal form, or read off `e^{Ã τ} x̃₀` in the exponential form.
+enum Seg {
+    Modal { w: Vec<c64>, alpha: Vec<c64>, n: usize },
+    Expm { x0: Vec<f64> },
+}
+
+/// Row over the augmented state [x; 1] of functional f's derivative of order `order + k`.
+fn aug_row(md: &Mode, f: &FDef, k: u32) -> Vec<f64> {
+    let n = md.a.nrows();
+    let mut row = f.row.clone();
+    let total = f.order + k;
+    if total == 0 {
+        row.push(f.cst);
+        return row;
+    }
+    let mut cst = 0.0;
+    for step in 0..total {
+        if step == total - 1 {
+            cst = dot(&row, &md.g);
+        }
+        row = row_times(&row, &md.a);
+    }
+    debug_assert_eq!(row.len(), n);
+    row.push(cst);
+    row
+}
+
+impl Seg {
+    fn new(md: &Mode, x: &[f64]) -> Seg {
+        match &md.repr {
+            Repr::Modal { modal, cv, .. } => {
+                let n = modal.n;
+                let alpha = modal.coords(x);
+                let mut w = Vec::with_capacity(md.nf * n);
+                for f in 0..md.nf {
+                    for i in 0..n {
+                        w.push(cv[f * n + i] * alpha[i]);
+                    }
+                }
+                Seg::Modal { w, alpha, n }
+            }
+            Repr::Expm { .. } => Seg::Expm { x0: x.to_vec() },
+        }
+    }
+
+    fn state(&self, md: &Mode, tau: f64, out: &mut [f64]) {
+        match (self, &md.repr) {
+            (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }) => modal.state(alpha, tau, out),
+            (Seg::Expm { x0 }, _) => md.propagate(x0, tau, out),
+            _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+
+    /// Value and time derivative of functional f at τ.
+    fn eval(&self, md: &Mode, f: usize, tau: f64) -> (f64, f64) {
+        match (self, &md.repr) {
+            (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
+                let mut val = yss[f];
+                let mut der = 0.0;
+                for i in 0..*n {
+                    let lam = modal.lam[i];
+                    let we = w[f * n + i] * (lam * tau).exp();
+                    val += we.re;
+                    der += (we * lam).re;
+                }
+                (val, der)
+            }
+            (Seg::Expm { x0 }, _) => {
+                let mut x = vec![0.0; x0.len()];
+                md.propagate(x0, tau, &mut x);
+                x.push(1.0);
+                let fd = &md.fdefs[f];
+                (dot(&aug_row(md, fd, 0), &x), dot(&aug_row(md, fd, 1), &x))
+            }
+            _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+
+    /// Probes forward from τ = 0 until an event functional leaves its label's sign or
+    /// `len_max` is reached; feeds the metric tracker on the way. Returns the length reached
+    /// and the events that fired there.
+    #[allow(clippy::too_many_arguments)]
+    fn advance(
+        &self,
+        md: &Mode,
+        t0: f64,
+        len_max: f64,
+        delta: f64,
+        labels: &[f64],
+        tr: &mut Tracker,
+        first: bool,
+    ) -> (f64, Vec<usize>) {
+        let nf = md.nf;
+        let mut va = vec![0.0; nf];
+        let mut vb = vec![0.0; nf];
+        let mut probe = Probe::new(self, md, delta);
+        probe.values(self, md, &mut va);
+        tr.point(t0, &va, first);
+        let mut labels = labels.to_vec();
+        let mut tau_a = 0.0;
+        loop {
+            let mut tau_b = tau_a + delta;
+            let last = tau_b >= len_max;
+            if last {
+                tau_b = len_max;
+                probe.jump(self, md, tau_b);
+            } else {
+                probe.step(md);
+            }
+            probe.values(self, md, &mut vb);
+            let mut hit_tau = f64::INFINITY;
+            let mut hits: Vec<usize> = vec![];
+            for (k, &f) in md.events.iter().enumerate() {
+                if labels[k] == 0.0 {
+                    labels[k] = sign(vb[f]);
+                    continue;
+                }
+                if vb[f] * labels[k] <= 0.0 {
+                    let r = refine_root(|tau| self.eval(md, f, tau), tau_a, tau_b, labels[k]);
+                    if r < hit_tau - 1e-15 {
+                        hit_tau = r;
+                        hits = vec![f];
+                    } else if (r - hit_tau).abs() <= 1e-15 {
+                        hits.push(f);
+                    }
+                }
+            }
+            if !hits.is_empty() {
+                probe.jump(self, md, hit_tau);
+                probe.values(self, md, &mut vb);
+                tr.interval(self, md, t0, tau_a, hit_tau, &va, &vb);
+                return (hit_tau, hits);
+            }
+            tr.interval(self, md, t0, tau_a, tau_b, &va, &vb);
+            if last {
+                return (len_max, hits);
+            }
+            std::mem::swap(&mut va, &mut vb);
+            tau_a = tau_b;
+        }
+    }
+}
+
+/// Marches a segment over the probe grid: by the recurrence e^{λ(τ+δ)} = e^{λτ} e^{λδ} in
+/// the modal form, by x̃ ← e^{Ãδ} x̃ in the exponential form.
+enum Probe<'a> {
+    Modal { e: Vec<c64>, step: Vec<c64> },
+    Expm { x: Vec<f64>, phi: &'a Mat<f64> },
+}
+
+impl<'a> Probe<'a> {
+    fn new(seg: &Seg, md: &'a Mode, delta: f64) -> Probe<'a> {
+        match (&md.repr, seg) {
+            (Repr::Modal { modal, .. }, _) => Probe::Modal {
+                e: vec![c64::new(1.0, 0.0); modal.n],
+                step: modal.lam.iter().map(|l| (l * delta).exp()).collect(),
+            },
+            (Repr::Expm { aug, step }, Seg::Expm { x0 }) => {
+                let (_, phi) = step.get_or_init(|| (delta, crate::linalg::expm(&(aug * delta))));
+                Probe::Expm {
+                    x: x0.clone(),
+                    phi,
+                }
+            }
+            _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+
+    fn step(&mut self, _md: &Mode) {
+        match self {
+            Probe::Modal { e, step } => {
+                for (ei, si) in e.iter_mut().zip(step.iter()) {
+                    *ei *= *si;
+                }
+            }
+            Probe::Expm { x, phi } => {
+                let n = x.len();
+                let xn: Vec<f64> = (0..n)
+                    .map(|i| (0..n).map(|j| phi[(i, j)] * x[j]).sum::<f64>() + phi[(i, n)])
+                    .collect();
+                *x = xn;
+            }
+        }
+    }
+
+    fn jump(&mut self, seg: &Seg, md: &Mode, tau: f64) {
+        match self {
+            Probe::Modal { e, .. } => {
+                if let Repr::Modal { modal, .. } = &md.repr {
+                    for (ei, l) in e.iter_mut().zip(&modal.lam) {
+                        *ei = (l * tau).exp();
+                    }
+                }
+            }
+            Probe::Expm { x, .. } => {
+                let x0 = x.clone();
+                seg.state(md, tau, x);
+                debug_assert_eq!(x0.len(), x.len());
+            }
+        }
+    }
+
+    fn values(&self, seg: &Seg, md: &Mode, out: &mut [f64]) {
+        match (self, seg, &md.repr) {
+            (Probe::Modal { e, .. }, Seg::Modal { w, n, .. }, Repr::Modal { yss, .. }) => {
+                for (f, o) in out.iter_mut().enumerate().take(md.nf) {
+                    let w = &w[f * n..(f + 1) * n];
+                    let mut s = yss[f];
+                    for i in 0..*n {
+                        s += w[i].re * e[i].re - w[i].im * e[i].im;
+                    }
+                    *o = s;
+                }
+            }
+            (Probe::Expm { x, .. }, _, _) => md.values_from_state(x, out),
+            _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+}
+
+/// Running maxima, integrals and the settling band across segments.
+struct Tracker {
+    h: f64,
+    band: f64,
+    zs_peak: f64,
+    zs_peak_time: f64,
+    acc_peak: f64,
+    travel_peak: f64,
+    tyre_peak: f64,
+    int_acc2: f64,
+    int_tyre2: f64,
+    settle: f64,
+    outside: bool,
+}
+
+impl Tracker {
+    fn new(h: f64) -> Tracker {
+        Tracker {
+            h,
+            band: 0.02 * h.abs(),
+            zs_peak: f64::NEG_INFINITY,
+            zs_peak_time: 0.0,
+            acc_peak: 0.0,
+            travel_peak: 0.0,
+            tyre_peak: 0.0,
+            int_acc2: 0.0,
+            int_tyre2: 0.0,
+            settle: 0.0,
+            outside: false,
+        }
+    }
+
+    fn outside(&self, zs: f64) -> bool {
+        (zs - self.h).abs() > self.band
+    }
+
+    /// Values at a segment's start (the right-hand limits at a switch).
+    fn point(&mut self, t: f64, v: &[f64], first: bool) {
+        if v[ZS] > self.zs_peak {
+            self.zs_peak = v[ZS];
+            self.zs_peak_time = t;
+        }
+        self.acc_peak = self.acc_peak.max(v[ACC].abs());
+        self.travel_peak = self.travel_peak.max(v[TR].abs());
+        self.tyre_peak = self.tyre_peak.max(v[TY].abs());
+        if first {
+            self.outside = self.outside(v[ZS]);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn interval(&mut self, seg: &Seg, md: &Mode, t0: f64, ta: f64, tb: f64, va: &[f64], vb: &[f64]) {
+        if vb[ZS] > self.zs_peak {
+            self.zs_peak = vb[ZS];
+            self.zs_peak_time = t0 + tb;
+        }
+        if va[ZS1] > 0.0 && vb[ZS1] < 0.0 {
+            let r = refine_root(|tau| seg.eval(md, ZS1, tau), ta, tb, 1.0);
+            let (z, _) = seg.eval(md, ZS, r);
+            if z > self.zs_peak {
+                self.zs_peak = z;
+                self.zs_peak_time = t0 + r;
+            }
+        }
+        for (f, df) in [(ACC, JERK), (TR, TR1), (TY, TY1)] {
+            let mut peak = vb[f].abs();
+            if va[df] * vb[df] < 0.0 {
+                let r = refine_root(|tau| seg.eval(md, df, tau), ta, tb, sign(va[df]));
+                peak = peak.max(seg.eval(md, f, r).0.abs());
+            }
+            let slot = match f {
+                ACC => &mut self.acc_peak,
+                TR => &mut self.travel_peak,
+                _ => &mut self.tyre_peak,
+            };
+            *slot = slot.max(peak);
+        }
+        let out_b = self.outside(vb[ZS]);
+        if self.outside && !out_b {
+            let s = sign(va[ZS] - self.h);
+            let (h, band) = (self.h, self.band);
+            let r = refine_root(
+                |tau| {
+                    let (z, dz) = seg.eval(md, ZS, tau);
+                    (s * (z - h) - band, s * dz)
+                },
+                ta,
+                tb,
+                1.0,
+            );
+            self.settle = t0 + r;
+        }
+        self.outside = out_b;
+    }
+
+    /// Exact ∫ a² and ∫ F_t² over the segment.
+    fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64) {
+        let mut out = [0.0; 2];
+        match (seg, &md.repr) {
+            (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
+                let n = *n;
+                let lam = &modal.lam;
+                let el: Vec<c64> = lam.iter().map(|l| (l * len).exp()).collect();
+                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                    let y0 = yss[f];
+                    let w = &w[f * n..(f + 1) * n];
+                    let mut lin = c64::new(0.0, 0.0);
+                    let mut quad = c64::new(0.0, 0.0);
+                    for i in 0..n {
+                        lin += w[i] * int_exp(lam[i], len, el[i]);
+                        for j in 0..n {
+                            quad += w[i] * w[j] * int_exp(lam[i] + lam[j], len, el[i] * el[j]);
+                        }
+                    }
+                    out[k] = y0 * y0 * len + 2.0 * y0 * lin.re + quad.re;
+                }
+            }
+            (Seg::Expm { x0 }, Repr::Expm { aug, .. }) => {
+                // Van Loan: expm([[−Ãᵀ, c cᵀ], [0, Ã]] L) = [[·, F12], [0, F22]],
+                // ∫₀ᴸ e^{Ãᵀs} c cᵀ e^{Ãs} ds = F22ᵀ F12.
+                let m = aug.nrows();
+                let mut x = x0.clone();
+                x.push(1.0);
+                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                    let c = aug_row(md, &md.fdefs[f], 0);
+                    let big = Mat::from_fn(2 * m, 2 * m, |i, j| match (i < m, j < m) {
+                        (true, true) => -aug[(j, i)] * len,
+                        (true, false) => c[i] * c[j - m] * len,
+                        (false, true) => 0.0,
+                        (false, false) => aug[(i - m, j - m)] * len,
+                    });
+                    let e = crate::linalg::expm(&big);
+                    let mut total = 0.0;
+                    for i in 0..m {
+                        for j in 0..m {
+                            let gij: f64 = (0..m).map(|l| e[(m + l, m + i)] * e[(l, m + j)]).sum();
+                            total += x[i] * gij * x[j];
+                        }
+                    }
+                    out[k] = total;
+                }
+            }
+            _ => unreachable!("segment and mode forms agree"),
+        }
+        self.int_acc2 += out[0];
+        self.int_tyre2 += out[1];
+    }
+
+    fn finish(&self, t_end: f64, m: &mut StepMetrics) {
+        m.zs_peak = self.zs_peak;
+        m.zs_peak_time = self.zs_peak_time;
+        m.zs_overshoot = (self.zs_peak - self.h) / self.h;
+        m.settling_time = if self.outside { t_end } else { self.settle };
+        m.acc_peak = self.acc_peak;
+        m.acc_rms = (self.int_acc2.max(0.0) / t_end).sqrt();
+        m.travel_peak = self.travel_peak;
+        m.tyre_force_peak = self.tyre_peak;
+        m.tyre_force_rms = (self.int_tyre2.max(0.0) / t_end).sqrt();
+    }
+}
+
+/// Computes the exact step response of one grid point.
+pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
+    Sim::new(job)?.run()
+}
+
+/// A sampled time history (see `respmap simulate`).
+#[derive(Clone, Debug, Default)]
+pub struct History {
+    pub columns: Vec<(&'static str, Vec<f64>)>,
+}
+
+impl StepResponse {
+    /// Samples the exact solution every `dt` seconds from 0 to the horizon (inclusive).
+    pub fn history(&self, dt: f64) -> History {
+        let sim = &self.sim;
+        let n = sim.nx;
+        let count = (sim.duration / dt + 1e-9).floor() as usize + 1;
+        let has_b = sim.node_b.is_some();
+        let names: Vec<&'static str> = {
+            let mut v = vec!["t", "z_r", "z_s", "z_u"];
+            if has_b {
+                v.push("z_b");
+            }
+            v.extend(["v_s", "v_u"]);
+            if has_b {
+                v.push("v_b");
+            }
+            v.extend(["a_s", "travel", "tyre_force", "c_active"]);
+            v
+        };
+        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(count); names.len()];
+        let mut si = 0;
+        let mut x = vec![0.0; n];
+        for k in 0..count {
+            let t = (k as f64 * dt).min(sim.duration);
+            while si + 1 < self.segments.len() && t > self.segments[si].t0 + self.segments[si].len {
+                si += 1;
+            }
+            let seg = &self.segments[si];
+            let md = sim.mode(seg.mode);
+            Seg::new(md, &seg.x0).state(md, (t - seg.t0).max(0.0), &mut x);
+            let xd: Vec<f64> = mat_vec(&md.a, &x).iter().zip(&md.g).map(|(a, g)| a + g).collect();
+            let xdd = mat_vec(&md.a, &xd);
+            let posf = |node: usize, s: &[f64], u: f64| -> f64 {
+                (0..n).map(|j| sim.pos[(node, j)] * s[j]).sum::<f64>() + sim.pos_u[node] * u
+            };
+            let h = sim.h;
+            let mut row = vec![t, h, posf(NODE_S, &x, h), posf(NODE_U, &x, h)];
+            if let Some(b) = sim.node_b {
+                row.push(posf(b, &x, h));
+            }
+            row.push(posf(NODE_S, &xd, 0.0));
+            row.push(posf(NODE_U, &xd, 0.0));
+            if let Some(b) = sim.node_b {
+                row.push(posf(b, &xd, 0.0));
+            }
+            row.push(posf(NODE_S, &xdd, 0.0));
+            row.push(posf(NODE_S, &x, h) - posf(NODE_U, &x, h));
+            row.push(sim.kt * (posf(NODE_U, &x, h) - h));
+            let c_active = match md.kind {
+                Kind::Fixed => md.c_fixed,
+                Kind::Slide { .. } => {
+                    let sd = sim.slide.as_ref().expect("sliding implies slide data");
+                    let phi = dot(&md.fdefs[SA].row, &x) + md.fdefs[SA].cst;
+                    let vd = dot(&sd.d_row, &x) + sd.d_c;
+                    sim.c_min + phi / vd
+                }
+            };
+            row.push(c_active);
+            for (c, v) in cols.iter_mut().zip(row) {
+                c.push(v);
+            }
+        }
+        History {
+            columns: names.into_iter().zip(cols).collect(),
+        }
+    }
+}
