@@ -183,8 +183,9 @@ pub fn refine_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64, sign
     hi
 }
 
-/// Matrix exponential by scaling and squaring of a degree-18 Taylor polynomial
-/// (‖A/2^s‖₁ ≤ 1/4, truncation below 1e-24). Valid for any matrix, defective or not.
+/// Matrix exponential by scaling and squaring of a degree-13 Taylor polynomial
+/// (‖A/2^s‖₁ ≤ 1/4, truncation below 1e-19 relative). Valid for any matrix, defective or
+/// not. Works on flat buffers: it sits on the hot path of sliding segments.
 pub fn expm(a: &Mat<f64>) -> Mat<f64> {
     let n = a.nrows();
     let norm = (0..n)
@@ -195,17 +196,40 @@ pub fn expm(a: &Mat<f64>) -> Mat<f64> {
         s = (norm / 0.25).log2().ceil() as i32;
     }
     let scale = 0.5f64.powi(s);
-    let x = Mat::from_fn(n, n, |i, j| a[(i, j)] * scale);
+    let x: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)] * scale).collect();
+    let mut p = vec![0.0; n * n];
+    let mut t = vec![0.0; n * n];
+    for i in 0..n {
+        p[i * n + i] = 1.0;
+    }
+    let matmul = |l: &[f64], r: &[f64], out: &mut [f64]| {
+        for i in 0..n {
+            let row = &mut out[i * n..(i + 1) * n];
+            row.iter_mut().for_each(|v| *v = 0.0);
+            for k in 0..n {
+                let lik = l[i * n + k];
+                if lik != 0.0 {
+                    let rk = &r[k * n..(k + 1) * n];
+                    for j in 0..n {
+                        row[j] += lik * rk[j];
+                    }
+                }
+            }
+        }
+    };
     // Horner: I + X (I + X/2 (I + X/3 (...)))
-    let id = Mat::<f64>::identity(n, n);
-    let mut p = id.clone();
-    for k in (1..=18).rev() {
-        p = &id + (&x * &p) * (1.0 / k as f64);
+    for k in (1..=13).rev() {
+        matmul(&x, &p, &mut t);
+        let f = 1.0 / k as f64;
+        for (i, v) in t.iter().enumerate() {
+            p[i] = v * f + if i % (n + 1) == 0 { 1.0 } else { 0.0 };
+        }
     }
     for _ in 0..s {
-        p = &p * &p;
+        matmul(&p, &p, &mut t);
+        std::mem::swap(&mut p, &mut t);
     }
-    p
+    Mat::from_fn(n, n, |i, j| p[i * n + j])
 }
 
 /// The augmented matrix `[[A, g], [0, 0]]` whose exponential propagates `x' = A x + g`.

@@ -546,7 +546,7 @@ impl Sim {
         let mut zero: Vec<usize> = vec![ZS1, VREL];
         loop {
             let md = self.mode(mode);
-            let seg = Seg::new(md, &x);
+            let seg = Seg::new(md, &x).with_delta(delta);
             let len_max = t_end - t;
             // Initial labels of the event functionals.
             let labels: Vec<f64> = md
@@ -721,6 +721,40 @@ impl Mode {
         }
     }
 
+    /// x(s) from x by the Taylor series of e^{Ãs} applied to [x; 1] (sub-stepped so that
+    /// ‖Ã h‖₁ ≤ 1/2 and degree 20: truncation below 1e-25).
+    fn taylor(&self, x: &[f64], s: f64, out: &mut [f64]) {
+        let n = x.len();
+        let norm = (0..n)
+            .map(|j| (0..n).map(|i| self.a[(i, j)].abs()).sum::<f64>())
+            .fold(self.g.iter().map(|v| v.abs()).sum::<f64>(), f64::max);
+        let pieces = ((norm * s.abs()) / 0.5).ceil().max(1.0) as usize;
+        let h = s / pieces as f64;
+        let mut cur = x.to_vec();
+        let mut term = vec![0.0; n];
+        let mut next = vec![0.0; n];
+        for _ in 0..pieces {
+            term.copy_from_slice(&cur);
+            let mut acc = cur.clone();
+            for k in 1..=20 {
+                // term ← Ã term h / k on the augmented state (the constant part is 1 at k = 1).
+                for i in 0..n {
+                    let mut v: f64 = (0..n).map(|j| self.a[(i, j)] * term[j]).sum();
+                    if k == 1 {
+                        v += self.g[i];
+                    }
+                    next[i] = v * h / k as f64;
+                }
+                std::mem::swap(&mut term, &mut next);
+                for i in 0..n {
+                    acc[i] += term[i];
+                }
+            }
+            cur = acc;
+        }
+        out.copy_from_slice(&cur);
+    }
+
     fn propagate(&self, x0: &[f64], tau: f64, out: &mut [f64]) {
         let Repr::Expm { aug, .. } = &self.repr else {
             unreachable!("propagate is the exponential form")
@@ -737,7 +771,13 @@ impl Mode {
 /// modal form, or read off `e^{Ã τ} x̃₀` in the exponential form.
 enum Seg {
     Modal { w: Vec<c64>, alpha: Vec<c64>, n: usize },
-    Expm { x0: Vec<f64> },
+    Expm {
+        x0: Vec<f64>,
+        /// States at kδ of the probe grid, filled on demand; refinement starts from the
+        /// nearest one and covers the rest with a Taylor series of matrix-vector products.
+        grid: std::cell::RefCell<Vec<Vec<f64>>>,
+        delta: f64,
+    },
 }
 
 /// Row over the augmented state [x; 1] of functional f's derivative of order `order + k`.
@@ -775,14 +815,41 @@ impl Seg {
                 }
                 Seg::Modal { w, alpha, n }
             }
-            Repr::Expm { .. } => Seg::Expm { x0: x.to_vec() },
+            Repr::Expm { .. } => Seg::Expm {
+                x0: x.to_vec(),
+                grid: std::cell::RefCell::new(vec![x.to_vec()]),
+                delta: 0.0,
+            },
         }
+    }
+
+    fn with_delta(mut self, d: f64) -> Seg {
+        if let Seg::Expm { delta, .. } = &mut self {
+            *delta = d;
+        }
+        self
     }
 
     fn state(&self, md: &Mode, tau: f64, out: &mut [f64]) {
         match (self, &md.repr) {
             (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }) => modal.state(alpha, tau, out),
-            (Seg::Expm { x0 }, _) => md.propagate(x0, tau, out),
+            (Seg::Expm { x0, grid, delta }, Repr::Expm { step, .. }) if *delta > 0.0 => {
+                let Some((_, phi)) = step.get() else {
+                    return md.propagate(x0, tau, out);
+                };
+                let k = (tau / delta).floor().max(0.0) as usize;
+                let mut g = grid.borrow_mut();
+                let n = x0.len();
+                while g.len() <= k {
+                    let last = g.last().expect("grid starts with x0");
+                    let next: Vec<f64> = (0..n)
+                        .map(|i| (0..n).map(|j| phi[(i, j)] * last[j]).sum::<f64>() + phi[(i, n)])
+                        .collect();
+                    g.push(next);
+                }
+                md.taylor(&g[k], tau - k as f64 * delta, out);
+            }
+            (Seg::Expm { x0, .. }, _) => md.propagate(x0, tau, out),
             _ => unreachable!("segment and mode forms agree"),
         }
     }
@@ -801,14 +868,29 @@ impl Seg {
                 }
                 (val, der)
             }
-            (Seg::Expm { x0 }, _) => {
+            (Seg::Expm { x0, .. }, _) => {
                 let mut x = vec![0.0; x0.len()];
-                md.propagate(x0, tau, &mut x);
+                self.state(md, tau, &mut x);
                 x.push(1.0);
                 let fd = &md.fdefs[f];
                 (dot(&aug_row(md, fd, 0), &x), dot(&aug_row(md, fd, 1), &x))
             }
             _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+
+    /// An upper bound of |f'| on [τa, τb]: Σ |w λ| e^{Re λ τ} at the worse end (infinite
+    /// in the exponential form, which is always refined).
+    fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
+        match (self, &md.repr) {
+            (Seg::Modal { w, n, .. }, Repr::Modal { modal, .. }) => (0..*n)
+                .map(|i| {
+                    let l = modal.lam[i];
+                    let t = if l.re > 0.0 { tb } else { ta };
+                    (w[f * n + i] * l).norm() * (l.re * t).exp()
+                })
+                .sum(),
+            _ => f64::INFINITY,
         }
     }
 
@@ -891,7 +973,7 @@ impl<'a> Probe<'a> {
                 e: vec![c64::new(1.0, 0.0); modal.n],
                 step: modal.lam.iter().map(|l| (l * delta).exp()).collect(),
             },
-            (Repr::Expm { aug, step }, Seg::Expm { x0 }) => {
+            (Repr::Expm { aug, step }, Seg::Expm { x0, .. }) => {
                 let (_, phi) = step.get_or_init(|| (delta, crate::linalg::expm(&(aug * delta))));
                 Probe::Expm {
                     x: x0.clone(),
@@ -1010,7 +1092,13 @@ impl Tracker {
             self.zs_peak = vb[ZS];
             self.zs_peak_time = t0 + tb;
         }
-        if va[ZS1] > 0.0 && vb[ZS1] < 0.0 {
+        // A maximum between the probes is refined only if it can beat the running peak:
+        // |y(τ) − y(τa)| ≤ (τb − τa) · max |y'|.
+        let can_beat = |f: usize, best: f64| {
+            va[f].abs().max(vb[f].abs()) >= best
+                || va[f].abs() + (tb - ta) * seg.rate_bound(md, f, ta, tb) >= best
+        };
+        if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, self.zs_peak) {
             let r = refine_root(|tau| seg.eval(md, ZS1, tau), ta, tb, 1.0);
             let (z, _) = seg.eval(md, ZS, r);
             if z > self.zs_peak {
@@ -1020,7 +1108,12 @@ impl Tracker {
         }
         for (f, df) in [(ACC, JERK), (TR, TR1), (TY, TY1)] {
             let mut peak = vb[f].abs();
-            if va[df] * vb[df] < 0.0 {
+            let best = match f {
+                ACC => self.acc_peak,
+                TR => self.travel_peak,
+                _ => self.tyre_peak,
+            };
+            if va[df] * vb[df] < 0.0 && can_beat(f, best) {
                 let r = refine_root(|tau| seg.eval(md, df, tau), ta, tb, sign(va[df]));
                 peak = peak.max(seg.eval(md, f, r).0.abs());
             }
@@ -1071,7 +1164,7 @@ impl Tracker {
                     out[k] = y0 * y0 * len + 2.0 * y0 * lin.re + quad.re;
                 }
             }
-            (Seg::Expm { x0 }, Repr::Expm { aug, .. }) => {
+            (Seg::Expm { x0, .. }, Repr::Expm { aug, .. }) => {
                 // Van Loan: expm([[−Ãᵀ, c cᵀ], [0, Ã]] L) = [[·, F12], [0, F22]],
                 // ∫₀ᴸ e^{Ãᵀs} c cᵀ e^{Ãs} ds = F22ᵀ F12.
                 let m = aug.nrows();

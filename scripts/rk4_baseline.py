@@ -1,0 +1,58 @@
+"""Baseline for the benchmark: the seed's ISD quarter car with on-off damping, integrated by
+classical RK4 at a fixed step, vectorised with numpy across all grid points at once.
+
+Usage: rk4_baseline.py B_MIN B_MAX NB K2_MIN K2_MAX NK2 DURATION DT
+Prints one JSON line: points, seconds, and the seed point's metrics if it is on the grid.
+"""
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def main():
+    b0, b1, nb, k0, k1_, nk, duration, dt = sys.argv[1:9]
+    b = np.linspace(float(b0), float(b1), int(nb))
+    k2 = np.geomspace(float(k0), float(k1_), int(nk))
+    B, K2 = [a.ravel() for a in np.meshgrid(b, k2, indexing="ij")]
+    n = B.size
+    ms, mu, kt, k1, cmin, cmax, h = 350.0, 50.0, 200e3, 42e3, 800.0, 1500.0, 0.02
+    dt = float(dt)
+    steps = int(round(float(duration) / dt))
+
+    def f(x):
+        zs, zu, zb, vs, vu, vb = x
+        c = np.where(vs * (vs - vu) > 0.0, cmax, cmin)
+        F = K2 * (zs - zb) + c * (vs - vb)
+        a_s = (-k1 * (zs - zu) - F) / ms
+        a_u = (-kt * (zu - h) + k1 * (zs - zu) + F) / mu
+        a_b = a_u + F / B
+        return np.stack([vs, vu, vb, a_s, a_u, a_b]), a_s
+
+    x = np.zeros((6, n))
+    zs_peak = np.zeros(n)
+    acc2 = np.zeros(n)
+    t0 = time.perf_counter()
+    _, a_prev = f(x)
+    for _ in range(steps):
+        k1v, _ = f(x)
+        k2v, _ = f(x + 0.5 * dt * k1v)
+        k3v, _ = f(x + 0.5 * dt * k2v)
+        k4v, _ = f(x + dt * k3v)
+        x = x + (dt / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
+        np.maximum(zs_peak, x[0], out=zs_peak)
+        _, a = f(x)
+        acc2 += 0.5 * dt * (a_prev * a_prev + a * a)
+        a_prev = a
+    secs = time.perf_counter() - t0
+    out = {"points": int(n), "seconds": secs}
+    hit = np.where((np.abs(B - 220.0) < 1e-9) & (np.abs(K2 - 1e4) < 1e-6))[0]
+    if hit.size:
+        i = hit[0]
+        out["seed"] = {"zs_peak": zs_peak[i], "acc_rms": float(np.sqrt(acc2[i] / float(duration)))}
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
