@@ -14,7 +14,11 @@ use crate::spec::SpecFile;
 use crate::time::step_response;
 
 #[derive(Parser, Debug)]
-#[command(name = "respmap", version, about = "Exact response maps of suspensions with an inerter")]
+#[command(
+    name = "respmap",
+    version,
+    about = "Exact response maps of suspensions with an inerter"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -100,7 +104,8 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 b
             };
             let started = std::time::Instant::now();
-            let summary = pool.install(|| crate::run::run_plan(&plan, &out, &|done| bar.set_position(done)))?;
+            let summary =
+                pool.install(|| crate::run::run_plan(&plan, &out, &|done| bar.set_position(done)))?;
             bar.finish_and_clear();
             if !quiet {
                 let secs = started.elapsed().as_secs_f64();
@@ -134,11 +139,15 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 plan.set(k.trim(), v.trim())?;
             }
             if !(dt_out.is_finite() && dt_out > 0.0) {
-                return Err(Error::input("--dt-out", "must be a positive number of seconds"));
+                return Err(Error::input(
+                    "--dt-out",
+                    "must be a positive number of seconds",
+                ));
             }
             let job = plan.job(&plan.base);
-            let resp = step_response(&job)
-                .map_err(|e| Error::input("simulate", format!("this point has no valid response: {e}")))?;
+            let resp = step_response(&job).map_err(|e| {
+                Error::input("simulate", format!("this point has no valid response: {e}"))
+            })?;
             let hist = resp.history(dt_out);
             match out {
                 None => {
@@ -146,7 +155,8 @@ pub fn main_with(cli: Cli) -> Result<()> {
                     println!("{}", names.join(","));
                     let rows = hist.columns[0].1.len();
                     for r in 0..rows {
-                        let line: Vec<String> = hist.columns.iter().map(|c| format!("{}", c.1[r])).collect();
+                        let line: Vec<String> =
+                            hist.columns.iter().map(|c| format!("{}", c.1[r])).collect();
                         println!("{}", line.join(","));
                     }
                 }
@@ -158,7 +168,13 @@ pub fn main_with(cli: Cli) -> Result<()> {
                             let cols: Vec<Column> = hist
                                 .columns
                                 .iter()
-                                .map(|(n, v)| Column::new(n, false, ColData::F64(v.iter().map(|x| Some(*x)).collect())))
+                                .map(|(n, v)| {
+                                    Column::new(
+                                        n,
+                                        false,
+                                        ColData::F64(v.iter().map(|x| Some(*x)).collect()),
+                                    )
+                                })
                                 .collect();
                             let meta = [
                                 ("respmap.spec", plan.spec_text.clone()),
@@ -209,7 +225,12 @@ pub fn describe(plan: &Plan) -> String {
         s.push_str("axes: none (one point)\n");
     }
     for a in &plan.axes {
-        s.push_str(&format!("axis {} ({} values): {}\n", a.key, a.len(), a.describe()));
+        s.push_str(&format!(
+            "axis {} ({} values): {}\n",
+            a.key,
+            a.len(),
+            a.describe()
+        ));
     }
     s.push_str(&format!("points: {}\n", plan.total));
     s.push_str(&format!(

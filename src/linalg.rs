@@ -2,6 +2,9 @@
 //! `x' = A x + g` (faer's eigendecomposition, done once per mode) and the scalar tools built on
 //! it (stable `(e^z − 1)/z`, safeguarded Newton root refinement).
 
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{c64, Mat};
 
@@ -130,7 +133,10 @@ impl Modal {
     }
 
     pub fn max_growth(&self) -> f64 {
-        self.lam.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max)
+        self.lam
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -285,7 +291,9 @@ mod tests {
 
     #[test]
     fn expm_matches_the_modal_form_and_a_jordan_block() {
-        let a = Mat::from_fn(3, 3, |i, j| [[0.0, 1.0, 0.0], [-49.0, -1.4, 0.3], [2.0, 0.0, -5.0]][i][j]);
+        let a = Mat::from_fn(3, 3, |i, j| {
+            [[0.0, 1.0, 0.0], [-49.0, -1.4, 0.3], [2.0, 0.0, -5.0]][i][j]
+        });
         let m = Modal::new(a.clone(), vec![0.0; 3], Some(vec![0.0; 3])).unwrap();
         let x0 = [0.3, -0.2, 0.1];
         let alpha = m.coords(&x0);
@@ -299,7 +307,10 @@ mod tests {
         // Nilpotent: exp([[0,1],[0,0]] t) = [[1,t],[0,1]]
         let j = Mat::from_fn(2, 2, |i, k| if i == 0 && k == 1 { 2.5 } else { 0.0 });
         let e = expm(&j);
-        assert_eq!((e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]), (1.0, 2.5, 0.0, 1.0));
+        assert_eq!(
+            (e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]),
+            (1.0, 2.5, 0.0, 1.0)
+        );
     }
 
     #[test]

@@ -17,6 +17,9 @@
 //! and no singular matrix is ever inverted. A node with no element of non-zero value at all
 //! (it floats) is reported as a [`PhysicsError`], which becomes a status row, not a crash.
 
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 

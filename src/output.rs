@@ -42,7 +42,11 @@ impl Column {
     }
 
     fn schema_line(&self) -> String {
-        let rep = if self.nullable { "optional" } else { "required" };
+        let rep = if self.nullable {
+            "optional"
+        } else {
+            "required"
+        };
         let ty = match self.data {
             ColData::U64(_) => "int64 {} (INTEGER(64,false))",
             ColData::I64(_) => "int64 {}",
@@ -85,8 +89,12 @@ impl Staged {
     }
 
     pub fn commit(mut self) -> Result<()> {
-        std::fs::rename(&self.tmp, &self.dest)
-            .map_err(|e| Error::file(&self.dest, format!("cannot move the output into place: {e}")))?;
+        std::fs::rename(&self.tmp, &self.dest).map_err(|e| {
+            Error::file(
+                &self.dest,
+                format!("cannot move the output into place: {e}"),
+            )
+        })?;
         self.done = true;
         Ok(())
     }
@@ -108,21 +116,30 @@ pub struct ParquetOut {
 
 impl ParquetOut {
     /// `schema_of` gives the column layout (values are ignored); `meta` the key-value pairs.
-    pub fn create(dest: &Path, schema_of: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
+    pub fn create(
+        dest: &Path,
+        schema_of: &[Column],
+        meta: &[(&str, String)],
+    ) -> Result<ParquetOut> {
         let (staged, file) = Staged::create(dest)?;
         let lines: Vec<String> = schema_of.iter().map(Column::schema_line).collect();
         let msg = format!("message respmap {{\n{}\n}}", lines.join("\n"));
-        let schema = Arc::new(parse_message_type(&msg).map_err(|e| Error::Internal(format!("schema: {e}")))?);
+        let schema = Arc::new(
+            parse_message_type(&msg).map_err(|e| Error::Internal(format!("schema: {e}")))?,
+        );
         let kv = meta
             .iter()
             .map(|(k, v)| KeyValue::new(k.to_string(), v.clone()))
             .collect();
         let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid level")))
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(3).expect("valid level"),
+            ))
             .set_created_by(format!("respmap {}", env!("CARGO_PKG_VERSION")))
             .set_key_value_metadata(Some(kv))
             .build();
-        let writer = SerializedFileWriter::new(file, schema, Arc::new(props)).map_err(|e| pq(dest, e))?;
+        let writer =
+            SerializedFileWriter::new(file, schema, Arc::new(props)).map_err(|e| pq(dest, e))?;
         Ok(ParquetOut { writer, staged })
     }
 
@@ -134,7 +151,8 @@ impl ParquetOut {
                 .next_column()
                 .map_err(|e| pq(&dest, e))?
                 .ok_or_else(|| Error::Internal("more columns than the schema".into()))?;
-            let defs = |present: Vec<bool>| -> Vec<i16> { present.into_iter().map(i16::from).collect() };
+            let defs =
+                |present: Vec<bool>| -> Vec<i16> { present.into_iter().map(i16::from).collect() };
             let res = match &c.data {
                 ColData::U64(v) => {
                     let vals: Vec<i64> = v.iter().map(|&x| x as i64).collect();
@@ -155,10 +173,15 @@ impl ParquetOut {
                     }
                 }
                 ColData::Str(v) => {
-                    let vals: Vec<ByteArray> = v.iter().flatten().map(|s| ByteArray::from(s.as_str())).collect();
+                    let vals: Vec<ByteArray> = v
+                        .iter()
+                        .flatten()
+                        .map(|s| ByteArray::from(s.as_str()))
+                        .collect();
                     if c.nullable {
                         let d = defs(v.iter().map(Option::is_some).collect());
-                        cw.typed::<ByteArrayType>().write_batch(&vals, Some(&d), None)
+                        cw.typed::<ByteArrayType>()
+                            .write_batch(&vals, Some(&d), None)
                     } else {
                         cw.typed::<ByteArrayType>().write_batch(&vals, None, None)
                     }

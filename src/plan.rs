@@ -48,7 +48,13 @@ impl Axis {
                     let list: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
                     format!("{} [{}] {unit}", self.spacing, list.join(", "))
                 } else {
-                    format!("{} {} .. {} {unit}, {} values", self.spacing, v[0], v[v.len() - 1], v.len())
+                    format!(
+                        "{} {} .. {} {unit}, {} values",
+                        self.spacing,
+                        v[0],
+                        v[v.len() - 1],
+                        v.len()
+                    )
                 }
             }
             AxisValues::Layout(v) => v.join(", "),
@@ -91,10 +97,9 @@ pub fn check_value(key: &str, p: Param, v: f64) -> Result<()> {
         return Err(key_err(key, format!("{v} is not a finite number")));
     }
     match p.quantity() {
-        Quantity::Mass if v <= 0.0 => Err(key_err(
-            key,
-            format!("mass must be positive (kg), got {v}"),
-        )),
+        Quantity::Mass if v <= 0.0 => {
+            Err(key_err(key, format!("mass must be positive (kg), got {v}")))
+        }
         q if v < 0.0 => Err(key_err(
             key,
             format!("must be zero or positive ({}), got {v}", q.unit()),
@@ -126,14 +131,23 @@ fn parse_layout(key: &str, s: &str) -> Result<String> {
     } else {
         Err(key_err(
             key,
-            format!("unknown layout {s:?}; expected one of {}", Layout::PRESETS.join(", ")),
+            format!(
+                "unknown layout {s:?}; expected one of {}",
+                Layout::PRESETS.join(", ")
+            ),
         ))
     }
 }
 
 fn parse_law(key: &str, s: &str) -> Result<Law> {
     Law::from_name(s).ok_or_else(|| {
-        key_err(key, format!("unknown law {s:?}; expected one of {}", Law::NAMES.join(", ")))
+        key_err(
+            key,
+            format!(
+                "unknown law {s:?}; expected one of {}",
+                Law::NAMES.join(", ")
+            ),
+        )
     })
 }
 
@@ -141,7 +155,10 @@ fn parse_sensor(key: &str, s: &str) -> Result<Sensor> {
     Sensor::from_name(s).ok_or_else(|| {
         key_err(
             key,
-            format!("unknown sensor {s:?}; expected one of {}", Sensor::NAMES.join(", ")),
+            format!(
+                "unknown sensor {s:?}; expected one of {}",
+                Sensor::NAMES.join(", ")
+            ),
         )
     })
 }
@@ -150,7 +167,10 @@ fn number(key: &str, v: &toml::Value) -> Result<f64> {
     match v {
         toml::Value::Float(f) => Ok(*f),
         toml::Value::Integer(i) => Ok(*i as f64),
-        other => Err(key_err(key, format!("expected a number, got {}", other.type_str()))),
+        other => Err(key_err(
+            key,
+            format!("expected a number, got {}", other.type_str()),
+        )),
     }
 }
 
@@ -193,7 +213,8 @@ pub fn expand_range(key: &str, t: &toml::Table) -> Result<(Vec<f64>, &'static st
         }
     };
     let n = steps as usize;
-    if spacing == "log" && !(start * stop > 0.0) {
+    let same_sign = start * stop > 0.0;
+    if spacing == "log" && !same_sign {
         return Err(key_err(
             key,
             "log spacing needs start and stop of the same sign, neither zero; use linear spacing through 0",
@@ -231,7 +252,10 @@ impl Plan {
         })?;
         let duration = time.duration.unwrap_or(5.0);
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(key_err("time.duration", format!("must be a positive number of seconds, got {duration}")));
+            return Err(key_err(
+                "time.duration",
+                format!("must be a positive number of seconds, got {duration}"),
+            ));
         }
         match spec.road.kind.as_deref() {
             None | Some("step") => {}
@@ -244,7 +268,10 @@ impl Plan {
         }
         let height = spec.road.height.unwrap_or(0.02);
         if !(height.is_finite() && height != 0.0) {
-            return Err(key_err("road.height", format!("must be a non-zero finite height in m, got {height}")));
+            return Err(key_err(
+                "road.height",
+                format!("must be a non-zero finite height in m, got {height}"),
+            ));
         }
         let mut values = default_values();
         for p in Param::ALL {
@@ -253,9 +280,18 @@ impl Plan {
                 values[p.index()] = v;
             }
         }
-        let layout = parse_layout("model.layout", spec.model.layout.as_deref().unwrap_or("shen-isd"))?;
-        let law = parse_law("control.law", spec.control.law.as_deref().unwrap_or("passive"))?;
-        let sensor = parse_sensor("control.sensor", spec.control.sensor.as_deref().unwrap_or("suspension"))?;
+        let layout = parse_layout(
+            "model.layout",
+            spec.model.layout.as_deref().unwrap_or("shen-isd"),
+        )?;
+        let law = parse_law(
+            "control.law",
+            spec.control.law.as_deref().unwrap_or("passive"),
+        )?;
+        let sensor = parse_sensor(
+            "control.sensor",
+            spec.control.sensor.as_deref().unwrap_or("suspension"),
+        )?;
         let base = Point {
             index: 0,
             layout,
@@ -268,7 +304,9 @@ impl Plan {
         for (name, v) in &spec.sweep {
             let key = format!("sweep.{name}");
             let strings = |v: &toml::Value| -> Result<Vec<String>> {
-                let arr = v.as_array().ok_or_else(|| key_err(&key, "expected a list of names"))?;
+                let arr = v
+                    .as_array()
+                    .ok_or_else(|| key_err(&key, "expected a list of names"))?;
                 if arr.is_empty() {
                     return Err(key_err(&key, "the list is empty; give at least one value"));
                 }
@@ -291,12 +329,20 @@ impl Plan {
                     "list",
                 ),
                 "law" => (
-                    AxisValues::Law(strings(v)?.iter().map(|s| parse_law(&key, s)).collect::<Result<_>>()?),
+                    AxisValues::Law(
+                        strings(v)?
+                            .iter()
+                            .map(|s| parse_law(&key, s))
+                            .collect::<Result<_>>()?,
+                    ),
                     "list",
                 ),
                 "sensor" => (
                     AxisValues::Sensor(
-                        strings(v)?.iter().map(|s| parse_sensor(&key, s)).collect::<Result<_>>()?,
+                        strings(v)?
+                            .iter()
+                            .map(|s| parse_sensor(&key, s))
+                            .collect::<Result<_>>()?,
                     ),
                     "list",
                 ),
@@ -310,21 +356,28 @@ impl Plan {
                             ),
                         )
                     })?;
-                    let (vals, spacing) = match v {
-                        toml::Value::Table(t) => expand_range(&key, t)?,
-                        toml::Value::Array(a) => {
-                            if a.is_empty() {
-                                return Err(key_err(&key, "the list is empty; give at least one value"));
+                    let (vals, spacing) =
+                        match v {
+                            toml::Value::Table(t) => expand_range(&key, t)?,
+                            toml::Value::Array(a) => {
+                                if a.is_empty() {
+                                    return Err(key_err(
+                                        &key,
+                                        "the list is empty; give at least one value",
+                                    ));
+                                }
+                                (
+                                    a.iter()
+                                        .map(|x| number(&key, x))
+                                        .collect::<Result<Vec<_>>>()?,
+                                    "list",
+                                )
                             }
-                            (a.iter().map(|x| number(&key, x)).collect::<Result<Vec<_>>>()?, "list")
-                        }
-                        _ => {
-                            return Err(key_err(
+                            _ => return Err(key_err(
                                 &key,
                                 "expected { start, stop, steps[, spacing] } or a list of values",
-                            ))
-                        }
-                    };
+                            )),
+                        };
                     for x in &vals {
                         check_value(&key, p, *x)?;
                     }
@@ -363,7 +416,7 @@ impl Plan {
 
         let mut total: u64 = 1;
         for a in &axes {
-            total = total.checked_mul(a.len() as u64).unwrap_or(u64::MAX);
+            total = total.saturating_mul(a.len() as u64);
         }
         if total > max_points {
             return Err(key_err(
@@ -430,7 +483,9 @@ impl Plan {
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         match p {
-            Param::C | Param::CMin | Param::CMax => pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C),
+            Param::C | Param::CMin | Param::CMax => {
+                pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C)
+            }
             _ => self.layout(&pt.layout).uses(p),
         }
     }
@@ -447,7 +502,10 @@ impl Plan {
                     .parse()
                     .map_err(|_| key_err(&flag, format!("{value:?} is not a number")))?;
                 if !(v.is_finite() && v != 0.0) || (key == "duration" && v <= 0.0) {
-                    return Err(key_err(&flag, "must be a finite, non-zero number (duration > 0)"));
+                    return Err(key_err(
+                        &flag,
+                        "must be a finite, non-zero number (duration > 0)",
+                    ));
                 }
                 if key == "height" {
                     self.height = v
@@ -486,10 +544,15 @@ mod tests {
 
     #[test]
     fn ranges_include_both_ends() {
-        let (v, _) = expand_range("sweep.b", &table("start = 0.0\nstop = 1000.0\nsteps = 51")).unwrap();
+        let (v, _) =
+            expand_range("sweep.b", &table("start = 0.0\nstop = 1000.0\nsteps = 51")).unwrap();
         assert_eq!(v.len(), 51);
         assert_eq!((v[0], v[50], v[1]), (0.0, 1000.0, 20.0));
-        let (v, s) = expand_range("sweep.k2", &table("start = 1e3\nstop = 1e5\nsteps = 3\nspacing = \"log\"")).unwrap();
+        let (v, s) = expand_range(
+            "sweep.k2",
+            &table("start = 1e3\nstop = 1e5\nsteps = 3\nspacing = \"log\""),
+        )
+        .unwrap();
         assert_eq!(s, "log");
         assert_eq!(v[0], 1e3);
         assert!((v[1] - 1e4).abs() < 1e-9);
@@ -500,7 +563,11 @@ mod tests {
     fn bad_ranges_name_the_key() {
         let e = expand_range("sweep.b", &table("start = 0.0\nstop = 1.0\nsteps = 0")).unwrap_err();
         assert_eq!(e.to_string(), "sweep.b: steps must be at least 1");
-        let e = expand_range("sweep.k2", &table("start = 0.0\nstop = 1.0\nsteps = 3\nspacing = \"log\"")).unwrap_err();
+        let e = expand_range(
+            "sweep.k2",
+            &table("start = 0.0\nstop = 1.0\nsteps = 3\nspacing = \"log\""),
+        )
+        .unwrap_err();
         assert!(e.to_string().starts_with("sweep.k2: log spacing"));
     }
 }

@@ -94,7 +94,8 @@ impl Rows {
         self.layout.push(Some(p.layout.clone()));
         self.law.push(Some(p.law.name().to_string()));
         let on_off = p.law == crate::time::Law::OnOff;
-        self.sensor.push(on_off.then(|| p.sensor.name().to_string()));
+        self.sensor
+            .push(on_off.then(|| p.sensor.name().to_string()));
         for (k, param) in Param::ALL.iter().enumerate() {
             self.params[k].push(plan.uses(p, *param).then_some(p.values[param.index()]));
         }
@@ -164,7 +165,10 @@ pub struct RunSummary {
 pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Result<RunSummary> {
     let dest = out.join(&plan.name).join("time.parquet");
     if out.exists() && !out.is_dir() {
-        return Err(Error::input("--out", format!("{} is not a folder", out.display())));
+        return Err(Error::input(
+            "--out",
+            format!("{} is not a folder", out.display()),
+        ));
     }
     let meta = [
         ("respmap.spec", plan.spec_text.clone()),

@@ -14,6 +14,9 @@
 //! when the equivalent damper `c_eq = c_min + φ/(dᵀx)` reaches c_min or c_max, or the other
 //! factor changes sign.
 
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use faer::{c64, Mat};
 
 use crate::linalg::{int_exp, refine_root, Modal, ModalError};
@@ -255,7 +258,8 @@ impl Sim {
         let pos = pm.modes[0].pos.clone();
         let pos_u = pm.modes[0].pos_u.clone();
         let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
-        let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+        let diff =
+            |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
         let zs = prow(NODE_S);
         let zu = prow(NODE_U);
         let tyre = job
@@ -266,7 +270,8 @@ impl Sim {
                 e.kind == ElementKind::Spring
                     && matches!(
                         (e.from, e.to),
-                        (Terminal::Node(NODE_U), Terminal::Road) | (Terminal::Road, Terminal::Node(NODE_U))
+                        (Terminal::Node(NODE_U), Terminal::Road)
+                            | (Terminal::Road, Terminal::Node(NODE_U))
                     )
             })
             .map(|e| v[e.value.index()])
@@ -304,7 +309,15 @@ impl Sim {
         for (ss, &c) in pm.modes.iter().zip(&dampers) {
             let gh: Vec<f64> = ss.g.iter().map(|x| x * h).collect();
             let xss = equilibrium(&ss.a, &gh)?;
-            let mode = Mode::new(ss.a.clone(), gh, xss, Kind::Fixed, fdefs.clone(), c, events.clone());
+            let mode = Mode::new(
+                ss.a.clone(),
+                gh,
+                xss,
+                Kind::Fixed,
+                fdefs.clone(),
+                c,
+                events.clone(),
+            );
             if let Repr::Modal { modal, .. } = &mode.repr {
                 let grow = modal.max_growth();
                 let scale = modal.lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
@@ -400,9 +413,13 @@ impl Sim {
         let h_c = dot(p, g0);
         let he = dot(&h_row, &sd.e);
         let ha = row_times(&h_row, a0);
-        let scale = h_row.iter().map(|x| x.abs()).sum::<f64>() * sd.e.iter().map(|x| x.abs()).sum::<f64>();
+        let scale =
+            h_row.iter().map(|x| x.abs()).sum::<f64>() * sd.e.iter().map(|x| x.abs()).sum::<f64>();
         if he.abs() <= 1e-12 * scale {
-            return Err(PhysicsError::Unsupported("the damper cannot hold the switching surface".into()).into());
+            return Err(PhysicsError::Unsupported(
+                "the damper cannot hold the switching surface".into(),
+            )
+            .into());
         }
         // P = I − e hᵀ/(hᵀe). On the surface the frozen displacement (z_s, or the travel)
         // and its held velocity form a Jordan block at 0; the term −σ q (hᵀx + h_c), zero on
@@ -439,13 +456,25 @@ impl Sim {
             order: 0,
         });
         fdefs.push(FDef {
-            row: phi_row.iter().zip(&sd.d_row).map(|(p, d)| p - sd.dc * d).collect(),
+            row: phi_row
+                .iter()
+                .zip(&sd.d_row)
+                .map(|(p, d)| p - sd.dc * d)
+                .collect(),
             cst: phi_c - sd.dc * sd.d_c,
             order: 0,
         });
         let other = if factor == ZS1 { VREL } else { ZS1 };
         let c_min = self.c_min;
-        let mode = Mode::new(a_sl, g_sl, xss, Kind::Slide { factor, other }, fdefs, c_min, vec![other, SA, SB]);
+        let mode = Mode::new(
+            a_sl,
+            g_sl,
+            xss,
+            Kind::Slide { factor, other },
+            fdefs,
+            c_min,
+            vec![other, SA, SB],
+        );
         self.modes[idx] = Some(mode);
         Ok(idx)
     }
@@ -471,7 +500,8 @@ impl Sim {
             }
             let zn: Vec<f64> = (0..n)
                 .map(|i| {
-                    (0..n).map(|j| a[(i, j)] * z[j]).sum::<f64>() + if k == 0 { md.g[i] } else { 0.0 }
+                    (0..n).map(|j| a[(i, j)] * z[j]).sum::<f64>()
+                        + if k == 0 { md.g[i] } else { 0.0 }
                 })
                 .collect();
             let mn: Vec<f64> = (0..n)
@@ -595,7 +625,10 @@ impl Sim {
                 Kind::Fixed => (self.select(&x, mode, &hit)?, hit.clone()),
                 Kind::Slide { factor, other } => {
                     if hit.contains(&other) {
-                        (self.select(&x, mode, &[factor, other])?, vec![factor, other])
+                        (
+                            self.select(&x, mode, &[factor, other])?,
+                            vec![factor, other],
+                        )
                     } else if hit.contains(&SA) {
                         (0, vec![factor])
                     } else {
@@ -707,7 +740,11 @@ impl Mode {
 
     /// Values of all functionals from the state and its derivatives.
     fn values_from_state(&self, x: &[f64], out: &mut [f64]) {
-        let d1: Vec<f64> = mat_vec(&self.a, x).iter().zip(&self.g).map(|(a, g)| a + g).collect();
+        let d1: Vec<f64> = mat_vec(&self.a, x)
+            .iter()
+            .zip(&self.g)
+            .map(|(a, g)| a + g)
+            .collect();
         let d2 = mat_vec(&self.a, &d1);
         let d3 = mat_vec(&self.a, &d2);
         let d4 = mat_vec(&self.a, &d3);
@@ -719,40 +756,6 @@ impl Mode {
             }
             *o = v;
         }
-    }
-
-    /// x(s) from x by the Taylor series of e^{Ãs} applied to [x; 1] (sub-stepped so that
-    /// ‖Ã h‖₁ ≤ 1/2 and degree 20: truncation below 1e-25).
-    fn taylor(&self, x: &[f64], s: f64, out: &mut [f64]) {
-        let n = x.len();
-        let norm = (0..n)
-            .map(|j| (0..n).map(|i| self.a[(i, j)].abs()).sum::<f64>())
-            .fold(self.g.iter().map(|v| v.abs()).sum::<f64>(), f64::max);
-        let pieces = ((norm * s.abs()) / 0.5).ceil().max(1.0) as usize;
-        let h = s / pieces as f64;
-        let mut cur = x.to_vec();
-        let mut term = vec![0.0; n];
-        let mut next = vec![0.0; n];
-        for _ in 0..pieces {
-            term.copy_from_slice(&cur);
-            let mut acc = cur.clone();
-            for k in 1..=20 {
-                // term ← Ã term h / k on the augmented state (the constant part is 1 at k = 1).
-                for i in 0..n {
-                    let mut v: f64 = (0..n).map(|j| self.a[(i, j)] * term[j]).sum();
-                    if k == 1 {
-                        v += self.g[i];
-                    }
-                    next[i] = v * h / k as f64;
-                }
-                std::mem::swap(&mut term, &mut next);
-                for i in 0..n {
-                    acc[i] += term[i];
-                }
-            }
-            cur = acc;
-        }
-        out.copy_from_slice(&cur);
     }
 
     fn propagate(&self, x0: &[f64], tau: f64, out: &mut [f64]) {
@@ -770,11 +773,15 @@ impl Mode {
 /// One segment's closed form: functional f at τ is `yss[f] + Re Σ_i w[f,i] e^{λ_i τ}` in the
 /// modal form, or read off `e^{Ã τ} x̃₀` in the exponential form.
 enum Seg {
-    Modal { w: Vec<c64>, alpha: Vec<c64>, n: usize },
+    Modal {
+        w: Vec<c64>,
+        alpha: Vec<c64>,
+        n: usize,
+    },
     Expm {
         x0: Vec<f64>,
         /// States at kδ of the probe grid, filled on demand; refinement starts from the
-        /// nearest one and covers the rest with a Taylor series of matrix-vector products.
+        /// nearest one, so the exponential it needs spans less than one probe step.
         grid: std::cell::RefCell<Vec<Vec<f64>>>,
         delta: f64,
     },
@@ -847,7 +854,7 @@ impl Seg {
                         .collect();
                     g.push(next);
                 }
-                md.taylor(&g[k], tau - k as f64 * delta, out);
+                md.propagate(&g[k], tau - k as f64 * delta, out);
             }
             (Seg::Expm { x0, .. }, _) => md.propagate(x0, tau, out),
             _ => unreachable!("segment and mode forms agree"),
@@ -879,8 +886,8 @@ impl Seg {
         }
     }
 
-    /// An upper bound of |f'| on [τa, τb]: Σ |w λ| e^{Re λ τ} at the worse end (infinite
-    /// in the exponential form, which is always refined).
+    /// An upper bound of |f'| on [τa, τb]: Σ |w λ| e^{Re λ τ} at the worse end in the modal
+    /// form; ‖r‖₁ ‖x̃(τa)‖∞ e^{‖Ã‖∞ (τb − τa)} in the exponential form (r the rate's row).
     fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
             (Seg::Modal { w, n, .. }, Repr::Modal { modal, .. }) => (0..*n)
@@ -890,6 +897,17 @@ impl Seg {
                     (w[f * n + i] * l).norm() * (l.re * t).exp()
                 })
                 .sum(),
+            (Seg::Expm { x0, .. }, Repr::Expm { aug, .. }) => {
+                let r = aug_row(md, &md.fdefs[f], 1);
+                let mut x = vec![0.0; x0.len()];
+                self.state(md, ta, &mut x);
+                let xn = x.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                let m = aug.nrows();
+                let an = (0..m)
+                    .map(|i| (0..m).map(|j| aug[(i, j)].abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+                r.iter().map(|v| v.abs()).sum::<f64>() * xn * (an * (tb - ta)).exp()
+            }
             _ => f64::INFINITY,
         }
     }
@@ -975,10 +993,7 @@ impl<'a> Probe<'a> {
             },
             (Repr::Expm { aug, step }, Seg::Expm { x0, .. }) => {
                 let (_, phi) = step.get_or_init(|| (delta, crate::linalg::expm(&(aug * delta))));
-                Probe::Expm {
-                    x: x0.clone(),
-                    phi,
-                }
+                Probe::Expm { x: x0.clone(), phi }
             }
             _ => unreachable!("segment and mode forms agree"),
         }
@@ -1087,7 +1102,16 @@ impl Tracker {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn interval(&mut self, seg: &Seg, md: &Mode, t0: f64, ta: f64, tb: f64, va: &[f64], vb: &[f64]) {
+    fn interval(
+        &mut self,
+        seg: &Seg,
+        md: &Mode,
+        t0: f64,
+        ta: f64,
+        tb: f64,
+        va: &[f64],
+        vb: &[f64],
+    ) {
         if vb[ZS] > self.zs_peak {
             self.zs_peak = vb[ZS];
             self.zs_peak_time = t0 + tb;
@@ -1249,7 +1273,11 @@ impl StepResponse {
             let seg = &self.segments[si];
             let md = sim.mode(seg.mode);
             Seg::new(md, &seg.x0).state(md, (t - seg.t0).max(0.0), &mut x);
-            let xd: Vec<f64> = mat_vec(&md.a, &x).iter().zip(&md.g).map(|(a, g)| a + g).collect();
+            let xd: Vec<f64> = mat_vec(&md.a, &x)
+                .iter()
+                .zip(&md.g)
+                .map(|(a, g)| a + g)
+                .collect();
             let xdd = mat_vec(&md.a, &xd);
             let posf = |node: usize, s: &[f64], u: f64| -> f64 {
                 (0..n).map(|j| sim.pos[(node, j)] * s[j]).sum::<f64>() + sim.pos_u[node] * u

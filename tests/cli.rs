@@ -111,7 +111,11 @@ fn undamped_conventional_follows_the_two_mode_closed_form() {
         let want = h
             + q1 * shapes[0].0 * (w2[0].sqrt() * t).cos()
             + q2 * shapes[1].0 * (w2[1].sqrt() * t).cos();
-        assert!((col("z_s")[k] - want).abs() < 1e-12, "t={t}: {} vs {want}", col("z_s")[k]);
+        assert!(
+            (col("z_s")[k] - want).abs() < 1e-12,
+            "t={t}: {} vs {want}",
+            col("z_s")[k]
+        );
     }
 }
 
@@ -132,7 +136,11 @@ fn undamped_isd_conserves_energy() {
             + 0.5 * k1 * (zs - zu).powi(2)
             + 0.5 * k2 * (zs - zb).powi(2)
             + 0.5 * kt * (zu - 0.02).powi(2);
-        assert!((e - e0).abs() < 1e-10 * e0, "t={}: energy {e} vs {e0}", col("t")[k]);
+        assert!(
+            (e - e0).abs() < 1e-10 * e0,
+            "t={}: energy {e} vs {e0}",
+            col("t")[k]
+        );
     }
 }
 
@@ -143,10 +151,22 @@ fn zero_inertance_branch_carries_no_force() {
         .unwrap()
         .metrics;
     for law in [Law::Passive, Law::OnOff] {
-        let m = step_response(&job("shen-isd", law, &[(Param::B, 0.0)])).unwrap().metrics;
-        for name in ["zs_peak", "zs_peak_time", "acc_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+        let m = step_response(&job("shen-isd", law, &[(Param::B, 0.0)]))
+            .unwrap()
+            .metrics;
+        for name in [
+            "zs_peak",
+            "zs_peak_time",
+            "acc_peak",
+            "acc_rms",
+            "travel_peak",
+            "tyre_force_rms",
+        ] {
             let (a, b) = (metric(&m, name), metric(&conv, name));
-            assert!(a.is_finite() && (a - b).abs() <= 1e-9 * b.abs(), "{law:?} {name}: {a} vs {b}");
+            assert!(
+                a.is_finite() && (a - b).abs() <= 1e-9 * b.abs(),
+                "{law:?} {name}: {a} vs {b}"
+            );
         }
     }
 }
@@ -159,7 +179,10 @@ fn refined_peaks_bound_a_dense_sampling_from_above() {
         let hist = resp.history(2e-5);
         let col = |n: &str| hist.columns.iter().find(|c| c.0 == n).unwrap().1.clone();
         let dense = |n: &str, abs: bool| {
-            col(n).iter().map(|v| if abs { v.abs() } else { *v }).fold(f64::MIN, f64::max)
+            col(n)
+                .iter()
+                .map(|v| if abs { v.abs() } else { *v })
+                .fold(f64::MIN, f64::max)
         };
         for (name, got, abs) in [
             ("z_s", m.zs_peak, false),
@@ -168,8 +191,14 @@ fn refined_peaks_bound_a_dense_sampling_from_above() {
             ("tyre_force", m.tyre_force_peak, true),
         ] {
             let d = dense(name, abs);
-            assert!(d <= got * (1.0 + 1e-12), "{law:?} {name}: sampled {d} above the peak {got}");
-            assert!(d >= got * (1.0 - 1e-6), "{law:?} {name}: sampled {d} far below the peak {got}");
+            assert!(
+                d <= got * (1.0 + 1e-12),
+                "{law:?} {name}: sampled {d} above the peak {got}"
+            );
+            assert!(
+                d >= got * (1.0 - 1e-6),
+                "{law:?} {name}: sampled {d} far below the peak {got}"
+            );
         }
     }
 }
@@ -177,12 +206,20 @@ fn refined_peaks_bound_a_dense_sampling_from_above() {
 #[test]
 fn isd_on_off_lowers_the_peak_and_b_500_lowers_it_further() {
     // The seed's qualitative claims on the peak; against the conventional passive baseline.
-    let passive = step_response(&job("conventional", Law::Passive, &[])).unwrap().metrics;
-    let isd = step_response(&job("shen-isd", Law::OnOff, &[])).unwrap().metrics;
-    let isd500 = step_response(&job("shen-isd", Law::OnOff, &[(Param::B, 500.0)])).unwrap().metrics;
+    let passive = step_response(&job("conventional", Law::Passive, &[]))
+        .unwrap()
+        .metrics;
+    let isd = step_response(&job("shen-isd", Law::OnOff, &[]))
+        .unwrap()
+        .metrics;
+    let isd500 = step_response(&job("shen-isd", Law::OnOff, &[(Param::B, 500.0)]))
+        .unwrap()
+        .metrics;
     assert!(isd.zs_peak < passive.zs_peak);
     assert!(isd500.zs_peak < isd.zs_peak);
-    let isd1000 = step_response(&job("shen-isd", Law::OnOff, &[(Param::B, 1000.0)])).unwrap().metrics;
+    let isd1000 = step_response(&job("shen-isd", Law::OnOff, &[(Param::B, 1000.0)]))
+        .unwrap()
+        .metrics;
     assert!((isd1000.zs_peak - isd500.zs_peak).abs() < 0.01 * isd500.zs_peak);
 }
 
@@ -206,7 +243,15 @@ fn results_do_not_depend_on_the_thread_count() {
     let mut bytes = vec![];
     for t in ["1", "2", "3"] {
         let out = dir.path().join(format!("o{t}"));
-        bin().args(["run", spec.to_str().unwrap(), "--quiet", "--threads", t, "--out"])
+        bin()
+            .args([
+                "run",
+                spec.to_str().unwrap(),
+                "--quiet",
+                "--threads",
+                t,
+                "--out",
+            ])
             .arg(&out)
             .assert()
             .success();
@@ -214,7 +259,10 @@ fn results_do_not_depend_on_the_thread_count() {
     }
     assert!(bytes[0] == bytes[1] && bytes[1] == bytes[2]);
     // Nothing but the map in the folder: the temporary file was renamed.
-    let names: Vec<_> = std::fs::read_dir(dir.path().join("o1/small")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path().join("o1/small"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("time.parquet")]);
 }
 
@@ -245,9 +293,16 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let spec = write(dir.path(), "bad.toml", text);
         let out = dir.path().join("out");
-        let a = bin().args(["run", spec.to_str().unwrap(), "--out"]).arg(&out).assert().code(2);
+        let a = bin()
+            .args(["run", spec.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .assert()
+            .code(2);
         let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
-        assert!(err.contains(key), "spec {text:?}: stderr {err:?} does not name {key:?}");
+        assert!(
+            err.contains(key),
+            "spec {text:?}: stderr {err:?} does not name {key:?}"
+        );
         assert_eq!(err.trim().lines().count(), 1, "one-line error: {err:?}");
         assert!(!out.exists(), "spec {text:?} wrote output");
     }
@@ -256,11 +311,18 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
 #[test]
 fn unreadable_spec_and_unwritable_out_exit_2() {
     let dir = tempfile::tempdir().unwrap();
-    let a = bin().args(["run", "/nonexistent/spec.toml"]).assert().code(2);
+    let a = bin()
+        .args(["run", "/nonexistent/spec.toml"])
+        .assert()
+        .code(2);
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("/nonexistent/spec.toml"));
     let spec = write(dir.path(), "s.toml", SMALL);
     let blocker = write(dir.path(), "file", "not a folder");
-    let a = bin().args(["run", spec.to_str().unwrap(), "--quiet", "--out"]).arg(&blocker).assert().code(2);
+    let a = bin()
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&blocker)
+        .assert()
+        .code(2);
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("--out"));
 }
 
@@ -274,7 +336,11 @@ fn failed_physics_is_a_status_row_not_a_crash() {
         "name = \"f\"\n[model]\nb = 0.0\nc = 0.0\n[time]\n[sweep]\nk2 = [0.0, 1000.0]\n",
     );
     let out = dir.path().join("o");
-    bin().args(["run", spec.to_str().unwrap(), "--quiet", "--out"]).arg(&out).assert().success();
+    bin()
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
     assert!(out.join("f/time.parquet").exists());
 }
 
@@ -282,7 +348,10 @@ fn failed_physics_is_a_status_row_not_a_crash() {
 fn plan_text_is_stable() {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(dir.path(), "s.toml", SMALL);
-    let a = bin().args(["plan", spec.to_str().unwrap()]).assert().success();
+    let a = bin()
+        .args(["plan", spec.to_str().unwrap()])
+        .assert()
+        .success();
     insta::assert_snapshot!(String::from_utf8(a.get_output().stdout.clone()).unwrap());
 }
 
@@ -291,7 +360,16 @@ fn simulate_writes_csv_and_parquet_histories() {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(dir.path(), "s.toml", SMALL);
     let csv = dir.path().join("h.csv");
-    bin().args(["simulate", spec.to_str().unwrap(), "--set", "b=500", "--dt-out", "0.01", "--out"])
+    bin()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--set",
+            "b=500",
+            "--dt-out",
+            "0.01",
+            "--out",
+        ])
         .arg(&csv)
         .assert()
         .success();
@@ -303,7 +381,14 @@ fn simulate_writes_csv_and_parquet_histories() {
     );
     assert_eq!(lines.count(), 201);
     let pq = dir.path().join("h.parquet");
-    bin().args(["simulate", spec.to_str().unwrap(), "--out"]).arg(&pq).assert().success();
+    bin()
+        .args(["simulate", spec.to_str().unwrap(), "--out"])
+        .arg(&pq)
+        .assert()
+        .success();
     assert!(std::fs::metadata(&pq).unwrap().len() > 1000);
-    bin().args(["simulate", spec.to_str().unwrap(), "--set", "wheelbase=2"]).assert().code(2);
+    bin()
+        .args(["simulate", spec.to_str().unwrap(), "--set", "wheelbase=2"])
+        .assert()
+        .code(2);
 }
