@@ -32,23 +32,13 @@ pub enum ModalError {
     Eigen,
     #[error("nearly defective modes (eigenvector condition {0:.1e})")]
     Defective(f64),
-    #[error("no unique static equilibrium")]
-    NoEquilibrium,
 }
 
 impl Modal {
-    /// `xss`: an equilibrium `A xss + g = 0`; computed when None (A must then be invertible).
-    pub fn new(a: Mat<f64>, g: Vec<f64>, xss: Option<Vec<f64>>) -> Result<Modal, ModalError> {
+    /// `xss`: an equilibrium, `A xss + g = 0` (the caller owns how it is found: sliding
+    /// modes have a singular A and pick the equilibrium on their surface).
+    pub fn new(a: Mat<f64>, g: Vec<f64>, xss: Vec<f64>) -> Result<Modal, ModalError> {
         let n = a.nrows();
-        let xss = match xss {
-            Some(x) => x,
-            None => {
-                let inv = crate::model::checked_inverse(&a).ok_or(ModalError::NoEquilibrium)?;
-                (0..n)
-                    .map(|i| -(0..n).map(|j| inv[(i, j)] * g[j]).sum::<f64>())
-                    .collect()
-            }
-        };
         let eig = a.eigen().map_err(|_| ModalError::Eigen)?;
         let u = eig.U();
         let s = eig.S();
@@ -266,7 +256,7 @@ mod tests {
             (1, 1) => -2.0 * z * w,
             _ => 0.0,
         });
-        let m = Modal::new(a, vec![0.0, w * w], None).unwrap();
+        let m = Modal::new(a, vec![0.0, w * w], vec![1.0, 0.0]).unwrap();
         let alpha = m.coords(&[0.0, 0.0]);
         let wd = w * (1.0 - z * z).sqrt();
         for &t in &[0.0, 0.1, 0.5, 1.3, 4.0] {
@@ -294,7 +284,7 @@ mod tests {
         let a = Mat::from_fn(3, 3, |i, j| {
             [[0.0, 1.0, 0.0], [-49.0, -1.4, 0.3], [2.0, 0.0, -5.0]][i][j]
         });
-        let m = Modal::new(a.clone(), vec![0.0; 3], Some(vec![0.0; 3])).unwrap();
+        let m = Modal::new(a.clone(), vec![0.0; 3], vec![0.0; 3]).unwrap();
         let x0 = [0.3, -0.2, 0.1];
         let alpha = m.coords(&x0);
         let mut want = [0.0; 3];

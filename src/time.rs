@@ -132,7 +132,6 @@ const TY1: usize = 7;
 const VREL: usize = 8;
 const SA: usize = 9;
 const SB: usize = 10;
-const NF_FIXED: usize = 9;
 
 /// A scalar output `row · x^(order) (+ cst when order = 0)`.
 #[derive(Clone, Debug)]
@@ -437,7 +436,7 @@ impl Sim {
             .collect();
         // Equilibrium on the surface: x_ss,min + β A_min⁻¹ e.
         let xs0 = &m0.xss;
-        let ainv = crate::model::checked_inverse(a0).ok_or(ModalError::NoEquilibrium)?;
+        let ainv = crate::model::checked_inverse(a0).ok_or(PhysicsError::NoEquilibrium)?;
         let ae = mat_vec(&ainv, &sd.e);
         let hae = dot(&h_row, &ae);
         let beta = if hae.abs() > 0.0 {
@@ -582,14 +581,7 @@ impl Sim {
             let labels: Vec<f64> = md
                 .events
                 .iter()
-                .map(|&f| {
-                    let fd = if f >= NF_FIXED {
-                        md.fdefs[f].clone()
-                    } else {
-                        self.fdefs[f].clone()
-                    };
-                    self.sign_after(&fd, mode, &x, zero.contains(&f))
-                })
+                .map(|&f| self.sign_after(&md.fdefs[f], mode, &x, zero.contains(&f)))
                 .collect();
             let (len, hit) = seg.advance(md, t, len_max, delta, &labels, &mut tr, first);
             first = false;
@@ -681,7 +673,7 @@ impl Mode {
         events: Vec<usize>,
     ) -> Mode {
         let nf = fdefs.len();
-        let repr = match Modal::new(a.clone(), g.clone(), Some(xss.clone())) {
+        let repr = match Modal::new(a.clone(), g.clone(), xss.clone()) {
             Ok(modal) => {
                 let n = modal.n;
                 let mut cv = Vec::with_capacity(nf * n);
@@ -1025,11 +1017,7 @@ impl<'a> Probe<'a> {
                     }
                 }
             }
-            Probe::Expm { x, .. } => {
-                let x0 = x.clone();
-                seg.state(md, tau, x);
-                debug_assert_eq!(x0.len(), x.len());
-            }
+            Probe::Expm { x, .. } => seg.state(md, tau, x),
         }
     }
 
