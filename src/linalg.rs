@@ -134,7 +134,7 @@ impl Modal {
 #[inline]
 pub fn int_exp(mu: c64, l: f64, emul: c64) -> c64 {
     let z = mu * l;
-    if z.norm() < 1e-3 {
+    if z.re * z.re + z.im * z.im < 1e-6 {
         // L (1 + z/2 + z²/6 + z³/24 + z⁴/120): truncation below 1e-17 relative.
         let one = c64::new(1.0, 0.0);
         (one + z * (0.5 + z * (1.0 / 6.0 + z * (1.0 / 24.0 + z / 120.0)))) * l
@@ -228,6 +228,229 @@ pub fn expm(a: &Mat<f64>) -> Mat<f64> {
     Mat::from_fn(n, n, |i, j| p[i * n + j])
 }
 
+/// Cell length for [`TaylorTrack`] under a probe step `delta`: `delta / m` with `ρ h ≤ 1/2`
+/// (ρ the spectral radius), so each cell's series converges in about twenty terms.
+pub fn taylor_cell(delta: f64, rho: f64) -> f64 {
+    let m = (rho * delta / 0.5).ceil().max(1.0);
+    delta / m
+}
+
+/// The exact solution of an augmented linear system `x̃' = Ã x̃` (`x̃ = [x; 1]` for the
+/// affine `x' = A x + g`) for any Ã, defective or not, on a grid of cells of length h. Cell
+/// k keeps its Taylor stack `D_j = Ã^j x̃(kh)`, truncated where `h^j/j! ‖D_j‖` falls below
+/// 1e-17 of the largest term, so inside the cell `x̃^{(o)}(kh + s) = Σ_i D_{i+o} s^i/i!`
+/// and any output `r·x̃^{(o)}` is a polynomial in s: values, derivatives and integrals of
+/// squares are exact to rounding. Stacks are built on demand and kept, so Newton steps and
+/// integrals inside a cell cost dot products only.
+#[derive(Clone, Debug)]
+pub struct TaylorTrack {
+    m: usize,
+    h: f64,
+    aug: Vec<f64>,
+    /// Stack of cell k: rows of m values, `D_0` first.
+    stacks: Vec<Vec<f64>>,
+    /// Series coefficients of the output being evaluated (reused, no allocation per call).
+    coef: Vec<f64>,
+}
+
+/// Extra stack rows beyond convergence: outputs up to the fourth derivative stay exact.
+const TAYLOR_ORDER_PAD: usize = 5;
+const TAYLOR_MAX_TERMS: usize = 96;
+
+impl TaylorTrack {
+    /// `aug` is Ã row-major (m × m), `x0` the augmented initial state (last entry 1).
+    pub fn new(aug: &[f64], m: usize, h: f64, x0: &[f64]) -> TaylorTrack {
+        let mut t = TaylorTrack {
+            m,
+            h,
+            aug: aug.to_vec(),
+            stacks: Vec::new(),
+            coef: Vec::with_capacity(32),
+        };
+        let s = t.build(x0);
+        t.stacks.push(s);
+        t
+    }
+
+    pub fn cell_len(&self) -> f64 {
+        self.h
+    }
+
+    fn build(&self, x0: &[f64]) -> Vec<f64> {
+        let m = self.m;
+        let mut st = Vec::with_capacity(m * 24);
+        st.extend_from_slice(x0);
+        let mut fact = 1.0;
+        let mut biggest = x0.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut small = 0usize;
+        let mut j = 0usize;
+        while j + 1 < TAYLOR_MAX_TERMS {
+            let base = j * m;
+            let mut norm = 0.0f64;
+            for i in 0..m {
+                let row = &self.aug[i * m..(i + 1) * m];
+                let mut v = 0.0;
+                for k in 0..m {
+                    v += row[k] * st[base + k];
+                }
+                st.push(v);
+                norm = norm.max(v.abs());
+            }
+            j += 1;
+            fact *= self.h / j as f64;
+            let term = norm * fact;
+            biggest = biggest.max(term);
+            if term <= 1e-17 * biggest {
+                small += 1;
+                if small >= TAYLOR_ORDER_PAD {
+                    break;
+                }
+            } else {
+                small = 0;
+            }
+        }
+        st
+    }
+
+    /// The stack of cell k (built from the cells before it).
+    fn stack(&mut self, k: usize) -> &[f64] {
+        while self.stacks.len() <= k {
+            let last = self.stacks.last().expect("cell 0 exists");
+            let mut next = vec![0.0; self.m];
+            Self::series(last, self.m, 0, self.h, &mut next);
+            let s = self.build(&next);
+            self.stacks.push(s);
+        }
+        &self.stacks[k]
+    }
+
+    /// The cell holding τ and the offset into it.
+    fn locate(&self, tau: f64) -> (usize, f64) {
+        let k = (tau / self.h).floor().max(0.0) as usize;
+        (k, tau - k as f64 * self.h)
+    }
+
+    /// The augmented state at τ.
+    pub fn state(&mut self, tau: f64, out: &mut [f64]) {
+        let (k, s) = self.locate(tau);
+        let m = self.m;
+        let st = self.stack(k);
+        Self::series(st, m, 0, s, &mut out[..m]);
+    }
+
+    /// `out = Σ_i D_{i+o} s^i/i!` by Horner: D_o + s(D_{o+1} + s/2 (D_{o+2} + s/3 (…))).
+    fn series(st: &[f64], m: usize, o: usize, s: f64, out: &mut [f64]) {
+        let rows = st.len() / m;
+        out.iter_mut().for_each(|v| *v = 0.0);
+        if rows <= o {
+            return;
+        }
+        for i in (0..rows - o).rev() {
+            let d = &st[(i + o) * m..(i + o + 1) * m];
+            let f = s / (i + 1) as f64;
+            for k in 0..m {
+                out[k] = d[k] + f * out[k];
+            }
+        }
+    }
+
+    /// Coefficients `c_i = r · D_{i+o}` of output r's o-th derivative in cell k, into
+    /// `self.coef`.
+    fn coeffs(&mut self, k: usize, row: &[f64], o: usize) {
+        let m = self.m;
+        self.stack(k);
+        let st = &self.stacks[k];
+        let rows = st.len() / m;
+        self.coef.clear();
+        for i in o..rows {
+            let d = &st[i * m..(i + 1) * m];
+            self.coef.push(row.iter().zip(d).map(|(a, b)| a * b).sum());
+        }
+    }
+
+    /// Value and time derivative at τ of the output `row · x̃^{(order)}`.
+    pub fn output(&mut self, row: &[f64], order: usize, tau: f64) -> (f64, f64) {
+        let (k, s) = self.locate(tau);
+        self.coeffs(k, row, order);
+        let c = &self.coef;
+        (
+            poly_at(c, s),
+            if c.len() > 1 {
+                poly_at(&c[1..], s)
+            } else {
+                0.0
+            },
+        )
+    }
+
+    /// Value at τ of the output `row · x̃^{(order)}`.
+    pub fn value(&mut self, row: &[f64], order: usize, tau: f64) -> f64 {
+        let (k, s) = self.locate(tau);
+        self.coeffs(k, row, order);
+        poly_at(&self.coef, s)
+    }
+
+    /// An upper bound of |row · x̃^{(order)}| on [ta, tb] (within ta's cell or just past it).
+    pub fn output_bound(&mut self, row: &[f64], order: usize, ta: f64, tb: f64) -> f64 {
+        let (k, _) = self.locate(ta);
+        let sb = tb - k as f64 * self.h;
+        self.coeffs(k, row, order);
+        let mut term = 1.0;
+        let mut sum = 0.0;
+        for (i, ci) in self.coef.iter().enumerate() {
+            if i > 0 {
+                term *= sb / i as f64;
+            }
+            sum += ci.abs() * term;
+        }
+        sum
+    }
+
+    /// `∫₀ᴸ (row · x̃^{(order)})² dτ`, exact for the truncated series, cell by cell.
+    pub fn square_integral(&mut self, row: &[f64], order: usize, len: f64) -> f64 {
+        let mut total = 0.0;
+        let mut u = Vec::with_capacity(32);
+        let mut k = 0usize;
+        loop {
+            let a = k as f64 * self.h;
+            if a >= len {
+                break;
+            }
+            let l = (len - a).min(self.h);
+            self.coeffs(k, row, order);
+            // u_i = c_i l^i / i!; ∫₀ˡ (Σ c_i s^i/i!)² ds = l Σ_ij u_i u_j/(i + j + 1).
+            u.clear();
+            let mut term = 1.0;
+            for (i, ci) in self.coef.iter().enumerate() {
+                if i > 0 {
+                    term *= l / i as f64;
+                }
+                u.push(ci * term);
+            }
+            let mut s = 0.0;
+            for i in 0..u.len() {
+                let mut row_sum = 0.5 * u[i] / (2 * i + 1) as f64;
+                for j in (i + 1)..u.len() {
+                    row_sum += u[j] / (i + j + 1) as f64;
+                }
+                s += 2.0 * u[i] * row_sum;
+            }
+            total += l * s;
+            k += 1;
+        }
+        total
+    }
+}
+
+/// `Σ_i c_i s^i/i!` by Horner.
+fn poly_at(c: &[f64], s: f64) -> f64 {
+    let mut acc = 0.0;
+    for i in (0..c.len()).rev() {
+        acc = c[i] + s / (i + 1) as f64 * acc;
+    }
+    acc
+}
+
 /// The augmented matrix `[[A, g], [0, 0]]` whose exponential propagates `x' = A x + g`.
 pub fn augmented(a: &Mat<f64>, g: &[f64]) -> Mat<f64> {
     let n = a.nrows();
@@ -301,6 +524,69 @@ mod tests {
             (e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]),
             (1.0, 2.5, 0.0, 1.0)
         );
+    }
+
+    #[test]
+    fn taylor_track_matches_closed_forms_across_cells() {
+        // Oscillator with a constant force, augmented: x'' + 2ζω x' + ω² x = ω².
+        let (w, z) = (70.0f64, 0.05f64);
+        let aug = [0.0, 1.0, 0.0, -w * w, -2.0 * z * w, w * w, 0.0, 0.0, 0.0];
+        let h = taylor_cell(0.02, w);
+        assert!(h * w <= 0.5 + 1e-15);
+        let mut tr = TaylorTrack::new(&aug, 3, h, &[0.0, 0.0, 1.0]);
+        let wd = w * (1.0 - z * z).sqrt();
+        let exact =
+            |t: f64| 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+        let rate = |t: f64| (-z * w * t).exp() * (w * w / wd) * (wd * t).sin();
+        for &t in &[0.0, 0.003, 0.0141, 0.25, 0.731, 1.9] {
+            let mut x = [0.0; 3];
+            tr.state(t, &mut x);
+            assert!(
+                (x[0] - exact(t)).abs() < 1e-13,
+                "t={t}: {} vs {}",
+                x[0],
+                exact(t)
+            );
+            assert!((x[1] - rate(t)).abs() < 1e-11 * w, "t={t}");
+            // Output of order 1 (velocity) with its derivative (acceleration = −ω²x − 2ζωv + ω²).
+            let (v, acc) = tr.output(&[1.0, 0.0, 0.0], 1, t);
+            assert!((v - rate(t)).abs() < 1e-11 * w);
+            let want_acc = -w * w * exact(t) - 2.0 * z * w * rate(t) + w * w;
+            assert!((acc - want_acc).abs() < 1e-9 * w * w, "{acc} vs {want_acc}");
+        }
+        // A Jordan chain with a constant input: q' = v, v' = 1 → q = t²/2, ∫₀ᴸ q² = L⁵/20.
+        let aug = [0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let mut tr = TaylorTrack::new(&aug, 3, 0.01, &[0.0, 0.0, 1.0]);
+        let l = 0.537;
+        let got = tr.square_integral(&[1.0, 0.0, 0.0], 0, l);
+        let want = l.powi(5) / 20.0;
+        assert!((got - want).abs() < 1e-14 * want, "{got} vs {want}");
+        let (q, v) = tr.output(&[1.0, 0.0, 0.0], 0, l);
+        assert!((q - l * l / 2.0).abs() < 1e-15 && (v - l).abs() < 1e-15);
+        // Agrees with the matrix exponential on a non-normal, non-symmetric system.
+        let a = Mat::from_fn(4, 4, |i, j| {
+            [
+                [0.0, 1.0, 0.0, 0.3],
+                [-4000.0, -30.0, 800.0, 0.0],
+                [0.0, 0.0, -60.0, 1.0],
+                [0.0, 0.0, 0.0, 0.0],
+            ][i][j]
+        });
+        let flat: Vec<f64> = (0..16).map(|k| a[(k / 4, k % 4)]).collect();
+        let rho = 70.0;
+        let mut tr = TaylorTrack::new(&flat, 4, taylor_cell(0.01, rho), &[0.01, -0.2, 0.05, 1.0]);
+        let t = 0.4321;
+        let e = expm(&(&a * t));
+        let mut x = [0.0; 4];
+        tr.state(t, &mut x);
+        for i in 0..4 {
+            let want: f64 = (0..4).map(|j| e[(i, j)] * [0.01, -0.2, 0.05, 1.0][j]).sum();
+            assert!(
+                (x[i] - want).abs() < 1e-12 * (1.0 + want.abs()),
+                "{i}: {} vs {want}",
+                x[i]
+            );
+        }
     }
 
     #[test]

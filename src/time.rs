@@ -19,7 +19,7 @@
 
 use faer::{c64, Mat};
 
-use crate::linalg::{int_exp, refine_root, Modal, ModalError};
+use crate::linalg::{int_exp, refine_root, taylor_cell, Modal, ModalError, TaylorTrack};
 use crate::model::{
     ElementKind, Layout, Param, PhysicsError, PointModel, Terminal, Values, NODE_S, NODE_U,
 };
@@ -156,14 +156,49 @@ struct Mode {
     g: Vec<f64>,
     xss: Vec<f64>,
     kind: Kind,
-    /// Closed form: modal (diagonalisable modes) or matrix exponential (defective ones, such
-    /// as sliding on the travel, where the inerter node becomes a double integrator).
+    /// Closed form: modal (diagonalisable modes) or cell-wise Taylor series of the augmented
+    /// system (defective ones: sliding, where the inerter node becomes a double integrator).
     repr: Repr,
     nf: usize,
     fdefs: Vec<FDef>,
     /// The damper value of a fixed mode (c_min for sliding modes).
     c_fixed: f64,
     events: Vec<usize>,
+    /// Derivative rows of the switching factors and events, for signs at an instant.
+    ders: Vec<Option<DerRows>>,
+}
+
+/// `y_k = r_k · x + c_k`, the k-th derivative of a functional at state x under a mode
+/// (`r_k = row A^k`, `c_k = row A^{k−1} g`), with |row| |A|^k for a rounding scale.
+struct DerRows {
+    first: usize,
+    rows: Vec<(Vec<f64>, f64)>,
+    abs: Vec<(Vec<f64>, f64)>,
+}
+
+impl DerRows {
+    /// Orders from the functional's own up to 2n + 3: past the order where a nonzero
+    /// analytic function must show a nonzero derivative.
+    fn new(f: &FDef, a: &Mat<f64>, g: &[f64]) -> DerRows {
+        let n = a.nrows();
+        let g_abs: Vec<f64> = g.iter().map(|v| v.abs()).collect();
+        let a_abs = Mat::from_fn(n, n, |i, j| a[(i, j)].abs());
+        let mut rows = vec![(f.row.clone(), f.cst)];
+        let mut abs = vec![(
+            f.row.iter().map(|v| v.abs()).collect::<Vec<f64>>(),
+            f.cst.abs(),
+        )];
+        for k in 1..=(2 * n + 3) {
+            let (r, ra) = (&rows[k - 1].0, &abs[k - 1].0);
+            let next = (row_times(r, a), dot(r, g));
+            let next_abs = (row_times(ra, &a_abs), dot(ra, &g_abs));
+            rows.push(next);
+            abs.push(next_abs);
+        }
+        // The functional is row · x^(order): its value is y_order.
+        let first = f.order as usize;
+        DerRows { first, rows, abs }
+    }
 }
 
 enum Repr {
@@ -173,10 +208,16 @@ enum Repr {
         cv: Vec<c64>,
         yss: Vec<f64>,
     },
-    Expm {
-        aug: Mat<f64>,
-        /// e^{Ã δ} for the probe step δ, computed on first use.
-        step: std::cell::OnceCell<(f64, Mat<f64>)>,
+    Taylor {
+        /// Ã = [[A, g], [0, 0]] row-major, m = n + 1.
+        aug: Vec<f64>,
+        m: usize,
+        /// Spectral radius and fastest oscillation of A (its eigenvalues exist even when
+        /// its eigenvectors do not form a basis).
+        rho: f64,
+        omega: f64,
+        /// Functional f over the augmented state: [row, cst].
+        arows: Vec<Vec<f64>>,
     },
 }
 
@@ -216,6 +257,8 @@ struct Sim {
     node_b: Option<usize>,
     slide: Option<SlideData>,
     kt: f64,
+    /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
+    delta: f64,
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -327,6 +370,15 @@ impl Sim {
             modes.push(Some(mode));
         }
         let node_b = job.layout.node_index("b");
+        let omega = modes
+            .iter()
+            .flatten()
+            .map(|m| m.omega_max())
+            .fold(0.0, f64::max);
+        let mut delta = job.duration / 500.0;
+        if omega > 0.0 {
+            delta = delta.min(std::f64::consts::PI / (8.0 * omega));
+        }
         let mut sim = Sim {
             nx,
             fdefs,
@@ -340,6 +392,7 @@ impl Sim {
             node_b,
             slide: None,
             kt: tyre,
+            delta,
         };
         sim.modes.resize_with(4, || None);
         if job.law == Law::OnOff {
@@ -478,39 +531,25 @@ impl Sim {
         Ok(idx)
     }
 
-    /// Sign of a functional just after the current instant under mode `m` (value, or the
+    /// Sign of functional `fi` just after the current instant under mode `m` (value, or the
     /// first non-negligible derivative).
-    fn sign_after(&self, f: &FDef, m: usize, x: &[f64], skip_value: bool) -> f64 {
+    fn sign_after(&self, fi: usize, m: usize, x: &[f64], skip_value: bool) -> f64 {
         let md = self.mode(m);
-        let a = &md.a;
-        let n = self.nx;
-        let mut z = x.to_vec();
-        let mut mag: Vec<f64> = x.iter().map(|v| v.abs()).collect();
-        let rowmag: Vec<f64> = f.row.iter().map(|v| v.abs()).collect();
-        for k in 0..=(2 * n + 3) as u32 {
-            if k >= f.order {
-                let extra = if k == 0 { f.cst } else { 0.0 };
-                let y = dot(&f.row, &z) + extra;
-                let scale = dot(&rowmag, &mag) + extra.abs();
-                let first = k == f.order;
-                if !(first && skip_value) && y.abs() > 1e-10 * scale {
-                    return sign(y);
-                }
+        let d = md.ders[fi]
+            .as_ref()
+            .expect("derivative rows exist for the law's functionals");
+        for k in d.first..d.rows.len() {
+            let (r, c) = &d.rows[k];
+            let (ra, ca) = &d.abs[k];
+            let mut y = *c;
+            let mut scale = ca.abs();
+            for j in 0..x.len() {
+                y += r[j] * x[j];
+                scale += ra[j] * x[j].abs();
             }
-            let zn: Vec<f64> = (0..n)
-                .map(|i| {
-                    (0..n).map(|j| a[(i, j)] * z[j]).sum::<f64>()
-                        + if k == 0 { md.g[i] } else { 0.0 }
-                })
-                .collect();
-            let mn: Vec<f64> = (0..n)
-                .map(|i| {
-                    (0..n).map(|j| a[(i, j)].abs() * mag[j]).sum::<f64>()
-                        + if k == 0 { md.g[i].abs() } else { 0.0 }
-                })
-                .collect();
-            z = zn;
-            mag = mn;
+            if !(k == d.first && skip_value) && y.abs() > 1e-10 * scale {
+                return sign(y);
+            }
         }
         0.0
     }
@@ -519,8 +558,8 @@ impl Sim {
     fn select(&mut self, x: &[f64], prev: usize, crossed: &[usize]) -> Result<usize, SimError> {
         let mut consistent = [false; 2];
         for (m, ok) in consistent.iter_mut().enumerate() {
-            let s1 = self.sign_after(&self.fdefs[ZS1], m, x, crossed.contains(&ZS1));
-            let s2 = self.sign_after(&self.fdefs[VREL], m, x, crossed.contains(&VREL));
+            let s1 = self.sign_after(ZS1, m, x, crossed.contains(&ZS1));
+            let s2 = self.sign_after(VREL, m, x, crossed.contains(&VREL));
             let want_max = s1 * s2 > 0.0;
             *ok = want_max == (m == 1);
         }
@@ -548,14 +587,7 @@ impl Sim {
     fn run(mut self) -> Result<StepResponse, SimError> {
         let n = self.nx;
         let t_end = self.duration;
-        let omega = (0..2)
-            .filter_map(|m| self.modes[m].as_ref())
-            .map(|m| m.omega_max())
-            .fold(0.0, f64::max);
-        let mut delta = t_end / 500.0;
-        if omega > 0.0 {
-            delta = delta.min(std::f64::consts::PI / (8.0 * omega));
-        }
+        let delta = self.delta;
         let mut tr = Tracker::new(self.h);
         let mut x = vec![0.0; n];
         let mut t = 0.0;
@@ -575,13 +607,13 @@ impl Sim {
         let mut zero: Vec<usize> = vec![ZS1, VREL];
         loop {
             let md = self.mode(mode);
-            let seg = Seg::new(md, &x).with_delta(delta);
+            let seg = Seg::new(md, &x, delta);
             let len_max = t_end - t;
             // Initial labels of the event functionals.
             let labels: Vec<f64> = md
                 .events
                 .iter()
-                .map(|&f| self.sign_after(&md.fdefs[f], mode, &x, zero.contains(&f)))
+                .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
                 .collect();
             let (len, hit) = seg.advance(md, t, len_max, delta, &labels, &mut tr, first);
             first = false;
@@ -691,11 +723,42 @@ impl Mode {
                 }
                 Repr::Modal { modal, cv, yss }
             }
-            Err(_) => Repr::Expm {
-                aug: crate::linalg::augmented(&a, &g),
-                step: std::cell::OnceCell::new(),
-            },
+            Err(_) => {
+                let n = a.nrows();
+                let m = n + 1;
+                let aug = crate::linalg::augmented(&a, &g);
+                let lam = a.eigenvalues().unwrap_or_default();
+                let mut rho = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+                if !rho.is_finite() || lam.len() != n {
+                    // No spectrum: the 1-norm bounds it.
+                    rho = (0..n)
+                        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
+                        .fold(0.0, f64::max);
+                }
+                let omega = lam.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
+                let arows = fdefs
+                    .iter()
+                    .map(|f| {
+                        let mut r = f.row.clone();
+                        r.push(if f.order == 0 { f.cst } else { 0.0 });
+                        r
+                    })
+                    .collect();
+                Repr::Taylor {
+                    aug: (0..m * m).map(|k| aug[(k / m, k % m)]).collect(),
+                    m,
+                    rho,
+                    omega,
+                    arows,
+                }
+            }
         };
+        let ders = (0..nf)
+            .map(|f| {
+                (f == ZS1 || f == VREL || events.contains(&f))
+                    .then(|| DerRows::new(&fdefs[f], &a, &g))
+            })
+            .collect();
         Mode {
             a,
             g,
@@ -706,102 +769,52 @@ impl Mode {
             fdefs,
             c_fixed,
             events,
+            ders,
         }
     }
 
-    /// The fastest oscillation, rad/s (0 for the exponential form, which never sets the probe).
+    /// The fastest oscillation, rad/s.
     fn omega_max(&self) -> f64 {
         match &self.repr {
             Repr::Modal { modal, .. } => modal.omega_max(),
-            Repr::Expm { .. } => 0.0,
+            Repr::Taylor { omega, .. } => *omega,
         }
     }
 
-    /// A rate scale of the mode (1/s): the largest eigenvalue modulus, or the matrix norm.
+    /// A rate scale of the mode (1/s): the largest eigenvalue modulus.
     fn omega_scale(&self) -> f64 {
         match &self.repr {
             Repr::Modal { modal, .. } => modal.lam.iter().map(|l| l.norm()).fold(1.0, f64::max),
-            Repr::Expm { .. } => {
-                let n = self.a.nrows();
-                (0..n)
-                    .map(|j| (0..n).map(|i| self.a[(i, j)].abs()).sum::<f64>())
-                    .fold(1.0, f64::max)
-            }
+            Repr::Taylor { rho, .. } => rho.max(1.0),
         }
     }
 
-    /// Values of all functionals from the state and its derivatives.
-    fn values_from_state(&self, x: &[f64], out: &mut [f64]) {
-        let d1: Vec<f64> = mat_vec(&self.a, x)
-            .iter()
-            .zip(&self.g)
-            .map(|(a, g)| a + g)
-            .collect();
-        let d2 = mat_vec(&self.a, &d1);
-        let d3 = mat_vec(&self.a, &d2);
-        let d4 = mat_vec(&self.a, &d3);
-        let ds = [x, &d1[..], &d2[..], &d3[..], &d4[..]];
-        for (f, o) in self.fdefs.iter().zip(out.iter_mut()) {
-            let mut v = dot(&f.row, ds[f.order as usize]);
-            if f.order == 0 {
-                v += f.cst;
-            }
-            *o = v;
-        }
-    }
-
-    fn propagate(&self, x0: &[f64], tau: f64, out: &mut [f64]) {
-        let Repr::Expm { aug, .. } = &self.repr else {
-            unreachable!("propagate is the exponential form")
-        };
-        let n = x0.len();
-        let e = crate::linalg::expm(&(aug * tau));
-        for i in 0..n {
-            out[i] = (0..n).map(|j| e[(i, j)] * x0[j]).sum::<f64>() + e[(i, n)];
+    /// The probe step of a segment under the run's step δ: δ itself in the modal form, the
+    /// Taylor cell (a δ/m with ρ h ≤ 1/2) otherwise.
+    fn probe_step(&self, delta: f64) -> f64 {
+        match &self.repr {
+            Repr::Modal { .. } => delta,
+            Repr::Taylor { rho, .. } => taylor_cell(delta, *rho),
         }
     }
 }
 
 /// One segment's closed form: functional f at τ is `yss[f] + Re Σ_i w[f,i] e^{λ_i τ}` in the
-/// modal form, or read off `e^{Ã τ} x̃₀` in the exponential form.
+/// modal form, or a polynomial in the offset into a Taylor cell otherwise.
 enum Seg {
     Modal {
         w: Vec<c64>,
         alpha: Vec<c64>,
         n: usize,
     },
-    Expm {
-        x0: Vec<f64>,
-        /// States at kδ of the probe grid, filled on demand; refinement starts from the
-        /// nearest one, so the exponential it needs spans less than one probe step.
-        grid: std::cell::RefCell<Vec<Vec<f64>>>,
-        delta: f64,
+    Taylor {
+        track: std::cell::RefCell<TaylorTrack>,
     },
 }
 
-/// Row over the augmented state [x; 1] of functional f's derivative of order `order + k`.
-fn aug_row(md: &Mode, f: &FDef, k: u32) -> Vec<f64> {
-    let n = md.a.nrows();
-    let mut row = f.row.clone();
-    let total = f.order + k;
-    if total == 0 {
-        row.push(f.cst);
-        return row;
-    }
-    let mut cst = 0.0;
-    for step in 0..total {
-        if step == total - 1 {
-            cst = dot(&row, &md.g);
-        }
-        row = row_times(&row, &md.a);
-    }
-    debug_assert_eq!(row.len(), n);
-    row.push(cst);
-    row
-}
-
 impl Seg {
-    fn new(md: &Mode, x: &[f64]) -> Seg {
+    /// The segment from state x under mode `md`; `delta` is the run's probe step.
+    fn new(md: &Mode, x: &[f64], delta: f64) -> Seg {
         match &md.repr {
             Repr::Modal { modal, cv, .. } => {
                 let n = modal.n;
@@ -814,41 +827,29 @@ impl Seg {
                 }
                 Seg::Modal { w, alpha, n }
             }
-            Repr::Expm { .. } => Seg::Expm {
-                x0: x.to_vec(),
-                grid: std::cell::RefCell::new(vec![x.to_vec()]),
-                delta: 0.0,
-            },
+            Repr::Taylor { aug, m, .. } => {
+                let mut x0 = x.to_vec();
+                x0.push(1.0);
+                Seg::Taylor {
+                    track: std::cell::RefCell::new(TaylorTrack::new(
+                        aug,
+                        *m,
+                        md.probe_step(delta),
+                        &x0,
+                    )),
+                }
+            }
         }
-    }
-
-    fn with_delta(mut self, d: f64) -> Seg {
-        if let Seg::Expm { delta, .. } = &mut self {
-            *delta = d;
-        }
-        self
     }
 
     fn state(&self, md: &Mode, tau: f64, out: &mut [f64]) {
         match (self, &md.repr) {
             (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }) => modal.state(alpha, tau, out),
-            (Seg::Expm { x0, grid, delta }, Repr::Expm { step, .. }) if *delta > 0.0 => {
-                let Some((_, phi)) = step.get() else {
-                    return md.propagate(x0, tau, out);
-                };
-                let k = (tau / delta).floor().max(0.0) as usize;
-                let mut g = grid.borrow_mut();
-                let n = x0.len();
-                while g.len() <= k {
-                    let last = g.last().expect("grid starts with x0");
-                    let next: Vec<f64> = (0..n)
-                        .map(|i| (0..n).map(|j| phi[(i, j)] * last[j]).sum::<f64>() + phi[(i, n)])
-                        .collect();
-                    g.push(next);
-                }
-                md.propagate(&g[k], tau - k as f64 * delta, out);
+            (Seg::Taylor { track }, Repr::Taylor { m, .. }) => {
+                let mut xa = vec![0.0; *m];
+                track.borrow_mut().state(tau, &mut xa);
+                out.copy_from_slice(&xa[..m - 1]);
             }
-            (Seg::Expm { x0, .. }, _) => md.propagate(x0, tau, out),
             _ => unreachable!("segment and mode forms agree"),
         }
     }
@@ -867,19 +868,17 @@ impl Seg {
                 }
                 (val, der)
             }
-            (Seg::Expm { x0, .. }, _) => {
-                let mut x = vec![0.0; x0.len()];
-                self.state(md, tau, &mut x);
-                x.push(1.0);
-                let fd = &md.fdefs[f];
-                (dot(&aug_row(md, fd, 0), &x), dot(&aug_row(md, fd, 1), &x))
+            (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                track
+                    .borrow_mut()
+                    .output(&arows[f], md.fdefs[f].order as usize, tau)
             }
             _ => unreachable!("segment and mode forms agree"),
         }
     }
 
     /// An upper bound of |f'| on [τa, τb]: Σ |w λ| e^{Re λ τ} at the worse end in the modal
-    /// form; ‖r‖₁ ‖x̃(τa)‖∞ e^{‖Ã‖∞ (τb − τa)} in the exponential form (r the rate's row).
+    /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
     fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
             (Seg::Modal { w, n, .. }, Repr::Modal { modal, .. }) => (0..*n)
@@ -889,16 +888,10 @@ impl Seg {
                     (w[f * n + i] * l).norm() * (l.re * t).exp()
                 })
                 .sum(),
-            (Seg::Expm { x0, .. }, Repr::Expm { aug, .. }) => {
-                let r = aug_row(md, &md.fdefs[f], 1);
-                let mut x = vec![0.0; x0.len()];
-                self.state(md, ta, &mut x);
-                let xn = x.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-                let m = aug.nrows();
-                let an = (0..m)
-                    .map(|i| (0..m).map(|j| aug[(i, j)].abs()).sum::<f64>())
-                    .fold(0.0, f64::max);
-                r.iter().map(|v| v.abs()).sum::<f64>() * xn * (an * (tb - ta)).exp()
+            (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                track
+                    .borrow_mut()
+                    .output_bound(&arows[f], md.fdefs[f].order as usize + 1, ta, tb)
             }
             _ => f64::INFINITY,
         }
@@ -919,9 +912,10 @@ impl Seg {
         first: bool,
     ) -> (f64, Vec<usize>) {
         let nf = md.nf;
+        let delta = md.probe_step(delta);
         let mut va = vec![0.0; nf];
         let mut vb = vec![0.0; nf];
-        let mut probe = Probe::new(self, md, delta);
+        let mut probe = Probe::new(md, delta);
         probe.values(self, md, &mut va);
         tr.point(t0, &va, first);
         let mut labels = labels.to_vec();
@@ -931,9 +925,9 @@ impl Seg {
             let last = tau_b >= len_max;
             if last {
                 tau_b = len_max;
-                probe.jump(self, md, tau_b);
+                probe.jump(md, tau_b);
             } else {
-                probe.step(md);
+                probe.step();
             }
             probe.values(self, md, &mut vb);
             let mut hit_tau = f64::INFINITY;
@@ -954,7 +948,7 @@ impl Seg {
                 }
             }
             if !hits.is_empty() {
-                probe.jump(self, md, hit_tau);
+                probe.jump(md, hit_tau);
                 probe.values(self, md, &mut vb);
                 tr.interval(self, md, t0, tau_a, hit_tau, &va, &vb);
                 return (hit_tau, hits);
@@ -970,54 +964,44 @@ impl Seg {
 }
 
 /// Marches a segment over the probe grid: by the recurrence e^{λ(τ+δ)} = e^{λτ} e^{λδ} in
-/// the modal form, by x̃ ← e^{Ãδ} x̃ in the exponential form.
-enum Probe<'a> {
+/// the modal form, cell by cell along the Taylor track otherwise.
+enum Probe {
     Modal { e: Vec<c64>, step: Vec<c64> },
-    Expm { x: Vec<f64>, phi: &'a Mat<f64> },
+    Taylor { tau: f64, delta: f64 },
 }
 
-impl<'a> Probe<'a> {
-    fn new(seg: &Seg, md: &'a Mode, delta: f64) -> Probe<'a> {
-        match (&md.repr, seg) {
-            (Repr::Modal { modal, .. }, _) => Probe::Modal {
+impl Probe {
+    fn new(md: &Mode, delta: f64) -> Probe {
+        match &md.repr {
+            Repr::Modal { modal, .. } => Probe::Modal {
                 e: vec![c64::new(1.0, 0.0); modal.n],
                 step: modal.lam.iter().map(|l| (l * delta).exp()).collect(),
             },
-            (Repr::Expm { aug, step }, Seg::Expm { x0, .. }) => {
-                let (_, phi) = step.get_or_init(|| (delta, crate::linalg::expm(&(aug * delta))));
-                Probe::Expm { x: x0.clone(), phi }
-            }
-            _ => unreachable!("segment and mode forms agree"),
+            Repr::Taylor { .. } => Probe::Taylor { tau: 0.0, delta },
         }
     }
 
-    fn step(&mut self, _md: &Mode) {
+    fn step(&mut self) {
         match self {
             Probe::Modal { e, step } => {
                 for (ei, si) in e.iter_mut().zip(step.iter()) {
                     *ei *= *si;
                 }
             }
-            Probe::Expm { x, phi } => {
-                let n = x.len();
-                let xn: Vec<f64> = (0..n)
-                    .map(|i| (0..n).map(|j| phi[(i, j)] * x[j]).sum::<f64>() + phi[(i, n)])
-                    .collect();
-                *x = xn;
-            }
+            Probe::Taylor { tau, delta } => *tau += *delta,
         }
     }
 
-    fn jump(&mut self, seg: &Seg, md: &Mode, tau: f64) {
+    fn jump(&mut self, md: &Mode, to: f64) {
         match self {
             Probe::Modal { e, .. } => {
                 if let Repr::Modal { modal, .. } = &md.repr {
                     for (ei, l) in e.iter_mut().zip(&modal.lam) {
-                        *ei = (l * tau).exp();
+                        *ei = (l * to).exp();
                     }
                 }
             }
-            Probe::Expm { x, .. } => seg.state(md, tau, x),
+            Probe::Taylor { tau, .. } => *tau = to,
         }
     }
 
@@ -1033,7 +1017,12 @@ impl<'a> Probe<'a> {
                     *o = s;
                 }
             }
-            (Probe::Expm { x, .. }, _, _) => md.values_from_state(x, out),
+            (Probe::Taylor { tau, .. }, Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                let mut tr = track.borrow_mut();
+                for (f, o) in out.iter_mut().enumerate().take(md.nf) {
+                    *o = tr.value(&arows[f], md.fdefs[f].order as usize, *tau);
+                }
+            }
             _ => unreachable!("segment and mode forms agree"),
         }
     }
@@ -1176,29 +1165,10 @@ impl Tracker {
                     out[k] = y0 * y0 * len + 2.0 * y0 * lin.re + quad.re;
                 }
             }
-            (Seg::Expm { x0, .. }, Repr::Expm { aug, .. }) => {
-                // Van Loan: expm([[−Ãᵀ, c cᵀ], [0, Ã]] L) = [[·, F12], [0, F22]],
-                // ∫₀ᴸ e^{Ãᵀs} c cᵀ e^{Ãs} ds = F22ᵀ F12.
-                let m = aug.nrows();
-                let mut x = x0.clone();
-                x.push(1.0);
+            (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                let mut tr = track.borrow_mut();
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
-                    let c = aug_row(md, &md.fdefs[f], 0);
-                    let big = Mat::from_fn(2 * m, 2 * m, |i, j| match (i < m, j < m) {
-                        (true, true) => -aug[(j, i)] * len,
-                        (true, false) => c[i] * c[j - m] * len,
-                        (false, true) => 0.0,
-                        (false, false) => aug[(i - m, j - m)] * len,
-                    });
-                    let e = crate::linalg::expm(&big);
-                    let mut total = 0.0;
-                    for i in 0..m {
-                        for j in 0..m {
-                            let gij: f64 = (0..m).map(|l| e[(m + l, m + i)] * e[(l, m + j)]).sum();
-                            total += x[i] * gij * x[j];
-                        }
-                    }
-                    out[k] = total;
+                    out[k] = tr.square_integral(&arows[f], md.fdefs[f].order as usize, len);
                 }
             }
             _ => unreachable!("segment and mode forms agree"),
@@ -1253,6 +1223,7 @@ impl StepResponse {
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(count); names.len()];
         let mut si = 0;
         let mut x = vec![0.0; n];
+        let mut cur: Option<(usize, Seg)> = None;
         for k in 0..count {
             let t = (k as f64 * dt).min(sim.duration);
             while si + 1 < self.segments.len() && t > self.segments[si].t0 + self.segments[si].len {
@@ -1260,7 +1231,11 @@ impl StepResponse {
             }
             let seg = &self.segments[si];
             let md = sim.mode(seg.mode);
-            Seg::new(md, &seg.x0).state(md, (t - seg.t0).max(0.0), &mut x);
+            if cur.as_ref().map(|c| c.0) != Some(si) {
+                cur = Some((si, Seg::new(md, &seg.x0, sim.delta)));
+            }
+            let (_, closed) = cur.as_ref().expect("set above");
+            closed.state(md, (t - seg.t0).max(0.0), &mut x);
             let xd: Vec<f64> = mat_vec(&md.a, &x)
                 .iter()
                 .zip(&md.g)
@@ -1300,5 +1275,12 @@ impl StepResponse {
         History {
             columns: names.into_iter().zip(cols).collect(),
         }
+    }
+}
+
+impl Segment {
+    /// Whether the segment is a sliding mode (statistics, time histories).
+    pub fn is_sliding(&self) -> bool {
+        self.mode >= 2
     }
 }
