@@ -24,14 +24,19 @@ pub struct Modal {
     pub xss: Vec<f64>,
     pub a: Mat<f64>,
     pub g: Vec<f64>,
+    /// One eigenvalue of each conjugate pair (and every real one) with its multiplicity
+    /// (2 or 1): for real data `Re Σ_i w_i e^{λ_i τ} = Σ_k mult_k Re(w_k e^{λ_k τ})`.
+    pub half: Vec<usize>,
+    pub mult: Vec<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ModalError {
     #[error("eigendecomposition failed")]
     Eigen,
-    #[error("nearly defective modes (eigenvector condition {0:.1e})")]
-    Defective(f64),
+    /// The eigenvalues are kept: a defective mode still has a spectrum.
+    #[error("nearly defective modes (eigenvector condition {cond:.1e})")]
+    Defective { cond: f64, lam: Vec<c64> },
 }
 
 impl Modal {
@@ -52,8 +57,9 @@ impl Modal {
         };
         let cond = norm(&vm) * norm(&vinv_m);
         if !cond.is_finite() || cond > MAX_EIGENVECTOR_CONDITION {
-            return Err(ModalError::Defective(cond));
+            return Err(ModalError::Defective { cond, lam });
         }
+        let (half, mult) = conjugate_half(&lam, &vm);
         let mut v = vec![c64::new(0.0, 0.0); n * n];
         let mut vinv = v.clone();
         for i in 0..n {
@@ -70,6 +76,8 @@ impl Modal {
             xss,
             a,
             g,
+            half,
+            mult,
         })
     }
 
@@ -130,6 +138,36 @@ impl Modal {
     }
 }
 
+/// Pairs each eigenvalue with positive imaginary part to its conjugate (eigenvector
+/// columns conjugate too); any eigenvalue left unpaired counts once.
+fn conjugate_half(lam: &[c64], v: &Mat<c64>) -> (Vec<usize>, Vec<f64>) {
+    let n = lam.len();
+    let mut used = vec![false; n];
+    let (mut half, mut mult) = (vec![], vec![]);
+    for i in 0..n {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        let mut m = 1.0;
+        if lam[i].im != 0.0 {
+            let tol = 1e-12 * lam[i].norm();
+            let pair = (0..n).find(|&j| {
+                !used[j]
+                    && (lam[j] - lam[i].conj()).norm() <= tol
+                    && (0..n).all(|r| (v[(r, j)] - v[(r, i)].conj()).norm() <= 1e-12)
+            });
+            if let Some(j) = pair {
+                used[j] = true;
+                m = 2.0;
+            }
+        }
+        half.push(i);
+        mult.push(m);
+    }
+    (half, mult)
+}
+
 /// ∫₀ᴸ e^{μτ} dτ = (e^{μL} − 1)/μ, given e^{μL}; stable as μL → 0.
 #[inline]
 pub fn int_exp(mu: c64, l: f64, emul: c64) -> c64 {
@@ -145,9 +183,22 @@ pub fn int_exp(mu: c64, l: f64, emul: c64) -> c64 {
 
 /// Safeguarded Newton on [lo, hi] where `f(lo)` has sign `sign_lo` (a label: f may be ~0 at
 /// lo when lo is the previous root) and `f(hi)` the opposite sign or zero. `f` returns
-/// (value, derivative). Converges to the crossing to within a few ulps.
-pub fn refine_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64, sign_lo: f64) -> f64 {
-    let mut x = 0.5 * (lo + hi);
+/// (value, derivative); `ends` are the values at lo and hi, whose secant is the first
+/// iterate. Converges to the crossing to within a few ulps.
+pub fn refine_root(
+    f: impl Fn(f64) -> (f64, f64),
+    mut lo: f64,
+    mut hi: f64,
+    sign_lo: f64,
+    ends: (f64, f64),
+) -> f64 {
+    let (flo, fhi) = ends;
+    let secant = lo + (hi - lo) * flo / (flo - fhi);
+    let mut x = if secant > lo && secant < hi {
+        secant
+    } else {
+        0.5 * (lo + hi)
+    };
     let mut last_step = hi - lo;
     for _ in 0..200 {
         let (fx, dfx) = f(x);
@@ -246,7 +297,8 @@ pub fn taylor_cell(delta: f64, rho: f64) -> f64 {
 pub struct TaylorTrack {
     m: usize,
     h: f64,
-    aug: Vec<f64>,
+    /// Ãᵀ row-major (columns of Ã contiguous).
+    aug_t: Vec<f64>,
     /// Stack of cell k: rows of m values, `D_0` first.
     stacks: Vec<Vec<f64>>,
     /// Series coefficients of the output being evaluated (reused, no allocation per call).
@@ -263,7 +315,7 @@ impl TaylorTrack {
         let mut t = TaylorTrack {
             m,
             h,
-            aug: aug.to_vec(),
+            aug_t: (0..m * m).map(|q| aug[(q % m) * m + q / m]).collect(),
             stacks: Vec::new(),
             coef: Vec::with_capacity(32),
         };
@@ -284,18 +336,20 @@ impl TaylorTrack {
         let mut biggest = x0.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let mut small = 0usize;
         let mut j = 0usize;
+        let mut next = vec![0.0; m];
         while j + 1 < TAYLOR_MAX_TERMS {
             let base = j * m;
-            let mut norm = 0.0f64;
-            for i in 0..m {
-                let row = &self.aug[i * m..(i + 1) * m];
-                let mut v = 0.0;
-                for k in 0..m {
-                    v += row[k] * st[base + k];
+            // D_{j+1} = Ã D_j, column by column: m independent sums.
+            next.iter_mut().for_each(|v| *v = 0.0);
+            for k in 0..m {
+                let xk = st[base + k];
+                let col = &self.aug_t[k * m..(k + 1) * m];
+                for i in 0..m {
+                    next[i] += col[i] * xk;
                 }
-                st.push(v);
-                norm = norm.max(v.abs());
             }
+            let norm = next.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            st.extend_from_slice(&next);
             j += 1;
             fact *= self.h / j as f64;
             let term = norm * fact;
@@ -362,9 +416,18 @@ impl TaylorTrack {
         let st = &self.stacks[k];
         let rows = st.len() / m;
         self.coef.clear();
-        for i in o..rows {
-            let d = &st[i * m..(i + 1) * m];
-            self.coef.push(row.iter().zip(d).map(|(a, b)| a * b).sum());
+        if rows <= o {
+            return;
+        }
+        self.coef.resize(rows - o, 0.0);
+        // c_i = r · D_{i+o}: one pass per state component, independent sums over i.
+        for (k, &rk) in row.iter().enumerate() {
+            if rk == 0.0 {
+                continue;
+            }
+            for (i, c) in self.coef.iter_mut().enumerate() {
+                *c += rk * st[(i + o) * m + k];
+            }
         }
     }
 
@@ -591,7 +654,8 @@ mod tests {
 
     #[test]
     fn refine_root_finds_cos_zero() {
-        let r = refine_root(|x: f64| (x.cos(), -x.sin()), 1.0, 2.0, 1.0);
+        let ends = (1f64.cos(), 2f64.cos());
+        let r = refine_root(|x: f64| (x.cos(), -x.sin()), 1.0, 2.0, 1.0, ends);
         assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
 }

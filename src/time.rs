@@ -130,8 +130,22 @@ const TR1: usize = 5;
 const TY: usize = 6;
 const TY1: usize = 7;
 const VREL: usize = 8;
-const SA: usize = 9;
-const SB: usize = 10;
+const VREL1: usize = 9;
+const SA: usize = 10;
+const SB: usize = 11;
+const SA1: usize = 12;
+const SB1: usize = 13;
+
+/// The functional holding an event factor's time derivative (to find where it turns).
+fn slope_of(f: usize) -> usize {
+    match f {
+        ZS1 => ACC,
+        VREL => VREL1,
+        SA => SA1,
+        SB => SB1,
+        _ => unreachable!("only switching factors are events"),
+    }
+}
 
 /// A scalar output `row · x^(order) (+ cst when order = 0)`.
 #[derive(Clone, Debug)]
@@ -203,7 +217,7 @@ impl DerRows {
 
 enum Repr {
     Modal {
-        modal: Modal,
+        modal: Box<Modal>,
         /// (row V) ∘ λ^order per functional, nf × n.
         cv: Vec<c64>,
         yss: Vec<f64>,
@@ -342,6 +356,7 @@ impl Sim {
             f(&kt_zu, tyre * (pos_u[NODE_U] * h - h), 0),
             f(&kt_zu, 0.0, 1),
             f(&vrel_row, 0.0, 1),
+            f(&vrel_row, 0.0, 2),
         ];
         let events = match job.law {
             Law::Passive => vec![],
@@ -502,20 +517,24 @@ impl Sim {
         // φ(x) = −hᵀ(A_min x + g)/(hᵀe); SB = φ − Δc (dᵀx + d_c).
         let phi_row: Vec<f64> = ha.iter().map(|x| -x / he).collect();
         let phi_c = -hg / he;
-        fdefs.push(FDef {
-            row: phi_row.clone(),
-            cst: phi_c,
-            order: 0,
-        });
-        fdefs.push(FDef {
-            row: phi_row
-                .iter()
-                .zip(&sd.d_row)
-                .map(|(p, d)| p - sd.dc * d)
-                .collect(),
-            cst: phi_c - sd.dc * sd.d_c,
-            order: 0,
-        });
+        let sb_row: Vec<f64> = phi_row
+            .iter()
+            .zip(&sd.d_row)
+            .map(|(p, d)| p - sd.dc * d)
+            .collect();
+        let sb_c = phi_c - sd.dc * sd.d_c;
+        for (row, cst, order) in [
+            (&phi_row, phi_c, 0),
+            (&sb_row, sb_c, 0),
+            (&phi_row, 0.0, 1),
+            (&sb_row, 0.0, 1),
+        ] {
+            fdefs.push(FDef {
+                row: row.clone(),
+                cst,
+                order,
+            });
+        }
         let other = if factor == ZS1 { VREL } else { ZS1 };
         let c_min = self.c_min;
         let mode = Mode::new(
@@ -615,7 +634,7 @@ impl Sim {
                 .iter()
                 .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
                 .collect();
-            let (len, hit) = seg.advance(md, t, len_max, delta, &labels, &mut tr, first);
+            let (len, hit) = seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
             first = false;
             tr.integrate(md, &seg, len);
             segments.push(Segment {
@@ -721,13 +740,20 @@ impl Mode {
                         0.0
                     });
                 }
-                Repr::Modal { modal, cv, yss }
+                Repr::Modal {
+                    modal: Box::new(modal),
+                    cv,
+                    yss,
+                }
             }
-            Err(_) => {
+            Err(err) => {
                 let n = a.nrows();
                 let m = n + 1;
                 let aug = crate::linalg::augmented(&a, &g);
-                let lam = a.eigenvalues().unwrap_or_default();
+                let lam = match err {
+                    ModalError::Defective { lam, .. } => lam,
+                    ModalError::Eigen => vec![],
+                };
                 let mut rho = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
                 if !rho.is_finite() || lam.len() != n {
                     // No spectrum: the 1-norm bounds it.
@@ -799,13 +825,21 @@ impl Mode {
     }
 }
 
-/// One segment's closed form: functional f at τ is `yss[f] + Re Σ_i w[f,i] e^{λ_i τ}` in the
-/// modal form, or a polynomial in the offset into a Taylor cell otherwise.
+/// One segment's closed form: functional f at τ is `yss[f] + Σ_k Re(wh[f,k] e^{λ_k τ})` over
+/// the half spectrum (conjugate pairs once, doubled) in the modal form, or a polynomial in
+/// the offset into a Taylor cell otherwise.
 enum Seg {
     Modal {
+        /// Full spectrum weights, nf × n (the exact integrals of squares pair every i, j).
         w: Vec<c64>,
         alpha: Vec<c64>,
         n: usize,
+        /// Half-spectrum weights with multiplicity, nf × nh.
+        wh: Vec<c64>,
+        nh: usize,
+        /// Bounds: |wh| and |wh λ| (|re| + |im|, no square roots), nf × nh.
+        amp: Vec<f64>,
+        amp_rate: Vec<f64>,
     },
     Taylor {
         track: std::cell::RefCell<TaylorTrack>,
@@ -818,14 +852,33 @@ impl Seg {
         match &md.repr {
             Repr::Modal { modal, cv, .. } => {
                 let n = modal.n;
+                let nh = modal.half.len();
                 let alpha = modal.coords(x);
                 let mut w = Vec::with_capacity(md.nf * n);
+                let mut wh = Vec::with_capacity(md.nf * nh);
+                let mut amp = Vec::with_capacity(md.nf * nh);
+                let mut amp_rate = Vec::with_capacity(md.nf * nh);
                 for f in 0..md.nf {
                     for i in 0..n {
                         w.push(cv[f * n + i] * alpha[i]);
                     }
+                    for (k, &i) in modal.half.iter().enumerate() {
+                        let v = w[f * n + i] * modal.mult[k];
+                        let vl = v * modal.lam[i];
+                        wh.push(v);
+                        amp.push(v.re.abs() + v.im.abs());
+                        amp_rate.push(vl.re.abs() + vl.im.abs());
+                    }
                 }
-                Seg::Modal { w, alpha, n }
+                Seg::Modal {
+                    w,
+                    alpha,
+                    n,
+                    wh,
+                    nh,
+                    amp,
+                    amp_rate,
+                }
             }
             Repr::Taylor { aug, m, .. } => {
                 let mut x0 = x.to_vec();
@@ -857,14 +910,14 @@ impl Seg {
     /// Value and time derivative of functional f at τ.
     fn eval(&self, md: &Mode, f: usize, tau: f64) -> (f64, f64) {
         match (self, &md.repr) {
-            (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
+            (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
                 let mut val = yss[f];
                 let mut der = 0.0;
-                for i in 0..*n {
+                for (k, &i) in modal.half.iter().enumerate() {
                     let lam = modal.lam[i];
-                    let we = w[f * n + i] * (lam * tau).exp();
+                    let we = wh[f * nh + k] * (lam * tau).exp();
                     val += we.re;
-                    der += (we * lam).re;
+                    der += we.re * lam.re - we.im * lam.im;
                 }
                 (val, der)
             }
@@ -877,15 +930,18 @@ impl Seg {
         }
     }
 
-    /// An upper bound of |f'| on [τa, τb]: Σ |w λ| e^{Re λ τ} at the worse end in the modal
+    /// An upper bound of |f'| on [τa, τb]: Σ |wh λ| e^{Re λ τ} at the worse end in the modal
     /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
     fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
-            (Seg::Modal { w, n, .. }, Repr::Modal { modal, .. }) => (0..*n)
-                .map(|i| {
-                    let l = modal.lam[i];
-                    let t = if l.re > 0.0 { tb } else { ta };
-                    (w[f * n + i] * l).norm() * (l.re * t).exp()
+            (Seg::Modal { amp_rate, nh, .. }, Repr::Modal { modal, .. }) => modal
+                .half
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    let re = modal.lam[i].re;
+                    let t = if re > 0.0 { tb } else { ta };
+                    amp_rate[f * nh + k] * (re * t).exp()
                 })
                 .sum(),
             (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
@@ -897,9 +953,36 @@ impl Seg {
         }
     }
 
+    /// For τ ≥ the probe's instant, bounds of |f − yss_f| and of |f'| from the decay
+    /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
+    fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
+        match (self, &md.repr) {
+            (
+                Seg::Modal {
+                    amp, amp_rate, nh, ..
+                },
+                Repr::Modal { yss, .. },
+            ) => {
+                let (mut b, mut br) = (0.0, 0.0);
+                for k in 0..*nh {
+                    b += amp[f * nh + k] * r[k];
+                    br += amp_rate[f * nh + k] * r[k];
+                }
+                Some((yss[f], b, br))
+            }
+            _ => None,
+        }
+    }
+
     /// Probes forward from τ = 0 until an event functional leaves its label's sign or
     /// `len_max` is reached; feeds the metric tracker on the way. Returns the length reached
     /// and the events that fired there.
+    ///
+    /// In the modal form, a metric whose bound over the rest of the segment cannot beat
+    /// its running value (or the settling band, once inside for good) is retired, and the
+    /// probe strides by what the rate bounds prove uneventful: no event factor or band edge
+    /// crossed and no running peak reachable (`|f(τ) − f(τa)| ≤ (τ − τa) max |f'|`), never
+    /// less than the probe step.
     #[allow(clippy::too_many_arguments)]
     fn advance(
         &self,
@@ -908,6 +991,7 @@ impl Seg {
         len_max: f64,
         delta: f64,
         labels: &[f64],
+        zero: &[usize],
         tr: &mut Tracker,
         first: bool,
     ) -> (f64, Vec<usize>) {
@@ -916,20 +1000,54 @@ impl Seg {
         let mut va = vec![0.0; nf];
         let mut vb = vec![0.0; nf];
         let mut probe = Probe::new(md, delta);
-        probe.values(self, md, &mut va);
+        let mut need = vec![true; nf];
+        probe.values(self, md, &need, &mut va);
         tr.point(t0, &va, first);
+        let mut act = Active::ALL;
+        // Strides need bounds that only shrink with τ.
+        let stable = match &md.repr {
+            Repr::Modal { modal, .. } => modal.max_growth() <= 0.0,
+            Repr::Taylor { .. } => false,
+        };
         let mut labels = labels.to_vec();
         let mut tau_a = 0.0;
         loop {
-            let mut tau_b = tau_a + delta;
+            let mut step = delta;
+            if let Some(r) = probe.decay() {
+                if act.any() {
+                    act = tr.retire(self, md, r, act);
+                    if !act.any() {
+                        need.iter_mut().for_each(|v| *v = false);
+                        for &f in &md.events {
+                            need[f] = true;
+                            need[slope_of(f)] = true;
+                        }
+                    }
+                }
+                let mut free = tr.allowance(self, md, r, act, &va);
+                for (k, &f) in md.events.iter().enumerate() {
+                    let (_, _, rate) = self.tail_bounds(md, f, r).expect("modal form");
+                    free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
+                        0.0
+                    } else {
+                        free.min(va[f].abs() / rate)
+                    };
+                }
+                if stable {
+                    step = step.max(0.9 * free);
+                }
+            }
+            let mut tau_b = tau_a + step;
             let last = tau_b >= len_max;
             if last {
                 tau_b = len_max;
                 probe.jump(md, tau_b);
-            } else {
+            } else if step == delta {
                 probe.step();
+            } else {
+                probe.jump(md, tau_b);
             }
-            probe.values(self, md, &mut vb);
+            probe.values(self, md, &need, &mut vb);
             let mut hit_tau = f64::INFINITY;
             let mut hits: Vec<usize> = vec![];
             for (k, &f) in md.events.iter().enumerate() {
@@ -937,8 +1055,38 @@ impl Seg {
                     labels[k] = sign(vb[f]);
                     continue;
                 }
-                if vb[f] * labels[k] <= 0.0 {
-                    let r = refine_root(|tau| self.eval(md, f, tau), tau_a, tau_b, labels[k]);
+                let (lo, hi, f_hi) = if vb[f] * labels[k] <= 0.0 {
+                    (tau_a, tau_b, vb[f])
+                } else {
+                    // Same sign at both probes: the factor may still have dipped through
+                    // zero and back, which needs a turn toward zero inside; find the turn
+                    // and look at the factor there.
+                    let d = slope_of(f);
+                    let (sa, sb) = (va[d] * labels[k], vb[d] * labels[k]);
+                    if !(sa < 0.0 && sb > 0.0) || (tau_a == 0.0 && zero.contains(&f)) {
+                        continue;
+                    }
+                    let turn = refine_root(
+                        |tau| self.eval(md, d, tau),
+                        tau_a,
+                        tau_b,
+                        -labels[k],
+                        (va[d], vb[d]),
+                    );
+                    let f_turn = self.eval(md, f, turn).0;
+                    if f_turn * labels[k] > 0.0 {
+                        continue;
+                    }
+                    (tau_a, turn, f_turn)
+                };
+                {
+                    let r = refine_root(
+                        |tau| self.eval(md, f, tau),
+                        lo,
+                        hi,
+                        labels[k],
+                        (va[f], f_hi),
+                    );
                     if r < hit_tau - 1e-15 {
                         hit_tau = r;
                         hits = vec![f];
@@ -949,11 +1097,11 @@ impl Seg {
             }
             if !hits.is_empty() {
                 probe.jump(md, hit_tau);
-                probe.values(self, md, &mut vb);
-                tr.interval(self, md, t0, tau_a, hit_tau, &va, &vb);
+                probe.values(self, md, &need, &mut vb);
+                tr.interval(self, md, act, t0, tau_a, hit_tau, &va, &vb);
                 return (hit_tau, hits);
             }
-            tr.interval(self, md, t0, tau_a, tau_b, &va, &vb);
+            tr.interval(self, md, act, t0, tau_a, tau_b, &va, &vb);
             if last {
                 return (len_max, hits);
             }
@@ -964,28 +1112,45 @@ impl Seg {
 }
 
 /// Marches a segment over the probe grid: by the recurrence e^{λ(τ+δ)} = e^{λτ} e^{λδ} in
-/// the modal form, cell by cell along the Taylor track otherwise.
+/// the modal form (half spectrum), cell by cell along the Taylor track otherwise.
 enum Probe {
-    Modal { e: Vec<c64>, step: Vec<c64> },
-    Taylor { tau: f64, delta: f64 },
+    Modal {
+        e: Vec<c64>,
+        step: Vec<c64>,
+        /// e^{Re λ τ} and its step factor, for the tail bounds.
+        r: Vec<f64>,
+        rstep: Vec<f64>,
+    },
+    Taylor {
+        tau: f64,
+        delta: f64,
+    },
 }
 
 impl Probe {
     fn new(md: &Mode, delta: f64) -> Probe {
         match &md.repr {
-            Repr::Modal { modal, .. } => Probe::Modal {
-                e: vec![c64::new(1.0, 0.0); modal.n],
-                step: modal.lam.iter().map(|l| (l * delta).exp()).collect(),
-            },
+            Repr::Modal { modal, .. } => {
+                let lam: Vec<c64> = modal.half.iter().map(|&i| modal.lam[i]).collect();
+                Probe::Modal {
+                    e: vec![c64::new(1.0, 0.0); lam.len()],
+                    step: lam.iter().map(|l| (l * delta).exp()).collect(),
+                    r: vec![1.0; lam.len()],
+                    rstep: lam.iter().map(|l| (l.re * delta).exp()).collect(),
+                }
+            }
             Repr::Taylor { .. } => Probe::Taylor { tau: 0.0, delta },
         }
     }
 
     fn step(&mut self) {
         match self {
-            Probe::Modal { e, step } => {
+            Probe::Modal { e, step, r, rstep } => {
                 for (ei, si) in e.iter_mut().zip(step.iter()) {
                     *ei *= *si;
+                }
+                for (ri, si) in r.iter_mut().zip(rstep.iter()) {
+                    *ri *= *si;
                 }
             }
             Probe::Taylor { tau, delta } => *tau += *delta,
@@ -994,10 +1159,12 @@ impl Probe {
 
     fn jump(&mut self, md: &Mode, to: f64) {
         match self {
-            Probe::Modal { e, .. } => {
+            Probe::Modal { e, r, .. } => {
                 if let Repr::Modal { modal, .. } = &md.repr {
-                    for (ei, l) in e.iter_mut().zip(&modal.lam) {
-                        *ei = (l * to).exp();
+                    for (k, &i) in modal.half.iter().enumerate() {
+                        let l = modal.lam[i];
+                        e[k] = (l * to).exp();
+                        r[k] = (l.re * to).exp();
                     }
                 }
             }
@@ -1005,26 +1172,63 @@ impl Probe {
         }
     }
 
-    fn values(&self, seg: &Seg, md: &Mode, out: &mut [f64]) {
+    /// The decay factors e^{Re λ τ} at the probe (modal form).
+    fn decay(&self) -> Option<&[f64]> {
+        match self {
+            Probe::Modal { r, .. } => Some(r),
+            Probe::Taylor { .. } => None,
+        }
+    }
+
+    /// Values of the functionals marked in `need` (the others are left as they were).
+    fn values(&self, seg: &Seg, md: &Mode, need: &[bool], out: &mut [f64]) {
         match (self, seg, &md.repr) {
-            (Probe::Modal { e, .. }, Seg::Modal { w, n, .. }, Repr::Modal { yss, .. }) => {
-                for (f, o) in out.iter_mut().enumerate().take(md.nf) {
-                    let w = &w[f * n..(f + 1) * n];
-                    let mut s = yss[f];
-                    for i in 0..*n {
-                        s += w[i].re * e[i].re - w[i].im * e[i].im;
+            (Probe::Modal { e, .. }, Seg::Modal { wh, nh, .. }, Repr::Modal { yss, .. }) => {
+                for f in 0..md.nf {
+                    if !need[f] {
+                        continue;
                     }
-                    *o = s;
+                    let w = &wh[f * nh..(f + 1) * nh];
+                    let mut s = yss[f];
+                    for k in 0..*nh {
+                        s += w[k].re * e[k].re - w[k].im * e[k].im;
+                    }
+                    out[f] = s;
                 }
             }
             (Probe::Taylor { tau, .. }, Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
                 let mut tr = track.borrow_mut();
-                for (f, o) in out.iter_mut().enumerate().take(md.nf) {
-                    *o = tr.value(&arows[f], md.fdefs[f].order as usize, *tau);
+                for f in 0..md.nf {
+                    if need[f] {
+                        out[f] = tr.value(&arows[f], md.fdefs[f].order as usize, *tau);
+                    }
                 }
             }
             _ => unreachable!("segment and mode forms agree"),
         }
+    }
+}
+
+/// Which metrics a segment still has to watch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Active {
+    zs_peak: bool,
+    settle: bool,
+    acc: bool,
+    travel: bool,
+    tyre: bool,
+}
+
+impl Active {
+    const ALL: Active = Active {
+        zs_peak: true,
+        settle: true,
+        acc: true,
+        travel: true,
+        tyre: true,
+    };
+    fn any(&self) -> bool {
+        self.zs_peak || self.settle || self.acc || self.travel || self.tyre
     }
 }
 
@@ -1078,36 +1282,105 @@ impl Tracker {
         }
     }
 
+    /// Retires the metrics that the rest of the segment provably cannot change: a bound
+    /// `|yss| + Σ |w| e^{Re λ τ}` below the running peak (margin 1e-12 relative), or the
+    /// response inside the settling band with a bound that keeps it there.
+    fn retire(&self, seg: &Seg, md: &Mode, r: &[f64], mut act: Active) -> Active {
+        let below = |f: usize, best: f64| -> bool {
+            let (yss, b, _) = seg.tail_bounds(md, f, r).expect("modal form");
+            yss.abs() + b < best * (1.0 - 1e-12)
+        };
+        if act.zs_peak || act.settle {
+            let (yss, b, _) = seg.tail_bounds(md, ZS, r).expect("modal form");
+            if act.zs_peak && yss + b < self.zs_peak - 1e-12 * self.zs_peak.abs() {
+                act.zs_peak = false;
+            }
+            if act.settle && !self.outside && (yss - self.h).abs() + b < self.band * (1.0 - 1e-12) {
+                act.settle = false;
+            }
+        }
+        if act.acc && below(ACC, self.acc_peak) {
+            act.acc = false;
+        }
+        if act.travel && below(TR, self.travel_peak) {
+            act.travel = false;
+        }
+        if act.tyre && below(TY, self.tyre_peak) {
+            act.tyre = false;
+        }
+        act
+    }
+
+    /// How far past the probe's instant the active metrics provably stay put: no running
+    /// peak reachable, no settling-band edge crossed (rate bounds from the decay factors r).
+    fn allowance(&self, seg: &Seg, md: &Mode, r: &[f64], act: Active, v: &[f64]) -> f64 {
+        let rate = |f: usize| seg.tail_bounds(md, f, r).expect("modal form").2;
+        let gap = |room: f64, f: usize| if room > 0.0 { room / rate(f) } else { 0.0 };
+        let mut free = f64::INFINITY;
+        if act.zs_peak {
+            free = free.min(gap(self.zs_peak - v[ZS], ZS));
+        }
+        if act.settle {
+            free = free.min(gap(((v[ZS] - self.h).abs() - self.band).abs(), ZS));
+        }
+        for (on, f, best) in [
+            (act.acc, ACC, self.acc_peak),
+            (act.travel, TR, self.travel_peak),
+            (act.tyre, TY, self.tyre_peak),
+        ] {
+            if on {
+                free = free.min(gap(best - v[f].abs(), f));
+            }
+        }
+        free
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn interval(
         &mut self,
         seg: &Seg,
         md: &Mode,
+        act: Active,
         t0: f64,
         ta: f64,
         tb: f64,
         va: &[f64],
         vb: &[f64],
     ) {
-        if vb[ZS] > self.zs_peak {
-            self.zs_peak = vb[ZS];
-            self.zs_peak_time = t0 + tb;
-        }
         // A maximum between the probes is refined only if it can beat the running peak:
         // |y(τ) − y(τa)| ≤ (τb − τa) · max |y'|.
         let can_beat = |f: usize, best: f64| {
             va[f].abs().max(vb[f].abs()) >= best
                 || va[f].abs() + (tb - ta) * seg.rate_bound(md, f, ta, tb) >= best
         };
-        if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, self.zs_peak) {
-            let r = refine_root(|tau| seg.eval(md, ZS1, tau), ta, tb, 1.0);
-            let (z, _) = seg.eval(md, ZS, r);
-            if z > self.zs_peak {
-                self.zs_peak = z;
-                self.zs_peak_time = t0 + r;
+        if act.zs_peak {
+            if vb[ZS] > self.zs_peak {
+                self.zs_peak = vb[ZS];
+                self.zs_peak_time = t0 + tb;
+            }
+            if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, self.zs_peak) {
+                let r = refine_root(
+                    |tau| seg.eval(md, ZS1, tau),
+                    ta,
+                    tb,
+                    1.0,
+                    (va[ZS1], vb[ZS1]),
+                );
+                let (z, _) = seg.eval(md, ZS, r);
+                if z > self.zs_peak {
+                    self.zs_peak = z;
+                    self.zs_peak_time = t0 + r;
+                }
             }
         }
-        for (f, df) in [(ACC, JERK), (TR, TR1), (TY, TY1)] {
+        for (on, f, df) in [
+            (act.acc, ACC, JERK),
+            (act.travel, TR, TR1),
+            (act.tyre, TY, TY1),
+        ] {
+            if !on {
+                continue;
+            }
             let mut peak = vb[f].abs();
             let best = match f {
                 ACC => self.acc_peak,
@@ -1115,7 +1388,13 @@ impl Tracker {
                 _ => self.tyre_peak,
             };
             if va[df] * vb[df] < 0.0 && can_beat(f, best) {
-                let r = refine_root(|tau| seg.eval(md, df, tau), ta, tb, sign(va[df]));
+                let r = refine_root(
+                    |tau| seg.eval(md, df, tau),
+                    ta,
+                    tb,
+                    sign(va[df]),
+                    (va[df], vb[df]),
+                );
                 peak = peak.max(seg.eval(md, f, r).0.abs());
             }
             let slot = match f {
@@ -1124,6 +1403,9 @@ impl Tracker {
                 _ => &mut self.tyre_peak,
             };
             *slot = slot.max(peak);
+        }
+        if !act.settle {
+            return;
         }
         let out_b = self.outside(vb[ZS]);
         if self.outside && !out_b {
@@ -1137,6 +1419,7 @@ impl Tracker {
                 ta,
                 tb,
                 1.0,
+                (s * (va[ZS] - h) - band, s * (vb[ZS] - h) - band),
             );
             self.settle = t0 + r;
         }
@@ -1282,5 +1565,65 @@ impl Segment {
     /// Whether the segment is a sliding mode (statistics, time histories).
     pub fn is_sliding(&self) -> bool {
         self.mode >= 2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seed_on_off(b: f64, k2: f64) -> StepJob {
+        let mut values = crate::model::default_values();
+        values[Param::B.index()] = b;
+        values[Param::K2.index()] = k2;
+        StepJob {
+            layout: Layout::preset("shen-isd").expect("preset"),
+            values,
+            law: Law::OnOff,
+            sensor: Sensor::Suspension,
+            height: 0.02,
+            duration: 5.0,
+        }
+    }
+
+    fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
+        let mut sim = Sim::new(job).expect("builds");
+        sim.delta *= scale;
+        sim.run().expect("runs").metrics
+    }
+
+    /// Switch decisions must not depend on where the probes fall: these points have a
+    /// switching factor that grazes zero for a few ms (a dip through zero and back inside
+    /// one probe cell), found by the turn of its slope, not by luck of the grid.
+    #[test]
+    fn switching_does_not_depend_on_the_probe_grid() {
+        for (b, k2) in [
+            (220.0, 1e4),
+            (306.666_666_666_666_63, 29_935.772_947),
+            (517.142_857_142_857_1, 35_938.136_638),
+            (913.333_333_333_333_4, 55_722.647_955),
+        ] {
+            let job = seed_on_off(b, k2);
+            let base = with_probe_scale(&job, 1.0);
+            for scale in [0.37, 0.61] {
+                let m = with_probe_scale(&job, scale);
+                assert_eq!(
+                    (m.switches, m.sliding),
+                    (base.switches, base.sliding),
+                    "b={b} k2={k2} scale={scale}"
+                );
+                for (x, y) in [
+                    (m.zs_peak, base.zs_peak),
+                    (m.acc_rms, base.acc_rms),
+                    (m.tyre_force_rms, base.tyre_force_rms),
+                    (m.settling_time, base.settling_time),
+                ] {
+                    assert!(
+                        (x - y).abs() <= 1e-10 * y.abs(),
+                        "b={b} k2={k2}: {x} vs {y}"
+                    );
+                }
+            }
+        }
     }
 }
