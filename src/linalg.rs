@@ -446,11 +446,16 @@ impl TaylorTrack {
         )
     }
 
-    /// Value at τ of the output `row · x̃^{(order)}`.
-    pub fn value(&mut self, row: &[f64], order: usize, tau: f64) -> f64 {
+    /// The augmented state and its derivatives at τ: `out[o·m..(o+1)·m] = x̃^{(o)}(τ)` for
+    /// o = 0..=`max_order` (one Horner pass each; outputs are then dot products).
+    pub fn derivs(&mut self, tau: f64, max_order: usize, out: &mut [f64]) {
         let (k, s) = self.locate(tau);
-        self.coeffs(k, row, order);
-        poly_at(&self.coef, s)
+        let m = self.m;
+        self.stack(k);
+        let st = &self.stacks[k];
+        for o in 0..=max_order {
+            Self::series(st, m, o, s, &mut out[o * m..(o + 1) * m]);
+        }
     }
 
     /// An upper bound of |row · x̃^{(order)}| on [ta, tb] (within ta's cell or just past it).

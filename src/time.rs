@@ -179,39 +179,74 @@ struct Mode {
     c_fixed: f64,
     events: Vec<usize>,
     /// Derivative rows of the switching factors and events, for signs at an instant.
-    ders: Vec<Option<DerRows>>,
+    ders: Vec<Option<std::cell::RefCell<DerRows>>>,
 }
 
 /// `y_k = r_k · x + c_k`, the k-th derivative of a functional at state x under a mode
-/// (`r_k = row A^k`, `c_k = row A^{k−1} g`), with |row| |A|^k for a rounding scale.
+/// (`r_k = row A^k`, `c_k = row A^{k−1} g`), with |row| |A|^k for a rounding scale. Orders
+/// are built on demand: a sign is almost always read off the first one or two.
 struct DerRows {
     first: usize,
-    rows: Vec<(Vec<f64>, f64)>,
-    abs: Vec<(Vec<f64>, f64)>,
+    n: usize,
+    /// Orders 0..len: rows flat (k·n..), constants, and their absolute counterparts.
+    rows: Vec<f64>,
+    consts: Vec<f64>,
+    rows_abs: Vec<f64>,
+    consts_abs: Vec<f64>,
 }
 
 impl DerRows {
     /// Orders from the functional's own up to 2n + 3: past the order where a nonzero
     /// analytic function must show a nonzero derivative.
-    fn new(f: &FDef, a: &Mat<f64>, g: &[f64]) -> DerRows {
-        let n = a.nrows();
-        let g_abs: Vec<f64> = g.iter().map(|v| v.abs()).collect();
-        let a_abs = Mat::from_fn(n, n, |i, j| a[(i, j)].abs());
-        let mut rows = vec![(f.row.clone(), f.cst)];
-        let mut abs = vec![(
-            f.row.iter().map(|v| v.abs()).collect::<Vec<f64>>(),
-            f.cst.abs(),
-        )];
-        for k in 1..=(2 * n + 3) {
-            let (r, ra) = (&rows[k - 1].0, &abs[k - 1].0);
-            let next = (row_times(r, a), dot(r, g));
-            let next_abs = (row_times(ra, &a_abs), dot(ra, &g_abs));
-            rows.push(next);
-            abs.push(next_abs);
+    fn max_order(&self) -> usize {
+        2 * self.n + 3
+    }
+
+    fn new(f: &FDef, n: usize) -> DerRows {
+        DerRows {
+            first: f.order as usize,
+            n,
+            rows: f.row.clone(),
+            consts: vec![f.cst],
+            rows_abs: f.row.iter().map(|v| v.abs()).collect(),
+            consts_abs: vec![f.cst.abs()],
         }
-        // The functional is row · x^(order): its value is y_order.
-        let first = f.order as usize;
-        DerRows { first, rows, abs }
+    }
+
+    /// Row and constant of order k (and their absolute forms), extending as needed.
+    fn order(&mut self, k: usize, a: &Mat<f64>, g: &[f64]) -> (&[f64], f64, &[f64], f64) {
+        let n = self.n;
+        while self.consts.len() <= k {
+            let j = self.consts.len() - 1;
+            let (r, ra) = (
+                &self.rows[j * n..(j + 1) * n],
+                &self.rows_abs[j * n..(j + 1) * n],
+            );
+            let mut next = vec![0.0; n];
+            let mut next_abs = vec![0.0; n];
+            for i in 0..n {
+                let (ri, rai) = (r[i], ra[i]);
+                if ri == 0.0 && rai == 0.0 {
+                    continue;
+                }
+                for c in 0..n {
+                    next[c] += ri * a[(i, c)];
+                    next_abs[c] += rai * a[(i, c)].abs();
+                }
+            }
+            let c = dot(r, g);
+            let ca: f64 = ra.iter().zip(g).map(|(p, q)| p * q.abs()).sum();
+            self.rows.extend_from_slice(&next);
+            self.rows_abs.extend_from_slice(&next_abs);
+            self.consts.push(c);
+            self.consts_abs.push(ca);
+        }
+        (
+            &self.rows[k * n..(k + 1) * n],
+            self.consts[k],
+            &self.rows_abs[k * n..(k + 1) * n],
+            self.consts_abs[k],
+        )
     }
 }
 
@@ -554,19 +589,20 @@ impl Sim {
     /// first non-negligible derivative).
     fn sign_after(&self, fi: usize, m: usize, x: &[f64], skip_value: bool) -> f64 {
         let md = self.mode(m);
-        let d = md.ders[fi]
+        let mut d = md.ders[fi]
             .as_ref()
-            .expect("derivative rows exist for the law's functionals");
-        for k in d.first..d.rows.len() {
-            let (r, c) = &d.rows[k];
-            let (ra, ca) = &d.abs[k];
-            let mut y = *c;
-            let mut scale = ca.abs();
+            .expect("derivative rows exist for the law's functionals")
+            .borrow_mut();
+        let first = d.first;
+        for k in first..=d.max_order() {
+            let (r, c, ra, ca) = d.order(k, &md.a, &md.g);
+            let mut y = c;
+            let mut scale = ca;
             for j in 0..x.len() {
                 y += r[j] * x[j];
                 scale += ra[j] * x[j].abs();
             }
-            if !(k == d.first && skip_value) && y.abs() > 1e-10 * scale {
+            if !(k == first && skip_value) && y.abs() > 1e-10 * scale {
                 return sign(y);
             }
         }
@@ -724,7 +760,25 @@ impl Mode {
         events: Vec<usize>,
     ) -> Mode {
         let nf = fdefs.len();
-        let repr = match Modal::new(a.clone(), g.clone(), xss.clone()) {
+        // Sliding modes are often structurally defective (the inerter node becomes a
+        // double integrator): a repeated eigenvalue sends them to the Taylor form without
+        // the eigenvector attempt.
+        let clustered = match kind {
+            Kind::Fixed => None,
+            Kind::Slide { .. } => a.eigenvalues().ok().filter(|lam| {
+                let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
+                (0..lam.len())
+                    .any(|i| (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= 1e-6 * scale))
+            }),
+        };
+        let modal = match clustered {
+            Some(lam) => Err(ModalError::Defective {
+                cond: f64::INFINITY,
+                lam,
+            }),
+            None => Modal::new(a.clone(), g.clone(), xss.clone()),
+        };
+        let repr = match modal {
             Ok(modal) => {
                 let n = modal.n;
                 let mut cv = Vec::with_capacity(nf * n);
@@ -782,7 +836,7 @@ impl Mode {
         let ders = (0..nf)
             .map(|f| {
                 (f == ZS1 || f == VREL || events.contains(&f))
-                    .then(|| DerRows::new(&fdefs[f], &a, &g))
+                    .then(|| std::cell::RefCell::new(DerRows::new(&fdefs[f], a.nrows())))
             })
             .collect();
         Mode {
@@ -1196,11 +1250,14 @@ impl Probe {
                     out[f] = s;
                 }
             }
-            (Probe::Taylor { tau, .. }, Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
-                let mut tr = track.borrow_mut();
+            (Probe::Taylor { tau, .. }, Seg::Taylor { track }, Repr::Taylor { arows, m, .. }) => {
+                let top = md.fdefs.iter().map(|f| f.order as usize).max().unwrap_or(0);
+                let mut xd = vec![0.0; (top + 1) * m];
+                track.borrow_mut().derivs(*tau, top, &mut xd);
                 for f in 0..md.nf {
                     if need[f] {
-                        out[f] = tr.value(&arows[f], md.fdefs[f].order as usize, *tau);
+                        let o = md.fdefs[f].order as usize;
+                        out[f] = dot(&arows[f], &xd[o * m..(o + 1) * m]);
                     }
                 }
             }
