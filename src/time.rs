@@ -733,6 +733,34 @@ impl Sim {
     }
 }
 
+/// (min, max) on [0, 1] of the cubic with p(0) = f0, p(1) = f1, p'(0) = d0, p'(1) = d1.
+fn hermite_range(f0: f64, f1: f64, d0: f64, d1: f64) -> (f64, f64) {
+    let a = 2.0 * f0 + d0 - 2.0 * f1 + d1;
+    let b = -3.0 * f0 - 2.0 * d0 + 3.0 * f1 - d1;
+    let p = |t: f64| ((a * t + b) * t + d0) * t + f0;
+    let (mut lo, mut hi) = (f0.min(f1), f0.max(f1));
+    // p'(t) = 3a t² + 2b t + d0
+    let (qa, qb, qc) = (3.0 * a, 2.0 * b, d0);
+    let mut roots = [f64::NAN; 2];
+    if qa != 0.0 {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let sq = disc.sqrt();
+            roots = [(-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa)];
+        }
+    } else if qb != 0.0 {
+        roots[0] = -qc / qb;
+    }
+    for t in roots {
+        if t > 0.0 && t < 1.0 {
+            let v = p(t);
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    (lo, hi)
+}
+
 fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<f64> {
     let r = |t: Terminal| -> Vec<f64> {
         match t {
@@ -894,6 +922,8 @@ enum Seg {
         /// Bounds: |wh| and |wh λ| (|re| + |im|, no square roots), nf × nh.
         amp: Vec<f64>,
         amp_rate: Vec<f64>,
+        /// |wh λ⁴|, for the error of cubic Hermite interpolation between probes.
+        amp4: Vec<f64>,
     },
     Taylor {
         track: std::cell::RefCell<TaylorTrack>,
@@ -912,6 +942,7 @@ impl Seg {
                 let mut wh = Vec::with_capacity(md.nf * nh);
                 let mut amp = Vec::with_capacity(md.nf * nh);
                 let mut amp_rate = Vec::with_capacity(md.nf * nh);
+                let mut amp4 = Vec::with_capacity(md.nf * nh);
                 for f in 0..md.nf {
                     for i in 0..n {
                         w.push(cv[f * n + i] * alpha[i]);
@@ -922,6 +953,9 @@ impl Seg {
                         wh.push(v);
                         amp.push(v.re.abs() + v.im.abs());
                         amp_rate.push(vl.re.abs() + vl.im.abs());
+                        let l2 = modal.lam[i] * modal.lam[i];
+                        let v4 = v * l2 * l2;
+                        amp4.push(v4.re.abs() + v4.im.abs());
                     }
                 }
                 Seg::Modal {
@@ -932,6 +966,7 @@ impl Seg {
                     nh,
                     amp,
                     amp_rate,
+                    amp4,
                 }
             }
             Repr::Taylor { aug, m, .. } => {
@@ -1007,6 +1042,14 @@ impl Seg {
         }
     }
 
+    /// For τ ≥ the probe's instant, a bound of |f⁗| (modal form).
+    fn fourth_bound(&self, f: usize, r: &[f64]) -> Option<f64> {
+        match self {
+            Seg::Modal { amp4, nh, .. } => Some((0..*nh).map(|k| amp4[f * nh + k] * r[k]).sum()),
+            Seg::Taylor { .. } => None,
+        }
+    }
+
     /// For τ ≥ the probe's instant, bounds of |f − yss_f| and of |f'| from the decay
     /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
     fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
@@ -1065,17 +1108,22 @@ impl Seg {
         };
         let mut labels = labels.to_vec();
         let mut tau_a = 0.0;
+        // Decay factors at τa (the probe moves on before the interval is inspected).
+        let mut ra: Option<Vec<f64>> = None;
         loop {
             let mut step = delta;
             if let Some(r) = probe.decay() {
+                match &mut ra {
+                    Some(v) => v.copy_from_slice(r),
+                    None => ra = Some(r.to_vec()),
+                }
+            }
+            if let Some(r) = probe.decay() {
                 if act.any() {
-                    act = tr.retire(self, md, r, act);
-                    if !act.any() {
-                        need.iter_mut().for_each(|v| *v = false);
-                        for &f in &md.events {
-                            need[f] = true;
-                            need[slope_of(f)] = true;
-                        }
+                    let now = tr.retire(self, md, r, act);
+                    if now != act {
+                        act = now;
+                        act.mark(&md.events, &mut need);
                     }
                 }
                 let mut free = tr.allowance(self, md, r, act, &va);
@@ -1120,6 +1168,17 @@ impl Seg {
                     if !(sa < 0.0 && sb > 0.0) || (tau_a == 0.0 && zero.contains(&f)) {
                         continue;
                     }
+                    // The cubic Hermite interpolant and its error bound max |f⁗| Δ⁴/384
+                    // keep the factor off zero in most cells without refining the turn.
+                    if let Some(m4) = ra.as_deref().and_then(|r| self.fourth_bound(f, r)) {
+                        let dt = tau_b - tau_a;
+                        let l = labels[k];
+                        let (low, _) =
+                            hermite_range(l * va[f], l * vb[f], l * va[d] * dt, l * vb[d] * dt);
+                        if low - m4 * dt.powi(4) / 384.0 > 0.0 {
+                            continue;
+                        }
+                    }
                     let turn = refine_root(
                         |tau| self.eval(md, d, tau),
                         tau_a,
@@ -1152,10 +1211,10 @@ impl Seg {
             if !hits.is_empty() {
                 probe.jump(md, hit_tau);
                 probe.values(self, md, &need, &mut vb);
-                tr.interval(self, md, act, t0, tau_a, hit_tau, &va, &vb);
+                tr.interval(self, md, act, ra.as_deref(), t0, tau_a, hit_tau, &va, &vb);
                 return (hit_tau, hits);
             }
-            tr.interval(self, md, act, t0, tau_a, tau_b, &va, &vb);
+            tr.interval(self, md, act, ra.as_deref(), t0, tau_a, tau_b, &va, &vb);
             if last {
                 return (len_max, hits);
             }
@@ -1287,6 +1346,29 @@ impl Active {
     fn any(&self) -> bool {
         self.zs_peak || self.settle || self.acc || self.travel || self.tyre
     }
+
+    /// Marks the functionals the probes must evaluate: the events, their slopes, and
+    /// what the active metrics read.
+    fn mark(&self, events: &[usize], need: &mut [bool]) {
+        need.iter_mut().for_each(|v| *v = false);
+        for &f in events {
+            need[f] = true;
+            need[slope_of(f)] = true;
+        }
+        for (on, fs) in [
+            (self.zs_peak, [ZS, ZS1]),
+            (self.settle, [ZS, ZS]),
+            (self.acc, [ACC, JERK]),
+            (self.travel, [TR, TR1]),
+            (self.tyre, [TY, TY1]),
+        ] {
+            if on {
+                for f in fs {
+                    need[f] = true;
+                }
+            }
+        }
+    }
 }
 
 /// Running maxima, integrals and the settling band across segments.
@@ -1398,6 +1480,7 @@ impl Tracker {
         seg: &Seg,
         md: &Mode,
         act: Active,
+        decay: Option<&[f64]>,
         t0: f64,
         ta: f64,
         tb: f64,
@@ -1405,17 +1488,25 @@ impl Tracker {
         vb: &[f64],
     ) {
         // A maximum between the probes is refined only if it can beat the running peak:
-        // |y(τ) − y(τa)| ≤ (τb − τa) · max |y'|.
-        let can_beat = |f: usize, best: f64| {
-            va[f].abs().max(vb[f].abs()) >= best
-                || va[f].abs() + (tb - ta) * seg.rate_bound(md, f, ta, tb) >= best
+        // the cubic Hermite interpolant of the probes' values and slopes plus its error
+        // bound max |y⁗| Δ⁴/384 (modal form), else |y(τa)| + Δ max |y'|.
+        let can_beat = |f: usize, df: usize, best: f64| {
+            if va[f].abs().max(vb[f].abs()) >= best {
+                return true;
+            }
+            if let Some(m4) = decay.and_then(|r| seg.fourth_bound(f, r)) {
+                let d = tb - ta;
+                let (lo, hi) = hermite_range(va[f], vb[f], va[df] * d, vb[df] * d);
+                return lo.abs().max(hi.abs()) + m4 * d.powi(4) / 384.0 >= best;
+            }
+            va[f].abs() + (tb - ta) * seg.rate_bound(md, f, ta, tb) >= best
         };
         if act.zs_peak {
             if vb[ZS] > self.zs_peak {
                 self.zs_peak = vb[ZS];
                 self.zs_peak_time = t0 + tb;
             }
-            if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, self.zs_peak) {
+            if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, ZS1, self.zs_peak) {
                 let r = refine_root(
                     |tau| seg.eval(md, ZS1, tau),
                     ta,
@@ -1444,7 +1535,7 @@ impl Tracker {
                 TR => self.travel_peak,
                 _ => self.tyre_peak,
             };
-            if va[df] * vb[df] < 0.0 && can_beat(f, best) {
+            if va[df] * vb[df] < 0.0 && can_beat(f, df, best) {
                 let r = refine_root(
                     |tau| seg.eval(md, df, tau),
                     ta,
@@ -1488,21 +1579,32 @@ impl Tracker {
         let mut out = [0.0; 2];
         match (seg, &md.repr) {
             (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
+                // y = y0 + Re Σ_i w_i e^{λ_i τ}: ∫y² = y0² L + 2 y0 Re Σ w_i I(λ_i)
+                // + Re Σ_ij w_i w_j I(λ_i + λ_j), I(μ) = ∫₀ᴸ e^{μτ}. Conjugate i give
+                // conjugate rows, so i runs over the half spectrum with its multiplicity;
+                // both outputs share the integrals.
                 let n = *n;
                 let lam = &modal.lam;
                 let el: Vec<c64> = lam.iter().map(|l| (l * len).exp()).collect();
+                let zero = c64::new(0.0, 0.0);
+                let (wa, wt) = (&w[ACC * n..(ACC + 1) * n], &w[TY * n..(TY + 1) * n]);
+                let (mut lin, mut quad) = ([zero; 2], [zero; 2]);
+                for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
+                    let ii = int_exp(lam[i], len, el[i]) * mult;
+                    lin[0] += wa[i] * ii;
+                    lin[1] += wt[i] * ii;
+                    let (mut qa, mut qt) = (zero, zero);
+                    for j in 0..n {
+                        let ij = int_exp(lam[i] + lam[j], len, el[i] * el[j]);
+                        qa += wa[j] * ij;
+                        qt += wt[j] * ij;
+                    }
+                    quad[0] += wa[i] * qa * mult;
+                    quad[1] += wt[i] * qt * mult;
+                }
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
                     let y0 = yss[f];
-                    let w = &w[f * n..(f + 1) * n];
-                    let mut lin = c64::new(0.0, 0.0);
-                    let mut quad = c64::new(0.0, 0.0);
-                    for i in 0..n {
-                        lin += w[i] * int_exp(lam[i], len, el[i]);
-                        for j in 0..n {
-                            quad += w[i] * w[j] * int_exp(lam[i] + lam[j], len, el[i] * el[j]);
-                        }
-                    }
-                    out[k] = y0 * y0 * len + 2.0 * y0 * lin.re + quad.re;
+                    out[k] = y0 * y0 * len + 2.0 * y0 * lin[k].re + quad[k].re;
                 }
             }
             (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
@@ -1640,6 +1742,35 @@ mod tests {
             sensor: Sensor::Suspension,
             height: 0.02,
             duration: 5.0,
+        }
+    }
+
+    #[test]
+    fn hermite_range_bounds_a_dense_sampling_of_the_cubic() {
+        for &(f0, f1, d0, d1) in &[
+            (1.0, 1.0, -3.0, 3.0),
+            (-0.2, 0.5, 0.1, -4.0),
+            (0.0, 0.0, 1.0, 1.0),
+            (2.0, -1.0, -3.0, -3.0),
+        ] {
+            let a = 2.0 * f0 + d0 - 2.0 * f1 + d1;
+            let b = -3.0 * f0 - 2.0 * d0 + 3.0 * f1 - d1;
+            let (lo, hi) = hermite_range(f0, f1, d0, d1);
+            let (mut slo, mut shi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for i in 0..=10_000 {
+                let t = i as f64 / 10_000.0;
+                let v = ((a * t + b) * t + d0) * t + f0;
+                slo = slo.min(v);
+                shi = shi.max(v);
+            }
+            assert!(
+                lo <= slo + 1e-15 && (lo - slo).abs() < 1e-7,
+                "{lo} vs {slo}"
+            );
+            assert!(
+                hi >= shi - 1e-15 && (hi - shi).abs() < 1e-7,
+                "{hi} vs {shi}"
+            );
         }
     }
 
