@@ -28,6 +28,8 @@ pub struct Modal {
     /// (2 or 1): for real data `Re Σ_i w_i e^{λ_i τ} = Σ_k mult_k Re(w_k e^{λ_k τ})`.
     pub half: Vec<usize>,
     pub mult: Vec<f64>,
+    /// For each eigenvalue: its position in `half` and whether it is the conjugate there.
+    pub from_half: Vec<(usize, bool)>,
 }
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -59,7 +61,7 @@ impl Modal {
         if !cond.is_finite() || cond > MAX_EIGENVECTOR_CONDITION {
             return Err(ModalError::Defective { cond, lam });
         }
-        let (half, mult) = conjugate_half(&lam, &vm);
+        let (half, mult, from_half) = conjugate_half(&lam, &vm);
         let mut v = vec![c64::new(0.0, 0.0); n * n];
         let mut vinv = v.clone();
         for i in 0..n {
@@ -78,7 +80,29 @@ impl Modal {
             g,
             half,
             mult,
+            from_half,
         })
+    }
+
+    /// The state from modal coordinates α and `e_k = e^{λ_k τ}` over the half spectrum
+    /// (exponentials the caller already has).
+    pub fn state_from_half(&self, alpha: &[c64], e: &[c64], out: &mut [f64]) {
+        let n = self.n;
+        for (r, o) in out.iter_mut().enumerate().take(n) {
+            let mut s = 0.0;
+            for (k, (&i, &m)) in self.half.iter().zip(&self.mult).enumerate() {
+                s += m * (self.v[r * n + i] * alpha[i] * e[k]).re;
+            }
+            *o = self.xss[r] + s;
+        }
+    }
+
+    /// `e^{λ_i τ}` over the full spectrum from the half-spectrum values.
+    pub fn full_from_half(&self, e: &[c64]) -> Vec<c64> {
+        self.from_half
+            .iter()
+            .map(|&(k, conj)| if conj { e[k].conj() } else { e[k] })
+            .collect()
     }
 
     /// Modal coordinates of a state: α = V⁻¹ (x − x_ss).
@@ -140,9 +164,11 @@ impl Modal {
 
 /// Pairs each eigenvalue with positive imaginary part to its conjugate (eigenvector
 /// columns conjugate too); any eigenvalue left unpaired counts once.
-fn conjugate_half(lam: &[c64], v: &Mat<c64>) -> (Vec<usize>, Vec<f64>) {
+#[allow(clippy::type_complexity)]
+fn conjugate_half(lam: &[c64], v: &Mat<c64>) -> (Vec<usize>, Vec<f64>, Vec<(usize, bool)>) {
     let n = lam.len();
     let mut used = vec![false; n];
+    let mut from_half = vec![(0, false); n];
     let (mut half, mut mult) = (vec![], vec![]);
     for i in 0..n {
         if used[i] {
@@ -160,12 +186,14 @@ fn conjugate_half(lam: &[c64], v: &Mat<c64>) -> (Vec<usize>, Vec<f64>) {
             if let Some(j) = pair {
                 used[j] = true;
                 m = 2.0;
+                from_half[j] = (half.len(), true);
             }
         }
+        from_half[i] = (half.len(), false);
         half.push(i);
         mult.push(m);
     }
-    (half, mult)
+    (half, mult, from_half)
 }
 
 /// ∫₀ᴸ e^{μτ} dτ = (e^{μL} − 1)/μ, given e^{μL}; stable as μL → 0.

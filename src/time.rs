@@ -256,6 +256,8 @@ enum Repr {
         /// (row V) ∘ λ^order per functional, nf × n.
         cv: Vec<c64>,
         yss: Vec<f64>,
+        /// e^{λ_k δ} and e^{Re λ_k δ} over the half spectrum for the run's probe step δ.
+        steps: std::cell::OnceCell<(Vec<c64>, Vec<f64>)>,
     },
     Taylor {
         /// Ã = [[A, g], [0, 0]] row-major, m = n + 1.
@@ -670,9 +672,10 @@ impl Sim {
                 .iter()
                 .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
                 .collect();
-            let (len, hit) = seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
+            let (len, hit, e_end) =
+                seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
             first = false;
-            tr.integrate(md, &seg, len);
+            tr.integrate(md, &seg, len, e_end.as_deref());
             segments.push(Segment {
                 t0: t,
                 len,
@@ -680,7 +683,12 @@ impl Sim {
                 x0: x.clone(),
             });
             let mut xn = vec![0.0; n];
-            seg.state(md, len, &mut xn);
+            match (&seg, &md.repr, &e_end) {
+                (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
+                    modal.state_from_half(alpha, e, &mut xn)
+                }
+                _ => seg.state(md, len, &mut xn),
+            }
             if !xn.iter().all(|v| v.is_finite()) {
                 return Err(SimError::NonFinite(t + len));
             }
@@ -826,6 +834,7 @@ impl Mode {
                     modal: Box::new(modal),
                     cv,
                     yss,
+                    steps: std::cell::OnceCell::new(),
                 }
             }
             Err(err) => {
@@ -912,7 +921,8 @@ impl Mode {
 /// the offset into a Taylor cell otherwise.
 enum Seg {
     Modal {
-        /// Full spectrum weights, nf × n (the exact integrals of squares pair every i, j).
+        /// Full-spectrum weights of ACC and TY, 2 × n (the exact integrals of squares pair
+        /// every i, j).
         w: Vec<c64>,
         alpha: Vec<c64>,
         n: usize,
@@ -920,10 +930,8 @@ enum Seg {
         wh: Vec<c64>,
         nh: usize,
         /// Bounds: |wh| and |wh λ| (|re| + |im|, no square roots), nf × nh.
-        amp: Vec<f64>,
-        amp_rate: Vec<f64>,
-        /// |wh λ⁴|, for the error of cubic Hermite interpolation between probes.
-        amp4: Vec<f64>,
+        /// Per (f, k): [|wh|, |wh λ|, |wh λ⁴|], nf × nh.
+        bnd: Vec<[f64; 3]>,
     },
     Taylor {
         track: std::cell::RefCell<TaylorTrack>,
@@ -938,24 +946,24 @@ impl Seg {
                 let n = modal.n;
                 let nh = modal.half.len();
                 let alpha = modal.coords(x);
-                let mut w = Vec::with_capacity(md.nf * n);
-                let mut wh = Vec::with_capacity(md.nf * nh);
-                let mut amp = Vec::with_capacity(md.nf * nh);
-                let mut amp_rate = Vec::with_capacity(md.nf * nh);
-                let mut amp4 = Vec::with_capacity(md.nf * nh);
-                for f in 0..md.nf {
+                // Full-spectrum weights only for the two integrated outputs.
+                let mut w = Vec::with_capacity(2 * n);
+                for f in [ACC, TY] {
                     for i in 0..n {
                         w.push(cv[f * n + i] * alpha[i]);
                     }
+                }
+                let mut wh = Vec::with_capacity(md.nf * nh);
+                let mut bnd = Vec::with_capacity(md.nf * nh);
+                for f in 0..md.nf {
                     for (k, &i) in modal.half.iter().enumerate() {
-                        let v = w[f * n + i] * modal.mult[k];
+                        let v = cv[f * n + i] * alpha[i] * modal.mult[k];
                         let vl = v * modal.lam[i];
                         wh.push(v);
-                        amp.push(v.re.abs() + v.im.abs());
-                        amp_rate.push(vl.re.abs() + vl.im.abs());
+                        let l1 = |z: c64| z.re.abs() + z.im.abs();
                         let l2 = modal.lam[i] * modal.lam[i];
                         let v4 = v * l2 * l2;
-                        amp4.push(v4.re.abs() + v4.im.abs());
+                        bnd.push([l1(v), l1(vl), l1(v4)]);
                     }
                 }
                 Seg::Modal {
@@ -964,9 +972,7 @@ impl Seg {
                     n,
                     wh,
                     nh,
-                    amp,
-                    amp_rate,
-                    amp4,
+                    bnd,
                 }
             }
             Repr::Taylor { aug, m, .. } => {
@@ -1023,14 +1029,14 @@ impl Seg {
     /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
     fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
-            (Seg::Modal { amp_rate, nh, .. }, Repr::Modal { modal, .. }) => modal
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, .. }) => modal
                 .half
                 .iter()
                 .enumerate()
                 .map(|(k, &i)| {
                     let re = modal.lam[i].re;
                     let t = if re > 0.0 { tb } else { ta };
-                    amp_rate[f * nh + k] * (re * t).exp()
+                    bnd[f * nh + k][1] * (re * t).exp()
                 })
                 .sum(),
             (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
@@ -1045,7 +1051,7 @@ impl Seg {
     /// For τ ≥ the probe's instant, a bound of |f⁗| (modal form).
     fn fourth_bound(&self, f: usize, r: &[f64]) -> Option<f64> {
         match self {
-            Seg::Modal { amp4, nh, .. } => Some((0..*nh).map(|k| amp4[f * nh + k] * r[k]).sum()),
+            Seg::Modal { bnd, nh, .. } => Some((0..*nh).map(|k| bnd[f * nh + k][2] * r[k]).sum()),
             Seg::Taylor { .. } => None,
         }
     }
@@ -1054,16 +1060,11 @@ impl Seg {
     /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
     fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
         match (self, &md.repr) {
-            (
-                Seg::Modal {
-                    amp, amp_rate, nh, ..
-                },
-                Repr::Modal { yss, .. },
-            ) => {
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { yss, .. }) => {
                 let (mut b, mut br) = (0.0, 0.0);
                 for k in 0..*nh {
-                    b += amp[f * nh + k] * r[k];
-                    br += amp_rate[f * nh + k] * r[k];
+                    b += bnd[f * nh + k][0] * r[k];
+                    br += bnd[f * nh + k][1] * r[k];
                 }
                 Some((yss[f], b, br))
             }
@@ -1091,7 +1092,7 @@ impl Seg {
         zero: &[usize],
         tr: &mut Tracker,
         first: bool,
-    ) -> (f64, Vec<usize>) {
+    ) -> (f64, Vec<usize>, Option<Vec<c64>>) {
         let nf = md.nf;
         let delta = md.probe_step(delta);
         let mut va = vec![0.0; nf];
@@ -1135,8 +1136,9 @@ impl Seg {
                         free.min(va[f].abs() / rate)
                     };
                 }
-                if stable {
-                    step = step.max(0.9 * free);
+                if stable && 0.9 * free >= 2.0 * delta {
+                    // Whole probe steps, so the march stays a product of step factors.
+                    step = (0.9 * free / delta).floor().min(1e6) * delta;
                 }
             }
             let mut tau_b = tau_a + step;
@@ -1144,10 +1146,8 @@ impl Seg {
             if last {
                 tau_b = len_max;
                 probe.jump(md, tau_b);
-            } else if step == delta {
-                probe.step();
             } else {
-                probe.jump(md, tau_b);
+                probe.steps((step / delta).round() as u32);
             }
             probe.values(self, md, &need, &mut vb);
             let mut hit_tau = f64::INFINITY;
@@ -1212,11 +1212,11 @@ impl Seg {
                 probe.jump(md, hit_tau);
                 probe.values(self, md, &need, &mut vb);
                 tr.interval(self, md, act, ra.as_deref(), t0, tau_a, hit_tau, &va, &vb);
-                return (hit_tau, hits);
+                return (hit_tau, hits, probe.exps());
             }
             tr.interval(self, md, act, ra.as_deref(), t0, tau_a, tau_b, &va, &vb);
             if last {
-                return (len_max, hits);
+                return (len_max, hits, probe.exps());
             }
             std::mem::swap(&mut va, &mut vb);
             tau_a = tau_b;
@@ -1226,13 +1226,13 @@ impl Seg {
 
 /// Marches a segment over the probe grid: by the recurrence e^{λ(τ+δ)} = e^{λτ} e^{λδ} in
 /// the modal form (half spectrum), cell by cell along the Taylor track otherwise.
-enum Probe {
+enum Probe<'a> {
     Modal {
         e: Vec<c64>,
-        step: Vec<c64>,
+        step: &'a [c64],
         /// e^{Re λ τ} and its step factor, for the tail bounds.
         r: Vec<f64>,
-        rstep: Vec<f64>,
+        rstep: &'a [f64],
     },
     Taylor {
         tau: f64,
@@ -1240,33 +1240,49 @@ enum Probe {
     },
 }
 
-impl Probe {
-    fn new(md: &Mode, delta: f64) -> Probe {
+impl<'a> Probe<'a> {
+    fn new(md: &'a Mode, delta: f64) -> Probe<'a> {
         match &md.repr {
-            Repr::Modal { modal, .. } => {
-                let lam: Vec<c64> = modal.half.iter().map(|&i| modal.lam[i]).collect();
+            Repr::Modal { modal, steps, .. } => {
+                let (step, rstep) = steps.get_or_init(|| {
+                    let lam = modal.half.iter().map(|&i| modal.lam[i]);
+                    (
+                        lam.clone().map(|l| (l * delta).exp()).collect(),
+                        lam.map(|l| (l.re * delta).exp()).collect(),
+                    )
+                });
                 Probe::Modal {
-                    e: vec![c64::new(1.0, 0.0); lam.len()],
-                    step: lam.iter().map(|l| (l * delta).exp()).collect(),
-                    r: vec![1.0; lam.len()],
-                    rstep: lam.iter().map(|l| (l.re * delta).exp()).collect(),
+                    e: vec![c64::new(1.0, 0.0); step.len()],
+                    step,
+                    r: vec![1.0; step.len()],
+                    rstep,
                 }
             }
             Repr::Taylor { .. } => Probe::Taylor { tau: 0.0, delta },
         }
     }
 
-    fn step(&mut self) {
+    /// Advances by `count` probe steps (powers of the step factors by squaring).
+    fn steps(&mut self, count: u32) {
         match self {
             Probe::Modal { e, step, r, rstep } => {
-                for (ei, si) in e.iter_mut().zip(step.iter()) {
-                    *ei *= *si;
-                }
-                for (ri, si) in r.iter_mut().zip(rstep.iter()) {
-                    *ri *= *si;
+                for k in 0..e.len() {
+                    let (mut base, mut rbase) = (step[k], rstep[k]);
+                    let mut c = count;
+                    while c > 0 {
+                        if c & 1 == 1 {
+                            e[k] *= base;
+                            r[k] *= rbase;
+                        }
+                        c >>= 1;
+                        if c > 0 {
+                            base *= base;
+                            rbase *= rbase;
+                        }
+                    }
                 }
             }
-            Probe::Taylor { tau, delta } => *tau += *delta,
+            Probe::Taylor { tau, delta } => *tau += count as f64 * *delta,
         }
     }
 
@@ -1282,6 +1298,14 @@ impl Probe {
                 }
             }
             Probe::Taylor { tau, .. } => *tau = to,
+        }
+    }
+
+    /// e^{λ_k τ} over the half spectrum at the probe (modal form).
+    fn exps(self) -> Option<Vec<c64>> {
+        match self {
+            Probe::Modal { e, .. } => Some(e),
+            Probe::Taylor { .. } => None,
         }
     }
 
@@ -1575,7 +1599,8 @@ impl Tracker {
     }
 
     /// Exact ∫ a² and ∫ F_t² over the segment.
-    fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64) {
+    /// `e_end`: e^{λ_k len} over the half spectrum (modal form), from the probe.
+    fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
         let mut out = [0.0; 2];
         match (seg, &md.repr) {
             (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
@@ -1585,9 +1610,12 @@ impl Tracker {
                 // both outputs share the integrals.
                 let n = *n;
                 let lam = &modal.lam;
-                let el: Vec<c64> = lam.iter().map(|l| (l * len).exp()).collect();
+                let el: Vec<c64> = match e_end {
+                    Some(e) => modal.full_from_half(e),
+                    None => lam.iter().map(|l| (l * len).exp()).collect(),
+                };
                 let zero = c64::new(0.0, 0.0);
-                let (wa, wt) = (&w[ACC * n..(ACC + 1) * n], &w[TY * n..(TY + 1) * n]);
+                let (wa, wt) = (&w[..n], &w[n..2 * n]);
                 let (mut lin, mut quad) = ([zero; 2], [zero; 2]);
                 for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
                     let ii = int_exp(lam[i], len, el[i]) * mult;
