@@ -34,15 +34,15 @@ def main():
     zs_peak = np.zeros(n)
     acc2 = np.zeros(n)
     t0 = time.perf_counter()
-    _, a_prev = f(x)
+    # Four evaluations a step: the first stage at the new state also gives its acceleration.
+    k1v, a_prev = f(x)
     for _ in range(steps):
-        k1v, _ = f(x)
         k2v, _ = f(x + 0.5 * dt * k1v)
         k3v, _ = f(x + 0.5 * dt * k2v)
         k4v, _ = f(x + dt * k3v)
         x = x + (dt / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
         np.maximum(zs_peak, x[0], out=zs_peak)
-        _, a = f(x)
+        k1v, a = f(x)
         acc2 += 0.5 * dt * (a_prev * a_prev + a * a)
         a_prev = a
     secs = time.perf_counter() - t0

@@ -369,11 +369,11 @@ impl TaylorTrack {
             let base = j * m;
             // D_{j+1} = Ã D_j, column by column: m independent sums.
             next.iter_mut().for_each(|v| *v = 0.0);
-            for k in 0..m {
-                let xk = st[base + k];
-                let col = &self.aug_t[k * m..(k + 1) * m];
-                for i in 0..m {
-                    next[i] += col[i] * xk;
+            for (col, &xk) in self.aug_t.chunks_exact(m).zip(&st[base..base + m]) {
+                if xk != 0.0 {
+                    for (v, c) in next.iter_mut().zip(col) {
+                        *v += c * xk;
+                    }
                 }
             }
             let norm = next.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -404,6 +404,20 @@ impl TaylorTrack {
             self.stacks.push(s);
         }
         &self.stacks[k]
+    }
+
+    /// Like [`Self::derivs`] at the start of cell k, where the series is its first rows.
+    pub fn derivs_at_cell(&mut self, k: usize, max_order: usize, out: &mut [f64]) {
+        let m = self.m;
+        self.stack(k);
+        let st = &self.stacks[k];
+        for o in 0..=max_order {
+            let dst = &mut out[o * m..(o + 1) * m];
+            match st.get(o * m..(o + 1) * m) {
+                Some(src) => dst.copy_from_slice(src),
+                None => dst.iter_mut().for_each(|v| *v = 0.0),
+            }
+        }
     }
 
     /// The cell holding τ and the offset into it.

@@ -150,7 +150,8 @@ fn slope_of(f: usize) -> usize {
 /// A scalar output `row · x^(order) (+ cst when order = 0)`.
 #[derive(Clone, Debug)]
 struct FDef {
-    row: Vec<f64>,
+    /// Shared between the modes of a point (cloning a mode's list is a reference count).
+    row: std::rc::Rc<[f64]>,
     cst: f64,
     order: u32,
 }
@@ -206,7 +207,7 @@ impl DerRows {
         DerRows {
             first: f.order as usize,
             n,
-            rows: f.row.clone(),
+            rows: f.row.to_vec(),
             consts: vec![f.cst],
             rows_abs: f.row.iter().map(|v| v.abs()).collect(),
             consts_abs: vec![f.cst.abs()],
@@ -379,7 +380,7 @@ impl Sim {
         };
         let kt_zu: Vec<f64> = zu.iter().map(|x| x * tyre).collect();
         let f = |row: &Vec<f64>, cst: f64, order: u32| FDef {
-            row: row.clone(),
+            row: row.as_slice().into(),
             cst,
             order,
         };
@@ -567,7 +568,7 @@ impl Sim {
             (&sb_row, 0.0, 1),
         ] {
             fdefs.push(FDef {
-                row: row.clone(),
+                row: row.as_slice().into(),
                 cst,
                 order,
             });
@@ -856,7 +857,7 @@ impl Mode {
                 let arows = fdefs
                     .iter()
                     .map(|f| {
-                        let mut r = f.row.clone();
+                        let mut r = f.row.to_vec();
                         r.push(if f.order == 0 { f.cst } else { 0.0 });
                         r
                     })
@@ -1095,10 +1096,20 @@ impl Seg {
     ) -> (f64, Vec<usize>, Option<Vec<c64>>) {
         let nf = md.nf;
         let delta = md.probe_step(delta);
-        let mut va = vec![0.0; nf];
-        let mut vb = vec![0.0; nf];
+        // Buffers reused across segments (kept by the tracker between calls).
+        let mut sc = std::mem::take(&mut tr.scratch);
+        let (mut va, mut vb, mut need) = (
+            std::mem::take(&mut sc.va),
+            std::mem::take(&mut sc.vb),
+            std::mem::take(&mut sc.need),
+        );
+        va.clear();
+        va.resize(nf, 0.0);
+        vb.clear();
+        vb.resize(nf, 0.0);
+        need.clear();
+        need.resize(nf, true);
         let mut probe = Probe::new(md, delta);
-        let mut need = vec![true; nf];
         probe.values(self, md, &need, &mut va);
         tr.point(t0, &va, first);
         let mut act = Active::ALL;
@@ -1111,12 +1122,26 @@ impl Seg {
         let mut tau_a = 0.0;
         // Decay factors at τa (the probe moves on before the interval is inspected).
         let mut ra: Option<Vec<f64>> = None;
+        let mut ra_buf = std::mem::take(&mut sc.ra);
+        let give_back = |tr: &mut Tracker, va, vb, need, ra: Option<Vec<f64>>, ra_buf| {
+            tr.scratch = Scratch {
+                va,
+                vb,
+                need,
+                ra: ra.unwrap_or(ra_buf),
+            };
+        };
         loop {
             let mut step = delta;
             if let Some(r) = probe.decay() {
                 match &mut ra {
                     Some(v) => v.copy_from_slice(r),
-                    None => ra = Some(r.to_vec()),
+                    None => {
+                        let mut v = std::mem::take(&mut ra_buf);
+                        v.clear();
+                        v.extend_from_slice(r);
+                        ra = Some(v);
+                    }
                 }
             }
             if let Some(r) = probe.decay() {
@@ -1212,10 +1237,12 @@ impl Seg {
                 probe.jump(md, hit_tau);
                 probe.values(self, md, &need, &mut vb);
                 tr.interval(self, md, act, ra.as_deref(), t0, tau_a, hit_tau, &va, &vb);
+                give_back(tr, va, vb, need, ra, ra_buf);
                 return (hit_tau, hits, probe.exps());
             }
             tr.interval(self, md, act, ra.as_deref(), t0, tau_a, tau_b, &va, &vb);
             if last {
+                give_back(tr, va, vb, need, ra, ra_buf);
                 return (len_max, hits, probe.exps());
             }
             std::mem::swap(&mut va, &mut vb);
@@ -1237,6 +1264,8 @@ enum Probe<'a> {
     Taylor {
         tau: f64,
         delta: f64,
+        /// The cell whose start the probe sits on, if it does (then no series is summed).
+        cell: Option<usize>,
     },
 }
 
@@ -1258,7 +1287,11 @@ impl<'a> Probe<'a> {
                     rstep,
                 }
             }
-            Repr::Taylor { .. } => Probe::Taylor { tau: 0.0, delta },
+            Repr::Taylor { .. } => Probe::Taylor {
+                tau: 0.0,
+                delta,
+                cell: Some(0),
+            },
         }
     }
 
@@ -1282,7 +1315,10 @@ impl<'a> Probe<'a> {
                     }
                 }
             }
-            Probe::Taylor { tau, delta } => *tau += count as f64 * *delta,
+            Probe::Taylor { tau, delta, cell } => {
+                *tau += count as f64 * *delta;
+                *cell = cell.map(|k| k + count as usize);
+            }
         }
     }
 
@@ -1297,7 +1333,10 @@ impl<'a> Probe<'a> {
                     }
                 }
             }
-            Probe::Taylor { tau, .. } => *tau = to,
+            Probe::Taylor { tau, cell, .. } => {
+                *tau = to;
+                *cell = None;
+            }
         }
     }
 
@@ -1333,10 +1372,17 @@ impl<'a> Probe<'a> {
                     out[f] = s;
                 }
             }
-            (Probe::Taylor { tau, .. }, Seg::Taylor { track }, Repr::Taylor { arows, m, .. }) => {
+            (
+                Probe::Taylor { tau, cell, .. },
+                Seg::Taylor { track },
+                Repr::Taylor { arows, m, .. },
+            ) => {
                 let top = md.fdefs.iter().map(|f| f.order as usize).max().unwrap_or(0);
                 let mut xd = vec![0.0; (top + 1) * m];
-                track.borrow_mut().derivs(*tau, top, &mut xd);
+                match cell {
+                    Some(k) => track.borrow_mut().derivs_at_cell(*k, top, &mut xd),
+                    None => track.borrow_mut().derivs(*tau, top, &mut xd),
+                }
                 for f in 0..md.nf {
                     if need[f] {
                         let o = md.fdefs[f].order as usize;
@@ -1408,6 +1454,16 @@ struct Tracker {
     int_tyre2: f64,
     settle: f64,
     outside: bool,
+    scratch: Scratch,
+}
+
+/// Probe buffers handed from segment to segment.
+#[derive(Default)]
+struct Scratch {
+    va: Vec<f64>,
+    vb: Vec<f64>,
+    need: Vec<bool>,
+    ra: Vec<f64>,
 }
 
 impl Tracker {
@@ -1424,6 +1480,7 @@ impl Tracker {
             int_tyre2: 0.0,
             settle: 0.0,
             outside: false,
+            scratch: Scratch::default(),
         }
     }
 
