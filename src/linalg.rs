@@ -212,14 +212,17 @@ pub fn int_exp(mu: c64, l: f64, emul: c64) -> c64 {
 /// Safeguarded Newton on [lo, hi] where `f(lo)` has sign `sign_lo` (a label: f may be ~0 at
 /// lo when lo is the previous root) and `f(hi)` the opposite sign or zero. `f` returns
 /// (value, derivative); `ends` are the values at lo and hi, whose secant is the first
-/// iterate. Converges to the crossing to within a few ulps.
+/// iterate. `scale` is the offset of the variable's origin (a segment's start time): the
+/// root is resolved to a few ulps of `scale + x`, the precision the caller can represent.
 pub fn refine_root(
     f: impl Fn(f64) -> (f64, f64),
     mut lo: f64,
     mut hi: f64,
     sign_lo: f64,
     ends: (f64, f64),
+    scale: f64,
 ) -> f64 {
+    let tol = |x: f64| 2.0 * f64::EPSILON * (x.abs() + scale.abs()).max(1e-300);
     let (flo, fhi) = ends;
     let secant = lo + (hi - lo) * flo / (flo - fhi);
     let mut x = if secant > lo && secant < hi {
@@ -239,15 +242,17 @@ pub fn refine_root(
             hi = x;
         }
         let width = hi - lo;
-        if width <= 2.0 * f64::EPSILON * hi.abs().max(lo.abs()).max(1e-300) {
+        if width <= tol(hi.abs().max(lo.abs())) {
             return hi;
         }
         let xn = x - fx / dfx;
         let step = (xn - x).abs();
+        // Converged: the Newton correction is below what the time can resolve (it may
+        // not even move x, which then sits on a bracket end).
+        if step <= tol(x) {
+            return x;
+        }
         if xn.is_finite() && xn > lo && xn < hi && step < 0.5 * last_step {
-            if step <= 2.0 * f64::EPSILON * x.abs().max(1e-300) {
-                return xn;
-            }
             last_step = step;
             x = xn;
         } else {
@@ -702,7 +707,7 @@ mod tests {
     #[test]
     fn refine_root_finds_cos_zero() {
         let ends = (1f64.cos(), 2f64.cos());
-        let r = refine_root(|x: f64| (x.cos(), -x.sin()), 1.0, 2.0, 1.0, ends);
+        let r = refine_root(|x: f64| (x.cos(), -x.sin()), 1.0, 2.0, 1.0, ends, 0.0);
         assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
 }

@@ -1210,6 +1210,7 @@ impl Seg {
                         tau_b,
                         -labels[k],
                         (va[d], vb[d]),
+                        t0,
                     );
                     let f_turn = self.eval(md, f, turn).0;
                     if f_turn * labels[k] > 0.0 {
@@ -1224,6 +1225,7 @@ impl Seg {
                         hi,
                         labels[k],
                         (va[f], f_hi),
+                        t0,
                     );
                     if r < hit_tau - 1e-15 {
                         hit_tau = r;
@@ -1594,6 +1596,7 @@ impl Tracker {
                     tb,
                     1.0,
                     (va[ZS1], vb[ZS1]),
+                    t0,
                 );
                 let (z, _) = seg.eval(md, ZS, r);
                 if z > self.zs_peak {
@@ -1623,6 +1626,7 @@ impl Tracker {
                     tb,
                     sign(va[df]),
                     (va[df], vb[df]),
+                    t0,
                 );
                 peak = peak.max(seg.eval(md, f, r).0.abs());
             }
@@ -1649,6 +1653,7 @@ impl Tracker {
                 tb,
                 1.0,
                 (s * (va[ZS] - h) - band, s * (vb[ZS] - h) - band),
+                t0,
             );
             self.settle = t0 + r;
         }
