@@ -5,7 +5,6 @@
 // Small dense kernels: explicit indices read closer to the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use faer::linalg::solvers::DenseSolveCore;
 use faer::{c64, Mat};
 
 /// Eigenvector condition numbers above this make a mode "nearly defective": the modal form
@@ -51,7 +50,9 @@ impl Modal {
         let s = eig.S();
         let lam: Vec<c64> = (0..n).map(|i| s[i]).collect();
         let vm: Mat<c64> = Mat::from_fn(n, n, |i, j| u[(i, j)]);
-        let vinv_m = vm.partial_piv_lu().inverse();
+        let flat: Vec<c64> = (0..n * n).map(|q| vm[(q / n, q % n)]).collect();
+        let vinv_flat = small_inverse(&flat, n).ok_or(ModalError::Eigen)?;
+        let vinv_m = Mat::from_fn(n, n, |i, j| vinv_flat[i * n + j]);
         let norm = |m: &Mat<c64>| {
             (0..n)
                 .map(|i| (0..n).map(|j| m[(i, j)].norm()).sum::<f64>())
@@ -160,6 +161,78 @@ impl Modal {
             .map(|l| l.re)
             .fold(f64::NEG_INFINITY, f64::max)
     }
+}
+
+/// Scalars the small dense kernels work on.
+pub trait Scalar:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    const ZERO: Self;
+    const ONE: Self;
+    fn mag(self) -> f64;
+}
+
+impl Scalar for f64 {
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+    fn mag(self) -> f64 {
+        self.abs()
+    }
+}
+
+impl Scalar for c64 {
+    const ZERO: c64 = c64::new(0.0, 0.0);
+    const ONE: c64 = c64::new(1.0, 0.0);
+    fn mag(self) -> f64 {
+        self.re.abs() + self.im.abs()
+    }
+}
+
+/// Inverse of a small dense matrix (row-major n × n) by Gauss-Jordan elimination with
+/// partial pivoting: the size of a suspension's state, where a general LU's set-up costs
+/// more than the arithmetic. None when a pivot vanishes. Tested against faer's LU.
+pub fn small_inverse<T: Scalar>(a: &[T], n: usize) -> Option<Vec<T>> {
+    let w = 2 * n;
+    let mut t = vec![T::ZERO; n * w];
+    for i in 0..n {
+        t[i * w..i * w + n].copy_from_slice(&a[i * n..(i + 1) * n]);
+        t[i * w + n + i] = T::ONE;
+    }
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&i, &j| t[i * w + c].mag().total_cmp(&t[j * w + c].mag()))
+            .expect("rows remain");
+        let piv = t[p * w + c];
+        if piv.mag() == 0.0 || !piv.mag().is_finite() {
+            return None;
+        }
+        if p != c {
+            for k in 0..w {
+                t.swap(p * w + k, c * w + k);
+            }
+        }
+        let inv = T::ONE / piv;
+        for k in 0..w {
+            t[c * w + k] = t[c * w + k] * inv;
+        }
+        for r in 0..n {
+            if r == c {
+                continue;
+            }
+            let f = t[r * w + c];
+            if f.mag() == 0.0 {
+                continue;
+            }
+            for k in 0..w {
+                t[r * w + k] = t[r * w + k] - f * t[c * w + k];
+            }
+        }
+    }
+    Some((0..n * n).map(|q| t[(q / n) * w + n + q % n]).collect())
 }
 
 /// Pairs each eigenvalue with positive imaginary part to its conjugate (eigenvector
@@ -338,8 +411,8 @@ pub struct TaylorTrack {
     coef: Vec<f64>,
 }
 
-/// Extra stack rows beyond convergence: outputs up to the fourth derivative stay exact.
-const TAYLOR_ORDER_PAD: usize = 5;
+/// Consecutive negligible terms that end a stack (one could be a chance cancellation).
+const TAYLOR_ORDER_PAD: usize = 2;
 const TAYLOR_MAX_TERMS: usize = 96;
 
 impl TaylorTrack {
@@ -373,12 +446,15 @@ impl TaylorTrack {
         while j + 1 < TAYLOR_MAX_TERMS {
             let base = j * m;
             // D_{j+1} = Ã D_j, column by column: m independent sums.
-            next.iter_mut().for_each(|v| *v = 0.0);
-            for (col, &xk) in self.aug_t.chunks_exact(m).zip(&st[base..base + m]) {
-                if xk != 0.0 {
-                    for (v, c) in next.iter_mut().zip(col) {
-                        *v += c * xk;
-                    }
+            // Beyond D_0 the augmented entry is 0, so the last column (g) drops out.
+            let cols = if j == 0 { m } else { m - 1 };
+            let x = &st[base..base + cols];
+            for (v, c) in next.iter_mut().zip(&self.aug_t[..m]) {
+                *v = c * x[0];
+            }
+            for (col, &xk) in self.aug_t.chunks_exact(m).zip(x).skip(1) {
+                for (v, c) in next.iter_mut().zip(col) {
+                    *v += c * xk;
                 }
             }
             let norm = next.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -583,6 +659,7 @@ pub fn augmented(a: &Mat<f64>, g: &[f64]) -> Mat<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use faer::linalg::solvers::DenseSolveCore;
 
     #[test]
     fn modal_state_matches_the_oscillator_closed_form() {
@@ -702,6 +779,36 @@ mod tests {
                 x[i]
             );
         }
+    }
+
+    #[test]
+    fn small_inverse_matches_faer_lu() {
+        let n = 7;
+        let a = Mat::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 0.5 } else { 0.0 }
+        });
+        let flat: Vec<f64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+        let got = small_inverse(&flat, n).unwrap();
+        let want = a.partial_piv_lu().inverse();
+        for q in 0..n * n {
+            let w = want[(q / n, q % n)];
+            assert!(
+                (got[q] - w).abs() < 1e-12 * (1.0 + w.abs()),
+                "{q}: {} vs {w}",
+                got[q]
+            );
+        }
+        let ac = Mat::from_fn(n, n, |i, j| {
+            c64::new(a[(i, j)], (i as f64 - j as f64) * 0.3)
+        });
+        let flat: Vec<c64> = (0..n * n).map(|q| ac[(q / n, q % n)]).collect();
+        let got = small_inverse(&flat, n).unwrap();
+        let want = ac.partial_piv_lu().inverse();
+        for q in 0..n * n {
+            let w = want[(q / n, q % n)];
+            assert!((got[q] - w).norm() < 1e-12 * (1.0 + w.norm()));
+        }
+        assert!(small_inverse(&[1.0, 2.0, 2.0, 4.0], 2).is_none());
     }
 
     #[test]

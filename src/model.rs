@@ -20,7 +20,6 @@
 // Small dense kernels: explicit indices read closer to the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
 /// A model parameter. Values are SI: kg, N/m, Ns/m.
@@ -347,7 +346,9 @@ pub fn checked_inverse(m: &Mat<f64>) -> Option<Mat<f64>> {
     if n == 0 {
         return Some(Mat::zeros(0, 0));
     }
-    let inv = m.partial_piv_lu().inverse();
+    let flat: Vec<f64> = (0..n * n).map(|q| m[(q / n, q % n)]).collect();
+    let inv = crate::linalg::small_inverse(&flat, n)?;
+    let inv = Mat::from_fn(n, n, |i, j| inv[i * n + j]);
     if !inv.col_iter().all(|c| c.iter().all(|x| x.is_finite())) {
         return None;
     }

@@ -57,6 +57,7 @@ fn reference() -> serde_json::Value {
 fn every_reference_case_is_within_tolerance() {
     let r = reference();
     let defaults = &r["defaults"];
+    let mut worst: std::collections::BTreeMap<String, f64> = Default::default();
     for case in r["cases"].as_array().unwrap() {
         let mc = &case["model_and_control"];
         let law = Law::from_name(mc["law"].as_str().unwrap()).unwrap();
@@ -77,15 +78,29 @@ fn every_reference_case_is_within_tolerance() {
         for (name, want) in case["metrics"].as_object().unwrap() {
             let want = want.as_f64().unwrap();
             let g = metric(&got, name);
-            if name == "settling_time" {
-                assert!((g - want).abs() < 1e-4, "{mc}: {name} {g} vs {want}");
+            let dev = if name == "settling_time" {
+                let abs = (g - want).abs();
+                assert!(abs < 1e-4, "{mc}: {name} {g} vs {want}");
+                abs
             } else {
                 let rel = (g - want).abs() / want.abs();
                 assert!(rel < 1e-6, "{mc}: {name} {g} vs {want} (rel {rel:.2e})");
-            }
+                rel
+            };
+            let w = worst.entry(name.clone()).or_insert(0.0);
+            *w = w.max(dev);
         }
         let sliding = case["sliding_episodes"].as_u64().unwrap();
         assert_eq!(got.sliding, sliding, "{mc}: sliding episodes");
+    }
+    // `cargo test --release every_reference -- --nocapture` prints the worst deviations.
+    for (name, dev) in &worst {
+        let unit = if name == "settling_time" {
+            " s (absolute)"
+        } else {
+            " (relative)"
+        };
+        eprintln!("worst {name}: {dev:.2e}{unit}");
     }
 }
 
