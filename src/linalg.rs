@@ -49,28 +49,19 @@ impl Modal {
         let u = eig.U();
         let s = eig.S();
         let lam: Vec<c64> = (0..n).map(|i| s[i]).collect();
-        let vm: Mat<c64> = Mat::from_fn(n, n, |i, j| u[(i, j)]);
-        let flat: Vec<c64> = (0..n * n).map(|q| vm[(q / n, q % n)]).collect();
-        let vinv_flat = small_inverse(&flat, n).ok_or(ModalError::Eigen)?;
-        let vinv_m = Mat::from_fn(n, n, |i, j| vinv_flat[i * n + j]);
-        let norm = |m: &Mat<c64>| {
-            (0..n)
-                .map(|i| (0..n).map(|j| m[(i, j)].norm()).sum::<f64>())
+        let v: Vec<c64> = (0..n * n).map(|q| u[(q / n, q % n)]).collect();
+        let vinv = small_inverse(&v, n).ok_or(ModalError::Eigen)?;
+        // ∞-norm condition with |re| + |im| for the modulus (within √2 of it).
+        let norm = |m: &[c64]| {
+            m.chunks_exact(n)
+                .map(|row| row.iter().map(|z| z.mag()).sum::<f64>())
                 .fold(0.0, f64::max)
         };
-        let cond = norm(&vm) * norm(&vinv_m);
+        let cond = norm(&v) * norm(&vinv);
         if !cond.is_finite() || cond > MAX_EIGENVECTOR_CONDITION {
             return Err(ModalError::Defective { cond, lam });
         }
-        let (half, mult, from_half) = conjugate_half(&lam, &vm);
-        let mut v = vec![c64::new(0.0, 0.0); n * n];
-        let mut vinv = v.clone();
-        for i in 0..n {
-            for j in 0..n {
-                v[i * n + j] = vm[(i, j)];
-                vinv[i * n + j] = vinv_m[(i, j)];
-            }
-        }
+        let (half, mult, from_half) = conjugate_half(&lam, &v, n);
         Ok(Modal {
             n,
             lam,
@@ -238,8 +229,7 @@ pub fn small_inverse<T: Scalar>(a: &[T], n: usize) -> Option<Vec<T>> {
 /// Pairs each eigenvalue with positive imaginary part to its conjugate (eigenvector
 /// columns conjugate too); any eigenvalue left unpaired counts once.
 #[allow(clippy::type_complexity)]
-fn conjugate_half(lam: &[c64], v: &Mat<c64>) -> (Vec<usize>, Vec<f64>, Vec<(usize, bool)>) {
-    let n = lam.len();
+fn conjugate_half(lam: &[c64], v: &[c64], n: usize) -> (Vec<usize>, Vec<f64>, Vec<(usize, bool)>) {
     let mut used = vec![false; n];
     let mut from_half = vec![(0, false); n];
     let (mut half, mut mult) = (vec![], vec![]);
@@ -250,11 +240,11 @@ fn conjugate_half(lam: &[c64], v: &Mat<c64>) -> (Vec<usize>, Vec<f64>, Vec<(usiz
         used[i] = true;
         let mut m = 1.0;
         if lam[i].im != 0.0 {
-            let tol = 1e-12 * lam[i].norm();
+            let tol = 1e-12 * lam[i].mag();
             let pair = (0..n).find(|&j| {
                 !used[j]
-                    && (lam[j] - lam[i].conj()).norm() <= tol
-                    && (0..n).all(|r| (v[(r, j)] - v[(r, i)].conj()).norm() <= 1e-12)
+                    && (lam[j] - lam[i].conj()).mag() <= tol
+                    && (0..n).all(|r| (v[r * n + j] - v[r * n + i].conj()).mag() <= 1e-12)
             });
             if let Some(j) = pair {
                 used[j] = true;

@@ -1063,9 +1063,9 @@ impl Seg {
         match (self, &md.repr) {
             (Seg::Modal { bnd, nh, .. }, Repr::Modal { yss, .. }) => {
                 let (mut b, mut br) = (0.0, 0.0);
-                for k in 0..*nh {
-                    b += bnd[f * nh + k][0] * r[k];
-                    br += bnd[f * nh + k][1] * r[k];
+                for (q, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
+                    b += q[0] * rk;
+                    br += q[1] * rk;
                 }
                 Some((yss[f], b, br))
             }
@@ -1362,16 +1362,16 @@ impl<'a> Probe<'a> {
     fn values(&self, seg: &Seg, md: &Mode, need: &[bool], out: &mut [f64]) {
         match (self, seg, &md.repr) {
             (Probe::Modal { e, .. }, Seg::Modal { wh, nh, .. }, Repr::Modal { yss, .. }) => {
-                for f in 0..md.nf {
-                    if !need[f] {
-                        continue;
+                let rows = wh.chunks_exact(*nh).zip(yss).zip(need);
+                for (o, ((w, y), &wanted)) in out.iter_mut().zip(rows) {
+                    if wanted {
+                        let s: f64 = w
+                            .iter()
+                            .zip(e)
+                            .map(|(w, e)| w.re * e.re - w.im * e.im)
+                            .sum();
+                        *o = y + s;
                     }
-                    let w = &wh[f * nh..(f + 1) * nh];
-                    let mut s = yss[f];
-                    for k in 0..*nh {
-                        s += w[k].re * e[k].re - w[k].im * e[k].im;
-                    }
-                    out[f] = s;
                 }
             }
             (
