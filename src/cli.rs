@@ -26,7 +26,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Run every grid point of a sweep spec and write <out>/<name>/time.parquet.
+    /// Run every grid point of a sweep spec: <out>/<name>/time.parquet and/or frequency.parquet.
     Run {
         /// The sweep spec (TOML).
         spec: String,
@@ -109,9 +109,14 @@ pub fn main_with(cli: Cli) -> Result<()> {
             bar.finish_and_clear();
             if !quiet {
                 let secs = started.elapsed().as_secs_f64();
+                let files: Vec<String> = summary
+                    .paths
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect();
                 eprintln!(
                     "{}: {} points ({} failed) in {:.2} s, {:.0} points/s",
-                    summary.path.display(),
+                    files.join(", "),
                     summary.points,
                     summary.failed,
                     secs,
@@ -233,10 +238,30 @@ pub fn describe(plan: &Plan) -> String {
         ));
     }
     s.push_str(&format!("points: {}\n", plan.total));
-    s.push_str(&format!(
-        "work: {} step responses of {} s each\n",
-        plan.total, plan.duration
-    ));
-    s.push_str(&format!("output: <out>/{}/time.parquet\n", plan.name));
+    let mut files = vec![];
+    if plan.time {
+        s.push_str(&format!(
+            "work: {} step responses of {} s each\n",
+            plan.total, plan.duration
+        ));
+        files.push("time.parquet");
+    }
+    if let Some(g) = &plan.frequency {
+        s.push_str(&format!(
+            "work: {} frequency responses at {} frequencies, {} to {} Hz ({})\n",
+            plan.total,
+            g.hz.len(),
+            g.hz[0],
+            g.hz[g.hz.len() - 1],
+            if g.log { "log" } else { "linear" }
+        ));
+        files.push("frequency.parquet");
+        if g.curves {
+            files.push("frequency_curves.parquet");
+        }
+    }
+    for f in files {
+        s.push_str(&format!("output: <out>/{}/{f}\n", plan.name));
+    }
     s
 }

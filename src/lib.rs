@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod error;
+pub mod frequency;
 pub mod linalg;
 pub mod model;
 pub mod output;

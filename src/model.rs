@@ -214,6 +214,22 @@ impl Layout {
             .find(|e| e.kind == ElementKind::Damper && e.value == Param::C)
     }
 
+    /// The tyre: the spring between the unsprung mass and the road (0 if there is none).
+    pub fn tyre_stiffness(&self, v: &Values) -> f64 {
+        self.elements
+            .iter()
+            .find(|e| {
+                e.kind == ElementKind::Spring
+                    && matches!(
+                        (e.from, e.to),
+                        (Terminal::Node(NODE_U), Terminal::Road)
+                            | (Terminal::Road, Terminal::Node(NODE_U))
+                    )
+            })
+            .map(|e| v[e.value.index()])
+            .unwrap_or(0.0)
+    }
+
     pub fn node_index(&self, name: &str) -> Option<usize> {
         self.nodes.iter().position(|n| *n == name)
     }

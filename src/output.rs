@@ -22,6 +22,8 @@ pub enum ColData {
     I64(Vec<Option<i64>>),
     F64(Vec<Option<f64>>),
     Str(Vec<Option<String>>),
+    /// A list of doubles per row (Parquet LIST; an empty list for a failed row).
+    ListF64(Vec<Vec<f64>>),
 }
 
 /// Column name, whether nulls are allowed, and values.
@@ -52,6 +54,12 @@ impl Column {
             ColData::I64(_) => "int64 {}",
             ColData::F64(_) => "double {}",
             ColData::Str(_) => "binary {} (STRING)",
+            ColData::ListF64(_) => {
+                return format!(
+                    "  required group {} (LIST) {{ repeated group list {{ required double element; }} }}",
+                    self.name
+                )
+            }
         };
         format!("  {rep} {};", ty.replace("{}", &self.name))
     }
@@ -186,12 +194,35 @@ impl ParquetOut {
                         cw.typed::<ByteArrayType>().write_batch(&vals, None, None)
                     }
                 }
+                ColData::ListF64(v) => {
+                    // Definition level 1 for an element, 0 for an empty list; repetition
+                    // level 0 starts a row.
+                    let vals: Vec<f64> = v.iter().flatten().copied().collect();
+                    let (mut d, mut r) = (vec![], vec![]);
+                    for row in v {
+                        if row.is_empty() {
+                            d.push(0);
+                            r.push(0);
+                        }
+                        for k in 0..row.len() {
+                            d.push(1);
+                            r.push(i16::from(k > 0));
+                        }
+                    }
+                    cw.typed::<DoubleType>()
+                        .write_batch(&vals, Some(&d), Some(&r))
+                }
             };
             res.map_err(|e| pq(&dest, e))?;
             cw.close().map_err(|e| pq(&dest, e))?;
         }
         rg.close().map_err(|e| pq(&dest, e))?;
         Ok(())
+    }
+
+    /// Where the file goes when finished.
+    pub fn dest(&self) -> &Path {
+        &self.staged.dest
     }
 
     pub fn finish(self) -> Result<()> {

@@ -3,6 +3,7 @@
 //! grid points by index, so huge grids are never materialised.
 
 use crate::error::{Error, Result};
+use crate::frequency::FreqGrid;
 use crate::model::{default_values, Layout, Param, Quantity, Values};
 use crate::spec::SpecFile;
 use crate::time::{Law, Sensor, StepJob};
@@ -83,12 +84,68 @@ pub struct Plan {
     pub base: Point,
     pub height: f64,
     pub duration: f64,
+    /// Whether the spec asks for the time job (`[time]`) and the frequency job.
+    pub time: bool,
+    pub frequency: Option<FreqGrid>,
     pub total: u64,
     layouts: Vec<Layout>,
 }
 
 fn key_err(key: &str, msg: impl Into<String>) -> Error {
     Error::input(key, msg)
+}
+
+/// Checks the `[frequency]` table and expands its grid.
+fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid> {
+    let log = match f.spacing.as_deref().unwrap_or("log") {
+        "log" => true,
+        "linear" => false,
+        other => {
+            return Err(key_err(
+                "frequency.spacing",
+                format!("unknown spacing {other:?}; expected \"log\" or \"linear\""),
+            ))
+        }
+    };
+    let f_min = f.f_min.unwrap_or(0.1);
+    let f_max = f.f_max.unwrap_or(30.0);
+    if !f_min.is_finite() || f_min < 0.0 || (log && f_min <= 0.0) {
+        let need = if log {
+            "> 0 Hz with log spacing (or use spacing = \"linear\")"
+        } else {
+            "≥ 0 Hz"
+        };
+        return Err(key_err(
+            "frequency.f_min",
+            format!("must be {need}, got {f_min}"),
+        ));
+    }
+    if !(f_max.is_finite() && f_max > f_min) {
+        return Err(key_err(
+            "frequency.f_max",
+            format!("must be a finite frequency above f_min = {f_min} Hz, got {f_max}"),
+        ));
+    }
+    let points = f.points.unwrap_or(1000);
+    if points < 2 {
+        return Err(key_err(
+            "frequency.points",
+            format!("must be at least 2, got {points}"),
+        ));
+    }
+    if points > 10_000_000 {
+        return Err(key_err(
+            "frequency.points",
+            format!("{points} frequencies per point is more than 10⁷; use fewer"),
+        ));
+    }
+    Ok(FreqGrid::new(
+        f_min,
+        f_max,
+        points as usize,
+        log,
+        f.curves.unwrap_or(false),
+    ))
 }
 
 /// Checks one parameter value; `key` names where it came from.
@@ -244,13 +301,14 @@ impl Plan {
     pub fn new(sf: &SpecFile, max_points: u64) -> Result<Plan> {
         let spec = &sf.spec;
         check_name(&spec.name)?;
-        let time = spec.time.as_ref().ok_or_else(|| {
-            key_err(
+        if spec.time.is_none() && spec.frequency.is_none() {
+            return Err(key_err(
                 "time",
-                "the spec asks for no job: add a [time] table (e.g. duration = 5.0)",
-            )
-        })?;
-        let duration = time.duration.unwrap_or(5.0);
+                "the spec asks for no job: add a [time] table (e.g. duration = 5.0) or a [frequency] table",
+            ));
+        }
+        let frequency = spec.frequency.as_ref().map(check_frequency).transpose()?;
+        let duration = spec.time.as_ref().and_then(|t| t.duration).unwrap_or(5.0);
         if !(duration.is_finite() && duration > 0.0) {
             return Err(key_err(
                 "time.duration",
@@ -438,6 +496,8 @@ impl Plan {
             base,
             height,
             duration,
+            time: spec.time.is_some(),
+            frequency,
             total,
             layouts,
         })
@@ -477,6 +537,15 @@ impl Plan {
             sensor: p.sensor,
             height: self.height,
             duration: self.duration,
+        }
+    }
+
+    /// Whether parameter `p` matters to the frequency job at `pt`: the passive linear
+    /// system uses c as the controlled damper's value whatever the law.
+    pub fn uses_frequency(&self, pt: &Point, p: Param) -> bool {
+        match p {
+            Param::CMin | Param::CMax => false,
+            _ => self.layout(&pt.layout).uses(p),
         }
     }
 

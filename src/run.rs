@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
+use crate::frequency::{frequency_response, Curves, FreqMetrics, OUTPUTS};
 use crate::model::Param;
 use crate::output::{ColData, Column, ParquetOut};
 use crate::plan::{Plan, Point};
@@ -148,6 +149,166 @@ impl Rows {
     }
 }
 
+/// The frequency job's outcome at one point.
+pub type FreqResult = std::result::Result<(FreqMetrics, Option<Curves>), String>;
+
+/// Runs the frequency job of one point (the passive linear system with damper value c).
+pub fn run_frequency(plan: &Plan, p: &Point) -> Option<FreqResult> {
+    let grid = plan.frequency.as_ref()?;
+    let layout = plan.layout(&p.layout);
+    let r = frequency_response(layout, &p.values, grid, grid.curves).map_err(|e| e.to_string());
+    Some(r.and_then(|(m, c)| {
+        let finite = m
+            .peak
+            .iter()
+            .chain(&m.peak_freq)
+            .chain(&m.band_rms)
+            .all(|v| v.is_finite());
+        if finite {
+            Ok((m, c))
+        } else {
+            Err("non-finite metric".into())
+        }
+    }))
+}
+
+/// Column buffers of the frequency-domain map.
+struct FreqRows {
+    point: Vec<u64>,
+    layout: Vec<Option<String>>,
+    law: Vec<Option<String>>,
+    sensor: Vec<Option<String>>,
+    params: Vec<Vec<Option<f64>>>,
+    metrics: Vec<Vec<Option<f64>>>,
+    modal_freq: Vec<Vec<f64>>,
+    modal_damping: Vec<Vec<f64>>,
+    status: Vec<Option<String>>,
+}
+
+impl FreqRows {
+    fn new() -> FreqRows {
+        FreqRows {
+            point: vec![],
+            layout: vec![],
+            law: vec![],
+            sensor: vec![],
+            params: vec![vec![]; Param::ALL.len()],
+            metrics: vec![vec![]; 3 * OUTPUTS.len()],
+            modal_freq: vec![],
+            modal_damping: vec![],
+            status: vec![],
+        }
+    }
+
+    fn push(&mut self, plan: &Plan, p: &Point, r: &FreqResult) {
+        self.point.push(p.index);
+        self.layout.push(Some(p.layout.clone()));
+        self.law.push(Some(p.law.name().to_string()));
+        let on_off = p.law == crate::time::Law::OnOff;
+        self.sensor
+            .push(on_off.then(|| p.sensor.name().to_string()));
+        for (k, param) in Param::ALL.iter().enumerate() {
+            self.params[k].push(
+                plan.uses_frequency(p, *param)
+                    .then_some(p.values[param.index()]),
+            );
+        }
+        match r {
+            Ok((m, _)) => {
+                for o in 0..OUTPUTS.len() {
+                    self.metrics[3 * o].push(Some(m.peak[o]));
+                    self.metrics[3 * o + 1].push(Some(m.peak_freq[o]));
+                    self.metrics[3 * o + 2].push(Some(m.band_rms[o]));
+                }
+                self.modal_freq.push(m.modal_freq.clone());
+                self.modal_damping.push(m.modal_damping.clone());
+                self.status.push(Some("ok".into()));
+            }
+            Err(why) => {
+                for col in &mut self.metrics {
+                    col.push(None);
+                }
+                self.modal_freq.push(vec![]);
+                self.modal_damping.push(vec![]);
+                self.status.push(Some(why.clone()));
+            }
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.point.len()
+    }
+
+    fn take_columns(&mut self) -> Vec<Column> {
+        let r = std::mem::replace(self, FreqRows::new());
+        let mut cols = vec![
+            Column::new("point", false, ColData::U64(r.point)),
+            Column::new("layout", false, ColData::Str(r.layout)),
+            Column::new("law", false, ColData::Str(r.law)),
+            Column::new("sensor", true, ColData::Str(r.sensor)),
+        ];
+        for (p, v) in Param::ALL.iter().zip(r.params) {
+            cols.push(Column::new(p.name(), true, ColData::F64(v)));
+        }
+        let mut metrics = r.metrics.into_iter();
+        for o in OUTPUTS {
+            for suffix in ["peak", "peak_freq", "band_rms"] {
+                let v = metrics.next().expect("three columns per output");
+                cols.push(Column::new(&format!("{o}_{suffix}"), true, ColData::F64(v)));
+            }
+        }
+        cols.push(Column::new(
+            "modal_freq",
+            false,
+            ColData::ListF64(r.modal_freq),
+        ));
+        cols.push(Column::new(
+            "modal_damping",
+            false,
+            ColData::ListF64(r.modal_damping),
+        ));
+        cols.push(Column::new("status", false, ColData::Str(r.status)));
+        cols
+    }
+}
+
+/// Long-format curve rows: (point, freq) then gains and phases per output.
+#[derive(Default)]
+struct CurveRows {
+    point: Vec<u64>,
+    freq: Vec<Option<f64>>,
+    gain: [Vec<Option<f64>>; 4],
+    phase: [Vec<Option<f64>>; 4],
+}
+
+impl CurveRows {
+    fn push(&mut self, hz: &[f64], p: &Point, c: &Curves) {
+        for (i, f) in hz.iter().enumerate() {
+            self.point.push(p.index);
+            self.freq.push(Some(*f));
+            for o in 0..OUTPUTS.len() {
+                self.gain[o].push(Some(c.gain[o][i]));
+                self.phase[o].push(Some(c.phase[o][i]));
+            }
+        }
+    }
+
+    fn take_columns(&mut self) -> Vec<Column> {
+        let r = std::mem::take(self);
+        let mut cols = vec![
+            Column::new("point", false, ColData::U64(r.point)),
+            Column::new("freq", false, ColData::F64(r.freq)),
+        ];
+        for (o, v) in OUTPUTS.iter().zip(r.gain) {
+            cols.push(Column::new(&format!("{o}_gain"), false, ColData::F64(v)));
+        }
+        for (o, v) in OUTPUTS.iter().zip(r.phase) {
+            cols.push(Column::new(&format!("{o}_phase"), false, ColData::F64(v)));
+        }
+        cols
+    }
+}
+
 pub fn spec_sha256(text: &str) -> String {
     let d = Sha256::digest(text.as_bytes());
     d.iter().map(|b| format!("{b:02x}")).collect()
@@ -155,15 +316,17 @@ pub fn spec_sha256(text: &str) -> String {
 
 /// What a run produced.
 pub struct RunSummary {
-    pub path: PathBuf,
+    /// The files written, in the order time, frequency, curves.
+    pub paths: Vec<PathBuf>,
     pub points: u64,
+    /// Points whose time job, or frequency job, failed.
     pub failed: u64,
 }
 
-/// Runs the whole plan on the current rayon pool and writes `<out>/<name>/time.parquet`.
+/// Runs the whole plan on the current rayon pool and writes, as the spec asks,
+/// `<out>/<name>/time.parquet`, `frequency.parquet` and `frequency_curves.parquet`.
 /// `progress` is called with the number of points finished so far.
 pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Result<RunSummary> {
-    let dest = out.join(&plan.name).join("time.parquet");
     if out.exists() && !out.is_dir() {
         return Err(Error::input(
             "--out",
@@ -175,40 +338,101 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
         ("respmap.spec_sha256", spec_sha256(&plan.spec_text)),
     ];
-    let schema = Rows::new().take_columns();
-    let mut writer = ParquetOut::create(&dest, &schema, &meta).map_err(|e| match e {
-        Error::File { path, msg } => Error::input("--out", format!("{path}: {msg}")),
-        other => other,
-    })?;
+    let dir = out.join(&plan.name);
+    let open = |file: &str, schema: &[Column]| -> Result<ParquetOut> {
+        ParquetOut::create(&dir.join(file), schema, &meta).map_err(|e| match e {
+            Error::File { path, msg } => Error::input("--out", format!("{path}: {msg}")),
+            other => other,
+        })
+    };
+    let mut time_w = if plan.time {
+        Some(open("time.parquet", &Rows::new().take_columns())?)
+    } else {
+        None
+    };
+    let mut freq_w = match &plan.frequency {
+        Some(_) => Some(open("frequency.parquet", &FreqRows::new().take_columns())?),
+        None => None,
+    };
+    let curves = plan.frequency.as_ref().is_some_and(|g| g.curves);
+    let mut curve_w = if curves {
+        Some(open(
+            "frequency_curves.parquet",
+            &CurveRows::default().take_columns(),
+        )?)
+    } else {
+        None
+    };
     let mut rows = Rows::new();
+    let mut frows = FreqRows::new();
+    let mut crows = CurveRows::default();
     let mut failed = 0;
     let mut start = 0u64;
     while start < plan.total {
         let end = (start + CHUNK).min(plan.total);
-        let results: Vec<(Point, PointResult)> = (start..end)
+        #[allow(clippy::type_complexity)]
+        let results: Vec<(Point, Option<PointResult>, Option<FreqResult>)> = (start..end)
             .into_par_iter()
             .map(|i| {
                 let p = plan.point(i);
-                let r = run_point(plan, &p);
-                (p, r)
+                let t = plan.time.then(|| run_point(plan, &p));
+                let f = run_frequency(plan, &p);
+                (p, t, f)
             })
             .collect();
-        for (p, r) in &results {
-            failed += u64::from(r.is_err());
-            rows.push(plan, p, r);
+        for (p, t, f) in &results {
+            let bad =
+                t.as_ref().is_some_and(|r| r.is_err()) || f.as_ref().is_some_and(|r| r.is_err());
+            failed += u64::from(bad);
+            if let Some(t) = t {
+                rows.push(plan, p, t);
+            }
+            if let Some(f) = f {
+                frows.push(plan, p, f);
+                if let (Ok((_, Some(c))), Some(g)) = (f, &plan.frequency) {
+                    crows.push(&g.hz, p, c);
+                }
+            }
         }
-        if rows.len() as u64 >= ROW_GROUP {
-            writer.write_group(&rows.take_columns())?;
+        if let Some(w) = &mut time_w {
+            if rows.len() as u64 >= ROW_GROUP {
+                w.write_group(&rows.take_columns())?;
+            }
+        }
+        if let Some(w) = &mut freq_w {
+            if frows.len() as u64 >= ROW_GROUP {
+                w.write_group(&frows.take_columns())?;
+            }
+        }
+        if let Some(w) = &mut curve_w {
+            if !crows.point.is_empty() {
+                w.write_group(&crows.take_columns())?;
+            }
         }
         progress(end);
         start = end;
     }
-    if rows.len() > 0 || plan.total == 0 {
-        writer.write_group(&rows.take_columns())?;
+    let mut paths = vec![];
+    if let Some(mut w) = time_w {
+        if rows.len() > 0 || plan.total == 0 {
+            w.write_group(&rows.take_columns())?;
+        }
+        paths.push(w.dest().to_path_buf());
+        w.finish()?;
     }
-    writer.finish()?;
+    if let Some(mut w) = freq_w {
+        if frows.len() > 0 || plan.total == 0 {
+            w.write_group(&frows.take_columns())?;
+        }
+        paths.push(w.dest().to_path_buf());
+        w.finish()?;
+    }
+    if let Some(w) = curve_w {
+        paths.push(w.dest().to_path_buf());
+        w.finish()?;
+    }
     Ok(RunSummary {
-        path: dest,
+        paths,
         points: plan.total,
         failed,
     })

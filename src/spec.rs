@@ -19,6 +19,7 @@ pub struct Spec {
     #[serde(default)]
     pub road: RoadSpec,
     pub time: Option<TimeSpec>,
+    pub frequency: Option<FrequencySpec>,
     /// Axis name → `{ start, stop, steps, spacing }` or a list of values; kept in file order.
     #[serde(default)]
     pub sweep: toml::Table,
@@ -57,6 +58,19 @@ pub struct RoadSpec {
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
     pub duration: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrequencySpec {
+    /// Hz.
+    pub f_min: Option<f64>,
+    pub f_max: Option<f64>,
+    pub points: Option<i64>,
+    /// "log" | "linear".
+    pub spacing: Option<String>,
+    /// Also write `frequency_curves.parquet`.
+    pub curves: Option<bool>,
 }
 
 impl ModelSpec {

@@ -20,9 +20,7 @@
 use faer::{c64, Mat};
 
 use crate::linalg::{int_exp, refine_root, taylor_cell, Modal, ModalError, TaylorTrack};
-use crate::model::{
-    ElementKind, Layout, Param, PhysicsError, PointModel, Terminal, Values, NODE_S, NODE_U,
-};
+use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, Values, NODE_S, NODE_U};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Law {
@@ -356,20 +354,7 @@ impl Sim {
             |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
         let zs = prow(NODE_S);
         let zu = prow(NODE_U);
-        let tyre = job
-            .layout
-            .elements
-            .iter()
-            .find(|e| {
-                e.kind == ElementKind::Spring
-                    && matches!(
-                        (e.from, e.to),
-                        (Terminal::Node(NODE_U), Terminal::Road)
-                            | (Terminal::Road, Terminal::Node(NODE_U))
-                    )
-            })
-            .map(|e| v[e.value.index()])
-            .unwrap_or(0.0);
+        let tyre = job.layout.tyre_stiffness(v);
         let travel = diff(&zs, &zu);
         let vrel_row = match job.sensor {
             Sensor::Suspension => travel.clone(),

@@ -1,6 +1,9 @@
 //! Integration tests: the real binary on small sweeps, and the engine against independent
 //! answers (the shared reference values, closed forms, energy balance).
 
+// Several checks index parallel arrays of outputs; explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use std::path::{Path, PathBuf};
 
 use assert_cmd::Command;
@@ -303,6 +306,11 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[time]\n[sweep]\nwheelbase = [1.0]\n", "sweep.wheelbase"),
         ("name = \"x\"\n[time]\n[sweep]\nb = { start = 0.0, stop = 1.0, steps = 10001 }\nk2 = { start = 1.0, stop = 2.0, steps = 10001 }\n", "--max-points"),
         ("name = \"x\"\n", "time"),
+        ("name = \"x\"\n[frequency]\nf_min = 0.0\n", "frequency.f_min"),
+        ("name = \"x\"\n[frequency]\nf_min = 5.0\nf_max = 5.0\n", "frequency.f_max"),
+        ("name = \"x\"\n[frequency]\npoints = 1\n", "frequency.points"),
+        ("name = \"x\"\n[frequency]\nspacing = \"octave\"\n", "frequency.spacing"),
+        ("name = \"x\"\n[frequency]\nf_cut = 3.0\n", "f_cut"),
     ];
     for (text, key) in cases {
         let dir = tempfile::tempdir().unwrap();
@@ -406,4 +414,226 @@ fn simulate_writes_csv_and_parquet_histories() {
         .args(["simulate", spec.to_str().unwrap(), "--set", "wheelbase=2"])
         .assert()
         .code(2);
+}
+
+// ---- Frequency domain ----
+
+use respmap::frequency::{frequency_response, FreqGrid, Frf};
+use respmap::model::PointModel;
+
+fn gains_direct(layout: &Layout, v: &respmap::model::Values, hz: f64) -> [f64; 4] {
+    let frf = Frf::new(layout, v);
+    let n = frf.nodes();
+    let mut a = vec![faer::c64::new(0.0, 0.0); n * n];
+    let mut x = vec![faer::c64::new(0.0, 0.0); n];
+    frf.response(hz, &mut a, &mut x).unwrap().map(|z| z.norm())
+}
+
+#[test]
+fn conventional_frf_matches_the_two_dof_closed_form() {
+    use faer::c64;
+    let layout = Layout::preset("conventional").unwrap();
+    let v = default_values();
+    let (ms, mu, kt, k1, c) = (350.0, 50.0, 200e3, 42e3, 944.0);
+    let grid = FreqGrid::new(0.1, 30.0, 300, true, true);
+    let (_, curves) = frequency_response(&layout, &v, &grid, true).unwrap();
+    let curves = curves.unwrap();
+    for (i, &f) in grid.hz.iter().enumerate() {
+        let w = 2.0 * std::f64::consts::PI * f;
+        // [[k1 + iωc − ω²ms, −(k1 + iωc)], [−(k1 + iωc), k1 + kt + iωc − ω²mu]] X = [0, kt]
+        let s = c64::new(k1, w * c);
+        let d00 = s - ms * w * w;
+        let d11 = s + kt - mu * w * w;
+        let det = d00 * d11 - s * s;
+        let xs = s * kt / det;
+        let xu = d00 * kt / det;
+        let want = [
+            xs.norm(),
+            w * w * xs.norm(),
+            (xs - xu).norm(),
+            kt * (xu - 1.0).norm(),
+        ];
+        for o in 0..4 {
+            let got = curves.gain[o][i];
+            assert!(
+                (got - want[o]).abs() <= 1e-10 * want[o],
+                "output {o} at {f} Hz: {got} vs {}",
+                want[o]
+            );
+        }
+    }
+}
+
+#[test]
+fn frf_static_limit_follows_the_road() {
+    for layout in ["shen-isd", "conventional"] {
+        let layout = Layout::preset(layout).unwrap();
+        let g = gains_direct(&layout, &default_values(), 1e-4);
+        assert!((g[0] - 1.0).abs() < 1e-6, "zs gain {}", g[0]);
+        assert!(g[2] < 1e-6, "travel gain {}", g[2]);
+        assert!(g[3] < 1e-3, "tyre gain {}", g[3]);
+        let grid = FreqGrid::new(1e-4, 1e-3, 2, false, true);
+        let (_, cv) = frequency_response(&layout, &default_values(), &grid, true).unwrap();
+        assert!((cv.unwrap().gain[0][0] - 1.0).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn zero_inertance_branch_vanishes_from_the_frf() {
+    let isd = Layout::preset("shen-isd").unwrap();
+    let conv = Layout::preset("conventional").unwrap();
+    let mut v = default_values();
+    v[Param::B.index()] = 0.0;
+    let mut vc = default_values();
+    vc[Param::C.index()] = 0.0;
+    for k in 0..200 {
+        let f = 0.1 * 1.03f64.powi(k);
+        let (a, b) = (gains_direct(&isd, &v, f), gains_direct(&conv, &vc, f));
+        for o in 0..4 {
+            assert!(
+                (a[o] - b[o]).abs() <= 1e-9 * b[o].max(1e-12),
+                "{o} at {f} Hz: {} vs {}",
+                a[o],
+                b[o]
+            );
+        }
+    }
+    // The modal path agrees where the (undamped) system has no resonance in the band.
+    let grid = FreqGrid::new(0.1, 1.0, 50, true, true);
+    let (_, ca) = frequency_response(&isd, &v, &grid, true).unwrap();
+    let (_, cb) = frequency_response(&conv, &vc, &grid, true).unwrap();
+    let (ca, cb) = (ca.unwrap(), cb.unwrap());
+    for o in 0..4 {
+        for i in 0..50 {
+            assert!((ca.gain[o][i] - cb.gain[o][i]).abs() <= 1e-9 * cb.gain[o][i].max(1e-12));
+        }
+    }
+    // Inside the band the undamped resonance is a status, not a number.
+    let wide = FreqGrid::new(0.1, 30.0, 100, true, false);
+    let err = frequency_response(&isd, &v, &wide, false).unwrap_err();
+    assert!(err.to_string().contains("undamped"), "{err}");
+}
+
+#[test]
+fn sine_road_simulation_reaches_the_frf_amplitude() {
+    // The time path's state-space model, driven by z_r = sin ωt with classical RK4 until
+    // the transient has died out, against the node-level dynamic-stiffness solve.
+    let layout = Layout::preset("shen-isd").unwrap();
+    let v = default_values();
+    let pm = PointModel::new(&layout, &v, &[v[Param::C.index()]]).unwrap();
+    let ss = &pm.modes[0];
+    let n = ss.a.nrows();
+    let a: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+    let rhs = |x: &[f64], zr: f64, out: &mut [f64]| {
+        for i in 0..n {
+            out[i] = (0..n).map(|j| a[i * n + j] * x[j]).sum::<f64>() + ss.g[i] * zr;
+        }
+    };
+    for f in [0.8, 1.7, 8.0] {
+        let w = 2.0 * std::f64::consts::PI * f;
+        let dt = 2e-4;
+        let (t_end, t_meas) = (30.0, 30.0 - 2.0 / f);
+        let mut x = vec![0.0; n];
+        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+        );
+        let mut amp: f64 = 0.0;
+        let steps = (t_end / dt) as usize;
+        for s in 0..steps {
+            let t = s as f64 * dt;
+            rhs(&x, (w * t).sin(), &mut k1);
+            for i in 0..n {
+                tmp[i] = x[i] + 0.5 * dt * k1[i];
+            }
+            rhs(&tmp, (w * (t + 0.5 * dt)).sin(), &mut k2);
+            for i in 0..n {
+                tmp[i] = x[i] + 0.5 * dt * k2[i];
+            }
+            rhs(&tmp, (w * (t + 0.5 * dt)).sin(), &mut k3);
+            for i in 0..n {
+                tmp[i] = x[i] + dt * k3[i];
+            }
+            rhs(&tmp, (w * (t + dt)).sin(), &mut k4);
+            for i in 0..n {
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            let tn = t + dt;
+            if tn >= t_meas {
+                let zs = (0..n).map(|j| ss.pos[(0, j)] * x[j]).sum::<f64>()
+                    + ss.pos_u[0] * (w * tn).sin();
+                amp = amp.max(zs.abs());
+            }
+        }
+        let want = gains_direct(&layout, &v, f)[0];
+        assert!(
+            (amp - want).abs() < 2e-4 * want,
+            "{f} Hz: simulated {amp} vs FRF {want}"
+        );
+    }
+}
+
+#[test]
+fn refined_peaks_match_a_brute_force_dense_grid() {
+    let layout = Layout::preset("shen-isd").unwrap();
+    let v = default_values();
+    let grid = FreqGrid::new(0.1, 30.0, 1000, true, false);
+    let (m, _) = frequency_response(&layout, &v, &grid, false).unwrap();
+    let mut worst: f64 = 0.0;
+    for o in 0..4 {
+        let (peak, at) = (m.peak[o], m.peak_freq[o]);
+        // Nothing on a dense global grid beats the refined peak ...
+        let global = (0..200_000)
+            .map(|k| 0.1 * (300.0f64).powf(k as f64 / 199_999.0))
+            .map(|f| gains_direct(&layout, &v, f)[o])
+            .fold(0.0, f64::max);
+        assert!(
+            global <= peak * (1.0 + 1e-12),
+            "output {o}: grid {global} beats {peak}"
+        );
+        // ... and a very dense grid around it comes within 1e-9.
+        let local = (0..100_001)
+            .map(|k| at * (1.0 + 1e-3 * (k as f64 / 50_000.0 - 1.0)))
+            .filter(|f| *f >= 0.1 && *f <= 30.0)
+            .map(|f| gains_direct(&layout, &v, f)[o])
+            .fold(0.0, f64::max);
+        let rel = (peak - local) / peak;
+        assert!(
+            rel.abs() < 1e-9,
+            "output {o}: refined {peak} vs dense {local}"
+        );
+        worst = worst.max(rel.abs());
+    }
+    eprintln!("worst peak refinement error against a dense grid: {worst:.2e}");
+}
+
+#[test]
+fn run_writes_frequency_maps_and_curves() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "f.toml",
+        "name = \"f\"\n[frequency]\npoints = 50\ncurves = true\n[sweep]\nb = [0.0, 220.0]\n",
+    );
+    let out = dir.path().join("out");
+    bin()
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let mut names: Vec<_> = std::fs::read_dir(out.join("f"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        vec![
+            std::ffi::OsString::from("frequency.parquet"),
+            std::ffi::OsString::from("frequency_curves.parquet")
+        ]
+    );
 }

@@ -1,0 +1,653 @@
+//! Frequency-domain response of a point's passive linear system: the transfer functions from
+//! road displacement to body displacement, body acceleration, suspension travel and dynamic
+//! tyre force, their exactly located peaks, their RMS over the band, and the modal table.
+//!
+//! Each frequency is one complex solve of the node-level dynamic stiffness
+//! `(K − ω² M + iω C) X = r` (r: road forcing per metre). It stays valid for massless nodes
+//! (b = 0, where M is singular) because nothing is inverted but the dynamic stiffness, which
+//! is regular whenever the point has a static equilibrium. The system is a handful of nodes, so
+//! the solve is a small Gaussian elimination with partial pivoting, tested against faer's LU.
+
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use faer::c64;
+
+use crate::linalg::{Modal, ModalError, Scalar};
+use crate::model::{Layout, Param, PhysicsError, PointModel, Values, NODE_S, NODE_U};
+
+/// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
+pub const OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
+
+/// The frequency grid of a spec, Hz.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FreqGrid {
+    pub hz: Vec<f64>,
+    pub log: bool,
+    pub curves: bool,
+}
+
+impl FreqGrid {
+    /// `points` ≥ 2 frequencies from `f_min` to `f_max`, both included.
+    pub fn new(f_min: f64, f_max: f64, points: usize, log: bool, curves: bool) -> FreqGrid {
+        let last = (points - 1) as f64;
+        let hz = (0..points)
+            .map(|i| {
+                let t = i as f64 / last;
+                if i + 1 == points {
+                    f_max
+                } else if log {
+                    f_min * (f_max / f_min).powf(t)
+                } else {
+                    f_min + (f_max - f_min) * t
+                }
+            })
+            .collect();
+        FreqGrid { hz, log, curves }
+    }
+}
+
+/// The frequency metrics of one grid point (README: "Frequency-domain metrics").
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FreqMetrics {
+    /// Per output: largest gain over the band, its frequency (Hz), RMS gain over the band.
+    pub peak: [f64; 4],
+    pub peak_freq: [f64; 4],
+    pub band_rms: [f64; 4],
+    /// Natural frequencies (Hz) and damping ratios, sorted by frequency.
+    pub modal_freq: Vec<f64>,
+    pub modal_damping: Vec<f64>,
+}
+
+/// Gains and phases (rad) on the grid, per output.
+#[derive(Clone, Debug, Default)]
+pub struct Curves {
+    pub gain: [Vec<f64>; 4],
+    pub phase: [Vec<f64>; 4],
+}
+
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FreqError {
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    #[error("the dynamic stiffness is singular at {0} Hz")]
+    Singular(f64),
+    #[error("no eigenvalues for the modal table")]
+    Eigen,
+    #[error("undamped mode at {0:.6} Hz inside the band: the gains are unbounded there")]
+    Undamped(f64),
+}
+
+/// The node-level model of one point for frequency responses (damper value c).
+#[derive(Clone, Debug)]
+pub struct Frf {
+    n: usize,
+    m: Vec<f64>,
+    c: Vec<f64>,
+    k: Vec<f64>,
+    r: Vec<f64>,
+    kt: f64,
+}
+
+impl Frf {
+    pub fn new(layout: &Layout, values: &Values) -> Frf {
+        let net = layout.assemble(values, values[Param::C.index()]);
+        let n = net.r.len();
+        let flat = |m: &faer::Mat<f64>| (0..n * n).map(|q| m[(q / n, q % n)]).collect();
+        Frf {
+            n,
+            m: flat(&net.m),
+            c: flat(&net.c),
+            k: flat(&net.k),
+            r: net.r.clone(),
+            kt: layout.tyre_stiffness(values),
+        }
+    }
+
+    /// Node displacements per metre of road at `hz`, into `x` (scratch `a`: n × n).
+    fn solve(&self, hz: f64, a: &mut [c64], x: &mut [c64]) -> bool {
+        let n = self.n;
+        let w = 2.0 * std::f64::consts::PI * hz;
+        for q in 0..n * n {
+            a[q] = c64::new(self.k[q] - w * w * self.m[q], w * self.c[q]);
+        }
+        for i in 0..n {
+            x[i] = c64::new(self.r[i], 0.0);
+        }
+        small_solve(a, x, n)
+    }
+
+    /// The four transfer functions at `hz` (complex), or None where D(ω) is singular.
+    pub fn response(&self, hz: f64, a: &mut [c64], x: &mut [c64]) -> Option<[c64; 4]> {
+        if !self.solve(hz, a, x) {
+            return None;
+        }
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let (s, u) = (x[NODE_S], x[NODE_U]);
+        Some([s, s * (-w * w), s - u, (u - c64::new(1.0, 0.0)) * self.kt])
+    }
+
+    pub fn nodes(&self) -> usize {
+        self.n
+    }
+}
+
+/// (Re λ, |λ|², per output (n0, n1)) of a conjugate pole pair.
+type PolePair = (f64, f64, [(f64, f64); 3]);
+
+/// The transfer functions of one point in pole-residue form, from the modal decomposition of
+/// its state matrix: `H_o(iω) = d_o + Σ_i r_{o,i} / (iω − λ_i)` (acceleration: −ω² H_zs).
+/// Conjugate poles are summed as one real-coefficient pair, so each frequency costs a few
+/// flops per pole and the grid loop runs over contiguous arrays. Tested against the direct
+/// solve of the dynamic stiffness.
+#[derive(Clone, Debug)]
+pub struct PoleResidue {
+    /// Real poles: (a, residue per output) with λ = a.
+    real: Vec<(f64, [c64; 3])>,
+    /// Pairs λ = a ± ib (b > 0): (a, |λ|², and per output the numerator coefficients
+    /// (n0, n1) of `(n0 + n1 iω) / ((|λ|² − ω²) − 2a iω)`).
+    pairs: Vec<PolePair>,
+    direct: [f64; 3],
+}
+
+impl PoleResidue {
+    /// From the modal form of the passive state matrix (zs, travel, tyre rows over the state).
+    fn new(modal: &Modal, g: &[f64], rows: &[Vec<f64>; 3], direct: [f64; 3]) -> PoleResidue {
+        let n = modal.n;
+        let mut real = vec![];
+        let mut pairs = vec![];
+        for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
+            let ug: c64 = (0..n).map(|j| modal.vinv[i * n + j] * g[j]).sum();
+            let res: [c64; 3] = std::array::from_fn(|o| {
+                let cv: c64 = (0..n).map(|r| modal.v[r * n + i] * rows[o][r]).sum();
+                cv * ug
+            });
+            let l = modal.lam[i];
+            if mult == 2.0 {
+                // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
+                let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
+                pairs.push((l.re, l.norm_sqr(), num));
+            } else {
+                real.push((l.re, res));
+            }
+        }
+        PoleResidue {
+            real,
+            pairs,
+            direct,
+        }
+    }
+
+    /// (re, im) of zs, travel, tyre at ω (rad/s).
+    fn at(&self, w: f64) -> [(f64, f64); 3] {
+        let mut h = self.direct.map(|d| (d, 0.0));
+        for (a, res) in &self.real {
+            // r/(iω − a) = r (−a − iω)/(a² + ω²)
+            let inv = 1.0 / (a * a + w * w);
+            for (o, r) in res.iter().enumerate() {
+                h[o].0 += (r.re * -a + r.im * w) * inv;
+                h[o].1 += (r.im * -a - r.re * w) * inv;
+            }
+        }
+        for (a, l2, num) in &self.pairs {
+            let (dr, di) = (l2 - w * w, -2.0 * a * w);
+            let inv = 1.0 / (dr * dr + di * di);
+            for (o, (n0, n1)) in num.iter().enumerate() {
+                let ni = n1 * w;
+                h[o].0 += (n0 * dr + ni * di) * inv;
+                h[o].1 += (ni * dr - n0 * di) * inv;
+            }
+        }
+        h
+    }
+
+    /// The four gains at ω.
+    fn gains(&self, w: f64) -> [f64; 4] {
+        let h = self.at(w);
+        let abs = |(re, im): (f64, f64)| (re * re + im * im).sqrt();
+        let zs = abs(h[0]);
+        [zs, w * w * zs, abs(h[1]), abs(h[2])]
+    }
+
+    /// Gains (and phases if asked) over the grid: blocks of frequencies on the stack, pole
+    /// by pole over each block's contiguous arrays.
+    fn on_grid(&self, w: &[f64], gain: &mut [Vec<f64>; 4], mut phase: Option<&mut [Vec<f64>; 4]>) {
+        const B: usize = 64;
+        for g in gain.iter_mut() {
+            g.clear();
+        }
+        if let Some(ph) = phase.as_deref_mut() {
+            for p in ph.iter_mut() {
+                p.clear();
+            }
+        }
+        for wb in w.chunks(B) {
+            let m = wb.len();
+            let mut re = [[0.0f64; B]; 3];
+            let mut im = [[0.0f64; B]; 3];
+            for o in 0..3 {
+                re[o][..m].fill(self.direct[o]);
+            }
+            let (mut inv, mut dr, mut di) = ([0.0f64; B], [0.0f64; B], [0.0f64; B]);
+            for (a, res) in &self.real {
+                for k in 0..m {
+                    inv[k] = 1.0 / (a * a + wb[k] * wb[k]);
+                }
+                for o in 0..3 {
+                    let r = res[o];
+                    for k in 0..m {
+                        re[o][k] += (r.re * -a + r.im * wb[k]) * inv[k];
+                        im[o][k] += (r.im * -a - r.re * wb[k]) * inv[k];
+                    }
+                }
+            }
+            for (a, l2, num) in &self.pairs {
+                for k in 0..m {
+                    dr[k] = l2 - wb[k] * wb[k];
+                    di[k] = -2.0 * a * wb[k];
+                    inv[k] = 1.0 / (dr[k] * dr[k] + di[k] * di[k]);
+                }
+                for o in 0..3 {
+                    let (n0, n1) = num[o];
+                    for k in 0..m {
+                        let ni = n1 * wb[k];
+                        re[o][k] += (n0 * dr[k] + ni * di[k]) * inv[k];
+                        im[o][k] += (ni * dr[k] - n0 * di[k]) * inv[k];
+                    }
+                }
+            }
+            // Moduli as √(re² + im²): the gains are far from overflow, and hypot is slow.
+            for (o, g) in [(0, 0), (1, 2), (2, 3)] {
+                gain[g].extend((0..m).map(|k| (re[o][k] * re[o][k] + im[o][k] * im[o][k]).sqrt()));
+            }
+            let base = gain[1].len();
+            for k in 0..m {
+                let zs = gain[0][base + k];
+                gain[1].push(wb[k] * wb[k] * zs);
+            }
+            if let Some(ph) = phase.as_deref_mut() {
+                for k in 0..m {
+                    let zs = im[0][k].atan2(re[0][k]);
+                    ph[0].push(zs);
+                    // −ω² Z_s: the phase of Z_s turned by π, kept in (−π, π].
+                    ph[1].push(if zs > 0.0 {
+                        zs - std::f64::consts::PI
+                    } else {
+                        zs + std::f64::consts::PI
+                    });
+                    ph[2].push(im[1][k].atan2(re[1][k]));
+                    ph[3].push(im[2][k].atan2(re[2][k]));
+                }
+            }
+        }
+    }
+}
+
+/// Solves `a x = b` in place (b → x) by Gaussian elimination with partial pivoting; `a` is
+/// destroyed. False when a pivot vanishes.
+pub fn small_solve<T: Scalar>(a: &mut [T], b: &mut [T], n: usize) -> bool {
+    for c in 0..n {
+        let mut p = c;
+        for r in c + 1..n {
+            if a[r * n + c].mag() > a[p * n + c].mag() {
+                p = r;
+            }
+        }
+        let piv = a[p * n + c];
+        if piv.mag() == 0.0 || !piv.mag().is_finite() {
+            return false;
+        }
+        if p != c {
+            for k in c..n {
+                a.swap(p * n + k, c * n + k);
+            }
+            b.swap(p, c);
+        }
+        let inv = T::ONE / piv;
+        for r in c + 1..n {
+            let f = a[r * n + c] * inv;
+            if f.mag() == 0.0 {
+                continue;
+            }
+            for k in c + 1..n {
+                a[r * n + k] = a[r * n + k] - f * a[c * n + k];
+            }
+            b[r] = b[r] - f * b[c];
+        }
+    }
+    for c in (0..n).rev() {
+        let mut s = b[c];
+        for k in c + 1..n {
+            s = s - a[c * n + k] * b[k];
+        }
+        b[c] = s / a[c * n + c];
+    }
+    true
+}
+
+/// Golden-section search for the largest |H_o| on [lo, hi] (one hump: a grid neighbourhood).
+/// Stops when the bracket is below 1e-10 of its position: the gain is flat at a maximum, so
+/// its value is then exact to rounding (its location only to ~√ε relative).
+fn refine_peak(f: &mut impl FnMut(f64) -> f64, mut lo: f64, mut hi: f64) -> (f64, f64) {
+    const G: f64 = 0.618_033_988_749_894_9;
+    let mut x1 = hi - G * (hi - lo);
+    let mut x2 = lo + G * (hi - lo);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    let (flo, fhi) = (f(lo), f(hi));
+    for _ in 0..200 {
+        if hi - lo <= 1e-10 * hi.abs() {
+            break;
+        }
+        if f1 >= f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - G * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + G * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    let mut best = if f1 >= f2 { (x1, f1) } else { (x2, f2) };
+    for (x, v) in [(lo, flo), (hi, fhi)] {
+        if v > best.1 {
+            best = (x, v);
+        }
+    }
+    best
+}
+
+/// How the gains are evaluated: pole-residue form, or the direct solve of the dynamic
+/// stiffness when the state matrix is (nearly) defective.
+enum Evaluator {
+    Poles(PoleResidue),
+    Direct(Frf),
+}
+
+impl Evaluator {
+    fn gains(&self, hz: f64) -> [f64; 4] {
+        match self {
+            Evaluator::Poles(p) => p.gains(2.0 * std::f64::consts::PI * hz),
+            Evaluator::Direct(frf) => {
+                let n = frf.nodes();
+                let mut a = vec![c64::new(0.0, 0.0); n * n];
+                let mut x = vec![c64::new(0.0, 0.0); n];
+                frf.response(hz, &mut a, &mut x)
+                    .map(|h| h.map(|z| z.norm()))
+                    .unwrap_or([f64::NAN; 4])
+            }
+        }
+    }
+}
+
+/// Refines a local maximum of `f` bracketed by a < b < c with f(b) ≥ f(a), f(c): successive
+/// parabolic interpolation, with a golden-section step whenever the bracket stops shrinking.
+/// Stops at a bracket of 1e-9 relative: a smooth maximum is then exact to ~1e-16 in value.
+fn refine_max(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut c: f64) -> (f64, f64) {
+    const G: f64 = 0.381_966_011_250_105_1;
+    let (mut fa, mut fb, mut fc) = (f(a), f(b), f(c));
+    let mut slow = 0;
+    for _ in 0..100 {
+        let width = c - a;
+        if width <= 1e-9 * b.abs() {
+            break;
+        }
+        let (p, q) = ((b - a) * (fb - fc), (b - c) * (fb - fa));
+        let den = p - q;
+        let mut x = if den != 0.0 {
+            b - 0.5 * ((b - a) * p - (b - c) * q) / den
+        } else {
+            f64::NAN
+        };
+        let min_step = 1e-3 * width;
+        if slow >= 2 || !(x > a + min_step && x < c - min_step) || (x - b).abs() < min_step {
+            x = if b - a > c - b {
+                b - G * (b - a)
+            } else {
+                b + G * (c - b)
+            };
+            slow = 0;
+        }
+        let fx = f(x);
+        if x < b {
+            if fx > fb {
+                (c, fc, b, fb) = (b, fb, x, fx);
+            } else {
+                (a, fa) = (x, fx);
+            }
+        } else if fx > fb {
+            (a, fa, b, fb) = (b, fb, x, fx);
+        } else {
+            (c, fc) = (x, fx);
+        }
+        if c - a > 0.7 * width {
+            slow += 1;
+        }
+    }
+    (b, fb)
+}
+
+/// Computes the frequency metrics of one point, and the curves if `curves`.
+pub fn frequency_response(
+    layout: &Layout,
+    values: &Values,
+    grid: &FreqGrid,
+    curves: bool,
+) -> Result<(FreqMetrics, Option<Curves>), FreqError> {
+    let c = values[Param::C.index()];
+    let pm = PointModel::new(layout, values, &[c])?;
+    let ss = &pm.modes[0];
+    let n = ss.a.nrows();
+    let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]);
+    let lam = match &modal {
+        Ok(m) => m.lam.clone(),
+        Err(ModalError::Defective { lam, .. }) => lam.clone(),
+        Err(ModalError::Eigen) => return Err(FreqError::Eigen),
+    };
+    let (modal_freq, modal_damping) = modal_rows(&lam);
+    // An undamped mode inside the band makes the peaks infinite: a status, not a number.
+    let (lo, hi) = (grid.hz[0], grid.hz[grid.hz.len() - 1]);
+    for (f, z) in modal_freq.iter().zip(&modal_damping) {
+        if *z <= 1e-12 && *f >= lo && *f <= hi {
+            return Err(FreqError::Undamped(*f));
+        }
+    }
+    let ev = match modal {
+        Ok(m) => {
+            let kt = layout.tyre_stiffness(values);
+            let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
+            let (rs, ru) = (row(NODE_S), row(NODE_U));
+            let rows = [
+                rs.clone(),
+                rs.iter().zip(&ru).map(|(x, y)| x - y).collect(),
+                ru.iter().map(|x| x * kt).collect(),
+            ];
+            let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
+            let direct = [ps, ps - pu, kt * (pu - 1.0)];
+            Evaluator::Poles(PoleResidue::new(&m, &ss.g, &rows, direct))
+        }
+        Err(_) => Evaluator::Direct(Frf::new(layout, values)),
+    };
+    let hz = &grid.hz;
+    let mut gain: [Vec<f64>; 4] = Default::default();
+    let mut phase: [Vec<f64>; 4] = Default::default();
+    match &ev {
+        Evaluator::Poles(p) => {
+            let w: Vec<f64> = hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
+            p.on_grid(&w, &mut gain, curves.then_some(&mut phase));
+        }
+        Evaluator::Direct(frf) => {
+            let mut a = vec![c64::new(0.0, 0.0); n * n];
+            let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];
+            a.resize(frf.nodes() * frf.nodes(), c64::new(0.0, 0.0));
+            for &f in hz {
+                let h = frf
+                    .response(f, &mut a, &mut x)
+                    .ok_or(FreqError::Singular(f))?;
+                for o in 0..4 {
+                    gain[o].push(h[o].norm());
+                    if curves {
+                        phase[o].push(h[o].arg());
+                    }
+                }
+            }
+        }
+    }
+    let mut m = FreqMetrics::default();
+    let span = hz[hz.len() - 1] - hz[0];
+    for o in 0..4 {
+        let g = &gain[o];
+        let mut at = |f: f64| -> f64 { ev.gains(f)[o] };
+        let last = g.len() - 1;
+        let mut best = (hz[0], g[0]);
+        for i in 0..=last {
+            let left = if i == 0 { f64::NEG_INFINITY } else { g[i - 1] };
+            let right = if i == last {
+                f64::NEG_INFINITY
+            } else {
+                g[i + 1]
+            };
+            if !(g[i] >= left && g[i] >= right) {
+                continue;
+            }
+            let (fp, vp) = if i == 0 || i == last {
+                // At a band edge the maximum may sit on the edge itself.
+                let (lo, hi) = if i == 0 {
+                    (hz[0], hz[1])
+                } else {
+                    (hz[last - 1], hz[last])
+                };
+                refine_peak(&mut at, lo, hi)
+            } else {
+                refine_max(&mut at, hz[i - 1], hz[i], hz[i + 1])
+            };
+            if vp > best.1 {
+                best = (fp, vp);
+            }
+        }
+        m.peak[o] = best.1;
+        m.peak_freq[o] = best.0;
+        let mut int = 0.0;
+        for i in 0..last {
+            int += 0.5 * (g[i] * g[i] + g[i + 1] * g[i + 1]) * (hz[i + 1] - hz[i]);
+        }
+        m.band_rms[o] = if span > 0.0 {
+            (int / span).sqrt()
+        } else {
+            g[0]
+        };
+    }
+    m.modal_freq = modal_freq;
+    m.modal_damping = modal_damping;
+    let curves = curves.then_some(Curves { gain, phase });
+    Ok((m, curves))
+}
+
+/// Natural frequencies and damping ratios of the passive state matrix, sorted by frequency.
+/// An oscillatory pair λ = −ζω_n ± iω_n√(1−ζ²) gives ω_n/2π (the undamped natural frequency,
+/// Hz) and ζ = −Re λ/|λ|, once. A real eigenvalue λ = −a (a first-order node, or half of an
+/// overdamped pair) gives its corner frequency a/2π and damping 1 by convention.
+fn modal_rows(lam: &[c64]) -> (Vec<f64>, Vec<f64>) {
+    let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
+    let mut rows: Vec<(f64, f64)> = vec![];
+    for l in lam {
+        let w = l.norm();
+        if l.im.abs() > 1e-12 * scale {
+            if l.im > 0.0 {
+                rows.push((w / (2.0 * std::f64::consts::PI), 0.0 - l.re / w));
+            }
+        } else {
+            rows.push((w / (2.0 * std::f64::consts::PI), 1.0));
+        }
+    }
+    rows.sort_by(|p, q| p.0.total_cmp(&q.0));
+    rows.into_iter().unzip()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::Solve;
+    use faer::Mat;
+
+    #[test]
+    fn pole_residue_form_matches_the_direct_solve() {
+        for (layout, b) in [
+            ("shen-isd", 220.0),
+            ("shen-isd", 0.0),
+            ("conventional", 0.0),
+        ] {
+            let layout = Layout::preset(layout).unwrap();
+            let mut v = crate::model::default_values();
+            v[Param::B.index()] = b;
+            let pm = PointModel::new(&layout, &v, &[v[Param::C.index()]]).unwrap();
+            let ss = &pm.modes[0];
+            let n = ss.a.nrows();
+            let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]).unwrap();
+            let kt = layout.tyre_stiffness(&v);
+            let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
+            let (rs, ru) = (row(NODE_S), row(NODE_U));
+            let rows = [
+                rs.clone(),
+                rs.iter().zip(&ru).map(|(x, y)| x - y).collect(),
+                ru.iter().map(|x| x * kt).collect(),
+            ];
+            let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
+            let pr = PoleResidue::new(&modal, &ss.g, &rows, [ps, ps - pu, kt * (pu - 1.0)]);
+            let frf = Frf::new(&layout, &v);
+            let mut a = vec![c64::new(0.0, 0.0); frf.nodes() * frf.nodes()];
+            let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];
+            let hz: Vec<f64> = (0..400).map(|k| 0.05 * 1.02f64.powi(k)).collect();
+            let w: Vec<f64> = hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
+            let mut gains: [Vec<f64>; 4] = Default::default();
+            pr.on_grid(&w, &mut gains, None);
+            for (k, &f) in hz.iter().enumerate() {
+                let want = frf.response(f, &mut a, &mut x).unwrap().map(|z| z.norm());
+                let scalar = pr.gains(w[k]);
+                for o in 0..4 {
+                    let tol = 1e-9 * want[o].max(1e-300);
+                    assert!(
+                        (gains[o][k] - want[o]).abs() <= tol,
+                        "{o} at {f} Hz: {} vs {}",
+                        gains[o][k],
+                        want[o]
+                    );
+                    assert!((scalar[o] - want[o]).abs() <= tol);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn small_solve_matches_faer_lu() {
+        let n = 3;
+        let a = Mat::from_fn(n, n, |i, j| {
+            c64::new(
+                (i * 3 + j) as f64 - 4.0,
+                if i == j { 0.7 } else { 0.1 * j as f64 },
+            )
+        });
+        let b = Mat::from_fn(n, 1, |i, _| c64::new(1.0 + i as f64, -0.5));
+        let want = a.partial_piv_lu().solve(&b);
+        let mut af: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+        let mut x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+        assert!(small_solve(&mut af, &mut x, n));
+        for i in 0..n {
+            assert!((x[i] - want[(i, 0)]).norm() < 1e-13, "{i}");
+        }
+    }
+
+    #[test]
+    fn golden_section_finds_an_interior_and_an_edge_maximum() {
+        let mut f = |x: f64| 1.0 / (1.0 + (x - 2.3).powi(2));
+        // The value is exact; the location of a flat maximum only to ~√ε relative.
+        let (x, v) = refine_peak(&mut f, 2.0, 2.6);
+        assert!((x - 2.3).abs() < 1e-7 && (v - 1.0).abs() < 1e-15, "{x} {v}");
+        let (x, _) = refine_peak(&mut f, 3.0, 3.5);
+        assert_eq!(x, 3.0);
+    }
+}
