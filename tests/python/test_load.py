@@ -60,3 +60,36 @@ def test_pandas_and_polars_agree_with_the_reference(tmp_path):
             got = rows[name][0]
             tol = 1e-4 if name == "settling_time" else 1e-6 * abs(want)
             assert abs(got - want) <= tol, (layout, law, name, got, want)
+
+
+def test_frequency_map_and_curves_load_in_pandas_and_polars(tmp_path):
+    spec = tmp_path / "f.toml"
+    spec.write_text(
+        'name = "f"\n[model]\nlayout = "conventional"\n'
+        "[frequency]\nf_min = 0.5\nf_max = 20.0\npoints = 200\ncurves = true\n"
+        "[sweep]\nc = [800.0, 1500.0]\n"
+    )
+    out = tmp_path / "out"
+    subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(out)], check=True)
+    fmap = out / "f" / "frequency.parquet"
+    f = pq.ParquetFile(fmap)
+    meta = {k.decode(): v.decode() for k, v in f.schema_arrow.metadata.items()}
+    assert meta["respmap.spec"] == spec.read_text()
+    assert str(f.schema_arrow.field("modal_freq").type) == "list<element: double not null>"
+    df = pd.read_parquet(fmap)
+    pl_df = pl.read_parquet(fmap)
+    assert len(df) == len(pl_df) == 2 and (df["status"] == "ok").all()
+    for o in ["zs", "acc", "travel", "tyre"]:
+        for s in ["peak", "peak_freq", "band_rms"]:
+            assert f"{o}_{s}" in df.columns
+    # More damping lowers the body resonance peak; two oscillatory modes per row.
+    assert df["zs_peak"][1] < df["zs_peak"][0]
+    assert all(len(m) == 2 for m in pl_df["modal_freq"].to_list())
+    assert list(df["modal_freq"][0]) == sorted(df["modal_freq"][0])
+    curves = pl.read_parquet(out / "f" / "frequency_curves.parquet")
+    assert curves.height == 2 * 200
+    one = curves.filter(pl.col("point") == 1)
+    assert one.height == 200 and one["freq"].is_sorted()
+    # The grid maximum never exceeds the refined peak.
+    assert one["zs_gain"].max() <= df["zs_peak"][1] * (1 + 1e-12)
+    assert set(["zs_phase", "acc_phase", "travel_phase", "tyre_phase"]) <= set(curves.columns)
