@@ -25,6 +25,8 @@ pub struct FreqGrid {
     pub hz: Vec<f64>,
     pub log: bool,
     pub curves: bool,
+    /// Trapezoid weights over the band divided by its width: band RMS² = Σ trap_i g_i².
+    pub trap: Vec<f64>,
 }
 
 impl FreqGrid {
@@ -42,8 +44,21 @@ impl FreqGrid {
                     f_min + (f_max - f_min) * t
                 }
             })
+            .collect::<Vec<f64>>();
+        let span = hz[points - 1] - hz[0];
+        let trap = (0..points)
+            .map(|i| {
+                let lo = if i == 0 { hz[0] } else { hz[i - 1] };
+                let hi = if i + 1 == points { hz[i] } else { hz[i + 1] };
+                0.5 * (hi - lo) / span
+            })
             .collect();
-        FreqGrid { hz, log, curves }
+        FreqGrid {
+            hz,
+            log,
+            curves,
+            trap,
+        }
     }
 }
 
@@ -215,14 +230,16 @@ impl PoleResidue {
         const B: usize = 64;
         for g in gain.iter_mut() {
             g.clear();
+            g.resize(w.len(), 0.0);
         }
         if let Some(ph) = phase.as_deref_mut() {
             for p in ph.iter_mut() {
                 p.clear();
             }
         }
-        for wb in w.chunks(B) {
+        for (block, wb) in w.chunks(B).enumerate() {
             let m = wb.len();
+            let base = block * B;
             let mut re = [[0.0f64; B]; 3];
             let mut im = [[0.0f64; B]; 3];
             for o in 0..3 {
@@ -258,12 +275,17 @@ impl PoleResidue {
             }
             // Moduli as √(re² + im²): the gains are far from overflow, and hypot is slow.
             for (o, g) in [(0, 0), (1, 2), (2, 3)] {
-                gain[g].extend((0..m).map(|k| (re[o][k] * re[o][k] + im[o][k] * im[o][k]).sqrt()));
+                let dst = &mut gain[g][base..base + m];
+                for k in 0..m {
+                    dst[k] = (re[o][k] * re[o][k] + im[o][k] * im[o][k]).sqrt();
+                }
             }
-            let base = gain[1].len();
+            let (zs, acc) = {
+                let (a, b) = gain.split_at_mut(1);
+                (&a[0][base..base + m], &mut b[0][base..base + m])
+            };
             for k in 0..m {
-                let zs = gain[0][base + k];
-                gain[1].push(wb[k] * wb[k] * zs);
+                acc[k] = wb[k] * wb[k] * zs[k];
             }
             if let Some(ph) = phase.as_deref_mut() {
                 for k in 0..m {
@@ -323,42 +345,6 @@ pub fn small_solve<T: Scalar>(a: &mut [T], b: &mut [T], n: usize) -> bool {
         b[c] = s / a[c * n + c];
     }
     true
-}
-
-/// Golden-section search for the largest |H_o| on [lo, hi] (one hump: a grid neighbourhood).
-/// Stops when the bracket is below 1e-10 of its position: the gain is flat at a maximum, so
-/// its value is then exact to rounding (its location only to ~√ε relative).
-fn refine_peak(f: &mut impl FnMut(f64) -> f64, mut lo: f64, mut hi: f64) -> (f64, f64) {
-    const G: f64 = 0.618_033_988_749_894_9;
-    let mut x1 = hi - G * (hi - lo);
-    let mut x2 = lo + G * (hi - lo);
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    let (flo, fhi) = (f(lo), f(hi));
-    for _ in 0..200 {
-        if hi - lo <= 1e-10 * hi.abs() {
-            break;
-        }
-        if f1 >= f2 {
-            hi = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = hi - G * (hi - lo);
-            f1 = f(x1);
-        } else {
-            lo = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = lo + G * (hi - lo);
-            f2 = f(x2);
-        }
-    }
-    let mut best = if f1 >= f2 { (x1, f1) } else { (x2, f2) };
-    for (x, v) in [(lo, flo), (hi, fhi)] {
-        if v > best.1 {
-            best = (x, v);
-        }
-    }
-    best
 }
 
 /// How the gains are evaluated: pole-residue form, or the direct solve of the dynamic
@@ -498,7 +484,6 @@ pub fn frequency_response(
         }
     }
     let mut m = FreqMetrics::default();
-    let span = hz[hz.len() - 1] - hz[0];
     for o in 0..4 {
         let g = &gain[o];
         let mut at = |f: f64| -> f64 { ev.gains(f)[o] };
@@ -515,13 +500,19 @@ pub fn frequency_response(
                 continue;
             }
             let (fp, vp) = if i == 0 || i == last {
-                // At a band edge the maximum may sit on the edge itself.
+                // A band edge above its neighbour is the maximum unless a hump hides
+                // inside the edge cell: look at its middle, refine only if it is higher.
                 let (lo, hi) = if i == 0 {
                     (hz[0], hz[1])
                 } else {
                     (hz[last - 1], hz[last])
                 };
-                refine_peak(&mut at, lo, hi)
+                let mid = 0.5 * (lo + hi);
+                if at(mid) > g[i] {
+                    refine_max(&mut at, lo, mid, hi)
+                } else {
+                    (hz[i], g[i])
+                }
             } else {
                 refine_max(&mut at, hz[i - 1], hz[i], hz[i + 1])
             };
@@ -531,15 +522,12 @@ pub fn frequency_response(
         }
         m.peak[o] = best.1;
         m.peak_freq[o] = best.0;
-        let mut int = 0.0;
-        for i in 0..last {
-            int += 0.5 * (g[i] * g[i] + g[i + 1] * g[i + 1]) * (hz[i + 1] - hz[i]);
-        }
-        m.band_rms[o] = if span > 0.0 {
-            (int / span).sqrt()
-        } else {
-            g[0]
-        };
+        m.band_rms[o] = g
+            .iter()
+            .zip(&grid.trap)
+            .map(|(x, t)| x * x * t)
+            .sum::<f64>()
+            .sqrt();
     }
     m.modal_freq = modal_freq;
     m.modal_damping = modal_damping;
@@ -642,12 +630,12 @@ mod tests {
     }
 
     #[test]
-    fn golden_section_finds_an_interior_and_an_edge_maximum() {
-        let mut f = |x: f64| 1.0 / (1.0 + (x - 2.3).powi(2));
+    fn parabolic_refinement_finds_a_maximum_to_rounding() {
         // The value is exact; the location of a flat maximum only to ~√ε relative.
-        let (x, v) = refine_peak(&mut f, 2.0, 2.6);
-        assert!((x - 2.3).abs() < 1e-7 && (v - 1.0).abs() < 1e-15, "{x} {v}");
-        let (x, _) = refine_peak(&mut f, 3.0, 3.5);
-        assert_eq!(x, 3.0);
+        for (a, b, c) in [(2.0, 2.25, 2.6), (2.29, 2.6, 3.0), (1.0, 2.31, 2.32)] {
+            let mut f = |x: f64| 1.0 / (1.0 + 40.0 * (x - 2.3).powi(2));
+            let (x, v) = refine_max(&mut f, a, b, c);
+            assert!((x - 2.3).abs() < 1e-7 && (v - 1.0).abs() < 1e-15, "{x} {v}");
+        }
     }
 }

@@ -1,6 +1,7 @@
 //! Small dense linear algebra for the hot paths: the modal form of an affine LTI system
-//! `x' = A x + g` (faer's eigendecomposition, done once per mode) and the scalar tools built on
-//! it (stable `(e^z − 1)/z`, safeguarded Newton root refinement).
+//! `x' = A x + g` (faer's eigendecomposition, done once per mode), cell-wise Taylor series for
+//! defective systems, small Gauss-Jordan inverses, and the scalar tools built on them (stable
+//! `(e^z − 1)/z`, safeguarded Newton root refinement).
 
 // Small dense kernels: explicit indices read closer to the formulas.
 #![allow(clippy::needless_range_loop)]
@@ -326,55 +327,6 @@ pub fn refine_root(
     hi
 }
 
-/// Matrix exponential by scaling and squaring of a degree-13 Taylor polynomial
-/// (‖A/2^s‖₁ ≤ 1/4, truncation below 1e-19 relative). Valid for any matrix, defective or
-/// not. Works on flat buffers: it sits on the hot path of sliding segments.
-pub fn expm(a: &Mat<f64>) -> Mat<f64> {
-    let n = a.nrows();
-    let norm = (0..n)
-        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
-        .fold(0.0, f64::max);
-    let mut s = 0i32;
-    if norm > 0.25 {
-        s = (norm / 0.25).log2().ceil() as i32;
-    }
-    let scale = 0.5f64.powi(s);
-    let x: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)] * scale).collect();
-    let mut p = vec![0.0; n * n];
-    let mut t = vec![0.0; n * n];
-    for i in 0..n {
-        p[i * n + i] = 1.0;
-    }
-    let matmul = |l: &[f64], r: &[f64], out: &mut [f64]| {
-        for i in 0..n {
-            let row = &mut out[i * n..(i + 1) * n];
-            row.iter_mut().for_each(|v| *v = 0.0);
-            for k in 0..n {
-                let lik = l[i * n + k];
-                if lik != 0.0 {
-                    let rk = &r[k * n..(k + 1) * n];
-                    for j in 0..n {
-                        row[j] += lik * rk[j];
-                    }
-                }
-            }
-        }
-    };
-    // Horner: I + X (I + X/2 (I + X/3 (...)))
-    for k in (1..=13).rev() {
-        matmul(&x, &p, &mut t);
-        let f = 1.0 / k as f64;
-        for (i, v) in t.iter().enumerate() {
-            p[i] = v * f + if i % (n + 1) == 0 { 1.0 } else { 0.0 };
-        }
-    }
-    for _ in 0..s {
-        matmul(&p, &p, &mut t);
-        std::mem::swap(&mut p, &mut t);
-    }
-    Mat::from_fn(n, n, |i, j| p[i * n + j])
-}
-
 /// Cell length for [`TaylorTrack`] under a probe step `delta`: `delta / m` with `ρ h ≤ 1/2`
 /// (ρ the spectral radius), so each cell's series converges in about twenty terms.
 pub fn taylor_cell(delta: f64, rho: f64) -> f64 {
@@ -650,6 +602,55 @@ pub fn augmented(a: &Mat<f64>, g: &[f64]) -> Mat<f64> {
 mod tests {
     use super::*;
     use faer::linalg::solvers::DenseSolveCore;
+
+    /// Matrix exponential by scaling and squaring of a degree-13 Taylor polynomial
+    /// (‖A/2^s‖₁ ≤ 1/4, truncation below 1e-19 relative), valid for any matrix: the
+    /// independent reference for the Taylor cells.
+    fn expm(a: &Mat<f64>) -> Mat<f64> {
+        let n = a.nrows();
+        let norm = (0..n)
+            .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        let mut s = 0i32;
+        if norm > 0.25 {
+            s = (norm / 0.25).log2().ceil() as i32;
+        }
+        let scale = 0.5f64.powi(s);
+        let x: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)] * scale).collect();
+        let mut p = vec![0.0; n * n];
+        let mut t = vec![0.0; n * n];
+        for i in 0..n {
+            p[i * n + i] = 1.0;
+        }
+        let matmul = |l: &[f64], r: &[f64], out: &mut [f64]| {
+            for i in 0..n {
+                let row = &mut out[i * n..(i + 1) * n];
+                row.iter_mut().for_each(|v| *v = 0.0);
+                for k in 0..n {
+                    let lik = l[i * n + k];
+                    if lik != 0.0 {
+                        let rk = &r[k * n..(k + 1) * n];
+                        for j in 0..n {
+                            row[j] += lik * rk[j];
+                        }
+                    }
+                }
+            }
+        };
+        // Horner: I + X (I + X/2 (I + X/3 (...)))
+        for k in (1..=13).rev() {
+            matmul(&x, &p, &mut t);
+            let f = 1.0 / k as f64;
+            for (i, v) in t.iter().enumerate() {
+                p[i] = v * f + if i % (n + 1) == 0 { 1.0 } else { 0.0 };
+            }
+        }
+        for _ in 0..s {
+            matmul(&p, &p, &mut t);
+            std::mem::swap(&mut p, &mut t);
+        }
+        Mat::from_fn(n, n, |i, j| p[i * n + j])
+    }
 
     #[test]
     fn modal_state_matches_the_oscillator_closed_form() {

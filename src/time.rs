@@ -1795,13 +1795,6 @@ impl StepResponse {
     }
 }
 
-impl Segment {
-    /// Whether the segment is a sliding mode (statistics, time histories).
-    pub fn is_sliding(&self) -> bool {
-        self.mode >= 2
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
