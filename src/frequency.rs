@@ -14,7 +14,7 @@
 use faer::c64;
 
 use crate::linalg::{Modal, ModalError, Scalar};
-use crate::model::{Layout, Param, PhysicsError, PointModel, Values, NODE_S, NODE_U};
+use crate::model::{Layout, Param, PhysicsError, PointModel, StateSpace, Values, NODE_S, NODE_U};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
 pub const OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
@@ -166,6 +166,20 @@ pub struct PoleResidue {
 }
 
 impl PoleResidue {
+    /// The zs, travel and tyre outputs of a reduced state space (`z = pos·x + pos_u·z_r`).
+    fn of_state_space(modal: &Modal, ss: &StateSpace, kt: f64) -> PoleResidue {
+        let n = ss.a.nrows();
+        let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
+        let (rs, ru) = (row(NODE_S), row(NODE_U));
+        let rows = [
+            rs.clone(),
+            rs.iter().zip(&ru).map(|(x, y)| x - y).collect(),
+            ru.iter().map(|x| x * kt).collect(),
+        ];
+        let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
+        PoleResidue::new(modal, &ss.g, &rows, [ps, ps - pu, kt * (pu - 1.0)])
+    }
+
     /// From the modal form of the passive state matrix (zs, travel, tyre rows over the state).
     fn new(modal: &Modal, g: &[f64], rows: &[Vec<f64>; 3], direct: [f64; 3]) -> PoleResidue {
         let n = modal.n;
@@ -443,19 +457,11 @@ pub fn frequency_response(
         }
     }
     let ev = match modal {
-        Ok(m) => {
-            let kt = layout.tyre_stiffness(values);
-            let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
-            let (rs, ru) = (row(NODE_S), row(NODE_U));
-            let rows = [
-                rs.clone(),
-                rs.iter().zip(&ru).map(|(x, y)| x - y).collect(),
-                ru.iter().map(|x| x * kt).collect(),
-            ];
-            let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
-            let direct = [ps, ps - pu, kt * (pu - 1.0)];
-            Evaluator::Poles(PoleResidue::new(&m, &ss.g, &rows, direct))
-        }
+        Ok(m) => Evaluator::Poles(PoleResidue::of_state_space(
+            &m,
+            ss,
+            layout.tyre_stiffness(values),
+        )),
         Err(_) => Evaluator::Direct(Frf::new(layout, values)),
     };
     let hz = &grid.hz;
@@ -576,16 +582,7 @@ mod tests {
             let ss = &pm.modes[0];
             let n = ss.a.nrows();
             let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]).unwrap();
-            let kt = layout.tyre_stiffness(&v);
-            let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
-            let (rs, ru) = (row(NODE_S), row(NODE_U));
-            let rows = [
-                rs.clone(),
-                rs.iter().zip(&ru).map(|(x, y)| x - y).collect(),
-                ru.iter().map(|x| x * kt).collect(),
-            ];
-            let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
-            let pr = PoleResidue::new(&modal, &ss.g, &rows, [ps, ps - pu, kt * (pu - 1.0)]);
+            let pr = PoleResidue::of_state_space(&modal, ss, layout.tyre_stiffness(&v));
             let frf = Frf::new(&layout, &v);
             let mut a = vec![c64::new(0.0, 0.0); frf.nodes() * frf.nodes()];
             let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];

@@ -58,13 +58,56 @@ pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     }
 }
 
-/// Column buffers of the time-domain map.
-struct Rows {
+/// The columns that say which grid point a row is: shared by both maps.
+struct PointCols {
     point: Vec<u64>,
     layout: Vec<Option<String>>,
     law: Vec<Option<String>>,
     sensor: Vec<Option<String>>,
     params: Vec<Vec<Option<f64>>>,
+}
+
+impl PointCols {
+    fn new() -> PointCols {
+        PointCols {
+            point: vec![],
+            layout: vec![],
+            law: vec![],
+            sensor: vec![],
+            params: vec![vec![]; Param::ALL.len()],
+        }
+    }
+
+    /// `uses` says which parameters the job reads (the others are written as null).
+    fn push(&mut self, p: &Point, uses: impl Fn(Param) -> bool) {
+        self.point.push(p.index);
+        self.layout.push(Some(p.layout.clone()));
+        self.law.push(Some(p.law.name().to_string()));
+        let on_off = p.law == crate::time::Law::OnOff;
+        self.sensor
+            .push(on_off.then(|| p.sensor.name().to_string()));
+        for (k, param) in Param::ALL.iter().enumerate() {
+            self.params[k].push(uses(*param).then_some(p.values[param.index()]));
+        }
+    }
+
+    fn into_columns(self) -> Vec<Column> {
+        let mut cols = vec![
+            Column::new("point", false, ColData::U64(self.point)),
+            Column::new("layout", false, ColData::Str(self.layout)),
+            Column::new("law", false, ColData::Str(self.law)),
+            Column::new("sensor", true, ColData::Str(self.sensor)),
+        ];
+        for (p, v) in Param::ALL.iter().zip(self.params) {
+            cols.push(Column::new(p.name(), true, ColData::F64(v)));
+        }
+        cols
+    }
+}
+
+/// Column buffers of the time-domain map.
+struct Rows {
+    pts: PointCols,
     height: Vec<Option<f64>>,
     duration: Vec<Option<f64>>,
     metrics: Vec<Vec<Option<f64>>>,
@@ -76,11 +119,7 @@ struct Rows {
 impl Rows {
     fn new() -> Rows {
         Rows {
-            point: vec![],
-            layout: vec![],
-            law: vec![],
-            sensor: vec![],
-            params: vec![vec![]; Param::ALL.len()],
+            pts: PointCols::new(),
             height: vec![],
             duration: vec![],
             metrics: vec![vec![]; METRICS.len()],
@@ -91,15 +130,7 @@ impl Rows {
     }
 
     fn push(&mut self, plan: &Plan, p: &Point, r: &PointResult) {
-        self.point.push(p.index);
-        self.layout.push(Some(p.layout.clone()));
-        self.law.push(Some(p.law.name().to_string()));
-        let on_off = p.law == crate::time::Law::OnOff;
-        self.sensor
-            .push(on_off.then(|| p.sensor.name().to_string()));
-        for (k, param) in Param::ALL.iter().enumerate() {
-            self.params[k].push(plan.uses(p, *param).then_some(p.values[param.index()]));
-        }
+        self.pts.push(p, |q| plan.uses(p, q));
         self.height.push(Some(plan.height));
         self.duration.push(Some(plan.duration));
         match r {
@@ -123,20 +154,12 @@ impl Rows {
     }
 
     fn len(&self) -> usize {
-        self.point.len()
+        self.pts.point.len()
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
         let r = std::mem::replace(self, Rows::new());
-        let mut cols = vec![
-            Column::new("point", false, ColData::U64(r.point)),
-            Column::new("layout", false, ColData::Str(r.layout)),
-            Column::new("law", false, ColData::Str(r.law)),
-            Column::new("sensor", true, ColData::Str(r.sensor)),
-        ];
-        for (p, v) in Param::ALL.iter().zip(r.params) {
-            cols.push(Column::new(p.name(), true, ColData::F64(v)));
-        }
+        let mut cols = r.pts.into_columns();
         cols.push(Column::new("height", false, ColData::F64(r.height)));
         cols.push(Column::new("duration", false, ColData::F64(r.duration)));
         for (name, v) in METRICS.iter().zip(r.metrics) {
@@ -174,11 +197,7 @@ pub fn run_frequency(plan: &Plan, p: &Point) -> Option<FreqResult> {
 
 /// Column buffers of the frequency-domain map.
 struct FreqRows {
-    point: Vec<u64>,
-    layout: Vec<Option<String>>,
-    law: Vec<Option<String>>,
-    sensor: Vec<Option<String>>,
-    params: Vec<Vec<Option<f64>>>,
+    pts: PointCols,
     metrics: Vec<Vec<Option<f64>>>,
     modal_freq: Vec<Vec<f64>>,
     modal_damping: Vec<Vec<f64>>,
@@ -188,11 +207,7 @@ struct FreqRows {
 impl FreqRows {
     fn new() -> FreqRows {
         FreqRows {
-            point: vec![],
-            layout: vec![],
-            law: vec![],
-            sensor: vec![],
-            params: vec![vec![]; Param::ALL.len()],
+            pts: PointCols::new(),
             metrics: vec![vec![]; 3 * OUTPUTS.len()],
             modal_freq: vec![],
             modal_damping: vec![],
@@ -201,18 +216,7 @@ impl FreqRows {
     }
 
     fn push(&mut self, plan: &Plan, p: &Point, r: &FreqResult) {
-        self.point.push(p.index);
-        self.layout.push(Some(p.layout.clone()));
-        self.law.push(Some(p.law.name().to_string()));
-        let on_off = p.law == crate::time::Law::OnOff;
-        self.sensor
-            .push(on_off.then(|| p.sensor.name().to_string()));
-        for (k, param) in Param::ALL.iter().enumerate() {
-            self.params[k].push(
-                plan.uses_frequency(p, *param)
-                    .then_some(p.values[param.index()]),
-            );
-        }
+        self.pts.push(p, |q| plan.uses_frequency(p, q));
         match r {
             Ok((m, _)) => {
                 for o in 0..OUTPUTS.len() {
@@ -236,20 +240,12 @@ impl FreqRows {
     }
 
     fn len(&self) -> usize {
-        self.point.len()
+        self.pts.point.len()
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
         let r = std::mem::replace(self, FreqRows::new());
-        let mut cols = vec![
-            Column::new("point", false, ColData::U64(r.point)),
-            Column::new("layout", false, ColData::Str(r.layout)),
-            Column::new("law", false, ColData::Str(r.law)),
-            Column::new("sensor", true, ColData::Str(r.sensor)),
-        ];
-        for (p, v) in Param::ALL.iter().zip(r.params) {
-            cols.push(Column::new(p.name(), true, ColData::F64(v)));
-        }
+        let mut cols = r.pts.into_columns();
         let mut metrics = r.metrics.into_iter();
         for o in OUTPUTS {
             for suffix in ["peak", "peak_freq", "band_rms"] {
