@@ -212,13 +212,19 @@ pub fn describe(plan: &Plan) -> String {
         s.push_str(&format!(": {}", plan.description));
     }
     s.push('\n');
+    let step = if plan.time {
+        format!(
+            ", step height {} m, horizon {} s",
+            plan.height, plan.duration
+        )
+    } else {
+        String::new()
+    };
     s.push_str(&format!(
-        "base: layout {}, law {}, sensor {}, step height {} m, horizon {} s\n",
+        "base: layout {}, law {}, sensor {}{step}\n",
         plan.base.layout,
         plan.base.law.name(),
         plan.base.sensor.name(),
-        plan.height,
-        plan.duration
     ));
     let fixed: Vec<String> = Param::ALL
         .iter()

@@ -386,7 +386,8 @@ impl Evaluator {
 
 /// Refines a local maximum of `f` bracketed by a < b < c with f(b) ≥ f(a), f(c): successive
 /// parabolic interpolation, with a golden-section step whenever the bracket stops shrinking.
-/// Stops at a bracket of 1e-9 relative: a smooth maximum is then exact to ~1e-16 in value.
+/// Stops at a bracket of 1e-9 relative, or when the parabola's vertex moves less than 1e-10 of
+/// the frequency: a smooth maximum is then exact to rounding in value.
 fn refine_max(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut c: f64) -> (f64, f64) {
     const G: f64 = 0.381_966_011_250_105_1;
     let (mut fa, mut fb, mut fc) = (f(a), f(b), f(c));
@@ -403,8 +404,12 @@ fn refine_max(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut c: f64
         } else {
             f64::NAN
         };
+        // The vertex sits on b: the maximum is located to its resolution.
+        if (x - b).abs() <= 1e-10 * b.abs() {
+            break;
+        }
         let min_step = 1e-3 * width;
-        if slow >= 2 || !(x > a + min_step && x < c - min_step) || (x - b).abs() < min_step {
+        if slow >= 2 || !(x > a + min_step && x < c - min_step) {
             x = if b - a > c - b {
                 b - G * (b - a)
             } else {
