@@ -215,17 +215,17 @@ impl FreqRows {
         }
     }
 
-    fn push(&mut self, plan: &Plan, p: &Point, r: &FreqResult) {
+    fn push(&mut self, plan: &Plan, p: &Point, r: std::result::Result<FreqMetrics, String>) {
         self.pts.push(p, |q| plan.uses_frequency(p, q));
         match r {
-            Ok((m, _)) => {
+            Ok(m) => {
                 for o in 0..OUTPUTS.len() {
                     self.metrics[3 * o].push(Some(m.peak[o]));
                     self.metrics[3 * o + 1].push(Some(m.peak_freq[o]));
                     self.metrics[3 * o + 2].push(Some(m.band_rms[o]));
                 }
-                self.modal_freq.push(m.modal_freq.clone());
-                self.modal_damping.push(m.modal_damping.clone());
+                self.modal_freq.push(m.modal_freq);
+                self.modal_damping.push(m.modal_damping);
                 self.status.push(Some("ok".into()));
             }
             Err(why) => {
@@ -234,7 +234,7 @@ impl FreqRows {
                 }
                 self.modal_freq.push(vec![]);
                 self.modal_damping.push(vec![]);
-                self.status.push(Some(why.clone()));
+                self.status.push(Some(why));
             }
         }
     }
@@ -376,18 +376,18 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
                 (p, t, f)
             })
             .collect();
-        for (p, t, f) in &results {
+        for (p, t, f) in results {
             let bad =
                 t.as_ref().is_some_and(|r| r.is_err()) || f.as_ref().is_some_and(|r| r.is_err());
             failed += u64::from(bad);
-            if let Some(t) = t {
-                rows.push(plan, p, t);
+            if let Some(t) = &t {
+                rows.push(plan, &p, t);
             }
             if let Some(f) = f {
-                frows.push(plan, p, f);
-                if let (Ok((_, Some(c))), Some(g)) = (f, &plan.frequency) {
-                    crows.push(&g.hz, p, c);
+                if let (Ok((_, Some(c))), Some(g)) = (&f, &plan.frequency) {
+                    crows.push(&g.hz, &p, c);
                 }
+                frows.push(plan, &p, f.map(|(m, _)| m));
             }
         }
         if let Some(w) = &mut time_w {

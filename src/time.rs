@@ -1253,6 +1253,8 @@ enum Probe<'a> {
         delta: f64,
         /// The cell whose start the probe sits on, if it does (then no series is summed).
         cell: Option<usize>,
+        /// State derivatives at the probe, reused from cell to cell.
+        xd: Vec<f64>,
     },
 }
 
@@ -1274,11 +1276,15 @@ impl<'a> Probe<'a> {
                     rstep,
                 }
             }
-            Repr::Taylor { .. } => Probe::Taylor {
-                tau: 0.0,
-                delta,
-                cell: Some(0),
-            },
+            Repr::Taylor { m, .. } => {
+                let top = md.fdefs.iter().map(|f| f.order as usize).max().unwrap_or(0);
+                Probe::Taylor {
+                    tau: 0.0,
+                    delta,
+                    cell: Some(0),
+                    xd: vec![0.0; (top + 1) * m],
+                }
+            }
         }
     }
 
@@ -1302,7 +1308,9 @@ impl<'a> Probe<'a> {
                     }
                 }
             }
-            Probe::Taylor { tau, delta, cell } => {
+            Probe::Taylor {
+                tau, delta, cell, ..
+            } => {
                 *tau += count as f64 * *delta;
                 *cell = cell.map(|k| k + count as usize);
             }
@@ -1344,7 +1352,7 @@ impl<'a> Probe<'a> {
     }
 
     /// Values of the functionals marked in `need` (the others are left as they were).
-    fn values(&self, seg: &Seg, md: &Mode, need: &[bool], out: &mut [f64]) {
+    fn values(&mut self, seg: &Seg, md: &Mode, need: &[bool], out: &mut [f64]) {
         match (self, seg, &md.repr) {
             (Probe::Modal { e, .. }, Seg::Modal { wh, nh, .. }, Repr::Modal { yss, .. }) => {
                 let rows = wh.chunks_exact(*nh).zip(yss).zip(need);
@@ -1352,7 +1360,7 @@ impl<'a> Probe<'a> {
                     if wanted {
                         let s: f64 = w
                             .iter()
-                            .zip(e)
+                            .zip(e.iter())
                             .map(|(w, e)| w.re * e.re - w.im * e.im)
                             .sum();
                         *o = y + s;
@@ -1360,15 +1368,14 @@ impl<'a> Probe<'a> {
                 }
             }
             (
-                Probe::Taylor { tau, cell, .. },
+                Probe::Taylor { tau, cell, xd, .. },
                 Seg::Taylor { track },
                 Repr::Taylor { arows, m, .. },
             ) => {
-                let top = md.fdefs.iter().map(|f| f.order as usize).max().unwrap_or(0);
-                let mut xd = vec![0.0; (top + 1) * m];
+                let top = xd.len() / m - 1;
                 match cell {
-                    Some(k) => track.borrow_mut().derivs_at_cell(*k, top, &mut xd),
-                    None => track.borrow_mut().derivs(*tau, top, &mut xd),
+                    Some(k) => track.borrow_mut().derivs_at_cell(*k, top, xd),
+                    None => track.borrow_mut().derivs(*tau, top, xd),
                 }
                 for f in 0..md.nf {
                     if need[f] {
