@@ -787,7 +787,12 @@ impl Mode {
         // the eigenvector attempt.
         let clustered = match kind {
             Kind::Fixed => None,
-            Kind::Slide { .. } => a.eigenvalues().ok().filter(|lam| {
+            Kind::Slide { .. } => {
+                let n = a.nrows();
+                let flat: Vec<f64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+                crate::linalg::small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
+            }
+            .filter(|lam| {
                 let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
                 (0..lam.len())
                     .any(|i| (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= 1e-6 * scale))
