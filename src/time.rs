@@ -946,15 +946,15 @@ impl Seg {
                 }
                 let mut wh = Vec::with_capacity(md.nf * nh);
                 let mut bnd = Vec::with_capacity(md.nf * nh);
+                // |v λ^p| ≤ (|re v| + |im v|) |λ|^p: one modulus per eigenvalue, not per entry.
+                let lam_abs: Vec<f64> = modal.half.iter().map(|&i| modal.lam[i].norm()).collect();
                 for f in 0..md.nf {
                     for (k, &i) in modal.half.iter().enumerate() {
                         let v = cv[f * n + i] * alpha[i] * modal.mult[k];
-                        let vl = v * modal.lam[i];
                         wh.push(v);
-                        let l1 = |z: c64| z.re.abs() + z.im.abs();
-                        let l2 = modal.lam[i] * modal.lam[i];
-                        let v4 = v * l2 * l2;
-                        bnd.push([l1(v), l1(vl), l1(v4)]);
+                        let a = v.re.abs() + v.im.abs();
+                        let l = lam_abs[k];
+                        bnd.push([a, a * l, a * (l * l) * (l * l)]);
                     }
                 }
                 Seg::Modal {
