@@ -659,10 +659,6 @@ impl TaylorTrack {
         t
     }
 
-    pub fn cell_len(&self) -> f64 {
-        self.h
-    }
-
     fn build(&self, x0: &[f64]) -> Vec<f64> {
         let m = self.m;
         let mut st = Vec::with_capacity(m * 24);
