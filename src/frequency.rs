@@ -27,6 +27,8 @@ pub struct FreqGrid {
     pub curves: bool,
     /// Trapezoid weights over the band divided by its width: band RMS² = Σ trap_i g_i².
     pub trap: Vec<f64>,
+    /// The grid as angular frequencies, rad/s.
+    pub w: Vec<f64>,
 }
 
 impl FreqGrid {
@@ -53,11 +55,13 @@ impl FreqGrid {
                 0.5 * (hi - lo) / span
             })
             .collect();
+        let w = hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
         FreqGrid {
             hz,
             log,
             curves,
             trap,
+            w,
         }
     }
 }
@@ -207,42 +211,90 @@ impl PoleResidue {
         }
     }
 
-    /// (re, im) of zs, travel, tyre at ω (rad/s).
-    fn at(&self, w: f64) -> [(f64, f64); 3] {
-        let mut h = self.direct.map(|d| (d, 0.0));
+    /// (re, im) of output row `r` (0 zs, 1 travel, 2 tyre) at ω (rad/s), with the grid
+    /// loop's operations in the grid loop's order, so the same bits.
+    fn at_row(&self, w: f64, r: usize) -> (f64, f64) {
+        let mut h = (self.direct[r], 0.0);
         for (a, res) in &self.real {
-            // r/(iω − a) = r (−a − iω)/(a² + ω²)
             let inv = 1.0 / (a * a + w * w);
-            for (o, r) in res.iter().enumerate() {
-                h[o].0 += (r.re * -a + r.im * w) * inv;
-                h[o].1 += (r.im * -a - r.re * w) * inv;
-            }
+            let r = res[r];
+            h.0 += (r.re * -a + r.im * w) * inv;
+            h.1 += (r.im * -a - r.re * w) * inv;
         }
         for (a, l2, num) in &self.pairs {
             let (dr, di) = (l2 - w * w, -2.0 * a * w);
             let inv = 1.0 / (dr * dr + di * di);
-            for (o, (n0, n1)) in num.iter().enumerate() {
-                let ni = n1 * w;
-                h[o].0 += (n0 * dr + ni * di) * inv;
-                h[o].1 += (ni * dr - n0 * di) * inv;
-            }
+            let (n0, n1) = num[r];
+            let ni = n1 * w;
+            h.0 += (n0 * dr + ni * di) * inv;
+            h.1 += (ni * dr - n0 * di) * inv;
         }
         h
     }
 
-    /// The four gains at ω.
-    fn gains(&self, w: f64) -> [f64; 4] {
-        let h = self.at(w);
-        let abs = |(re, im): (f64, f64)| (re * re + im * im).sqrt();
-        let zs = abs(h[0]);
-        [zs, w * w * zs, abs(h[1]), abs(h[2])]
+    /// Squared gain `o` (index into OUTPUTS) at ω: the same bits as the grid's.
+    fn gain_sq(&self, w: f64, o: usize) -> f64 {
+        let (re, im) = self.at_row(w, [0, 0, 1, 2][o]);
+        let p = re * re + im * im;
+        if o == 1 {
+            let w2 = w * w;
+            w2 * w2 * p
+        } else {
+            p
+        }
     }
 
-    /// Gains (and phases if asked) over the grid: blocks of frequencies on the stack, pole
-    /// by pole over each block's contiguous arrays.
-    fn on_grid(&self, w: &[f64], gain: &mut [Vec<f64>; 4], mut phase: Option<&mut [Vec<f64>; 4]>) {
+    /// Squared gains (and phases if asked) over the grid: blocks of frequencies on the
+    /// stack, pole by pole over each block's contiguous arrays. On x86-64 the same loops are compiled
+    /// a second time for the widest vector unit the processor reports (AVX-512 or AVX2) and
+    /// picked at run time. Only lane-wise IEEE operations are vectorised (no fused
+    /// multiply-add, no reassociation), so every path gives the same bits.
+    fn on_grid(&self, w: &[f64], sq: &mut [Vec<f64>; 4], phase: Option<&mut [Vec<f64>; 4]>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor reports AVX-512F.
+                return unsafe { self.on_grid_avx512(w, sq, phase) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor reports AVX2.
+                return unsafe { self.on_grid_avx2(w, sq, phase) };
+            }
+        }
+        self.on_grid_portable(w, sq, phase)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn on_grid_avx512(
+        &self,
+        w: &[f64],
+        sq: &mut [Vec<f64>; 4],
+        phase: Option<&mut [Vec<f64>; 4]>,
+    ) {
+        self.on_grid_portable(w, sq, phase)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn on_grid_avx2(
+        &self,
+        w: &[f64],
+        sq: &mut [Vec<f64>; 4],
+        phase: Option<&mut [Vec<f64>; 4]>,
+    ) {
+        self.on_grid_portable(w, sq, phase)
+    }
+
+    #[inline(always)]
+    fn on_grid_portable(
+        &self,
+        w: &[f64],
+        sq: &mut [Vec<f64>; 4],
+        mut phase: Option<&mut [Vec<f64>; 4]>,
+    ) {
         const B: usize = 64;
-        for g in gain.iter_mut() {
+        for g in sq.iter_mut() {
             g.clear();
             g.resize(w.len(), 0.0);
         }
@@ -251,15 +303,17 @@ impl PoleResidue {
                 p.clear();
             }
         }
+        // Block buffers, every entry written before it is read.
+        let mut re = [[0.0f64; B]; 3];
+        let mut im = [[0.0f64; B]; 3];
+        let (mut inv, mut dr, mut di) = ([0.0f64; B], [0.0f64; B], [0.0f64; B]);
         for (block, wb) in w.chunks(B).enumerate() {
             let m = wb.len();
             let base = block * B;
-            let mut re = [[0.0f64; B]; 3];
-            let mut im = [[0.0f64; B]; 3];
             for o in 0..3 {
                 re[o][..m].fill(self.direct[o]);
+                im[o][..m].fill(0.0);
             }
-            let (mut inv, mut dr, mut di) = ([0.0f64; B], [0.0f64; B], [0.0f64; B]);
             for (a, res) in &self.real {
                 for k in 0..m {
                     inv[k] = 1.0 / (a * a + wb[k] * wb[k]);
@@ -287,19 +341,20 @@ impl PoleResidue {
                     }
                 }
             }
-            // Moduli as √(re² + im²): the gains are far from overflow, and hypot is slow.
+            // Squared moduli: peaks and band RMS need no square root.
             for (o, g) in [(0, 0), (1, 2), (2, 3)] {
-                let dst = &mut gain[g][base..base + m];
+                let dst = &mut sq[g][base..base + m];
                 for k in 0..m {
-                    dst[k] = (re[o][k] * re[o][k] + im[o][k] * im[o][k]).sqrt();
+                    dst[k] = re[o][k] * re[o][k] + im[o][k] * im[o][k];
                 }
             }
             let (zs, acc) = {
-                let (a, b) = gain.split_at_mut(1);
+                let (a, b) = sq.split_at_mut(1);
                 (&a[0][base..base + m], &mut b[0][base..base + m])
             };
             for k in 0..m {
-                acc[k] = wb[k] * wb[k] * zs[k];
+                let w2 = wb[k] * wb[k];
+                acc[k] = w2 * w2 * zs[k];
             }
             if let Some(ph) = phase.as_deref_mut() {
                 for k in 0..m {
@@ -369,28 +424,87 @@ enum Evaluator {
 }
 
 impl Evaluator {
-    fn gains(&self, hz: f64) -> [f64; 4] {
+    /// Squared gain `o` (index into OUTPUTS) at `hz`.
+    fn gain_sq(&self, hz: f64, o: usize) -> f64 {
         match self {
-            Evaluator::Poles(p) => p.gains(2.0 * std::f64::consts::PI * hz),
+            Evaluator::Poles(p) => p.gain_sq(2.0 * std::f64::consts::PI * hz, o),
             Evaluator::Direct(frf) => {
                 let n = frf.nodes();
                 let mut a = vec![c64::new(0.0, 0.0); n * n];
                 let mut x = vec![c64::new(0.0, 0.0); n];
                 frf.response(hz, &mut a, &mut x)
-                    .map(|h| h.map(|z| z.norm()))
-                    .unwrap_or([f64::NAN; 4])
+                    .map_or(f64::NAN, |h| h[o].norm_sqr())
             }
         }
     }
+}
+
+/// The indices i where `g[i]` is at least both neighbours (a band edge needs only its one
+/// neighbour), ascending. Interior cells are screened eight at a time without branches, as
+/// almost none of them is a maximum.
+fn local_maxima(g: &[f64]) -> Vec<usize> {
+    let n = g.len();
+    let mut out = vec![];
+    if n < 2 {
+        out.extend(0..n);
+        return out;
+    }
+    if g[0] >= g[1] {
+        out.push(0);
+    }
+    // Cell i + 1 against its neighbours i and i + 2.
+    let (left, mid, right) = (&g[..n - 2], &g[1..n - 1], &g[2..]);
+    const L: usize = 8;
+    let whole = mid.len() / L * L;
+    let is_max = |i: usize| mid[i] >= left[i] && mid[i] >= right[i];
+    for base in (0..whole).step_by(L) {
+        let cell = |s: &[f64]| -> [f64; L] { s[base..base + L].try_into().unwrap() };
+        let (l, m, r) = (cell(left), cell(mid), cell(right));
+        let mut hit = 0u32;
+        for k in 0..L {
+            hit |= ((m[k] >= l[k]) & (m[k] >= r[k])) as u32;
+        }
+        if hit != 0 {
+            out.extend((base..base + L).filter(|&i| is_max(i)).map(|i| i + 1));
+        }
+    }
+    out.extend((whole..mid.len()).filter(|&i| is_max(i)).map(|i| i + 1));
+    if g[n - 1] >= g[n - 2] {
+        out.push(n - 1);
+    }
+    out
+}
+
+/// Σ t_i g_i, summed in eight interleaved partial sums combined pairwise: a fixed order
+/// (the same bits on every run and thread count) that does not wait on one running total.
+fn weighted_sum(g: &[f64], t: &[f64]) -> f64 {
+    const L: usize = 8;
+    let mut acc = [0.0f64; L];
+    let (gc, tc) = (g.chunks_exact(L), t.chunks_exact(L));
+    let (gr, tr) = (gc.remainder(), tc.remainder());
+    for (gs, ts) in gc.zip(tc) {
+        for k in 0..L {
+            acc[k] += gs[k] * ts[k];
+        }
+    }
+    for (k, (x, w)) in gr.iter().zip(tr).enumerate() {
+        acc[k] += x * w;
+    }
+    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 
 /// Refines a local maximum of `f` bracketed by a < b < c with f(b) ≥ f(a), f(c): successive
 /// parabolic interpolation, with a golden-section step whenever the bracket stops shrinking.
 /// Stops at a bracket of 1e-9 relative, or when the parabola's vertex moves less than 1e-10 of
 /// the frequency: a smooth maximum is then exact to rounding in value.
-fn refine_max(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut c: f64) -> (f64, f64) {
+/// The bracket comes with its values, which the grid already holds.
+fn refine_max(
+    f: &mut impl FnMut(f64) -> f64,
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
+    (mut c, mut fc): (f64, f64),
+) -> (f64, f64) {
     const G: f64 = 0.381_966_011_250_105_1;
-    let (mut fa, mut fb, mut fc) = (f(a), f(b), f(c));
     let mut slow = 0;
     for _ in 0..100 {
         let width = c - a;
@@ -404,9 +518,34 @@ fn refine_max(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut c: f64
         } else {
             f64::NAN
         };
-        // The vertex sits on b: the maximum is located to its resolution.
+        // A parabola through a bracket this narrow models the peak to far below rounding
+        // in value (its vertex error is ~ width² / the peak's own width).
+        let narrow = width <= 1e-5 * b.abs();
         if (x - b).abs() <= 1e-10 * b.abs() {
-            break;
+            // The vertex sits on b: located to its resolution if the bracket is narrow.
+            if narrow {
+                break;
+            }
+            // Otherwise pin b between two close probes, which makes the bracket narrow.
+            let d = (1e-6 * b.abs()).min(0.5 * (b - a)).min(0.5 * (c - b));
+            let (fl, fr) = (f(b - d), f(b + d));
+            if fl > fb && fl >= fr {
+                (c, fc, b, fb) = (b, fb, b - d, fl);
+            } else if fr > fb {
+                (a, fa, b, fb) = (b, fb, b + d, fr);
+            } else {
+                (a, fa, c, fc) = (b - d, fl, b + d, fr);
+            }
+            continue;
+        }
+        // Once narrow, stop when the rise the parabola predicts above f(b),
+        // −f[a,b,c]·(x − b)², is below 1e-14 of the value: b's value is then the maximum to
+        // rounding (and its location known to about 1e-7 of the peak's width).
+        if narrow {
+            let curv = ((fc - fb) / (c - b) - (fb - fa) / (b - a)) / (c - a);
+            if -curv * (x - b) * (x - b) <= 1e-14 * fb.abs() {
+                break;
+            }
         }
         let min_step = 1e-3 * width;
         if slow >= 2 || !(x > a + min_step && x < c - min_step) {
@@ -436,12 +575,21 @@ fn refine_max(f: &mut impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut c: f64
     (b, fb)
 }
 
+/// Per-worker buffers of the frequency job, reused from point to point.
+#[derive(Default)]
+pub struct FreqScratch {
+    /// Squared gains over the grid.
+    sq: [Vec<f64>; 4],
+    phase: [Vec<f64>; 4],
+}
+
 /// Computes the frequency metrics of one point, and the curves if `curves`.
 pub fn frequency_response(
     layout: &Layout,
     values: &Values,
     grid: &FreqGrid,
     curves: bool,
+    scratch: &mut FreqScratch,
 ) -> Result<(FreqMetrics, Option<Curves>), FreqError> {
     let c = values[Param::C.index()];
     let pm = PointModel::new(layout, values, &[c])?;
@@ -470,23 +618,22 @@ pub fn frequency_response(
         Err(_) => Evaluator::Direct(Frf::new(layout, values)),
     };
     let hz = &grid.hz;
-    let mut gain: [Vec<f64>; 4] = Default::default();
-    let mut phase: [Vec<f64>; 4] = Default::default();
+    let FreqScratch { sq, phase } = scratch;
     match &ev {
         Evaluator::Poles(p) => {
-            let w: Vec<f64> = hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
-            p.on_grid(&w, &mut gain, curves.then_some(&mut phase));
+            p.on_grid(&grid.w, sq, curves.then_some(phase));
         }
         Evaluator::Direct(frf) => {
             let mut a = vec![c64::new(0.0, 0.0); n * n];
             let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];
             a.resize(frf.nodes() * frf.nodes(), c64::new(0.0, 0.0));
+            sq.iter_mut().chain(phase.iter_mut()).for_each(Vec::clear);
             for &f in hz {
                 let h = frf
                     .response(f, &mut a, &mut x)
                     .ok_or(FreqError::Singular(f))?;
                 for o in 0..4 {
-                    gain[o].push(h[o].norm());
+                    sq[o].push(h[o].norm_sqr());
                     if curves {
                         phase[o].push(h[o].arg());
                     }
@@ -494,55 +641,47 @@ pub fn frequency_response(
             }
         }
     }
+    // Peaks are searched on the squared gains (the same maxima) and rooted once.
     let mut m = FreqMetrics::default();
     for o in 0..4 {
-        let g = &gain[o];
-        let mut at = |f: f64| -> f64 { ev.gains(f)[o] };
+        let g = &sq[o];
+        let mut at = |f: f64| -> f64 { ev.gain_sq(f, o) };
         let last = g.len() - 1;
         let mut best = (hz[0], g[0]);
-        for i in 0..=last {
-            let left = if i == 0 { f64::NEG_INFINITY } else { g[i - 1] };
-            let right = if i == last {
-                f64::NEG_INFINITY
-            } else {
-                g[i + 1]
-            };
-            if !(g[i] >= left && g[i] >= right) {
-                continue;
-            }
+        for i in local_maxima(g) {
             let (fp, vp) = if i == 0 || i == last {
                 // A band edge above its neighbour is the maximum unless a hump hides
                 // inside the edge cell: look at its middle, refine only if it is higher.
-                let (lo, hi) = if i == 0 {
-                    (hz[0], hz[1])
-                } else {
-                    (hz[last - 1], hz[last])
-                };
-                let mid = 0.5 * (lo + hi);
-                if at(mid) > g[i] {
-                    refine_max(&mut at, lo, mid, hi)
+                let (lo, hi) = if i == 0 { (0, 1) } else { (last - 1, last) };
+                let mid = 0.5 * (hz[lo] + hz[hi]);
+                let fm = at(mid);
+                if fm > g[i] {
+                    refine_max(&mut at, (hz[lo], g[lo]), (mid, fm), (hz[hi], g[hi]))
                 } else {
                     (hz[i], g[i])
                 }
             } else {
-                refine_max(&mut at, hz[i - 1], hz[i], hz[i + 1])
+                refine_max(
+                    &mut at,
+                    (hz[i - 1], g[i - 1]),
+                    (hz[i], g[i]),
+                    (hz[i + 1], g[i + 1]),
+                )
             };
             if vp > best.1 {
                 best = (fp, vp);
             }
         }
-        m.peak[o] = best.1;
+        m.peak[o] = best.1.sqrt();
         m.peak_freq[o] = best.0;
-        m.band_rms[o] = g
-            .iter()
-            .zip(&grid.trap)
-            .map(|(x, t)| x * x * t)
-            .sum::<f64>()
-            .sqrt();
+        m.band_rms[o] = weighted_sum(g, &grid.trap).sqrt();
     }
     m.modal_freq = modal_freq;
     m.modal_damping = modal_damping;
-    let curves = curves.then_some(Curves { gain, phase });
+    let curves = curves.then(|| Curves {
+        gain: sq.clone().map(|g| g.into_iter().map(f64::sqrt).collect()),
+        phase: phase.clone(),
+    });
     Ok((m, curves))
 }
 
@@ -593,22 +732,64 @@ mod tests {
             let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];
             let hz: Vec<f64> = (0..400).map(|k| 0.05 * 1.02f64.powi(k)).collect();
             let w: Vec<f64> = hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
-            let mut gains: [Vec<f64>; 4] = Default::default();
-            pr.on_grid(&w, &mut gains, None);
+            let mut sq: [Vec<f64>; 4] = Default::default();
+            pr.on_grid(&w, &mut sq, None);
             for (k, &f) in hz.iter().enumerate() {
                 let want = frf.response(f, &mut a, &mut x).unwrap().map(|z| z.norm());
-                let scalar = pr.gains(w[k]);
                 for o in 0..4 {
                     let tol = 1e-9 * want[o].max(1e-300);
+                    let grid = sq[o][k].sqrt();
                     assert!(
-                        (gains[o][k] - want[o]).abs() <= tol,
-                        "{o} at {f} Hz: {} vs {}",
-                        gains[o][k],
+                        (grid - want[o]).abs() <= tol,
+                        "{o} at {f} Hz: {grid} vs {}",
                         want[o]
                     );
-                    assert!((scalar[o] - want[o]).abs() <= tol);
+                    // The grid and the one-gain evaluation used by the refinement are one
+                    // formula in one order: the refined peaks agree with the grid to the bit.
+                    assert_eq!(
+                        pr.gain_sq(w[k], o).to_bits(),
+                        sq[o][k].to_bits(),
+                        "{o} at {f} Hz"
+                    );
                 }
             }
+            // The vector-unit builds of the grid loop against the portable one, bit for bit.
+            let mut portable: [Vec<f64>; 4] = Default::default();
+            let mut ph: [Vec<f64>; 4] = Default::default();
+            let mut ph_portable: [Vec<f64>; 4] = Default::default();
+            pr.on_grid_portable(&w, &mut portable, Some(&mut ph_portable));
+            pr.on_grid(&w, &mut sq, Some(&mut ph));
+            let bits = |v: &[Vec<f64>; 4]| -> Vec<u64> {
+                v.iter().flatten().map(|x| x.to_bits()).collect()
+            };
+            assert_eq!(bits(&sq), bits(&portable));
+            assert_eq!(bits(&ph), bits(&ph_portable));
+        }
+    }
+
+    #[test]
+    fn local_maxima_and_band_sums_match_the_plain_loops() {
+        let g: Vec<f64> = (0..203)
+            .map(|i| ((i as f64) * 0.37).sin() + if i % 17 == 0 { 0.5 } else { 0.0 })
+            .collect();
+        let mut flat = g.clone();
+        flat[40..60].fill(1.0);
+        for g in [
+            g.clone(),
+            flat,
+            g[..9].to_vec(),
+            g[..2].to_vec(),
+            vec![3.0, 3.0],
+        ] {
+            let n = g.len();
+            let want: Vec<usize> = (0..n)
+                .filter(|&i| (i == 0 || g[i] >= g[i - 1]) && (i + 1 == n || g[i] >= g[i + 1]))
+                .collect();
+            assert_eq!(local_maxima(&g), want);
+            let t: Vec<f64> = (0..n).map(|i| 1.0 / (1.0 + i as f64)).collect();
+            let plain: f64 = g.iter().zip(&t).map(|(x, w)| x * w).sum();
+            let fast = weighted_sum(&g, &t);
+            assert!((fast - plain).abs() <= 1e-14 * plain, "{fast} vs {plain}");
         }
     }
 
@@ -636,7 +817,8 @@ mod tests {
         // The value is exact; the location of a flat maximum only to ~√ε relative.
         for (a, b, c) in [(2.0, 2.25, 2.6), (2.29, 2.6, 3.0), (1.0, 2.31, 2.32)] {
             let mut f = |x: f64| 1.0 / (1.0 + 40.0 * (x - 2.3).powi(2));
-            let (x, v) = refine_max(&mut f, a, b, c);
+            let (fa, fb, fc) = (f(a), f(b), f(c));
+            let (x, v) = refine_max(&mut f, (a, fa), (b, fb), (c, fc));
             assert!((x - 2.3).abs() < 1e-7 && (v - 1.0).abs() < 1e-15, "{x} {v}");
         }
     }

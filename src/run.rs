@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
-use crate::frequency::{frequency_response, Curves, FreqMetrics, OUTPUTS};
+use crate::frequency::{frequency_response, Curves, FreqMetrics, FreqScratch, OUTPUTS};
 use crate::model::Param;
 use crate::output::{ColData, Column, ParquetOut};
 use crate::plan::{Plan, Point};
@@ -176,10 +176,11 @@ impl Rows {
 pub type FreqResult = std::result::Result<(FreqMetrics, Option<Curves>), String>;
 
 /// Runs the frequency job of one point (the passive linear system with damper value c).
-pub fn run_frequency(plan: &Plan, p: &Point) -> Option<FreqResult> {
+pub fn run_frequency(plan: &Plan, p: &Point, scratch: &mut FreqScratch) -> Option<FreqResult> {
     let grid = plan.frequency.as_ref()?;
     let layout = plan.layout(&p.layout);
-    let r = frequency_response(layout, &p.values, grid, grid.curves).map_err(|e| e.to_string());
+    let r = frequency_response(layout, &p.values, grid, grid.curves, scratch)
+        .map_err(|e| e.to_string());
     Some(r.and_then(|(m, c)| {
         let finite = m
             .peak
@@ -369,10 +370,10 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         #[allow(clippy::type_complexity)]
         let results: Vec<(Point, Option<PointResult>, Option<FreqResult>)> = (start..end)
             .into_par_iter()
-            .map(|i| {
+            .map_init(FreqScratch::default, |scratch, i| {
                 let p = plan.point(i);
                 let t = plan.time.then(|| run_point(plan, &p));
-                let f = run_frequency(plan, &p);
+                let f = run_frequency(plan, &p, scratch);
                 (p, t, f)
             })
             .collect();

@@ -436,7 +436,8 @@ fn conventional_frf_matches_the_two_dof_closed_form() {
     let v = default_values();
     let (ms, mu, kt, k1, c) = (350.0, 50.0, 200e3, 42e3, 944.0);
     let grid = FreqGrid::new(0.1, 30.0, 300, true, true);
-    let (_, curves) = frequency_response(&layout, &v, &grid, true).unwrap();
+    let (_, curves) =
+        frequency_response(&layout, &v, &grid, true, &mut Default::default()).unwrap();
     let curves = curves.unwrap();
     for (i, &f) in grid.hz.iter().enumerate() {
         let w = 2.0 * std::f64::consts::PI * f;
@@ -473,7 +474,14 @@ fn frf_static_limit_follows_the_road() {
         assert!(g[2] < 1e-6, "travel gain {}", g[2]);
         assert!(g[3] < 1e-3, "tyre gain {}", g[3]);
         let grid = FreqGrid::new(1e-4, 1e-3, 2, false, true);
-        let (_, cv) = frequency_response(&layout, &default_values(), &grid, true).unwrap();
+        let (_, cv) = frequency_response(
+            &layout,
+            &default_values(),
+            &grid,
+            true,
+            &mut Default::default(),
+        )
+        .unwrap();
         assert!((cv.unwrap().gain[0][0] - 1.0).abs() < 1e-6);
     }
 }
@@ -500,8 +508,8 @@ fn zero_inertance_branch_vanishes_from_the_frf() {
     }
     // The modal path agrees where the (undamped) system has no resonance in the band.
     let grid = FreqGrid::new(0.1, 1.0, 50, true, true);
-    let (_, ca) = frequency_response(&isd, &v, &grid, true).unwrap();
-    let (_, cb) = frequency_response(&conv, &vc, &grid, true).unwrap();
+    let (_, ca) = frequency_response(&isd, &v, &grid, true, &mut Default::default()).unwrap();
+    let (_, cb) = frequency_response(&conv, &vc, &grid, true, &mut Default::default()).unwrap();
     let (ca, cb) = (ca.unwrap(), cb.unwrap());
     for o in 0..4 {
         for i in 0..50 {
@@ -510,7 +518,7 @@ fn zero_inertance_branch_vanishes_from_the_frf() {
     }
     // Inside the band the undamped resonance is a status, not a number.
     let wide = FreqGrid::new(0.1, 30.0, 100, true, false);
-    let err = frequency_response(&isd, &v, &wide, false).unwrap_err();
+    let err = frequency_response(&isd, &v, &wide, false, &mut Default::default()).unwrap_err();
     assert!(err.to_string().contains("undamped"), "{err}");
 }
 
@@ -578,34 +586,73 @@ fn sine_road_simulation_reaches_the_frf_amplitude() {
 
 #[test]
 fn refined_peaks_match_a_brute_force_dense_grid() {
-    let layout = Layout::preset("shen-isd").unwrap();
-    let v = default_values();
+    let isd = Layout::preset("shen-isd").unwrap();
     let grid = FreqGrid::new(0.1, 30.0, 1000, true, false);
-    let (m, _) = frequency_response(&layout, &v, &grid, false).unwrap();
-    let mut worst: f64 = 0.0;
+    let seed = default_values();
+    // Nothing on a dense global grid beats the seed's refined peaks.
+    let (m, _) = frequency_response(&isd, &seed, &grid, false, &mut Default::default()).unwrap();
     for o in 0..4 {
-        let (peak, at) = (m.peak[o], m.peak_freq[o]);
-        // Nothing on a dense global grid beats the refined peak ...
         let global = (0..200_000)
             .map(|k| 0.1 * (300.0f64).powf(k as f64 / 199_999.0))
-            .map(|f| gains_direct(&layout, &v, f)[o])
+            .map(|f| gains_direct(&isd, &seed, f)[o])
             .fold(0.0, f64::max);
         assert!(
-            global <= peak * (1.0 + 1e-12),
-            "output {o}: grid {global} beats {peak}"
+            global <= m.peak[o] * (1.0 + 1e-12),
+            "output {o}: grid {global} beats {}",
+            m.peak[o]
         );
-        // ... and a very dense grid around it comes within 1e-9.
-        let local = (0..100_001)
-            .map(|k| at * (1.0 + 1e-3 * (k as f64 / 50_000.0 - 1.0)))
-            .filter(|f| *f >= 0.1 && *f <= 30.0)
-            .map(|f| gains_direct(&layout, &v, f)[o])
-            .fold(0.0, f64::max);
-        let rel = (peak - local) / peak;
-        assert!(
-            rel.abs() < 1e-9,
-            "output {o}: refined {peak} vs dense {local}"
-        );
-        worst = worst.max(rel.abs());
+    }
+    // Around each refined peak, a two-stage dense search (2001 samples over two grid cells,
+    // then 2001 over a thousandth of that around the best) comes within 1e-11 of it (the
+    // direct solve it samples and the pole-residue form agree to ~1e-12). The
+    // points include smooth peaks whose parabola vertex lands on a grid point while the
+    // bracket is still wide, and lightly damped ones.
+    let mut points = vec![("shen-isd", seed)];
+    for (b, k2, c) in [
+        (640.952380952381, 66895.48786914139, 944.0),
+        (554.2857142857142, 71968.56730011526, 944.0),
+        (876.1904761904761, 23178.181806008957, 944.0),
+        (244.76190476190476, 28861.4044143009, 944.0),
+        (20.0, 10e3, 944.0),
+        (220.0, 10e3, 120.0),
+        (1000.0, 1e5, 3000.0),
+    ] {
+        let mut v = default_values();
+        v[Param::B.index()] = b;
+        v[Param::K2.index()] = k2;
+        v[Param::C.index()] = c;
+        points.push(("shen-isd", v));
+    }
+    let mut conv = default_values();
+    conv[Param::C.index()] = 300.0;
+    points.push(("conventional", conv));
+    let ratio = grid.hz[1] / grid.hz[0];
+    let mut worst: f64 = 0.0;
+    for (name, v) in &points {
+        let layout = Layout::preset(name).unwrap();
+        let (m, _) = frequency_response(&layout, v, &grid, false, &mut Default::default()).unwrap();
+        for o in 0..4 {
+            let (peak, at) = (m.peak[o], m.peak_freq[o]);
+            let search = |lo: f64, hi: f64| {
+                (0..=2000)
+                    .map(|k| lo + (hi - lo) * k as f64 / 2000.0)
+                    .filter(|f| *f >= 0.1 && *f <= 30.0)
+                    .map(|f| (f, gains_direct(&layout, v, f)[o]))
+                    .fold((at, 0.0), |a, b| if b.1 > a.1 { b } else { a })
+            };
+            let (f1, _) = search(at / ratio, at * ratio);
+            let span = 1e-3 * at * (ratio - 1.0);
+            let (_, local) = search(f1 - span, f1 + span);
+            let rel = (peak - local) / peak;
+            assert!(
+                rel.abs() < 1e-11,
+                "{name} b {} k2 {} c {} output {o}: refined {peak} vs dense {local}",
+                v[Param::B.index()],
+                v[Param::K2.index()],
+                v[Param::C.index()]
+            );
+            worst = worst.max(rel.abs());
+        }
     }
     eprintln!("worst peak refinement error against a dense grid: {worst:.2e}");
 }
