@@ -377,43 +377,11 @@ impl PoleResidue {
 /// Solves `a x = b` in place (b → x) by Gaussian elimination with partial pivoting; `a` is
 /// destroyed. False when a pivot vanishes.
 pub fn small_solve<T: Scalar>(a: &mut [T], b: &mut [T], n: usize) -> bool {
-    for c in 0..n {
-        let mut p = c;
-        for r in c + 1..n {
-            if a[r * n + c].mag() > a[p * n + c].mag() {
-                p = r;
-            }
-        }
-        let piv = a[p * n + c];
-        if piv.mag() == 0.0 || !piv.mag().is_finite() {
-            return false;
-        }
-        if p != c {
-            for k in c..n {
-                a.swap(p * n + k, c * n + k);
-            }
-            b.swap(p, c);
-        }
-        let inv = T::ONE / piv;
-        for r in c + 1..n {
-            let f = a[r * n + c] * inv;
-            if f.mag() == 0.0 {
-                continue;
-            }
-            for k in c + 1..n {
-                a[r * n + k] = a[r * n + k] - f * a[c * n + k];
-            }
-            b[r] = b[r] - f * b[c];
-        }
+    let mut piv = [0usize; crate::linalg::MAX_LU];
+    crate::linalg::lu_factor(a, &mut piv[..n], n) && {
+        crate::linalg::lu_solve(a, &piv[..n], b, n);
+        true
     }
-    for c in (0..n).rev() {
-        let mut s = b[c];
-        for k in c + 1..n {
-            s = s - a[c * n + k] * b[k];
-        }
-        b[c] = s / a[c * n + c];
-    }
-    true
 }
 
 /// How the gains are evaluated: pole-residue form, or the direct solve of the dynamic

@@ -191,6 +191,69 @@ impl Scalar for c64 {
     }
 }
 
+/// The largest system [`lu_factor`] callers keep their pivots on the stack for.
+pub const MAX_LU: usize = 32;
+
+/// LU factorisation with partial pivoting of a small dense matrix (row-major n × n) in
+/// place: U on and above the diagonal, below it the multipliers of each elimination step
+/// in the rows of that step, `piv[c]` the row swapped into place c. False when a pivot vanishes (then `a` is partly overwritten).
+pub fn lu_factor<T: Scalar>(a: &mut [T], piv: &mut [usize], n: usize) -> bool {
+    for c in 0..n {
+        let mut p = c;
+        for r in c + 1..n {
+            if a[r * n + c].mag() > a[p * n + c].mag() {
+                p = r;
+            }
+        }
+        let pv = a[p * n + c];
+        if pv.mag() == 0.0 || !pv.mag().is_finite() {
+            return false;
+        }
+        piv[c] = p;
+        // Only the active columns move: the multipliers left of c stay in the rows they
+        // were computed in, which is where the interleaved forward pass of `lu_solve`
+        // reads them.
+        if p != c {
+            for k in c..n {
+                a.swap(p * n + k, c * n + k);
+            }
+        }
+        let inv = T::ONE / pv;
+        for r in c + 1..n {
+            let f = a[r * n + c] * inv;
+            a[r * n + c] = f;
+            if f.mag() == 0.0 {
+                continue;
+            }
+            for k in c + 1..n {
+                a[r * n + k] = a[r * n + k] - f * a[c * n + k];
+            }
+        }
+    }
+    true
+}
+
+/// Solves `a x = b` in place (b → x) from the factors of [`lu_factor`].
+pub fn lu_solve<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
+    for c in 0..n {
+        b.swap(piv[c], c);
+        for r in c + 1..n {
+            let f = lu[r * n + c];
+            if f.mag() == 0.0 {
+                continue;
+            }
+            b[r] = b[r] - f * b[c];
+        }
+    }
+    for c in (0..n).rev() {
+        let mut s = b[c];
+        for k in c + 1..n {
+            s = s - lu[c * n + k] * b[k];
+        }
+        b[c] = s / lu[c * n + c];
+    }
+}
+
 /// Inverse of a small dense matrix (row-major n × n) by Gauss-Jordan elimination with
 /// partial pivoting: the size of a suspension's state, where a general LU's set-up costs
 /// more than the arithmetic. None when a pivot vanishes. Tested against faer's LU.
@@ -286,22 +349,28 @@ fn inverse_iteration(a: &[f64], n: usize, l: c64, scale: f64) -> Option<Vec<c64>
     let mut v: Vec<c64> = (0..n)
         .map(|i| c64::new(1.0 + 0.1 * i as f64, 0.05 * i as f64))
         .collect();
-    // Two solves: the first already amplifies the eigenvector by ~1e14 against the others,
-    // the second removes what a poor start leaves (one is not enough for 1e-14 states).
+    // Two solves with one factorisation: the first already amplifies the eigenvector by
+    // ~1e14 against the others, the second removes what a poor start leaves (one is not
+    // enough for 1e-14 states).
+    if n > MAX_LU {
+        return None;
+    }
+    let mut m: Vec<c64> = (0..n * n)
+        .map(|q| {
+            let d = if q / n == q % n {
+                mu
+            } else {
+                c64::new(0.0, 0.0)
+            };
+            c64::new(a[q], 0.0) - d
+        })
+        .collect();
+    let mut piv = [0usize; MAX_LU];
+    if !lu_factor(&mut m, &mut piv[..n], n) {
+        return None;
+    }
     for _ in 0..2 {
-        let mut m: Vec<c64> = (0..n * n)
-            .map(|q| {
-                let d = if q / n == q % n {
-                    mu
-                } else {
-                    c64::new(0.0, 0.0)
-                };
-                c64::new(a[q], 0.0) - d
-            })
-            .collect();
-        if !crate::frequency::small_solve(&mut m, &mut v, n) {
-            return None;
-        }
+        lu_solve(&m, &piv[..n], &mut v, n);
         let norm = v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
         if !(norm.is_finite() && norm > 0.0) {
             return None;
@@ -1095,6 +1164,35 @@ mod tests {
                         "n={n} col {j}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn lu_factor_and_solve_match_faer_with_row_swaps() {
+        use faer::linalg::solvers::Solve;
+        // Entries whose column maxima sit in different rows force a swap at every step;
+        // two right-hand sides on one factorisation, as inverse iteration uses them.
+        let n = 7;
+        let a = Mat::from_fn(n, n, |i, j| {
+            c64::new(
+                ((i * 5 + j * 3) % 11) as f64 - 5.0 + if i == (j + 3) % n { 9.0 } else { 0.0 },
+                0.1 * ((i + 2 * j) % 5) as f64,
+            )
+        });
+        let mut lu: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+        let mut piv = [0usize; 7];
+        assert!(lu_factor(&mut lu, &mut piv, n));
+        assert!(piv.iter().enumerate().filter(|(c, p)| c != *p).count() >= 3);
+        for rhs in 0..2 {
+            let b = Mat::from_fn(n, 1, |i, _| {
+                c64::new(1.0 + (i * rhs) as f64, -0.5 * i as f64)
+            });
+            let want = a.partial_piv_lu().solve(&b);
+            let mut x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+            lu_solve(&lu, &piv, &mut x, n);
+            for i in 0..n {
+                assert!((x[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
             }
         }
     }
