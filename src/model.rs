@@ -352,8 +352,97 @@ pub struct StateSpace {
     pub pos_u: Vec<f64>,
 }
 
-fn select(m: &Mat<f64>, rows: &[usize], cols: &[usize]) -> Mat<f64> {
-    Mat::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+/// A small row-major matrix for the reduction's products: plain loops in a fixed order,
+/// which at these sizes beat a general matrix library's set-up many times over.
+#[derive(Clone, Debug)]
+struct Dense {
+    rows: usize,
+    cols: usize,
+    d: Vec<f64>,
+}
+
+impl Dense {
+    fn zeros(rows: usize, cols: usize) -> Dense {
+        Dense {
+            rows,
+            cols,
+            d: vec![0.0; rows * cols],
+        }
+    }
+
+    fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Dense {
+        let d = (0..rows * cols).map(|q| f(q / cols, q % cols)).collect();
+        Dense { rows, cols, d }
+    }
+
+    /// The rows × cols block of `m` at the given indices.
+    fn select(m: &Mat<f64>, rows: &[usize], cols: &[usize]) -> Dense {
+        Dense::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    }
+
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.d[i * self.cols + j]
+    }
+
+    fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.d[i * self.cols + j] = v;
+    }
+
+    fn mul(&self, o: &Dense) -> Dense {
+        debug_assert_eq!(self.cols, o.rows);
+        let mut out = Dense::zeros(self.rows, o.cols);
+        for i in 0..self.rows {
+            for k in 0..self.cols {
+                let x = self.d[i * self.cols + k];
+                if x == 0.0 {
+                    continue;
+                }
+                for j in 0..o.cols {
+                    out.d[i * o.cols + j] += x * o.d[k * o.cols + j];
+                }
+            }
+        }
+        out
+    }
+
+    /// self + s·o, element-wise.
+    fn add_scaled(mut self, s: f64, o: &Dense) -> Dense {
+        debug_assert_eq!((self.rows, self.cols), (o.rows, o.cols));
+        for (x, y) in self.d.iter_mut().zip(&o.d) {
+            *x += s * y;
+        }
+        self
+    }
+
+    fn neg(mut self) -> Dense {
+        self.d.iter_mut().for_each(|x| *x = -*x);
+        self
+    }
+
+    /// Inverse, or None when singular to working precision (residual of m·m⁻¹ − I above 1e-8).
+    fn checked_inverse(&self) -> Option<Dense> {
+        let n = self.rows;
+        if n == 0 {
+            return Some(Dense::zeros(0, 0));
+        }
+        let inv = Dense {
+            rows: n,
+            cols: n,
+            d: crate::linalg::small_inverse(&self.d, n)?,
+        };
+        if !inv.d.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let prod = self.mul(&inv);
+        let mut err: f64 = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let e = prod.at(i, j) - if i == j { 1.0 } else { 0.0 };
+                err = err.max(e.abs());
+            }
+        }
+        (err < 1e-8).then_some(inv)
+    }
 }
 
 /// Inverse of a small matrix, or None when it is singular to working precision.
@@ -405,66 +494,76 @@ impl StateSpace {
         let state_of_r = |k: usize| if k < ni { k } else { 2 * ni + (k - ni) };
 
         // Static condensation of algebraic nodes: q_A = Kaa⁻¹ (r_A u − K_AR q_R).
-        let kaa = select(&net.k, aa, aa);
-        let kaa_inv = checked_inverse(&kaa)
+        let kaa = Dense::select(&net.k, aa, aa);
+        let kaa_inv = kaa
+            .checked_inverse()
             .ok_or_else(|| PhysicsError::Singular("stiffness", names(node_names, aa)))?;
-        let kar = select(&net.k, aa, &rr);
-        let r_a = Mat::from_fn(aa.len(), 1, |i, _| net.r[aa[i]]);
-        let qa_q = -(&kaa_inv * &kar); // nA × nR
-        let qa_u = &kaa_inv * &r_a; // nA × 1
-        let kra = select(&net.k, &rr, aa);
-        let k_hat = select(&net.k, &rr, &rr) + &kra * &qa_q; // K_RR − K_RA Kaa⁻¹ K_AR
-        let r_r = Mat::from_fn(nr, 1, |i, _| net.r[rr[i]]);
-        let r_hat = r_r + &kra * &qa_u;
+        let kar = Dense::select(&net.k, aa, &rr);
+        let r_a = Dense::from_fn(aa.len(), 1, |i, _| net.r[aa[i]]);
+        let qa_q = kaa_inv.mul(&kar).neg(); // nA × nR
+        let qa_u = kaa_inv.mul(&r_a); // nA × 1
+        let kra = Dense::select(&net.k, &rr, aa);
+        // K_RR − K_RA Kaa⁻¹ K_AR
+        let k_hat = Dense::select(&net.k, &rr, &rr).add_scaled(1.0, &kra.mul(&qa_q));
+        let r_r = Dense::from_fn(nr, 1, |i, _| net.r[rr[i]]);
+        let r_hat = r_r.add_scaled(1.0, &kra.mul(&qa_u));
 
         // Rows over the state for q_R.
-        let mut q_r_rows = Mat::<f64>::zeros(nr, nx);
+        let mut q_r_rows = Dense::zeros(nr, nx);
         for k in 0..nr {
-            q_r_rows[(k, state_of_r(k))] = 1.0;
+            q_r_rows.set(k, state_of_r(k), 1.0);
         }
-        let k_hat_x = &k_hat * &q_r_rows; // nR × nx: K̂ q_R as rows over x
-        let mut v_i_rows = Mat::<f64>::zeros(ni, nx);
+        let k_hat_x = k_hat.mul(&q_r_rows); // nR × nx: K̂ q_R as rows over x
+        let mut v_i_rows = Dense::zeros(ni, nx);
         for k in 0..ni {
-            v_i_rows[(k, ni + k)] = 1.0;
+            v_i_rows.set(k, ni + k, 1.0);
         }
 
         // Damped massless nodes: v_D = Cdd⁻¹ (r̂_D u − C_DI v_I − K̂_D q_R).
-        let cdd = select(&net.c, dd, dd);
-        let cdd_inv = checked_inverse(&cdd)
+        let cdd = Dense::select(&net.c, dd, dd);
+        let cdd_inv = cdd
+            .checked_inverse()
             .ok_or_else(|| PhysicsError::Singular("damping", names(node_names, dd)))?;
-        let cdi = select(&net.c, dd, ii);
-        let k_hat_d = Mat::from_fn(nd, nx, |i, j| k_hat_x[(ni + i, j)]);
-        let r_hat_d = Mat::from_fn(nd, 1, |i, _| r_hat[(ni + i, 0)]);
-        let vd_x = -(&cdd_inv * (&cdi * &v_i_rows + &k_hat_d)); // nD × nx
-        let vd_u = &cdd_inv * &r_hat_d; // nD × 1
+        let cdi = Dense::select(&net.c, dd, ii);
+        let k_hat_d = Dense::from_fn(nd, nx, |i, j| k_hat_x.at(ni + i, j));
+        let r_hat_d = Dense::from_fn(nd, 1, |i, _| r_hat.at(ni + i, 0));
+        let vd_x = cdd_inv
+            .mul(&cdi.mul(&v_i_rows).add_scaled(1.0, &k_hat_d))
+            .neg(); // nD × nx
+        let vd_u = cdd_inv.mul(&r_hat_d); // nD × 1
 
         // Inertial nodes: a_I = Mii⁻¹ (r̂_I u − C_II v_I − C_ID v_D − K̂_I q_R).
-        let mii = select(&net.m, ii, ii);
-        let mii_inv = checked_inverse(&mii)
+        let mii = Dense::select(&net.m, ii, ii);
+        let mii_inv = mii
+            .checked_inverse()
             .ok_or_else(|| PhysicsError::Singular("inertance", names(node_names, ii)))?;
-        let cii = select(&net.c, ii, ii);
-        let cid = select(&net.c, ii, dd);
-        let k_hat_i = Mat::from_fn(ni, nx, |i, j| k_hat_x[(i, j)]);
-        let r_hat_i = Mat::from_fn(ni, 1, |i, _| r_hat[(i, 0)]);
-        let force_x = -(&cii * &v_i_rows + &cid * &vd_x + &k_hat_i);
-        let force_u = r_hat_i - &cid * &vd_u;
-        let ai_x = &mii_inv * &force_x;
-        let ai_u = &mii_inv * &force_u;
+        let cii = Dense::select(&net.c, ii, ii);
+        let cid = Dense::select(&net.c, ii, dd);
+        let k_hat_i = Dense::from_fn(ni, nx, |i, j| k_hat_x.at(i, j));
+        let r_hat_i = Dense::from_fn(ni, 1, |i, _| r_hat.at(i, 0));
+        let force_x = cii
+            .mul(&v_i_rows)
+            .add_scaled(1.0, &cid.mul(&vd_x))
+            .add_scaled(1.0, &k_hat_i)
+            .neg();
+        let force_u = r_hat_i.add_scaled(-1.0, &cid.mul(&vd_u));
+        let ai_x = mii_inv.mul(&force_x);
+        let ai_u = mii_inv.mul(&force_u);
 
         let mut a = Mat::<f64>::zeros(nx, nx);
         let mut g = vec![0.0; nx];
         for k in 0..ni {
             a[(k, ni + k)] = 1.0;
             for j in 0..nx {
-                a[(ni + k, j)] = ai_x[(k, j)];
+                a[(ni + k, j)] = ai_x.at(k, j);
             }
-            g[ni + k] = ai_u[(k, 0)];
+            g[ni + k] = ai_u.at(k, 0);
         }
         for k in 0..nd {
             for j in 0..nx {
-                a[(2 * ni + k, j)] = vd_x[(k, j)];
+                a[(2 * ni + k, j)] = vd_x.at(k, j);
             }
-            g[2 * ni + k] = vd_u[(k, 0)];
+            g[2 * ni + k] = vd_u.at(k, 0);
         }
 
         // Output rows for every node's position.
@@ -475,9 +574,9 @@ impl StateSpace {
         }
         for (k, &node) in aa.iter().enumerate() {
             for kr in 0..nr {
-                pos[(node, state_of_r(kr))] = qa_q[(k, kr)];
+                pos[(node, state_of_r(kr))] = qa_q.at(k, kr);
             }
-            pos_u[node] = qa_u[(k, 0)];
+            pos_u[node] = qa_u.at(k, 0);
         }
 
         let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
