@@ -167,6 +167,9 @@ pub struct PoleResidue {
     /// (n0, n1) of `(n0 + n1 iω) / ((|λ|² − ω²) − 2a iω)`).
     pairs: Vec<PolePair>,
     direct: [f64; 3],
+    /// Every pole once (λ with Im λ ≥ 0, whether it stands for a conjugate pair) with
+    /// |residue| per output: the slope bound of `slope_bound`.
+    moduli: Vec<(c64, bool, [f64; 3])>,
 }
 
 impl PoleResidue {
@@ -189,6 +192,7 @@ impl PoleResidue {
         let n = modal.n;
         let mut real = vec![];
         let mut pairs = vec![];
+        let mut moduli = vec![];
         for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
             let ug: c64 = (0..n).map(|j| modal.vinv[i * n + j] * g[j]).sum();
             let res: [c64; 3] = std::array::from_fn(|o| {
@@ -196,6 +200,12 @@ impl PoleResidue {
                 cv * ug
             });
             let l = modal.lam[i];
+            // The pair's other residue is the conjugate: the same modulus.
+            moduli.push((
+                c64::new(l.re, l.im.abs()),
+                mult == 2.0,
+                res.map(|r| r.norm()),
+            ));
             if mult == 2.0 {
                 // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
                 let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
@@ -208,7 +218,33 @@ impl PoleResidue {
             real,
             pairs,
             direct,
+            moduli,
         }
+    }
+
+    /// An upper bound of |dH_r/dω| over ω ∈ [lo, hi] (rad/s, lo > 0) for output row `r`:
+    /// Σ |r_k| / min |iω − λ_k|² over the poles, each conjugate counted, as
+    /// dH/dω = −i Σ r_k / (iω − λ_k)². Infinite when a pole sits on the axis in range.
+    fn slope_bound(&self, r: usize, lo: f64, hi: f64) -> f64 {
+        let mut s = 0.0;
+        for (l, pair, m) in &self.moduli {
+            let a2 = l.re * l.re;
+            if *pair {
+                // λ = a + ib: |iω − λ|² = a² + (ω − b)², its conjugate a² + (ω + b)².
+                let b = l.im;
+                let d = if b < lo {
+                    lo - b
+                } else if b > hi {
+                    b - hi
+                } else {
+                    0.0
+                };
+                s += m[r] * (1.0 / (a2 + d * d) + 1.0 / (a2 + (lo + b) * (lo + b)));
+            } else {
+                s += m[r] / (a2 + lo * lo);
+            }
+        }
+        s
     }
 
     /// (re, im) of output row `r` (0 zs, 1 travel, 2 tyre) at ω (rad/s), with the grid
@@ -294,9 +330,12 @@ impl PoleResidue {
         mut phase: Option<&mut [Vec<f64>; 4]>,
     ) {
         const B: usize = 64;
+        // Every entry is overwritten below: only a new grid length needs a new buffer.
         for g in sq.iter_mut() {
-            g.clear();
-            g.resize(w.len(), 0.0);
+            if g.len() != w.len() {
+                g.clear();
+                g.resize(w.len(), 0.0);
+            }
         }
         if let Some(ph) = phase.as_deref_mut() {
             for p in ph.iter_mut() {
@@ -609,14 +648,37 @@ pub fn frequency_response(
             }
         }
     }
-    // Peaks are searched on the squared gains (the same maxima) and rooted once.
+    // Peaks are searched on the squared gains (the same maxima) and rooted once. Local
+    // maxima are refined highest first; one whose cell provably stays below the best
+    // refined value so far (grid value plus a slope bound times the distance to the
+    // nearest grid point) cannot hold the peak and is skipped.
+    let w = &grid.w;
     let mut m = FreqMetrics::default();
     for o in 0..4 {
         let g = &sq[o];
         let mut at = |f: f64| -> f64 { ev.gain_sq(f, o) };
         let last = g.len() - 1;
         let mut best = (hz[0], g[0]);
-        for i in local_maxima(g) {
+        let mut cands = local_maxima(g);
+        cands.sort_by(|&i, &j| g[j].total_cmp(&g[i]).then(i.cmp(&j)));
+        for (rank, i) in cands.into_iter().enumerate() {
+            let (il, ir) = (i.saturating_sub(1), (i + 1).min(last));
+            if rank > 0 {
+                if let Evaluator::Poles(p) = &ev {
+                    let (lo, hi) = (w[il], w[ir]);
+                    let h = 0.5 * (w[i] - w[il]).max(w[ir] - w[i]);
+                    let row = [0, 0, 1, 2][o];
+                    let src = if o == 1 { &sq[0] } else { g };
+                    let top = src[il].max(src[i]).max(src[ir]).sqrt();
+                    let mut sup = top + p.slope_bound(row, lo, hi) * h;
+                    if o == 1 {
+                        sup *= hi * hi;
+                    }
+                    if sup * sup * (1.0 + 1e-9) < best.1 {
+                        continue;
+                    }
+                }
+            }
             let (fp, vp) = if i == 0 || i == last {
                 // A band edge above its neighbour is the maximum unless a hump hides
                 // inside the edge cell: look at its middle, refine only if it is higher.
@@ -636,7 +698,7 @@ pub fn frequency_response(
                     (hz[i + 1], g[i + 1]),
                 )
             };
-            if vp > best.1 {
+            if vp > best.1 || (vp == best.1 && fp < best.0) {
                 best = (fp, vp);
             }
         }
@@ -732,6 +794,47 @@ mod tests {
             };
             assert_eq!(bits(&sq), bits(&portable));
             assert_eq!(bits(&ph), bits(&ph_portable));
+        }
+    }
+
+    #[test]
+    fn slope_bound_bounds_the_sampled_slope() {
+        // |d|H|/dω| ≤ |dH/dω| ≤ the bound, on cells across the band, for each output row.
+        for (layout, b, c) in [
+            ("shen-isd", 220.0, 944.0),
+            ("shen-isd", 800.0, 150.0),
+            ("conventional", 0.0, 944.0),
+        ] {
+            let layout = Layout::preset(layout).unwrap();
+            let mut v = crate::model::default_values();
+            v[Param::B.index()] = b;
+            v[Param::C.index()] = c;
+            let pm = PointModel::new(&layout, &v, &[c]).unwrap();
+            let ss = &pm.modes[0];
+            let n = ss.a.nrows();
+            let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]).unwrap();
+            let pr = PoleResidue::of_state_space(&modal, ss, layout.tyre_stiffness(&v));
+            for k in 0..60 {
+                let lo = 0.5 * 1.1f64.powi(k);
+                let hi = lo * 1.02;
+                for r in 0..3 {
+                    let bound = pr.slope_bound(r, lo, hi);
+                    let o = [0, 2, 3][r];
+                    let mut worst: f64 = 0.0;
+                    for j in 0..200 {
+                        let (x0, x1) = (
+                            lo + (hi - lo) * j as f64 / 200.0,
+                            lo + (hi - lo) * (j + 1) as f64 / 200.0,
+                        );
+                        let (g0, g1) = (pr.gain_sq(x0, o).sqrt(), pr.gain_sq(x1, o).sqrt());
+                        worst = worst.max((g1 - g0).abs() / (x1 - x0));
+                    }
+                    assert!(
+                        worst <= bound,
+                        "row {r} on [{lo}, {hi}]: slope {worst} above {bound}"
+                    );
+                }
+            }
         }
     }
 
