@@ -141,7 +141,7 @@ impl ParquetOut {
             .collect();
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(3).expect("valid level"),
+                ZstdLevel::try_new(1).expect("valid level"),
             ))
             .set_created_by(format!("respmap {}", env!("CARGO_PKG_VERSION")))
             .set_key_value_metadata(Some(kv))
