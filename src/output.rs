@@ -12,6 +12,7 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::parser::parse_message_type;
+use parquet::schema::types::ColumnPath;
 
 use crate::error::{Error, Result};
 
@@ -139,13 +140,23 @@ impl ParquetOut {
             .iter()
             .map(|(k, v)| KeyValue::new(k.to_string(), v.clone()))
             .collect();
-        let props = WriterProperties::builder()
+        // Dictionary encoding only for the text columns: numeric columns are mostly distinct
+        // values, for which building a dictionary and then falling back costs time and
+        // gains nothing that ZSTD does not.
+        let mut props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(
                 ZstdLevel::try_new(1).expect("valid level"),
             ))
+            .set_dictionary_enabled(false)
             .set_created_by(format!("respmap {}", env!("CARGO_PKG_VERSION")))
-            .set_key_value_metadata(Some(kv))
-            .build();
+            .set_key_value_metadata(Some(kv));
+        for c in schema_of {
+            if matches!(c.data, ColData::Str(_)) {
+                props =
+                    props.set_column_dictionary_enabled(ColumnPath::from(c.name.as_str()), true);
+            }
+        }
+        let props = props.build();
         let writer =
             SerializedFileWriter::new(file, schema, Arc::new(props)).map_err(|e| pq(dest, e))?;
         Ok(ParquetOut { writer, staged })
