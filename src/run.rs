@@ -320,6 +320,56 @@ pub struct RunSummary {
     pub failed: u64,
 }
 
+/// One grid point's results: the point, its time job, its frequency job.
+type Outcome = (Point, Option<PointResult>, Option<FreqResult>);
+
+/// Row buffers and open writers of a run: takes computed chunks in plan order.
+struct Sink<'a> {
+    rows: Rows,
+    frows: FreqRows,
+    crows: CurveRows,
+    time_w: Option<&'a mut ParquetOut>,
+    freq_w: Option<&'a mut ParquetOut>,
+    curve_w: Option<&'a mut ParquetOut>,
+    failed: u64,
+}
+
+impl Sink<'_> {
+    /// Appends a chunk's rows and writes the row groups that are full (curves: every chunk).
+    fn absorb(&mut self, plan: &Plan, results: Vec<Outcome>) -> Result<()> {
+        for (p, t, f) in results {
+            let bad =
+                t.as_ref().is_some_and(|r| r.is_err()) || f.as_ref().is_some_and(|r| r.is_err());
+            self.failed += u64::from(bad);
+            if let Some(t) = &t {
+                self.rows.push(plan, &p, t);
+            }
+            if let Some(f) = f {
+                if let (Ok((_, Some(c))), Some(g)) = (&f, &plan.frequency) {
+                    self.crows.push(&g.hz, &p, c);
+                }
+                self.frows.push(plan, &p, f.map(|(m, _)| m));
+            }
+        }
+        if let Some(w) = self.time_w.as_deref_mut() {
+            if self.rows.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.rows.take_columns())?;
+            }
+        }
+        if let Some(w) = self.freq_w.as_deref_mut() {
+            if self.frows.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.frows.take_columns())?;
+            }
+        }
+        if let Some(w) = self.curve_w.as_deref_mut() {
+            if !self.crows.point.is_empty() {
+                w.write_group(&self.crows.take_columns())?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Runs the whole plan on the current rayon pool and writes, as the spec asks,
 /// `<out>/<name>/time.parquet`, `frequency.parquet` and `frequency_curves.parquet`.
 /// `progress` is called with the number of points finished so far.
@@ -360,55 +410,51 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
     } else {
         None
     };
-    let mut rows = Rows::new();
-    let mut frows = FreqRows::new();
-    let mut crows = CurveRows::default();
-    let mut failed = 0;
+    let mut sink = Sink {
+        rows: Rows::new(),
+        frows: FreqRows::new(),
+        crows: CurveRows::default(),
+        time_w: time_w.as_mut(),
+        freq_w: freq_w.as_mut(),
+        curve_w: curve_w.as_mut(),
+        failed: 0,
+    };
+    // Chunk k + 1 is computed on the pool while chunk k's rows are gathered and written,
+    // so only the last chunk's gathering is serial.
+    let mut pending: Option<Vec<Outcome>> = None;
     let mut start = 0u64;
     while start < plan.total {
         let end = (start + CHUNK).min(plan.total);
-        #[allow(clippy::type_complexity)]
-        let results: Vec<(Point, Option<PointResult>, Option<FreqResult>)> = (start..end)
-            .into_par_iter()
-            .map_init(FreqScratch::default, |scratch, i| {
-                let p = plan.point(i);
-                let t = plan.time.then(|| run_point(plan, &p));
-                let f = run_frequency(plan, &p, scratch);
-                (p, t, f)
-            })
-            .collect();
-        for (p, t, f) in results {
-            let bad =
-                t.as_ref().is_some_and(|r| r.is_err()) || f.as_ref().is_some_and(|r| r.is_err());
-            failed += u64::from(bad);
-            if let Some(t) = &t {
-                rows.push(plan, &p, t);
-            }
-            if let Some(f) = f {
-                if let (Ok((_, Some(c))), Some(g)) = (&f, &plan.frequency) {
-                    crows.push(&g.hz, &p, c);
-                }
-                frows.push(plan, &p, f.map(|(m, _)| m));
-            }
-        }
-        if let Some(w) = &mut time_w {
-            if rows.len() as u64 >= ROW_GROUP {
-                w.write_group(&rows.take_columns())?;
-            }
-        }
-        if let Some(w) = &mut freq_w {
-            if frows.len() as u64 >= ROW_GROUP {
-                w.write_group(&frows.take_columns())?;
-            }
-        }
-        if let Some(w) = &mut curve_w {
-            if !crows.point.is_empty() {
-                w.write_group(&crows.take_columns())?;
-            }
-        }
+        let compute = || -> Vec<Outcome> {
+            (start..end)
+                .into_par_iter()
+                .map_init(FreqScratch::default, |scratch, i| {
+                    let p = plan.point(i);
+                    let t = plan.time.then(|| run_point(plan, &p));
+                    let f = run_frequency(plan, &p, scratch);
+                    (p, t, f)
+                })
+                .collect()
+        };
+        let previous = pending.take();
+        let (results, absorbed) = rayon::join(compute, || match previous {
+            Some(prev) => sink.absorb(plan, prev),
+            None => Ok(()),
+        });
+        absorbed?;
+        pending = Some(results);
         progress(end);
         start = end;
     }
+    if let Some(prev) = pending.take() {
+        sink.absorb(plan, prev)?;
+    }
+    let Sink {
+        mut rows,
+        mut frows,
+        failed,
+        ..
+    } = sink;
     let mut paths = vec![];
     if let Some(mut w) = time_w {
         if rows.len() > 0 || plan.total == 0 {
