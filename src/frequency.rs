@@ -14,7 +14,7 @@
 use faer::c64;
 
 use crate::linalg::{Modal, ModalError, Scalar};
-use crate::model::{Layout, Param, PhysicsError, PointModel, StateSpace, Values, NODE_S, NODE_U};
+use crate::model::{Layout, Param, PhysicsError, StateSpace, Values, NODE_S, NODE_U};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
 pub const OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
@@ -599,8 +599,7 @@ pub fn frequency_response(
     scratch: &mut FreqScratch,
 ) -> Result<(FreqMetrics, Option<Curves>), FreqError> {
     let c = values[Param::C.index()];
-    let pm = PointModel::new(layout, values, &[c])?;
-    let ss = &pm.modes[0];
+    let ss = &StateSpace::of_point(layout, values, c)?;
     let n = ss.a.nrows();
     let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]);
     let lam = match &modal {
@@ -739,6 +738,7 @@ fn modal_rows(lam: &[c64]) -> (Vec<f64>, Vec<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::PointModel;
     use faer::linalg::solvers::Solve;
     use faer::Mat;
 

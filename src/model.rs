@@ -605,6 +605,16 @@ pub struct PointModel {
     pub dampers: Vec<f64>,
 }
 
+impl StateSpace {
+    /// The one mode of a point with the controlled damper at `c` (what the frequency job
+    /// needs, without a [`PointModel`]'s copy of the layout).
+    pub fn of_point(layout: &Layout, values: &Values, c: f64) -> Result<Self, PhysicsError> {
+        let net = layout.assemble(values, c);
+        let reduction = Reduction::classify(std::slice::from_ref(&net), &layout.nodes)?;
+        StateSpace::reduce(&net, &reduction, &layout.nodes)
+    }
+}
+
 impl PointModel {
     /// Builds one mode per controlled-damper value in `dampers`.
     pub fn new(layout: &Layout, values: &Values, dampers: &[f64]) -> Result<Self, PhysicsError> {
