@@ -173,8 +173,9 @@ pub struct PoleResidue {
 }
 
 impl PoleResidue {
-    /// The zs, travel and tyre outputs of a reduced state space (`z = pos·x + pos_u·z_r`).
-    fn of_state_space(modal: &Modal, ss: &StateSpace, kt: f64) -> PoleResidue {
+    /// The zs, travel and tyre output rows over the state of a reduced state space
+    /// (`z = pos·x + pos_u·z_r`) and their direct terms.
+    fn outputs(ss: &StateSpace, kt: f64) -> ([Vec<f64>; 3], [f64; 3]) {
         let n = ss.a.nrows();
         let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
         let (rs, ru) = (row(NODE_S), row(NODE_U));
@@ -184,42 +185,89 @@ impl PoleResidue {
             ru.iter().map(|x| x * kt).collect(),
         ];
         let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
-        PoleResidue::new(modal, &ss.g, &rows, [ps, ps - pu, kt * (pu - 1.0)])
+        (rows, [ps, ps - pu, kt * (pu - 1.0)])
+    }
+
+    /// The zs, travel and tyre outputs of a reduced state space from its modal form.
+    fn of_state_space(modal: &Modal, ss: &StateSpace, kt: f64) -> PoleResidue {
+        let (rows, direct) = PoleResidue::outputs(ss, kt);
+        PoleResidue::new(modal, &ss.g, &rows, direct)
+    }
+
+    fn empty(direct: [f64; 3]) -> PoleResidue {
+        PoleResidue {
+            real: vec![],
+            pairs: vec![],
+            direct,
+            moduli: vec![],
+        }
+    }
+
+    /// Adds pole λ (with its conjugate if `pair`) with residue `res` per output row.
+    fn push(&mut self, l: c64, pair: bool, res: [c64; 3]) {
+        // The pair's other residue is the conjugate: the same modulus.
+        self.moduli
+            .push((c64::new(l.re, l.im.abs()), pair, res.map(|r| r.norm())));
+        if pair {
+            // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
+            let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
+            self.pairs.push((l.re, l.norm_sqr(), num));
+        } else {
+            self.real.push((l.re, res));
+        }
     }
 
     /// From the modal form of the passive state matrix (zs, travel, tyre rows over the state).
     fn new(modal: &Modal, g: &[f64], rows: &[Vec<f64>; 3], direct: [f64; 3]) -> PoleResidue {
         let n = modal.n;
-        let mut real = vec![];
-        let mut pairs = vec![];
-        let mut moduli = vec![];
+        let mut pr = PoleResidue::empty(direct);
         for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
             let ug: c64 = (0..n).map(|j| modal.vinv[i * n + j] * g[j]).sum();
             let res: [c64; 3] = std::array::from_fn(|o| {
                 let cv: c64 = (0..n).map(|r| modal.v[r * n + i] * rows[o][r]).sum();
                 cv * ug
             });
-            let l = modal.lam[i];
-            // The pair's other residue is the conjugate: the same modulus.
-            moduli.push((
-                c64::new(l.re, l.im.abs()),
-                mult == 2.0,
-                res.map(|r| r.norm()),
-            ));
-            if mult == 2.0 {
-                // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
-                let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
-                pairs.push((l.re, l.norm_sqr(), num));
-            } else {
-                real.push((l.re, res));
+            pr.push(modal.lam[i], mult == 2.0, res);
+        }
+        pr
+    }
+
+    /// From the eigenvalues of the state matrix `a` (row-major n × n) alone: each residue is
+    /// (c·v)(wᵀg)/(wᵀv) with the right and left eigenvectors v, w of its pole, both from
+    /// one factorisation of A − μI, so no eigenvector matrix is inverted. None when a pole's
+    /// condition 1/|wᵀv| (unit v, w) exceeds the modal form's limit (nearly defective), or
+    /// when the spectrum is not simple pairs and reals.
+    fn from_eigenvalues(
+        a: &[f64],
+        n: usize,
+        lam: &[c64],
+        g: &[f64],
+        rows: &[Vec<f64>; 3],
+        direct: [f64; 3],
+    ) -> Option<PoleResidue> {
+        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+        let mut pr = PoleResidue::empty(direct);
+        let mut count = 0;
+        for &l in lam {
+            if l.im < 0.0 {
+                continue;
             }
+            let pair = l.im > 0.0;
+            let (v, w) = crate::linalg::eigenvectors(a, n, l, scale, true)?;
+            let wv: c64 = w.iter().zip(&v).map(|(a, b)| a * b).sum();
+            let cond = 1.0 / wv.norm();
+            if !(cond.is_finite() && cond <= crate::linalg::MAX_EIGENVECTOR_CONDITION) {
+                return None;
+            }
+            let ug = w.iter().zip(g).map(|(a, b)| a * b).sum::<c64>() / wv;
+            let res: [c64; 3] = std::array::from_fn(|o| {
+                let cv: c64 = v.iter().zip(&rows[o]).map(|(a, b)| a * b).sum();
+                cv * ug
+            });
+            pr.push(l, pair, res);
+            count += if pair { 2 } else { 1 };
         }
-        PoleResidue {
-            real,
-            pairs,
-            direct,
-            moduli,
-        }
+        (count == n).then_some(pr)
     }
 
     /// An upper bound of |dH_r/dω| over ω ∈ [lo, hi] (rad/s, lo > 0) for output row `r`:
@@ -601,11 +649,21 @@ pub fn frequency_response(
     let c = values[Param::C.index()];
     let ss = &StateSpace::of_point(layout, values, c)?;
     let n = ss.a.nrows();
-    let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]);
-    let lam = match &modal {
-        Ok(m) => m.lam.clone(),
-        Err(ModalError::Defective { lam, .. }) => lam.clone(),
-        Err(ModalError::Eigen) => return Err(FreqError::Eigen),
+    let kt = layout.tyre_stiffness(values);
+    // Eigenvalues by the small solver, residues from left and right eigenvectors; where
+    // the small solver fails, faer's eigendecomposition through the modal form.
+    let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+    let (lam, poles) = match crate::linalg::small_eigenvalues(&flat, n) {
+        Some(lam) => {
+            let (rows, direct) = PoleResidue::outputs(ss, kt);
+            let pr = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct);
+            (lam, pr)
+        }
+        None => match Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]) {
+            Ok(m) => (m.lam.clone(), Some(PoleResidue::of_state_space(&m, ss, kt))),
+            Err(ModalError::Defective { lam, .. }) => (lam, None),
+            Err(ModalError::Eigen) => return Err(FreqError::Eigen),
+        },
     };
     let (modal_freq, modal_damping) = modal_rows(&lam);
     // An undamped mode inside the band makes the peaks infinite: a status, not a number.
@@ -615,13 +673,9 @@ pub fn frequency_response(
             return Err(FreqError::Undamped(*f));
         }
     }
-    let ev = match modal {
-        Ok(m) => Evaluator::Poles(PoleResidue::of_state_space(
-            &m,
-            ss,
-            layout.tyre_stiffness(values),
-        )),
-        Err(_) => Evaluator::Direct(Frf::new(layout, values)),
+    let ev = match poles {
+        Some(p) => Evaluator::Poles(p),
+        None => Evaluator::Direct(Frf::new(layout, values)),
     };
     let hz = &grid.hz;
     let FreqScratch { sq, phase } = scratch;
@@ -756,7 +810,13 @@ mod tests {
             let ss = &pm.modes[0];
             let n = ss.a.nrows();
             let modal = Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]).unwrap();
-            let pr = PoleResidue::of_state_space(&modal, ss, layout.tyre_stiffness(&v));
+            let kt = layout.tyre_stiffness(&v);
+            let pr = PoleResidue::of_state_space(&modal, ss, kt);
+            // The production path: residues from left and right eigenvectors.
+            let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+            let lam = crate::linalg::small_eigenvalues(&flat, n).unwrap();
+            let (rows, direct) = PoleResidue::outputs(ss, kt);
+            let fast = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct).unwrap();
             let frf = Frf::new(&layout, &v);
             let mut a = vec![c64::new(0.0, 0.0); frf.nodes() * frf.nodes()];
             let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];
@@ -780,6 +840,12 @@ mod tests {
                         pr.gain_sq(w[k], o).to_bits(),
                         sq[o][k].to_bits(),
                         "{o} at {f} Hz"
+                    );
+                    let g = fast.gain_sq(w[k], o).sqrt();
+                    assert!(
+                        (g - want[o]).abs() <= tol,
+                        "{o} at {f} Hz: {g} vs {}",
+                        want[o]
                     );
                 }
             }

@@ -254,6 +254,27 @@ pub fn lu_solve<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
     }
 }
 
+/// Solves `aᵀ y = b` in place (b → y; the plain transpose, no conjugation) from the factors
+/// of [`lu_factor`]: with `a = M⁻¹U` (M the row swaps and eliminations in order),
+/// `aᵀ = Uᵀ M⁻ᵀ`, so a forward pass with Uᵀ, then Mᵀ applied step by step in reverse.
+pub fn lu_solve_transposed<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
+    for c in 0..n {
+        let mut s = b[c];
+        for k in 0..c {
+            s = s - lu[k * n + c] * b[k];
+        }
+        b[c] = s / lu[c * n + c];
+    }
+    for c in (0..n).rev() {
+        let mut s = b[c];
+        for r in c + 1..n {
+            s = s - lu[r * n + c] * b[r];
+        }
+        b[c] = s;
+        b.swap(piv[c], c);
+    }
+}
+
 /// Inverse of a small dense matrix (row-major n × n) by Gauss-Jordan elimination with
 /// partial pivoting: the size of a suspension's state, where a general LU's set-up costs
 /// more than the arithmetic. None when a pivot vanishes. Tested against faer's LU.
@@ -344,11 +365,26 @@ pub fn small_eigen(a: &[f64], n: usize) -> Option<(Vec<c64>, Vec<c64>)> {
 }
 
 fn inverse_iteration(a: &[f64], n: usize, l: c64, scale: f64) -> Option<Vec<c64>> {
+    eigenvectors(a, n, l, scale, false).map(|(v, _)| v)
+}
+
+/// Unit right eigenvector v (A v = λ v) of a small real matrix at a computed eigenvalue λ
+/// and, if `left`, the unit left one w (wᵀ A = λ wᵀ), by two steps of inverse iteration
+/// each on one factorisation of A − μI, μ a hair off λ. None if the elimination fails.
+pub fn eigenvectors(
+    a: &[f64],
+    n: usize,
+    l: c64,
+    scale: f64,
+    left: bool,
+) -> Option<(Vec<c64>, Vec<c64>)> {
     // A shift a hair off the eigenvalue keeps the elimination regular.
     let mu = l + c64::new(1e-14 * scale, 1e-14 * scale);
-    let mut v: Vec<c64> = (0..n)
-        .map(|i| c64::new(1.0 + 0.1 * i as f64, 0.05 * i as f64))
-        .collect();
+    let start = || -> Vec<c64> {
+        (0..n)
+            .map(|i| c64::new(1.0 + 0.1 * i as f64, 0.05 * i as f64))
+            .collect()
+    };
     // Two solves with one factorisation: the first already amplifies the eigenvector by
     // ~1e14 against the others, the second removes what a poor start leaves (one is not
     // enough for 1e-14 states).
@@ -369,15 +405,28 @@ fn inverse_iteration(a: &[f64], n: usize, l: c64, scale: f64) -> Option<Vec<c64>
     if !lu_factor(&mut m, &mut piv[..n], n) {
         return None;
     }
-    for _ in 0..2 {
-        lu_solve(&m, &piv[..n], &mut v, n);
+    let normalise = |v: &mut [c64]| -> Option<()> {
         let norm = v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
         if !(norm.is_finite() && norm > 0.0) {
             return None;
         }
         v.iter_mut().for_each(|z| *z /= norm);
+        Some(())
+    };
+    let mut v = start();
+    for _ in 0..2 {
+        lu_solve(&m, &piv[..n], &mut v, n);
+        normalise(&mut v)?;
     }
-    Some(v)
+    let mut w = vec![];
+    if left {
+        w = start();
+        for _ in 0..2 {
+            lu_solve_transposed(&m, &piv[..n], &mut w, n);
+            normalise(&mut w)?;
+        }
+    }
+    Some((v, w))
 }
 
 /// Reduces `a` (row-major n × n) to upper Hessenberg form in place, keeping its eigenvalues.
@@ -1193,6 +1242,45 @@ mod tests {
             lu_solve(&lu, &piv, &mut x, n);
             for i in 0..n {
                 assert!((x[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn transposed_lu_solve_and_left_eigenvectors_match_faer() {
+        use faer::linalg::solvers::Solve;
+        let n = 7;
+        let a = Mat::from_fn(n, n, |i, j| {
+            c64::new(
+                ((i * 5 + j * 3) % 11) as f64 - 5.0 + if i == (j + 3) % n { 9.0 } else { 0.0 },
+                0.1 * ((i + 2 * j) % 5) as f64,
+            )
+        });
+        let mut lu: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+        let mut piv = [0usize; 7];
+        assert!(lu_factor(&mut lu, &mut piv, n));
+        let b = Mat::from_fn(n, 1, |i, _| c64::new(1.0 + i as f64, -0.5 * i as f64));
+        let want = a.transpose().to_owned().partial_piv_lu().solve(&b);
+        let mut y: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+        lu_solve_transposed(&lu, &piv, &mut y, n);
+        for i in 0..n {
+            assert!((y[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
+        }
+        // Left eigenvectors of a real matrix (the seed's ISD state matrix: three pairs):
+        // wᵀ A = λ wᵀ to rounding.
+        let layout = crate::model::Layout::preset("shen-isd").unwrap();
+        let v = crate::model::default_values();
+        let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
+        let n = ss.a.nrows();
+        let ar: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+        let scale = ar.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for l in small_eigenvalues(&ar, n).unwrap() {
+            let (v, w) = eigenvectors(&ar, n, l, scale, true).unwrap();
+            for j in 0..n {
+                let wa: c64 = (0..n).map(|i| w[i] * ar[i * n + j]).sum();
+                let av: c64 = (0..n).map(|k| v[k] * ar[j * n + k]).sum();
+                assert!((wa - l * w[j]).norm() < 1e-12 * scale, "left {l}");
+                assert!((av - l * v[j]).norm() < 1e-12 * scale, "right {l}");
             }
         }
     }
