@@ -1218,7 +1218,7 @@ mod tests {
     }
 
     #[test]
-    fn lu_factor_and_solve_match_faer_with_row_swaps() {
+    fn lu_factor_and_both_solves_match_faer_with_row_swaps() {
         use faer::linalg::solvers::Solve;
         // Entries whose column maxima sit in different rows force a swap at every step;
         // two right-hand sides on one factorisation, as inverse iteration uses them.
@@ -1243,29 +1243,18 @@ mod tests {
             for i in 0..n {
                 assert!((x[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
             }
+            // The transposed system on the same factors (left eigenvectors use it).
+            let want = a.transpose().to_owned().partial_piv_lu().solve(&b);
+            let mut y: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+            lu_solve_transposed(&lu, &piv, &mut y, n);
+            for i in 0..n {
+                assert!((y[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
+            }
         }
     }
 
     #[test]
-    fn transposed_lu_solve_and_left_eigenvectors_match_faer() {
-        use faer::linalg::solvers::Solve;
-        let n = 7;
-        let a = Mat::from_fn(n, n, |i, j| {
-            c64::new(
-                ((i * 5 + j * 3) % 11) as f64 - 5.0 + if i == (j + 3) % n { 9.0 } else { 0.0 },
-                0.1 * ((i + 2 * j) % 5) as f64,
-            )
-        });
-        let mut lu: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
-        let mut piv = [0usize; 7];
-        assert!(lu_factor(&mut lu, &mut piv, n));
-        let b = Mat::from_fn(n, 1, |i, _| c64::new(1.0 + i as f64, -0.5 * i as f64));
-        let want = a.transpose().to_owned().partial_piv_lu().solve(&b);
-        let mut y: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
-        lu_solve_transposed(&lu, &piv, &mut y, n);
-        for i in 0..n {
-            assert!((y[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
-        }
+    fn left_and_right_eigenvectors_satisfy_their_equations() {
         // Left eigenvectors of a real matrix (the seed's ISD state matrix: three pairs):
         // wᵀ A = λ wᵀ to rounding.
         let layout = crate::model::Layout::preset("shen-isd").unwrap();

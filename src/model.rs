@@ -445,27 +445,12 @@ impl Dense {
     }
 }
 
-/// Inverse of a small matrix, or None when it is singular to working precision.
+/// Inverse of a small matrix, or None when it is singular to working precision
+/// ([`Dense::checked_inverse`]'s test).
 pub fn checked_inverse(m: &Mat<f64>) -> Option<Mat<f64>> {
     let n = m.nrows();
-    if n == 0 {
-        return Some(Mat::zeros(0, 0));
-    }
-    let flat: Vec<f64> = (0..n * n).map(|q| m[(q / n, q % n)]).collect();
-    let inv = crate::linalg::small_inverse(&flat, n)?;
-    let inv = Mat::from_fn(n, n, |i, j| inv[i * n + j]);
-    if !inv.col_iter().all(|c| c.iter().all(|x| x.is_finite())) {
-        return None;
-    }
-    let prod = m * &inv;
-    let mut err: f64 = 0.0;
-    for i in 0..n {
-        for j in 0..n {
-            let e = prod[(i, j)] - if i == j { 1.0 } else { 0.0 };
-            err = err.max(e.abs());
-        }
-    }
-    (err < 1e-8).then_some(inv)
+    let inv = Dense::from_fn(n, n, |i, j| m[(i, j)]).checked_inverse()?;
+    Some(Mat::from_fn(n, n, |i, j| inv.at(i, j)))
 }
 
 fn names(layout_names: &[&str], idx: &[usize]) -> String {
