@@ -167,9 +167,9 @@ pub struct PoleResidue {
     /// (n0, n1) of `(n0 + n1 iω) / ((|λ|² − ω²) − 2a iω)`).
     pairs: Vec<PolePair>,
     direct: [f64; 3],
-    /// Every pole once (λ with Im λ ≥ 0, whether it stands for a conjugate pair) with
-    /// |residue| per output: the slope bound of `slope_bound`.
-    moduli: Vec<(c64, bool, [f64; 3])>,
+    /// Every pole once as computed (whether it stands for a conjugate pair) with its
+    /// complex residue per output row: the slope bound and the H2 norms read these.
+    poles: Vec<(c64, bool, [c64; 3])>,
 }
 
 impl PoleResidue {
@@ -199,15 +199,13 @@ impl PoleResidue {
             real: vec![],
             pairs: vec![],
             direct,
-            moduli: vec![],
+            poles: vec![],
         }
     }
 
     /// Adds pole λ (with its conjugate if `pair`) with residue `res` per output row.
     fn push(&mut self, l: c64, pair: bool, res: [c64; 3]) {
-        // The pair's other residue is the conjugate: the same modulus.
-        self.moduli
-            .push((c64::new(l.re, l.im.abs()), pair, res.map(|r| r.norm())));
+        self.poles.push((l, pair, res));
         if pair {
             // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
             let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
@@ -270,16 +268,30 @@ impl PoleResidue {
         (count == n).then_some(pr)
     }
 
+    /// Every pole with its residue per output row (zs, travel, tyre), conjugates included.
+    pub(crate) fn full_poles(&self) -> Vec<(c64, [c64; 3])> {
+        let mut out = Vec::with_capacity(2 * self.poles.len());
+        for (l, pair, res) in &self.poles {
+            out.push((*l, *res));
+            if *pair {
+                out.push((l.conj(), res.map(|r| r.conj())));
+            }
+        }
+        out
+    }
+
     /// An upper bound of |dH_r/dω| over ω ∈ [lo, hi] (rad/s, lo > 0) for output row `r`:
     /// Σ |r_k| / min |iω − λ_k|² over the poles, each conjugate counted, as
     /// dH/dω = −i Σ r_k / (iω − λ_k)². Infinite when a pole sits on the axis in range.
     fn slope_bound(&self, r: usize, lo: f64, hi: f64) -> f64 {
         let mut s = 0.0;
-        for (l, pair, m) in &self.moduli {
+        for (l, pair, res) in &self.poles {
+            // The pair's other residue is the conjugate: the same modulus.
+            let m = res.map(|r| r.norm());
             let a2 = l.re * l.re;
             if *pair {
                 // λ = a + ib: |iω − λ|² = a² + (ω − b)², its conjugate a² + (ω + b)².
-                let b = l.im;
+                let b = l.im.abs();
                 let d = if b < lo {
                     lo - b
                 } else if b > hi {
@@ -630,6 +642,33 @@ fn refine_max(
     (b, fb)
 }
 
+/// The spectrum of a point's passive state matrix (damper value `c`) and, unless the matrix
+/// is (nearly) defective, its transfer functions from road displacement in pole–residue
+/// form: eigenvalues by the small solver, residues from left and right eigenvectors; where
+/// the small solver fails, faer's eigendecomposition through the modal form.
+pub(crate) fn point_poles(
+    layout: &Layout,
+    values: &Values,
+    c: f64,
+) -> Result<(Vec<c64>, Option<PoleResidue>), FreqError> {
+    let ss = &StateSpace::of_point(layout, values, c)?;
+    let n = ss.a.nrows();
+    let kt = layout.tyre_stiffness(values);
+    let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+    Ok(match crate::linalg::small_eigenvalues(&flat, n) {
+        Some(lam) => {
+            let (rows, direct) = PoleResidue::outputs(ss, kt);
+            let pr = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct);
+            (lam, pr)
+        }
+        None => match Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]) {
+            Ok(m) => (m.lam.clone(), Some(PoleResidue::of_state_space(&m, ss, kt))),
+            Err(ModalError::Defective { lam, .. }) => (lam, None),
+            Err(ModalError::Eigen) => return Err(FreqError::Eigen),
+        },
+    })
+}
+
 /// Per-worker buffers of the frequency job, reused from point to point.
 #[derive(Default)]
 pub struct FreqScratch {
@@ -647,24 +686,7 @@ pub fn frequency_response(
     scratch: &mut FreqScratch,
 ) -> Result<(FreqMetrics, Option<Curves>), FreqError> {
     let c = values[Param::C.index()];
-    let ss = &StateSpace::of_point(layout, values, c)?;
-    let n = ss.a.nrows();
-    let kt = layout.tyre_stiffness(values);
-    // Eigenvalues by the small solver, residues from left and right eigenvectors; where
-    // the small solver fails, faer's eigendecomposition through the modal form.
-    let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
-    let (lam, poles) = match crate::linalg::small_eigenvalues(&flat, n) {
-        Some(lam) => {
-            let (rows, direct) = PoleResidue::outputs(ss, kt);
-            let pr = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct);
-            (lam, pr)
-        }
-        None => match Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]) {
-            Ok(m) => (m.lam.clone(), Some(PoleResidue::of_state_space(&m, ss, kt))),
-            Err(ModalError::Defective { lam, .. }) => (lam, None),
-            Err(ModalError::Eigen) => return Err(FreqError::Eigen),
-        },
-    };
+    let (lam, poles) = point_poles(layout, values, c)?;
     let (modal_freq, modal_damping) = modal_rows(&lam);
     // An undamped mode inside the band makes the peaks infinite: a status, not a number.
     let (lo, hi) = (grid.hz[0], grid.hz[grid.hz.len() - 1]);
@@ -684,9 +706,8 @@ pub fn frequency_response(
             p.on_grid(&grid.w, sq, curves.then_some(phase));
         }
         Evaluator::Direct(frf) => {
-            let mut a = vec![c64::new(0.0, 0.0); n * n];
+            let mut a = vec![c64::new(0.0, 0.0); frf.nodes() * frf.nodes()];
             let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];
-            a.resize(frf.nodes() * frf.nodes(), c64::new(0.0, 0.0));
             sq.iter_mut().chain(phase.iter_mut()).for_each(Vec::clear);
             for &f in hz {
                 let h = frf
