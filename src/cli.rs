@@ -26,7 +26,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Run every grid point of a sweep spec: <out>/<name>/time.parquet and/or frequency.parquet.
+    /// Run every grid point of a sweep spec: <out>/<name>/time.parquet, frequency.parquet and/or rms.parquet.
     Run {
         /// The sweep spec (TOML).
         spec: String,
@@ -265,6 +265,13 @@ pub fn describe(plan: &Plan) -> String {
         if g.curves {
             files.push("frequency_curves.parquet");
         }
+    }
+    if let Some(r) = &plan.rms {
+        s.push_str(&format!(
+            "work: {} random-road RMS (analytic, H2) on Gd(n0) = {:e} m³ at {} m/s\n",
+            plan.total, r.gd_n0, r.speed
+        ));
+        files.push("rms.parquet");
     }
     for f in files {
         s.push_str(&format!("output: <out>/{}/{f}\n", plan.name));

@@ -3,7 +3,8 @@
 //! The pipeline is straight: a TOML [`spec`] is checked into a [`plan`] (grid expanded, every
 //! value validated before any work), each grid point runs as a job on the rayon pool
 //! ([`run`]), and the [`output`] writer stores the map as Parquet in plan order.
-//! Physics ([`model`], [`time`], [`linalg`]) knows nothing of files, progress bars or the CLI.
+//! Physics ([`model`], [`time`], [`frequency`], [`rms`], [`linalg`]) knows nothing of files,
+//! progress bars or the CLI.
 
 pub mod cli;
 pub mod error;
@@ -12,6 +13,7 @@ pub mod linalg;
 pub mod model;
 pub mod output;
 pub mod plan;
+pub mod rms;
 pub mod run;
 pub mod spec;
 pub mod time;

@@ -5,6 +5,7 @@
 use crate::error::{Error, Result};
 use crate::frequency::FreqGrid;
 use crate::model::{default_values, Layout, Param, Quantity, Values};
+use crate::rms::{class_gd, RandomRoad};
 use crate::spec::SpecFile;
 use crate::time::{Law, Sensor, StepJob};
 
@@ -87,6 +88,8 @@ pub struct Plan {
     /// Whether the spec asks for the time job (`[time]`) and the frequency job.
     pub time: bool,
     pub frequency: Option<FreqGrid>,
+    /// The analytic random-road job (`[rms]`) and its road.
+    pub rms: Option<RandomRoad>,
     pub total: u64,
     layouts: Vec<Layout>,
 }
@@ -297,14 +300,96 @@ pub fn expand_range(key: &str, t: &toml::Table) -> Result<(Vec<f64>, &'static st
     Ok((vals, spacing))
 }
 
+/// Checks `[road]`: the step height, and the ISO 8608 road if `kind = "iso8608"`.
+fn check_road(r: &crate::spec::RoadSpec) -> Result<(f64, Option<RandomRoad>)> {
+    match r.kind.as_deref() {
+        None | Some("step") => {
+            for (key, set) in [
+                ("road.class", r.class.is_some()),
+                ("road.gd_n0", r.gd_n0.is_some()),
+                ("road.speed", r.speed.is_some()),
+            ] {
+                if set {
+                    return Err(key_err(
+                        key,
+                        "applies to kind = \"iso8608\" only; remove it or set road.kind",
+                    ));
+                }
+            }
+            let height = r.height.unwrap_or(0.02);
+            if !(height.is_finite() && height != 0.0) {
+                return Err(key_err(
+                    "road.height",
+                    format!("must be a non-zero finite height in m, got {height}"),
+                ));
+            }
+            Ok((height, None))
+        }
+        Some("iso8608") => {
+            if r.height.is_some() {
+                return Err(key_err(
+                    "road.height",
+                    "applies to kind = \"step\" only; remove it",
+                ));
+            }
+            let gd_n0 = match (&r.class, r.gd_n0) {
+                (Some(_), Some(_)) => {
+                    return Err(key_err(
+                        "road.gd_n0",
+                        "give either class or gd_n0, not both",
+                    ))
+                }
+                (Some(c), None) => class_gd(c).ok_or_else(|| {
+                    key_err(
+                        "road.class",
+                        format!("unknown ISO 8608 class {c:?}; expected \"A\" … \"H\""),
+                    )
+                })?,
+                (None, Some(g)) => {
+                    if !(g.is_finite() && g > 0.0) {
+                        return Err(key_err(
+                            "road.gd_n0",
+                            format!("must be a positive finite PSD in m³, got {g}"),
+                        ));
+                    }
+                    g
+                }
+                (None, None) => {
+                    return Err(key_err(
+                        "road.class",
+                        "an iso8608 road needs class (\"A\" … \"H\") or gd_n0 (m³)",
+                    ))
+                }
+            };
+            let speed = r.speed.ok_or_else(|| {
+                key_err(
+                    "road.speed",
+                    "an iso8608 road needs the driving speed in m/s",
+                )
+            })?;
+            if !(speed.is_finite() && speed > 0.0) {
+                return Err(key_err(
+                    "road.speed",
+                    format!("must be a positive finite speed in m/s, got {speed}"),
+                ));
+            }
+            Ok((0.02, Some(RandomRoad { gd_n0, speed })))
+        }
+        Some(k) => Err(key_err(
+            "road.kind",
+            format!("unknown road kind {k:?}; expected \"step\" or \"iso8608\""),
+        )),
+    }
+}
+
 impl Plan {
     pub fn new(sf: &SpecFile, max_points: u64) -> Result<Plan> {
         let spec = &sf.spec;
         check_name(&spec.name)?;
-        if spec.time.is_none() && spec.frequency.is_none() {
+        if spec.time.is_none() && spec.frequency.is_none() && spec.rms.is_none() {
             return Err(key_err(
                 "time",
-                "the spec asks for no job: add a [time] table (e.g. duration = 5.0) or a [frequency] table",
+                "the spec asks for no job: add a [time] table (e.g. duration = 5.0), a [frequency] table or an [rms] table",
             ));
         }
         let frequency = spec.frequency.as_ref().map(check_frequency).transpose()?;
@@ -315,22 +400,23 @@ impl Plan {
                 format!("must be a positive number of seconds, got {duration}"),
             ));
         }
-        match spec.road.kind.as_deref() {
-            None | Some("step") => {}
-            Some(k) => {
-                return Err(key_err(
-                    "road.kind",
-                    format!("unknown road kind {k:?}; expected \"step\""),
-                ))
-            }
-        }
-        let height = spec.road.height.unwrap_or(0.02);
-        if !(height.is_finite() && height != 0.0) {
+        let (height, random) = check_road(&spec.road)?;
+        if random.is_some() && spec.time.is_some() {
             return Err(key_err(
-                "road.height",
-                format!("must be a non-zero finite height in m, got {height}"),
+                "time",
+                "the time-domain random road is not built yet: with [road] kind = \"iso8608\" use the [rms] table (analytic, law = \"passive\")",
             ));
         }
+        let rms = match (&spec.rms, random) {
+            (None, _) => None,
+            (Some(_), Some(r)) => Some(r),
+            (Some(_), None) => {
+                return Err(key_err(
+                    "rms",
+                    "the [rms] job needs a random road: set [road] kind = \"iso8608\" with class (or gd_n0) and speed",
+                ))
+            }
+        };
         let mut values = default_values();
         for p in Param::ALL {
             if let Some(v) = spec.model.get(p.name()) {
@@ -488,6 +574,25 @@ impl Plan {
         for name in Layout::PRESETS {
             layouts.push(Layout::preset(name).expect("presets exist"));
         }
+        if rms.is_some() {
+            let on_sweep = axes.iter().any(
+                |a| matches!(&a.values, AxisValues::Law(v) if v.iter().any(|l| *l != Law::Passive)),
+            );
+            if on_sweep {
+                return Err(key_err(
+                    "sweep.law",
+                    "the [rms] job is exact for linear systems only: sweep law over [\"passive\"] (semi-active laws need the time-domain random road, not built yet)",
+                ));
+            }
+            if base.law != Law::Passive
+                && !axes.iter().any(|a| matches!(a.values, AxisValues::Law(_)))
+            {
+                return Err(key_err(
+                    "control.law",
+                    "the [rms] job is exact for linear systems only: set law = \"passive\" (semi-active laws need the time-domain random road, not built yet)",
+                ));
+            }
+        }
         Ok(Plan {
             name: spec.name.clone(),
             description: spec.description.clone(),
@@ -498,6 +603,7 @@ impl Plan {
             duration,
             time: spec.time.is_some(),
             frequency,
+            rms,
             total,
             layouts,
         })

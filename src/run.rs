@@ -11,6 +11,7 @@ use crate::frequency::{frequency_response, Curves, FreqMetrics, FreqScratch, OUT
 use crate::model::Param;
 use crate::output::{ColData, Column, ParquetOut};
 use crate::plan::{Plan, Point};
+use crate::rms::{rms_response, RmsMetrics, Wk};
 use crate::time::{step_response, StepMetrics};
 
 /// Points computed between progress updates and gathered before writing.
@@ -320,26 +321,132 @@ pub struct RunSummary {
     pub failed: u64,
 }
 
-/// One grid point's results: the point, its time job, its frequency job.
-type Outcome = (Point, Option<PointResult>, Option<FreqResult>);
+/// Column names of `rms.parquet`'s metrics, in order.
+pub const RMS_METRICS: [&str; 5] = [
+    "acc_rms",
+    "acc_wk_rms",
+    "travel_rms",
+    "tyre_force_rms",
+    "tyre_load_ratio",
+];
+
+/// The random-road job's outcome at one point.
+pub type RmsResult = std::result::Result<RmsMetrics, String>;
+
+/// Runs the analytic random-road job of one point (the passive linear system).
+pub fn run_rms(plan: &Plan, p: &Point, wk: &Wk) -> Option<RmsResult> {
+    let road = plan.rms.as_ref()?;
+    let layout = plan.layout(&p.layout);
+    let r = rms_response(layout, &p.values, road, wk).map_err(|e| e.to_string());
+    Some(r.and_then(|m| {
+        let v = [
+            m.acc_rms,
+            m.acc_wk_rms,
+            m.travel_rms,
+            m.tyre_force_rms,
+            m.tyre_load_ratio,
+        ];
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(m)
+        } else {
+            Err("non-finite metric".into())
+        }
+    }))
+}
+
+/// Column buffers of the random-road map.
+struct RmsRows {
+    pts: PointCols,
+    gd_n0: Vec<Option<f64>>,
+    speed: Vec<Option<f64>>,
+    metrics: Vec<Vec<Option<f64>>>,
+    status: Vec<Option<String>>,
+}
+
+impl RmsRows {
+    fn new() -> RmsRows {
+        RmsRows {
+            pts: PointCols::new(),
+            gd_n0: vec![],
+            speed: vec![],
+            metrics: vec![vec![]; RMS_METRICS.len()],
+            status: vec![],
+        }
+    }
+
+    fn push(&mut self, plan: &Plan, p: &Point, r: RmsResult) {
+        self.pts.push(p, |q| plan.uses_frequency(p, q));
+        let road = plan.rms.as_ref();
+        self.gd_n0.push(road.map(|r| r.gd_n0));
+        self.speed.push(road.map(|r| r.speed));
+        match r {
+            Ok(m) => {
+                let v = [
+                    m.acc_rms,
+                    m.acc_wk_rms,
+                    m.travel_rms,
+                    m.tyre_force_rms,
+                    m.tyre_load_ratio,
+                ];
+                for (col, x) in self.metrics.iter_mut().zip(v) {
+                    col.push(Some(x));
+                }
+                self.status.push(Some("ok".into()));
+            }
+            Err(why) => {
+                for col in &mut self.metrics {
+                    col.push(None);
+                }
+                self.status.push(Some(why));
+            }
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.pts.point.len()
+    }
+
+    fn take_columns(&mut self) -> Vec<Column> {
+        let r = std::mem::replace(self, RmsRows::new());
+        let mut cols = r.pts.into_columns();
+        cols.push(Column::new("gd_n0", true, ColData::F64(r.gd_n0)));
+        cols.push(Column::new("speed", true, ColData::F64(r.speed)));
+        for (name, v) in RMS_METRICS.iter().zip(r.metrics) {
+            cols.push(Column::new(name, true, ColData::F64(v)));
+        }
+        cols.push(Column::new("status", false, ColData::Str(r.status)));
+        cols
+    }
+}
+
+/// One grid point's results: the point, its time, frequency and random-road jobs.
+type Outcome = (
+    Point,
+    Option<PointResult>,
+    Option<FreqResult>,
+    Option<RmsResult>,
+);
 
 /// Row buffers and open writers of a run: takes computed chunks in plan order.
 struct Sink<'a> {
     rows: Rows,
     frows: FreqRows,
     crows: CurveRows,
+    rrows: RmsRows,
     time_w: Option<&'a mut ParquetOut>,
     freq_w: Option<&'a mut ParquetOut>,
     curve_w: Option<&'a mut ParquetOut>,
+    rms_w: Option<&'a mut ParquetOut>,
     failed: u64,
 }
 
 impl Sink<'_> {
     /// Appends a chunk's rows and writes the row groups that are full (curves: every chunk).
     fn absorb(&mut self, plan: &Plan, results: Vec<Outcome>) -> Result<()> {
-        for (p, t, f) in results {
-            let bad =
-                t.as_ref().is_some_and(|r| r.is_err()) || f.as_ref().is_some_and(|r| r.is_err());
+        for (p, t, f, q) in results {
+            let bad = t.as_ref().is_some_and(|r| r.is_err())
+                || f.as_ref().is_some_and(|r| r.is_err())
+                || q.as_ref().is_some_and(|r| r.is_err());
             self.failed += u64::from(bad);
             if let Some(t) = &t {
                 self.rows.push(plan, &p, t);
@@ -349,6 +456,9 @@ impl Sink<'_> {
                     self.crows.push(&g.hz, &p, c);
                 }
                 self.frows.push(plan, &p, f.map(|(m, _)| m));
+            }
+            if let Some(q) = q {
+                self.rrows.push(plan, &p, q);
             }
         }
         if let Some(w) = self.time_w.as_deref_mut() {
@@ -361,6 +471,11 @@ impl Sink<'_> {
                 w.write_group(&self.frows.take_columns())?;
             }
         }
+        if let Some(w) = self.rms_w.as_deref_mut() {
+            if self.rrows.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.rrows.take_columns())?;
+            }
+        }
         if let Some(w) = self.curve_w.as_deref_mut() {
             if !self.crows.point.is_empty() {
                 w.write_group(&self.crows.take_columns())?;
@@ -371,7 +486,8 @@ impl Sink<'_> {
 }
 
 /// Runs the whole plan on the current rayon pool and writes, as the spec asks,
-/// `<out>/<name>/time.parquet`, `frequency.parquet` and `frequency_curves.parquet`.
+/// `<out>/<name>/time.parquet`, `frequency.parquet`, `frequency_curves.parquet` and
+/// `rms.parquet`.
 /// `progress` is called with the number of points finished so far.
 pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Result<RunSummary> {
     if out.exists() && !out.is_dir() {
@@ -410,13 +526,20 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
     } else {
         None
     };
+    let mut rms_w = match &plan.rms {
+        Some(_) => Some(open("rms.parquet", &RmsRows::new().take_columns())?),
+        None => None,
+    };
+    let wk = Wk::new();
     let mut sink = Sink {
         rows: Rows::new(),
         frows: FreqRows::new(),
         crows: CurveRows::default(),
+        rrows: RmsRows::new(),
         time_w: time_w.as_mut(),
         freq_w: freq_w.as_mut(),
         curve_w: curve_w.as_mut(),
+        rms_w: rms_w.as_mut(),
         failed: 0,
     };
     // Chunk k + 1 is computed on the pool while chunk k's rows are gathered and written,
@@ -432,7 +555,8 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
                     let p = plan.point(i);
                     let t = plan.time.then(|| run_point(plan, &p));
                     let f = run_frequency(plan, &p, scratch);
-                    (p, t, f)
+                    let q = run_rms(plan, &p, &wk);
+                    (p, t, f, q)
                 })
                 .collect()
         };
@@ -452,6 +576,7 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
     let Sink {
         mut rows,
         mut frows,
+        mut rrows,
         failed,
         ..
     } = sink;
@@ -471,6 +596,13 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         w.finish()?;
     }
     if let Some(w) = curve_w {
+        paths.push(w.dest().to_path_buf());
+        w.finish()?;
+    }
+    if let Some(mut w) = rms_w {
+        if rrows.len() > 0 || plan.total == 0 {
+            w.write_group(&rrows.take_columns())?;
+        }
         paths.push(w.dest().to_path_buf());
         w.finish()?;
     }

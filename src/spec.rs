@@ -20,6 +20,8 @@ pub struct Spec {
     pub road: RoadSpec,
     pub time: Option<TimeSpec>,
     pub frequency: Option<FrequencySpec>,
+    /// The analytic random-road job (needs `[road] kind = "iso8608"`).
+    pub rms: Option<RmsSpec>,
     /// Axis name → `{ start, stop, steps, spacing }` or a list of values; kept in file order.
     #[serde(default)]
     pub sweep: toml::Table,
@@ -50,9 +52,21 @@ pub struct ControlSpec {
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RoadSpec {
+    /// "step" | "iso8608".
     pub kind: Option<String>,
+    /// Step height, m.
     pub height: Option<f64>,
+    /// ISO 8608 class "A" … "H" (Gd(n0) the class's geometric mean), or `gd_n0` in m³.
+    pub class: Option<String>,
+    pub gd_n0: Option<f64>,
+    /// Driving speed, m/s.
+    pub speed: Option<f64>,
 }
+
+/// `[rms]`: no keys yet; its presence asks for the job.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RmsSpec {}
 
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]

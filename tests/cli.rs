@@ -311,6 +311,16 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[frequency]\npoints = 1\n", "frequency.points"),
         ("name = \"x\"\n[frequency]\nspacing = \"octave\"\n", "frequency.spacing"),
         ("name = \"x\"\n[frequency]\nf_cut = 3.0\n", "f_cut"),
+        ("name = \"x\"\n[rms]\n", "rms"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"Z\"\nspeed = 20.0\n[rms]\n", "road.class"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\n[rms]\n", "road.speed"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\ngd_n0 = 1e-4\nspeed = 20.0\n[rms]\n", "road.gd_n0"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\ngd_n0 = -1e-4\nspeed = 20.0\n[rms]\n", "road.gd_n0"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 0.0\n[rms]\n", "road.speed"),
+        ("name = \"x\"\n[road]\nspeed = 20.0\n[time]\n", "road.speed"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\n", "time"),
+        ("name = \"x\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n", "control.law"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[sweep]\nlaw = [\"passive\", \"on-off\"]\n", "sweep.law"),
     ];
     for (text, key) in cases {
         let dir = tempfile::tempdir().unwrap();
@@ -681,6 +691,129 @@ fn run_writes_frequency_maps_and_curves() {
         vec![
             std::ffi::OsString::from("frequency.parquet"),
             std::ffi::OsString::from("frequency_curves.parquet")
+        ]
+    );
+}
+
+use respmap::rms::{rms_response, RandomRoad, Wk};
+
+fn class_c() -> RandomRoad {
+    RandomRoad {
+        gd_n0: 256e-6,
+        speed: 20.0,
+    }
+}
+
+#[test]
+fn h2_rms_matches_the_conventional_closed_form() {
+    // White road velocity of intensity W: var(z_s − z_u) = W (m_s + m_u) / (2c) and
+    // var(z_s'') = W (c² k_t + k1² (m_s + m_u)) / (2 c m_s²).
+    let layout = Layout::preset("conventional").unwrap();
+    let road = class_c();
+    let w = road.intensity();
+    for c in [300.0, 944.0, 3000.0] {
+        let mut v = default_values();
+        v[Param::C.index()] = c;
+        let (ms, mu, kt, k1) = (350.0, 50.0, 200e3, 42e3);
+        let m = rms_response(&layout, &v, &road, &Wk::new()).unwrap();
+        let travel = (w * (ms + mu) / (2.0 * c)).sqrt();
+        let acc = (w * (c * c * kt + k1 * k1 * (ms + mu)) / (2.0 * c * ms * ms)).sqrt();
+        assert!(
+            (m.travel_rms - travel).abs() <= 1e-10 * travel,
+            "c {c}: {} vs {travel}",
+            m.travel_rms
+        );
+        assert!(
+            (m.acc_rms - acc).abs() <= 1e-10 * acc,
+            "c {c}: {} vs {acc}",
+            m.acc_rms
+        );
+        let load = (ms + mu) * 9.81;
+        assert!((m.tyre_load_ratio - m.tyre_force_rms / load).abs() <= 1e-15);
+    }
+}
+
+#[test]
+fn h2_rms_matches_the_integrated_frf() {
+    // σ² = 2W ∫₀^∞ |G(i2πf)|² df with G the response to road velocity (the displacement
+    // FRF of the direct solve over iω), trapezoid in ln f over 1e-4 … 1e5 Hz, plus the
+    // tyre force's 1/f² tail k_t²/(4π² f) beyond.
+    let wk = Wk::new();
+    let road = class_c();
+    for (name, b, c) in [
+        ("shen-isd", 220.0, 944.0),
+        ("shen-isd", 600.0, 300.0),
+        ("conventional", 0.0, 944.0),
+    ] {
+        let layout = Layout::preset(name).unwrap();
+        let mut v = default_values();
+        v[Param::B.index()] = b;
+        v[Param::C.index()] = c;
+        let m = rms_response(&layout, &v, &road, &wk).unwrap();
+        let n = 90_000;
+        let (lo, hi) = (1e-4f64, 1e5f64);
+        let mut acc = [0.0f64; 4]; // acc, acc_wk, travel, tyre
+        let mut prev: Option<[f64; 4]> = None;
+        let dl = (hi / lo).ln() / (n - 1) as f64;
+        for k in 0..n {
+            let f = lo * (dl * k as f64).exp();
+            let g = gains_direct(&layout, &v, f);
+            let om = 2.0 * std::f64::consts::PI * f;
+            let a = g[1] / om;
+            let y = [
+                a * a,
+                (wk.gain(f) * a).powi(2),
+                (g[2] / om).powi(2),
+                (g[3] / om).powi(2),
+            ]
+            .map(|x| x * f);
+            if let Some(p) = prev {
+                for i in 0..4 {
+                    acc[i] += 0.5 * (p[i] + y[i]) * dl;
+                }
+            }
+            prev = Some(y);
+        }
+        let kt = 200e3;
+        acc[3] += kt * kt / (4.0 * std::f64::consts::PI.powi(2) * hi);
+        let w = road.intensity();
+        let want = acc.map(|x| (2.0 * w * x).sqrt());
+        let got = [m.acc_rms, m.acc_wk_rms, m.travel_rms, m.tyre_force_rms];
+        for i in 0..4 {
+            assert!(
+                (got[i] - want[i]).abs() <= 1e-5 * want[i],
+                "{name} b {b} c {c} metric {i}: H2 {} vs integrated FRF {}",
+                got[i],
+                want[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn run_writes_the_rms_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[frequency]\npoints = 20\n[sweep]\nb = [0.0, 220.0]\n",
+    );
+    let out = dir.path().join("out");
+    bin()
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let mut names: Vec<_> = std::fs::read_dir(out.join("r"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        vec![
+            std::ffi::OsString::from("frequency.parquet"),
+            std::ffi::OsString::from("rms.parquet")
         ]
     );
 }

@@ -93,3 +93,25 @@ def test_frequency_map_and_curves_load_in_pandas_and_polars(tmp_path):
     # The grid maximum never exceeds the refined peak.
     assert one["zs_gain"].max() <= df["zs_peak"][1] * (1 + 1e-12)
     assert set(["zs_phase", "acc_phase", "travel_phase", "tyre_phase"]) <= set(curves.columns)
+
+
+def test_rms_map_in_pandas_and_polars(tmp_path):
+    out = tmp_path / "out"
+    subprocess.run([BIN, "run", str(ROOT / "sweeps/comfort-b-c.toml"), "--quiet", "--out", str(out)], check=True)
+    path = out / "comfort-b-c" / "rms.parquet"
+    df = pd.read_parquet(path)
+    pl_df = pl.read_parquet(path)
+    assert len(df) == pl_df.height == 2 * 20 * 25
+    for col in ["gd_n0", "speed", "acc_rms", "acc_wk_rms", "travel_rms", "tyre_force_rms",
+                "tyre_load_ratio", "status"]:
+        assert col in df.columns
+    assert (df["status"] == "ok").all()
+    assert (df["gd_n0"] == 256e-6).all() and (df["speed"] == 20.0).all()
+    # Conventional rows do not use b; the Wk weighting lowers the RMS of these body spectra.
+    assert df[df["layout"] == "conventional"]["b"].isna().all()
+    assert (df["acc_wk_rms"] < df["acc_rms"]).all()
+    # The conventional closed form var(z_s - z_u) = W (m_s + m_u) / (2c), in Polars.
+    w = 2 * 3.141592653589793**2 * 256e-6 * 0.1**2 * 20.0
+    conv = pl_df.filter(pl.col("layout") == "conventional")
+    want = (w * 400.0 / (2 * conv["c"])).sqrt()
+    assert ((conv["travel_rms"] - want).abs() / want).max() < 1e-10

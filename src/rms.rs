@@ -1,0 +1,282 @@
+//! Random-road RMS of a point's passive linear system, exactly (H2 norms): the ISO 8608 road
+//! as white road-velocity noise, the ISO 2631-1 Wk weighting as a rational filter, and the
+//! variances from the pole–residue forms of the transfer functions.
+//!
+//! With road velocity w = z_r' white of intensity W (E[w(t) w(t+τ)] = W δ(τ)), an output
+//! y = G(s) w with G strictly proper and stable, G(s) = Σ_i R_i/(s − p_i), has
+//! var y = W ∫ |G(iω)|² dω/2π = −W Σ_i Σ_j R_i R̄_j / (p_i + p̄_j). From road displacement
+//! the transfer functions are H(s) = d + Σ r_i/(s − λ_i) (the frequency job's form), so:
+//! body acceleration s·H_zs (residues r λ), travel and tyre force H/s (residues r/λ; their
+//! static gains are 0, so the pole at 0 carries nothing), and the Wk-weighted acceleration
+//! Wk(s)·s·H_zs(s), whose partial fractions take both pole sets.
+
+use faer::c64;
+
+use crate::frequency::{point_poles, FreqError};
+use crate::model::{Layout, Param, Values};
+
+/// Standard gravity for the static tyre load, m/s².
+pub const G: f64 = 9.81;
+/// ISO 8608 reference spatial frequency, cycles/m.
+pub const N0: f64 = 0.1;
+
+/// Gd(n0) of an ISO 8608 class, m³: the geometric mean of the class, 16e-6 for A and four
+/// times more per class (B 64e-6, C 256e-6, … H 262144e-6). Some codes use the class upper
+/// bounds, twice these.
+pub fn class_gd(class: &str) -> Option<f64> {
+    let k = ["A", "B", "C", "D", "E", "F", "G", "H"]
+        .iter()
+        .position(|c| *c == class)?;
+    Some(16e-6 * 4f64.powi(k as i32))
+}
+
+/// The road of the analytic job: Gd(n0) (m³, waviness 2) driven at `speed` (m/s).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RandomRoad {
+    pub gd_n0: f64,
+    pub speed: f64,
+}
+
+impl RandomRoad {
+    /// Road-velocity intensity W (m²/s³). The one-sided temporal PSD of z_r is
+    /// Gd(n0) n0² v / f² (f = n v, waviness 2), so that of z_r' is 4π² Gd(n0) n0² v,
+    /// flat; a white noise of intensity W has the one-sided PSD 2W.
+    pub fn intensity(&self) -> f64 {
+        2.0 * std::f64::consts::PI.powi(2) * self.gd_n0 * N0 * N0 * self.speed
+    }
+}
+
+/// The RMS metrics of one grid point (README: "Random road").
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RmsMetrics {
+    /// Body acceleration, m/s².
+    pub acc_rms: f64,
+    /// ISO 2631-1 Wk-weighted body acceleration, m/s².
+    pub acc_wk_rms: f64,
+    /// Suspension travel z_s − z_u, m.
+    pub travel_rms: f64,
+    /// Dynamic tyre force k_t (z_u − z_r), N.
+    pub tyre_force_rms: f64,
+    /// tyre_force_rms over the static tyre load (sum of the masses × g), 1.
+    pub tyre_load_ratio: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RmsError {
+    #[error(transparent)]
+    Model(#[from] FreqError),
+    #[error(
+        "unstable: an eigenvalue has real part {0:.3e} ≥ 0, so the response has no stationary RMS"
+    )]
+    Unstable(f64),
+    #[error("nearly defective modes: the pole–residue form does not hold")]
+    Defective,
+}
+
+/// −Σ_i Σ_j R_i R̄_j / (p_i + p̄_j): ∫ |G(iω)|² dω/2π of G = Σ R_i/(s − p_i).
+fn h2(terms: &[(c64, c64)]) -> f64 {
+    let mut s = c64::new(0.0, 0.0);
+    for &(pi, ri) in terms {
+        for &(pj, rj) in terms {
+            s -= ri * rj.conj() / (pi + pj.conj());
+        }
+    }
+    s.re
+}
+
+/// One second-order factor (n0 + n1 s + n2 s²) / (d0 + d1 s + s²) of the Wk filter.
+struct Quad {
+    num: [f64; 3],
+    den: [f64; 2],
+}
+
+impl Quad {
+    fn poly(c: &[f64], s: c64) -> c64 {
+        c.iter()
+            .rev()
+            .fold(c64::new(0.0, 0.0), |acc, &k| acc * s + k)
+    }
+    fn num_at(&self, s: c64) -> c64 {
+        Quad::poly(&self.num, s)
+    }
+    fn den_at(&self, s: c64) -> c64 {
+        s * s + s * self.den[1] + self.den[0]
+    }
+    fn roots(&self) -> [c64; 2] {
+        let (b, c) = (self.den[1], self.den[0]);
+        let disc = c64::new(b * b - 4.0 * c, 0.0).sqrt();
+        [(-disc - b) * 0.5, (disc - b) * 0.5]
+    }
+}
+
+/// The ISO 2631-1 Wk weighting (vertical, seated) as four second-order factors: high pass
+/// f1 = 0.4 Hz and low pass f2 = 100 Hz (Q = 1/√2), acceleration–velocity transition
+/// f3 = f4 = 12.5 Hz, Q4 = 0.63, upward step f5 = 2.37 Hz, f6 = 3.35 Hz, Q5 = Q6 = 0.91.
+pub struct Wk {
+    quads: [Quad; 4],
+    /// Poles and residues of Wk(s) = Σ ρ_k/(s − μ_k) (strictly proper, simple poles).
+    poles: Vec<(c64, c64)>,
+}
+
+impl Default for Wk {
+    fn default() -> Self {
+        Wk::new()
+    }
+}
+
+impl Wk {
+    pub fn new() -> Wk {
+        let w = |f: f64| 2.0 * std::f64::consts::PI * f;
+        let q1 = std::f64::consts::FRAC_1_SQRT_2;
+        let (w1, w2, w3, w4, w5, w6) = (w(0.4), w(100.0), w(12.5), w(12.5), w(2.37), w(3.35));
+        let (q4, q5, q6) = (0.63, 0.91, 0.91);
+        let quads = [
+            // s² / (s² + ω1 s/Q + ω1²)
+            Quad {
+                num: [0.0, 0.0, 1.0],
+                den: [w1 * w1, w1 / q1],
+            },
+            // ω2² / (s² + ω2 s/Q + ω2²)
+            Quad {
+                num: [w2 * w2, 0.0, 0.0],
+                den: [w2 * w2, w2 / q1],
+            },
+            // (1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²), scaled to a monic denominator
+            Quad {
+                num: [w4 * w4, w4 * w4 / w3, 0.0],
+                den: [w4 * w4, w4 / q4],
+            },
+            // (s² + ω5 s/Q5 + ω5²) / (s² + ω6 s/Q6 + ω6²): (f5/f6)² ≈ 1/2 below the step, 1 above
+            Quad {
+                num: [w5 * w5, w5 / q5, 1.0],
+                den: [w6 * w6, w6 / q6],
+            },
+        ];
+        let mut wk = Wk {
+            quads,
+            poles: vec![],
+        };
+        // Residue at a root μ of factor q: Π num(μ) / (D_q'(μ) Π_{q'≠q} D_q'(μ)).
+        let mut poles = vec![];
+        for (qi, q) in wk.quads.iter().enumerate() {
+            for mu in q.roots() {
+                let num: c64 = wk.quads.iter().map(|x| x.num_at(mu)).product();
+                let mut den = mu * 2.0 + q.den[1];
+                for (qj, other) in wk.quads.iter().enumerate() {
+                    if qj != qi {
+                        den *= other.den_at(mu);
+                    }
+                }
+                poles.push((mu, num / den));
+            }
+        }
+        wk.poles = poles;
+        wk
+    }
+
+    /// Wk at complex s.
+    pub fn at(&self, s: c64) -> c64 {
+        self.quads
+            .iter()
+            .map(|q| q.num_at(s) / q.den_at(s))
+            .product()
+    }
+
+    /// |Wk(i 2π f)|.
+    pub fn gain(&self, hz: f64) -> f64 {
+        self.at(c64::new(0.0, 2.0 * std::f64::consts::PI * hz))
+            .norm()
+    }
+}
+
+/// The RMS metrics of one point on `road`, exactly. The passive linear system with damper
+/// value c (the caller checks that the point's law is passive).
+pub fn rms_response(
+    layout: &Layout,
+    values: &Values,
+    road: &RandomRoad,
+    wk: &Wk,
+) -> Result<RmsMetrics, RmsError> {
+    let c = values[Param::C.index()];
+    let (lam, poles) = point_poles(layout, values, c)?;
+    if let Some(l) = lam.iter().find(|l| l.re >= 0.0) {
+        return Err(RmsError::Unstable(l.re));
+    }
+    let pr = poles.ok_or(RmsError::Defective)?;
+    let full = pr.full_poles();
+    // Body acceleration from road velocity: s H_zs(s) = Σ r + Σ r λ/(s − λ); Σ r vanishes
+    // (z_s follows z_r with relative degree ≥ 2), so only the pole terms remain.
+    let acc: Vec<(c64, c64)> = full.iter().map(|(l, r)| (*l, r[0] * l)).collect();
+    let by_velocity =
+        |row: usize| -> Vec<(c64, c64)> { full.iter().map(|(l, r)| (*l, r[row] / l)).collect() };
+    let (travel, tyre) = (by_velocity(1), by_velocity(2));
+    // Wk(s)·G_acc(s): residues Wk(λ) R at the body poles and ρ G_acc(μ) at the filter's.
+    let g_acc = |s: c64| -> c64 { acc.iter().map(|(p, r)| r / (s - p)).sum() };
+    let mut weighted: Vec<(c64, c64)> = acc.iter().map(|(p, r)| (*p, wk.at(*p) * r)).collect();
+    weighted.extend(wk.poles.iter().map(|(mu, rho)| (*mu, rho * g_acc(*mu))));
+    let w = road.intensity();
+    let rms = |terms: &[(c64, c64)]| (w * h2(terms)).max(0.0).sqrt();
+    let load = layout
+        .masses
+        .iter()
+        .map(|(_, p)| values[p.index()])
+        .sum::<f64>()
+        * G;
+    let tyre_force_rms = rms(&tyre);
+    Ok(RmsMetrics {
+        acc_rms: rms(&acc),
+        acc_wk_rms: rms(&weighted),
+        travel_rms: rms(&travel),
+        tyre_force_rms,
+        tyre_load_ratio: tyre_force_rms / load,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wk_matches_the_standard_table() {
+        // ISO 2631-1 Table 3, Wk (×1000), at a few one-third-octave bands.
+        let wk = Wk::new();
+        for (f, want) in [
+            (0.5, 418.0),
+            (1.0, 482.0),
+            (2.0, 531.0),
+            (4.0, 967.0),
+            (5.0, 1039.0),
+            (8.0, 1036.0),
+            (16.0, 768.0),
+            (31.5, 405.0),
+        ] {
+            let got = 1000.0 * wk.gain(f);
+            assert!((got - want).abs() <= 0.01 * want, "{f} Hz: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn wk_partial_fractions_reproduce_the_product() {
+        let wk = Wk::new();
+        for s in [
+            c64::new(0.0, 3.0),
+            c64::new(-1.0, 40.0),
+            c64::new(2.0, 500.0),
+        ] {
+            let pf: c64 = wk.poles.iter().map(|(mu, rho)| rho / (s - mu)).sum();
+            assert!((pf - wk.at(s)).norm() <= 1e-12 * wk.at(s).norm(), "{s}");
+        }
+    }
+
+    #[test]
+    fn class_c_intensity() {
+        assert_eq!(class_gd("C"), Some(256e-6));
+        assert_eq!(class_gd("I"), None);
+        let w = RandomRoad {
+            gd_n0: 256e-6,
+            speed: 20.0,
+        }
+        .intensity();
+        assert!((w - 2.0 * std::f64::consts::PI.powi(2) * 256e-6 * 0.01 * 20.0).abs() < 1e-18);
+    }
+}
