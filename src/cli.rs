@@ -137,6 +137,12 @@ pub fn main_with(cli: Cli) -> Result<()> {
             out,
         } => {
             let mut plan = load(&spec, u64::MAX)?;
+            if plan.random_time.is_some() || plan.rms.is_some() {
+                return Err(Error::input(
+                    "road.kind",
+                    "simulate writes step-road histories only; use kind = \"step\" (random-road maps come from respmap run)",
+                ));
+            }
             for kv in &set {
                 let (k, v) = kv
                     .split_once('=')
@@ -265,6 +271,20 @@ pub fn describe(plan: &Plan) -> String {
         if g.curves {
             files.push("frequency_curves.parquet");
         }
+    }
+    if let Some(rt) = &plan.random_time {
+        s.push_str(&format!(
+            "work: {} random-road simulations, {} realisations (seed {}) of {} s after {} s warm-up, Gd(n0) = {:e} m³ at {} m/s (RK4, dt = {:e} s)\n",
+            plan.total,
+            rt.realisations,
+            rt.seed,
+            rt.record,
+            crate::random::WARM_UP,
+            rt.road.gd_n0,
+            rt.road.speed,
+            crate::random::step_for(&rt.road, 0.0)
+        ));
+        files.push("time.parquet");
     }
     if let Some(r) = &plan.rms {
         s.push_str(&format!(

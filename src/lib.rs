@@ -13,6 +13,7 @@ pub mod linalg;
 pub mod model;
 pub mod output;
 pub mod plan;
+pub mod random;
 pub mod rms;
 pub mod run;
 pub mod spec;

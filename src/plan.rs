@@ -90,8 +90,21 @@ pub struct Plan {
     pub frequency: Option<FreqGrid>,
     /// The analytic random-road job (`[rms]`) and its road.
     pub rms: Option<RandomRoad>,
+    /// The time-domain random-road job (`[time]` with an iso8608 road); then `time` is false
+    /// (no step job) and this job writes `time.parquet`.
+    pub random_time: Option<RandomTime>,
     pub total: u64,
     layouts: Vec<Layout>,
+}
+
+/// The time-domain random road of a plan: the road, its realisations and the record length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RandomTime {
+    pub road: RandomRoad,
+    pub seed: u64,
+    pub realisations: u32,
+    /// Record over which the RMS values are taken, after the warm-up, s.
+    pub record: f64,
 }
 
 fn key_err(key: &str, msg: impl Into<String>) -> Error {
@@ -393,7 +406,12 @@ impl Plan {
             ));
         }
         let frequency = spec.frequency.as_ref().map(check_frequency).transpose()?;
-        let duration = spec.time.as_ref().and_then(|t| t.duration).unwrap_or(5.0);
+        let random_road = spec.road.kind.as_deref() == Some("iso8608");
+        let duration = spec
+            .time
+            .as_ref()
+            .and_then(|t| t.duration)
+            .unwrap_or(if random_road { 60.0 } else { 5.0 });
         if !(duration.is_finite() && duration > 0.0) {
             return Err(key_err(
                 "time.duration",
@@ -401,12 +419,42 @@ impl Plan {
             ));
         }
         let (height, random) = check_road(&spec.road)?;
-        if random.is_some() && spec.time.is_some() {
-            return Err(key_err(
-                "time",
-                "the time-domain random road is not built yet: with [road] kind = \"iso8608\" use the [rms] table (analytic, law = \"passive\")",
-            ));
+        for (key, set) in [
+            ("road.seed", spec.road.seed.is_some()),
+            ("road.realisations", spec.road.realisations.is_some()),
+        ] {
+            if set && !(random.is_some() && spec.time.is_some()) {
+                return Err(key_err(
+                    key,
+                    "applies to the time-domain random road only ([road] kind = \"iso8608\" with a [time] table)",
+                ));
+            }
         }
+        let random_time = match (&random, &spec.time) {
+            (Some(road), Some(_)) => {
+                let seed = spec.road.seed.unwrap_or(1);
+                if seed < 0 {
+                    return Err(key_err(
+                        "road.seed",
+                        format!("must be a non-negative integer, got {seed}"),
+                    ));
+                }
+                let realisations = spec.road.realisations.unwrap_or(4);
+                if !(1..=1000).contains(&realisations) {
+                    return Err(key_err(
+                        "road.realisations",
+                        format!("must be between 1 and 1000, got {realisations}"),
+                    ));
+                }
+                Some(RandomTime {
+                    road: road.clone(),
+                    seed: seed as u64,
+                    realisations: realisations as u32,
+                    record: duration,
+                })
+            }
+            _ => None,
+        };
         let rms = match (&spec.rms, random) {
             (None, _) => None,
             (Some(_), Some(r)) => Some(r),
@@ -574,6 +622,18 @@ impl Plan {
         for name in Layout::PRESETS {
             layouts.push(Layout::preset(name).expect("presets exist"));
         }
+        if random_time.is_some() {
+            let damper_sensor = base.sensor == Sensor::Damper
+                || axes.iter().any(
+                    |a| matches!(&a.values, AxisValues::Sensor(v) if v.contains(&Sensor::Damper)),
+                );
+            if damper_sensor {
+                return Err(key_err(
+                    "control.sensor",
+                    "the time-domain random road simulates the on-off law with the suspension sensor only; set sensor = \"suspension\"",
+                ));
+            }
+        }
         if rms.is_some() {
             let on_sweep = axes.iter().any(
                 |a| matches!(&a.values, AxisValues::Law(v) if v.iter().any(|l| *l != Law::Passive)),
@@ -581,7 +641,7 @@ impl Plan {
             if on_sweep {
                 return Err(key_err(
                     "sweep.law",
-                    "the [rms] job is exact for linear systems only: sweep law over [\"passive\"] (semi-active laws need the time-domain random road, not built yet)",
+                    "the [rms] job is exact for linear systems only: sweep law over [\"passive\"], and simulate semi-active laws with a [time] table in a spec of their own",
                 ));
             }
             if base.law != Law::Passive
@@ -589,7 +649,7 @@ impl Plan {
             {
                 return Err(key_err(
                     "control.law",
-                    "the [rms] job is exact for linear systems only: set law = \"passive\" (semi-active laws need the time-domain random road, not built yet)",
+                    "the [rms] job is exact for linear systems only: set law = \"passive\", or simulate the law with a [time] table instead",
                 ));
             }
         }
@@ -601,9 +661,10 @@ impl Plan {
             base,
             height,
             duration,
-            time: spec.time.is_some(),
+            time: spec.time.is_some() && random_time.is_none(),
             frequency,
             rms,
+            random_time,
             total,
             layouts,
         })

@@ -174,6 +174,12 @@ impl Wk {
         wk
     }
 
+    /// The four factors as (numerator n0, n1, n2; denominator d0, d1) of
+    /// (n0 + n1 s + n2 s²)/(d0 + d1 s + s²), for a simulation to run them as states.
+    pub fn quads(&self) -> [([f64; 3], [f64; 2]); 4] {
+        std::array::from_fn(|q| (self.quads[q].num, self.quads[q].den))
+    }
+
     /// Wk at complex s.
     pub fn at(&self, s: c64) -> c64 {
         self.quads

@@ -11,6 +11,7 @@ use crate::frequency::{frequency_response, Curves, FreqMetrics, FreqScratch, OUT
 use crate::model::Param;
 use crate::output::{ColData, Column, ParquetOut};
 use crate::plan::{Plan, Point};
+use crate::random::{cosines, random_response, step_for, Profile, RandomMetrics, WARM_UP};
 use crate::rms::{rms_response, RmsMetrics, Wk};
 use crate::time::{step_response, StepMetrics};
 
@@ -419,12 +420,132 @@ impl RmsRows {
     }
 }
 
+/// The time-domain random road's outcome at one point.
+pub type RandomResult = std::result::Result<RandomMetrics, String>;
+
+/// Runs the time-domain random-road job of one point on the plan's realisations.
+pub fn run_random(plan: &Plan, p: &Point, profiles: &[Profile], wk: &Wk) -> Option<RandomResult> {
+    let rt = plan.random_time.as_ref()?;
+    let layout = plan.layout(&p.layout);
+    let r = random_response(layout, &p.values, p.law, profiles, rt.record, wk)
+        .map_err(|e| e.to_string());
+    Some(r.and_then(|m| {
+        let all = [&m.mean, &m.spread];
+        let finite = all.iter().all(|x| {
+            [
+                x.acc_rms,
+                x.acc_wk_rms,
+                x.travel_rms,
+                x.tyre_force_rms,
+                x.tyre_load_ratio,
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+        });
+        if finite {
+            Ok(m)
+        } else {
+            Err(
+                "non-finite metric (the fixed step may be too coarse for this point's modes)"
+                    .into(),
+            )
+        }
+    }))
+}
+
+/// Column buffers of the time-domain random-road map (`time.parquet` of an iso8608 road).
+struct RandomRows {
+    pts: PointCols,
+    road: [Vec<Option<f64>>; 3],
+    seed: Vec<Option<i64>>,
+    realisations: Vec<Option<i64>>,
+    metrics: Vec<Vec<Option<f64>>>,
+    status: Vec<Option<String>>,
+}
+
+impl RandomRows {
+    fn new() -> RandomRows {
+        RandomRows {
+            pts: PointCols::new(),
+            road: Default::default(),
+            seed: vec![],
+            realisations: vec![],
+            metrics: vec![vec![]; 2 * RMS_METRICS.len()],
+            status: vec![],
+        }
+    }
+
+    fn push(&mut self, plan: &Plan, p: &Point, r: RandomResult) {
+        self.pts.push(p, |q| plan.uses(p, q));
+        let rt = plan.random_time.as_ref();
+        self.road[0].push(rt.map(|r| r.road.gd_n0));
+        self.road[1].push(rt.map(|r| r.road.speed));
+        self.road[2].push(rt.map(|r| r.record));
+        self.seed.push(rt.map(|r| r.seed as i64));
+        self.realisations
+            .push(rt.map(|r| i64::from(r.realisations)));
+        match r {
+            Ok(m) => {
+                let v = |x: &RmsMetrics| {
+                    [
+                        x.acc_rms,
+                        x.acc_wk_rms,
+                        x.travel_rms,
+                        x.tyre_force_rms,
+                        x.tyre_load_ratio,
+                    ]
+                };
+                let vals = v(&m.mean).into_iter().chain(v(&m.spread));
+                for (col, x) in self.metrics.iter_mut().zip(vals) {
+                    col.push(Some(x));
+                }
+                self.status.push(Some("ok".into()));
+            }
+            Err(why) => {
+                for col in &mut self.metrics {
+                    col.push(None);
+                }
+                self.status.push(Some(why));
+            }
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.pts.point.len()
+    }
+
+    fn take_columns(&mut self) -> Vec<Column> {
+        let r = std::mem::replace(self, RandomRows::new());
+        let mut cols = r.pts.into_columns();
+        let [gd, speed, record] = r.road;
+        cols.push(Column::new("gd_n0", true, ColData::F64(gd)));
+        cols.push(Column::new("speed", true, ColData::F64(speed)));
+        cols.push(Column::new("duration", true, ColData::F64(record)));
+        cols.push(Column::new("seed", true, ColData::I64(r.seed)));
+        cols.push(Column::new(
+            "realisations",
+            true,
+            ColData::I64(r.realisations),
+        ));
+        let names = RMS_METRICS
+            .iter()
+            .map(|m| m.to_string())
+            .chain(RMS_METRICS.iter().map(|m| format!("{m}_spread")));
+        for (name, v) in names.zip(r.metrics) {
+            cols.push(Column::new(&name, true, ColData::F64(v)));
+        }
+        cols.push(Column::new("status", false, ColData::Str(r.status)));
+        cols
+    }
+}
+
 /// One grid point's results: the point, its time, frequency and random-road jobs.
 type Outcome = (
     Point,
     Option<PointResult>,
     Option<FreqResult>,
     Option<RmsResult>,
+    Option<RandomResult>,
 );
 
 /// Row buffers and open writers of a run: takes computed chunks in plan order.
@@ -433,6 +554,7 @@ struct Sink<'a> {
     frows: FreqRows,
     crows: CurveRows,
     rrows: RmsRows,
+    xrows: RandomRows,
     time_w: Option<&'a mut ParquetOut>,
     freq_w: Option<&'a mut ParquetOut>,
     curve_w: Option<&'a mut ParquetOut>,
@@ -443,10 +565,11 @@ struct Sink<'a> {
 impl Sink<'_> {
     /// Appends a chunk's rows and writes the row groups that are full (curves: every chunk).
     fn absorb(&mut self, plan: &Plan, results: Vec<Outcome>) -> Result<()> {
-        for (p, t, f, q) in results {
+        for (p, t, f, q, x) in results {
             let bad = t.as_ref().is_some_and(|r| r.is_err())
                 || f.as_ref().is_some_and(|r| r.is_err())
-                || q.as_ref().is_some_and(|r| r.is_err());
+                || q.as_ref().is_some_and(|r| r.is_err())
+                || x.as_ref().is_some_and(|r| r.is_err());
             self.failed += u64::from(bad);
             if let Some(t) = &t {
                 self.rows.push(plan, &p, t);
@@ -460,10 +583,16 @@ impl Sink<'_> {
             if let Some(q) = q {
                 self.rrows.push(plan, &p, q);
             }
+            if let Some(x) = x {
+                self.xrows.push(plan, &p, x);
+            }
         }
         if let Some(w) = self.time_w.as_deref_mut() {
             if self.rows.len() as u64 >= ROW_GROUP {
                 w.write_group(&self.rows.take_columns())?;
+            }
+            if self.xrows.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.xrows.take_columns())?;
             }
         }
         if let Some(w) = self.freq_w.as_deref_mut() {
@@ -510,8 +639,21 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
     };
     let mut time_w = if plan.time {
         Some(open("time.parquet", &Rows::new().take_columns())?)
+    } else if plan.random_time.is_some() {
+        Some(open("time.parquet", &RandomRows::new().take_columns())?)
     } else {
         None
+    };
+    // The realisations, once for all points (the road does not depend on the point).
+    let profiles: Vec<Profile> = match &plan.random_time {
+        Some(rt) => {
+            let dt = step_for(&rt.road, 0.0);
+            (0..rt.realisations)
+                .into_par_iter()
+                .map(|r| Profile::new(&cosines(&rt.road, rt.seed, r), rt.record + WARM_UP, dt))
+                .collect()
+        }
+        None => vec![],
     };
     let mut freq_w = match &plan.frequency {
         Some(_) => Some(open("frequency.parquet", &FreqRows::new().take_columns())?),
@@ -536,6 +678,7 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         frows: FreqRows::new(),
         crows: CurveRows::default(),
         rrows: RmsRows::new(),
+        xrows: RandomRows::new(),
         time_w: time_w.as_mut(),
         freq_w: freq_w.as_mut(),
         curve_w: curve_w.as_mut(),
@@ -556,7 +699,8 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
                     let t = plan.time.then(|| run_point(plan, &p));
                     let f = run_frequency(plan, &p, scratch);
                     let q = run_rms(plan, &p, &wk);
-                    (p, t, f, q)
+                    let x = run_random(plan, &p, &profiles, &wk);
+                    (p, t, f, q, x)
                 })
                 .collect()
         };
@@ -577,12 +721,17 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         mut rows,
         mut frows,
         mut rrows,
+        mut xrows,
         failed,
         ..
     } = sink;
     let mut paths = vec![];
     if let Some(mut w) = time_w {
-        if rows.len() > 0 || plan.total == 0 {
+        if plan.random_time.is_some() {
+            if xrows.len() > 0 || plan.total == 0 {
+                w.write_group(&xrows.take_columns())?;
+            }
+        } else if rows.len() > 0 || plan.total == 0 {
             w.write_group(&rows.take_columns())?;
         }
         paths.push(w.dest().to_path_buf());

@@ -61,6 +61,9 @@ pub struct RoadSpec {
     pub gd_n0: Option<f64>,
     /// Driving speed, m/s.
     pub speed: Option<f64>,
+    /// Time-domain random road: seed of the realisations and how many (metrics averaged).
+    pub seed: Option<i64>,
+    pub realisations: Option<i64>,
 }
 
 /// `[rms]`: no keys yet; its presence asks for the job.

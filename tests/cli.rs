@@ -318,7 +318,9 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[road]\nkind = \"iso8608\"\ngd_n0 = -1e-4\nspeed = 20.0\n[rms]\n", "road.gd_n0"),
         ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 0.0\n[rms]\n", "road.speed"),
         ("name = \"x\"\n[road]\nspeed = 20.0\n[time]\n", "road.speed"),
-        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\n", "time"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\nrealisations = 0\n[time]\n", "road.realisations"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\nseed = 3\n[rms]\n", "road.seed"),
+        ("name = \"x\"\n[control]\nlaw = \"on-off\"\nsensor = \"damper\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\n", "control.sensor"),
         ("name = \"x\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n", "control.law"),
         ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[sweep]\nlaw = [\"passive\", \"on-off\"]\n", "sweep.law"),
     ];
@@ -815,5 +817,103 @@ fn run_writes_the_rms_map() {
             std::ffi::OsString::from("frequency.parquet"),
             std::ffi::OsString::from("rms.parquet")
         ]
+    );
+}
+
+#[test]
+fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
+    use respmap::random::{cosines, random_response, step_for, Profile};
+    // Passive ISD on class C at 20 m/s: the simulated RMS against the exact expectation of
+    // the realisation (Σ a_k²/2 |G(iω_k)|², the direct-solve FRF) and against H2.
+    let layout = Layout::preset("shen-isd").unwrap();
+    let v = default_values();
+    let road = class_c();
+    let wk = Wk::new();
+    let record = 100.0;
+    let dt = step_for(&road, 5000.0);
+    let mut expect = [0.0f64; 4];
+    let mut profiles = vec![];
+    for r in 0..2 {
+        let cos = cosines(&road, 7, r);
+        for &(a, w, _) in &cos {
+            let f = w / (2.0 * std::f64::consts::PI);
+            let g = gains_direct(&layout, &v, f);
+            for (e, gain) in expect.iter_mut().zip([g[1], wk.gain(f) * g[1], g[2], g[3]]) {
+                *e += 0.5 * a * a * gain * gain / 2.0;
+            }
+        }
+        profiles.push(Profile::new(&cos, record + respmap::random::WARM_UP, dt));
+    }
+    let sim = random_response(&layout, &v, Law::Passive, &profiles, record, &wk).unwrap();
+    let h2 = rms_response(&layout, &v, &road, &wk).unwrap();
+    let got = [
+        sim.mean.acc_rms,
+        sim.mean.acc_wk_rms,
+        sim.mean.travel_rms,
+        sim.mean.tyre_force_rms,
+    ];
+    let want_h2 = [h2.acc_rms, h2.acc_wk_rms, h2.travel_rms, h2.tyre_force_rms];
+    for i in 0..4 {
+        let want = expect[i].sqrt();
+        eprintln!(
+            "metric {i}: simulated {} expected {want} H2 {}",
+            got[i], want_h2[i]
+        );
+        // A 100 s record of 200 cosines: finite-record cross terms of a few 1e-3 (measured
+        // 4e-3 at most); the band 0.01-10 cycles/m holds all but ~0.5% of the H2 variance.
+        assert!(
+            (got[i] - want).abs() <= 0.02 * want,
+            "metric {i}: {} vs {want}",
+            got[i]
+        );
+        assert!(
+            (want - want_h2[i]).abs() <= 0.01 * want_h2[i],
+            "metric {i}: {want} vs H2 {}",
+            want_h2[i]
+        );
+    }
+}
+
+#[test]
+fn random_road_maps_repeat_to_the_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"D\"\nspeed = 15.0\nseed = 11\nrealisations = 2\n[time]\nduration = 4.0\n[sweep]\nlaw = [\"passive\", \"on-off\"]\nb = [220.0, 500.0]\n",
+    );
+    let mut files = vec![];
+    for threads in ["1", "2", "2"] {
+        let out = dir.path().join(format!("out{}", files.len()));
+        bin()
+            .args([
+                "run",
+                spec.to_str().unwrap(),
+                "--quiet",
+                "--threads",
+                threads,
+                "--out",
+            ])
+            .arg(&out)
+            .assert()
+            .success();
+        files.push(std::fs::read(out.join("r").join("time.parquet")).unwrap());
+    }
+    assert_eq!(files[0], files[1]);
+    assert_eq!(files[1], files[2]);
+    // Another seed is another road.
+    let text = std::fs::read_to_string(&spec)
+        .unwrap()
+        .replace("seed = 11", "seed = 12");
+    let other = write(dir.path(), "o.toml", &text);
+    let out = dir.path().join("other");
+    bin()
+        .args(["run", other.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    assert_ne!(
+        std::fs::read(out.join("r").join("time.parquet")).unwrap(),
+        files[0]
     );
 }

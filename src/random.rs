@@ -1,0 +1,310 @@
+//! Time-domain random road: seeded ISO 8608 road realisations and the simulated response of
+//! any law on them, with the Wk filter run as states of the simulation.
+//!
+//! A realisation is a sum of cosines, z_r(t) = Σ a_k cos(2π n_k v t + φ_k), over `COSINES`
+//! spatial frequencies n_k log-spaced on [0.01, 10] cycles/m (bin centres), amplitudes
+//! a_k = √(2 Gd(n_k) Δn_k), phases uniform from a SplitMix64 stream of (seed, realisation).
+//! The same seed gives the same road, hence the same bytes. The response is integrated by
+//! classical RK4 at a fixed step (the damper mode chosen by the law at every stage), so
+//! unlike the step maps these metrics are not exact: a switching law's discontinuity costs
+//! O(dt) locally, far below the statistical spread of a finite record, and the passive
+//! response is tested against the exact expectation of the sum of cosines.
+
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use faer::c64;
+
+use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
+use crate::rms::{RandomRoad, RmsMetrics, Wk, G};
+use crate::time::Law;
+
+/// Cosines per realisation.
+pub const COSINES: usize = 200;
+/// Spatial band of the realisations, cycles/m.
+pub const N_LO: f64 = 0.01;
+pub const N_HI: f64 = 10.0;
+/// Simulated time before the record starts, s (the start transient dies out).
+pub const WARM_UP: f64 = 5.0;
+
+/// SplitMix64: a small, fixed, documented generator (no platform dependence).
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The cosines of one realisation: (a_k in m, ω_k in rad/s, φ_k in rad).
+pub fn cosines(road: &RandomRoad, seed: u64, realisation: u32) -> Vec<(f64, f64, f64)> {
+    let mut state = seed ^ (u64::from(realisation) << 32) ^ 0x5EED;
+    let ratio = (N_HI / N_LO).powf(1.0 / COSINES as f64);
+    (0..COSINES)
+        .map(|k| {
+            let (lo, hi) = (N_LO * ratio.powi(k as i32), N_LO * ratio.powi(k as i32 + 1));
+            let n = (lo * hi).sqrt();
+            let gd = road.gd_n0 * (n / crate::rms::N0).powi(-2);
+            let a = (2.0 * gd * (hi - lo)).sqrt();
+            let u = (splitmix(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
+            (
+                a,
+                2.0 * std::f64::consts::PI * n * road.speed,
+                2.0 * std::f64::consts::PI * u,
+            )
+        })
+        .collect()
+}
+
+/// A realisation sampled every dt/2: z_r and z_r' at t = j dt/2.
+pub struct Profile {
+    pub dt: f64,
+    pub z: Vec<f64>,
+    pub dz: Vec<f64>,
+}
+
+impl Profile {
+    /// `duration` s of the realisation (warm-up included by the caller), by phasor rotation
+    /// re-anchored to the exact phase every 4096 samples.
+    pub fn new(cos: &[(f64, f64, f64)], duration: f64, dt: f64) -> Profile {
+        let h = 0.5 * dt;
+        let n = (duration / h).ceil() as usize + 3;
+        let (mut z, mut dz) = (vec![0.0; n], vec![0.0; n]);
+        for &(a, w, phi) in cos {
+            let step = c64::new((w * h).cos(), (w * h).sin());
+            let mut p = c64::new(0.0, 0.0);
+            for j in 0..n {
+                if j % 4096 == 0 {
+                    let th = w * h * j as f64 + phi;
+                    p = c64::new(th.cos(), th.sin());
+                }
+                z[j] += a * p.re;
+                dz[j] -= a * w * p.im;
+                p *= step;
+            }
+        }
+        Profile { dt, z, dz }
+    }
+}
+
+/// The time step for a road up to ω_max (rad/s) and modes up to |λ| = `rate`: ω dt ≤ 1/4.
+pub fn step_for(road: &RandomRoad, rate: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * N_HI * road.speed;
+    (0.25 / w.max(rate)).min(1e-3)
+}
+
+/// Rows over the state of one mode for the simulation's outputs.
+struct ModeRows {
+    a: Vec<f64>,
+    g: Vec<f64>,
+    n: usize,
+}
+
+/// The outputs' rows (shared by the modes: positions do not depend on c).
+struct Outputs {
+    /// z = r·x + u z_r for the body s and the wheel u.
+    rows: [(Vec<f64>, f64); 2],
+}
+
+/// The RMS metrics of one point over one realisation, by RK4 at the profile's step.
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    modes: &[ModeRows],
+    outs: &Outputs,
+    law: Law,
+    kt: f64,
+    wk: &Wk,
+    profile: &Profile,
+    record: f64,
+) -> [f64; 4] {
+    let n = modes[0].n;
+    let nw = 8;
+    let dt = profile.dt;
+    let dot = |r: &[f64], x: &[f64]| r.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+    // Start at the static equilibrium of z_r(0) (x_ss = z_r(0) times the static rows).
+    let mut x = vec![0.0; n + nw];
+    let xss = static_state(&modes[0]);
+    for i in 0..n {
+        x[i] = xss[i] * profile.z[0];
+    }
+    let quads = wk.quads();
+    // Position rows of the body and the wheel: their rates are velocity states whatever c.
+    let (rs, ru) = (&outs.rows[0].0, &outs.rows[1].0);
+    let watched: Vec<usize> = (0..n).filter(|&i| rs[i] != 0.0 || ru[i] != 0.0).collect();
+    // State derivative at a stage into `out`; returns (a_s, Wk-weighted a_s).
+    let rhs = |x: &[f64], zr: f64, dzr: f64, out: &mut [f64]| -> (f64, f64) {
+        let m = match law {
+            Law::Passive => &modes[0],
+            Law::OnOff => {
+                // The law's factor z_s' (z_s' − z_u') from the rates of the two positions.
+                let md = &modes[0];
+                let (mut vs, mut vu) = (outs.rows[0].1 * dzr, outs.rows[1].1 * dzr);
+                for &i in &watched {
+                    let xd = dot(&md.a[i * n..(i + 1) * n], &x[..n]) + md.g[i] * zr;
+                    vs += rs[i] * xd;
+                    vu += ru[i] * xd;
+                }
+                if vs * (vs - vu) > 0.0 {
+                    &modes[1]
+                } else {
+                    &modes[0]
+                }
+            }
+        };
+        for i in 0..n {
+            out[i] = dot(&m.a[i * n..(i + 1) * n], &x[..n]) + m.g[i] * zr;
+        }
+        // a_s = r_s · x'' with x'' = A x' + g z_r'.
+        let mut acc = 0.0;
+        for &i in &watched {
+            if rs[i] != 0.0 {
+                acc += rs[i] * (dot(&m.a[i * n..(i + 1) * n], &out[..n]) + m.g[i] * dzr);
+            }
+        }
+        // Wk cascade: each quad in controllable form, input the previous one's output.
+        let mut u = acc;
+        for (q, (num, den)) in quads.iter().enumerate() {
+            let (x1, x2) = (x[n + 2 * q], x[n + 2 * q + 1]);
+            out[n + 2 * q] = x2;
+            out[n + 2 * q + 1] = -den[0] * x1 - den[1] * x2 + u;
+            u = (num[0] - num[2] * den[0]) * x1 + (num[1] - num[2] * den[1]) * x2 + num[2] * u;
+        }
+        (acc, u)
+    };
+    let steps = ((WARM_UP + record) / dt).round() as usize;
+    let start = (WARM_UP / dt).round() as usize;
+    let (mut k1, mut k2, mut k3, mut k4) = (
+        vec![0.0; n + nw],
+        vec![0.0; n + nw],
+        vec![0.0; n + nw],
+        vec![0.0; n + nw],
+    );
+    let mut tmp = vec![0.0; n + nw];
+    let mut sums = [0.0f64; 4];
+    let mut count = 0usize;
+    for s in 0..steps {
+        let j = 2 * s;
+        let (z0, z1, z2) = (profile.z[j], profile.z[j + 1], profile.z[j + 2]);
+        let (d0, d1, d2) = (profile.dz[j], profile.dz[j + 1], profile.dz[j + 2]);
+        rhs(&x, z0, d0, &mut k1);
+        for i in 0..n + nw {
+            tmp[i] = x[i] + 0.5 * dt * k1[i];
+        }
+        rhs(&tmp, z1, d1, &mut k2);
+        for i in 0..n + nw {
+            tmp[i] = x[i] + 0.5 * dt * k2[i];
+        }
+        rhs(&tmp, z1, d1, &mut k3);
+        for i in 0..n + nw {
+            tmp[i] = x[i] + dt * k3[i];
+        }
+        rhs(&tmp, z2, d2, &mut k4);
+        for i in 0..n + nw {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        if s + 1 > start {
+            // Outputs at the step's end.
+            let (acc, weighted) = rhs(&x, z2, d2, &mut tmp);
+            let pos = |k: usize| dot(&outs.rows[k].0, &x[..n]) + outs.rows[k].1 * z2;
+            let travel = pos(0) - pos(1);
+            let tyre = kt * (pos(1) - z2);
+            for (sum, v) in sums.iter_mut().zip([acc, weighted, travel, tyre]) {
+                *sum += v * v;
+            }
+            count += 1;
+        }
+    }
+    sums.map(|v| (v / count as f64).sqrt())
+}
+
+/// The state at static equilibrium for z_r = 1: x_ss = −A⁻¹ g.
+fn static_state(m: &ModeRows) -> Vec<f64> {
+    let n = m.n;
+    match crate::linalg::small_inverse(&m.a, n) {
+        Some(inv) => (0..n)
+            .map(|i| -(0..n).map(|j| inv[i * n + j] * m.g[j]).sum::<f64>())
+            .collect(),
+        None => vec![0.0; n],
+    }
+}
+
+/// Mean and sample spread over the realisations of each metric: (acc, acc_wk, travel,
+/// tyre force, tyre load ratio).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RandomMetrics {
+    pub mean: RmsMetrics,
+    pub spread: RmsMetrics,
+}
+
+/// Simulates one point on every profile and averages. `law` passive uses c; on-off switches
+/// between c_min and c_max on z_s' (z_s' − z_u') (the suspension sensor).
+pub fn random_response(
+    layout: &Layout,
+    values: &Values,
+    law: Law,
+    profiles: &[Profile],
+    record: f64,
+    wk: &Wk,
+) -> Result<RandomMetrics, PhysicsError> {
+    let dampers: Vec<f64> = match law {
+        Law::Passive => vec![values[Param::C.index()]],
+        Law::OnOff => vec![values[Param::CMin.index()], values[Param::CMax.index()]],
+    };
+    let mut modes = vec![];
+    let mut first: Option<StateSpace> = None;
+    for &c in &dampers {
+        let ss = StateSpace::of_point(layout, values, c)?;
+        let n = ss.a.nrows();
+        modes.push(ModeRows {
+            a: (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect(),
+            g: ss.g.clone(),
+            n,
+        });
+        first.get_or_insert(ss);
+    }
+    let ss = first.expect("one mode at least");
+    let n = ss.a.nrows();
+    let row = |t: Terminal| -> (Vec<f64>, f64) {
+        match t {
+            Terminal::Node(i) => ((0..n).map(|j| ss.pos[(i, j)]).collect(), ss.pos_u[i]),
+            Terminal::Road => (vec![0.0; n], 1.0),
+        }
+    };
+    let (s, u) = (Terminal::Node(NODE_S), Terminal::Node(NODE_U));
+    let outs = Outputs {
+        rows: [row(s), row(u)],
+    };
+    let kt = layout.tyre_stiffness(values);
+    let load = layout
+        .masses
+        .iter()
+        .map(|(_, p)| values[p.index()])
+        .sum::<f64>()
+        * G;
+    let runs: Vec<[f64; 5]> = profiles
+        .iter()
+        .map(|p| {
+            let r = simulate(&modes, &outs, law, kt, wk, p, record);
+            [r[0], r[1], r[2], r[3], r[3] / load]
+        })
+        .collect();
+    let k = runs.len() as f64;
+    let mean: [f64; 5] = std::array::from_fn(|i| runs.iter().map(|r| r[i]).sum::<f64>() / k);
+    let spread: [f64; 5] = std::array::from_fn(|i| {
+        if runs.len() < 2 {
+            return 0.0;
+        }
+        (runs.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (k - 1.0)).sqrt()
+    });
+    let m = |v: [f64; 5]| RmsMetrics {
+        acc_rms: v[0],
+        acc_wk_rms: v[1],
+        travel_rms: v[2],
+        tyre_force_rms: v[3],
+        tyre_load_ratio: v[4],
+    };
+    Ok(RandomMetrics {
+        mean: m(mean),
+        spread: m(spread),
+    })
+}
