@@ -275,6 +275,115 @@ mod tests {
     }
 
     #[test]
+    fn h2_matches_a_faer_lyapunov_solve_of_the_augmented_system() {
+        // The seed's ISD in relative coordinates y = x − x_ss z_r (y' = A y + A⁻¹g w), the Wk
+        // cascade as eight more states driven by a_s = r_s A² y, and A P + P Aᵀ + W b bᵀ = 0
+        // solved in Kronecker form by faer's LU; variances c P cᵀ against the H2 values.
+        use crate::model::{StateSpace, NODE_S, NODE_U};
+        use faer::linalg::solvers::Solve;
+        use faer::Mat;
+        let layout = Layout::preset("shen-isd").unwrap();
+        let v = crate::model::default_values();
+        let ss = StateSpace::of_point(&layout, &v, v[Param::C.index()]).unwrap();
+        let n = ss.a.nrows();
+        let a = &ss.a;
+        let ainv = crate::model::checked_inverse(a).unwrap();
+        let b0: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| ainv[(i, j)] * ss.g[j]).sum())
+            .collect();
+        let rs: Vec<f64> = (0..n).map(|j| ss.pos[(NODE_S, j)]).collect();
+        let ru: Vec<f64> = (0..n).map(|j| ss.pos[(NODE_U, j)]).collect();
+        let ra: Vec<f64> = {
+            let a2 = a * a;
+            (0..n)
+                .map(|j| (0..n).map(|i| rs[i] * a2[(i, j)]).sum())
+                .collect()
+        };
+        let wk = Wk::new();
+        let m = n + 8;
+        let mut aa = Mat::<f64>::zeros(m, m);
+        for i in 0..n {
+            for j in 0..n {
+                aa[(i, j)] = a[(i, j)];
+            }
+        }
+        // u: the current cascade input as a row over the augmented state.
+        let mut u: Vec<f64> = ra
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(0.0).take(8))
+            .collect();
+        for (q, (num, den)) in wk.quads().iter().enumerate() {
+            let (i1, i2) = (n + 2 * q, n + 2 * q + 1);
+            aa[(i1, i2)] = 1.0;
+            for j in 0..m {
+                aa[(i2, j)] = u[j];
+            }
+            aa[(i2, i1)] -= den[0];
+            aa[(i2, i2)] -= den[1];
+            let mut y: Vec<f64> = u.iter().map(|x| num[2] * x).collect();
+            y[i1] += num[0] - num[2] * den[0];
+            y[i2] += num[1] - num[2] * den[1];
+            u = y;
+        }
+        let bb: Vec<f64> = b0
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(0.0).take(8))
+            .collect();
+        let road = RandomRoad {
+            gd_n0: 256e-6,
+            speed: 20.0,
+        };
+        let w = road.intensity();
+        // (I ⊗ A + A ⊗ I) vec P = −W vec(b bᵀ), vec by columns.
+        let k = Mat::<f64>::from_fn(m * m, m * m, |r, c| {
+            let (i, j) = (r % m, r / m);
+            let (p, q) = (c % m, c / m);
+            let mut x = 0.0;
+            if j == q {
+                x += aa[(i, p)];
+            }
+            if i == p {
+                x += aa[(j, q)];
+            }
+            x
+        });
+        let rhs = Mat::<f64>::from_fn(m * m, 1, |r, _| -w * bb[r % m] * bb[r / m]);
+        let pv = k.partial_piv_lu().solve(&rhs);
+        let var = |c: &[f64]| -> f64 {
+            let mut s = 0.0;
+            for i in 0..m {
+                for j in 0..m {
+                    s += c[i] * pv[(i + j * m, 0)] * c[j];
+                }
+            }
+            s
+        };
+        let pad = |r: &[f64]| -> Vec<f64> {
+            r.iter()
+                .copied()
+                .chain(std::iter::repeat(0.0).take(8))
+                .collect()
+        };
+        let travel: Vec<f64> = rs.iter().zip(&ru).map(|(x, y)| x - y).collect();
+        let tyre: Vec<f64> = ru.iter().map(|x| x * 200e3).collect();
+        let h2 = rms_response(&layout, &v, &road, &wk).unwrap();
+        for (name, got, c) in [
+            ("acc", h2.acc_rms, pad(&ra)),
+            ("acc_wk", h2.acc_wk_rms, u.clone()),
+            ("travel", h2.travel_rms, pad(&travel)),
+            ("tyre", h2.tyre_force_rms, pad(&tyre)),
+        ] {
+            let want = var(&c).sqrt();
+            assert!(
+                (got - want).abs() <= 1e-9 * want,
+                "{name}: H2 {got} vs Lyapunov {want}"
+            );
+        }
+    }
+
+    #[test]
     fn class_c_intensity() {
         assert_eq!(class_gd("C"), Some(256e-6));
         assert_eq!(class_gd("I"), None);
