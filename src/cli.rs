@@ -274,7 +274,7 @@ pub fn describe(plan: &Plan) -> String {
     }
     if let Some(rt) = &plan.random_time {
         s.push_str(&format!(
-            "work: {} random-road simulations, {} realisations (seed {}) of {} s after {} s warm-up, Gd(n0) = {:e} m³ at {} m/s (RK4, dt = {:e} s)\n",
+            "work: {} random-road simulations, {} realisations (seed {}) of {} s after {} s warm-up, Gd(n0) = {:e} m³ at {} m/s (RK4, dt = {:.3e} s)\n",
             plan.total,
             rt.realisations,
             rt.seed,
