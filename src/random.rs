@@ -16,7 +16,7 @@
 use faer::c64;
 
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
-use crate::rms::{RandomRoad, RmsMetrics, Wk, G};
+use crate::rms::{static_load, RandomRoad, RmsMetrics, Wk};
 use crate::time::Law;
 
 /// Cosines per realisation.
@@ -275,12 +275,7 @@ pub fn random_response(
         rows: [row(s), row(u)],
     };
     let kt = layout.tyre_stiffness(values);
-    let load = layout
-        .masses
-        .iter()
-        .map(|(_, p)| values[p.index()])
-        .sum::<f64>()
-        * G;
+    let load = static_load(layout, values);
     let runs: Vec<[f64; 5]> = profiles
         .iter()
         .map(|p| {
@@ -296,15 +291,8 @@ pub fn random_response(
         }
         (runs.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (k - 1.0)).sqrt()
     });
-    let m = |v: [f64; 5]| RmsMetrics {
-        acc_rms: v[0],
-        acc_wk_rms: v[1],
-        travel_rms: v[2],
-        tyre_force_rms: v[3],
-        tyre_load_ratio: v[4],
-    };
     Ok(RandomMetrics {
-        mean: m(mean),
-        spread: m(spread),
+        mean: RmsMetrics::from_values(mean),
+        spread: RmsMetrics::from_values(spread),
     })
 }

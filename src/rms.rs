@@ -61,6 +61,40 @@ pub struct RmsMetrics {
     pub tyre_load_ratio: f64,
 }
 
+impl RmsMetrics {
+    /// The metrics in column order (`run::RMS_METRICS`).
+    pub fn values(&self) -> [f64; 5] {
+        [
+            self.acc_rms,
+            self.acc_wk_rms,
+            self.travel_rms,
+            self.tyre_force_rms,
+            self.tyre_load_ratio,
+        ]
+    }
+
+    pub fn from_values(v: [f64; 5]) -> RmsMetrics {
+        RmsMetrics {
+            acc_rms: v[0],
+            acc_wk_rms: v[1],
+            travel_rms: v[2],
+            tyre_force_rms: v[3],
+            tyre_load_ratio: v[4],
+        }
+    }
+}
+
+/// The static tyre load of a point: the sum of the layout's masses × g, N (an inerter adds
+/// inertia, not weight).
+pub fn static_load(layout: &Layout, values: &Values) -> f64 {
+    layout
+        .masses
+        .iter()
+        .map(|(_, p)| values[p.index()])
+        .sum::<f64>()
+        * G
+}
+
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RmsError {
     #[error(transparent)]
@@ -222,12 +256,7 @@ pub fn rms_response(
     weighted.extend(wk.poles.iter().map(|(mu, rho)| (*mu, rho * g_acc(*mu))));
     let w = road.intensity();
     let rms = |terms: &[(c64, c64)]| (w * h2(terms)).max(0.0).sqrt();
-    let load = layout
-        .masses
-        .iter()
-        .map(|(_, p)| values[p.index()])
-        .sum::<f64>()
-        * G;
+    let load = static_load(layout, values);
     let tyre_force_rms = rms(&tyre);
     Ok(RmsMetrics {
         acc_rms: rms(&acc),

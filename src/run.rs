@@ -340,19 +340,34 @@ pub fn run_rms(plan: &Plan, p: &Point, wk: &Wk) -> Option<RmsResult> {
     let layout = plan.layout(&p.layout);
     let r = rms_response(layout, &p.values, road, wk).map_err(|e| e.to_string());
     Some(r.and_then(|m| {
-        let v = [
-            m.acc_rms,
-            m.acc_wk_rms,
-            m.travel_rms,
-            m.tyre_force_rms,
-            m.tyre_load_ratio,
-        ];
-        if v.iter().all(|x| x.is_finite()) {
+        if m.values().iter().all(|x| x.is_finite()) {
             Ok(m)
         } else {
             Err("non-finite metric".into())
         }
     }))
+}
+
+/// Appends one row's metrics (or nulls) and status: "ok", or why the point failed.
+fn push_outcome<const N: usize>(
+    metrics: &mut [Vec<Option<f64>>],
+    status: &mut Vec<Option<String>>,
+    r: std::result::Result<[f64; N], String>,
+) {
+    match r {
+        Ok(v) => {
+            for (col, x) in metrics.iter_mut().zip(v) {
+                col.push(Some(x));
+            }
+            status.push(Some("ok".into()));
+        }
+        Err(why) => {
+            for col in metrics.iter_mut() {
+                col.push(None);
+            }
+            status.push(Some(why));
+        }
+    }
 }
 
 /// Column buffers of the random-road map.
@@ -380,27 +395,7 @@ impl RmsRows {
         let road = plan.rms.as_ref();
         self.gd_n0.push(road.map(|r| r.gd_n0));
         self.speed.push(road.map(|r| r.speed));
-        match r {
-            Ok(m) => {
-                let v = [
-                    m.acc_rms,
-                    m.acc_wk_rms,
-                    m.travel_rms,
-                    m.tyre_force_rms,
-                    m.tyre_load_ratio,
-                ];
-                for (col, x) in self.metrics.iter_mut().zip(v) {
-                    col.push(Some(x));
-                }
-                self.status.push(Some("ok".into()));
-            }
-            Err(why) => {
-                for col in &mut self.metrics {
-                    col.push(None);
-                }
-                self.status.push(Some(why));
-            }
-        }
+        push_outcome(&mut self.metrics, &mut self.status, r.map(|m| m.values()));
     }
 
     fn len(&self) -> usize {
@@ -430,18 +425,12 @@ pub fn run_random(plan: &Plan, p: &Point, profiles: &[Profile], wk: &Wk) -> Opti
     let r = random_response(layout, &p.values, p.law, profiles, rt.record, wk)
         .map_err(|e| e.to_string());
     Some(r.and_then(|m| {
-        let all = [&m.mean, &m.spread];
-        let finite = all.iter().all(|x| {
-            [
-                x.acc_rms,
-                x.acc_wk_rms,
-                x.travel_rms,
-                x.tyre_force_rms,
-                x.tyre_load_ratio,
-            ]
+        let finite = m
+            .mean
+            .values()
             .iter()
-            .all(|v| v.is_finite())
-        });
+            .chain(&m.spread.values())
+            .all(|v| v.is_finite());
         if finite {
             Ok(m)
         } else {
@@ -484,30 +473,11 @@ impl RandomRows {
         self.seed.push(rt.map(|r| r.seed as i64));
         self.realisations
             .push(rt.map(|r| i64::from(r.realisations)));
-        match r {
-            Ok(m) => {
-                let v = |x: &RmsMetrics| {
-                    [
-                        x.acc_rms,
-                        x.acc_wk_rms,
-                        x.travel_rms,
-                        x.tyre_force_rms,
-                        x.tyre_load_ratio,
-                    ]
-                };
-                let vals = v(&m.mean).into_iter().chain(v(&m.spread));
-                for (col, x) in self.metrics.iter_mut().zip(vals) {
-                    col.push(Some(x));
-                }
-                self.status.push(Some("ok".into()));
-            }
-            Err(why) => {
-                for col in &mut self.metrics {
-                    col.push(None);
-                }
-                self.status.push(Some(why));
-            }
-        }
+        let values = r.map(|m| {
+            let (a, b) = (m.mean.values(), m.spread.values());
+            std::array::from_fn::<f64, 10, _>(|i| if i < 5 { a[i] } else { b[i - 5] })
+        });
+        push_outcome(&mut self.metrics, &mut self.status, values);
     }
 
     fn len(&self) -> usize {

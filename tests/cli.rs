@@ -669,31 +669,30 @@ fn refined_peaks_match_a_brute_force_dense_grid() {
     eprintln!("worst peak refinement error against a dense grid: {worst:.2e}");
 }
 
-#[test]
-fn run_writes_frequency_maps_and_curves() {
+/// Runs `respmap run` on a spec named `name` and lists the files it wrote, sorted.
+fn run_and_list(name: &str, spec_text: &str) -> Vec<String> {
     let dir = tempfile::tempdir().unwrap();
-    let spec = write(
-        dir.path(),
-        "f.toml",
-        "name = \"f\"\n[frequency]\npoints = 50\ncurves = true\n[sweep]\nb = [0.0, 220.0]\n",
-    );
+    let spec = write(dir.path(), "s.toml", spec_text);
     let out = dir.path().join("out");
     bin()
         .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
         .arg(&out)
         .assert()
         .success();
-    let mut names: Vec<_> = std::fs::read_dir(out.join("f"))
+    let mut names: Vec<String> = std::fs::read_dir(out.join(name))
         .unwrap()
-        .map(|e| e.unwrap().file_name())
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
     names.sort();
+    names
+}
+
+#[test]
+fn run_writes_frequency_maps_and_curves() {
+    let spec = "name = \"f\"\n[frequency]\npoints = 50\ncurves = true\n[sweep]\nb = [0.0, 220.0]\n";
     assert_eq!(
-        names,
-        vec![
-            std::ffi::OsString::from("frequency.parquet"),
-            std::ffi::OsString::from("frequency_curves.parquet")
-        ]
+        run_and_list("f", spec),
+        ["frequency.parquet", "frequency_curves.parquet"]
     );
 }
 
@@ -794,29 +793,10 @@ fn h2_rms_matches_the_integrated_frf() {
 
 #[test]
 fn run_writes_the_rms_map() {
-    let dir = tempfile::tempdir().unwrap();
-    let spec = write(
-        dir.path(),
-        "r.toml",
-        "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[frequency]\npoints = 20\n[sweep]\nb = [0.0, 220.0]\n",
-    );
-    let out = dir.path().join("out");
-    bin()
-        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&out)
-        .assert()
-        .success();
-    let mut names: Vec<_> = std::fs::read_dir(out.join("r"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
-    names.sort();
+    let spec = "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[frequency]\npoints = 20\n[sweep]\nb = [0.0, 220.0]\n";
     assert_eq!(
-        names,
-        vec![
-            std::ffi::OsString::from("frequency.parquet"),
-            std::ffi::OsString::from("rms.parquet")
-        ]
+        run_and_list("r", spec),
+        ["frequency.parquet", "rms.parquet"]
     );
 }
 
