@@ -182,11 +182,13 @@ fn simulate(
     let mut tmp = vec![0.0; n + nw];
     let mut sums = [0.0f64; 4];
     let mut count = 0usize;
+    // k1 of a step is the derivative at its start, which is also where the previous step's
+    // outputs are read: one evaluation serves both.
+    rhs(&x, profile.z[0], profile.dz[0], &mut k1);
     for s in 0..steps {
         let j = 2 * s;
-        let (z0, z1, z2) = (profile.z[j], profile.z[j + 1], profile.z[j + 2]);
-        let (d0, d1, d2) = (profile.dz[j], profile.dz[j + 1], profile.dz[j + 2]);
-        rhs(&x, z0, d0, &mut k1);
+        let (z1, z2) = (profile.z[j + 1], profile.z[j + 2]);
+        let (d1, d2) = (profile.dz[j + 1], profile.dz[j + 2]);
         for i in 0..n + nw {
             tmp[i] = x[i] + 0.5 * dt * k1[i];
         }
@@ -202,9 +204,9 @@ fn simulate(
         for i in 0..n + nw {
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
+        // The next step's k1, and the outputs at this step's end.
+        let (acc, weighted) = rhs(&x, z2, d2, &mut k1);
         if s + 1 > start {
-            // Outputs at the step's end.
-            let (acc, weighted) = rhs(&x, z2, d2, &mut tmp);
             let pos = |k: usize| dot(&outs.rows[k].0, &x[..n]) + outs.rows[k].1 * z2;
             let travel = pos(0) - pos(1);
             let tyre = kt * (pos(1) - z2);

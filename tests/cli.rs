@@ -840,7 +840,7 @@ fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
             got[i], want_h2[i]
         );
         // A 100 s record of 200 cosines: finite-record cross terms of a few 1e-3 (measured
-        // 4e-3 at most); the band 0.01-10 cycles/m holds all but ~0.5% of the H2 variance.
+        // 4e-3 at most); the band 0.01-10 cycles/m misses ~1% of the tyre force's H2 variance.
         assert!(
             (got[i] - want).abs() <= 0.02 * want,
             "metric {i}: {} vs {want}",
