@@ -1,4 +1,4 @@
-//! The command line: `respmap run`, `respmap plan`, `respmap simulate`. Parses flags, builds
+//! The command line: `respmap run`, `status`, `merge`, `plan`, `simulate`. Parses flags, builds
 //! the plan, sets up the worker pool and the progress bar, and reports. No physics here.
 
 use std::io::IsTerminal;
@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+use crate::chunks::{self, Chunking, Shard, DEFAULT_CHUNK_POINTS};
 use crate::error::{Error, Result};
 use crate::model::Param;
 use crate::output::{write_csv, ColData, Column, ParquetOut};
@@ -40,6 +41,43 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
         /// Largest grid allowed.
+        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+        max_points: u64,
+        /// Write one file per chunk under <out>/<name>/<job>/ and skip chunks already done,
+        /// so a killed run resumes where it stopped.
+        #[arg(long)]
+        chunked: bool,
+        /// Points per chunk (chunked runs; every shard of a sweep must use the same).
+        #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
+        chunk_points: u64,
+        /// Run only the chunks c with c mod N = I (implies --chunked).
+        #[arg(long, value_name = "I/N", conflicts_with = "shard_from_env")]
+        shard: Option<String>,
+        /// Take the shard index I from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX (implies --chunked).
+        #[arg(long, requires = "shard_count")]
+        shard_from_env: bool,
+        /// The number of shards N for --shard-from-env.
+        #[arg(long, value_name = "N")]
+        shard_count: Option<u64>,
+    },
+    /// Report the chunks of a chunked run that are done and those still missing.
+    Status {
+        spec: String,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
+        chunk_points: u64,
+        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+        max_points: u64,
+    },
+    /// Write the single files <out>/<name>/<job>.parquet from a complete chunked run
+    /// (the same bytes as an unchunked run).
+    Merge {
+        spec: String,
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
+        chunk_points: u64,
         #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
         max_points: u64,
     },
@@ -77,8 +115,26 @@ pub fn main_with(cli: Cli) -> Result<()> {
             threads,
             quiet,
             max_points,
+            chunked,
+            chunk_points,
+            shard,
+            shard_from_env,
+            shard_count,
         } => {
             let plan = load(&spec, max_points)?;
+            let shard = match (shard, shard_from_env) {
+                (Some(s), _) => Some(Shard::parse(&s)?),
+                (None, true) => Some(Shard::from_env(shard_count, |v| std::env::var(v).ok())?),
+                (None, false) => None,
+            };
+            let chunking = if chunked || shard.is_some() {
+                let ch = Chunking::new(&plan, chunk_points)?;
+                let shard = shard.unwrap_or(Shard::ALL);
+                let work = chunks::work(&plan, &out, &ch, shard)?;
+                Some((ch, shard, work))
+            } else {
+                None
+            };
             let mut builder = rayon::ThreadPoolBuilder::new();
             if let Some(n) = threads {
                 if n == 0 {
@@ -92,7 +148,8 @@ pub fn main_with(cli: Cli) -> Result<()> {
             let bar = if quiet || !std::io::stderr().is_terminal() {
                 indicatif::ProgressBar::hidden()
             } else {
-                let b = indicatif::ProgressBar::new(plan.total);
+                let todo = chunking.as_ref().map_or(plan.total, |c| c.2.points);
+                let b = indicatif::ProgressBar::new(todo);
                 b.set_style(
                     indicatif::ProgressStyle::with_template(
                         "{spinner} {msg} [{bar:40}] {pos}/{len} points, {per_sec}, eta {eta}",
@@ -104,24 +161,67 @@ pub fn main_with(cli: Cli) -> Result<()> {
                 b
             };
             let started = std::time::Instant::now();
-            let summary =
-                pool.install(|| crate::run::run_plan(&plan, &out, &|done| bar.set_position(done)))?;
+            let set = |done| bar.set_position(done);
+            let Some((ch, shard, work)) = chunking else {
+                let summary = pool.install(|| crate::run::run_plan(&plan, &out, &set))?;
+                bar.finish_and_clear();
+                if !quiet {
+                    let files: Vec<String> = summary
+                        .paths
+                        .iter()
+                        .map(|p| p.display().to_string())
+                        .collect();
+                    eprintln!(
+                        "{}: {} points ({} failed) in {:.2} s, {:.0} points/s",
+                        files.join(", "),
+                        summary.points,
+                        summary.failed,
+                        started.elapsed().as_secs_f64(),
+                        summary.points as f64 / started.elapsed().as_secs_f64().max(1e-9)
+                    );
+                }
+                return Ok(());
+            };
+            let failed = pool.install(|| chunks::run_chunks(&plan, &out, &ch, &work, &set))?;
             bar.finish_and_clear();
             if !quiet {
                 let secs = started.elapsed().as_secs_f64();
-                let files: Vec<String> = summary
-                    .paths
-                    .iter()
-                    .map(|p| p.display().to_string())
-                    .collect();
                 eprintln!(
-                    "{}: {} points ({} failed) in {:.2} s, {:.0} points/s",
-                    files.join(", "),
-                    summary.points,
-                    summary.failed,
+                    "{}: shard {}/{}: {} chunks written ({} points, {} failed), {} already done, in {:.2} s, {:.0} points/s",
+                    out.join(&plan.name).display(),
+                    shard.index,
+                    shard.count,
+                    work.todo.len(),
+                    work.points,
+                    failed,
+                    work.done,
                     secs,
-                    summary.points as f64 / secs.max(1e-9)
+                    work.points as f64 / secs.max(1e-9)
                 );
+            }
+            Ok(())
+        }
+        Command::Status {
+            spec,
+            out,
+            chunk_points,
+            max_points,
+        } => {
+            let plan = load(&spec, max_points)?;
+            let ch = Chunking::new(&plan, chunk_points)?;
+            print!("{}", chunks::status(&plan, &out, &ch)?);
+            Ok(())
+        }
+        Command::Merge {
+            spec,
+            out,
+            chunk_points,
+            max_points,
+        } => {
+            let plan = load(&spec, max_points)?;
+            let ch = Chunking::new(&plan, chunk_points)?;
+            for p in chunks::merge(&plan, &out, &ch)? {
+                println!("{}", p.display());
             }
             Ok(())
         }

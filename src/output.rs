@@ -2,6 +2,7 @@
 //! histories as Parquet or CSV. Every file is written to a hidden temporary name in its
 //! destination folder and renamed into place, so readers never see a partial file.
 
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -10,6 +11,7 @@ use parquet::basic::{Compression, ZstdLevel};
 use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::parser::parse_message_type;
 use parquet::schema::types::ColumnPath;
@@ -237,9 +239,184 @@ impl ParquetOut {
     }
 
     pub fn finish(self) -> Result<()> {
+        self.close()?.commit()
+    }
+
+    /// Writes the footer and closes the file, still under its temporary name.
+    pub fn close(self) -> Result<Staged> {
         let dest = self.staged.dest.clone();
         self.writer.close().map_err(|e| pq(&dest, e))?;
-        self.staged.commit()
+        Ok(self.staged)
+    }
+}
+
+/// A respmap Parquet file read back: its columns (whole file) and key-value metadata.
+pub struct ParquetIn {
+    pub columns: Vec<Column>,
+    pub meta: BTreeMap<String, String>,
+    /// Rows of each row group, in order.
+    pub groups: Vec<u64>,
+}
+
+fn rd(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::file(path, format!("cannot read Parquet: {e}"))
+}
+
+/// The key-value metadata and the row count of a Parquet file, from its footer alone.
+pub fn read_footer(path: &Path) -> Result<(BTreeMap<String, String>, u64)> {
+    let file = File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let reader = SerializedFileReader::new(file).map_err(|e| rd(path, e))?;
+    let fm = reader.metadata().file_metadata();
+    Ok((key_values(fm.key_value_metadata()), fm.num_rows() as u64))
+}
+
+fn key_values(kv: Option<&Vec<KeyValue>>) -> BTreeMap<String, String> {
+    kv.into_iter()
+        .flatten()
+        .filter_map(|k| k.value.clone().map(|v| (k.key.clone(), v)))
+        .collect()
+}
+
+/// Reads a whole Parquet file of the column kinds respmap writes (uint64, int64, double,
+/// string, list of double). Any other column type is an error naming the column.
+pub fn read_parquet(path: &Path) -> Result<ParquetIn> {
+    use parquet::basic::{LogicalType, Type as Physical};
+    use parquet::column::reader::get_typed_column_reader;
+    let file = File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let reader = SerializedFileReader::new(file).map_err(|e| rd(path, e))?;
+    let md = reader.metadata();
+    let schema = md.file_metadata().schema_descr();
+    let mut columns = vec![];
+    for i in 0..schema.num_columns() {
+        let d = schema.column(i);
+        let name = d.path().parts()[0].clone();
+        let nullable = d.max_def_level() > 0 && d.max_rep_level() == 0;
+        let data = match (d.physical_type(), d.max_rep_level(), d.logical_type_ref()) {
+            (Physical::DOUBLE, 1, _) => ColData::ListF64(vec![]),
+            (_, r, _) if r > 0 => return Err(rd(
+                path,
+                format!(
+                    "column {name}: nested columns other than a list of doubles are not respmap's"
+                ),
+            )),
+            (Physical::INT64, _, Some(LogicalType::Integer(t))) if !t.is_signed => {
+                ColData::U64(vec![])
+            }
+            (Physical::INT64, _, _) => ColData::I64(vec![]),
+            (Physical::DOUBLE, _, _) => ColData::F64(vec![]),
+            (Physical::BYTE_ARRAY, _, _) => ColData::Str(vec![]),
+            (t, _, _) => {
+                return Err(rd(
+                    path,
+                    format!("column {name}: type {t} is not one respmap writes"),
+                ))
+            }
+        };
+        columns.push(Column::new(&name, nullable, data));
+    }
+    let mut groups = vec![];
+    for g in 0..md.num_row_groups() {
+        let rg = reader.get_row_group(g).map_err(|e| rd(path, e))?;
+        groups.push(rg.metadata().num_rows() as u64);
+        for (i, col) in columns.iter_mut().enumerate() {
+            let cr = rg.get_column_reader(i).map_err(|e| rd(path, e))?;
+            let (mut def, mut rep) = (vec![], vec![]);
+            // Present values come out packed; definition levels say which rows they fill.
+            macro_rules! read_all {
+                ($ty:ty) => {{
+                    let mut r = get_typed_column_reader::<$ty>(cr);
+                    let mut vals = vec![];
+                    loop {
+                        let (n, _, _) = r
+                            .read_records(usize::MAX, Some(&mut def), Some(&mut rep), &mut vals)
+                            .map_err(|e| rd(path, e))?;
+                        if n == 0 {
+                            break;
+                        }
+                    }
+                    vals
+                }};
+            }
+            fn spread<T>(vals: Vec<T>, def: &[i16], nullable: bool) -> Vec<Option<T>> {
+                if !nullable {
+                    return vals.into_iter().map(Some).collect();
+                }
+                let mut it = vals.into_iter();
+                def.iter()
+                    .map(|&d| if d > 0 { it.next() } else { None })
+                    .collect()
+            }
+            let nullable = col.nullable;
+            match &mut col.data {
+                ColData::U64(v) => v.extend(read_all!(Int64Type).into_iter().map(|x| x as u64)),
+                ColData::I64(v) => v.extend(spread(read_all!(Int64Type), &def, nullable)),
+                ColData::F64(v) => v.extend(spread(read_all!(DoubleType), &def, nullable)),
+                ColData::Str(v) => {
+                    let vals = read_all!(ByteArrayType)
+                        .into_iter()
+                        .map(|b| String::from_utf8_lossy(b.data()).into_owned())
+                        .collect();
+                    v.extend(spread(vals, &def, nullable))
+                }
+                ColData::ListF64(v) => {
+                    let mut it = read_all!(DoubleType).into_iter();
+                    for (&d, &r) in def.iter().zip(&rep) {
+                        if r == 0 {
+                            v.push(vec![]);
+                        }
+                        if d > 0 {
+                            let row = v.last_mut().expect("a row starts at repetition 0");
+                            row.extend(it.next());
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(ParquetIn {
+        columns,
+        meta: key_values(md.file_metadata().key_value_metadata()),
+        groups,
+    })
+}
+
+impl ColData {
+    pub fn len(&self) -> usize {
+        match self {
+            ColData::U64(v) => v.len(),
+            ColData::I64(v) => v.len(),
+            ColData::F64(v) => v.len(),
+            ColData::Str(v) => v.len(),
+            ColData::ListF64(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Rows `range` of this column.
+    pub fn slice(&self, range: std::ops::Range<usize>) -> ColData {
+        match self {
+            ColData::U64(v) => ColData::U64(v[range].to_vec()),
+            ColData::I64(v) => ColData::I64(v[range].to_vec()),
+            ColData::F64(v) => ColData::F64(v[range].to_vec()),
+            ColData::Str(v) => ColData::Str(v[range].to_vec()),
+            ColData::ListF64(v) => ColData::ListF64(v[range].to_vec()),
+        }
+    }
+
+    /// Appends `other`, which must be the same kind of column.
+    pub fn append(&mut self, other: ColData) -> bool {
+        match (self, other) {
+            (ColData::U64(a), ColData::U64(b)) => a.extend(b),
+            (ColData::I64(a), ColData::I64(b)) => a.extend(b),
+            (ColData::F64(a), ColData::F64(b)) => a.extend(b),
+            (ColData::Str(a), ColData::Str(b)) => a.extend(b),
+            (ColData::ListF64(a), ColData::ListF64(b)) => a.extend(b),
+            _ => return false,
+        }
+        true
     }
 }
 

@@ -584,65 +584,179 @@ impl Sink<'_> {
     }
 }
 
-/// Runs the whole plan on the current rayon pool and writes, as the spec asks,
-/// `<out>/<name>/time.parquet`, `frequency.parquet`, `frequency_curves.parquet` and
-/// `rms.parquet`.
-/// `progress` is called with the number of points finished so far.
-pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Result<RunSummary> {
+/// What every grid point's jobs share: the Wk filter and the road realisations, built once
+/// per run (the road does not depend on the point).
+pub struct Shared {
+    wk: Wk,
+    profiles: Vec<Profile>,
+}
+
+impl Shared {
+    pub fn new(plan: &Plan) -> Shared {
+        let profiles = match &plan.random_time {
+            Some(rt) => {
+                let dt = step_for(&rt.road, 0.0);
+                (0..rt.realisations)
+                    .into_par_iter()
+                    .map(|r| Profile::new(&cosines(&rt.road, rt.seed, r), rt.record + WARM_UP, dt))
+                    .collect()
+            }
+            None => vec![],
+        };
+        Shared {
+            wk: Wk::new(),
+            profiles,
+        }
+    }
+}
+
+/// The files a plan writes, by stem: `time`, `frequency`, `frequency_curves`, `rms`.
+pub fn stems(plan: &Plan) -> Vec<&'static str> {
+    let mut v = vec![];
+    if plan.time || plan.random_time.is_some() {
+        v.push("time");
+    }
+    if plan.frequency.is_some() {
+        v.push("frequency");
+        if plan.frequency.as_ref().is_some_and(|g| g.curves) {
+            v.push("frequency_curves");
+        }
+    }
+    if plan.rms.is_some() {
+        v.push("rms");
+    }
+    v
+}
+
+/// Rows a file of `stem` holds for `points` grid points.
+pub fn rows_for(plan: &Plan, stem: &str, points: u64) -> u64 {
+    match (stem, &plan.frequency) {
+        ("frequency_curves", Some(g)) => points * g.hz.len() as u64,
+        _ => points,
+    }
+}
+
+/// The empty columns (the schema) of the file `stem`.
+pub fn schema_of(plan: &Plan, stem: &str) -> Vec<Column> {
+    match stem {
+        "time" if plan.random_time.is_some() => RandomRows::new().take_columns(),
+        "time" => Rows::new().take_columns(),
+        "frequency" => FreqRows::new().take_columns(),
+        "frequency_curves" => CurveRows::default().take_columns(),
+        _ => RmsRows::new().take_columns(),
+    }
+}
+
+/// Rows per row group of the file `stem` (curves: one group per computed chunk).
+pub fn group_rows(plan: &Plan, stem: &str) -> u64 {
+    match stem {
+        "frequency_curves" => rows_for(plan, stem, CHUNK),
+        _ => ROW_GROUP,
+    }
+}
+
+/// The key-value metadata every file of the plan carries.
+pub fn base_meta(plan: &Plan) -> Vec<(&'static str, String)> {
+    vec![
+        ("respmap.spec", plan.spec_text.clone()),
+        ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
+        ("respmap.spec_sha256", spec_sha256(&plan.spec_text)),
+    ]
+}
+
+/// Checks that `out` can be the output folder.
+pub fn check_out(out: &Path) -> Result<()> {
     if out.exists() && !out.is_dir() {
         return Err(Error::input(
             "--out",
             format!("{} is not a folder", out.display()),
         ));
     }
-    let meta = [
-        ("respmap.spec", plan.spec_text.clone()),
-        ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
-        ("respmap.spec_sha256", spec_sha256(&plan.spec_text)),
-    ];
+    Ok(())
+}
+
+/// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.
+pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
+    ParquetOut::create(dest, schema, meta).map_err(|e| match e {
+        Error::File { path, msg } => Error::input("--out", format!("{path}: {msg}")),
+        other => other,
+    })
+}
+
+/// Runs the whole plan on the current rayon pool and writes, as the spec asks,
+/// `<out>/<name>/time.parquet`, `frequency.parquet`, `frequency_curves.parquet` and
+/// `rms.parquet`.
+/// `progress` is called with the number of points finished so far.
+pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Result<RunSummary> {
+    check_out(out)?;
     let dir = out.join(&plan.name);
-    let open = |file: &str, schema: &[Column]| -> Result<ParquetOut> {
-        ParquetOut::create(&dir.join(file), schema, &meta).map_err(|e| match e {
-            Error::File { path, msg } => Error::input("--out", format!("{path}: {msg}")),
-            other => other,
-        })
+    let dests: Vec<(&str, PathBuf)> = stems(plan)
+        .into_iter()
+        .map(|s| (s, dir.join(format!("{s}.parquet"))))
+        .collect();
+    for (_, d) in &dests {
+        remove_dead_temporaries(d);
+    }
+    let shared = Shared::new(plan);
+    let failed = run_range(
+        plan,
+        &shared,
+        0..plan.total,
+        &dests,
+        &base_meta(plan),
+        progress,
+    )?;
+    Ok(RunSummary {
+        paths: dests.into_iter().map(|(_, p)| p).collect(),
+        points: plan.total,
+        failed,
+    })
+}
+
+/// Removes the temporary files of `dest` that a killed run left behind: those whose
+/// process no longer exists (where /proc tells; elsewhere nothing is removed).
+fn remove_dead_temporaries(dest: &Path) {
+    let (Some(dir), Some(name)) = (dest.parent(), dest.file_name()) else {
+        return;
     };
-    let mut time_w = if plan.time {
-        Some(open("time.parquet", &Rows::new().take_columns())?)
-    } else if plan.random_time.is_some() {
-        Some(open("time.parquet", &RandomRows::new().take_columns())?)
-    } else {
-        None
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{}.tmp-", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
     };
-    // The realisations, once for all points (the road does not depend on the point).
-    let profiles: Vec<Profile> = match &plan.random_time {
-        Some(rt) => {
-            let dt = step_for(&rt.road, 0.0);
-            (0..rt.realisations)
-                .into_par_iter()
-                .map(|r| Profile::new(&cosines(&rt.road, rt.seed, r), rt.record + WARM_UP, dt))
-                .collect()
+    for e in entries.flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        let pid = n.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok());
+        if pid.is_some_and(|p| !Path::new(&format!("/proc/{p}")).exists()) {
+            let _ = std::fs::remove_file(e.path());
         }
-        None => vec![],
+    }
+}
+
+/// Runs the points `range` and writes them to `dests` (stem, file), each file with `meta`.
+/// Returns the number of failed points. Every file is renamed into place only after all
+/// of them are written.
+pub fn run_range(
+    plan: &Plan,
+    shared: &Shared,
+    range: std::ops::Range<u64>,
+    dests: &[(&str, PathBuf)],
+    meta: &[(&str, String)],
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let dest = |stem: &str| dests.iter().find(|(s, _)| *s == stem).map(|(_, p)| p);
+    let open = |stem: &str| -> Result<Option<ParquetOut>> {
+        dest(stem)
+            .map(|d| open_out(d, &schema_of(plan, stem), meta))
+            .transpose()
     };
-    let mut freq_w = match &plan.frequency {
-        Some(_) => Some(open("frequency.parquet", &FreqRows::new().take_columns())?),
-        None => None,
-    };
-    let curves = plan.frequency.as_ref().is_some_and(|g| g.curves);
-    let mut curve_w = if curves {
-        Some(open(
-            "frequency_curves.parquet",
-            &CurveRows::default().take_columns(),
-        )?)
-    } else {
-        None
-    };
-    let mut rms_w = match &plan.rms {
-        Some(_) => Some(open("rms.parquet", &RmsRows::new().take_columns())?),
-        None => None,
-    };
-    let wk = Wk::new();
+    let mut time_w = open("time")?;
+    let mut freq_w = open("frequency")?;
+    let mut curve_w = open("frequency_curves")?;
+    let mut rms_w = open("rms")?;
+    let Shared { wk, profiles } = shared;
     let mut sink = Sink {
         rows: Rows::new(),
         frows: FreqRows::new(),
@@ -658,9 +772,10 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
     // Chunk k + 1 is computed on the pool while chunk k's rows are gathered and written,
     // so only the last chunk's gathering is serial.
     let mut pending: Option<Vec<Outcome>> = None;
-    let mut start = 0u64;
-    while start < plan.total {
-        let end = (start + CHUNK).min(plan.total);
+    let (first, total) = (range.start, range.end - range.start);
+    let mut start = range.start;
+    while start < range.end {
+        let end = (start + CHUNK).min(range.end);
         let compute = || -> Vec<Outcome> {
             (start..end)
                 .into_par_iter()
@@ -668,8 +783,8 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
                     let p = plan.point(i);
                     let t = plan.time.then(|| run_point(plan, &p));
                     let f = run_frequency(plan, &p, scratch);
-                    let q = run_rms(plan, &p, &wk);
-                    let x = run_random(plan, &p, &profiles, &wk);
+                    let q = run_rms(plan, &p, wk);
+                    let x = run_random(plan, &p, profiles, wk);
                     (p, t, f, q, x)
                 })
                 .collect()
@@ -681,7 +796,7 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         });
         absorbed?;
         pending = Some(results);
-        progress(end);
+        progress(end - first);
         start = end;
     }
     if let Some(prev) = pending.take() {
@@ -695,39 +810,40 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         failed,
         ..
     } = sink;
-    let mut paths = vec![];
+    let mut finished = vec![];
     if let Some(mut w) = time_w {
         if plan.random_time.is_some() {
-            if xrows.len() > 0 || plan.total == 0 {
+            if xrows.len() > 0 || total == 0 {
                 w.write_group(&xrows.take_columns())?;
             }
-        } else if rows.len() > 0 || plan.total == 0 {
+        } else if rows.len() > 0 || total == 0 {
             w.write_group(&rows.take_columns())?;
         }
-        paths.push(w.dest().to_path_buf());
-        w.finish()?;
+        finished.push(w);
     }
     if let Some(mut w) = freq_w {
-        if frows.len() > 0 || plan.total == 0 {
+        if frows.len() > 0 || total == 0 {
             w.write_group(&frows.take_columns())?;
         }
-        paths.push(w.dest().to_path_buf());
-        w.finish()?;
+        finished.push(w);
     }
     if let Some(w) = curve_w {
-        paths.push(w.dest().to_path_buf());
-        w.finish()?;
+        finished.push(w);
     }
     if let Some(mut w) = rms_w {
-        if rrows.len() > 0 || plan.total == 0 {
+        if rrows.len() > 0 || total == 0 {
             w.write_group(&rrows.take_columns())?;
         }
-        paths.push(w.dest().to_path_buf());
-        w.finish()?;
+        finished.push(w);
     }
-    Ok(RunSummary {
-        paths,
-        points: plan.total,
-        failed,
-    })
+    // Close every file first, then rename them all: a crash in between leaves whole files
+    // only (a resumed chunk with some of its files in place is recomputed).
+    let closed = finished
+        .into_iter()
+        .map(ParquetOut::close)
+        .collect::<Result<Vec<_>>>()?;
+    for staged in closed {
+        staged.commit()?;
+    }
+    Ok(failed)
 }

@@ -1,0 +1,410 @@
+//! Chunked, sharded and resumable runs. The plan's points 0..G−1 are cut into chunks of a
+//! fixed size whose ids depend only on the plan and the chunk size, never on how many
+//! workers run. Each chunk is one Parquet file per job, `<out>/<name>/<stem>/chunk=NNNNNN.parquet`,
+//! written under a hidden temporary name and renamed into place. This module owns the
+//! chunk ids, the shard selection (`c mod N = I`), the check that a chunk on disk is
+//! complete and belongs to this run, `status`, and `merge` into single files.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::output::{read_footer, read_parquet, Column};
+use crate::plan::Plan;
+use crate::run::{
+    base_meta, check_out, group_rows, open_out, rows_for, run_range, schema_of, stems, Shared,
+};
+
+/// Points per chunk unless `--chunk-points` says otherwise (one row group of a time map).
+pub const DEFAULT_CHUNK_POINTS: u64 = 65_536;
+
+/// How a plan is cut into chunks.
+#[derive(Clone, Debug)]
+pub struct Chunking {
+    /// Points per chunk (the last chunk may hold fewer).
+    pub points: u64,
+    /// Number of chunks.
+    pub count: u64,
+    /// Digits of a chunk id in file names (at least 6).
+    width: usize,
+}
+
+impl Chunking {
+    pub fn new(plan: &Plan, chunk_points: u64) -> Result<Chunking> {
+        if chunk_points == 0 {
+            return Err(Error::input("--chunk-points", "must be at least 1"));
+        }
+        let count = plan.total.div_ceil(chunk_points);
+        let width = count.saturating_sub(1).to_string().len().max(6);
+        Ok(Chunking {
+            points: chunk_points,
+            count,
+            width,
+        })
+    }
+
+    /// The plan indices of chunk `id`.
+    pub fn range(&self, plan: &Plan, id: u64) -> Range<u64> {
+        let start = id * self.points;
+        start..(start + self.points).min(plan.total)
+    }
+
+    fn name(&self, id: u64) -> String {
+        format!("chunk={id:0w$}.parquet", w = self.width)
+    }
+
+    /// The file of chunk `id` for the job file `stem`.
+    pub fn file(&self, dir: &Path, stem: &str, id: u64) -> PathBuf {
+        dir.join(stem).join(self.name(id))
+    }
+
+    /// The metadata of chunk `id`: the run's, plus where the chunk sits in the plan.
+    fn meta(&self, plan: &Plan, id: u64) -> Vec<(&'static str, String)> {
+        let mut m = base_meta(plan);
+        let r = self.range(plan, id);
+        m.push(("respmap.chunk", id.to_string()));
+        m.push(("respmap.chunks", self.count.to_string()));
+        m.push(("respmap.chunk_points", self.points.to_string()));
+        m.push(("respmap.plan_points", plan.total.to_string()));
+        m.push(("respmap.first_point", r.start.to_string()));
+        m
+    }
+}
+
+/// Which chunks one invocation runs: those with id mod `count` = `index`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// All chunks.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parses `I/N` (`--shard`).
+    pub fn parse(s: &str) -> Result<Shard> {
+        let bad = || {
+            Error::input(
+                "--shard",
+                format!("{s:?} is not I/N with 0 ≤ I < N, e.g. --shard 0/4"),
+            )
+        };
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: u64 = i.trim().parse().map_err(|_| bad())?;
+        let count: u64 = n.trim().parse().map_err(|_| bad())?;
+        Shard::new(index, count, "--shard")
+    }
+
+    /// Takes I from `SLURM_ARRAY_TASK_ID` or `JOB_COMPLETION_INDEX` (`--shard-from-env`).
+    pub fn from_env(count: Option<u64>, get: impl Fn(&str) -> Option<String>) -> Result<Shard> {
+        let count = count.ok_or_else(|| {
+            Error::input(
+                "--shard-count",
+                "--shard-from-env needs the number of shards, e.g. --shard-count 8",
+            )
+        })?;
+        for var in ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"] {
+            if let Some(v) = get(var) {
+                let index: u64 = v.trim().parse().map_err(|_| {
+                    Error::input(
+                        "--shard-from-env",
+                        format!("{var}={v:?} is not a shard index (a whole number)"),
+                    )
+                })?;
+                return Shard::new(index, count, "--shard-from-env");
+            }
+        }
+        Err(Error::input(
+            "--shard-from-env",
+            "neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set; run inside an array job or pass --shard I/N",
+        ))
+    }
+
+    fn new(index: u64, count: u64, key: &str) -> Result<Shard> {
+        if count == 0 {
+            return Err(Error::input(key, "the number of shards must be at least 1"));
+        }
+        if index >= count {
+            return Err(Error::input(
+                key,
+                format!(
+                    "shard index {index} is not below the shard count {count} (indices run 0..{})",
+                    count - 1
+                ),
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+
+    pub fn owns(&self, chunk: u64) -> bool {
+        chunk % self.count == self.index
+    }
+}
+
+/// Whether chunk `id`'s file for `stem` is on disk, whole, and of this run. A file of
+/// another run (other spec, engine version, chunk size) is an error: mixing it in would
+/// give a dataset of two runs.
+fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Result<bool> {
+    if !path.exists() {
+        return Ok(false);
+    }
+    // An unreadable file cannot be one this engine renamed into place; rewrite it.
+    let Ok((meta, rows)) = read_footer(path) else {
+        return Ok(false);
+    };
+    let want = ch.meta(plan, id);
+    for (key, value) in want.iter().filter(|(k, _)| *k != "respmap.spec") {
+        let have = meta.get(*key).map(String::as_str).unwrap_or("(none)");
+        if have != value {
+            let what = match *key {
+                "respmap.spec_sha256" => "another spec",
+                "respmap.version" => "another respmap version",
+                "respmap.chunk_points" => "another --chunk-points",
+                _ => "another plan",
+            };
+            return Err(Error::input(
+                "--out",
+                format!(
+                    "{} belongs to another run ({what}: {key} is {have}, this run's is {value}); remove {} or choose another --out",
+                    path.display(),
+                    path.parent().unwrap_or(path).display()
+                ),
+            ));
+        }
+    }
+    // One row per point; curves have no rows for a failed point.
+    let r = ch.range(plan, id);
+    let most = rows_for(plan, stem, r.end - r.start);
+    Ok(if stem == "frequency_curves" {
+        rows <= most
+    } else {
+        rows == most
+    })
+}
+
+/// Whether every file of chunk `id` is done.
+pub fn chunk_done(plan: &Plan, ch: &Chunking, dir: &Path, id: u64) -> Result<bool> {
+    for stem in stems(plan) {
+        if !file_done(plan, ch, &ch.file(dir, stem, id), stem, id)? {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+/// Chunk files in `dir/<stem>/` whose names are not chunks of this plan (another chunk size,
+/// a larger grid): an error, since readers would take them in.
+fn check_strays(plan: &Plan, ch: &Chunking, dir: &Path) -> Result<()> {
+    for stem in stems(plan) {
+        let folder = dir.join(stem);
+        let Ok(entries) = std::fs::read_dir(&folder) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') || !name.ends_with(".parquet") {
+                continue;
+            }
+            let ours = name
+                .strip_prefix("chunk=")
+                .and_then(|n| n.strip_suffix(".parquet"))
+                .and_then(|n| n.parse::<u64>().ok())
+                .is_some_and(|id| id < ch.count && ch.name(id) == name);
+            if !ours {
+                return Err(Error::input(
+                    "--out",
+                    format!(
+                        "{} is not a chunk of this run (its {} chunks are {} … {}); remove {} or choose another --out",
+                        folder.join(&name).display(),
+                        ch.count,
+                        ch.name(0),
+                        ch.name(ch.count.saturating_sub(1)),
+                        folder.display()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What a sharded invocation has to do.
+pub struct Work {
+    /// Chunks of this shard still to compute, in id order.
+    pub todo: Vec<u64>,
+    /// Chunks of this shard already complete.
+    pub done: u64,
+    /// Points in `todo`.
+    pub points: u64,
+}
+
+/// Checks the folder and finds the chunks of `shard` still missing.
+pub fn work(plan: &Plan, out: &Path, ch: &Chunking, shard: Shard) -> Result<Work> {
+    check_out(out)?;
+    let dir = out.join(&plan.name);
+    check_strays(plan, ch, &dir)?;
+    let mut w = Work {
+        todo: vec![],
+        done: 0,
+        points: 0,
+    };
+    for id in (0..ch.count).filter(|&c| shard.owns(c)) {
+        if chunk_done(plan, ch, &dir, id)? {
+            w.done += 1;
+        } else {
+            let r = ch.range(plan, id);
+            w.points += r.end - r.start;
+            w.todo.push(id);
+        }
+    }
+    Ok(w)
+}
+
+/// Removes the temporary files a killed run left for chunk `id`.
+fn remove_leftovers(ch: &Chunking, dir: &Path, stem: &str, id: u64) {
+    let prefix = format!(".{}.tmp-", ch.name(id));
+    let folder = dir.join(stem);
+    if let Ok(entries) = std::fs::read_dir(&folder) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// Computes and writes the chunks of `work` on the current rayon pool. `progress` gets the
+/// points finished so far. Returns the number of failed points.
+pub fn run_chunks(
+    plan: &Plan,
+    out: &Path,
+    ch: &Chunking,
+    work: &Work,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let dir = out.join(&plan.name);
+    let shared = Shared::new(plan);
+    let (mut failed, mut finished) = (0, 0);
+    for &id in &work.todo {
+        let dests: Vec<(&str, PathBuf)> = stems(plan)
+            .into_iter()
+            .map(|s| (s, ch.file(&dir, s, id)))
+            .collect();
+        for (stem, _) in &dests {
+            remove_leftovers(ch, &dir, stem, id);
+        }
+        let range = ch.range(plan, id);
+        let n = range.end - range.start;
+        failed += run_range(plan, &shared, range, &dests, &ch.meta(plan, id), &|d| {
+            progress(finished + d)
+        })?;
+        finished += n;
+    }
+    Ok(failed)
+}
+
+/// Compact list of chunk ids: `0-3, 7, 9-10`.
+fn id_list(ids: &[u64]) -> String {
+    let mut parts = vec![];
+    let mut i = 0;
+    while i < ids.len() {
+        let mut j = i;
+        while j + 1 < ids.len() && ids[j + 1] == ids[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j {
+            ids[i].to_string()
+        } else {
+            format!("{}-{}", ids[i], ids[j])
+        });
+        i = j + 1;
+    }
+    parts.join(", ")
+}
+
+/// The text of `respmap status`: chunks done of the total, points, and the missing ids.
+pub fn status(plan: &Plan, out: &Path, ch: &Chunking) -> Result<String> {
+    let w = work(plan, out, ch, Shard::ALL)?;
+    let dir = out.join(&plan.name);
+    let mut s = format!(
+        "{}: {} of {} chunks done ({} of {} points), {} points per chunk, in {}/{{{}}}/\n",
+        plan.name,
+        w.done,
+        ch.count,
+        plan.total - w.points,
+        plan.total,
+        ch.points,
+        dir.display(),
+        stems(plan).join(",")
+    );
+    if w.todo.is_empty() {
+        s.push_str("complete\n");
+    } else {
+        s.push_str(&format!("missing chunks: {}\n", id_list(&w.todo)));
+    }
+    Ok(s)
+}
+
+/// Writes `<out>/<name>/<stem>.parquet` from the complete chunks: the same bytes as a
+/// single-machine `respmap run`. Every chunk must be done.
+pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
+    let w = work(plan, out, ch, Shard::ALL)?;
+    if !w.todo.is_empty() {
+        return Err(Error::input(
+            "merge",
+            format!(
+                "{} of {} chunks are missing ({}); run the sweep to completion first (respmap status shows progress)",
+                w.todo.len(),
+                ch.count,
+                id_list(&w.todo)
+            ),
+        ));
+    }
+    let dir = out.join(&plan.name);
+    let mut paths = vec![];
+    for stem in stems(plan) {
+        let mut cols: Vec<Column> = schema_of(plan, stem);
+        for id in 0..ch.count {
+            let path = ch.file(&dir, stem, id);
+            let chunk = read_parquet(&path)?;
+            if chunk.columns.len() != cols.len() {
+                return Err(Error::file(&path, "its columns are not this run's"));
+            }
+            for (c, read) in cols.iter_mut().zip(chunk.columns) {
+                if c.name != read.name || !c.data.append(read.data) {
+                    return Err(Error::file(
+                        &path,
+                        format!("column {} is not this run's", read.name),
+                    ));
+                }
+            }
+        }
+        let dest = dir.join(format!("{stem}.parquet"));
+        let mut wr = open_out(&dest, &schema_of(plan, stem), &base_meta(plan))?;
+        let rows = cols.first().map(|c| c.data.len()).unwrap_or(0);
+        let group = group_rows(plan, stem).max(1) as usize;
+        // A single run writes one empty row group for an empty map, none for empty curves.
+        let empty_group = rows == 0 && stem != "frequency_curves";
+        let mut start = 0;
+        while start < rows || empty_group {
+            let end = (start + group).min(rows);
+            let part: Vec<Column> = cols
+                .iter()
+                .map(|c| Column {
+                    name: c.name.clone(),
+                    nullable: c.nullable,
+                    data: c.data.slice(start..end),
+                })
+                .collect();
+            wr.write_group(&part)?;
+            if rows == 0 {
+                break;
+            }
+            start = end;
+        }
+        wr.finish()?;
+        paths.push(dest);
+    }
+    Ok(paths)
+}
