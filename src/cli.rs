@@ -186,8 +186,13 @@ pub fn main_with(cli: Cli) -> Result<()> {
             bar.finish_and_clear();
             if !quiet {
                 let secs = started.elapsed().as_secs_f64();
+                let rate = if work.points > 0 {
+                    format!(", {:.0} points/s", work.points as f64 / secs.max(1e-9))
+                } else {
+                    String::new()
+                };
                 eprintln!(
-                    "{}: shard {}/{}: {} chunks written ({} points, {} failed), {} already done, in {:.2} s, {:.0} points/s",
+                    "{}: shard {}/{}: {} chunks written ({} points, {} failed), {} already done, in {:.2} s{rate}",
                     out.join(&plan.name).display(),
                     shard.index,
                     shard.count,
@@ -196,7 +201,6 @@ pub fn main_with(cli: Cli) -> Result<()> {
                     failed,
                     work.done,
                     secs,
-                    work.points as f64 / secs.max(1e-9)
                 );
             }
             Ok(())

@@ -293,12 +293,14 @@ pub fn read_parquet(path: &Path) -> Result<ParquetIn> {
         let nullable = d.max_def_level() > 0 && d.max_rep_level() == 0;
         let data = match (d.physical_type(), d.max_rep_level(), d.logical_type_ref()) {
             (Physical::DOUBLE, 1, _) => ColData::ListF64(vec![]),
-            (_, r, _) if r > 0 => return Err(rd(
-                path,
-                format!(
+            (_, r, _) if r > 0 => {
+                return Err(rd(
+                    path,
+                    format!(
                     "column {name}: nested columns other than a list of doubles are not respmap's"
                 ),
-            )),
+                ))
+            }
             (Physical::INT64, _, Some(LogicalType::Integer(t))) if !t.is_signed => {
                 ColData::U64(vec![])
             }

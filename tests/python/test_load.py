@@ -115,3 +115,38 @@ def test_rms_map_in_pandas_and_polars(tmp_path):
     conv = pl_df.filter(pl.col("layout") == "conventional")
     want = (w * 400.0 / (2 * conv["c"])).sqrt()
     assert ((conv["travel_rms"] - want).abs() / want).max() < 1e-10
+
+
+def test_sharded_dataset_reads_as_one_table_in_pandas_polars_and_duckdb(tmp_path):
+    """The chunk files of a sharded run are one dataset for every reader, equal to a single run."""
+    import duckdb
+
+    spec = ROOT / "sweeps/paper-b-k2.toml"
+    single, sharded = tmp_path / "single", tmp_path / "sharded"
+    subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(single)], check=True)
+    for i in range(3):
+        subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(sharded),
+                        "--shard", f"{i}/3", "--chunk-points", "300"], check=True)
+    want = pd.read_parquet(single / "paper-b-k2" / "time.parquet")
+    folder = sharded / "paper-b-k2" / "time"
+    assert len(list(folder.glob("chunk=*.parquet"))) == 7
+
+    got_pd = pd.read_parquet(folder)
+    pd.testing.assert_frame_equal(got_pd.reset_index(drop=True), want)
+
+    got_pl = pl.scan_parquet(folder / "*.parquet").collect()
+    assert got_pl.equals(pl.read_parquet(single / "paper-b-k2" / "time.parquet"))
+
+    con = duckdb.connect()
+    got_db = con.execute(
+        f"select * from read_parquet('{folder}/*.parquet', union_by_name=true) order by point").df()
+    assert len(got_db) == len(want) == 2091
+    for col in ["point", "b", "k2", "zs_peak", "acc_rms", "switches", "status"]:
+        assert (got_db[col].astype(str).values == want[col].astype(str).values).all(), col
+
+    # Every chunk says where it sits in the plan.
+    meta = pq.ParquetFile(folder / "chunk=000002.parquet").schema_arrow.metadata
+    assert meta[b"respmap.chunk"] == b"2"
+    assert meta[b"respmap.first_point"] == b"600"
+    assert meta[b"respmap.plan_points"] == b"2091"
+    assert meta[b"respmap.spec_sha256"] == hashlib.sha256(spec.read_bytes()).hexdigest().encode()
