@@ -61,26 +61,10 @@ pub enum Command {
         shard_count: Option<u64>,
     },
     /// Report the chunks of a chunked run that are done and those still missing.
-    Status {
-        spec: String,
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
-        chunk_points: u64,
-        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
-        max_points: u64,
-    },
+    Status(ChunkedRun),
     /// Write the single files <out>/<name>/<job>.parquet from a complete chunked run
     /// (the same bytes as an unchunked run).
-    Merge {
-        spec: String,
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
-        chunk_points: u64,
-        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
-        max_points: u64,
-    },
+    Merge(ChunkedRun),
     /// Show the axes, the point count and the estimated work, without running.
     Plan {
         spec: String,
@@ -100,6 +84,26 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+/// A chunked run on disk: the spec, the folder and the chunk size it was run with.
+#[derive(clap::Args, Debug)]
+pub struct ChunkedRun {
+    spec: String,
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
+    chunk_points: u64,
+    #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+    max_points: u64,
+}
+
+impl ChunkedRun {
+    fn load(&self) -> Result<(Plan, Chunking)> {
+        let plan = load(&self.spec, self.max_points)?;
+        let ch = Chunking::new(&plan, self.chunk_points)?;
+        Ok((plan, ch))
+    }
 }
 
 fn load(spec: &str, max_points: u64) -> Result<Plan> {
@@ -205,26 +209,14 @@ pub fn main_with(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Status {
-            spec,
-            out,
-            chunk_points,
-            max_points,
-        } => {
-            let plan = load(&spec, max_points)?;
-            let ch = Chunking::new(&plan, chunk_points)?;
-            print!("{}", chunks::status(&plan, &out, &ch)?);
+        Command::Status(run) => {
+            let (plan, ch) = run.load()?;
+            print!("{}", chunks::status(&plan, &run.out, &ch)?);
             Ok(())
         }
-        Command::Merge {
-            spec,
-            out,
-            chunk_points,
-            max_points,
-        } => {
-            let plan = load(&spec, max_points)?;
-            let ch = Chunking::new(&plan, chunk_points)?;
-            for p in chunks::merge(&plan, &out, &ch)? {
+        Command::Merge(run) => {
+            let (plan, ch) = run.load()?;
+            for p in chunks::merge(&plan, &run.out, &ch)? {
                 println!("{}", p.display());
             }
             Ok(())

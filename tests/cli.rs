@@ -908,6 +908,25 @@ fn run_args(spec: &Path, out: &Path, extra: &[&str]) -> assert_cmd::assert::Asse
         .assert()
 }
 
+/// `respmap status|merge SPEC --chunk-points N --out OUT`.
+fn chunked(verb: &str, spec: &Path, out: &Path, chunk_points: &str) -> assert_cmd::assert::Assert {
+    bin()
+        .args([
+            verb,
+            spec.to_str().unwrap(),
+            "--chunk-points",
+            chunk_points,
+            "--out",
+        ])
+        .arg(out)
+        .assert()
+}
+
+/// The stdout of a command, as text.
+fn stdout(a: &assert_cmd::assert::Assert) -> String {
+    String::from_utf8(a.get_output().stdout.clone()).unwrap()
+}
+
 /// Every file `<out>/<name>/<stem>.parquet` of a run, by stem.
 fn single_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
@@ -959,34 +978,14 @@ fn shards_merge_to_the_bytes_of_a_single_run() {
             .success();
         let said = String::from_utf8(again.get_output().stderr.clone()).unwrap();
         assert!(said.contains("0 chunks written (0 points"), "{said}");
-        let status = bin()
-            .args([
-                "status",
-                spec.to_str().unwrap(),
-                "--chunk-points",
-                "5",
-                "--out",
-            ])
-            .arg(&sharded)
-            .assert()
-            .success();
-        let text = String::from_utf8(status.get_output().stdout.clone()).unwrap();
+        let status = chunked("status", &spec, &sharded, "5").success();
+        let text = stdout(&status);
         let chunks = if name == "both" { 9 } else { 2 };
         assert!(
             text.contains(&format!("{chunks} of {chunks} chunks done")),
             "{text}"
         );
-        bin()
-            .args([
-                "merge",
-                spec.to_str().unwrap(),
-                "--chunk-points",
-                "5",
-                "--out",
-            ])
-            .arg(&sharded)
-            .assert()
-            .success();
+        chunked("merge", &spec, &sharded, "5").success();
         let want = single_files(&single.join(name));
         assert_eq!(want.len(), if name == "both" { 3 } else { 2 });
         assert_eq!(single_files(&sharded.join(name)), want, "{name}");
@@ -999,34 +998,15 @@ fn status_lists_missing_chunks_and_merge_refuses_them() {
     let spec = write(dir.path(), "s.toml", STEP_BOTH);
     let out = dir.path().join("o");
     run_args(&spec, &out, &["--shard", "1/4", "--chunk-points", "4"]).success();
-    let st = bin()
-        .args([
-            "status",
-            spec.to_str().unwrap(),
-            "--chunk-points",
-            "4",
-            "--out",
-        ])
-        .arg(&out)
-        .assert()
-        .success();
-    let text = String::from_utf8(st.get_output().stdout.clone()).unwrap();
+    let st = chunked("status", &spec, &out, "4").success();
+    let text = stdout(&st);
     // 42 points in 11 chunks; shard 1/4 owns chunks 1, 5 and 9 (4 + 4 + 4 points).
     assert!(
         text.contains("3 of 11 chunks done (12 of 42 points)"),
         "{text}"
     );
     assert!(text.contains("missing chunks: 0, 2-4, 6-8, 10"), "{text}");
-    bin()
-        .args([
-            "merge",
-            spec.to_str().unwrap(),
-            "--chunk-points",
-            "4",
-            "--out",
-        ])
-        .arg(&out)
-        .assert()
+    chunked("merge", &spec, &out, "4")
         .code(2)
         .stderr(predicates::str::contains("8 of 11 chunks are missing"));
     assert!(!out.join("both/time.parquet").exists());
@@ -1200,18 +1180,8 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
         let first: u64 = meta["respmap.first_point"].parse().unwrap();
         assert_eq!(rows, 256.min(4800 - first), "{}", p.display());
     }
-    let st = bin()
-        .args([
-            "status",
-            spec.to_str().unwrap(),
-            "--chunk-points",
-            "256",
-            "--out",
-        ])
-        .arg(&out)
-        .assert()
-        .success();
-    let text = String::from_utf8(st.get_output().stdout.clone()).unwrap();
+    let st = chunked("status", &spec, &out, "256").success();
+    let text = stdout(&st);
     assert!(
         text.contains(&format!("{} of 19 chunks done", done.len())),
         "{text}"
@@ -1225,17 +1195,7 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(hidden.is_empty(), "{hidden:?}");
-    bin()
-        .args([
-            "merge",
-            spec.to_str().unwrap(),
-            "--chunk-points",
-            "256",
-            "--out",
-        ])
-        .arg(&out)
-        .assert()
-        .success();
+    chunked("merge", &spec, &out, "256").success();
     assert!(std::fs::read(out.join("long/time.parquet")).unwrap() == want);
 
     // Unchunked: killed mid-run leaves no time.parquet, and a rerun writes the same bytes.
