@@ -89,11 +89,15 @@ pub enum Command {
 /// A chunked run on disk: the spec, the folder and the chunk size it was run with.
 #[derive(clap::Args, Debug)]
 pub struct ChunkedRun {
+    /// The sweep spec (TOML) the chunks were run from.
     spec: String,
+    /// The output folder of the run; the chunks are under <out>/<name>/<job>/.
     #[arg(long, default_value = "results")]
     out: PathBuf,
+    /// Points per chunk, as given to the run.
     #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
     chunk_points: u64,
+    /// Largest grid allowed.
     #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
     max_points: u64,
 }
