@@ -12,7 +12,6 @@ use crate::model::Param;
 use crate::output::{write_csv, ColData, Column, ParquetOut};
 use crate::plan::{Plan, DEFAULT_MAX_POINTS};
 use crate::spec::SpecFile;
-use crate::time::step_response;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -65,6 +64,25 @@ pub enum Command {
     /// Write the single files <out>/<name>/<job>.parquet from a complete chunked run
     /// (the same bytes as an unchunked run).
     Merge(ChunkedRun),
+    /// Regenerate every spec in --sweeps: maps, the charts their [[chart]] tables declare,
+    /// and <out>/index.md. Specs unchanged since their last run (same text, same engine) are skipped.
+    Nightly {
+        /// The folder of specs.
+        #[arg(long, default_value = "sweeps")]
+        sweeps: PathBuf,
+        /// Where the maps, charts and index go.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Rerun every spec, changed or not.
+        #[arg(long)]
+        force: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
+    #[command(subcommand)]
+    Plot(PlotCommand),
     /// Show the axes, the point count and the estimated work, without running.
     Plan {
         spec: String,
@@ -84,6 +102,147 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum PlotCommand {
+    /// Heat map of one metric over two swept axes, with iso-lines, a colour bar and the best point.
+    Map {
+        /// A map: time.parquet, frequency.parquet or rms.parquet.
+        file: PathBuf,
+        /// Horizontal axis (a swept column).
+        #[arg(long)]
+        x: String,
+        /// Vertical axis (a swept column).
+        #[arg(long)]
+        y: String,
+        /// The metric shown as colour.
+        #[arg(long)]
+        z: String,
+        /// Fix another swept axis: KEY=VALUE (repeat for each).
+        #[arg(long = "where", value_name = "KEY=VALUE")]
+        wheres: Vec<String>,
+        /// Mark the minimum or the maximum of z, or nothing.
+        #[arg(long, default_value = "min", value_parser = ["min", "max", "none"])]
+        best: String,
+        /// The chart file, .png or .svg (default: <z>-<x>-<y>.png beside FILE).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Time histories from `respmap simulate --out FILE.parquet` files, one curve per file.
+    History {
+        /// History files (Parquet).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Legend label of each file, in order (default: the file name).
+        #[arg(long = "label")]
+        labels: Vec<String>,
+        /// The column to plot against t.
+        #[arg(long, default_value = "z_s")]
+        y: String,
+        /// The chart file, .png or .svg (default: history-<y>.png beside the first file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Gain curves from frequency_curves.parquet for chosen plan points.
+    Frf {
+        /// A frequency_curves.parquet file.
+        file: PathBuf,
+        /// Plan indices of the points, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        points: Vec<u64>,
+        /// The output: zs, acc, travel or tyre.
+        #[arg(long, default_value = "zs", value_parser = ["zs", "acc", "travel", "tyre"])]
+        output: String,
+        /// The chart file, .png or .svg (default: frf-<output>.png beside FILE).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// The worker pool: `threads` workers, or one per core.
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(Error::input("--threads", "must be at least 1"));
+        }
+        builder = builder.num_threads(n);
+    }
+    builder
+        .build()
+        .map_err(|e| Error::Internal(format!("worker pool: {e}")))
+}
+
+fn beside(file: &std::path::Path, name: String) -> PathBuf {
+    file.with_file_name(name)
+}
+
+fn plot(cmd: PlotCommand) -> Result<()> {
+    use crate::chart;
+    let written = match cmd {
+        PlotCommand::Map {
+            file,
+            x,
+            y,
+            z,
+            wheres,
+            best,
+            out,
+        } => {
+            let map = chart::MapFile::read(&file)?;
+            let s = chart::slice(&map, &x, &y, &z, &chart::parse_wheres(&wheres)?)?;
+            let out = out.unwrap_or_else(|| beside(&file, format!("{z}-{x}-{y}.png")));
+            let best = match best.as_str() {
+                "max" => Some(true),
+                "min" => Some(false),
+                _ => None,
+            };
+            chart::plot_map(&s, best, &out)?;
+            if let Some(b) = best.and_then(|m| chart::best_text(&s, m)) {
+                println!("{b}");
+            }
+            out
+        }
+        PlotCommand::History {
+            files,
+            labels,
+            y,
+            out,
+        } => {
+            if labels.len() > files.len() {
+                return Err(Error::input("--label", "more labels than files"));
+            }
+            let named: Vec<(PathBuf, String)> = files
+                .iter()
+                .enumerate()
+                .map(|(k, f)| {
+                    let l = labels.get(k).cloned().unwrap_or_else(|| {
+                        f.file_stem()
+                            .map_or("history".into(), |s| s.to_string_lossy().into_owned())
+                    });
+                    (f.clone(), l)
+                })
+                .collect();
+            let lines = chart::history(&named, &y)?;
+            let out = out.unwrap_or_else(|| beside(&files[0], format!("history-{y}.png")));
+            chart::plot_lines(&lines, &out)?;
+            out
+        }
+        PlotCommand::Frf {
+            file,
+            points,
+            output,
+            out,
+        } => {
+            let lines = chart::frf(&file, &output, &points)?;
+            let out = out.unwrap_or_else(|| beside(&file, format!("frf-{output}.png")));
+            chart::plot_lines(&lines, &out)?;
+            out
+        }
+    };
+    eprintln!("{}", written.display());
+    Ok(())
 }
 
 /// A chunked run on disk: the spec, the folder and the chunk size it was run with.
@@ -143,16 +302,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
             } else {
                 None
             };
-            let mut builder = rayon::ThreadPoolBuilder::new();
-            if let Some(n) = threads {
-                if n == 0 {
-                    return Err(Error::input("--threads", "must be at least 1"));
-                }
-                builder = builder.num_threads(n);
-            }
-            let pool = builder
-                .build()
-                .map_err(|e| Error::Internal(format!("worker pool: {e}")))?;
+            let pool = pool(threads)?;
             let bar = if quiet || !std::io::stderr().is_terminal() {
                 indicatif::ProgressBar::hidden()
             } else {
@@ -213,6 +363,35 @@ pub fn main_with(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Plot(cmd) => plot(cmd),
+        Command::Nightly {
+            sweeps,
+            out,
+            force,
+            threads,
+        } => {
+            let pool = pool(threads)?;
+            let started = std::time::Instant::now();
+            let sum = pool.install(|| {
+                crate::nightly::nightly(&sweeps, &out, force, &|line| eprintln!("{line}"))
+            })?;
+            eprintln!(
+                "{}: {} specs run, {} unchanged, {} failed, in {:.2} s",
+                sum.index.display(),
+                sum.ran.len(),
+                sum.skipped.len(),
+                sum.failed.len(),
+                started.elapsed().as_secs_f64()
+            );
+            if !sum.failed.is_empty() {
+                let names: Vec<&str> = sum.failed.iter().map(|f| f.0.as_str()).collect();
+                return Err(Error::input(
+                    "nightly",
+                    format!("{} failed (see above): {}", names.len(), names.join(", ")),
+                ));
+            }
+            Ok(())
+        }
         Command::Status(run) => {
             let (plan, ch) = run.load()?;
             print!("{}", chunks::status(&plan, &run.out, &ch)?);
@@ -255,11 +434,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                     "must be a positive number of seconds",
                 ));
             }
-            let job = plan.job(&plan.base);
-            let resp = step_response(&job).map_err(|e| {
-                Error::input("simulate", format!("this point has no valid response: {e}"))
-            })?;
-            let hist = resp.history(dt_out);
+            let hist = crate::run::simulate(&plan, dt_out)?;
             match out {
                 None => {
                     let names: Vec<&str> = hist.columns.iter().map(|c| c.0).collect();

@@ -584,6 +584,14 @@ impl Sink<'_> {
     }
 }
 
+/// The time history of the plan's base point, sampled every `dt` seconds.
+pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::time::History> {
+    let job = plan.job(&plan.base);
+    let resp = step_response(&job)
+        .map_err(|e| Error::input("simulate", format!("this point has no valid response: {e}")))?;
+    Ok(resp.history(dt))
+}
+
 /// What every grid point's jobs share: the Wk filter and the road realisations, built once
 /// per run (the road does not depend on the point).
 pub struct Shared {

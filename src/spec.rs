@@ -25,6 +25,49 @@ pub struct Spec {
     /// Axis name → `{ start, stop, steps, spacing }` or a list of values; kept in file order.
     #[serde(default)]
     pub sweep: toml::Table,
+    /// `[[chart]]`: the design charts `respmap nightly` renders from this spec's maps.
+    #[serde(default)]
+    pub chart: Vec<ChartSpec>,
+}
+
+/// One `[[chart]]` table.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChartSpec {
+    /// "map" | "frf" | "history".
+    pub kind: String,
+    /// map: which map, "time" | "frequency" | "rms" (default: the spec's only one).
+    pub map: Option<String>,
+    /// map: the axes and the metric; history: `y` is the plotted column (default z_s).
+    pub x: Option<String>,
+    pub y: Option<String>,
+    pub z: Option<String>,
+    /// map: fixed values of the other swept axes.
+    #[serde(default, rename = "where")]
+    pub wheres: toml::Table,
+    /// map: "min" (default) | "max" | "none".
+    pub best: Option<String>,
+    /// frf: "zs" (default) | "acc" | "travel" | "tyre", and the plan points.
+    pub output: Option<String>,
+    pub points: Option<Vec<i64>>,
+    /// history: one curve per run, the spec's base point with `set` overrides.
+    #[serde(default)]
+    pub runs: Vec<HistoryRun>,
+    /// The chart's file name under `<out>/<name>/` (default from the kind and axes), and its
+    /// format "png" (default) | "svg".
+    pub file: Option<String>,
+    pub format: Option<String>,
+}
+
+/// A curve of a history chart.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HistoryRun {
+    pub label: String,
+    /// Overrides as in `respmap simulate --set`: a model parameter, layout, law, sensor,
+    /// height or duration.
+    #[serde(default)]
+    pub set: toml::Table,
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]
