@@ -168,7 +168,12 @@ fn el(kind: ElementKind, from: Terminal, to: Terminal, value: Param) -> Element 
 }
 
 impl Layout {
-    pub const PRESETS: [&'static str; 2] = ["shen-isd", "conventional"];
+    pub const PRESETS: [&'static str; 4] = [
+        "shen-isd",
+        "conventional",
+        "parallel-inerter",
+        "centring-inerter",
+    ];
 
     pub fn preset(name: &str) -> Option<Layout> {
         use ElementKind::*;
@@ -196,6 +201,32 @@ impl Layout {
                 elements: vec![
                     el(Spring, s, u, Param::K1),
                     el(Damper, s, u, Param::C),
+                    el(Spring, u, Road, Param::Kt),
+                ],
+            }),
+            // k1 ‖ c ‖ b, all between the masses (no internal node).
+            "parallel-inerter" => Some(Layout {
+                name: "parallel-inerter",
+                nodes: vec!["s", "u"],
+                masses,
+                elements: vec![
+                    el(Spring, s, u, Param::K1),
+                    el(Damper, s, u, Param::C),
+                    el(Inerter, s, u, Param::B),
+                    el(Spring, u, Road, Param::Kt),
+                ],
+            }),
+            // k1 between the masses; in parallel, c in series with the inerter b and its
+            // centring spring k2 in parallel (node b between c and the pair).
+            "centring-inerter" => Some(Layout {
+                name: "centring-inerter",
+                nodes: vec!["s", "u", "b"],
+                masses,
+                elements: vec![
+                    el(Spring, s, u, Param::K1),
+                    el(Damper, s, Node(2), Param::C),
+                    el(Inerter, Node(2), u, Param::B),
+                    el(Spring, Node(2), u, Param::K2),
                     el(Spring, u, Road, Param::Kt),
                 ],
             }),
@@ -627,6 +658,67 @@ mod tests {
 
     fn seed() -> Values {
         default_values()
+    }
+
+    /// M, C, K of a preset, written out by hand from its diagram, with distinct values so
+    /// that every entry tells which element put it there.
+    #[test]
+    fn every_preset_assembles_its_hand_written_matrices() {
+        let mut v = seed();
+        let (ms, mu, kt, k1, k2, b) = (350.0, 50.0, 2e5, 42e3, 1e4, 220.0);
+        v[Param::B.index()] = b;
+        let c = 944.0;
+        type M3 = Vec<Vec<f64>>;
+        let cases: Vec<(&str, M3, M3, M3)> = vec![
+            (
+                "conventional",
+                vec![vec![ms, 0.0], vec![0.0, mu]],
+                vec![vec![c, -c], vec![-c, c]],
+                vec![vec![k1, -k1], vec![-k1, k1 + kt]],
+            ),
+            (
+                "parallel-inerter",
+                vec![vec![ms + b, -b], vec![-b, mu + b]],
+                vec![vec![c, -c], vec![-c, c]],
+                vec![vec![k1, -k1], vec![-k1, k1 + kt]],
+            ),
+            (
+                "shen-isd",
+                vec![vec![ms, 0.0, 0.0], vec![0.0, mu + b, -b], vec![0.0, -b, b]],
+                vec![vec![c, 0.0, -c], vec![0.0, 0.0, 0.0], vec![-c, 0.0, c]],
+                vec![
+                    vec![k1 + k2, -k1, -k2],
+                    vec![-k1, k1 + kt, 0.0],
+                    vec![-k2, 0.0, k2],
+                ],
+            ),
+            (
+                "centring-inerter",
+                vec![vec![ms, 0.0, 0.0], vec![0.0, mu + b, -b], vec![0.0, -b, b]],
+                vec![vec![c, 0.0, -c], vec![0.0, 0.0, 0.0], vec![-c, 0.0, c]],
+                vec![
+                    vec![k1, -k1, 0.0],
+                    vec![-k1, k1 + kt + k2, -k2],
+                    vec![0.0, -k2, k2],
+                ],
+            ),
+        ];
+        assert_eq!(cases.len(), Layout::PRESETS.len());
+        for (name, m, cm, k) in cases {
+            let net = Layout::preset(name).unwrap().assemble(&v, c);
+            let n = m.len();
+            for i in 0..n {
+                for j in 0..n {
+                    assert_eq!(net.m[(i, j)], m[i][j], "{name} M[{i},{j}]");
+                    assert_eq!(net.c[(i, j)], cm[i][j], "{name} C[{i},{j}]");
+                    assert_eq!(net.k[(i, j)], k[i][j], "{name} K[{i},{j}]");
+                }
+            }
+            // The road enters through the tyre only.
+            let mut r = vec![0.0; n];
+            r[NODE_U] = kt;
+            assert_eq!(net.r, r, "{name} road vector");
+        }
     }
 
     #[test]

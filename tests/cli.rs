@@ -1626,3 +1626,48 @@ fn chart_tables_are_checked_before_any_work() {
         assert!(!out.exists());
     }
 }
+
+/// Limits in which one preset becomes another, in both the time and the frequency job:
+/// the parallel inerter at b = 0 is the conventional suspension exactly, and the centring
+/// inerter's node locks to the unsprung mass as b grows, leaving c between the masses.
+#[test]
+fn presets_meet_the_conventional_suspension_in_their_limits() {
+    use respmap::frequency::{frequency_response, FreqGrid, FreqScratch};
+    let grid = FreqGrid::new(0.1, 30.0, 800, true, false);
+    let metrics = |layout: &str, law: Law, b: f64| {
+        let j = job(layout, law, &[(Param::B, b)]);
+        let m = step_response(&j).unwrap().metrics;
+        let (f, _) = frequency_response(
+            &j.layout,
+            &j.values,
+            &grid,
+            false,
+            &mut FreqScratch::default(),
+        )
+        .unwrap();
+        (m, f)
+    };
+    for law in [Law::Passive, Law::OnOff] {
+        let (conv, fconv) = metrics("conventional", law, 0.0);
+        let (par, fpar) = metrics("parallel-inerter", law, 0.0);
+        assert_eq!(format!("{conv:?}"), format!("{par:?}"), "{law:?}");
+        assert_eq!(fconv.peak, fpar.peak);
+        let (cen, fcen) = metrics("centring-inerter", law, 1e8);
+        for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+            let (a, b) = (metric(&conv, name), metric(&cen, name));
+            assert!(
+                (a - b).abs() <= 1e-5 * a.abs(),
+                "{law:?} {name}: {a} vs {b}"
+            );
+        }
+        for o in 0..4 {
+            assert!(
+                (fconv.peak[o] - fcen.peak[o]).abs() <= 1e-5 * fconv.peak[o],
+                "output {o}"
+            );
+        }
+        // And at a finite inertance the inerter changes the response.
+        let (mid, _) = metrics("centring-inerter", law, 220.0);
+        assert!((metric(&mid, "zs_peak") - metric(&conv, "zs_peak")).abs() > 1e-4);
+    }
+}
