@@ -28,6 +28,8 @@ pub fn unit(name: &str) -> Option<&'static str> {
         "tyre_force_peak" | "tyre_force_rms" | "tyre_force" => "N",
         "v_s" | "v_u" | "v_b" => "m/s",
         "freq" => "Hz",
+        "gd_n0" => "m³",
+        "speed" => "m/s",
         "zs_overshoot" | "tyre_load_ratio" => "1",
         "switches" | "sliding" => "count",
         _ => {
@@ -381,6 +383,30 @@ pub fn parse_wheres(w: &[String]) -> Result<Vec<(String, String)>> {
         .collect()
 }
 
+/// The rows of `keep` where every `key = value` of `wheres` holds (numbers to 1e-9 relative).
+/// A filter that leaves no row is an error listing the values there are.
+pub fn filter_rows(
+    map: &MapFile,
+    mut keep: Vec<usize>,
+    wheres: &[(String, String)],
+) -> Result<Vec<usize>> {
+    for (k, v) in wheres {
+        let c = map.column("--where", k)?;
+        let before: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
+        keep.retain(|&r| cell(c, r).matches(v));
+        if keep.is_empty() {
+            let mut seen: Vec<String> = before.iter().map(Cell::show).collect();
+            seen.sort();
+            seen.dedup();
+            return Err(Error::input(
+                "--where",
+                format!("no row has {k} = {v}; its values are {}", seen.join(", ")),
+            ));
+        }
+    }
+    Ok(keep)
+}
+
 /// Takes the slice of `map` for the chart: z over x and y where every `wheres` holds. Any
 /// other design column that still varies is an error asking for a `--where`.
 pub fn slice(
@@ -396,21 +422,7 @@ pub fn slice(
     if !matches!(zc.data, ColData::F64(_) | ColData::I64(_) | ColData::U64(_)) {
         return Err(Error::input("--z", format!("{z} is not a numeric column")));
     }
-    let mut keep: Vec<usize> = (0..map.rows()).collect();
-    for (k, v) in wheres {
-        let c = map.column("--where", k)?;
-        let before: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
-        keep.retain(|&r| cell(c, r).matches(v));
-        if keep.is_empty() {
-            let mut seen: Vec<String> = before.iter().map(Cell::show).collect();
-            seen.sort();
-            seen.dedup();
-            return Err(Error::input(
-                "--where",
-                format!("no row has {k} = {v}; its values are {}", seen.join(", ")),
-            ));
-        }
-    }
+    let keep = filter_rows(map, (0..map.rows()).collect(), wheres)?;
     // Every design column other than x and y must now hold one value.
     let fixed: Vec<String> = wheres.iter().map(|(k, v)| format!("{k} = {v}")).collect();
     for name in DESIGN {

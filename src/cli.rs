@@ -80,6 +80,35 @@ pub enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// The best grid point of a map under bounds, or its Pareto set.
+    Best {
+        /// A sweep spec (its map is read from --results, run first if missing or stale) or a map (.parquet).
+        input: String,
+        /// The metric to minimise.
+        #[arg(long, conflicts_with = "maximize")]
+        minimize: Option<String>,
+        /// The metric to maximise.
+        #[arg(long)]
+        maximize: Option<String>,
+        /// A bound on a metric, METRIC<VALUE (also <=, >, >=); repeat for several.
+        #[arg(long = "subject-to", value_name = "BOUND")]
+        subject_to: Vec<String>,
+        /// Only rows with KEY=VALUE (e.g. layout=shen-isd); repeat for several.
+        #[arg(long = "where", value_name = "KEY=VALUE")]
+        wheres: Vec<String>,
+        /// Write the Pareto set of these metrics (all minimised), comma-separated.
+        #[arg(long, value_delimiter = ',', value_name = "M1,M2")]
+        pareto: Vec<String>,
+        /// Which map of a spec: time, frequency or rms (needed when the spec writes several).
+        #[arg(long)]
+        map: Option<String>,
+        /// Where a spec's maps are.
+        #[arg(long, default_value = "results")]
+        results: PathBuf,
+        /// The Pareto file (default: pareto-<M1>-<M2>.parquet beside the map).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
     #[command(subcommand)]
     Plot(PlotCommand),
@@ -158,6 +187,115 @@ pub enum PlotCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+struct BestArgs {
+    input: String,
+    objective: Option<(String, bool)>,
+    subject_to: Vec<String>,
+    wheres: Vec<String>,
+    pareto: Vec<String>,
+    map: Option<String>,
+    results: PathBuf,
+    out: Option<PathBuf>,
+}
+
+/// The map file `best` reads: the file given, or a spec's current map (run if missing or stale).
+fn best_map(input: &str, map: Option<&str>, results: &std::path::Path) -> Result<PathBuf> {
+    if input.ends_with(".parquet") {
+        return Ok(PathBuf::from(input));
+    }
+    let plan = load(input, DEFAULT_MAX_POINTS)?;
+    let maps: Vec<&str> = crate::run::stems(&plan)
+        .into_iter()
+        .filter(|s| *s != "frequency_curves")
+        .collect();
+    let stem = match map {
+        Some(m) if maps.contains(&m) => m.to_string(),
+        Some(m) => {
+            return Err(Error::input(
+                "--map",
+                format!(
+                    "{m:?} is not a map of this spec; its maps are {}",
+                    maps.join(", ")
+                ),
+            ))
+        }
+        None if maps.len() == 1 => maps[0].to_string(),
+        None => {
+            return Err(Error::input(
+                "--map",
+                format!(
+                    "the spec writes several maps; name one of {}",
+                    maps.join(", ")
+                ),
+            ))
+        }
+    };
+    let file = results.join(&plan.name).join(format!("{stem}.parquet"));
+    let sha = crate::run::spec_sha256(&plan.spec_text);
+    let current = crate::output::read_footer(&file).is_ok_and(|(m, _)| {
+        m.get("respmap.spec_sha256") == Some(&sha)
+            && m.get("respmap.version").map(String::as_str) == Some(env!("CARGO_PKG_VERSION"))
+    });
+    if !current {
+        eprintln!("{}: missing or stale, running {input}", file.display());
+        crate::run::run_plan(&plan, results, &|_| {})?;
+    }
+    Ok(file)
+}
+
+fn best(a: BestArgs) -> Result<()> {
+    use crate::best::{describe_row, feasible, optimum, pareto, write_rows, Bound};
+    if a.objective.is_none() && a.pareto.is_empty() {
+        return Err(Error::input(
+            "--minimize",
+            "say what is best: --minimize METRIC, --maximize METRIC or --pareto M1,M2",
+        ));
+    }
+    let file = best_map(&a.input, a.map.as_deref(), &a.results)?;
+    let map = crate::chart::MapFile::read(&file)?;
+    let bounds = a
+        .subject_to
+        .iter()
+        .map(|s| Bound::parse(s))
+        .collect::<Result<Vec<_>>>()?;
+    let rows = feasible(&map, &bounds)?;
+    let rows = crate::chart::filter_rows(&map, rows, &crate::chart::parse_wheres(&a.wheres)?)?;
+    let total = map.data.columns.first().map_or(0, |c| c.data.len());
+    let mut conditions: Vec<String> = a.subject_to.clone();
+    conditions.extend(a.wheres.iter().cloned());
+    let cond = if conditions.is_empty() {
+        String::new()
+    } else {
+        format!(" subject to {}", conditions.join(", "))
+    };
+    if let Some((objective, max)) = &a.objective {
+        let r = optimum(&map, &rows, objective, *max)?;
+        println!(
+            "{} {objective}{cond}: {} of {total} points feasible; the best is point {}:",
+            if *max { "maximise" } else { "minimise" },
+            rows.len(),
+            r
+        );
+        print!("{}", describe_row(&map, r));
+    }
+    if !a.pareto.is_empty() {
+        let front = pareto(&map, &rows, &a.pareto)?;
+        let out = a.out.clone().unwrap_or_else(|| {
+            file.with_file_name(format!("pareto-{}.parquet", a.pareto.join("-")))
+        });
+        let selection = format!("pareto {}{cond}", a.pareto.join(","));
+        write_rows(&map, &front, &out, &selection)?;
+        println!(
+            "Pareto set of {}{cond}: {} of {} feasible points, written to {}",
+            a.pareto.join(", "),
+            front.len(),
+            rows.len(),
+            out.display()
+        );
+    }
+    Ok(())
 }
 
 /// The worker pool: `threads` workers, or one per core.
@@ -364,6 +502,26 @@ pub fn main_with(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Plot(cmd) => plot(cmd),
+        Command::Best {
+            input,
+            minimize,
+            maximize,
+            subject_to,
+            wheres,
+            pareto,
+            map,
+            results,
+            out,
+        } => best(BestArgs {
+            input,
+            objective: minimize.map(|m| (m, false)).or(maximize.map(|m| (m, true))),
+            subject_to,
+            wheres,
+            pareto,
+            map,
+            results,
+            out,
+        }),
         Command::Nightly {
             sweeps,
             out,

@@ -8,6 +8,7 @@
 //! Physics ([`model`], [`time`], [`frequency`], [`rms`], [`linalg`]) knows nothing of files,
 //! progress bars or the CLI.
 
+pub mod best;
 pub mod chart;
 pub mod chunks;
 pub mod cli;

@@ -408,6 +408,20 @@ impl ColData {
         }
     }
 
+    /// The rows `rows` of this column, in that order.
+    pub fn take(&self, rows: &[usize]) -> ColData {
+        fn pick<T: Clone>(v: &[T], rows: &[usize]) -> Vec<T> {
+            rows.iter().map(|&r| v[r].clone()).collect()
+        }
+        match self {
+            ColData::U64(v) => ColData::U64(pick(v, rows)),
+            ColData::I64(v) => ColData::I64(pick(v, rows)),
+            ColData::F64(v) => ColData::F64(pick(v, rows)),
+            ColData::Str(v) => ColData::Str(pick(v, rows)),
+            ColData::ListF64(v) => ColData::ListF64(pick(v, rows)),
+        }
+    }
+
     /// Appends `other`, which must be the same kind of column.
     pub fn append(&mut self, other: ColData) -> bool {
         match (self, other) {

@@ -1671,3 +1671,70 @@ fn presets_meet_the_conventional_suspension_in_their_limits() {
         assert!((metric(&mid, "zs_peak") - metric(&conv, "zs_peak")).abs() > 1e-4);
     }
 }
+
+#[test]
+fn best_runs_a_stale_spec_and_names_bad_bounds() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", MAP3);
+    let res = dir.path().join("res");
+    let best = |extra: &[&str]| {
+        bin()
+            .args(["best", spec.to_str().unwrap(), "--results"])
+            .arg(&res)
+            .args(extra)
+            .assert()
+    };
+    // The map is missing: best runs the spec first, then answers from it.
+    let a = best(&[
+        "--minimize",
+        "zs_peak",
+        "--where",
+        "c_max=1500",
+        "--subject-to",
+        "travel_peak<=0.03",
+    ])
+    .success();
+    assert!(res.join("map3/time.parquet").exists());
+    let text = stdout(&a);
+    let t = respmap::output::read_parquet(&res.join("map3/time.parquet")).unwrap();
+    let f = |n: &str| match &t.columns.iter().find(|c| c.name == n).unwrap().data {
+        respmap::output::ColData::F64(v) => v.clone(),
+        _ => panic!(),
+    };
+    let (z, tr, cm) = (f("zs_peak"), f("travel_peak"), f("c_max"));
+    let want = (0..z.len())
+        .filter(|&r| cm[r] == Some(1500.0) && tr[r].is_some_and(|x| x <= 0.03))
+        .min_by(|&a, &b| z[a].unwrap().total_cmp(&z[b].unwrap()))
+        .unwrap();
+    assert!(
+        text.contains(&format!("the best is point {want}:")),
+        "{text}"
+    );
+    let fails = |extra: &[&str], needle: &str| {
+        best(extra)
+            .code(2)
+            .stderr(predicates::str::contains(needle));
+    };
+    fails(
+        &["--minimize", "zs_peak", "--subject-to", "travel_peak~0.1"],
+        "--subject-to: \"travel_peak~0.1\" is not METRIC<VALUE",
+    );
+    fails(
+        &["--minimize", "zs_peak", "--subject-to", "travel_peak<x"],
+        "--subject-to: \"travel_peak<x\": \"x\" is not a number",
+    );
+    fails(&["--minimize", "zs_peek"], "--minimize: ");
+    fails(
+        &["--minimize", "zs_peak", "--subject-to", "travel_peak<0"],
+        "no grid point satisfies travel_peak<0",
+    );
+    fails(&[], "--minimize: say what is best");
+    fails(
+        &["--pareto", "zs_peak"],
+        "--pareto: name at least two metrics",
+    );
+    fails(
+        &["--minimize", "zs_peak", "--map", "rms"],
+        "--map: \"rms\" is not a map of this spec",
+    );
+}

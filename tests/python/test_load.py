@@ -150,3 +150,31 @@ def test_sharded_dataset_reads_as_one_table_in_pandas_polars_and_duckdb(tmp_path
     assert meta[b"respmap.first_point"] == b"600"
     assert meta[b"respmap.plan_points"] == b"2091"
     assert meta[b"respmap.spec_sha256"] == hashlib.sha256(spec.read_bytes()).hexdigest().encode()
+
+
+def test_best_and_pareto_agree_with_a_brute_force_pandas_search(tmp_path):
+    """respmap best against an independent search over the same map in pandas."""
+    out = tmp_path / "res"
+    spec = ROOT / "sweeps/comfort-b-c.toml"
+    res = subprocess.run([BIN, "best", str(spec), "--results", str(out), "--minimize", "acc_wk_rms",
+                          "--subject-to", "tyre_load_ratio<0.25", "--where", "layout=shen-isd",
+                          "--pareto", "acc_wk_rms,travel_rms", "--out", str(tmp_path / "p.parquet")],
+                         check=True, capture_output=True, text=True)
+    df = pd.read_parquet(out / "comfort-b-c" / "rms.parquet")
+    ok = df[(df["status"] == "ok") & (df["layout"] == "shen-isd") & (df["tyre_load_ratio"] < 0.25)]
+    want = ok.sort_values(["acc_wk_rms", "point"]).iloc[0]
+    assert f"the best is point {int(want['point'])}:" in res.stdout, res.stdout
+
+    front = pd.read_parquet(tmp_path / "p.parquet")
+    objs = ["acc_wk_rms", "travel_rms"]
+    pts = ok[objs].to_numpy()
+
+    def dominated(v):
+        return bool((((pts <= v).all(axis=1)) & ((pts < v).any(axis=1))).any())
+
+    on_front = set(front["point"])
+    for p, v in zip(ok["point"], pts):
+        assert dominated(v) == (p not in on_front), p
+    assert list(front["acc_wk_rms"]) == sorted(front["acc_wk_rms"])
+    meta = pq.ParquetFile(tmp_path / "p.parquet").schema_arrow.metadata
+    assert meta[b"respmap.selection"].startswith(b"pareto acc_wk_rms,travel_rms")
