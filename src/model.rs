@@ -152,10 +152,14 @@ pub const NODE_U: usize = 1;
 /// The damper whose value is [`Param::C`] is the one the damping law controls.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
-    pub name: &'static str,
-    pub nodes: Vec<&'static str>,
+    pub name: String,
+    pub nodes: Vec<String>,
     pub masses: Vec<(usize, Param)>,
     pub elements: Vec<Element>,
+}
+
+fn owned(n: &[&str]) -> Vec<String> {
+    n.iter().map(|s| s.to_string()).collect()
 }
 
 fn el(kind: ElementKind, from: Terminal, to: Terminal, value: Param) -> Element {
@@ -183,8 +187,8 @@ impl Layout {
         match name {
             // k1 between the masses; k2 ‖ c from s to the inerter node b; inerter b from b to u.
             "shen-isd" => Some(Layout {
-                name: "shen-isd",
-                nodes: vec!["s", "u", "b"],
+                name: "shen-isd".into(),
+                nodes: owned(&["s", "u", "b"]),
                 masses,
                 elements: vec![
                     el(Spring, s, u, Param::K1),
@@ -195,8 +199,8 @@ impl Layout {
                 ],
             }),
             "conventional" => Some(Layout {
-                name: "conventional",
-                nodes: vec!["s", "u"],
+                name: "conventional".into(),
+                nodes: owned(&["s", "u"]),
                 masses,
                 elements: vec![
                     el(Spring, s, u, Param::K1),
@@ -206,8 +210,8 @@ impl Layout {
             }),
             // k1 ‖ c ‖ b, all between the masses (no internal node).
             "parallel-inerter" => Some(Layout {
-                name: "parallel-inerter",
-                nodes: vec!["s", "u"],
+                name: "parallel-inerter".into(),
+                nodes: owned(&["s", "u"]),
                 masses,
                 elements: vec![
                     el(Spring, s, u, Param::K1),
@@ -219,8 +223,8 @@ impl Layout {
             // k1 between the masses; in parallel, c in series with the inerter b and its
             // centring spring k2 in parallel (node b between c and the pair).
             "centring-inerter" => Some(Layout {
-                name: "centring-inerter",
-                nodes: vec!["s", "u", "b"],
+                name: "centring-inerter".into(),
+                nodes: owned(&["s", "u", "b"]),
                 masses,
                 elements: vec![
                     el(Spring, s, u, Param::K1),
@@ -247,22 +251,13 @@ impl Layout {
 
     /// The tyre: the spring between the unsprung mass and the road (0 if there is none).
     pub fn tyre_stiffness(&self, v: &Values) -> f64 {
-        self.elements
-            .iter()
-            .find(|e| {
-                e.kind == ElementKind::Spring
-                    && matches!(
-                        (e.from, e.to),
-                        (Terminal::Node(NODE_U), Terminal::Road)
-                            | (Terminal::Road, Terminal::Node(NODE_U))
-                    )
-            })
+        self.tyre_element()
             .map(|e| v[e.value.index()])
             .unwrap_or(0.0)
     }
 
     pub fn node_index(&self, name: &str) -> Option<usize> {
-        self.nodes.iter().position(|n| *n == name)
+        self.nodes.iter().position(|n| n == name)
     }
 
     /// Assembles M, C, K and the road vector r (force on each node per metre of road height,
@@ -309,6 +304,95 @@ impl Layout {
     }
 }
 
+/// Why a network is not a suspension respmap can compute (checked before any work).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum NetworkError {
+    #[error("node {0} has no path of springs to the road, so its position has no static equilibrium; add a spring to it")]
+    NoStiffnessPath(String),
+    #[error(
+        "s and u are not connected by the strut (every path between them runs through the road)"
+    )]
+    MassesApart,
+    #[error("there is no tyre: add a spring from u to road (value k_t)")]
+    NoTyre,
+    #[error("the law controls the damper of value c: the network needs exactly one, it has {0}")]
+    ControlledDampers(usize),
+    #[error("only springs may end at the road; a {0} there would need the road's velocity")]
+    RoadElement(&'static str),
+}
+
+impl Layout {
+    /// Checks the network's structure: the masses joined by the strut, every node held by
+    /// springs, a tyre, one controlled damper, nothing but springs at the road.
+    pub fn check(&self) -> Result<(), NetworkError> {
+        for e in &self.elements {
+            if matches!(e.to, Terminal::Road) || matches!(e.from, Terminal::Road) {
+                match e.kind {
+                    ElementKind::Spring => {}
+                    ElementKind::Damper => return Err(NetworkError::RoadElement("damper")),
+                    ElementKind::Inerter => return Err(NetworkError::RoadElement("inerter")),
+                }
+            }
+        }
+        let controlled = self
+            .elements
+            .iter()
+            .filter(|e| e.kind == ElementKind::Damper && e.value == Param::C)
+            .count();
+        if controlled != 1 {
+            return Err(NetworkError::ControlledDampers(controlled));
+        }
+        if self.tyre_element().is_none() {
+            return Err(NetworkError::NoTyre);
+        }
+        let n = self.nodes.len();
+        // Nodes reachable from `start` over elements that `pass` lets through (road = index n).
+        let reach = |start: usize, pass: &dyn Fn(&Element) -> bool, through_road: bool| {
+            let idx = |t: Terminal| match t {
+                Terminal::Node(i) => i,
+                Terminal::Road => n,
+            };
+            let mut seen = vec![false; n + 1];
+            seen[start] = true;
+            let mut stack = vec![start];
+            while let Some(a) = stack.pop() {
+                if a == n && !through_road && a != start {
+                    continue;
+                }
+                for e in self.elements.iter().filter(|e| pass(e)) {
+                    let (i, j) = (idx(e.from), idx(e.to));
+                    for (x, y) in [(i, j), (j, i)] {
+                        if x == a && !seen[y] {
+                            seen[y] = true;
+                            stack.push(y);
+                        }
+                    }
+                }
+            }
+            seen
+        };
+        if !reach(NODE_S, &|_| true, false)[NODE_U] {
+            return Err(NetworkError::MassesApart);
+        }
+        let held = reach(n, &|e| e.kind == ElementKind::Spring, true);
+        if let Some(i) = (0..n).find(|&i| !held[i]) {
+            return Err(NetworkError::NoStiffnessPath(self.nodes[i].clone()));
+        }
+        Ok(())
+    }
+
+    fn tyre_element(&self) -> Option<&Element> {
+        self.elements.iter().find(|e| {
+            e.kind == ElementKind::Spring
+                && matches!(
+                    (e.from, e.to),
+                    (Terminal::Node(NODE_U), Terminal::Road)
+                        | (Terminal::Road, Terminal::Node(NODE_U))
+                )
+        })
+    }
+}
+
 /// `M q'' + C q' + K q = r z_r` in node coordinates.
 #[derive(Clone, Debug)]
 pub struct Network {
@@ -346,7 +430,7 @@ pub struct Reduction {
 
 impl Reduction {
     /// Classifies the nodes from the networks of all modes (a node is damped if any mode damps it).
-    pub fn classify(nets: &[Network], names: &[&str]) -> Result<Reduction, PhysicsError> {
+    pub fn classify(nets: &[Network], names: &[String]) -> Result<Reduction, PhysicsError> {
         let n = names.len();
         let (mut inertial, mut damped, mut algebraic) = (vec![], vec![], vec![]);
         for i in 0..n {
@@ -484,9 +568,9 @@ pub fn checked_inverse(m: &Mat<f64>) -> Option<Mat<f64>> {
     Some(Mat::from_fn(n, n, |i, j| inv.at(i, j)))
 }
 
-fn names(layout_names: &[&str], idx: &[usize]) -> String {
+fn names(layout_names: &[String], idx: &[usize]) -> String {
     idx.iter()
-        .map(|&i| layout_names[i])
+        .map(|&i| layout_names[i].as_str())
         .collect::<Vec<_>>()
         .join(",")
 }
@@ -497,7 +581,7 @@ impl StateSpace {
     pub fn reduce(
         net: &Network,
         red: &Reduction,
-        node_names: &[&str],
+        node_names: &[String],
     ) -> Result<StateSpace, PhysicsError> {
         let (ii, dd, aa) = (&red.inertial, &red.damped, &red.algebraic);
         let (ni, nd) = (ii.len(), dd.len());
@@ -719,6 +803,42 @@ mod tests {
             r[NODE_U] = kt;
             assert_eq!(net.r, r, "{name} road vector");
         }
+    }
+
+    #[test]
+    fn every_preset_is_a_valid_network() {
+        for name in Layout::PRESETS {
+            assert_eq!(Layout::preset(name).unwrap().check(), Ok(()), "{name}");
+        }
+        // The series inerter–damper strut: its middle node has no stiffness path.
+        use ElementKind::*;
+        use Terminal::*;
+        let series = Layout {
+            name: "series".into(),
+            nodes: owned(&["s", "u", "d"]),
+            masses: vec![(NODE_S, Param::Ms), (NODE_U, Param::Mu)],
+            elements: vec![
+                el(Spring, Node(0), Node(1), Param::K1),
+                el(Damper, Node(0), Node(2), Param::C),
+                el(Inerter, Node(2), Node(1), Param::B),
+                el(Spring, Node(1), Road, Param::Kt),
+            ],
+        };
+        assert_eq!(
+            series.check(),
+            Err(NetworkError::NoStiffnessPath("d".into()))
+        );
+        let mut apart = series.clone();
+        apart.elements = vec![
+            el(Spring, Node(0), Road, Param::K1),
+            el(Damper, Node(0), Road, Param::C),
+            el(Spring, Node(1), Road, Param::Kt),
+        ];
+        assert_eq!(apart.check(), Err(NetworkError::RoadElement("damper")));
+        apart.elements.remove(1);
+        apart.elements.push(el(Damper, Node(0), Node(0), Param::C));
+        apart.nodes.truncate(2);
+        assert_eq!(apart.check(), Err(NetworkError::MassesApart));
     }
 
     #[test]

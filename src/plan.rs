@@ -457,18 +457,103 @@ fn check_name(name: &str) -> Result<()> {
     }
 }
 
-fn parse_layout(key: &str, s: &str) -> Result<String> {
-    if Layout::preset(s).is_some() {
+/// `custom`: whether the spec defines `[[model.elements]]` (then "custom" is a layout too).
+fn parse_layout(key: &str, s: &str, custom: bool) -> Result<String> {
+    if Layout::preset(s).is_some() || (custom && s == "custom") {
         Ok(s.to_string())
+    } else if s == "custom" {
+        Err(key_err(
+            key,
+            "\"custom\" needs the network: add [[model.elements]] entries { kind, from, to, value }",
+        ))
     } else {
         Err(key_err(
             key,
             format!(
-                "unknown layout {s:?}; expected one of {}",
+                "unknown layout {s:?}; expected one of {}, or \"custom\" with [[model.elements]]",
                 Layout::PRESETS.join(", ")
             ),
         ))
     }
+}
+
+/// The network of `[[model.elements]]`, checked: named nodes (`s`, `u` the masses, `road`),
+/// element kinds, parameter names, and the structure ([`Layout::check`]).
+fn custom_layout(elements: &[crate::spec::ElementSpec]) -> Result<Option<Layout>> {
+    use crate::model::{Element, ElementKind, Terminal};
+    if elements.is_empty() {
+        return Ok(None);
+    }
+    let mut nodes: Vec<String> = vec!["s".into(), "u".into()];
+    let mut out = vec![];
+    for (k, e) in elements.iter().enumerate() {
+        let key = |f: &str| format!("model.elements[{k}].{f}");
+        let kind = match e.kind.as_str() {
+            "spring" => ElementKind::Spring,
+            "damper" => ElementKind::Damper,
+            "inerter" => ElementKind::Inerter,
+            other => {
+                return Err(key_err(
+                    &key("kind"),
+                    format!("{other:?} is not \"spring\", \"damper\" or \"inerter\""),
+                ))
+            }
+        };
+        let mut terminal = |f: &str, name: &str| -> Result<Terminal> {
+            if name == "road" {
+                return Ok(Terminal::Road);
+            }
+            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                return Err(key_err(
+                    &key(f),
+                    format!("{name:?} is not a node name (letters, digits, '_')"),
+                ));
+            }
+            if let Some(i) = nodes.iter().position(|n| n == name) {
+                return Ok(Terminal::Node(i));
+            }
+            nodes.push(name.to_string());
+            Ok(Terminal::Node(nodes.len() - 1))
+        };
+        let from = terminal("from", &e.from)?;
+        let to = terminal("to", &e.to)?;
+        if from == to {
+            return Err(key_err(
+                &key("to"),
+                format!("the element joins {} to itself", e.from),
+            ));
+        }
+        let value = Param::from_name(&e.value).ok_or_else(|| {
+            let names: Vec<&str> = Param::ALL.iter().map(|p| p.name()).collect();
+            key_err(
+                &key("value"),
+                format!(
+                    "unknown parameter {:?}; a value names one of {}",
+                    e.value,
+                    names.join(", ")
+                ),
+            )
+        })?;
+        out.push(Element {
+            kind,
+            from,
+            to,
+            value,
+        });
+    }
+    let layout = Layout {
+        name: "custom".into(),
+        nodes,
+        masses: vec![
+            (crate::model::NODE_S, Param::Ms),
+            (crate::model::NODE_U, Param::Mu),
+        ],
+        elements: out,
+    };
+    layout
+        .check()
+        .map_err(|e| key_err("model.elements", e.to_string()))?;
+    Ok(Some(layout))
 }
 
 fn parse_law(key: &str, s: &str) -> Result<Law> {
@@ -731,9 +816,11 @@ impl Plan {
                 values[p.index()] = v;
             }
         }
+        let custom = custom_layout(&spec.model.elements)?;
         let layout = parse_layout(
             "model.layout",
             spec.model.layout.as_deref().unwrap_or("shen-isd"),
+            custom.is_some(),
         )?;
         let law = parse_law(
             "control.law",
@@ -774,7 +861,7 @@ impl Plan {
                     AxisValues::Layout(
                         strings(v)?
                             .iter()
-                            .map(|s| parse_layout(&key, s))
+                            .map(|s| parse_layout(&key, s, custom.is_some()))
                             .collect::<Result<_>>()?,
                     ),
                     "list",
@@ -880,6 +967,19 @@ impl Plan {
         let mut layouts: Vec<Layout> = vec![];
         for name in Layout::PRESETS {
             layouts.push(Layout::preset(name).expect("presets exist"));
+        }
+        if let Some(c) = custom {
+            let used = base.layout == "custom"
+                || axes
+                    .iter()
+                    .any(|a| matches!(&a.values, AxisValues::Layout(v) if v.iter().any(|l| l == "custom")));
+            if !used {
+                return Err(key_err(
+                    "model.elements",
+                    "no point uses the network: set layout = \"custom\" (or sweep layout over it)",
+                ));
+            }
+            layouts.push(c);
         }
         if random_time.is_some() {
             let damper_sensor = base.sensor == Sensor::Damper
@@ -992,7 +1092,10 @@ impl Plan {
     pub fn set(&mut self, key: &str, value: &str) -> Result<()> {
         let flag = format!("--set {key}");
         match key {
-            "layout" => self.base.layout = parse_layout(&flag, value)?,
+            "layout" => {
+                let custom = self.layouts.iter().any(|l| l.name == "custom");
+                self.base.layout = parse_layout(&flag, value, custom)?
+            }
             "law" => self.base.law = parse_law(&flag, value)?,
             "sensor" => self.base.sensor = parse_sensor(&flag, value)?,
             "height" | "duration" => {

@@ -83,6 +83,23 @@ pub struct ModelSpec {
     pub b: Option<f64>,
     pub c_min: Option<f64>,
     pub c_max: Option<f64>,
+    /// `layout = "custom"`: the network's elements.
+    #[serde(default)]
+    pub elements: Vec<ElementSpec>,
+}
+
+/// One `[[model.elements]]` entry: a two-terminal element between named nodes.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElementSpec {
+    /// "spring" | "damper" | "inerter".
+    pub kind: String,
+    /// Node names: `s` (sprung mass), `u` (unsprung mass), `road`, or any other name for a
+    /// massless node.
+    pub from: String,
+    pub to: String,
+    /// The model parameter that gives its value.
+    pub value: String,
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]

@@ -1738,3 +1738,86 @@ fn best_runs_a_stale_spec_and_names_bad_bounds() {
         "--map: \"rms\" is not a map of this spec",
     );
 }
+
+const SEED_NETWORK: &str = "[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"u\"\nvalue = \"k1\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"b\"\nvalue = \"k2\"\n[[model.elements]]\nkind = \"damper\"\nfrom = \"s\"\nto = \"b\"\nvalue = \"c\"\n[[model.elements]]\nkind = \"inerter\"\nfrom = \"b\"\nto = \"u\"\nvalue = \"b\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"u\"\nto = \"road\"\nvalue = \"k_t\"\n";
+
+#[test]
+fn the_seed_network_written_as_custom_elements_gives_the_presets_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "[control]\nlaw = \"on-off\"\n[time]\nduration = 3.0\n[frequency]\npoints = 100\n[sweep]\nb = [0.0, 220.0, 500.0]\nlaw = [\"passive\", \"on-off\"]\n";
+    let preset = write(
+        dir.path(),
+        "p.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"shen-isd\"\n{body}"),
+    );
+    let custom = write(
+        dir.path(),
+        "c.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"custom\"\n{SEED_NETWORK}{body}"),
+    );
+    let (po, co) = (dir.path().join("p"), dir.path().join("c"));
+    run_args(&preset, &po, &[]).success();
+    run_args(&custom, &co, &[]).success();
+    for file in ["time", "frequency"] {
+        let a = respmap::output::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
+        let b = respmap::output::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
+        assert_eq!(a.columns.len(), b.columns.len());
+        for (x, y) in a.columns.iter().zip(&b.columns) {
+            assert_eq!(x.name, y.name);
+            if x.name == "layout" {
+                continue;
+            }
+            // Same bits: the custom network is assembled into the same M, C, K.
+            assert_eq!(
+                format!("{:?}", x.data),
+                format!("{:?}", y.data),
+                "{file}.{}",
+                x.name
+            );
+        }
+    }
+    // The history of the custom network names its inerter node b too.
+    let a = bin()
+        .args(["simulate", custom.to_str().unwrap(), "--set", "b=220"])
+        .assert()
+        .success();
+    assert!(stdout(&a).starts_with("t,z_r,z_s,z_u,z_b,"));
+}
+
+#[test]
+fn custom_networks_are_checked_with_the_key_that_fixes_them() {
+    let el = |k: &str, f: &str, t: &str, v: &str| {
+        format!(
+            "[[model.elements]]\nkind = \"{k}\"\nfrom = \"{f}\"\nto = \"{t}\"\nvalue = \"{v}\"\n"
+        )
+    };
+    let tyre = el("spring", "u", "road", "k_t");
+    let cases: Vec<(String, &str)> = vec![
+        (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "u", "cc")), "model.elements[1].value: unknown parameter \"cc\""),
+        (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "u", "k1"), el("dashpot", "s", "u", "c")), "model.elements[1].kind: \"dashpot\" is not"),
+        (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "s", "k1"), el("damper", "s", "u", "c")), "model.elements[0].to: the element joins s to itself"),
+        (format!("layout = \"custom\"\n{}{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "d", "c"), el("inerter", "d", "u", "b")), "model.elements: node d has no path of springs to the road"),
+        (format!("layout = \"custom\"\n{}{}", el("spring", "s", "u", "k1"), el("damper", "s", "u", "c")), "model.elements: there is no tyre"),
+        (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "road", "k1"), el("damper", "u", "road", "c")), "model.elements: only springs may end at the road"),
+        (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "road", "k1"), el("damper", "s", "x", "c") + &el("spring", "x", "road", "k2")), "model.elements: s and u are not connected by the strut"),
+        (format!("layout = \"custom\"\n{}{tyre}", el("spring", "s", "u", "k1")), "model.elements: the law controls the damper of value c: the network needs exactly one, it has 0"),
+        (format!("layout = \"shen-isd\"\n{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "u", "c")), "model.elements: no point uses the network"),
+        ("layout = \"custom\"\n".to_string(), "model.layout: \"custom\" needs the network"),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (k, (model, needle)) in cases.iter().enumerate() {
+        let spec = write(
+            dir.path(),
+            &format!("c{k}.toml"),
+            &format!("name = \"c\"\n[model]\n{model}[time]\nduration = 1.0\n"),
+        );
+        let out = dir.path().join(format!("o{k}"));
+        bin()
+            .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+            .arg(&out)
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(*needle));
+        assert!(!out.exists());
+    }
+}
