@@ -60,7 +60,11 @@ pub fn label(name: &str) -> String {
 
 /// A number in four significant digits, scientific outside [1e-3, 1e5).
 pub fn num(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
+    if v == 0.0 {
+        // −0 (a tick at k·step with k = −0) reads as 0.
+        return "0".into();
+    }
+    if !v.is_finite() {
         return format!("{v}");
     }
     let a = v.abs();

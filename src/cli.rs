@@ -665,9 +665,20 @@ pub fn describe(plan: &Plan) -> String {
         plan.base.law.name(),
         plan.base.sensor.name(),
     ));
+    // The continuous laws' gains are listed only when a law of the plan reads them.
+    let laws: Vec<crate::time::Law> = plan
+        .axes
+        .iter()
+        .find_map(|a| match &a.values {
+            crate::plan::AxisValues::Law(v) => Some(v.clone()),
+            _ => None,
+        })
+        .unwrap_or_else(|| vec![plan.base.law]);
+    let gain = |p: Param| matches!(p, Param::CSky | Param::CGnd | Param::Alpha);
     let fixed: Vec<String> = Param::ALL
         .iter()
         .filter(|p| !plan.axes.iter().any(|a| a.key == p.name()))
+        .filter(|p| !gain(**p) || laws.iter().any(|l| l.uses(**p)))
         .map(|p| format!("{} = {}", p.name(), plan.base.values[p.index()]))
         .collect();
     s.push_str(&format!("fixed: {}\n", fixed.join(", ")));

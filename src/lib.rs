@@ -5,7 +5,7 @@
 //! ([`run`]), and the [`output`] writer stores the map as Parquet in plan order, as single
 //! files or as the fixed chunks of a sharded, resumable run ([`chunks`]). [`chart`] turns
 //! the maps into design charts,.
-//! Physics ([`model`], [`time`], [`frequency`], [`rms`], [`linalg`]) knows nothing of files,
+//! Physics ([`model`], [`time`], [`semiactive`], [`frequency`], [`rms`], [`linalg`]) knows nothing of files,
 //! progress bars or the CLI.
 
 pub mod best;
@@ -22,5 +22,6 @@ pub mod plan;
 pub mod random;
 pub mod rms;
 pub mod run;
+pub mod semiactive;
 pub mod spec;
 pub mod time;

@@ -34,6 +34,12 @@ pub enum Param {
     B,
     CMin,
     CMax,
+    /// The skyhook gain of the continuous laws, Ns/m.
+    CSky,
+    /// The groundhook gain, Ns/m.
+    CGnd,
+    /// The hybrid law's blend: 1 is skyhook, 0 groundhook.
+    Alpha,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -43,6 +49,8 @@ pub enum Quantity {
     Stiffness,
     Damping,
     Inertance,
+    /// A dimensionless fraction in [0, 1].
+    Ratio,
 }
 
 impl Quantity {
@@ -51,12 +59,13 @@ impl Quantity {
             Quantity::Mass | Quantity::Inertance => "kg",
             Quantity::Stiffness => "N/m",
             Quantity::Damping => "Ns/m",
+            Quantity::Ratio => "1",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 9] = [
+    pub const ALL: [Param; 12] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -66,6 +75,9 @@ impl Param {
         Param::B,
         Param::CMin,
         Param::CMax,
+        Param::CSky,
+        Param::CGnd,
+        Param::Alpha,
     ];
 
     pub fn name(self) -> &'static str {
@@ -79,6 +91,9 @@ impl Param {
             Param::B => "b",
             Param::CMin => "c_min",
             Param::CMax => "c_max",
+            Param::CSky => "c_sky",
+            Param::CGnd => "c_gnd",
+            Param::Alpha => "alpha",
         }
     }
 
@@ -98,6 +113,10 @@ impl Param {
             Param::B => 220.0,
             Param::CMin => 800.0,
             Param::CMax => 1500.0,
+            // Not in the seed: gains of the order of the damper's band, an even blend.
+            Param::CSky => 2500.0,
+            Param::CGnd => 2500.0,
+            Param::Alpha => 0.5,
         }
     }
 
@@ -105,7 +124,8 @@ impl Param {
         match self {
             Param::Ms | Param::Mu => Quantity::Mass,
             Param::Kt | Param::K1 | Param::K2 => Quantity::Stiffness,
-            Param::C | Param::CMin | Param::CMax => Quantity::Damping,
+            Param::C | Param::CMin | Param::CMax | Param::CSky | Param::CGnd => Quantity::Damping,
+            Param::Alpha => Quantity::Ratio,
             Param::B => Quantity::Inertance,
         }
     }
@@ -116,7 +136,7 @@ impl Param {
 }
 
 /// One value per [`Param`], indexed by [`Param::index`].
-pub type Values = [f64; 9];
+pub type Values = [f64; 12];
 
 pub fn default_values() -> Values {
     Param::ALL.map(Param::default_value)
@@ -413,6 +433,8 @@ pub enum PhysicsError {
     NoEquilibrium,
     #[error("non-finite value in the {0}")]
     NonFinite(&'static str),
+    #[error("a continuous law needs the state matrix affine in the damper value (the controlled damper between nodes with inertia); it is not here (a massless damped node, e.g. b = 0)")]
+    NotAffine,
     #[error("{0}")]
     Unsupported(String),
 }

@@ -432,6 +432,9 @@ pub fn check_value(key: &str, p: Param, v: f64) -> Result<()> {
         Quantity::Mass if v <= 0.0 => {
             Err(key_err(key, format!("mass must be positive (kg), got {v}")))
         }
+        Quantity::Ratio if !(0.0..=1.0).contains(&v) => {
+            Err(key_err(key, format!("must be between 0 and 1, got {v}")))
+        }
         q if v < 0.0 => Err(key_err(
             key,
             format!("must be zero or positive ({}), got {v}", q.unit()),
@@ -1073,7 +1076,7 @@ impl Plan {
     /// system uses c as the controlled damper's value whatever the law.
     pub fn uses_frequency(&self, pt: &Point, p: Param) -> bool {
         match p {
-            Param::CMin | Param::CMax => false,
+            Param::CMin | Param::CMax | Param::CSky | Param::CGnd | Param::Alpha => false,
             _ => self.layout(&pt.layout).uses(p),
         }
     }
@@ -1081,7 +1084,7 @@ impl Plan {
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         match p {
-            Param::C | Param::CMin | Param::CMax => {
+            Param::C | Param::CMin | Param::CMax | Param::CSky | Param::CGnd | Param::Alpha => {
                 pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C)
             }
             _ => self.layout(&pt.layout).uses(p),

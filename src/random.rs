@@ -17,7 +17,7 @@ use faer::c64;
 
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
 use crate::rms::{static_load, RandomRoad, RmsMetrics, Wk};
-use crate::time::Law;
+use crate::time::{continuous_damper, Law};
 
 /// Cosines per realisation.
 pub const COSINES: usize = 200;
@@ -106,12 +106,21 @@ struct Outputs {
     rows: [(Vec<f64>, f64); 2],
 }
 
+/// What a continuous law reads: its blend and the point's values (gains and band).
+struct Control<'a> {
+    alpha: f64,
+    cmin: f64,
+    cmax: f64,
+    values: &'a Values,
+}
+
 /// The RMS metrics of one point over one realisation, by RK4 at the profile's step.
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     modes: &[ModeRows],
     outs: &Outputs,
     law: Law,
+    ctl: &Control,
     kt: f64,
     wk: &Wk,
     profile: &Profile,
@@ -133,28 +142,46 @@ fn simulate(
     let watched: Vec<usize> = (0..n).filter(|&i| rs[i] != 0.0 || ru[i] != 0.0).collect();
     // State derivative at a stage into `out`; returns (a_s, Wk-weighted a_s).
     let rhs = |x: &[f64], zr: f64, dzr: f64, out: &mut [f64]| -> (f64, f64) {
-        let m = match law {
-            Law::Passive => &modes[0],
-            Law::OnOff => {
-                // The law's factor z_s' (z_s' − z_u') from the rates of the two positions.
-                let md = &modes[0];
-                let (mut vs, mut vu) = (outs.rows[0].1 * dzr, outs.rows[1].1 * dzr);
-                for &i in &watched {
-                    let xd = dot(&md.a[i * n..(i + 1) * n], &x[..n]) + md.g[i] * zr;
-                    vs += rs[i] * xd;
-                    vu += ru[i] * xd;
-                }
-                if vs * (vs - vu) > 0.0 {
-                    &modes[1]
+        // The law's velocities from the rates of the two positions (velocity states whatever c).
+        let (vs, vu) = if law == Law::Passive {
+            (0.0, 0.0)
+        } else {
+            let md = &modes[0];
+            let (mut vs, mut vu) = (outs.rows[0].1 * dzr, outs.rows[1].1 * dzr);
+            for &i in &watched {
+                let xd = dot(&md.a[i * n..(i + 1) * n], &x[..n]) + md.g[i] * zr;
+                vs += rs[i] * xd;
+                vu += ru[i] * xd;
+            }
+            (vs, vu)
+        };
+        // The blend θ between the c_min mode (0) and the c_max mode (1): A is affine in c.
+        let theta = match law {
+            Law::Passive => 0.0,
+            Law::OnOff => f64::from(u8::from(vs * (vs - vu) > 0.0)),
+            _ => {
+                let c = continuous_damper(vs, vu, vs - vu, ctl.alpha, ctl.values);
+                if ctl.cmax > ctl.cmin {
+                    (c - ctl.cmin) / (ctl.cmax - ctl.cmin)
                 } else {
-                    &modes[0]
+                    0.0
                 }
             }
         };
+        let (m0, m1) = (&modes[0], &modes[modes.len() - 1]);
         for i in 0..n {
-            out[i] = dot(&m.a[i * n..(i + 1) * n], &x[..n]) + m.g[i] * zr;
+            let d0 = dot(&m0.a[i * n..(i + 1) * n], &x[..n]) + m0.g[i] * zr;
+            out[i] = if theta == 0.0 {
+                d0
+            } else if theta == 1.0 {
+                dot(&m1.a[i * n..(i + 1) * n], &x[..n]) + m1.g[i] * zr
+            } else {
+                let d1 = dot(&m1.a[i * n..(i + 1) * n], &x[..n]) + m1.g[i] * zr;
+                d0 + theta * (d1 - d0)
+            };
         }
-        // a_s = r_s · x'' with x'' = A x' + g z_r'.
+        // a_s = r_s · x'' with x'' = A x' + g z_r'; the position rows of A do not depend on c.
+        let m = m0;
         let mut acc = 0.0;
         for &i in &watched {
             if rs[i] != 0.0 {
@@ -219,6 +246,32 @@ fn simulate(
     sums.map(|v| (v / count as f64).sqrt())
 }
 
+/// Checks that the state matrix at the band's middle is the mean of its ends, so that a
+/// damper value between them is the blend of the two modes.
+fn check_affine(layout: &Layout, values: &Values, modes: &[ModeRows]) -> Result<(), PhysicsError> {
+    let (lo, hi) = (values[Param::CMin.index()], values[Param::CMax.index()]);
+    if modes.len() < 2 || hi <= lo {
+        return Ok(());
+    }
+    let mid = StateSpace::of_point(layout, values, 0.5 * (lo + hi))?;
+    let n = modes[0].n;
+    if mid.a.nrows() != n {
+        return Err(PhysicsError::NotAffine);
+    }
+    let scale = modes[1]
+        .a
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(1.0);
+    for q in 0..n * n {
+        let blend = 0.5 * (modes[0].a[q] + modes[1].a[q]);
+        if (mid.a[(q / n, q % n)] - blend).abs() > 1e-9 * scale {
+            return Err(PhysicsError::NotAffine);
+        }
+    }
+    Ok(())
+}
+
 /// The state at static equilibrium for z_r = 1: x_ss = −A⁻¹ g.
 fn static_state(m: &ModeRows) -> Vec<f64> {
     let n = m.n;
@@ -250,7 +303,7 @@ pub fn random_response(
 ) -> Result<RandomMetrics, PhysicsError> {
     let dampers: Vec<f64> = match law {
         Law::Passive => vec![values[Param::C.index()]],
-        Law::OnOff => vec![values[Param::CMin.index()], values[Param::CMax.index()]],
+        _ => vec![values[Param::CMin.index()], values[Param::CMax.index()]],
     };
     let mut modes = vec![];
     let mut first: Option<StateSpace> = None;
@@ -276,12 +329,21 @@ pub fn random_response(
     let outs = Outputs {
         rows: [row(s), row(u)],
     };
+    if law.continuous() {
+        check_affine(layout, values, &modes)?;
+    }
+    let ctl = Control {
+        alpha: law.blend(values),
+        cmin: values[Param::CMin.index()],
+        cmax: values[Param::CMax.index()],
+        values,
+    };
     let kt = layout.tyre_stiffness(values);
     let load = static_load(layout, values);
     let runs: Vec<[f64; 5]> = profiles
         .iter()
         .map(|p| {
-            let r = simulate(&modes, &outs, law, kt, wk, p, record);
+            let r = simulate(&modes, &outs, law, &ctl, kt, wk, p, record);
             [r[0], r[1], r[2], r[3], r[3] / load]
         })
         .collect();

@@ -52,9 +52,9 @@ pub type PointResult = std::result::Result<StepMetrics, String>;
 /// Runs one grid point. A non-finite metric is a failed point, not a number.
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
-    let r = step_response(&job).map_err(|e| e.to_string())?;
-    if metric_values(&r.metrics).iter().all(|v| v.is_finite()) {
-        Ok(r.metrics)
+    let m = crate::semiactive::step_metrics(&job).map_err(|e| e.to_string())?;
+    if metric_values(&m).iter().all(|v| v.is_finite()) {
+        Ok(m)
     } else {
         Err("non-finite metric".into())
     }
@@ -85,9 +85,10 @@ impl PointCols {
         self.point.push(p.index);
         self.layout.push(Some(p.layout.clone()));
         self.law.push(Some(p.law.name().to_string()));
-        let on_off = p.law == crate::time::Law::OnOff;
+        // The sensor matters to every law that reads a relative velocity.
+        let sensed = p.law != crate::time::Law::Passive;
         self.sensor
-            .push(on_off.then(|| p.sensor.name().to_string()));
+            .push(sensed.then(|| p.sensor.name().to_string()));
         for (k, param) in Param::ALL.iter().enumerate() {
             self.params[k].push(uses(*param).then_some(p.values[param.index()]));
         }
@@ -587,9 +588,15 @@ impl Sink<'_> {
 /// The time history of the plan's base point, sampled every `dt` seconds.
 pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::time::History> {
     let job = plan.job(&plan.base);
-    let resp = step_response(&job)
-        .map_err(|e| Error::input("simulate", format!("this point has no valid response: {e}")))?;
-    Ok(resp.history(dt))
+    let bad = |e: crate::time::SimError| {
+        Error::input("simulate", format!("this point has no valid response: {e}"))
+    };
+    // The continuous laws' histories are their RK4 samples, every dt (rounded to the step).
+    if job.law.continuous() {
+        let tr = crate::semiactive::integrate(&job, crate::semiactive::DT).map_err(bad)?;
+        return Ok(tr.history(dt));
+    }
+    Ok(step_response(&job).map_err(bad)?.history(dt))
 }
 
 /// What every grid point's jobs share: the Wk filter and the road realisations, built once

@@ -83,6 +83,9 @@ pub struct ModelSpec {
     pub b: Option<f64>,
     pub c_min: Option<f64>,
     pub c_max: Option<f64>,
+    pub c_sky: Option<f64>,
+    pub c_gnd: Option<f64>,
+    pub alpha: Option<f64>,
     /// `layout = "custom"`: the network's elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
@@ -162,6 +165,9 @@ impl ModelSpec {
             "b" => self.b,
             "c_min" => self.c_min,
             "c_max" => self.c_max,
+            "c_sky" => self.c_sky,
+            "c_gnd" => self.c_gnd,
+            "alpha" => self.alpha,
             _ => None,
         }
     }

@@ -26,28 +26,79 @@ use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, Values, NO
 pub enum Law {
     Passive,
     OnOff,
+    /// Continuous skyhook (Karnopp et al. 1974): the damper follows c_sky z_s' within its band.
+    Skyhook,
+    /// Continuous groundhook (Valášek et al. 1997): the damper follows −c_gnd z_u'.
+    Groundhook,
+    /// Hybrid (Ahmadian & Pare 2000): α × skyhook + (1 − α) × groundhook.
+    Hybrid,
 }
 
 impl Law {
-    pub const NAMES: [&'static str; 2] = ["passive", "on-off"];
+    pub const NAMES: [&'static str; 5] = ["passive", "on-off", "skyhook", "groundhook", "hybrid"];
     pub fn name(self) -> &'static str {
         match self {
             Law::Passive => "passive",
             Law::OnOff => "on-off",
+            Law::Skyhook => "skyhook",
+            Law::Groundhook => "groundhook",
+            Law::Hybrid => "hybrid",
         }
     }
     pub fn from_name(s: &str) -> Option<Law> {
-        match s {
-            "passive" => Some(Law::Passive),
-            "on-off" => Some(Law::OnOff),
-            _ => None,
-        }
+        Law::ALL.into_iter().find(|l| l.name() == s)
     }
+    pub const ALL: [Law; 5] = [
+        Law::Passive,
+        Law::OnOff,
+        Law::Skyhook,
+        Law::Groundhook,
+        Law::Hybrid,
+    ];
+
+    /// Laws whose damper value varies continuously with the state (integrated by RK4).
+    pub fn continuous(self) -> bool {
+        matches!(self, Law::Skyhook | Law::Groundhook | Law::Hybrid)
+    }
+
     pub fn uses(self, p: Param) -> bool {
+        let band = p == Param::CMin || p == Param::CMax;
         match self {
             Law::Passive => p == Param::C,
-            Law::OnOff => p == Param::CMin || p == Param::CMax,
+            Law::OnOff => band,
+            Law::Skyhook => band || p == Param::CSky,
+            Law::Groundhook => band || p == Param::CGnd,
+            Law::Hybrid => band || matches!(p, Param::CSky | Param::CGnd | Param::Alpha),
         }
+    }
+
+    /// The weights (α on skyhook, 1 − α on groundhook) of a continuous law at `v`.
+    pub fn blend(self, v: &Values) -> f64 {
+        match self {
+            Law::Skyhook => 1.0,
+            Law::Groundhook => 0.0,
+            _ => v[Param::Alpha.index()],
+        }
+    }
+}
+
+/// The damper value a continuous law asks for, clipped to the band [c_min, c_max]:
+/// the target force F = α c_sky z_s' [z_s' v_rel > 0] − (1 − α) c_gnd z_u' [−z_u' v_rel > 0],
+/// realised as c = F / v_rel when F v_rel > 0, else c_min. `alpha` is 1 for skyhook, 0 for
+/// groundhook. Dissipative by construction: c ≥ c_min ≥ 0.
+pub fn continuous_damper(vs: f64, vu: f64, vrel: f64, alpha: f64, v: &Values) -> f64 {
+    let (cmin, cmax) = (v[Param::CMin.index()], v[Param::CMax.index()]);
+    let mut f = 0.0;
+    if alpha > 0.0 && vs * vrel > 0.0 {
+        f += alpha * v[Param::CSky.index()] * vs;
+    }
+    if alpha < 1.0 && -vu * vrel > 0.0 {
+        f -= (1.0 - alpha) * v[Param::CGnd.index()] * vu;
+    }
+    if f * vrel > 0.0 {
+        (f / vrel).clamp(cmin, cmax)
+    } else {
+        cmin
     }
 }
 
@@ -116,6 +167,8 @@ pub enum SimError {
     Zeno(f64),
     #[error("non-finite response near t = {0:.6} s")]
     NonFinite(f64),
+    #[error("the exact path takes the piecewise-constant laws; {0} is integrated by RK4")]
+    Continuous(&'static str),
 }
 
 // Tracked functionals: (position row, order of derivative).
@@ -342,7 +395,7 @@ impl Sim {
         let v = &job.values;
         let dampers = match job.law {
             Law::Passive => vec![v[Param::C.index()]],
-            Law::OnOff => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
+            _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
         };
         let pm = PointModel::new(&job.layout, v, &dampers)?;
         let nx = pm.reduction.state_len();
@@ -383,7 +436,7 @@ impl Sim {
         ];
         let events = match job.law {
             Law::Passive => vec![],
-            Law::OnOff => vec![ZS1, VREL],
+            _ => vec![ZS1, VREL],
         };
         let mut modes = vec![];
         for (ss, &c) in pm.modes.iter().zip(&dampers) {
@@ -636,7 +689,7 @@ impl Sim {
         let mut t = 0.0;
         let mut mode = match self.law {
             Law::Passive => 0,
-            Law::OnOff => self.select(&x, 0, &[ZS1, VREL])?,
+            _ => self.select(&x, 0, &[ZS1, VREL])?,
         };
         let mut metrics = StepMetrics::default();
         if mode >= 2 {
@@ -1721,6 +1774,9 @@ impl Tracker {
 
 /// Computes the exact step response of one grid point.
 pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
+    if job.law.continuous() {
+        return Err(SimError::Continuous(job.law.name()));
+    }
     Sim::new(job)?.run()
 }
 

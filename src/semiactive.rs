@@ -1,0 +1,396 @@
+//! Step responses under the continuous semi-active laws (skyhook, groundhook, hybrid). Their
+//! damper value varies with the state, so no closed form exists: the reduced state space is
+//! integrated by classical RK4 on a fixed step, the damper value evaluated from the state at
+//! every stage and realised as the blend of the c_min and c_max modes (the state matrix is
+//! affine in c; a point where it is not gets a status). Metrics come from the samples: peaks
+//! are refined between samples by cubic Hermite interpolation on the sampled rates, the
+//! settling exit by the same cubic, the RMS values by the trapezoid rule.
+
+use crate::model::{Param, PhysicsError, StateSpace, Terminal, NODE_S, NODE_U};
+use crate::time::{continuous_damper, Sensor, SimError, StepJob, StepMetrics};
+
+/// The RK4 step, s. The tests measure what it gives against the exact path (README).
+pub const DT: f64 = 1e-4;
+
+/// One sample of the integration.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Sample {
+    pub t: f64,
+    pub zs: f64,
+    pub zu: f64,
+    pub vs: f64,
+    pub vu: f64,
+    pub a_s: f64,
+    pub c: f64,
+}
+
+/// The samples of one continuous-law step response, every `dt` from 0 to the horizon.
+pub struct Trajectory {
+    pub samples: Vec<Sample>,
+    pub dt: f64,
+    pub height: f64,
+    pub kt: f64,
+    /// The damper's band.
+    pub cmin: f64,
+    pub cmax: f64,
+}
+
+impl Trajectory {
+    /// The samples every `dt_out` (rounded to a whole number of steps, at least one) as the
+    /// columns of `respmap simulate`.
+    pub fn history(&self, dt_out: f64) -> crate::time::History {
+        let every = ((dt_out / self.dt).round() as usize).max(1);
+        let picked: Vec<&Sample> = self.samples.iter().step_by(every).collect();
+        let col = |f: &dyn Fn(&Sample) -> f64| picked.iter().map(|p| f(p)).collect::<Vec<f64>>();
+        let h = self.height;
+        let kt = self.kt;
+        crate::time::History {
+            columns: vec![
+                ("t", col(&|p| p.t)),
+                ("z_r", col(&|_| h)),
+                ("z_s", col(&|p| p.zs)),
+                ("z_u", col(&|p| p.zu)),
+                ("v_s", col(&|p| p.vs)),
+                ("v_u", col(&|p| p.vu)),
+                ("a_s", col(&|p| p.a_s)),
+                ("travel", col(&|p| p.zs - p.zu)),
+                ("tyre_force", col(&|p| kt * (p.zu - h))),
+                ("c_active", col(&|p| p.c)),
+            ],
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Integrates the step response of a continuous-law job with RK4 at `dt` (rounded so that
+/// the horizon is a whole number of steps).
+pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
+    let v = &job.values;
+    let (cmin, cmax) = (v[Param::CMin.index()], v[Param::CMax.index()]);
+    let m0 = StateSpace::of_point(&job.layout, v, cmin)?;
+    let m1 = StateSpace::of_point(&job.layout, v, cmax)?;
+    let n = m0.a.nrows();
+    if m1.a.nrows() != n {
+        return Err(PhysicsError::NotAffine.into());
+    }
+    if cmax > cmin {
+        let mid = StateSpace::of_point(&job.layout, v, 0.5 * (cmin + cmax))?;
+        let scale = (0..n * n)
+            .map(|q| m1.a[(q / n, q % n)].abs())
+            .fold(1.0f64, f64::max);
+        let off = (0..n * n).any(|q| {
+            let (i, j) = (q / n, q % n);
+            mid.a.nrows() != n
+                || (mid.a[(i, j)] - 0.5 * (m0.a[(i, j)] + m1.a[(i, j)])).abs() > 1e-9 * scale
+        });
+        if off {
+            return Err(PhysicsError::NotAffine.into());
+        }
+    }
+    let rows = |m: &StateSpace| -> Vec<f64> { (0..n * n).map(|q| m.a[(q / n, q % n)]).collect() };
+    let (a0, a1) = (rows(&m0), rows(&m1));
+    let g = m0.g.clone();
+    let pos = |t: Terminal| -> (Vec<f64>, f64) {
+        match t {
+            Terminal::Node(i) => ((0..n).map(|j| m0.pos[(i, j)]).collect(), m0.pos_u[i]),
+            Terminal::Road => (vec![0.0; n], 1.0),
+        }
+    };
+    let (rs, us) = pos(Terminal::Node(NODE_S));
+    let (ru, uu) = pos(Terminal::Node(NODE_U));
+    // The sensor's relative velocity: the suspension's, or the controlled damper's own.
+    let (rd_from, rd_to) = match (job.sensor, job.layout.controlled_damper()) {
+        (Sensor::Damper, Some(e)) => (pos(e.from).0, pos(e.to).0),
+        _ => (rs.clone(), ru.clone()),
+    };
+    let alpha = job.law.blend(v);
+    let h = job.height;
+    let steps = (job.duration / dt).ceil().max(1.0) as usize;
+    let dt = job.duration / steps as f64;
+    let kt = job.layout.tyre_stiffness(v);
+    // x' at the state x (road at h for t > 0), with the damper value it implies; `out` holds
+    // the c_min mode's derivative on the way.
+    let rhs = |x: &[f64], out: &mut [f64]| -> f64 {
+        let d0 = &mut *out;
+        for i in 0..n {
+            d0[i] = dot(&a0[i * n..(i + 1) * n], x) + g[i] * h;
+        }
+        let (vs, vu) = (dot(&rs, d0), dot(&ru, d0));
+        let vrel = dot(&rd_from, d0) - dot(&rd_to, d0);
+        let c = continuous_damper(vs, vu, vrel, alpha, v);
+        let theta = if cmax > cmin {
+            (c - cmin) / (cmax - cmin)
+        } else {
+            0.0
+        };
+        if theta != 0.0 {
+            for i in 0..n {
+                let d1 = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
+                d0[i] += theta * (d1 - d0[i]);
+            }
+        }
+        c
+    };
+    let sample = |t: f64, x: &[f64], xd: &[f64], c: f64| Sample {
+        t,
+        zs: dot(&rs, x) + us * h,
+        zu: dot(&ru, x) + uu * h,
+        vs: dot(&rs, xd),
+        vu: dot(&ru, xd),
+        // a_s = r_s · x'': the position rows of A do not depend on c.
+        a_s: (0..n)
+            .filter(|&i| rs[i] != 0.0)
+            .map(|i| rs[i] * dot(&a0[i * n..(i + 1) * n], xd))
+            .sum(),
+        c,
+    };
+    let mut x = vec![0.0; n];
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
+    let mut samples = Vec::with_capacity(steps + 1);
+    let c = rhs(&x, &mut k1);
+    samples.push(sample(0.0, &x, &k1, c));
+    for s in 0..steps {
+        for i in 0..n {
+            tmp[i] = x[i] + 0.5 * dt * k1[i];
+        }
+        rhs(&tmp, &mut k2);
+        for i in 0..n {
+            tmp[i] = x[i] + 0.5 * dt * k2[i];
+        }
+        rhs(&tmp, &mut k3);
+        for i in 0..n {
+            tmp[i] = x[i] + dt * k3[i];
+        }
+        rhs(&tmp, &mut k4);
+        for i in 0..n {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        let t = (s + 1) as f64 * dt;
+        let c = rhs(&x, &mut k1);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite(t));
+        }
+        samples.push(sample(t, &x, &k1, c));
+    }
+    Ok(Trajectory {
+        samples,
+        dt,
+        height: h,
+        kt,
+        cmin,
+        cmax,
+    })
+}
+
+/// The cubic Hermite interpolant on [0, dt] through (f0, d0) and (f1, d1), at offset τ.
+fn hermite(f0: f64, d0: f64, f1: f64, d1: f64, dt: f64, tau: f64) -> f64 {
+    let s = tau / dt;
+    let (s2, s3) = (s * s, s * s * s);
+    (2.0 * s3 - 3.0 * s2 + 1.0) * f0
+        + (s3 - 2.0 * s2 + s) * dt * d0
+        + (-2.0 * s3 + 3.0 * s2) * f1
+        + (s3 - s2) * dt * d1
+}
+
+/// The largest value of the Hermite cubic on [0, dt] and where it is.
+fn hermite_max(f0: f64, d0: f64, f1: f64, d1: f64, dt: f64) -> (f64, f64) {
+    // p'(s)/dt² as a quadratic in s: a s² + b s + c.
+    let a = 3.0 * (2.0 * f0 + dt * d0 - 2.0 * f1 + dt * d1);
+    let b = 2.0 * (-3.0 * f0 - 2.0 * dt * d0 + 3.0 * f1 - dt * d1);
+    let c = dt * d0;
+    let mut best = if f1 > f0 { (f1, dt) } else { (f0, 0.0) };
+    let mut try_s = |s: f64| {
+        if s > 0.0 && s < 1.0 {
+            let v = hermite(f0, d0, f1, d1, dt, s * dt);
+            if v > best.0 {
+                best = (v, s * dt);
+            }
+        }
+    };
+    if a.abs() < 1e-300 {
+        if b != 0.0 {
+            try_s(-c / b);
+        }
+    } else {
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            let r = disc.sqrt();
+            try_s((-b + r) / (2.0 * a));
+            try_s((-b - r) / (2.0 * a));
+        }
+    }
+    best
+}
+
+/// The largest value of a sampled signal f with rate d, refined between samples.
+fn peak(tr: &Trajectory, f: impl Fn(&Sample) -> f64, d: impl Fn(&Sample) -> f64) -> (f64, f64) {
+    let s = &tr.samples;
+    let k = (0..s.len())
+        .max_by(|&i, &j| f(&s[i]).total_cmp(&f(&s[j])))
+        .unwrap_or(0);
+    let mut best = (f(&s[k]), s[k].t);
+    for i in [k.checked_sub(1), Some(k)].into_iter().flatten() {
+        if i + 1 < s.len() {
+            let (v, tau) = hermite_max(f(&s[i]), d(&s[i]), f(&s[i + 1]), d(&s[i + 1]), tr.dt);
+            if v > best.0 {
+                best = (v, s[i].t + tau);
+            }
+        }
+    }
+    best
+}
+
+/// Trapezoid rule of f² over the samples, divided by the horizon, square-rooted.
+fn rms(tr: &Trajectory, f: impl Fn(&Sample) -> f64) -> f64 {
+    let s = &tr.samples;
+    let sum: f64 = s
+        .windows(2)
+        .map(|w| 0.5 * (f(&w[0]).powi(2) + f(&w[1]).powi(2)))
+        .sum();
+    let horizon = s.last().map_or(0.0, |l| l.t);
+    (sum * tr.dt / horizon).sqrt()
+}
+
+/// The metrics of a continuous-law trajectory (same definitions as the exact path).
+pub fn metrics(tr: &Trajectory) -> StepMetrics {
+    let s = &tr.samples;
+    let (h, kt) = (tr.height, tr.kt);
+    let (zs_peak, zs_peak_time) = peak(tr, |p| p.zs, |p| p.vs);
+    let travel_hi = peak(tr, |p| p.zs - p.zu, |p| p.vs - p.vu).0;
+    let travel_lo = peak(tr, |p| p.zu - p.zs, |p| p.vu - p.vs).0;
+    let tyre_hi = peak(tr, |p| kt * (p.zu - h), |p| kt * p.vu).0;
+    let tyre_lo = peak(tr, |p| kt * (h - p.zu), |p| -kt * p.vu).0;
+    // The acceleration has kinks where the damper saturates: the sampled maximum, refined by
+    // a parabola through its neighbours when it is a smooth interior maximum.
+    let acc_peak = {
+        let k = (0..s.len())
+            .max_by(|&i, &j| s[i].a_s.abs().total_cmp(&s[j].a_s.abs()))
+            .unwrap_or(0);
+        let mut a = s[k].a_s.abs();
+        if k > 0 && k + 1 < s.len() {
+            let (y0, y1, y2) = (s[k - 1].a_s.abs(), a, s[k + 1].a_s.abs());
+            let den = y0 - 2.0 * y1 + y2;
+            if den < 0.0 {
+                let off = 0.5 * (y0 - y2) / den;
+                if off.abs() <= 1.0 {
+                    a = a.max(y1 - 0.25 * (y0 - y2) * off);
+                }
+            }
+        }
+        a
+    };
+    // Settling: the last exit from the ±2 % band, located on the Hermite cubic.
+    let band = 0.02 * h.abs();
+    let out = |p: &Sample| (p.zs - h).abs() > band;
+    let horizon = s.last().map_or(0.0, |l| l.t);
+    let settling_time = match (0..s.len()).rev().find(|&i| out(&s[i])) {
+        None => 0.0,
+        Some(i) if i + 1 == s.len() => horizon,
+        Some(i) => {
+            let (p, q) = (&s[i], &s[i + 1]);
+            let side = (p.zs - h).signum();
+            let f = |tau: f64| side * (hermite(p.zs, p.vs, q.zs, q.vs, tr.dt, tau) - h) - band;
+            let (mut lo, mut hi) = (0.0, tr.dt);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if f(mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            p.t + 0.5 * (lo + hi)
+        }
+    };
+    // Regimes: at c_min, inside the band (following the law), at c_max.
+    let regime = |c: f64| {
+        if c <= tr.cmin {
+            0
+        } else if c >= tr.cmax {
+            2
+        } else {
+            1
+        }
+    };
+    let switches = s
+        .windows(2)
+        .filter(|w| regime(w[0].c) != regime(w[1].c))
+        .count() as u64;
+    StepMetrics {
+        zs_peak,
+        zs_peak_time,
+        zs_overshoot: (zs_peak - h) / h,
+        settling_time,
+        acc_peak,
+        acc_rms: rms(tr, |p| p.a_s),
+        travel_peak: travel_hi.max(travel_lo),
+        tyre_force_peak: tyre_hi.max(tyre_lo),
+        tyre_force_rms: rms(tr, |p| kt * (p.zu - h)),
+        switches,
+        sliding: 0,
+    }
+}
+
+/// The metrics of a job: exact for the piecewise-constant laws, RK4 at [`DT`] for the
+/// continuous ones.
+pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
+    if job.law.continuous() {
+        Ok(metrics(&integrate(job, DT)?))
+    } else {
+        Ok(crate::time::step_response(job)?.metrics)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::default_values;
+    use crate::time::Law;
+
+    /// The laws at hand-worked states (c_sky = c_gnd = 2500, band 800 … 1500 Ns/m).
+    #[test]
+    fn continuous_laws_at_hand_checked_states() {
+        let v = default_values();
+        // Skyhook: z_s' = 0.1, v_rel = 0.2 → c_sky z_s'/v_rel = 1250, inside the band.
+        assert_eq!(continuous_damper(0.1, -0.1, 0.2, 1.0, &v), 1250.0);
+        // v_rel = 0.1 → 2500, clipped to c_max.
+        assert_eq!(continuous_damper(0.1, 0.0, 0.1, 1.0, &v), 1500.0);
+        // v_rel = 0.5 → 500, clipped to c_min.
+        assert_eq!(continuous_damper(0.1, -0.4, 0.5, 1.0, &v), 800.0);
+        // z_s' v_rel < 0: skyhook asks for no force → c_min.
+        assert_eq!(continuous_damper(-0.1, 0.1, 0.2, 1.0, &v), 800.0);
+        // Groundhook: −z_u' v_rel > 0 with z_u' = −0.1, v_rel = 0.25 → 2500·0.1/0.25 = 1000.
+        assert_eq!(continuous_damper(0.15, -0.1, 0.25, 0.0, &v), 1000.0);
+        // Hybrid α = 0.5 of the two: (0.5·2500·0.15 + 0.5·2500·0.1)/0.25 = 1250.
+        assert_eq!(continuous_damper(0.15, -0.1, 0.25, 0.5, &v), 1250.0);
+        // Never below c_min, so never active: the damper only dissipates.
+        for (vs, vu, vr) in [(0.3, 0.1, -0.2), (-0.3, 0.2, 0.0), (0.0, 0.0, 0.0)] {
+            for a in [0.0, 0.3, 1.0] {
+                let c = continuous_damper(vs, vu, vr, a, &v);
+                assert!((800.0..=1500.0).contains(&c));
+            }
+        }
+        assert_eq!(Law::Hybrid.blend(&v), 0.5);
+    }
+
+    #[test]
+    fn hermite_max_finds_the_vertex_of_a_parabola() {
+        // f = 1 − (t − 0.3)², sampled at 0 and 1 with its rates: the cubic is exact.
+        let f = |t: f64| 1.0 - (t - 0.3) * (t - 0.3);
+        let d = |t: f64| -2.0 * (t - 0.3);
+        let (v, t) = hermite_max(f(0.0), d(0.0), f(1.0), d(1.0), 1.0);
+        assert!(
+            (v - 1.0).abs() < 1e-15 && (t - 0.3).abs() < 1e-12,
+            "{v} {t}"
+        );
+    }
+}
