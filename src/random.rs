@@ -17,7 +17,7 @@ use faer::c64;
 
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
 use crate::rms::{static_load, RandomRoad, RmsMetrics, Wk};
-use crate::time::{continuous_damper, Law};
+use crate::time::{add_blend, continuous_damper, Law};
 
 /// Cosines per realisation.
 pub const COSINES: usize = 200;
@@ -159,6 +159,22 @@ fn simulate(
         let theta = match law {
             Law::Passive => 0.0,
             Law::OnOff => f64::from(u8::from(vs * (vs - vu) > 0.0)),
+            Law::Add => {
+                // z_s'' at either end of the band, from the two modes' derivatives.
+                let acc = |m: &ModeRows| -> f64 {
+                    let d: Vec<f64> = (0..n)
+                        .map(|i| dot(&m.a[i * n..(i + 1) * n], &x[..n]) + m.g[i] * zr)
+                        .collect();
+                    watched
+                        .iter()
+                        .filter(|&&i| rs[i] != 0.0)
+                        .map(|&i| {
+                            rs[i] * (dot(&modes[0].a[i * n..(i + 1) * n], &d) + modes[0].g[i] * dzr)
+                        })
+                        .sum()
+                };
+                add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vs - vu)
+            }
             _ => {
                 let c = continuous_damper(vs, vu, vs - vu, ctl.alpha, ctl.values);
                 if ctl.cmax > ctl.cmin {

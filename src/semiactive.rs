@@ -7,7 +7,7 @@
 //! settling exit by the same cubic, the RMS values by the trapezoid rule.
 
 use crate::model::{Param, PhysicsError, StateSpace, Terminal, NODE_S, NODE_U};
-use crate::time::{continuous_damper, Sensor, SimError, StepJob, StepMetrics};
+use crate::time::{add_blend, continuous_damper, Law, Sensor, SimError, StepJob, StepMetrics};
 
 /// The RK4 step, s. The tests measure what it gives against the exact path (README).
 pub const DT: f64 = 1e-4;
@@ -111,20 +111,39 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
     let steps = (job.duration / dt).ceil().max(1.0) as usize;
     let dt = job.duration / steps as f64;
     let kt = job.layout.tyre_stiffness(v);
+    // z_s'' for a state derivative: the position rows of A do not depend on c.
+    let acc_of = |xd: &[f64]| -> f64 {
+        (0..n)
+            .filter(|&i| rs[i] != 0.0)
+            .map(|i| rs[i] * dot(&a0[i * n..(i + 1) * n], xd))
+            .sum()
+    };
+    let mut d1 = vec![0.0; n];
     // x' at the state x (road at h for t > 0), with the damper value it implies; `out` holds
     // the c_min mode's derivative on the way.
-    let rhs = |x: &[f64], out: &mut [f64]| -> f64 {
+    let mut rhs = |x: &[f64], out: &mut [f64]| -> f64 {
         let d0 = &mut *out;
         for i in 0..n {
             d0[i] = dot(&a0[i * n..(i + 1) * n], x) + g[i] * h;
         }
         let (vs, vu) = (dot(&rs, d0), dot(&ru, d0));
         let vrel = dot(&rd_from, d0) - dot(&rd_to, d0);
-        let c = continuous_damper(vs, vu, vrel, alpha, v);
-        let theta = if cmax > cmin {
-            (c - cmin) / (cmax - cmin)
+        let (c, theta) = if job.law == Law::Add {
+            for i in 0..n {
+                d1[i] = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
+            }
+            let theta = add_blend(acc_of(d0), acc_of(&d1), vrel);
+            (cmin + theta * (cmax - cmin), theta)
         } else {
-            0.0
+            let c = continuous_damper(vs, vu, vrel, alpha, v);
+            (
+                c,
+                if cmax > cmin {
+                    (c - cmin) / (cmax - cmin)
+                } else {
+                    0.0
+                },
+            )
         };
         if theta != 0.0 {
             for i in 0..n {
@@ -140,11 +159,7 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         zu: dot(&ru, x) + uu * h,
         vs: dot(&rs, xd),
         vu: dot(&ru, xd),
-        // a_s = r_s · x'': the position rows of A do not depend on c.
-        a_s: (0..n)
-            .filter(|&i| rs[i] != 0.0)
-            .map(|i| rs[i] * dot(&a0[i * n..(i + 1) * n], xd))
-            .sum(),
+        a_s: acc_of(xd),
         c,
     };
     let mut x = vec![0.0; n];
@@ -380,6 +395,49 @@ mod tests {
             }
         }
         assert_eq!(Law::Hybrid.blend(&v), 0.5);
+    }
+
+    /// ADD's algebraic loop at hand-worked accelerations.
+    #[test]
+    fn add_is_solved_consistently() {
+        use crate::time::add_blend;
+        // Both ends keep z_s'' v_rel > 0: c_max.
+        assert_eq!(add_blend(2.0, 1.0, 0.5), 1.0);
+        // Both ends keep it ≤ 0: c_min.
+        assert_eq!(add_blend(-2.0, -3.0, 0.5), 0.0);
+        // c_min would ask for c_max (z_s'' = 2 > 0) and c_max for c_min (z_s'' = −2):
+        // the blend at which z_s'' = 0, here halfway.
+        assert_eq!(add_blend(2.0, -2.0, 0.5), 0.5);
+        assert_eq!(add_blend(-3.0, 1.0, -0.5), 0.75);
+    }
+
+    /// Along an ADD trajectory every sample obeys the law with its own acceleration.
+    #[test]
+    fn add_trajectory_obeys_the_law_at_every_sample() {
+        let j = StepJob {
+            layout: crate::model::Layout::preset("conventional").unwrap(),
+            values: default_values(),
+            law: Law::Add,
+            sensor: Sensor::Suspension,
+            height: 0.02,
+            duration: 2.0,
+        };
+        let tr = integrate(&j, DT).unwrap();
+        let (mut at_max, mut at_min, mut held) = (0, 0, 0);
+        for p in &tr.samples[1..] {
+            let prod = p.a_s * (p.vs - p.vu);
+            if p.c >= tr.cmax {
+                assert!(prod > 0.0, "c_max at {} with z_s'' v_rel = {prod}", p.t);
+                at_max += 1;
+            } else if p.c <= tr.cmin {
+                at_min += 1;
+            } else {
+                // Inside the band the damper holds z_s'' at zero.
+                assert!(p.a_s.abs() < 1e-9, "{} {}", p.t, p.a_s);
+                held += 1;
+            }
+        }
+        assert!(at_max > 100 && at_min > 100, "{at_max} {at_min} {held}");
     }
 
     #[test]

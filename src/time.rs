@@ -32,10 +32,19 @@ pub enum Law {
     Groundhook,
     /// Hybrid (Ahmadian & Pare 2000): α × skyhook + (1 − α) × groundhook.
     Hybrid,
+    /// Acceleration-driven damper (Savaresi et al. 2005): c_max when z_s'' v_rel > 0.
+    Add,
 }
 
 impl Law {
-    pub const NAMES: [&'static str; 5] = ["passive", "on-off", "skyhook", "groundhook", "hybrid"];
+    pub const NAMES: [&'static str; 6] = [
+        "passive",
+        "on-off",
+        "skyhook",
+        "groundhook",
+        "hybrid",
+        "add",
+    ];
     pub fn name(self) -> &'static str {
         match self {
             Law::Passive => "passive",
@@ -43,22 +52,27 @@ impl Law {
             Law::Skyhook => "skyhook",
             Law::Groundhook => "groundhook",
             Law::Hybrid => "hybrid",
+            Law::Add => "add",
         }
     }
     pub fn from_name(s: &str) -> Option<Law> {
         Law::ALL.into_iter().find(|l| l.name() == s)
     }
-    pub const ALL: [Law; 5] = [
+    pub const ALL: [Law; 6] = [
         Law::Passive,
         Law::OnOff,
         Law::Skyhook,
         Law::Groundhook,
         Law::Hybrid,
+        Law::Add,
     ];
 
     /// Laws whose damper value varies continuously with the state (integrated by RK4).
     pub fn continuous(self) -> bool {
-        matches!(self, Law::Skyhook | Law::Groundhook | Law::Hybrid)
+        matches!(
+            self,
+            Law::Skyhook | Law::Groundhook | Law::Hybrid | Law::Add
+        )
     }
 
     pub fn uses(self, p: Param) -> bool {
@@ -69,6 +83,7 @@ impl Law {
             Law::Skyhook => band || p == Param::CSky,
             Law::Groundhook => band || p == Param::CGnd,
             Law::Hybrid => band || matches!(p, Param::CSky | Param::CGnd | Param::Alpha),
+            Law::Add => band,
         }
     }
 
@@ -79,6 +94,23 @@ impl Law {
             Law::Groundhook => 0.0,
             _ => v[Param::Alpha.index()],
         }
+    }
+}
+
+/// The blend θ (0 at c_min, 1 at c_max) of the acceleration-driven damper, c_max when
+/// z_s'' v_rel > 0 and c_min otherwise. z_s'' depends on the damper itself; it is affine in θ,
+/// `acc_min` at θ = 0 and `acc_max` at θ = 1, so the law is solved consistently: c_max when it
+/// keeps z_s'' v_rel > 0, c_min when c_min keeps it ≤ 0, and otherwise (c_min would ask for
+/// c_max and c_max for c_min) the θ between at which z_s'' = 0, the equivalent damper that holds
+/// the product at zero as in Filippov sliding. Where both ends are consistent, c_min.
+pub fn add_blend(acc_min: f64, acc_max: f64, vrel: f64) -> f64 {
+    let (p0, p1) = (acc_min * vrel, acc_max * vrel);
+    if p0 > 0.0 && p1 > 0.0 {
+        1.0
+    } else if p0 > 0.0 {
+        (acc_min / (acc_min - acc_max)).clamp(0.0, 1.0)
+    } else {
+        0.0
     }
 }
 
