@@ -85,6 +85,8 @@ pub struct Plan {
     pub base: Point,
     pub height: f64,
     pub duration: f64,
+    /// The RK4 step of the continuous laws on the step road, s.
+    pub dt: f64,
     /// Whether the spec asks for the time job (`[time]`) and the frequency job.
     pub time: bool,
     pub frequency: Option<FreqGrid>,
@@ -1015,7 +1017,25 @@ impl Plan {
                 ));
             }
         }
+        let dt = spec
+            .time
+            .as_ref()
+            .and_then(|t| t.dt)
+            .unwrap_or(crate::semiactive::DT);
+        if random_time.is_some() && spec.time.as_ref().is_some_and(|t| t.dt.is_some()) {
+            return Err(key_err(
+                "time.dt",
+                "applies to the continuous laws on the step road; the random road's step follows from its speed and wavelengths",
+            ));
+        }
+        if !(dt.is_finite() && dt > 0.0 && dt <= duration / 10.0) {
+            return Err(key_err(
+                "time.dt",
+                format!("must be a positive step of at most a tenth of the horizon (s), got {dt}"),
+            ));
+        }
         let mut plan = Plan {
+            dt,
             name: spec.name.clone(),
             description: spec.description.clone(),
             spec_text: sf.text.clone(),
@@ -1069,6 +1089,7 @@ impl Plan {
             sensor: p.sensor,
             height: self.height,
             duration: self.duration,
+            dt: self.dt,
         }
     }
 

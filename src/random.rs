@@ -104,6 +104,8 @@ struct ModeRows {
 struct Outputs {
     /// z = r·x + u z_r for the body s and the wheel u.
     rows: [(Vec<f64>, f64); 2],
+    /// The controlled damper's stroke (from − to), whose rate the continuous laws read.
+    damper: (Vec<f64>, f64),
 }
 
 /// What a continuous law reads: its blend and the point's values (gains and band).
@@ -139,21 +141,26 @@ fn simulate(
     let quads = wk.quads();
     // Position rows of the body and the wheel: their rates are velocity states whatever c.
     let (rs, ru) = (&outs.rows[0].0, &outs.rows[1].0);
-    let watched: Vec<usize> = (0..n).filter(|&i| rs[i] != 0.0 || ru[i] != 0.0).collect();
+    let rd = &outs.damper.0;
+    let watched: Vec<usize> = (0..n)
+        .filter(|&i| rs[i] != 0.0 || ru[i] != 0.0 || rd[i] != 0.0)
+        .collect();
     // State derivative at a stage into `out`; returns (a_s, Wk-weighted a_s).
     let rhs = |x: &[f64], zr: f64, dzr: f64, out: &mut [f64]| -> (f64, f64) {
         // The law's velocities from the rates of the two positions (velocity states whatever c).
-        let (vs, vu) = if law == Law::Passive {
-            (0.0, 0.0)
+        let (vs, vu, vd) = if law == Law::Passive {
+            (0.0, 0.0, 0.0)
         } else {
             let md = &modes[0];
             let (mut vs, mut vu) = (outs.rows[0].1 * dzr, outs.rows[1].1 * dzr);
+            let mut vd = outs.damper.1 * dzr;
             for &i in &watched {
                 let xd = dot(&md.a[i * n..(i + 1) * n], &x[..n]) + md.g[i] * zr;
                 vs += rs[i] * xd;
                 vu += ru[i] * xd;
+                vd += rd[i] * xd;
             }
-            (vs, vu)
+            (vs, vu, vd)
         };
         // The blend θ between the c_min mode (0) and the c_max mode (1): A is affine in c.
         let theta = match law {
@@ -173,10 +180,10 @@ fn simulate(
                         })
                         .sum()
                 };
-                add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vs - vu)
+                add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vd)
             }
             _ => {
-                let c = continuous_damper(vs, vu, vs - vu, ctl.alpha, ctl.values);
+                let c = continuous_damper(vs, vu, vd, ctl.alpha, ctl.values);
                 if ctl.cmax > ctl.cmin {
                     (c - ctl.cmin) / (ctl.cmax - ctl.cmin)
                 } else {
@@ -342,8 +349,16 @@ pub fn random_response(
         }
     };
     let (s, u) = (Terminal::Node(NODE_S), Terminal::Node(NODE_U));
+    let damper = match layout.controlled_damper() {
+        Some(e) => {
+            let ((a, ca), (b, cb)) = (row(e.from), row(e.to));
+            (a.iter().zip(&b).map(|(x, y)| x - y).collect(), ca - cb)
+        }
+        None => (vec![0.0; n], 0.0),
+    };
     let outs = Outputs {
         rows: [row(s), row(u)],
+        damper,
     };
     if law.continuous() {
         check_affine(layout, values, &modes)?;

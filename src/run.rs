@@ -85,8 +85,8 @@ impl PointCols {
         self.point.push(p.index);
         self.layout.push(Some(p.layout.clone()));
         self.law.push(Some(p.law.name().to_string()));
-        // The sensor matters to every law that reads a relative velocity.
-        let sensed = p.law != crate::time::Law::Passive;
+        // Only the on-off law reads the sensor; the continuous laws use the damper's own velocity.
+        let sensed = p.law == crate::time::Law::OnOff;
         self.sensor
             .push(sensed.then(|| p.sensor.name().to_string()));
         for (k, param) in Param::ALL.iter().enumerate() {
@@ -593,7 +593,7 @@ pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::time::History> {
     };
     // The continuous laws' histories are their RK4 samples, every dt (rounded to the step).
     if job.law.continuous() {
-        let tr = crate::semiactive::integrate(&job, crate::semiactive::DT).map_err(bad)?;
+        let tr = crate::semiactive::integrate(&job, job.dt).map_err(bad)?;
         return Ok(tr.history(dt));
     }
     Ok(step_response(&job).map_err(bad)?.history(dt))

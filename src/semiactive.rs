@@ -7,9 +7,10 @@
 //! settling exit by the same cubic, the RMS values by the trapezoid rule.
 
 use crate::model::{Param, PhysicsError, StateSpace, Terminal, NODE_S, NODE_U};
-use crate::time::{add_blend, continuous_damper, Law, Sensor, SimError, StepJob, StepMetrics};
+use crate::time::{add_blend, continuous_damper, Law, SimError, StepJob, StepMetrics};
 
-/// The RK4 step, s. The tests measure what it gives against the exact path (README).
+/// The default RK4 step, s (`[time] dt`). The tests measure what it gives against the exact
+/// path (README).
 pub const DT: f64 = 1e-4;
 
 /// One sample of the integration.
@@ -101,10 +102,12 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
     };
     let (rs, us) = pos(Terminal::Node(NODE_S));
     let (ru, uu) = pos(Terminal::Node(NODE_U));
-    // The sensor's relative velocity: the suspension's, or the controlled damper's own.
-    let (rd_from, rd_to) = match (job.sensor, job.layout.controlled_damper()) {
-        (Sensor::Damper, Some(e)) => (pos(e.from).0, pos(e.to).0),
-        _ => (rs.clone(), ru.clone()),
+    // The laws divide a target force by the damper's own stroke rate: a damper realises
+    // F = c v only along its own velocity (with the suspension's velocity instead, the force
+    // would jump wherever the two differ in sign).
+    let (rd_from, rd_to) = match job.layout.controlled_damper() {
+        Some(e) => (pos(e.from).0, pos(e.to).0),
+        None => (rs.clone(), ru.clone()),
     };
     let alpha = job.law.blend(v);
     let h = job.height;
@@ -355,11 +358,11 @@ pub fn metrics(tr: &Trajectory) -> StepMetrics {
     }
 }
 
-/// The metrics of a job: exact for the piecewise-constant laws, RK4 at [`DT`] for the
-/// continuous ones.
+/// The metrics of a job: exact for the piecewise-constant laws, RK4 at the job's step for
+/// the continuous ones.
 pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
     if job.law.continuous() {
-        Ok(metrics(&integrate(job, DT)?))
+        Ok(metrics(&integrate(job, job.dt)?))
     } else {
         Ok(crate::time::step_response(job)?.metrics)
     }
@@ -369,7 +372,7 @@ pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
 mod tests {
     use super::*;
     use crate::model::default_values;
-    use crate::time::Law;
+    use crate::time::{Law, Sensor};
 
     /// The laws at hand-worked states (c_sky = c_gnd = 2500, band 800 … 1500 Ns/m).
     #[test]
@@ -421,6 +424,7 @@ mod tests {
             sensor: Sensor::Suspension,
             height: 0.02,
             duration: 2.0,
+            dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();
         let (mut at_max, mut at_min, mut held) = (0, 0, 0);

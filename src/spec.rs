@@ -138,6 +138,8 @@ pub struct RmsSpec {}
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
     pub duration: Option<f64>,
+    /// The RK4 step of the continuous laws, s.
+    pub dt: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]

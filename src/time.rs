@@ -168,6 +168,8 @@ pub struct StepJob {
     pub sensor: Sensor,
     pub height: f64,
     pub duration: f64,
+    /// The RK4 step of the continuous laws, s (the exact path does not read it).
+    pub dt: f64,
 }
 
 /// The time-domain metrics of one grid point (README: "Time-domain metrics").
@@ -1910,6 +1912,7 @@ mod tests {
             sensor: Sensor::Suspension,
             height: 0.02,
             duration: 5.0,
+            dt: crate::semiactive::DT,
         }
     }
 

@@ -32,6 +32,7 @@ fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         sensor: Sensor::Suspension,
         height: 0.02,
         duration: 5.0,
+        dt: respmap::semiactive::DT,
     }
 }
 
@@ -1874,28 +1875,27 @@ fn continuous_laws_with_a_closed_band_are_the_passive_damper() {
     assert!(e1 / e2 > 10.0, "order: {e1:.3e} → {e2:.3e}");
 }
 
-/// As c_sky grows without bound skyhook becomes the on-off law: the RK4 path meets the exact
-/// on-off response (closely where no sliding occurs, within the chattering's reach where it does).
+/// As c_sky grows without bound skyhook becomes the on-off law with the damper sensor: the RK4
+/// path meets the exact on-off response. The fixed step crosses each switch within a step, a
+/// first-order effect that shows most in acc_rms (the acceleration jumps at a switch).
 #[test]
 fn skyhook_with_an_unbounded_gain_meets_the_exact_on_off_law() {
     use respmap::semiactive::step_metrics;
-    for (layout, tol) in [("conventional", 1e-6), ("shen-isd", 2e-5)] {
-        let exact = step_response(&job(layout, Law::OnOff, &[]))
-            .unwrap()
-            .metrics;
+    for layout in ["conventional", "shen-isd"] {
+        // The continuous laws read the damper's own stroke rate: the on-off law with the
+        // damper sensor is their limit.
+        let mut on_off = job(layout, Law::OnOff, &[]);
+        on_off.sensor = Sensor::Damper;
+        let exact = step_response(&on_off).unwrap().metrics;
         let sky = step_metrics(&with_law(layout, Law::Skyhook, &[(Param::CSky, 1e9)])).unwrap();
-        for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+        for (name, tol) in [
+            ("zs_peak", 1e-7),
+            ("acc_rms", 2e-5),
+            ("travel_peak", 1e-7),
+            ("tyre_force_rms", 1e-7),
+        ] {
             let (a, b) = (metric(&exact, name), metric(&sky, name));
-            if layout == "shen-isd" && name == "acc_rms" {
-                // The seed's case slides near t = 1.87 s: the high-gain law chatters across the
-                // surface at the RK4 step instead, which raises acc_rms a little (Filippov
-                // sliding is the chattering's limit, not its value).
-                assert!(
-                    b >= a && b - a <= 1e-4 * a,
-                    "{layout} {name}: {b} vs on-off {a}"
-                );
-                continue;
-            }
+            eprintln!("{layout} {name}: {:.1e}", (b - a) / a);
             assert!(
                 (a - b).abs() <= tol * a.abs(),
                 "{layout} {name}: {b} vs on-off {a}"
