@@ -51,22 +51,7 @@ impl Bound {
 
 /// A metric column as numbers per row (None where null).
 fn metric(map: &MapFile, key: &str, name: &str) -> Result<Vec<Option<f64>>> {
-    let c = map
-        .data
-        .columns
-        .iter()
-        .find(|c| c.name == name)
-        .ok_or_else(|| {
-            let names: Vec<&str> = map.data.columns.iter().map(|c| c.name.as_str()).collect();
-            Error::input(
-                key,
-                format!(
-                    "{} has no column {name:?}; its columns are {}",
-                    map.path.display(),
-                    names.join(", ")
-                ),
-            )
-        })?;
+    let c = map.column(key, name)?;
     match &c.data {
         ColData::F64(v) => Ok(v.clone()),
         ColData::I64(v) => Ok(v.iter().map(|x| x.map(|x| x as f64)).collect()),

@@ -340,7 +340,8 @@ impl MapFile {
         self.data.columns.first().map_or(0, |c| c.data.len())
     }
 
-    fn column(&self, key: &str, name: &str) -> Result<&Column> {
+    /// The column `name`; a missing one is an error of `key` listing the columns there are.
+    pub fn column(&self, key: &str, name: &str) -> Result<&Column> {
         self.data
             .columns
             .iter()

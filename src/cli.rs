@@ -81,34 +81,7 @@ pub enum Command {
         threads: Option<usize>,
     },
     /// The best grid point of a map under bounds, or its Pareto set.
-    Best {
-        /// A sweep spec (its map is read from --results, run first if missing or stale) or a map (.parquet).
-        input: String,
-        /// The metric to minimise.
-        #[arg(long, conflicts_with = "maximize")]
-        minimize: Option<String>,
-        /// The metric to maximise.
-        #[arg(long)]
-        maximize: Option<String>,
-        /// A bound on a metric, METRIC<VALUE (also <=, >, >=); repeat for several.
-        #[arg(long = "subject-to", value_name = "BOUND")]
-        subject_to: Vec<String>,
-        /// Only rows with KEY=VALUE (e.g. layout=shen-isd); repeat for several.
-        #[arg(long = "where", value_name = "KEY=VALUE")]
-        wheres: Vec<String>,
-        /// Write the Pareto set of these metrics (all minimised), comma-separated.
-        #[arg(long, value_delimiter = ',', value_name = "M1,M2")]
-        pareto: Vec<String>,
-        /// Which map of a spec: time, frequency or rms (needed when the spec writes several).
-        #[arg(long)]
-        map: Option<String>,
-        /// Where a spec's maps are.
-        #[arg(long, default_value = "results")]
-        results: PathBuf,
-        /// The Pareto file (default: pareto-<M1>-<M2>.parquet beside the map).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Best(BestArgs),
     /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
     #[command(subcommand)]
     Plot(PlotCommand),
@@ -189,14 +162,34 @@ pub enum PlotCommand {
     },
 }
 
-struct BestArgs {
+/// The flags of `respmap best`.
+#[derive(clap::Args, Debug)]
+pub struct BestArgs {
+    /// A sweep spec (its map is read from --results, run first if missing or stale) or a map (.parquet).
     input: String,
-    objective: Option<(String, bool)>,
+    /// The metric to minimise.
+    #[arg(long, conflicts_with = "maximize")]
+    minimize: Option<String>,
+    /// The metric to maximise.
+    #[arg(long)]
+    maximize: Option<String>,
+    /// A bound on a metric, METRIC<VALUE (also <=, >, >=); repeat for several.
+    #[arg(long = "subject-to", value_name = "BOUND")]
     subject_to: Vec<String>,
+    /// Only rows with KEY=VALUE (e.g. layout=shen-isd); repeat for several.
+    #[arg(long = "where", value_name = "KEY=VALUE")]
     wheres: Vec<String>,
+    /// Write the Pareto set of these metrics (all minimised), comma-separated.
+    #[arg(long, value_delimiter = ',', value_name = "M1,M2")]
     pareto: Vec<String>,
+    /// Which map of a spec: time, frequency or rms (needed when the spec writes several).
+    #[arg(long)]
     map: Option<String>,
+    /// Where a spec's maps are.
+    #[arg(long, default_value = "results")]
     results: PathBuf,
+    /// The Pareto file (default: pareto-<M1>-<M2>.parquet beside the map).
+    #[arg(long)]
     out: Option<PathBuf>,
 }
 
@@ -247,7 +240,12 @@ fn best_map(input: &str, map: Option<&str>, results: &std::path::Path) -> Result
 
 fn best(a: BestArgs) -> Result<()> {
     use crate::best::{describe_row, feasible, optimum, pareto, write_rows, Bound};
-    if a.objective.is_none() && a.pareto.is_empty() {
+    let objective = a
+        .minimize
+        .clone()
+        .map(|m| (m, false))
+        .or(a.maximize.clone().map(|m| (m, true)));
+    if objective.is_none() && a.pareto.is_empty() {
         return Err(Error::input(
             "--minimize",
             "say what is best: --minimize METRIC, --maximize METRIC or --pareto M1,M2",
@@ -270,7 +268,7 @@ fn best(a: BestArgs) -> Result<()> {
     } else {
         format!(" subject to {}", conditions.join(", "))
     };
-    if let Some((objective, max)) = &a.objective {
+    if let Some((objective, max)) = &objective {
         let r = optimum(&map, &rows, objective, *max)?;
         println!(
             "{} {objective}{cond}: {} of {total} points feasible; the best is point {}:",
@@ -502,26 +500,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Plot(cmd) => plot(cmd),
-        Command::Best {
-            input,
-            minimize,
-            maximize,
-            subject_to,
-            wheres,
-            pareto,
-            map,
-            results,
-            out,
-        } => best(BestArgs {
-            input,
-            objective: minimize.map(|m| (m, false)).or(maximize.map(|m| (m, true))),
-            subject_to,
-            wheres,
-            pareto,
-            map,
-            results,
-            out,
-        }),
+        Command::Best(args) => best(args),
         Command::Nightly {
             sweeps,
             out,

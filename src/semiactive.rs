@@ -166,13 +166,8 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         c,
     };
     let mut x = vec![0.0; n];
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
+    let [mut k1, mut k2, mut k3, mut k4, mut tmp]: [Vec<f64>; 5] =
+        std::array::from_fn(|_| vec![0.0; n]);
     let mut samples = Vec::with_capacity(steps + 1);
     let c = rhs(&x, &mut k1);
     samples.push(sample(0.0, &x, &k1, c));

@@ -1254,13 +1254,27 @@ fn plot_cmd(args: &[&str]) -> assert_cmd::assert::Assert {
     bin().arg("plot").args(args).assert()
 }
 
-#[test]
-fn plot_map_draws_a_heat_map_and_names_the_best_point() {
+/// A float column of a map read back.
+fn f64_col(t: &respmap::output::ParquetIn, name: &str) -> Vec<Option<f64>> {
+    match &t.columns.iter().find(|c| c.name == name).unwrap().data {
+        respmap::output::ColData::F64(v) => v.clone(),
+        other => panic!("{name} is not a float column: {other:?}"),
+    }
+}
+
+/// A run of MAP3 in a fresh folder: the folder, the output folder and the map.
+fn map3() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(dir.path(), "s.toml", MAP3);
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
     let map = out.join("map3/time.parquet");
+    (dir, out, map)
+}
+
+#[test]
+fn plot_map_draws_a_heat_map_and_names_the_best_point() {
+    let (dir, out, map) = map3();
     let m = map.to_str().unwrap();
     let png = dir.path().join("m.png");
     let a = plot_cmd(&[
@@ -1281,15 +1295,11 @@ fn plot_map_draws_a_heat_map_and_names_the_best_point() {
     let said = stdout(&a);
     // The best point, found independently from the rows of the file.
     let t = respmap::output::read_parquet(&map).unwrap();
-    let col = |n: &str| t.columns.iter().find(|c| c.name == n).unwrap().data.clone();
-    let (
-        respmap::output::ColData::F64(z),
-        respmap::output::ColData::F64(cm),
-        respmap::output::ColData::F64(b),
-    ) = (col("zs_peak"), col("c_max"), col("b"))
-    else {
-        panic!("columns")
-    };
+    let (z, cm, b) = (
+        f64_col(&t, "zs_peak"),
+        f64_col(&t, "c_max"),
+        f64_col(&t, "b"),
+    );
     let (k, best) = (0..z.len())
         .filter(|&r| cm[r] == Some(1500.0))
         .map(|r| (r, z[r].unwrap()))
@@ -1361,11 +1371,7 @@ fn plot_map_draws_a_heat_map_and_names_the_best_point() {
 
 #[test]
 fn plot_errors_name_the_flag_and_the_fix() {
-    let dir = tempfile::tempdir().unwrap();
-    let spec = write(dir.path(), "s.toml", MAP3);
-    let out = dir.path().join("o");
-    run_args(&spec, &out, &[]).success();
-    let map = out.join("map3/time.parquet");
+    let (dir, _out, map) = map3();
     let m = map.to_str().unwrap();
     let fails = |args: &[&str], needle: &str| {
         plot_cmd(args)
@@ -1704,11 +1710,11 @@ fn best_runs_a_stale_spec_and_names_bad_bounds() {
     assert!(res.join("map3/time.parquet").exists());
     let text = stdout(&a);
     let t = respmap::output::read_parquet(&res.join("map3/time.parquet")).unwrap();
-    let f = |n: &str| match &t.columns.iter().find(|c| c.name == n).unwrap().data {
-        respmap::output::ColData::F64(v) => v.clone(),
-        _ => panic!(),
-    };
-    let (z, tr, cm) = (f("zs_peak"), f("travel_peak"), f("c_max"));
+    let (z, tr, cm) = (
+        f64_col(&t, "zs_peak"),
+        f64_col(&t, "travel_peak"),
+        f64_col(&t, "c_max"),
+    );
     let want = (0..z.len())
         .filter(|&r| cm[r] == Some(1500.0) && tr[r].is_some_and(|x| x <= 0.03))
         .min_by(|&a, &b| z[a].unwrap().total_cmp(&z[b].unwrap()))
