@@ -142,6 +142,11 @@ fn simulate(
     // Position rows of the body and the wheel: their rates are velocity states whatever c.
     let (rs, ru) = (&outs.rows[0].0, &outs.rows[1].0);
     let rd = &outs.damper.0;
+    // z_s'' = w · x' + (r_s · g) z_r' with w = r_s A (the position rows of A do not depend on c).
+    let acc_row: Vec<f64> = (0..n)
+        .map(|j| (0..n).map(|i| rs[i] * modes[0].a[i * n + j]).sum())
+        .collect();
+    let acc_g: f64 = (0..n).map(|i| rs[i] * modes[0].g[i]).sum();
     let watched: Vec<usize> = (0..n)
         .filter(|&i| rs[i] != 0.0 || ru[i] != 0.0 || rd[i] != 0.0)
         .collect();
@@ -167,18 +172,14 @@ fn simulate(
             Law::Passive => 0.0,
             Law::OnOff => f64::from(u8::from(vs * (vs - vu) > 0.0)),
             Law::Add => {
-                // z_s'' at either end of the band, from the two modes' derivatives.
+                // z_s'' at either end of the band: w · (A x + g z_r) + (r_s · g) z_r'.
                 let acc = |m: &ModeRows| -> f64 {
-                    let d: Vec<f64> = (0..n)
-                        .map(|i| dot(&m.a[i * n..(i + 1) * n], &x[..n]) + m.g[i] * zr)
-                        .collect();
-                    watched
-                        .iter()
-                        .filter(|&&i| rs[i] != 0.0)
-                        .map(|&i| {
-                            rs[i] * (dot(&modes[0].a[i * n..(i + 1) * n], &d) + modes[0].g[i] * dzr)
+                    (0..n)
+                        .map(|j| {
+                            acc_row[j] * (dot(&m.a[j * n..(j + 1) * n], &x[..n]) + m.g[j] * zr)
                         })
-                        .sum()
+                        .sum::<f64>()
+                        + acc_g * dzr
                 };
                 add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vd)
             }

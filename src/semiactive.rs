@@ -114,13 +114,11 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
     let steps = (job.duration / dt).ceil().max(1.0) as usize;
     let dt = job.duration / steps as f64;
     let kt = job.layout.tyre_stiffness(v);
-    // z_s'' for a state derivative: the position rows of A do not depend on c.
-    let acc_of = |xd: &[f64]| -> f64 {
-        (0..n)
-            .filter(|&i| rs[i] != 0.0)
-            .map(|i| rs[i] * dot(&a0[i * n..(i + 1) * n], xd))
-            .sum()
-    };
+    // z_s'' = w · x' with w = r_s A (the position rows of A do not depend on c).
+    let acc_row: Vec<f64> = (0..n)
+        .map(|j| (0..n).map(|i| rs[i] * a0[i * n + j]).sum())
+        .collect();
+    let acc_of = |xd: &[f64]| -> f64 { dot(&acc_row, xd) };
     let mut d1 = vec![0.0; n];
     // x' at the state x (road at h for t > 0), with the damper value it implies; `out` holds
     // the c_min mode's derivative on the way.
@@ -149,9 +147,14 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
             )
         };
         if theta != 0.0 {
+            // ADD has the c_max mode's derivative already.
+            if job.law != Law::Add {
+                for i in 0..n {
+                    d1[i] = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
+                }
+            }
             for i in 0..n {
-                let d1 = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
-                d0[i] += theta * (d1 - d0[i]);
+                d0[i] += theta * (d1[i] - d0[i]);
             }
         }
         c
