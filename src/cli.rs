@@ -653,7 +653,7 @@ pub fn describe(plan: &Plan) -> String {
             _ => None,
         })
         .unwrap_or_else(|| vec![plan.base.law]);
-    let gain = |p: Param| matches!(p, Param::CSky | Param::CGnd | Param::Alpha);
+    let gain = |p: Param| matches!(p, Param::CSky | Param::CGnd | Param::Alpha | Param::OmegaX);
     let fixed: Vec<String> = Param::ALL
         .iter()
         .filter(|p| !plan.axes.iter().any(|a| a.key == p.name()))

@@ -40,6 +40,8 @@ pub enum Param {
     CGnd,
     /// The hybrid law's blend: 1 is skyhook, 0 groundhook.
     Alpha,
+    /// The mixed SH–ADD law's crossover frequency, rad/s.
+    OmegaX,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -51,6 +53,8 @@ pub enum Quantity {
     Inertance,
     /// A dimensionless fraction in [0, 1].
     Ratio,
+    /// An angular frequency, rad/s.
+    Frequency,
 }
 
 impl Quantity {
@@ -60,12 +64,13 @@ impl Quantity {
             Quantity::Stiffness => "N/m",
             Quantity::Damping => "Ns/m",
             Quantity::Ratio => "1",
+            Quantity::Frequency => "rad/s",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 12] = [
+    pub const ALL: [Param; 13] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -78,6 +83,7 @@ impl Param {
         Param::CSky,
         Param::CGnd,
         Param::Alpha,
+        Param::OmegaX,
     ];
 
     pub fn name(self) -> &'static str {
@@ -94,6 +100,7 @@ impl Param {
             Param::CSky => "c_sky",
             Param::CGnd => "c_gnd",
             Param::Alpha => "alpha",
+            Param::OmegaX => "omega_x",
         }
     }
 
@@ -117,6 +124,8 @@ impl Param {
             Param::CSky => 2500.0,
             Param::CGnd => 2500.0,
             Param::Alpha => 0.5,
+            // The tyre over the total mass, sqrt(k_t / (m_s + m_u)) = 22.4 rad/s, rounded.
+            Param::OmegaX => 22.0,
         }
     }
 
@@ -126,6 +135,7 @@ impl Param {
             Param::Kt | Param::K1 | Param::K2 => Quantity::Stiffness,
             Param::C | Param::CMin | Param::CMax | Param::CSky | Param::CGnd => Quantity::Damping,
             Param::Alpha => Quantity::Ratio,
+            Param::OmegaX => Quantity::Frequency,
             Param::B => Quantity::Inertance,
         }
     }
@@ -136,7 +146,7 @@ impl Param {
 }
 
 /// One value per [`Param`], indexed by [`Param::index`].
-pub type Values = [f64; 12];
+pub type Values = [f64; 13];
 
 pub fn default_values() -> Values {
     Param::ALL.map(Param::default_value)

@@ -1097,7 +1097,12 @@ impl Plan {
     /// system uses c as the controlled damper's value whatever the law.
     pub fn uses_frequency(&self, pt: &Point, p: Param) -> bool {
         match p {
-            Param::CMin | Param::CMax | Param::CSky | Param::CGnd | Param::Alpha => false,
+            Param::CMin
+            | Param::CMax
+            | Param::CSky
+            | Param::CGnd
+            | Param::Alpha
+            | Param::OmegaX => false,
             _ => self.layout(&pt.layout).uses(p),
         }
     }
@@ -1105,9 +1110,13 @@ impl Plan {
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         match p {
-            Param::C | Param::CMin | Param::CMax | Param::CSky | Param::CGnd | Param::Alpha => {
-                pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C)
-            }
+            Param::C
+            | Param::CMin
+            | Param::CMax
+            | Param::CSky
+            | Param::CGnd
+            | Param::Alpha
+            | Param::OmegaX => pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C),
             _ => self.layout(&pt.layout).uses(p),
         }
     }

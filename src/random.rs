@@ -17,7 +17,7 @@ use faer::c64;
 
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
 use crate::rms::{static_load, RandomRoad, RmsMetrics, Wk};
-use crate::time::{add_blend, continuous_damper, Law};
+use crate::time::{add_blend, continuous_damper, mixed_blend, Law};
 
 /// Cosines per realisation.
 pub const COSINES: usize = 200;
@@ -167,21 +167,21 @@ fn simulate(
             }
             (vs, vu, vd)
         };
+        // z_s'' at either end of the band: w · (A x + g z_r) + (r_s · g) z_r'.
+        let acc = |m: &ModeRows| -> f64 {
+            (0..n)
+                .map(|j| acc_row[j] * (dot(&m.a[j * n..(j + 1) * n], &x[..n]) + m.g[j] * zr))
+                .sum::<f64>()
+                + acc_g * dzr
+        };
         // The blend θ between the c_min mode (0) and the c_max mode (1): A is affine in c.
         let theta = match law {
             Law::Passive => 0.0,
             Law::OnOff => f64::from(u8::from(vs * (vs - vu) > 0.0)),
-            Law::Add => {
-                // z_s'' at either end of the band: w · (A x + g z_r) + (r_s · g) z_r'.
-                let acc = |m: &ModeRows| -> f64 {
-                    (0..n)
-                        .map(|j| {
-                            acc_row[j] * (dot(&m.a[j * n..(j + 1) * n], &x[..n]) + m.g[j] * zr)
-                        })
-                        .sum::<f64>()
-                        + acc_g * dzr
-                };
-                add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vd)
+            Law::Add => add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vd),
+            Law::MixedShAdd => {
+                let omega = ctl.values[Param::OmegaX.index()];
+                mixed_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vs, vd, omega)
             }
             _ => {
                 let c = continuous_damper(vs, vu, vd, ctl.alpha, ctl.values);

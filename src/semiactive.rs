@@ -7,7 +7,7 @@
 //! settling exit by the same cubic, the RMS values by the trapezoid rule.
 
 use crate::model::{Param, PhysicsError, StateSpace, Terminal, NODE_S, NODE_U};
-use crate::time::{add_blend, continuous_damper, Law, SimError, StepJob, StepMetrics};
+use crate::time::{add_blend, continuous_damper, mixed_blend, Law, SimError, StepJob, StepMetrics};
 
 /// The default RK4 step, s (`[time] dt`). The tests measure what it gives against the exact
 /// path (README).
@@ -110,6 +110,7 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         None => (rs.clone(), ru.clone()),
     };
     let alpha = job.law.blend(v);
+    let omega = v[Param::OmegaX.index()];
     let h = job.height;
     let steps = (job.duration / dt).ceil().max(1.0) as usize;
     let dt = job.duration / steps as f64;
@@ -129,11 +130,17 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         }
         let (vs, vu) = (dot(&rs, d0), dot(&ru, d0));
         let vrel = dot(&rd_from, d0) - dot(&rd_to, d0);
-        let (c, theta) = if job.law == Law::Add {
+        let acceleration_driven = matches!(job.law, Law::Add | Law::MixedShAdd);
+        let (c, theta) = if acceleration_driven {
             for i in 0..n {
                 d1[i] = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
             }
-            let theta = add_blend(acc_of(d0), acc_of(&d1), vrel);
+            let (a_min, a_max) = (acc_of(d0), acc_of(&d1));
+            let theta = if job.law == Law::Add {
+                add_blend(a_min, a_max, vrel)
+            } else {
+                mixed_blend(a_min, a_max, vs, vrel, omega)
+            };
             (cmin + theta * (cmax - cmin), theta)
         } else {
             let c = continuous_damper(vs, vu, vrel, alpha, v);
@@ -147,8 +154,8 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
             )
         };
         if theta != 0.0 {
-            // ADD has the c_max mode's derivative already.
-            if job.law != Law::Add {
+            // The acceleration-driven laws have the c_max mode's derivative already.
+            if !acceleration_driven {
                 for i in 0..n {
                     d1[i] = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
                 }
@@ -440,6 +447,59 @@ mod tests {
             }
         }
         assert!(at_max > 100 && at_min > 100, "{at_max} {at_min} {held}");
+    }
+
+    /// The mixed SH–ADD rule and its loop at hand-worked states (ω_x = 10 rad/s).
+    #[test]
+    fn mixed_sh_add_at_hand_checked_states() {
+        use crate::time::{mixed_blend, mixed_rule};
+        // |z_s''| = 0.5 ≤ 10·0.1: skyhook's rule, z_s' v_d = 0.1·0.2 > 0 → on.
+        assert!(mixed_rule(-0.5, 0.1, 0.2, 10.0));
+        // |z_s''| = 2 > 1: ADD's rule, z_s'' v_d = −2·0.2 < 0 → off.
+        assert!(!mixed_rule(-2.0, 0.1, 0.2, 10.0));
+        // Both ends on, both ends off.
+        assert_eq!(mixed_blend(0.5, 0.4, 0.1, 0.2, 10.0), 1.0);
+        assert_eq!(mixed_blend(-3.0, -4.0, 0.1, 0.2, 10.0), 0.0);
+        // On at c_min (z_s'' = 3, ADD's rule), off at c_max (z_s'' = −3, ADD's rule): going up
+        // in θ the rule holds while z_s'' ≥ −1 (ADD's rule down to 1, skyhook's from 1 to −1)
+        // and fails below, so it turns at z_s'' = −1, θ = 2/3.
+        let th = mixed_blend(3.0, -3.0, 0.1, 0.2, 10.0);
+        assert!((th - 2.0 / 3.0).abs() < 1e-12, "{th}");
+    }
+
+    /// Along a mixed SH–ADD trajectory every sample obeys the rule with its own acceleration,
+    /// or sits on the rule's boundary.
+    #[test]
+    fn mixed_trajectory_obeys_the_rule_at_every_sample() {
+        use crate::time::mixed_rule;
+        let v = default_values();
+        let omega = v[Param::OmegaX.index()];
+        let j = StepJob {
+            layout: crate::model::Layout::preset("conventional").unwrap(),
+            values: v,
+            law: Law::MixedShAdd,
+            sensor: Sensor::Suspension,
+            height: 0.02,
+            duration: 2.0,
+            dt: DT,
+        };
+        let tr = integrate(&j, DT).unwrap();
+        let (mut at_max, mut at_min) = (0, 0);
+        for p in &tr.samples[1..] {
+            let vd = p.vs - p.vu;
+            let on = mixed_rule(p.a_s, p.vs, vd, omega);
+            if p.c >= tr.cmax {
+                assert!(on, "c_max at {} against the rule", p.t);
+                at_max += 1;
+            } else if p.c <= tr.cmin {
+                at_min += 1;
+            } else {
+                // On the boundary: z_s'' = 0 or |z_s''| = ω_x |z_s'|.
+                let edge = p.a_s.abs().min((p.a_s.abs() - omega * p.vs.abs()).abs());
+                assert!(edge < 1e-9, "{} {}", p.t, edge);
+            }
+        }
+        assert!(at_max > 100 && at_min > 100, "{at_max} {at_min}");
     }
 
     #[test]

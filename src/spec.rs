@@ -86,6 +86,7 @@ pub struct ModelSpec {
     pub c_sky: Option<f64>,
     pub c_gnd: Option<f64>,
     pub alpha: Option<f64>,
+    pub omega_x: Option<f64>,
     /// `layout = "custom"`: the network's elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
@@ -170,6 +171,7 @@ impl ModelSpec {
             "c_sky" => self.c_sky,
             "c_gnd" => self.c_gnd,
             "alpha" => self.alpha,
+            "omega_x" => self.omega_x,
             _ => None,
         }
     }

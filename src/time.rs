@@ -34,16 +34,20 @@ pub enum Law {
     Hybrid,
     /// Acceleration-driven damper (Savaresi et al. 2005): c_max when z_s'' v_rel > 0.
     Add,
+    /// Mixed skyhook–ADD (Savaresi & Spelta 2007): skyhook's rule below the crossover
+    /// frequency ω_x, ADD's above it.
+    MixedShAdd,
 }
 
 impl Law {
-    pub const NAMES: [&'static str; 6] = [
+    pub const NAMES: [&'static str; 7] = [
         "passive",
         "on-off",
         "skyhook",
         "groundhook",
         "hybrid",
         "add",
+        "mixed-sh-add",
     ];
     pub fn name(self) -> &'static str {
         match self {
@@ -53,25 +57,27 @@ impl Law {
             Law::Groundhook => "groundhook",
             Law::Hybrid => "hybrid",
             Law::Add => "add",
+            Law::MixedShAdd => "mixed-sh-add",
         }
     }
     pub fn from_name(s: &str) -> Option<Law> {
         Law::ALL.into_iter().find(|l| l.name() == s)
     }
-    pub const ALL: [Law; 6] = [
+    pub const ALL: [Law; 7] = [
         Law::Passive,
         Law::OnOff,
         Law::Skyhook,
         Law::Groundhook,
         Law::Hybrid,
         Law::Add,
+        Law::MixedShAdd,
     ];
 
     /// Laws whose damper value varies continuously with the state (integrated by RK4).
     pub fn continuous(self) -> bool {
         matches!(
             self,
-            Law::Skyhook | Law::Groundhook | Law::Hybrid | Law::Add
+            Law::Skyhook | Law::Groundhook | Law::Hybrid | Law::Add | Law::MixedShAdd
         )
     }
 
@@ -84,6 +90,7 @@ impl Law {
             Law::Groundhook => band || p == Param::CGnd,
             Law::Hybrid => band || matches!(p, Param::CSky | Param::CGnd | Param::Alpha),
             Law::Add => band,
+            Law::MixedShAdd => band || p == Param::OmegaX,
         }
     }
 
@@ -112,6 +119,40 @@ pub fn add_blend(acc_min: f64, acc_max: f64, vrel: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The mixed SH–ADD rule at acceleration `a`: c_max when z_s''² ≤ ω_x² z_s'² and z_s' v_d > 0
+/// (skyhook's rule, below the crossover), or when z_s''² > ω_x² z_s'² and z_s'' v_d > 0 (ADD's).
+pub fn mixed_rule(a: f64, vs: f64, vd: f64, omega: f64) -> bool {
+    if a * a <= omega * omega * vs * vs {
+        vs * vd > 0.0
+    } else {
+        a * vd > 0.0
+    }
+}
+
+/// The blend θ of the mixed SH–ADD law, its algebraic loop solved as ADD's: z_s'' is affine in
+/// θ (`acc_min` at 0, `acc_max` at 1); c_min when c_min keeps the rule off, c_max when c_max
+/// keeps it on, and otherwise the θ between where the rule turns (located by bisection to the
+/// last bit), the equivalent damper on the rule's boundary.
+pub fn mixed_blend(acc_min: f64, acc_max: f64, vs: f64, vd: f64, omega: f64) -> f64 {
+    let rule = |theta: f64| mixed_rule(acc_min + theta * (acc_max - acc_min), vs, vd, omega);
+    if !rule(0.0) {
+        return 0.0;
+    }
+    if rule(1.0) {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if rule(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The damper value a continuous law asks for, clipped to the band [c_min, c_max]:
