@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::chart::{num, unit, MapFile};
+use crate::chart::{num, with_unit, MapFile};
 use crate::error::{Error, Result};
 use crate::output::{ColData, Column, ParquetOut};
 
@@ -153,13 +153,7 @@ fn show(c: &Column, r: usize) -> Option<String> {
     let v = match &c.data {
         ColData::U64(v) => v[r].to_string(),
         ColData::I64(v) => v[r]?.to_string(),
-        ColData::F64(v) => {
-            let x = v[r]?;
-            match unit(&c.name) {
-                Some("1") | Some("count") | None => num(x),
-                Some(u) => format!("{} {u}", num(x)),
-            }
-        }
+        ColData::F64(v) => with_unit(&c.name, v[r]?),
         ColData::Str(v) => v[r].clone()?,
         ColData::ListF64(v) => {
             let parts: Vec<String> = v[r].iter().map(|x| num(*x)).collect();

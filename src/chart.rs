@@ -17,10 +17,12 @@ use crate::output::{read_parquet, ColData, Column, ParquetIn};
 
 /// The unit of a column respmap writes (parameters, metrics, history columns), if it has one.
 pub fn unit(name: &str) -> Option<&'static str> {
+    // Model parameters carry their unit in the model.
+    if let Some(p) = crate::model::Param::from_name(name) {
+        return Some(p.quantity().unit());
+    }
     let u = match name {
-        "m_s" | "m_u" | "b" => "kg",
-        "k_t" | "k1" | "k2" => "N/m",
-        "c" | "c_min" | "c_max" | "c_active" => "N·s/m",
+        "c_active" => "Ns/m",
         "height" | "zs_peak" | "travel_peak" | "travel_rms" | "z_r" | "z_s" | "z_u" | "z_b"
         | "travel" => "m",
         "duration" | "zs_peak_time" | "settling_time" | "t" => "s",
@@ -85,7 +87,7 @@ pub fn num(v: f64) -> String {
 }
 
 /// `value unit`.
-fn with_unit(name: &str, v: f64) -> String {
+pub fn with_unit(name: &str, v: f64) -> String {
     match unit(name) {
         Some("1") | Some("count") | None => num(v),
         Some(u) => format!("{} {u}", num(v)),
