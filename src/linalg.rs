@@ -685,17 +685,52 @@ pub fn int_exp(mu: c64, l: f64, emul: c64) -> c64 {
 /// root is resolved to a few ulps of `scale + x`, the precision the caller can represent.
 pub fn refine_root(
     f: impl Fn(f64) -> (f64, f64),
-    mut lo: f64,
-    mut hi: f64,
+    lo: f64,
+    hi: f64,
     sign_lo: f64,
     ends: (f64, f64),
     scale: f64,
 ) -> f64 {
-    let tol = |x: f64| 2.0 * f64::EPSILON * (x.abs() + scale.abs()).max(1e-300);
     let (flo, fhi) = ends;
     let secant = lo + (hi - lo) * flo / (flo - fhi);
-    let mut x = if secant > lo && secant < hi {
-        secant
+    refine_root_from(f, lo, hi, sign_lo, secant, scale)
+}
+
+/// The first iterate for [`refine_root_from`] when the slopes at both ends are known too:
+/// the root of the cubic Hermite interpolant (error O(Δ⁴) against the secant's O(Δ²)),
+/// found by Newton on the cubic from the secant; the secant if that leaves the bracket.
+pub fn hermite_guess(lo: f64, hi: f64, ends: (f64, f64), slopes: (f64, f64)) -> f64 {
+    let (f0, f1) = ends;
+    let w = hi - lo;
+    let (d0, d1) = (slopes.0 * w, slopes.1 * w);
+    let secant = f0 / (f0 - f1);
+    let a = 2.0 * f0 + d0 - 2.0 * f1 + d1;
+    let b = -3.0 * f0 - 2.0 * d0 + 3.0 * f1 - d1;
+    let mut s = secant;
+    for _ in 0..4 {
+        let p = ((a * s + b) * s + d0) * s + f0;
+        let dp = (3.0 * a * s + 2.0 * b) * s + d0;
+        let next = s - p / dp;
+        if !(next > 0.0 && next < 1.0) {
+            return lo + w * secant;
+        }
+        s = next;
+    }
+    lo + w * s
+}
+
+/// [`refine_root`] from a given first iterate `x0` (the midpoint if it is outside (lo, hi)).
+pub fn refine_root_from(
+    f: impl Fn(f64) -> (f64, f64),
+    mut lo: f64,
+    mut hi: f64,
+    sign_lo: f64,
+    x0: f64,
+    scale: f64,
+) -> f64 {
+    let tol = |x: f64| 2.0 * f64::EPSILON * (x.abs() + scale.abs()).max(1e-300);
+    let mut x = if x0 > lo && x0 < hi {
+        x0
     } else {
         0.5 * (lo + hi)
     };
@@ -732,10 +767,12 @@ pub fn refine_root(
     hi
 }
 
-/// Cell length for [`TaylorTrack`] under a probe step `delta`: `delta / m` with `ρ h ≤ 1/2`
-/// (ρ the spectral radius), so each cell's series converges in about twenty terms.
+/// Cell length for [`TaylorTrack`] under a probe step `delta`: `delta / m` with `ρ h ≤ 1`
+/// (ρ the spectral radius), so each cell's series converges in about twenty terms with no
+/// term above the sum's scale (at ρ h = 1/2 the cells were twice as many for two terms
+/// fewer each).
 pub fn taylor_cell(delta: f64, rho: f64) -> f64 {
-    let m = (rho * delta / 0.5).ceil().max(1.0);
+    let m = (rho * delta).ceil().max(1.0);
     delta / m
 }
 
@@ -752,6 +789,8 @@ pub struct TaylorTrack {
     h: f64,
     /// Ãᵀ row-major (columns of Ã contiguous).
     aug_t: Vec<f64>,
+    /// The same columns padded to eight entries each when m ≤ 8 (else empty).
+    aug_t8: Vec<f64>,
     /// Stack of cell k: rows of m values, `D_0` first.
     stacks: Vec<Vec<f64>>,
     /// Series coefficients of the output being evaluated (reused, no allocation per call).
@@ -769,6 +808,20 @@ impl TaylorTrack {
             m,
             h,
             aug_t: (0..m * m).map(|q| aug[(q % m) * m + q / m]).collect(),
+            aug_t8: if m <= 8 {
+                (0..8 * m)
+                    .map(|q| {
+                        let (col, row) = (q / 8, q % 8);
+                        if row < m {
+                            aug[row * m + col]
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
             stacks: Vec::new(),
             coef: Vec::with_capacity(32),
         };
@@ -786,18 +839,31 @@ impl TaylorTrack {
         let mut small = 0usize;
         let mut j = 0usize;
         let mut next = vec![0.0; m];
+        // Small systems (m ≤ 8, every preset) take the columns padded to eight lanes, so
+        // each column's update is one fixed-width vector operation.
+        let narrow = self.aug_t8.len() == 8 * m;
         while j + 1 < TAYLOR_MAX_TERMS {
             let base = j * m;
             // D_{j+1} = Ã D_j, column by column: m independent sums.
             // Beyond D_0 the augmented entry is 0, so the last column (g) drops out.
             let cols = if j == 0 { m } else { m - 1 };
             let x = &st[base..base + cols];
-            for (v, c) in next.iter_mut().zip(&self.aug_t[..m]) {
-                *v = c * x[0];
-            }
-            for (col, &xk) in self.aug_t.chunks_exact(m).zip(x).skip(1) {
-                for (v, c) in next.iter_mut().zip(col) {
-                    *v += c * xk;
+            if narrow {
+                let mut acc = [0.0f64; 8];
+                for (col, &xk) in self.aug_t8.chunks_exact(8).zip(x) {
+                    for (a, c) in acc.iter_mut().zip(col) {
+                        *a += c * xk;
+                    }
+                }
+                next.copy_from_slice(&acc[..m]);
+            } else {
+                for (v, c) in next.iter_mut().zip(&self.aug_t[..m]) {
+                    *v = c * x[0];
+                }
+                for (col, &xk) in self.aug_t.chunks_exact(m).zip(x).skip(1) {
+                    for (v, c) in next.iter_mut().zip(col) {
+                        *v += c * xk;
+                    }
                 }
             }
             let norm = next.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -1116,7 +1182,7 @@ mod tests {
         let (w, z) = (70.0f64, 0.05f64);
         let aug = [0.0, 1.0, 0.0, -w * w, -2.0 * z * w, w * w, 0.0, 0.0, 0.0];
         let h = taylor_cell(0.02, w);
-        assert!(h * w <= 0.5 + 1e-15);
+        assert!(h * w <= 1.0 + 1e-15);
         let mut tr = TaylorTrack::new(&aug, 3, h, &[0.0, 0.0, 1.0]);
         let wd = w * (1.0 - z * z).sqrt();
         let exact =
@@ -1309,5 +1375,25 @@ mod tests {
         let ends = (1f64.cos(), 2f64.cos());
         let r = refine_root(|x: f64| (x.cos(), -x.sin()), 1.0, 2.0, 1.0, ends, 0.0);
         assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+    }
+}
+#[cfg(test)]
+mod hermite_guess_tests {
+    /// The cubic's root is fourth-order accurate: on cos over [1, 2] (Δ = 1) it is within
+    /// 2e-4 of π/2 where the secant is 5.8e-3 off; on a Δ = 0.1 cell, within 1e-6.
+    #[test]
+    fn hermite_guess_beats_the_secant() {
+        let (f, df) = (|t: f64| t.cos(), |t: f64| -t.sin());
+        let g = super::hermite_guess(1.0, 2.0, (f(1.0), f(2.0)), (df(1.0), df(2.0)));
+        let secant = 1.0 + f(1.0) / (f(1.0) - f(2.0));
+        let root = std::f64::consts::FRAC_PI_2;
+        assert!((g - root).abs() < 2e-4, "{g}");
+        assert!((secant - root).abs() > 5e-3);
+        let shifted = |t: f64| t.cos() - 0.5;
+        let g = super::hermite_guess(1.0, 1.1, (shifted(1.0), shifted(1.1)), (df(1.0), df(1.1)));
+        assert!((g - 0.5f64.acos()).abs() < 1e-6, "{g}");
+        // A guess that would leave the bracket falls back to the secant.
+        let g = super::hermite_guess(0.0, 1.0, (1.0, -1.0), (50.0, 50.0));
+        assert!(g > 0.0 && g < 1.0);
     }
 }

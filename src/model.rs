@@ -600,6 +600,37 @@ pub fn checked_inverse(m: &Mat<f64>) -> Option<Mat<f64>> {
     Some(Mat::from_fn(n, n, |i, j| inv.at(i, j)))
 }
 
+/// The solution of `m x = rhs`, or None when m is singular to working precision. One LU
+/// factorisation; where its pivots spread by more than 1e6 (a possibly ill-conditioned m)
+/// the decision is [`checked_inverse`]'s residual test.
+pub fn checked_solve(m: &Mat<f64>, rhs: &[f64]) -> Option<Vec<f64>> {
+    let n = m.nrows();
+    if n > crate::linalg::MAX_LU {
+        let inv = checked_inverse(m)?;
+        return Some(
+            (0..n)
+                .map(|i| (0..n).map(|j| inv[(i, j)] * rhs[j]).sum())
+                .collect(),
+        );
+    }
+    let mut lu: Vec<f64> = (0..n * n).map(|q| m[(q / n, q % n)]).collect();
+    let mut piv = [0usize; crate::linalg::MAX_LU];
+    if !crate::linalg::lu_factor(&mut lu, &mut piv[..n], n) {
+        return None;
+    }
+    let (lo, hi) = (0..n)
+        .map(|i| lu[i * n + i].abs())
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(p), hi.max(p))
+        });
+    if lo < 1e-6 * hi {
+        checked_inverse(m)?;
+    }
+    let mut x = rhs.to_vec();
+    crate::linalg::lu_solve(&lu, &piv[..n], &mut x, n);
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
 fn names(layout_names: &[String], idx: &[usize]) -> String {
     idx.iter()
         .map(|&i| layout_names[i].as_str())

@@ -19,7 +19,10 @@
 
 use faer::{c64, Mat};
 
-use crate::linalg::{int_exp, refine_root, taylor_cell, Modal, ModalError, TaylorTrack};
+use crate::linalg::{
+    hermite_guess, int_exp, refine_root, refine_root_from, taylor_cell, Modal, ModalError,
+    TaylorTrack,
+};
 use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, Values, NODE_S, NODE_U};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -383,6 +386,8 @@ enum Repr {
         /// (row V) ∘ λ^order per functional, nf × n.
         cv: Vec<c64>,
         yss: Vec<f64>,
+        /// |λ_k| over the half spectrum.
+        lam_abs: Vec<f64>,
         /// e^{λ_k δ} and e^{Re λ_k δ} over the half spectrum for the run's probe step δ.
         steps: std::cell::OnceCell<(Vec<c64>, Vec<f64>)>,
     },
@@ -655,8 +660,7 @@ impl Sim {
             .collect();
         // Equilibrium on the surface: x_ss,min + β A_min⁻¹ e.
         let xs0 = &m0.xss;
-        let ainv = crate::model::checked_inverse(a0).ok_or(PhysicsError::NoEquilibrium)?;
-        let ae = mat_vec(&ainv, &sd.e);
+        let ae = crate::model::checked_solve(a0, &sd.e).ok_or(PhysicsError::NoEquilibrium)?;
         let hae = dot(&h_row, &ae);
         let beta = if hae.abs() > 0.0 {
             -(dot(&h_row, xs0) + h_c) / hae
@@ -726,15 +730,24 @@ impl Sim {
     }
 
     /// The on-off law's choice at an instant where factors may be zero (`crossed`).
-    fn select(&mut self, x: &[f64], prev: usize, crossed: &[usize]) -> Result<usize, SimError> {
+    /// Also returns the factors' signs just after under the two fixed modes, which are the
+    /// labels of the next segment when it runs one of them.
+    fn select(
+        &mut self,
+        x: &[f64],
+        prev: usize,
+        crossed: &[usize],
+    ) -> Result<(usize, [[f64; 2]; 2]), SimError> {
         let mut consistent = [false; 2];
+        let mut signs = [[0.0; 2]; 2];
         for (m, ok) in consistent.iter_mut().enumerate() {
             let s1 = self.sign_after(ZS1, m, x, crossed.contains(&ZS1));
             let s2 = self.sign_after(VREL, m, x, crossed.contains(&VREL));
+            signs[m] = [s1, s2];
             let want_max = s1 * s2 > 0.0;
             *ok = want_max == (m == 1);
         }
-        Ok(match consistent {
+        let next = match consistent {
             [true, false] => 0,
             [false, true] => 1,
             [true, true] => {
@@ -752,7 +765,8 @@ impl Sim {
                     self.slide_mode(factor)?
                 }
             }
-        })
+        };
+        Ok((next, signs))
     }
 
     fn run(mut self) -> Result<StepResponse, SimError> {
@@ -762,9 +776,15 @@ impl Sim {
         let mut tr = Tracker::new(self.h);
         let mut x = vec![0.0; n];
         let mut t = 0.0;
+        // Labels of the next segment's events when `select` has found them already.
+        let mut known: Option<[[f64; 2]; 2]> = None;
         let mut mode = match self.law {
             Law::Passive => 0,
-            _ => self.select(&x, 0, &[ZS1, VREL])?,
+            _ => {
+                let (m, signs) = self.select(&x, 0, &[ZS1, VREL])?;
+                known = Some(signs);
+                m
+            }
         };
         let mut metrics = StepMetrics::default();
         if mode >= 2 {
@@ -780,12 +800,16 @@ impl Sim {
             let md = self.mode(mode);
             let seg = Seg::new(md, &x, delta);
             let len_max = t_end - t;
-            // Initial labels of the event functionals.
-            let labels: Vec<f64> = md
-                .events
-                .iter()
-                .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
-                .collect();
+            // Initial labels of the event functionals (a fixed mode's events are
+            // [ZS1, VREL], whose signs `select` found with the same zero set).
+            let labels: Vec<f64> = match known.take() {
+                Some(signs) if mode < 2 => signs[mode].to_vec(),
+                _ => md
+                    .events
+                    .iter()
+                    .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
+                    .collect(),
+            };
             let (len, hit, e_end) =
                 seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
             first = false;
@@ -823,13 +847,16 @@ impl Sim {
                 return Err(SimError::Zeno(t));
             }
             let (next, now_zero) = match self.mode(mode).kind {
-                Kind::Fixed => (self.select(&x, mode, &hit)?, hit.clone()),
+                Kind::Fixed => {
+                    let (m, signs) = self.select(&x, mode, &hit)?;
+                    known = Some(signs);
+                    (m, hit.clone())
+                }
                 Kind::Slide { factor, other } => {
                     if hit.contains(&other) {
-                        (
-                            self.select(&x, mode, &[factor, other])?,
-                            vec![factor, other],
-                        )
+                        let (m, signs) = self.select(&x, mode, &[factor, other])?;
+                        known = Some(signs);
+                        (m, vec![factor, other])
                     } else if hit.contains(&SA) {
                         (0, vec![factor])
                     } else {
@@ -853,6 +880,23 @@ impl Sim {
             sim: self,
         })
     }
+}
+
+/// A lower bound of the time a gap `room` > 0 needs to close, for a quantity whose gap
+/// closes at rate `toward` now and whose rate and curvature stay within `m1` and `m2`: the
+/// later of `room/m1` and the first root of `toward·s + m2 s²/2 = room` (both valid).
+fn reach_time(room: f64, toward: f64, m1: f64, m2: f64) -> f64 {
+    if room <= 0.0 {
+        return 0.0;
+    }
+    let linear = room / m1;
+    let disc = toward * toward + 2.0 * m2 * room;
+    let quadratic = if toward + disc.sqrt() > 0.0 {
+        2.0 * room / (toward + disc.sqrt())
+    } else {
+        f64::INFINITY
+    };
+    linear.max(quadratic)
 }
 
 /// (min, max) on [0, 1] of the cubic with p(0) = f0, p(1) = f1, p'(0) = d0, p'(1) = d1.
@@ -894,8 +938,8 @@ fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<
 }
 
 fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
-    let inv = crate::model::checked_inverse(a).ok_or(PhysicsError::NoEquilibrium)?;
-    Ok(mat_vec(&inv, g).into_iter().map(|v| -v).collect())
+    let x = crate::model::checked_solve(a, g).ok_or(PhysicsError::NoEquilibrium)?;
+    Ok(x.into_iter().map(|v| -v).collect())
 }
 
 impl Mode {
@@ -949,7 +993,9 @@ impl Mode {
                         0.0
                     });
                 }
+                let lam_abs: Vec<f64> = modal.half.iter().map(|&i| modal.lam[i].norm()).collect();
                 Repr::Modal {
+                    lam_abs,
                     modal: Box::new(modal),
                     cv,
                     yss,
@@ -1048,9 +1094,9 @@ enum Seg {
         /// Half-spectrum weights with multiplicity, nf × nh.
         wh: Vec<c64>,
         nh: usize,
-        /// Bounds: |wh| and |wh λ| (|re| + |im|, no square roots), nf × nh.
-        /// Per (f, k): [|wh|, |wh λ|, |wh λ⁴|], nf × nh.
-        bnd: Vec<[f64; 3]>,
+        /// Bounds (|re| + |im|, no square roots) per (f, k): [|wh|, |wh λ|, |wh λ²|,
+        /// |wh λ⁴|], nf × nh.
+        bnd: Vec<[f64; 4]>,
     },
     Taylor {
         track: std::cell::RefCell<TaylorTrack>,
@@ -1061,7 +1107,9 @@ impl Seg {
     /// The segment from state x under mode `md`; `delta` is the run's probe step.
     fn new(md: &Mode, x: &[f64], delta: f64) -> Seg {
         match &md.repr {
-            Repr::Modal { modal, cv, .. } => {
+            Repr::Modal {
+                modal, cv, lam_abs, ..
+            } => {
                 let n = modal.n;
                 let nh = modal.half.len();
                 let alpha = modal.coords(x);
@@ -1075,14 +1123,14 @@ impl Seg {
                 let mut wh = Vec::with_capacity(md.nf * nh);
                 let mut bnd = Vec::with_capacity(md.nf * nh);
                 // |v λ^p| ≤ (|re v| + |im v|) |λ|^p: one modulus per eigenvalue, not per entry.
-                let lam_abs: Vec<f64> = modal.half.iter().map(|&i| modal.lam[i].norm()).collect();
                 for f in 0..md.nf {
                     for (k, &i) in modal.half.iter().enumerate() {
                         let v = cv[f * n + i] * alpha[i] * modal.mult[k];
                         wh.push(v);
                         let a = v.re.abs() + v.im.abs();
                         let l = lam_abs[k];
-                        bnd.push([a, a * l, a * (l * l) * (l * l)]);
+                        let l2 = l * l;
+                        bnd.push([a, a * l, a * l2, a * l2 * l2]);
                     }
                 }
                 Seg::Modal {
@@ -1170,7 +1218,7 @@ impl Seg {
     /// For τ ≥ the probe's instant, a bound of |f⁗| (modal form).
     fn fourth_bound(&self, f: usize, r: &[f64]) -> Option<f64> {
         match self {
-            Seg::Modal { bnd, nh, .. } => Some((0..*nh).map(|k| bnd[f * nh + k][2] * r[k]).sum()),
+            Seg::Modal { bnd, nh, .. } => Some((0..*nh).map(|k| bnd[f * nh + k][3] * r[k]).sum()),
             Seg::Taylor { .. } => None,
         }
     }
@@ -1189,6 +1237,21 @@ impl Seg {
             }
             _ => None,
         }
+    }
+
+    /// For τ ≥ the probe's instant (modal form, stable modes): a lower bound of the time
+    /// functional f needs to move by `room` > 0 in the direction it now moves at rate
+    /// `toward`, from the bounds of |f'| and |f''| ([`reach_time`]).
+    fn reach(&self, f: usize, r: &[f64], room: f64, toward: f64) -> f64 {
+        let Seg::Modal { bnd, nh, .. } = self else {
+            return 0.0;
+        };
+        let (mut m1, mut m2) = (0.0, 0.0);
+        for (b, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
+            m1 += b[1] * rk;
+            m2 += b[2] * rk;
+        }
+        reach_time(room, toward, m1, m2)
     }
 
     /// Probes forward from τ = 0 until an event functional leaves its label's sign or
@@ -1237,6 +1300,7 @@ impl Seg {
             Repr::Taylor { .. } => false,
         };
         let mut labels = labels.to_vec();
+        let zs_monotone = md.events.contains(&ZS1);
         let mut tau_a = 0.0;
         // Decay factors at τa (the probe moves on before the interval is inspected).
         let mut ra: Option<Vec<f64>> = None;
@@ -1270,13 +1334,13 @@ impl Seg {
                         act.mark(&md.events, &mut need);
                     }
                 }
-                let mut free = tr.allowance(self, md, r, act, &va);
+                let mut free = tr.allowance(self, r, act, &va, zs_monotone);
                 for (k, &f) in md.events.iter().enumerate() {
-                    let (_, _, rate) = self.tail_bounds(md, f, r).expect("modal form");
                     free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
                         0.0
                     } else {
-                        free.min(va[f].abs() / rate)
+                        let toward = -labels[k] * va[slope_of(f)];
+                        free.min(self.reach(f, r, va[f].abs(), toward))
                     };
                 }
                 if stable && 0.9 * free >= 2.0 * delta {
@@ -1337,14 +1401,15 @@ impl Seg {
                     (tau_a, turn, f_turn)
                 };
                 {
-                    let r = refine_root(
-                        |tau| self.eval(md, f, tau),
-                        lo,
-                        hi,
-                        labels[k],
-                        (va[f], f_hi),
-                        t0,
-                    );
+                    // A crossing between the probes has both ends' slopes; a dip found by
+                    // its turn has only the values.
+                    let x0 = if hi == tau_b && !(tau_a == 0.0 && zero.contains(&f)) {
+                        hermite_guess(lo, hi, (va[f], vb[f]), (va[slope_of(f)], vb[slope_of(f)]))
+                    } else {
+                        lo + (hi - lo) * va[f] / (va[f] - f_hi)
+                    };
+                    let r =
+                        refine_root_from(|tau| self.eval(md, f, tau), lo, hi, labels[k], x0, t0);
                     if r < hit_tau - 1e-15 {
                         hit_tau = r;
                         hits = vec![f];
@@ -1660,23 +1725,36 @@ impl Tracker {
 
     /// How far past the probe's instant the active metrics provably stay put: no running
     /// peak reachable, no settling-band edge crossed (rate bounds from the decay factors r).
-    fn allowance(&self, seg: &Seg, md: &Mode, r: &[f64], act: Active, v: &[f64]) -> f64 {
-        let rate = |f: usize| seg.tail_bounds(md, f, r).expect("modal form").2;
-        let gap = |room: f64, f: usize| if room > 0.0 { room / rate(f) } else { 0.0 };
+    ///
+    /// `zs_monotone`: z_s' is an event factor of the segment, whose own bound keeps it off
+    /// zero over any stride, so z_s is monotone there: its maximum is at an end, and it
+    /// crosses each band edge at most once, seen at the ends. Then the peak and the band
+    /// set no limit.
+    fn allowance(&self, seg: &Seg, r: &[f64], act: Active, v: &[f64], zs_monotone: bool) -> f64 {
+        // `toward`: the rate at which the gap closes now (the worst sign where either
+        // direction closes it).
+        let gap = |room: f64, f: usize, toward: f64| {
+            if room > 0.0 {
+                seg.reach(f, r, room, toward)
+            } else {
+                0.0
+            }
+        };
         let mut free = f64::INFINITY;
-        if act.zs_peak {
-            free = free.min(gap(self.zs_peak - v[ZS], ZS));
+        if act.zs_peak && !zs_monotone {
+            free = free.min(gap(self.zs_peak - v[ZS], ZS, v[ZS1]));
         }
-        if act.settle {
-            free = free.min(gap(((v[ZS] - self.h).abs() - self.band).abs(), ZS));
+        if act.settle && !zs_monotone {
+            let room = ((v[ZS] - self.h).abs() - self.band).abs();
+            free = free.min(gap(room, ZS, v[ZS1].abs()));
         }
-        for (on, f, best) in [
-            (act.acc, ACC, self.acc_peak),
-            (act.travel, TR, self.travel_peak),
-            (act.tyre, TY, self.tyre_peak),
+        for (on, f, df, best) in [
+            (act.acc, ACC, JERK, self.acc_peak),
+            (act.travel, TR, TR1, self.travel_peak),
+            (act.tyre, TY, TY1, self.tyre_peak),
         ] {
             if on {
-                free = free.min(gap(best - v[f].abs(), f));
+                free = free.min(gap(best - v[f].abs(), f, v[df].abs()));
             }
         }
         free
@@ -1715,14 +1793,8 @@ impl Tracker {
                 self.zs_peak_time = t0 + tb;
             }
             if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, ZS1, self.zs_peak) {
-                let r = refine_root(
-                    |tau| seg.eval(md, ZS1, tau),
-                    ta,
-                    tb,
-                    1.0,
-                    (va[ZS1], vb[ZS1]),
-                    t0,
-                );
+                let x0 = hermite_guess(ta, tb, (va[ZS1], vb[ZS1]), (va[ACC], vb[ACC]));
+                let r = refine_root_from(|tau| seg.eval(md, ZS1, tau), ta, tb, 1.0, x0, t0);
                 let (z, _) = seg.eval(md, ZS, r);
                 if z > self.zs_peak {
                     self.zs_peak = z;
@@ -1769,7 +1841,13 @@ impl Tracker {
         if self.outside && !out_b {
             let s = sign(va[ZS] - self.h);
             let (h, band) = (self.h, self.band);
-            let r = refine_root(
+            let x0 = hermite_guess(
+                ta,
+                tb,
+                (s * (va[ZS] - h) - band, s * (vb[ZS] - h) - band),
+                (s * va[ZS1], s * vb[ZS1]),
+            );
+            let r = refine_root_from(
                 |tau| {
                     let (z, dz) = seg.eval(md, ZS, tau);
                     (s * (z - h) - band, s * dz)
@@ -1777,7 +1855,7 @@ impl Tracker {
                 ta,
                 tb,
                 1.0,
-                (s * (va[ZS] - h) - band, s * (vb[ZS] - h) - band),
+                x0,
                 t0,
             );
             self.settle = t0 + r;
