@@ -1114,23 +1114,32 @@ impl Seg {
                 let nh = modal.half.len();
                 let alpha = modal.coords(x);
                 // Full-spectrum weights only for the two integrated outputs.
-                let mut w = Vec::with_capacity(2 * n);
-                for f in [ACC, TY] {
-                    for i in 0..n {
-                        w.push(cv[f * n + i] * alpha[i]);
+                let mut w = vec![c64::new(0.0, 0.0); 2 * n];
+                for (row, f) in w.chunks_exact_mut(n).zip([ACC, TY]) {
+                    for ((o, c), a) in row.iter_mut().zip(&cv[f * n..(f + 1) * n]).zip(&alpha) {
+                        *o = c * a;
                     }
                 }
-                let mut wh = Vec::with_capacity(md.nf * nh);
-                let mut bnd = Vec::with_capacity(md.nf * nh);
+                let mut wh = vec![c64::new(0.0, 0.0); md.nf * nh];
+                let mut bnd = vec![[0.0; 4]; md.nf * nh];
                 // |v λ^p| ≤ (|re v| + |im v|) |λ|^p: one modulus per eigenvalue, not per entry.
-                for f in 0..md.nf {
-                    for (k, &i) in modal.half.iter().enumerate() {
-                        let v = cv[f * n + i] * alpha[i] * modal.mult[k];
-                        wh.push(v);
+                let scale: Vec<(usize, f64, f64, f64)> = modal
+                    .half
+                    .iter()
+                    .zip(&modal.mult)
+                    .zip(lam_abs)
+                    .map(|((&i, &m), &l)| (i, m, l, l * l))
+                    .collect();
+                for ((whf, bf), cvf) in wh
+                    .chunks_exact_mut(nh)
+                    .zip(bnd.chunks_exact_mut(nh))
+                    .zip(cv.chunks_exact(n))
+                {
+                    for ((o, b), &(i, m, l, l2)) in whf.iter_mut().zip(bf.iter_mut()).zip(&scale) {
+                        let v = cvf[i] * alpha[i] * m;
+                        *o = v;
                         let a = v.re.abs() + v.im.abs();
-                        let l = lam_abs[k];
-                        let l2 = l * l;
-                        bnd.push([a, a * l, a * l2, a * l2 * l2]);
+                        *b = [a, a * l, a * l2, a * l2 * l2];
                     }
                 }
                 Seg::Modal {
