@@ -2044,6 +2044,46 @@ mod tests {
         }
     }
 
+    /// `reach_time` is a lower bound: a damped two-mode signal whose rate and curvature stay
+    /// under the bounds given never closes the gap before it (dense sampling), and the
+    /// bound is not trivially small (at least a tenth of the true time here).
+    #[test]
+    fn reach_time_never_passes_the_true_crossing() {
+        for &(a1, w1, s1, a2, w2, s2, phase) in &[
+            (1.0, 7.0, 1.2, 0.05, 70.0, 9.0, 0.3),
+            (0.4, 10.0, 0.5, 0.3, 60.0, 15.0, 2.0),
+            (1.0, 6.0, 2.0, 0.0, 1.0, 1.0, -1.0),
+        ] {
+            let f = |t: f64| {
+                a1 * (-s1 * t).exp() * (w1 * t + phase).sin()
+                    + a2 * (-s2 * t).exp() * (w2 * t).cos()
+            };
+            let df = |t: f64| (f(t + 1e-7) - f(t - 1e-7)) / 2e-7;
+            // Bounds of |f'| and |f''| for t ≥ 0 as the engine forms them (|w| |λ|^p).
+            let l1 = (s1 * s1 + w1 * w1).sqrt();
+            let l2 = (s2 * s2 + w2 * w2).sqrt();
+            let m1 = a1 * l1 + a2 * l2;
+            let m2 = a1 * l1 * l1 + a2 * l2 * l2;
+            for &level in &[-0.5, 0.0, 0.3] {
+                let (f0, d0) = (f(0.0), df(0.0));
+                if (f0 - level).abs() < 1e-3 {
+                    continue;
+                }
+                let side = (f0 - level).signum();
+                let room = (f0 - level).abs();
+                let bound = reach_time(room, -side * d0, m1, m2);
+                let first = (1..200_000)
+                    .map(|k| k as f64 * 1e-5)
+                    .find(|&t| (f(t) - level) * side <= 0.0)
+                    .unwrap_or(f64::INFINITY);
+                assert!(bound <= first, "level {level}: bound {bound} > crossing {first}");
+                if first.is_finite() {
+                    assert!(bound >= 0.1 * first, "level {level}: bound {bound} vs {first}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn hermite_range_bounds_a_dense_sampling_of_the_cubic() {
         for &(f0, f1, d0, d1) in &[
