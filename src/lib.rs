@@ -4,7 +4,7 @@
 //! value validated before any work), each grid point runs as a job on the rayon pool
 //! ([`run`]), and the [`output`] writer stores the map as Parquet in plan order, as single
 //! files or as the fixed chunks of a sharded, resumable run ([`chunks`]). [`chart`] turns
-//! the maps into design charts,.
+//! the maps into design charts.
 //! Physics ([`model`], [`time`], [`semiactive`], [`frequency`], [`rms`], [`linalg`]) knows nothing of files,
 //! progress bars or the CLI.
 
