@@ -653,7 +653,12 @@ pub fn describe(plan: &Plan) -> String {
             _ => None,
         })
         .unwrap_or_else(|| vec![plan.base.law]);
-    let gain = |p: Param| matches!(p, Param::CSky | Param::CGnd | Param::Alpha | Param::OmegaX);
+    let gain = |p: Param| {
+        matches!(
+            p,
+            Param::CSky | Param::CGnd | Param::Alpha | Param::OmegaX | Param::DeadBand
+        )
+    };
     let fixed: Vec<String> = Param::ALL
         .iter()
         .filter(|p| !plan.axes.iter().any(|a| a.key == p.name()))

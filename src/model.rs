@@ -42,6 +42,9 @@ pub enum Param {
     Alpha,
     /// The mixed SH–ADD law's crossover frequency, rad/s.
     OmegaX,
+    /// The on-off law's dead band on the relative velocity, m/s: c_max only where
+    /// |v_rel| exceeds it.
+    DeadBand,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -55,6 +58,8 @@ pub enum Quantity {
     Ratio,
     /// An angular frequency, rad/s.
     Frequency,
+    /// A velocity, m/s (zero or more).
+    Velocity,
 }
 
 impl Quantity {
@@ -65,12 +70,13 @@ impl Quantity {
             Quantity::Damping => "Ns/m",
             Quantity::Ratio => "1",
             Quantity::Frequency => "rad/s",
+            Quantity::Velocity => "m/s",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 13] = [
+    pub const ALL: [Param; 14] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -84,6 +90,7 @@ impl Param {
         Param::CGnd,
         Param::Alpha,
         Param::OmegaX,
+        Param::DeadBand,
     ];
 
     pub fn name(self) -> &'static str {
@@ -101,6 +108,7 @@ impl Param {
             Param::CGnd => "c_gnd",
             Param::Alpha => "alpha",
             Param::OmegaX => "omega_x",
+            Param::DeadBand => "dead_band",
         }
     }
 
@@ -126,6 +134,8 @@ impl Param {
             Param::Alpha => 0.5,
             // The tyre over the total mass, sqrt(k_t / (m_s + m_u)) = 22.4 rad/s, rounded.
             Param::OmegaX => 22.0,
+            // No dead band: the seed's law.
+            Param::DeadBand => 0.0,
         }
     }
 
@@ -136,6 +146,7 @@ impl Param {
             Param::C | Param::CMin | Param::CMax | Param::CSky | Param::CGnd => Quantity::Damping,
             Param::Alpha => Quantity::Ratio,
             Param::OmegaX => Quantity::Frequency,
+            Param::DeadBand => Quantity::Velocity,
             Param::B => Quantity::Inertance,
         }
     }
@@ -146,7 +157,7 @@ impl Param {
 }
 
 /// One value per [`Param`], indexed by [`Param::index`].
-pub type Values = [f64; 13];
+pub type Values = [f64; 14];
 
 pub fn default_values() -> Values {
     Param::ALL.map(Param::default_value)

@@ -1102,7 +1102,8 @@ impl Plan {
             | Param::CSky
             | Param::CGnd
             | Param::Alpha
-            | Param::OmegaX => false,
+            | Param::OmegaX
+            | Param::DeadBand => false,
             _ => self.layout(&pt.layout).uses(p),
         }
     }
@@ -1116,7 +1117,8 @@ impl Plan {
             | Param::CSky
             | Param::CGnd
             | Param::Alpha
-            | Param::OmegaX => pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C),
+            | Param::OmegaX
+            | Param::DeadBand => pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C),
             _ => self.layout(&pt.layout).uses(p),
         }
     }

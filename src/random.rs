@@ -177,7 +177,11 @@ fn simulate(
         // The blend θ between the c_min mode (0) and the c_max mode (1): A is affine in c.
         let theta = match law {
             Law::Passive => 0.0,
-            Law::OnOff => f64::from(u8::from(vs * (vs - vu) > 0.0)),
+            Law::OnOff => {
+                let vrel = vs - vu;
+                let band = ctl.values[Param::DeadBand.index()];
+                f64::from(u8::from(vs * vrel > 0.0 && vrel.abs() > band))
+            }
             Law::Add => add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vd),
             Law::MixedShAdd => {
                 let omega = ctl.values[Param::OmegaX.index()];

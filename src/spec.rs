@@ -87,6 +87,7 @@ pub struct ModelSpec {
     pub c_gnd: Option<f64>,
     pub alpha: Option<f64>,
     pub omega_x: Option<f64>,
+    pub dead_band: Option<f64>,
     /// `layout = "custom"`: the network's elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
@@ -172,6 +173,7 @@ impl ModelSpec {
             "c_gnd" => self.c_gnd,
             "alpha" => self.alpha,
             "omega_x" => self.omega_x,
+            "dead_band" => self.dead_band,
             _ => None,
         }
     }

@@ -13,6 +13,11 @@
 //! LTI mode `x' = (I − e hᵀ/(hᵀe)) (A_min x + g)`, solved exactly like the others. It ends
 //! when the equivalent damper `c_eq = c_min + φ/(dᵀx)` reaches c_min or c_max, or the other
 //! factor changes sign.
+//!
+//! The on-off law's dead band v₀ replaces the factor v_rel by the band's edges v_rel ∓ v₀
+//! (velocity rows with an offset): c_max needs z_s' > 0 with v_rel > v₀ or z_s' < 0 with
+//! v_rel < −v₀. Sliding on an edge is the same construction with `f = hᵀx − v₀`; it has no
+//! equilibrium (the stroke runs at v₀), so it takes the Taylor form.
 
 // Small dense kernels: explicit indices read closer to the formulas.
 #![allow(clippy::needless_range_loop)]
@@ -88,7 +93,7 @@ impl Law {
         let band = p == Param::CMin || p == Param::CMax;
         match self {
             Law::Passive => p == Param::C,
-            Law::OnOff => band,
+            Law::OnOff => band || p == Param::DeadBand,
             Law::Skyhook => band || p == Param::CSky,
             Law::Groundhook => band || p == Param::CGnd,
             Law::Hybrid => band || matches!(p, Param::CSky | Param::CGnd | Param::Alpha),
@@ -264,12 +269,22 @@ const SA: usize = 10;
 const SB: usize = 11;
 const SA1: usize = 12;
 const SB1: usize = 13;
+// The on-off law's dead band (fixed modes carry zero placeholders at SA..SB1): the
+// relative velocity less and plus the band, v_rel ∓ v₀, as velocity rows, and their rates.
+const VP: usize = 14;
+const VM: usize = 15;
+const VP1: usize = 16;
+const VM1: usize = 17;
+/// Functionals every mode has before the sliding modes' own.
+const BASE: usize = 10;
 
 /// The functional holding an event factor's time derivative (to find where it turns).
 fn slope_of(f: usize) -> usize {
     match f {
         ZS1 => ACC,
         VREL => VREL1,
+        VP => VP1,
+        VM => VM1,
         SA => SA1,
         SB => SB1,
         _ => unreachable!("only switching factors are events"),
@@ -442,7 +457,16 @@ struct Sim {
     kt: f64,
     /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
     delta: f64,
+    /// The on-off law has a dead band (its fixed modes' events are ZS1, VP, VM).
+    dead_band: bool,
 }
+
+/// Signs of the fixed modes' event factors just after an instant, per mode.
+type Signs = [[f64; 3]; 2];
+
+/// The sliding modes by (held factor, the other factor that ends them), at mode index
+/// 2 + position.
+const SLIDES: [(usize, usize); 5] = [(ZS1, VREL), (VREL, ZS1), (VP, ZS1), (VM, ZS1), (ZS1, VM)];
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -502,7 +526,7 @@ impl Sim {
             cst,
             order,
         };
-        let fdefs = vec![
+        let mut fdefs = vec![
             f(&zs, pos_u[NODE_S] * h, 0),
             f(&zs, 0.0, 1),
             f(&zs, 0.0, 2),
@@ -514,8 +538,37 @@ impl Sim {
             f(&vrel_row, 0.0, 1),
             f(&vrel_row, 0.0, 2),
         ];
+        let dead_band = match job.law {
+            Law::OnOff => v[Param::DeadBand.index()],
+            _ => 0.0,
+        };
+        if dead_band > 0.0 {
+            // The band's edges are surfaces of the relative velocity itself, so it must be
+            // a state row the same in both modes (the sensor's nodes with inertia).
+            let vel = row_times(&vrel_row, &pm.modes[0].a);
+            let same = pm
+                .modes
+                .iter()
+                .all(|m| row_times(&vrel_row, &m.a) == vel && dot(&vrel_row, &m.g) == 0.0);
+            if !same {
+                return Err(PhysicsError::Unsupported(
+                    "model.dead_band needs the sensor's relative velocity as a state (its nodes with inertia); set dead_band = 0 here"
+                        .into(),
+                )
+                .into());
+            }
+            let zero = vec![0.0; nx];
+            for _ in BASE..VP {
+                fdefs.push(f(&zero, 0.0, 0));
+            }
+            fdefs.push(f(&vel, -dead_band, 0));
+            fdefs.push(f(&vel, dead_band, 0));
+            fdefs.push(f(&vel, 0.0, 1));
+            fdefs.push(f(&vel, 0.0, 1));
+        }
         let events = match job.law {
             Law::Passive => vec![],
+            _ if dead_band > 0.0 => vec![ZS1, VP, VM],
             _ => vec![ZS1, VREL],
         };
         let mut modes = vec![];
@@ -564,8 +617,9 @@ impl Sim {
             slide: None,
             kt: tyre,
             delta,
+            dead_band: dead_band > 0.0,
         };
-        sim.modes.resize_with(4, || None);
+        sim.modes.resize_with(2 + SLIDES.len(), || None);
         if job.law == Law::OnOff {
             sim.slide = sim.slide_data(&job.layout);
         }
@@ -616,9 +670,19 @@ impl Sim {
         self.modes[m].as_ref().expect("mode built before use")
     }
 
-    /// Index of the sliding mode on `factor`, building it on first use.
-    fn slide_mode(&mut self, factor: usize) -> Result<usize, SimError> {
-        let idx = if factor == ZS1 { 2 } else { 3 };
+    /// Index of the sliding mode on `factor` that `other` ends, building it on first use.
+    fn slide_mode(&mut self, factor: usize, other: usize) -> Result<usize, SimError> {
+        // With a dead band, sliding on z_s' = 0 outside the band ends at its upper edge
+        // (VP) or lower edge (VM); the slot of (ZS1, VREL) serves (ZS1, VP).
+        let key = if (factor, other) == (ZS1, VP) {
+            (ZS1, VREL)
+        } else {
+            (factor, other)
+        };
+        let idx = 2 + SLIDES
+            .iter()
+            .position(|&k| k == key)
+            .expect("a listed sliding mode");
         if self.modes[idx].is_some() {
             return Ok(idx);
         }
@@ -631,9 +695,14 @@ impl Sim {
         let n = self.nx;
         let a0 = &m0.a;
         let g0 = &m0.g;
-        let p = &self.fdefs[factor].row;
-        let h_row = row_times(p, a0);
-        let h_c = dot(p, g0);
+        // The held factor as hᵀx + h_c: a velocity (order 1 of a position row), or a
+        // velocity row with its offset (the dead band's edges).
+        let fd = &self.fdefs[factor];
+        let (h_row, h_c) = if fd.order == 1 {
+            (row_times(&fd.row, a0), dot(&fd.row, g0))
+        } else {
+            (fd.row.to_vec(), fd.cst)
+        };
         let he = dot(&h_row, &sd.e);
         let ha = row_times(&h_row, a0);
         let scale =
@@ -668,7 +737,7 @@ impl Sim {
             0.0
         };
         let xss: Vec<f64> = (0..n).map(|i| xs0[i] + beta * ae[i]).collect();
-        let mut fdefs = self.fdefs.clone();
+        let mut fdefs = self.fdefs[..BASE].to_vec();
         // φ(x) = −hᵀ(A_min x + g)/(hᵀe); SB = φ − Δc (dᵀx + d_c).
         let phi_row: Vec<f64> = ha.iter().map(|x| -x / he).collect();
         let phi_c = -hg / he;
@@ -690,7 +759,9 @@ impl Sim {
                 order,
             });
         }
-        let other = if factor == ZS1 { VREL } else { ZS1 };
+        if self.dead_band {
+            fdefs.extend_from_slice(&self.fdefs[VP..]);
+        }
         let c_min = self.c_min;
         let mode = Mode::new(
             a_sl,
@@ -730,21 +801,29 @@ impl Sim {
     }
 
     /// The on-off law's choice at an instant where factors may be zero (`crossed`).
-    /// Also returns the factors' signs just after under the two fixed modes, which are the
-    /// labels of the next segment when it runs one of them.
+    /// Also returns the factors' signs just after under the two fixed modes (in the order
+    /// of their events), which are the labels of the next segment when it runs one of them.
     fn select(
         &mut self,
         x: &[f64],
         prev: usize,
         crossed: &[usize],
-    ) -> Result<(usize, [[f64; 2]; 2]), SimError> {
+    ) -> Result<(usize, Signs), SimError> {
         let mut consistent = [false; 2];
-        let mut signs = [[0.0; 2]; 2];
+        let mut signs = [[0.0; 3]; 2];
         for (m, ok) in consistent.iter_mut().enumerate() {
-            let s1 = self.sign_after(ZS1, m, x, crossed.contains(&ZS1));
-            let s2 = self.sign_after(VREL, m, x, crossed.contains(&VREL));
-            signs[m] = [s1, s2];
-            let want_max = s1 * s2 > 0.0;
+            let after = |sim: &Self, f: usize| sim.sign_after(f, m, x, crossed.contains(&f));
+            let s1 = after(self, ZS1);
+            let want_max = if self.dead_band {
+                // c_max only outside the band, on the side that agrees with z_s'.
+                let (sp, sm) = (after(self, VP), after(self, VM));
+                signs[m] = [s1, sp, sm];
+                (s1 > 0.0 && sp > 0.0) || (s1 < 0.0 && sm < 0.0)
+            } else {
+                let s2 = after(self, VREL);
+                signs[m] = [s1, s2, 0.0];
+                s1 * s2 > 0.0
+            };
             *ok = want_max == (m == 1);
         }
         let next = match consistent {
@@ -758,11 +837,22 @@ impl Sim {
                 }
             }
             [false, false] => {
-                let factor = if crossed.contains(&ZS1) { ZS1 } else { VREL };
+                let factor = [ZS1, VREL, VP, VM]
+                    .into_iter()
+                    .find(|f| crossed.contains(f))
+                    .unwrap_or(VREL);
+                // What ends the slide: the other factor of the law; on z_s' = 0 with a
+                // dead band, the edge of the side v_rel is on.
+                let other = match factor {
+                    ZS1 if self.dead_band && signs[0][2] < 0.0 => VM,
+                    ZS1 if self.dead_band => VP,
+                    ZS1 => VREL,
+                    _ => ZS1,
+                };
                 if crossed.is_empty() || self.slide.is_none() {
                     0
                 } else {
-                    self.slide_mode(factor)?
+                    self.slide_mode(factor, other)?
                 }
             }
         };
@@ -777,11 +867,17 @@ impl Sim {
         let mut x = vec![0.0; n];
         let mut t = 0.0;
         // Labels of the next segment's events when `select` has found them already.
-        let mut known: Option<[[f64; 2]; 2]> = None;
+        let mut known: Option<Signs> = None;
+        // At rest both factors are zero (with a dead band, v_rel sits inside it).
+        let at_rest: Vec<usize> = if self.dead_band {
+            vec![ZS1]
+        } else {
+            vec![ZS1, VREL]
+        };
         let mut mode = match self.law {
             Law::Passive => 0,
             _ => {
-                let (m, signs) = self.select(&x, 0, &[ZS1, VREL])?;
+                let (m, signs) = self.select(&x, 0, &at_rest)?;
                 known = Some(signs);
                 m
             }
@@ -795,7 +891,7 @@ impl Sim {
         let mut first = true;
         // Factors known to be zero at the current instant (both at rest at t = 0, the crossed
         // one after a switch): their sign just after comes from their derivatives.
-        let mut zero: Vec<usize> = vec![ZS1, VREL];
+        let mut zero: Vec<usize> = at_rest;
         loop {
             let md = self.mode(mode);
             let seg = Seg::new(md, &x, delta);
@@ -803,7 +899,7 @@ impl Sim {
             // Initial labels of the event functionals (a fixed mode's events are
             // [ZS1, VREL], whose signs `select` found with the same zero set).
             let labels: Vec<f64> = match known.take() {
-                Some(signs) if mode < 2 => signs[mode].to_vec(),
+                Some(signs) if mode < 2 => signs[mode][..md.events.len()].to_vec(),
                 _ => md
                     .events
                     .iter()
@@ -965,9 +1061,16 @@ impl Mode {
                 crate::linalg::small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
             }
             .filter(|lam| {
+                // Held at a dead band's edge the stroke runs at ±v₀, so the travel grows
+                // linearly: no equilibrium on the surface, a secular term the modal form
+                // (equilibrium plus exponentials) cannot hold.
+                let secular =
+                    matches!(kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
                 let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
-                (0..lam.len())
-                    .any(|i| (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= 1e-6 * scale))
+                secular
+                    || (0..lam.len()).any(|i| {
+                        (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= 1e-6 * scale)
+                    })
             }),
         };
         let modal = match clustered {
@@ -2076,9 +2179,15 @@ mod tests {
                     .map(|k| k as f64 * 1e-5)
                     .find(|&t| (f(t) - level) * side <= 0.0)
                     .unwrap_or(f64::INFINITY);
-                assert!(bound <= first, "level {level}: bound {bound} > crossing {first}");
+                assert!(
+                    bound <= first,
+                    "level {level}: bound {bound} > crossing {first}"
+                );
                 if first.is_finite() {
-                    assert!(bound >= 0.1 * first, "level {level}: bound {bound} vs {first}");
+                    assert!(
+                        bound >= 0.1 * first,
+                        "level {level}: bound {bound} vs {first}"
+                    );
                 }
             }
         }
@@ -2110,6 +2219,80 @@ mod tests {
                 hi >= shi - 1e-15 && (hi - shi).abs() < 1e-7,
                 "{hi} vs {shi}"
             );
+        }
+    }
+
+    fn on_off(layout: &str, dead_band: f64) -> StepJob {
+        let mut job = seed_on_off(220.0, 1e4);
+        job.layout = Layout::preset(layout).expect("preset");
+        job.values[Param::DeadBand.index()] = dead_band;
+        job
+    }
+
+    /// The dead band's limits: a vanishing band is the on-off law (metrics within 1e-6,
+    /// settling within 1e-4 s), a band wider than any relative velocity is the passive
+    /// damper at c_min (to rounding), and a band in between switches less.
+    #[test]
+    fn dead_band_reaches_the_on_off_and_passive_limits() {
+        for layout in ["shen-isd", "conventional"] {
+            let base = step_response(&on_off(layout, 0.0)).expect("runs").metrics;
+            let tiny = step_response(&on_off(layout, 1e-9)).expect("runs").metrics;
+            for (x, y) in [
+                (tiny.zs_peak, base.zs_peak),
+                (tiny.acc_rms, base.acc_rms),
+                (tiny.travel_peak, base.travel_peak),
+                (tiny.tyre_force_rms, base.tyre_force_rms),
+            ] {
+                assert!((x - y).abs() <= 1e-6 * y.abs(), "{layout}: {x} vs {y}");
+            }
+            assert!((tiny.settling_time - base.settling_time).abs() <= 1e-4);
+            let wide = step_response(&on_off(layout, 10.0)).expect("runs").metrics;
+            let mut passive = on_off(layout, 0.0);
+            passive.law = Law::Passive;
+            passive.values[Param::C.index()] = passive.values[Param::CMin.index()];
+            let p = step_response(&passive).expect("runs").metrics;
+            assert_eq!(wide.switches, 0);
+            for (x, y) in [
+                (wide.zs_peak, p.zs_peak),
+                (wide.acc_rms, p.acc_rms),
+                (wide.settling_time, p.settling_time),
+                (wide.tyre_force_rms, p.tyre_force_rms),
+            ] {
+                assert!((x - y).abs() <= 1e-12 * y.abs(), "{layout}: {x} vs {y}");
+            }
+            let banded = step_response(&on_off(layout, 0.01)).expect("runs").metrics;
+            assert!(banded.switches < base.switches, "{layout}: {banded:?}");
+        }
+    }
+
+    /// Sliding on a band edge holds |v_rel| = v₀ exactly (the Taylor form of a mode whose
+    /// travel grows linearly), and the switch decisions do not depend on the probe grid.
+    #[test]
+    fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
+        let job = on_off("conventional", 0.01);
+        let r = step_response(&job).expect("runs");
+        let sim = &r.sim;
+        let vel = &sim.fdefs[VP].row;
+        let mut edge = 0;
+        for seg in r.segments.iter().filter(|s| {
+            matches!(sim.mode(s.mode).kind, Kind::Slide { factor, .. } if factor == VP || factor == VM)
+        }) {
+            edge += 1;
+            let md = sim.mode(seg.mode);
+            let closed = Seg::new(md, &seg.x0, sim.delta);
+            let mut x = vec![0.0; sim.nx];
+            for k in 0..=8 {
+                closed.state(md, seg.len * k as f64 / 8.0, &mut x);
+                let v = dot(vel, &x);
+                assert!((v.abs() - 0.01).abs() <= 1e-9, "t = {}: v_rel {v}", seg.t0);
+            }
+        }
+        assert!(edge > 0, "no slide on a band edge");
+        let base = with_probe_scale(&job, 1.0);
+        for scale in [0.37, 0.61] {
+            let m = with_probe_scale(&job, scale);
+            assert_eq!((m.switches, m.sliding), (base.switches, base.sliding));
+            assert!((m.acc_rms - base.acc_rms).abs() <= 1e-10 * base.acc_rms);
         }
     }
 

@@ -297,6 +297,7 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[model]\nalpha = 1.5\n[time]\n", "model.alpha: must be between 0 and 1"),
         ("name = \"x\"\n[model]\nc_sky = -1.0\n[time]\n", "model.c_sky"),
         ("name = \"x\"\n[model]\nomega_x = -1.0\n[time]\n", "model.omega_x: must be zero or positive (rad/s)"),
+        ("name = \"x\"\n[model]\ndead_band = -0.01\n[time]\n", "model.dead_band: must be zero or positive (m/s)"),
         ("name = \"x\"\n[time]\ndt = 0.0\n", "time.dt: must be a positive step"),
         ("name = \"x\"\n[time]\nduration = 1.0\ndt = 0.5\n", "time.dt: must be a positive step of at most a tenth"),
         ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\ndt = 1e-4\n", "time.dt: applies to the continuous laws on the step road"),
