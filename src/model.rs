@@ -213,10 +213,11 @@ fn el(kind: ElementKind, from: Terminal, to: Terminal, value: Param) -> Element 
 }
 
 impl Layout {
-    pub const PRESETS: [&'static str; 4] = [
+    pub const PRESETS: [&'static str; 5] = [
         "shen-isd",
         "conventional",
         "parallel-inerter",
+        "series-inerter",
         "centring-inerter",
     ];
 
@@ -258,6 +259,19 @@ impl Layout {
                     el(Spring, s, u, Param::K1),
                     el(Damper, s, u, Param::C),
                     el(Inerter, s, u, Param::B),
+                    el(Spring, u, Road, Param::Kt),
+                ],
+            }),
+            // k1 between the masses; in parallel, c from s to node b in series with the
+            // inerter b from b to u (node b is loose: no spring holds it).
+            "series-inerter" => Some(Layout {
+                name: "series-inerter".into(),
+                nodes: owned(&["s", "u", "b"]),
+                masses,
+                elements: vec![
+                    el(Spring, s, u, Param::K1),
+                    el(Damper, s, Node(2), Param::C),
+                    el(Inerter, Node(2), u, Param::B),
                     el(Spring, u, Road, Param::Kt),
                 ],
             }),
@@ -348,7 +362,7 @@ impl Layout {
 /// Why a network is not a suspension respmap can compute (checked before any work).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum NetworkError {
-    #[error("node {0} has no path of springs to the road, so its position has no static equilibrium; add a spring to it")]
+    #[error("node {0} is on a spring but has no path of springs to the road, so its position has no static equilibrium; add a spring from it toward the road or the masses")]
     NoStiffnessPath(String),
     #[error(
         "s and u are not connected by the strut (every path between them runs through the road)"
@@ -415,8 +429,18 @@ impl Layout {
         if !reach(NODE_S, &|_| true, false)[NODE_U] {
             return Err(NetworkError::MassesApart);
         }
+        // A node on a spring must be held to the road by springs, or the springs float
+        // (no static equilibrium). A node on no spring is loose: no force depends on its
+        // position, only its velocity is tracked (inerter or damper nodes, such as the
+        // middle of a series inerter–damper).
         let held = reach(n, &|e| e.kind == ElementKind::Spring, true);
-        if let Some(i) = (0..n).find(|&i| !held[i]) {
+        let sprung = |i: usize| {
+            self.elements.iter().any(|e| {
+                e.kind == ElementKind::Spring
+                    && (e.from == Terminal::Node(i) || e.to == Terminal::Node(i))
+            })
+        };
+        if let Some(i) = (0..n).find(|&i| !held[i] && sprung(i)) {
             return Err(NetworkError::NoStiffnessPath(self.nodes[i].clone()));
         }
         Ok(())
@@ -469,6 +493,10 @@ pub struct Reduction {
     pub damped: Vec<usize>,
     /// Nodes with neither: position condensed out.
     pub algebraic: Vec<usize>,
+    /// Inertial or damped nodes with no stiffness (no spring of non-zero value): no force
+    /// depends on their position, so it is not a state (its offset would be a free
+    /// integration constant); their velocity still is, or follows from the others'.
+    pub loose: Vec<usize>,
 }
 
 impl Reduction {
@@ -488,15 +516,64 @@ impl Reduction {
                 return Err(PhysicsError::Floating(names[i].to_string()));
             }
         }
+        let loose = inertial
+            .iter()
+            .chain(&damped)
+            .copied()
+            .filter(|&i| nets.iter().all(|net| net.k[(i, i)] == 0.0))
+            .collect();
         Ok(Reduction {
             inertial,
             damped,
             algebraic,
+            loose,
         })
     }
 
+    /// The state: positions of the inertial nodes, their velocities, positions of the
+    /// damped nodes (loose nodes have no position state).
     pub fn state_len(&self) -> usize {
-        2 * self.inertial.len() + self.damped.len()
+        self.inertial.len() + self.damped.len() - self.loose.len() + self.inertial.len()
+    }
+
+    /// State index of the position of R node k (inertial nodes first, then damped), if any.
+    fn position_state(&self, k: usize) -> Option<usize> {
+        let ni = self.inertial.len();
+        let node = if k < ni {
+            self.inertial[k]
+        } else {
+            self.damped[k - ni]
+        };
+        if self.loose.contains(&node) {
+            return None;
+        }
+        let held = |nodes: &[usize], upto: usize| {
+            nodes[..upto]
+                .iter()
+                .filter(|i| !self.loose.contains(i))
+                .count()
+        };
+        let npi = held(&self.inertial, ni);
+        Some(if k < ni {
+            held(&self.inertial, k)
+        } else {
+            npi + ni + held(&self.damped, k - ni)
+        })
+    }
+
+    /// State index of the velocity of inertial node k.
+    fn velocity_state(&self, k: usize) -> usize {
+        let npi = self
+            .inertial
+            .iter()
+            .filter(|i| !self.loose.contains(i))
+            .count();
+        npi + k
+    }
+
+    /// Whether node i has a position (loose nodes do not).
+    pub fn has_position(&self, i: usize) -> bool {
+        !self.loose.contains(&i)
     }
 }
 
@@ -508,6 +585,11 @@ pub struct StateSpace {
     pub g: Vec<f64>,
     pub pos: Mat<f64>,
     pub pos_u: Vec<f64>,
+    /// Node velocities, `v_j = vel[j] · x + vel_u[j] z_r`.
+    pub vel: Mat<f64>,
+    pub vel_u: Vec<f64>,
+    /// False for loose nodes, whose `pos` row is zero (no position state).
+    pub has_pos: Vec<bool>,
 }
 
 /// A small row-major matrix for the reduction's products: plain loops in a fixed order,
@@ -664,8 +746,9 @@ impl StateSpace {
         // R = I ∪ D, in state order.
         let rr: Vec<usize> = ii.iter().chain(dd.iter()).copied().collect();
         let nr = rr.len();
-        // Position of each R node as a state index.
-        let state_of_r = |k: usize| if k < ni { k } else { 2 * ni + (k - ni) };
+        // Position of each R node as a state index (none for loose nodes, whose columns
+        // of K are zero).
+        let state_of_r = |k: usize| red.position_state(k);
 
         // Static condensation of algebraic nodes: q_A = Kaa⁻¹ (r_A u − K_AR q_R).
         let kaa = Dense::select(&net.k, aa, aa);
@@ -685,12 +768,14 @@ impl StateSpace {
         // Rows over the state for q_R.
         let mut q_r_rows = Dense::zeros(nr, nx);
         for k in 0..nr {
-            q_r_rows.set(k, state_of_r(k), 1.0);
+            if let Some(j) = state_of_r(k) {
+                q_r_rows.set(k, j, 1.0);
+            }
         }
         let k_hat_x = k_hat.mul(&q_r_rows); // nR × nx: K̂ q_R as rows over x
         let mut v_i_rows = Dense::zeros(ni, nx);
         for k in 0..ni {
-            v_i_rows.set(k, ni + k, 1.0);
+            v_i_rows.set(k, red.velocity_state(k), 1.0);
         }
 
         // Damped massless nodes: v_D = Cdd⁻¹ (r̂_D u − C_DI v_I − K̂_D q_R).
@@ -727,30 +812,62 @@ impl StateSpace {
         let mut a = Mat::<f64>::zeros(nx, nx);
         let mut g = vec![0.0; nx];
         for k in 0..ni {
-            a[(k, ni + k)] = 1.0;
-            for j in 0..nx {
-                a[(ni + k, j)] = ai_x.at(k, j);
+            let v = red.velocity_state(k);
+            if let Some(p) = state_of_r(k) {
+                a[(p, v)] = 1.0;
             }
-            g[ni + k] = ai_u.at(k, 0);
+            for j in 0..nx {
+                a[(v, j)] = ai_x.at(k, j);
+            }
+            g[v] = ai_u.at(k, 0);
         }
         for k in 0..nd {
-            for j in 0..nx {
-                a[(2 * ni + k, j)] = vd_x.at(k, j);
+            if let Some(p) = state_of_r(ni + k) {
+                for j in 0..nx {
+                    a[(p, j)] = vd_x.at(k, j);
+                }
+                g[p] = vd_u.at(k, 0);
             }
-            g[2 * ni + k] = vd_u.at(k, 0);
         }
 
         // Output rows for every node's position.
         let mut pos = Mat::<f64>::zeros(n, nx);
         let mut pos_u = vec![0.0; n];
         for (k, &node) in rr.iter().enumerate() {
-            pos[(node, state_of_r(k))] = 1.0;
+            if let Some(j) = state_of_r(k) {
+                pos[(node, j)] = 1.0;
+            }
         }
         for (k, &node) in aa.iter().enumerate() {
             for kr in 0..nr {
-                pos[(node, state_of_r(kr))] = qa_q.at(k, kr);
+                if let Some(j) = state_of_r(kr) {
+                    pos[(node, j)] = qa_q.at(k, kr);
+                }
             }
             pos_u[node] = qa_u.at(k, 0);
+        }
+        // Velocity rows: inertial nodes' are states, damped nodes' follow from the state
+        // (v_D above), an algebraic node's from the nodes it is condensed on (the road's own
+        // rate left out: the step road is at rest after t = 0).
+        let mut vel = Mat::<f64>::zeros(n, nx);
+        let mut vel_u = vec![0.0; n];
+        for (k, &node) in ii.iter().enumerate() {
+            vel[(node, red.velocity_state(k))] = 1.0;
+        }
+        for (k, &node) in dd.iter().enumerate() {
+            for j in 0..nx {
+                vel[(node, j)] = vd_x.at(k, j);
+            }
+            vel_u[node] = vd_u.at(k, 0);
+        }
+        for (k, &node) in aa.iter().enumerate() {
+            for (kr, &src) in rr.iter().enumerate() {
+                let w = qa_q.at(k, kr);
+                for j in 0..nx {
+                    vel[(node, j)] += w * vel[(src, j)];
+                }
+                vel_u[node] += w * vel_u[src];
+            }
         }
 
         let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
@@ -758,11 +875,41 @@ impl StateSpace {
         if !finite {
             return Err(PhysicsError::NonFinite("state matrix"));
         }
-        Ok(StateSpace { a, g, pos, pos_u })
+        let has_pos = (0..n).map(|i| red.has_position(i)).collect();
+        Ok(StateSpace {
+            a,
+            g,
+            pos,
+            pos_u,
+            vel,
+            vel_u,
+            has_pos,
+        })
     }
 
     pub fn len(&self) -> usize {
         self.g.len()
+    }
+
+    /// The velocity of `from` relative to `to` as a row of the state and a road
+    /// coefficient, `v = row · x + u z_r`.
+    pub fn relative_velocity(&self, from: Terminal, to: Terminal) -> (Vec<f64>, f64) {
+        let nx = self.a.nrows();
+        let r = |t: Terminal| -> (Vec<f64>, f64) {
+            match t {
+                Terminal::Node(i) => ((0..nx).map(|j| self.vel[(i, j)]).collect(), self.vel_u[i]),
+                Terminal::Road => (vec![0.0; nx], 0.0),
+            }
+        };
+        let ((a, ua), (b, ub)) = (r(from), r(to));
+        (a.iter().zip(&b).map(|(x, y)| x - y).collect(), ua - ub)
+    }
+
+    /// For an element with a loose terminal (no position), its stroke rate as a velocity
+    /// row (the rate of a position row serves otherwise).
+    pub fn loose_stroke(&self, e: &Element) -> Option<(Vec<f64>, f64)> {
+        let loose = |t: Terminal| matches!(t, Terminal::Node(i) if !self.has_pos[i]);
+        (loose(e.from) || loose(e.to)).then(|| self.relative_velocity(e.from, e.to))
     }
 
     pub fn is_empty(&self) -> bool {
@@ -851,6 +998,16 @@ mod tests {
                 ],
             ),
             (
+                "series-inerter",
+                vec![vec![ms, 0.0, 0.0], vec![0.0, mu + b, -b], vec![0.0, -b, b]],
+                vec![vec![c, 0.0, -c], vec![0.0, 0.0, 0.0], vec![-c, 0.0, c]],
+                vec![
+                    vec![k1, -k1, 0.0],
+                    vec![-k1, k1 + kt, 0.0],
+                    vec![0.0, 0.0, 0.0],
+                ],
+            ),
+            (
                 "centring-inerter",
                 vec![vec![ms, 0.0, 0.0], vec![0.0, mu + b, -b], vec![0.0, -b, b]],
                 vec![vec![c, 0.0, -c], vec![0.0, 0.0, 0.0], vec![-c, 0.0, c]],
@@ -884,25 +1041,27 @@ mod tests {
         for name in Layout::PRESETS {
             assert_eq!(Layout::preset(name).unwrap().check(), Ok(()), "{name}");
         }
-        // The series inerter–damper strut: its middle node has no stiffness path.
+        // Springs that float: nodes d and e joined by a spring, held by a damper and an
+        // inerter only, have no spring path to the road.
         use ElementKind::*;
         use Terminal::*;
-        let series = Layout {
-            name: "series".into(),
-            nodes: owned(&["s", "u", "d"]),
+        let floating = Layout {
+            name: "floating".into(),
+            nodes: owned(&["s", "u", "d", "e"]),
             masses: vec![(NODE_S, Param::Ms), (NODE_U, Param::Mu)],
             elements: vec![
                 el(Spring, Node(0), Node(1), Param::K1),
                 el(Damper, Node(0), Node(2), Param::C),
-                el(Inerter, Node(2), Node(1), Param::B),
+                el(Spring, Node(2), Node(3), Param::K2),
+                el(Inerter, Node(3), Node(1), Param::B),
                 el(Spring, Node(1), Road, Param::Kt),
             ],
         };
         assert_eq!(
-            series.check(),
+            floating.check(),
             Err(NetworkError::NoStiffnessPath("d".into()))
         );
-        let mut apart = series.clone();
+        let mut apart = floating.clone();
         apart.elements = vec![
             el(Spring, Node(0), Road, Param::K1),
             el(Damper, Node(0), Road, Param::C),
@@ -912,6 +1071,11 @@ mod tests {
         apart.elements.remove(1);
         apart.elements.push(el(Damper, Node(0), Node(0), Param::C));
         apart.nodes.truncate(2);
+        apart.elements.retain(|e| {
+            [e.from, e.to]
+                .iter()
+                .all(|t| !matches!(t, Node(i) if *i >= 2))
+        });
         assert_eq!(apart.check(), Err(NetworkError::MassesApart));
     }
 
@@ -952,6 +1116,41 @@ mod tests {
         assert!((acc[3] - want_s).abs() < 1e-9 * want_s.abs().max(1.0));
         assert!((acc[4] - want_u).abs() < 1e-9 * want_u.abs().max(1.0));
         assert!((acc[5] - want_b).abs() < 1e-9 * want_b.abs().max(1.0));
+    }
+
+    /// The series inerter–damper: node b is loose (no spring), so its position is not a
+    /// state; the five states reproduce F = c (v_s − v_b) = b (a_b − a_u).
+    #[test]
+    fn series_inerter_node_keeps_only_its_velocity() {
+        let v = seed();
+        let pm = PointModel::new(&Layout::preset("series-inerter").unwrap(), &v, &[944.0]).unwrap();
+        assert_eq!(pm.reduction.loose, vec![2]);
+        let ss = &pm.modes[0];
+        assert_eq!(ss.len(), 5);
+        assert!(!ss.has_pos[2] && ss.has_pos[0] && ss.has_pos[1]);
+        let x = [0.01, -0.003, 0.2, -0.1, 0.3]; // zs zu vs vu vb
+        let zr = 0.02;
+        let d: Vec<f64> = (0..5)
+            .map(|i| (0..5).map(|j| ss.a[(i, j)] * x[j]).sum::<f64>() + ss.g[i] * zr)
+            .collect();
+        let f = 944.0 * (x[2] - x[4]);
+        let want_s = (-42_000.0 * (x[0] - x[1]) - f) / 350.0;
+        let want_u = (-200_000.0 * (x[1] - zr) + 42_000.0 * (x[0] - x[1]) + f) / 50.0;
+        let want_b = want_u + f / 220.0;
+        assert!((d[0] - x[2]).abs() < 1e-15 && (d[1] - x[3]).abs() < 1e-15);
+        for (got, want) in [(d[2], want_s), (d[3], want_u), (d[4], want_b)] {
+            assert!(
+                (got - want).abs() < 1e-9 * want.abs().max(1.0),
+                "{got} vs {want}"
+            );
+        }
+        // Its velocity row reads the state; its position row is empty.
+        assert_eq!(ss.vel[(2, 4)], 1.0);
+        assert!((0..5).all(|j| ss.pos[(2, j)] == 0.0));
+        assert_eq!(
+            ss.relative_velocity(Terminal::Node(0), Terminal::Node(2)).0,
+            vec![0.0, 0.0, 1.0, 0.0, -1.0]
+        );
     }
 
     #[test]

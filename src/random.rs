@@ -106,6 +106,9 @@ struct Outputs {
     rows: [(Vec<f64>, f64); 2],
     /// The controlled damper's stroke (from − to), whose rate the continuous laws read.
     damper: (Vec<f64>, f64),
+    /// Its rate as a velocity row and road coefficient, where a terminal is loose (has no
+    /// position).
+    loose: Option<(Vec<f64>, f64)>,
 }
 
 /// What a continuous law reads: its blend and the point's values (gains and band).
@@ -164,6 +167,9 @@ fn simulate(
                 vs += rs[i] * xd;
                 vu += ru[i] * xd;
                 vd += rd[i] * xd;
+            }
+            if let Some((row, u)) = &outs.loose {
+                vd = dot(row, &x[..n]) + u * zr;
             }
             (vs, vu, vd)
         };
@@ -364,6 +370,7 @@ pub fn random_response(
     let outs = Outputs {
         rows: [row(s), row(u)],
         damper,
+        loose: layout.controlled_damper().and_then(|e| ss.loose_stroke(e)),
     };
     if law.continuous() {
         check_affine(layout, values, &modes)?;

@@ -109,6 +109,13 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         Some(e) => (pos(e.from).0, pos(e.to).0),
         None => (rs.clone(), ru.clone()),
     };
+    // A loose terminal has no position: the stroke rate is then a row of the state (the
+    // same in both modes where the blend is affine).
+    let loose = job
+        .layout
+        .controlled_damper()
+        .and_then(|e| m0.loose_stroke(e))
+        .map(|(row, u)| (row, u * job.height));
     let alpha = job.law.blend(v);
     let omega = v[Param::OmegaX.index()];
     let h = job.height;
@@ -129,7 +136,10 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
             d0[i] = dot(&a0[i * n..(i + 1) * n], x) + g[i] * h;
         }
         let (vs, vu) = (dot(&rs, d0), dot(&ru, d0));
-        let vrel = dot(&rd_from, d0) - dot(&rd_to, d0);
+        let vrel = match &loose {
+            Some((row, c)) => dot(row, x) + c,
+            None => dot(&rd_from, d0) - dot(&rd_to, d0),
+        };
         let acceleration_driven = matches!(job.law, Law::Add | Law::MixedShAdd);
         let (c, theta) = if acceleration_driven {
             for i in 0..n {

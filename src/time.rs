@@ -459,6 +459,13 @@ struct Sim {
     delta: f64,
     /// The on-off law has a dead band (its fixed modes' events are ZS1, VP, VM).
     dead_band: bool,
+    /// The c_min mode's state space when the controlled damper has a loose terminal (its
+    /// stroke rate is then read from the velocity rows).
+    loose_vel: Option<crate::model::StateSpace>,
+    /// Node b's history columns: its position if it has one, and its velocity as a row of
+    /// the state where it is loose but inertial (the row is then the same in every mode).
+    b_has_pos: bool,
+    b_vel: Option<Vec<f64>>,
 }
 
 /// Signs of the fixed modes' event factors just after an instant, per mode.
@@ -513,12 +520,32 @@ impl Sim {
         let zu = prow(NODE_U);
         let tyre = job.layout.tyre_stiffness(v);
         let travel = diff(&zs, &zu);
-        let vrel_row = match job.sensor {
-            Sensor::Suspension => travel.clone(),
-            Sensor::Damper => match job.layout.controlled_damper() {
-                Some(e) => terminal_row(&pos, nx, e.from, e.to),
-                None => travel.clone(),
-            },
+        // The switching velocity: the rate of a position row, or, where a terminal is a
+        // loose node (no position), a velocity row of the state (order 0, with its road
+        // term) — the same in every mode, or the point cannot switch on it.
+        let stroke = |e: &crate::model::Element| -> Result<Rate, SimError> {
+            if [e.from, e.to].iter().all(|t| match t {
+                Terminal::Node(i) => pm.modes[0].has_pos[*i],
+                Terminal::Road => true,
+            }) {
+                return Ok(Rate::Of(terminal_row(&pos, nx, e.from, e.to)));
+            }
+            let (row, u) = pm.modes[0].relative_velocity(e.from, e.to);
+            let same = pm
+                .modes
+                .iter()
+                .all(|m| m.relative_velocity(e.from, e.to) == (row.clone(), u));
+            if !same {
+                return Err(PhysicsError::Unsupported(
+                    "the damper's stroke rate depends on the damper value here (a loose node without inertance); it cannot be switched on".into(),
+                )
+                .into());
+            }
+            Ok(Rate::Row(row, u * h))
+        };
+        let vrel = match (job.sensor, job.layout.controlled_damper()) {
+            (Sensor::Damper, Some(e)) if job.law != Law::Passive => stroke(e)?,
+            _ => Rate::Of(travel.clone()),
         };
         let kt_zu: Vec<f64> = zu.iter().map(|x| x * tyre).collect();
         let f = |row: &Vec<f64>, cst: f64, order: u32| FDef {
@@ -535,9 +562,17 @@ impl Sim {
             f(&travel, 0.0, 1),
             f(&kt_zu, tyre * (pos_u[NODE_U] * h - h), 0),
             f(&kt_zu, 0.0, 1),
-            f(&vrel_row, 0.0, 1),
-            f(&vrel_row, 0.0, 2),
         ];
+        match &vrel {
+            Rate::Of(row) => {
+                fdefs.push(f(row, 0.0, 1));
+                fdefs.push(f(row, 0.0, 2));
+            }
+            Rate::Row(row, cst) => {
+                fdefs.push(f(row, *cst, 0));
+                fdefs.push(f(row, 0.0, 1));
+            }
+        }
         let dead_band = match job.law {
             Law::OnOff => v[Param::DeadBand.index()],
             _ => 0.0,
@@ -545,11 +580,17 @@ impl Sim {
         if dead_band > 0.0 {
             // The band's edges are surfaces of the relative velocity itself, so it must be
             // a state row the same in both modes (the sensor's nodes with inertia).
-            let vel = row_times(&vrel_row, &pm.modes[0].a);
-            let same = pm
-                .modes
-                .iter()
-                .all(|m| row_times(&vrel_row, &m.a) == vel && dot(&vrel_row, &m.g) == 0.0);
+            let (vel, same) = match &vrel {
+                Rate::Of(row) => {
+                    let vel = row_times(row, &pm.modes[0].a);
+                    let same = pm
+                        .modes
+                        .iter()
+                        .all(|m| row_times(row, &m.a) == vel && dot(row, &m.g) == 0.0);
+                    (vel, same)
+                }
+                Rate::Row(row, cst) => (row.clone(), *cst == 0.0),
+            };
             if !same {
                 return Err(PhysicsError::Unsupported(
                     "model.dead_band needs the sensor's relative velocity as a state (its nodes with inertia); set dead_band = 0 here"
@@ -618,6 +659,22 @@ impl Sim {
             kt: tyre,
             delta,
             dead_band: dead_band > 0.0,
+            loose_vel: job
+                .layout
+                .controlled_damper()
+                .filter(|e| {
+                    [e.from, e.to]
+                        .iter()
+                        .any(|t| matches!(t, Terminal::Node(i) if !pm.modes[0].has_pos[*i]))
+                })
+                .map(|_| pm.modes[0].clone()),
+            b_has_pos: match node_b {
+                Some(b) => pm.modes[0].has_pos[b],
+                None => true,
+            },
+            b_vel: node_b
+                .filter(|&b| !pm.modes[0].has_pos[b] && pm.reduction.inertial.contains(&b))
+                .map(|b| (0..nx).map(|j| pm.modes[0].vel[(b, j)]).collect()),
         };
         sim.modes.resize_with(2 + SLIDES.len(), || None);
         if job.law == Law::OnOff {
@@ -635,9 +692,17 @@ impl Sim {
         if dc <= 0.0 {
             return None;
         }
-        let disp = terminal_row(&self.pos, self.nx, e_el.from, e_el.to);
-        let d_row = row_times(&disp, &m0.a);
-        let d_c = dot(&disp, &m0.g);
+        let (d_row, d_c) = match &self.loose_vel {
+            // A loose terminal: the stroke rate is a row of the state (same in both modes).
+            Some(vel) => {
+                let (row, u) = vel.relative_velocity(e_el.from, e_el.to);
+                (row, u * self.h)
+            }
+            None => {
+                let disp = terminal_row(&self.pos, self.nx, e_el.from, e_el.to);
+                (row_times(&disp, &m0.a), dot(&disp, &m0.g))
+            }
+        };
         let n = self.nx;
         let dd = dot(&d_row, &d_row);
         if dd == 0.0 {
@@ -1021,6 +1086,13 @@ fn hermite_range(f0: f64, f1: f64, d0: f64, d1: f64) -> (f64, f64) {
         }
     }
     (lo, hi)
+}
+
+/// A relative velocity: the rate of a position row (`Of`), or a velocity row of the state
+/// with its constant (`Row`, where a terminal has no position).
+enum Rate {
+    Of(Vec<f64>),
+    Row(Vec<f64>, f64),
 }
 
 fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<f64> {
@@ -2057,14 +2129,16 @@ impl StepResponse {
         let sim = &self.sim;
         let n = sim.nx;
         let count = (sim.duration / dt + 1e-9).floor() as usize + 1;
-        let has_b = sim.node_b.is_some();
+        // z_b where node b has a position; v_b where it has either.
+        let b_pos = sim.node_b.filter(|_| sim.b_has_pos);
+        let b_vel = sim.node_b.filter(|_| sim.b_has_pos || sim.b_vel.is_some());
         let names: Vec<&'static str> = {
             let mut v = vec!["t", "z_r", "z_s", "z_u"];
-            if has_b {
+            if b_pos.is_some() {
                 v.push("z_b");
             }
             v.extend(["v_s", "v_u"]);
-            if has_b {
+            if b_vel.is_some() {
                 v.push("v_b");
             }
             v.extend(["a_s", "travel", "tyre_force", "c_active"]);
@@ -2097,13 +2171,16 @@ impl StepResponse {
             };
             let h = sim.h;
             let mut row = vec![t, h, posf(NODE_S, &x, h), posf(NODE_U, &x, h)];
-            if let Some(b) = sim.node_b {
+            if let Some(b) = b_pos {
                 row.push(posf(b, &x, h));
             }
             row.push(posf(NODE_S, &xd, 0.0));
             row.push(posf(NODE_U, &xd, 0.0));
-            if let Some(b) = sim.node_b {
-                row.push(posf(b, &xd, 0.0));
+            if let Some(b) = b_vel {
+                row.push(match &sim.b_vel {
+                    Some(vel) => dot(vel, &x),
+                    None => posf(b, &xd, 0.0),
+                });
             }
             row.push(posf(NODE_S, &xdd, 0.0));
             row.push(posf(NODE_S, &x, h) - posf(NODE_U, &x, h));
@@ -2220,6 +2297,57 @@ mod tests {
                 "{hi} vs {shi}"
             );
         }
+    }
+
+    /// The series inerter–damper between its limits: at b = 0 the branch carries no force
+    /// (the conventional suspension with c = 0, to rounding); with a huge b the inerter is
+    /// rigid and the damper acts between the masses (the conventional suspension with c);
+    /// and the exact path meets the RK4 path (c_min = c_max, skyhook) in between.
+    #[test]
+    fn series_inerter_meets_its_limits_and_the_rk4_path() {
+        let job = |layout: &str, law: Law, b: f64, c: f64| {
+            let mut j = seed_on_off(b, 1e4);
+            j.layout = Layout::preset(layout).expect("preset");
+            j.law = law;
+            j.values[Param::C.index()] = c;
+            j
+        };
+        let m = |j: &StepJob| step_response(j).expect("runs").metrics;
+        let close = |a: &StepMetrics, b: &StepMetrics, tol: f64| {
+            for (x, y) in [
+                (a.zs_peak, b.zs_peak),
+                (a.acc_rms, b.acc_rms),
+                (a.travel_peak, b.travel_peak),
+                (a.tyre_force_rms, b.tyre_force_rms),
+            ] {
+                assert!((x - y).abs() <= tol * y.abs(), "{x} vs {y} (tol {tol})");
+            }
+        };
+        let free = m(&job("series-inerter", Law::Passive, 0.0, 944.0));
+        close(
+            &free,
+            &m(&job("conventional", Law::Passive, 220.0, 0.0)),
+            1e-12,
+        );
+        let rigid = m(&job("series-inerter", Law::Passive, 1e9, 944.0));
+        close(
+            &rigid,
+            &m(&job("conventional", Law::Passive, 220.0, 944.0)),
+            1e-4,
+        );
+        // The exact path against RK4 on the same network: skyhook with a closed band is
+        // the passive damper at that value.
+        let exact = m(&job("series-inerter", Law::Passive, 220.0, 944.0));
+        let mut rk = job("series-inerter", Law::Skyhook, 220.0, 944.0);
+        rk.values[Param::CMin.index()] = 944.0;
+        rk.values[Param::CMax.index()] = 944.0;
+        let rk = crate::semiactive::step_metrics(&rk).expect("runs");
+        close(&rk, &exact, 1e-8);
+        // The on-off law switches on the damper's own stroke, a velocity row here.
+        let mut on = job("series-inerter", Law::OnOff, 220.0, 944.0);
+        on.sensor = Sensor::Damper;
+        let on = m(&on);
+        assert!(on.switches > 0 && on.zs_peak < exact.zs_peak, "{on:?}");
     }
 
     fn on_off(layout: &str, dead_band: f64) -> StepJob {

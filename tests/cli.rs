@@ -1799,6 +1799,51 @@ fn the_seed_network_written_as_custom_elements_gives_the_presets_numbers() {
     assert!(stdout(&a).starts_with("t,z_r,z_s,z_u,z_b,"));
 }
 
+/// The series inerter–damper written as custom elements (its middle node on no spring, so
+/// loose) gives the preset's bits, and its history has v_b but no z_b.
+#[test]
+fn the_series_inerter_network_as_custom_elements_gives_the_presets_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let series = "[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"u\"\nvalue = \"k1\"\n[[model.elements]]\nkind = \"damper\"\nfrom = \"s\"\nto = \"m\"\nvalue = \"c\"\n[[model.elements]]\nkind = \"inerter\"\nfrom = \"m\"\nto = \"u\"\nvalue = \"b\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"u\"\nto = \"road\"\nvalue = \"k_t\"\n";
+    let body = "[control]\nsensor = \"damper\"\n[time]\nduration = 3.0\n[frequency]\npoints = 100\n[sweep]\nb = [0.0, 220.0, 500.0]\nlaw = [\"passive\", \"on-off\", \"skyhook\"]\n";
+    let preset = write(
+        dir.path(),
+        "p.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"series-inerter\"\n{body}"),
+    );
+    let custom = write(
+        dir.path(),
+        "c.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"custom\"\n{series}{body}"),
+    );
+    let (po, co) = (dir.path().join("p"), dir.path().join("c"));
+    run_args(&preset, &po, &[]).success();
+    run_args(&custom, &co, &[]).success();
+    for file in ["time", "frequency"] {
+        let a = respmap::output::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
+        let b = respmap::output::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
+        for (x, y) in a.columns.iter().zip(&b.columns) {
+            if x.name != "layout" {
+                assert_eq!(
+                    format!("{:?}", x.data),
+                    format!("{:?}", y.data),
+                    "{file}.{}",
+                    x.name
+                );
+            }
+        }
+    }
+    let a = bin()
+        .args(["simulate", preset.to_str().unwrap(), "--set", "b=220"])
+        .assert()
+        .success();
+    assert!(
+        stdout(&a).starts_with("t,z_r,z_s,z_u,v_s,v_u,v_b,"),
+        "{}",
+        stdout(&a)
+    );
+}
+
 #[test]
 fn custom_networks_are_checked_with_the_key_that_fixes_them() {
     let el = |k: &str, f: &str, t: &str, v: &str| {
@@ -1811,7 +1856,7 @@ fn custom_networks_are_checked_with_the_key_that_fixes_them() {
         (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "u", "cc")), "model.elements[1].value: unknown parameter \"cc\""),
         (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "u", "k1"), el("dashpot", "s", "u", "c")), "model.elements[1].kind: \"dashpot\" is not"),
         (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "s", "k1"), el("damper", "s", "u", "c")), "model.elements[0].to: the element joins s to itself"),
-        (format!("layout = \"custom\"\n{}{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "d", "c"), el("inerter", "d", "u", "b")), "model.elements: node d has no path of springs to the road"),
+        (format!("layout = \"custom\"\n{}{}{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "d", "c"), el("spring", "d", "e", "k2"), el("inerter", "e", "u", "b")), "model.elements: node d is on a spring but has no path of springs to the road"),
         (format!("layout = \"custom\"\n{}{}", el("spring", "s", "u", "k1"), el("damper", "s", "u", "c")), "model.elements: there is no tyre"),
         (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "road", "k1"), el("damper", "u", "road", "c")), "model.elements: only springs may end at the road"),
         (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "road", "k1"), el("damper", "s", "x", "c") + &el("spring", "x", "road", "k2")), "model.elements: s and u are not connected by the strut"),
