@@ -2313,16 +2313,6 @@ mod tests {
             j
         };
         let m = |j: &StepJob| step_response(j).expect("runs").metrics;
-        let close = |a: &StepMetrics, b: &StepMetrics, tol: f64| {
-            for (x, y) in [
-                (a.zs_peak, b.zs_peak),
-                (a.acc_rms, b.acc_rms),
-                (a.travel_peak, b.travel_peak),
-                (a.tyre_force_rms, b.tyre_force_rms),
-            ] {
-                assert!((x - y).abs() <= tol * y.abs(), "{x} vs {y} (tol {tol})");
-            }
-        };
         let free = m(&job("series-inerter", Law::Passive, 0.0, 944.0));
         close(
             &free,
@@ -2350,6 +2340,18 @@ mod tests {
         assert!(on.switches > 0 && on.zs_peak < exact.zs_peak, "{on:?}");
     }
 
+    /// zs_peak, acc_rms, travel_peak and tyre_force_rms of `a` within `tol` relative of `b`.
+    fn close(a: &StepMetrics, b: &StepMetrics, tol: f64) {
+        for (x, y) in [
+            (a.zs_peak, b.zs_peak),
+            (a.acc_rms, b.acc_rms),
+            (a.travel_peak, b.travel_peak),
+            (a.tyre_force_rms, b.tyre_force_rms),
+        ] {
+            assert!((x - y).abs() <= tol * y.abs(), "{x} vs {y} (tol {tol})");
+        }
+    }
+
     fn on_off(layout: &str, dead_band: f64) -> StepJob {
         let mut job = seed_on_off(220.0, 1e4);
         job.layout = Layout::preset(layout).expect("preset");
@@ -2365,14 +2367,7 @@ mod tests {
         for layout in ["shen-isd", "conventional"] {
             let base = step_response(&on_off(layout, 0.0)).expect("runs").metrics;
             let tiny = step_response(&on_off(layout, 1e-9)).expect("runs").metrics;
-            for (x, y) in [
-                (tiny.zs_peak, base.zs_peak),
-                (tiny.acc_rms, base.acc_rms),
-                (tiny.travel_peak, base.travel_peak),
-                (tiny.tyre_force_rms, base.tyre_force_rms),
-            ] {
-                assert!((x - y).abs() <= 1e-6 * y.abs(), "{layout}: {x} vs {y}");
-            }
+            close(&tiny, &base, 1e-6);
             assert!((tiny.settling_time - base.settling_time).abs() <= 1e-4);
             let wide = step_response(&on_off(layout, 10.0)).expect("runs").metrics;
             let mut passive = on_off(layout, 0.0);
@@ -2380,14 +2375,8 @@ mod tests {
             passive.values[Param::C.index()] = passive.values[Param::CMin.index()];
             let p = step_response(&passive).expect("runs").metrics;
             assert_eq!(wide.switches, 0);
-            for (x, y) in [
-                (wide.zs_peak, p.zs_peak),
-                (wide.acc_rms, p.acc_rms),
-                (wide.settling_time, p.settling_time),
-                (wide.tyre_force_rms, p.tyre_force_rms),
-            ] {
-                assert!((x - y).abs() <= 1e-12 * y.abs(), "{layout}: {x} vs {y}");
-            }
+            close(&wide, &p, 1e-12);
+            assert!((wide.settling_time - p.settling_time).abs() <= 1e-12);
             let banded = step_response(&on_off(layout, 0.01)).expect("runs").metrics;
             assert!(banded.switches < base.switches, "{layout}: {banded:?}");
         }

@@ -1754,6 +1754,27 @@ fn best_runs_a_stale_spec_and_names_bad_bounds() {
     );
 }
 
+/// The time and frequency maps of two runs of spec `n` agree to the bit in every column
+/// but `layout` (a custom network assembles into the same M, C, K as its preset).
+fn same_maps_but_layout(po: &Path, co: &Path) {
+    for file in ["time", "frequency"] {
+        let a = respmap::output::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
+        let b = respmap::output::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
+        assert_eq!(a.columns.len(), b.columns.len());
+        for (x, y) in a.columns.iter().zip(&b.columns) {
+            assert_eq!(x.name, y.name);
+            if x.name != "layout" {
+                assert_eq!(
+                    format!("{:?}", x.data),
+                    format!("{:?}", y.data),
+                    "{file}.{}",
+                    x.name
+                );
+            }
+        }
+    }
+}
+
 const SEED_NETWORK: &str = "[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"u\"\nvalue = \"k1\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"b\"\nvalue = \"k2\"\n[[model.elements]]\nkind = \"damper\"\nfrom = \"s\"\nto = \"b\"\nvalue = \"c\"\n[[model.elements]]\nkind = \"inerter\"\nfrom = \"b\"\nto = \"u\"\nvalue = \"b\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"u\"\nto = \"road\"\nvalue = \"k_t\"\n";
 
 #[test]
@@ -1773,24 +1794,7 @@ fn the_seed_network_written_as_custom_elements_gives_the_presets_numbers() {
     let (po, co) = (dir.path().join("p"), dir.path().join("c"));
     run_args(&preset, &po, &[]).success();
     run_args(&custom, &co, &[]).success();
-    for file in ["time", "frequency"] {
-        let a = respmap::output::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
-        let b = respmap::output::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
-        assert_eq!(a.columns.len(), b.columns.len());
-        for (x, y) in a.columns.iter().zip(&b.columns) {
-            assert_eq!(x.name, y.name);
-            if x.name == "layout" {
-                continue;
-            }
-            // Same bits: the custom network is assembled into the same M, C, K.
-            assert_eq!(
-                format!("{:?}", x.data),
-                format!("{:?}", y.data),
-                "{file}.{}",
-                x.name
-            );
-        }
-    }
+    same_maps_but_layout(&po, &co);
     // The history of the custom network names its inerter node b too.
     let a = bin()
         .args(["simulate", custom.to_str().unwrap(), "--set", "b=220"])
@@ -1819,20 +1823,7 @@ fn the_series_inerter_network_as_custom_elements_gives_the_presets_numbers() {
     let (po, co) = (dir.path().join("p"), dir.path().join("c"));
     run_args(&preset, &po, &[]).success();
     run_args(&custom, &co, &[]).success();
-    for file in ["time", "frequency"] {
-        let a = respmap::output::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
-        let b = respmap::output::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
-        for (x, y) in a.columns.iter().zip(&b.columns) {
-            if x.name != "layout" {
-                assert_eq!(
-                    format!("{:?}", x.data),
-                    format!("{:?}", y.data),
-                    "{file}.{}",
-                    x.name
-                );
-            }
-        }
-    }
+    same_maps_but_layout(&po, &co);
     let a = bin()
         .args(["simulate", preset.to_str().unwrap(), "--set", "b=220"])
         .assert()
