@@ -659,12 +659,19 @@ pub fn describe(plan: &Plan) -> String {
             Param::CSky | Param::CGnd | Param::Alpha | Param::OmegaX | Param::DeadBand
         )
     };
-    let fixed: Vec<String> = Param::ALL
+    let swept = |name: &str| plan.axes.iter().any(|a| a.key == name);
+    let mut fixed: Vec<String> = Param::ALL
         .iter()
-        .filter(|p| !plan.axes.iter().any(|a| a.key == p.name()))
+        .filter(|p| !swept(p.name()))
         .filter(|p| !gain(**p) || laws.iter().any(|l| l.uses(**p)))
         .map(|p| format!("{} = {}", p.name(), plan.base.values[p.index()]))
         .collect();
+    for (k, o) in plan.own.iter().enumerate() {
+        if !swept(&o.name) {
+            let v = plan.base.values[crate::model::OWN_BASE + k];
+            fixed.push(format!("{} = {v}", o.name));
+        }
+    }
     s.push_str(&format!("fixed: {}\n", fixed.join(", ")));
     if plan.axes.is_empty() {
         s.push_str("axes: none (one point)\n");

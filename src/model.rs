@@ -156,11 +156,20 @@ impl Param {
     }
 }
 
-/// One value per [`Param`], indexed by [`Param::index`].
-pub type Values = [f64; 14];
+/// Slots for a custom network's own parameters (`[model.params]`), after the [`Param`]s.
+pub const OWN_SLOTS: usize = 8;
+/// The slot of own parameter k is `OWN_BASE + k`.
+pub const OWN_BASE: usize = Param::ALL.len();
+
+/// One value per [`Param`], indexed by [`Param::index`], then the own parameters' slots.
+pub type Values = [f64; OWN_BASE + OWN_SLOTS];
 
 pub fn default_values() -> Values {
-    Param::ALL.map(Param::default_value)
+    let mut v = [0.0; OWN_BASE + OWN_SLOTS];
+    for p in Param::ALL {
+        v[p.index()] = p.default_value();
+    }
+    v
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -182,7 +191,8 @@ pub struct Element {
     pub kind: ElementKind,
     pub from: Terminal,
     pub to: Terminal,
-    pub value: Param,
+    /// The slot of the value in [`Values`]: a [`Param`]'s index or an own parameter's.
+    pub value: usize,
 }
 
 /// Node 0 is always the sprung mass `s`, node 1 the unsprung mass `u`.
@@ -208,7 +218,7 @@ fn el(kind: ElementKind, from: Terminal, to: Terminal, value: Param) -> Element 
         kind,
         from,
         to,
-        value,
+        value: value.index(),
     }
 }
 
@@ -295,20 +305,23 @@ impl Layout {
 
     /// The parameters this layout reads (the law adds c_min/c_max or c).
     pub fn uses(&self, p: Param) -> bool {
-        self.masses.iter().any(|&(_, q)| q == p) || self.elements.iter().any(|e| e.value == p)
+        self.masses.iter().any(|&(_, q)| q == p) || self.uses_slot(p.index())
+    }
+
+    /// Whether an element's value is read from slot `slot` of the values.
+    pub fn uses_slot(&self, slot: usize) -> bool {
+        self.elements.iter().any(|e| e.value == slot)
     }
 
     pub fn controlled_damper(&self) -> Option<&Element> {
         self.elements
             .iter()
-            .find(|e| e.kind == ElementKind::Damper && e.value == Param::C)
+            .find(|e| e.kind == ElementKind::Damper && e.value == Param::C.index())
     }
 
     /// The tyre: the spring between the unsprung mass and the road (0 if there is none).
     pub fn tyre_stiffness(&self, v: &Values) -> f64 {
-        self.tyre_element()
-            .map(|e| v[e.value.index()])
-            .unwrap_or(0.0)
+        self.tyre_element().map(|e| v[e.value]).unwrap_or(0.0)
     }
 
     pub fn node_index(&self, name: &str) -> Option<usize> {
@@ -329,10 +342,10 @@ impl Layout {
             net.m[(node, node)] += v[p.index()];
         }
         for e in &self.elements {
-            let value = if e.kind == ElementKind::Damper && e.value == Param::C {
+            let value = if e.kind == ElementKind::Damper && e.value == Param::C.index() {
                 c
             } else {
-                v[e.value.index()]
+                v[e.value]
             };
             let mat = match e.kind {
                 ElementKind::Spring => &mut net.k,
@@ -392,7 +405,7 @@ impl Layout {
         let controlled = self
             .elements
             .iter()
-            .filter(|e| e.kind == ElementKind::Damper && e.value == Param::C)
+            .filter(|e| e.kind == ElementKind::Damper && e.value == Param::C.index())
             .count();
         if controlled != 1 {
             return Err(NetworkError::ControlledDampers(controlled));

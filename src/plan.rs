@@ -15,6 +15,8 @@ pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
 #[derive(Clone, Debug, PartialEq)]
 pub enum AxisValues {
     Param(Param, Vec<f64>),
+    /// A custom network's own parameter: its slot in the values, what it measures.
+    Own(usize, Quantity, Vec<f64>),
     Layout(Vec<String>),
     Law(Vec<Law>),
     Sensor(Vec<Sensor>),
@@ -31,7 +33,7 @@ pub struct Axis {
 impl Axis {
     pub fn len(&self) -> usize {
         match &self.values {
-            AxisValues::Param(_, v) => v.len(),
+            AxisValues::Param(_, v) | AxisValues::Own(_, _, v) => v.len(),
             AxisValues::Layout(v) => v.len(),
             AxisValues::Law(v) => v.len(),
             AxisValues::Sensor(v) => v.len(),
@@ -43,9 +45,15 @@ impl Axis {
     }
 
     pub fn describe(&self) -> String {
+        let numbers = match &self.values {
+            AxisValues::Param(p, v) => Some((p.quantity(), v)),
+            AxisValues::Own(_, q, v) => Some((*q, v)),
+            _ => None,
+        };
         match &self.values {
-            AxisValues::Param(p, v) => {
-                let unit = p.quantity().unit();
+            AxisValues::Param(..) | AxisValues::Own(..) => {
+                let (q, v) = numbers.expect("a numeric axis");
+                let unit = q.unit();
                 if v.len() <= 6 {
                     let list: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
                     format!("{} [{}] {unit}", self.spacing, list.join(", "))
@@ -98,7 +106,18 @@ pub struct Plan {
     pub total: u64,
     /// The `[[chart]]` tables, checked.
     pub charts: Vec<Chart>,
+    /// The custom network's own parameters (`[model.params]`), in slot order from
+    /// [`crate::model::OWN_BASE`].
+    pub own: Vec<OwnParam>,
     layouts: Vec<Layout>,
+}
+
+/// An own parameter of the custom network: its name and what it measures (from the kind
+/// of the elements that read it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OwnParam {
+    pub name: String,
+    pub quantity: Quantity,
 }
 
 /// A checked `[[chart]]` table: what to draw and the file (stem and extension) to draw it in.
@@ -427,10 +446,15 @@ fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid> {
 
 /// Checks one parameter value; `key` names where it came from.
 pub fn check_value(key: &str, p: Param, v: f64) -> Result<()> {
+    check_quantity(key, p.quantity(), v)
+}
+
+/// Checks a value of what `q` measures; `key` names where it came from.
+pub fn check_quantity(key: &str, q: Quantity, v: f64) -> Result<()> {
     if !v.is_finite() {
         return Err(key_err(key, format!("{v} is not a finite number")));
     }
-    match p.quantity() {
+    match q {
         Quantity::Mass if v <= 0.0 => {
             Err(key_err(key, format!("mass must be positive (kg), got {v}")))
         }
@@ -484,11 +508,45 @@ fn parse_layout(key: &str, s: &str, custom: bool) -> Result<String> {
 
 /// The network of `[[model.elements]]`, checked: named nodes (`s`, `u` the masses, `road`),
 /// element kinds, parameter names, and the structure ([`Layout::check`]).
-fn custom_layout(elements: &[crate::spec::ElementSpec]) -> Result<Option<Layout>> {
-    use crate::model::{Element, ElementKind, Terminal};
+fn custom_layout(
+    elements: &[crate::spec::ElementSpec],
+    params: &std::collections::BTreeMap<String, f64>,
+) -> Result<(Option<Layout>, Vec<OwnParam>)> {
+    use crate::model::{Element, ElementKind, Terminal, OWN_BASE, OWN_SLOTS};
     if elements.is_empty() {
-        return Ok(None);
+        if let Some(name) = params.keys().next() {
+            return Err(key_err(
+                &format!("model.params.{name}"),
+                "own parameters name values of a custom network: add [[model.elements]] that read it",
+            ));
+        }
+        return Ok((None, vec![]));
     }
+    let reserved = [
+        "point", "layout", "law", "sensor", "height", "duration", "status",
+    ];
+    for name in params.keys() {
+        if Param::from_name(name).is_some() || reserved.contains(&name.as_str()) {
+            return Err(key_err(
+                &format!("model.params.{name}"),
+                "the name is taken by a model parameter or a column; choose another",
+            ));
+        }
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(key_err(
+                &format!("model.params.{name}"),
+                "a parameter name is letters, digits and '_'",
+            ));
+        }
+    }
+    if params.len() > OWN_SLOTS {
+        return Err(key_err(
+            "model.params",
+            format!("at most {OWN_SLOTS} own parameters, got {}", params.len()),
+        ));
+    }
+    let own_names: Vec<&String> = params.keys().collect();
+    let mut own_kind: Vec<Option<ElementKind>> = vec![None; own_names.len()];
     let mut nodes: Vec<String> = vec!["s".into(), "u".into()];
     let mut out = vec![];
     for (k, e) in elements.iter().enumerate() {
@@ -528,17 +586,35 @@ fn custom_layout(elements: &[crate::spec::ElementSpec]) -> Result<Option<Layout>
                 format!("the element joins {} to itself", e.from),
             ));
         }
-        let value = Param::from_name(&e.value).ok_or_else(|| {
-            let names: Vec<&str> = Param::ALL.iter().map(|p| p.name()).collect();
-            key_err(
-                &key("value"),
-                format!(
-                    "unknown parameter {:?}; a value names one of {}",
-                    e.value,
-                    names.join(", ")
-                ),
-            )
-        })?;
+        let value = match Param::from_name(&e.value) {
+            Some(p) => p.index(),
+            None => {
+                let k = own_names.iter().position(|n| **n == e.value).ok_or_else(|| {
+                    let names: Vec<&str> = Param::ALL.iter().map(|p| p.name()).collect();
+                    key_err(
+                        &key("value"),
+                        format!(
+                            "unknown parameter {:?}; a value names one of {}, or an own parameter given in [model.params]",
+                            e.value,
+                            names.join(", ")
+                        ),
+                    )
+                })?;
+                match own_kind[k] {
+                    Some(other) if other != kind => {
+                        return Err(key_err(
+                            &key("value"),
+                            format!(
+                                "{:?} is already the value of a {other:?}; one parameter measures one thing",
+                                e.value
+                            ),
+                        ))
+                    }
+                    _ => own_kind[k] = Some(kind),
+                }
+                OWN_BASE + k
+            }
+        };
         out.push(Element {
             kind,
             from,
@@ -558,7 +634,23 @@ fn custom_layout(elements: &[crate::spec::ElementSpec]) -> Result<Option<Layout>
     layout
         .check()
         .map_err(|e| key_err("model.elements", e.to_string()))?;
-    Ok(Some(layout))
+    let mut own = vec![];
+    for (name, kind) in own_names.iter().zip(own_kind) {
+        let quantity = match kind {
+            Some(ElementKind::Spring) => Quantity::Stiffness,
+            Some(ElementKind::Damper) => Quantity::Damping,
+            Some(ElementKind::Inerter) => Quantity::Inertance,
+            None => return Err(key_err(
+                &format!("model.params.{name}"),
+                "no element of the network reads it; name it as an element's value or remove it",
+            )),
+        };
+        own.push(OwnParam {
+            name: name.to_string(),
+            quantity,
+        });
+    }
+    Ok((Some(layout), own))
 }
 
 fn parse_law(key: &str, s: &str) -> Result<Law> {
@@ -821,7 +913,12 @@ impl Plan {
                 values[p.index()] = v;
             }
         }
-        let custom = custom_layout(&spec.model.elements)?;
+        let (custom, own) = custom_layout(&spec.model.elements, &spec.model.params)?;
+        for (k, o) in own.iter().enumerate() {
+            let v = spec.model.params[&o.name];
+            check_quantity(&format!("model.params.{}", o.name), o.quantity, v)?;
+            values[crate::model::OWN_BASE + k] = v;
+        }
         let layout = parse_layout(
             "model.layout",
             spec.model.layout.as_deref().unwrap_or("shen-isd"),
@@ -890,15 +987,19 @@ impl Plan {
                     "list",
                 ),
                 other => {
-                    let p = Param::from_name(other).ok_or_else(|| {
-                        key_err(
-                            &key,
-                            format!(
-                                "unknown sweep key; expected a model parameter ({}) or layout, law, sensor",
-                                Param::ALL.map(|p| p.name()).join(", ")
-                            ),
-                        )
-                    })?;
+                    let own_slot = own.iter().position(|o| o.name == other);
+                    let p = match own_slot {
+                        Some(_) => Param::C,
+                        None => Param::from_name(other).ok_or_else(|| {
+                            key_err(
+                                &key,
+                                format!(
+                                    "unknown sweep key; expected a model parameter ({}), an own parameter of [model.params], or layout, law, sensor",
+                                    Param::ALL.map(|p| p.name()).join(", ")
+                                ),
+                            )
+                        })?,
+                    };
                     let (vals, spacing) =
                         match v {
                             toml::Value::Table(t) => expand_range(&key, t)?,
@@ -921,10 +1022,23 @@ impl Plan {
                                 "expected { start, stop, steps[, spacing] } or a list of values",
                             )),
                         };
-                    for x in &vals {
-                        check_value(&key, p, *x)?;
+                    match own_slot {
+                        Some(k) => {
+                            for x in &vals {
+                                check_quantity(&key, own[k].quantity, *x)?;
+                            }
+                            (
+                                AxisValues::Own(crate::model::OWN_BASE + k, own[k].quantity, vals),
+                                spacing,
+                            )
+                        }
+                        None => {
+                            for x in &vals {
+                                check_value(&key, p, *x)?;
+                            }
+                            (AxisValues::Param(p, vals), spacing)
+                        }
                     }
-                    (AxisValues::Param(p, vals), spacing)
                 }
             };
             axes.push(Axis {
@@ -1049,6 +1163,7 @@ impl Plan {
             random_time,
             total,
             charts: vec![],
+            own,
             layouts,
         };
         plan.charts = check_charts(spec, &plan)?;
@@ -1066,6 +1181,7 @@ impl Plan {
             rest /= n;
             match &a.values {
                 AxisValues::Param(q, v) => p.values[q.index()] = v[k],
+                AxisValues::Own(slot, _, v) => p.values[*slot] = v[k],
                 AxisValues::Layout(v) => p.layout = v[k].clone(),
                 AxisValues::Law(v) => p.law = v[k],
                 AxisValues::Sensor(v) => p.sensor = v[k],
@@ -1123,6 +1239,12 @@ impl Plan {
         }
     }
 
+    /// Whether own parameter k matters at `pt` (its network is the point's layout).
+    pub fn uses_own(&self, pt: &Point, k: usize) -> bool {
+        self.layout(&pt.layout)
+            .uses_slot(crate::model::OWN_BASE + k)
+    }
+
     /// Applies `key=value` overrides (for `respmap simulate --set`).
     pub fn set(&mut self, key: &str, value: &str) -> Result<()> {
         let flag = format!("--set {key}");
@@ -1150,15 +1272,20 @@ impl Plan {
                 }
             }
             other => {
-                let p = Param::from_name(other).ok_or_else(|| {
-                    key_err(
-                        &flag,
-                        "unknown key; expected a model parameter, layout, law, sensor, height or duration",
-                    )
-                })?;
                 let v: f64 = value
                     .parse()
                     .map_err(|_| key_err(&flag, format!("{value:?} is not a number")))?;
+                if let Some(k) = self.own.iter().position(|o| o.name == other) {
+                    check_quantity(&flag, self.own[k].quantity, v)?;
+                    self.base.values[crate::model::OWN_BASE + k] = v;
+                    return Ok(());
+                }
+                let p = Param::from_name(other).ok_or_else(|| {
+                    key_err(
+                        &flag,
+                        "unknown key; expected a model parameter, an own parameter, layout, law, sensor, height or duration",
+                    )
+                })?;
                 check_value(&flag, p, v)?;
                 self.base.values[p.index()] = v;
             }

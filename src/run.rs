@@ -67,21 +67,39 @@ struct PointCols {
     law: Vec<Option<String>>,
     sensor: Vec<Option<String>>,
     params: Vec<Vec<Option<f64>>>,
+    /// A custom network's own parameters, by name (after the model parameters).
+    own: Vec<(String, Vec<Option<f64>>)>,
+}
+
+/// The names of the plan's own parameters (their columns follow the model parameters).
+fn own_names(plan: &Plan) -> Vec<String> {
+    plan.own.iter().map(|o| o.name.clone()).collect()
 }
 
 impl PointCols {
-    fn new() -> PointCols {
+    fn new(own: &[String]) -> PointCols {
         PointCols {
             point: vec![],
             layout: vec![],
             law: vec![],
             sensor: vec![],
             params: vec![vec![]; Param::ALL.len()],
+            own: own.iter().map(|n| (n.clone(), vec![])).collect(),
         }
     }
 
+    fn own_names(&self) -> Vec<String> {
+        self.own.iter().map(|(n, _)| n.clone()).collect()
+    }
+
     /// `uses` says which parameters the job reads (the others are written as null).
-    fn push(&mut self, p: &Point, uses: impl Fn(Param) -> bool) {
+    fn push(&mut self, plan: &Plan, p: &Point, uses: impl Fn(Param) -> bool) {
+        for (k, (_, col)) in self.own.iter_mut().enumerate() {
+            col.push(
+                plan.uses_own(p, k)
+                    .then_some(p.values[crate::model::OWN_BASE + k]),
+            );
+        }
         self.point.push(p.index);
         self.layout.push(Some(p.layout.clone()));
         self.law.push(Some(p.law.name().to_string()));
@@ -104,6 +122,9 @@ impl PointCols {
         for (p, v) in Param::ALL.iter().zip(self.params) {
             cols.push(Column::new(p.name(), true, ColData::F64(v)));
         }
+        for (name, v) in self.own {
+            cols.push(Column::new(&name, true, ColData::F64(v)));
+        }
         cols
     }
 }
@@ -120,9 +141,9 @@ struct Rows {
 }
 
 impl Rows {
-    fn new() -> Rows {
+    fn new(own: &[String]) -> Rows {
         Rows {
-            pts: PointCols::new(),
+            pts: PointCols::new(own),
             height: vec![],
             duration: vec![],
             metrics: vec![vec![]; METRICS.len()],
@@ -133,7 +154,7 @@ impl Rows {
     }
 
     fn push(&mut self, plan: &Plan, p: &Point, r: &PointResult) {
-        self.pts.push(p, |q| plan.uses(p, q));
+        self.pts.push(plan, p, |q| plan.uses(p, q));
         self.height.push(Some(plan.height));
         self.duration.push(Some(plan.duration));
         match r {
@@ -161,7 +182,8 @@ impl Rows {
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
-        let r = std::mem::replace(self, Rows::new());
+        let own = self.pts.own_names();
+        let r = std::mem::replace(self, Rows::new(&own));
         let mut cols = r.pts.into_columns();
         cols.push(Column::new("height", false, ColData::F64(r.height)));
         cols.push(Column::new("duration", false, ColData::F64(r.duration)));
@@ -209,9 +231,9 @@ struct FreqRows {
 }
 
 impl FreqRows {
-    fn new() -> FreqRows {
+    fn new(own: &[String]) -> FreqRows {
         FreqRows {
-            pts: PointCols::new(),
+            pts: PointCols::new(own),
             metrics: vec![vec![]; 3 * OUTPUTS.len()],
             modal_freq: vec![],
             modal_damping: vec![],
@@ -220,7 +242,7 @@ impl FreqRows {
     }
 
     fn push(&mut self, plan: &Plan, p: &Point, r: std::result::Result<FreqMetrics, String>) {
-        self.pts.push(p, |q| plan.uses_frequency(p, q));
+        self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
         match r {
             Ok(m) => {
                 for o in 0..OUTPUTS.len() {
@@ -248,7 +270,8 @@ impl FreqRows {
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
-        let r = std::mem::replace(self, FreqRows::new());
+        let own = self.pts.own_names();
+        let r = std::mem::replace(self, FreqRows::new(&own));
         let mut cols = r.pts.into_columns();
         let mut metrics = r.metrics.into_iter();
         for o in OUTPUTS {
@@ -381,9 +404,9 @@ struct RmsRows {
 }
 
 impl RmsRows {
-    fn new() -> RmsRows {
+    fn new(own: &[String]) -> RmsRows {
         RmsRows {
-            pts: PointCols::new(),
+            pts: PointCols::new(own),
             gd_n0: vec![],
             speed: vec![],
             metrics: vec![vec![]; RMS_METRICS.len()],
@@ -392,7 +415,7 @@ impl RmsRows {
     }
 
     fn push(&mut self, plan: &Plan, p: &Point, r: RmsResult) {
-        self.pts.push(p, |q| plan.uses_frequency(p, q));
+        self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
         let road = plan.rms.as_ref();
         self.gd_n0.push(road.map(|r| r.gd_n0));
         self.speed.push(road.map(|r| r.speed));
@@ -404,7 +427,8 @@ impl RmsRows {
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
-        let r = std::mem::replace(self, RmsRows::new());
+        let own = self.pts.own_names();
+        let r = std::mem::replace(self, RmsRows::new(&own));
         let mut cols = r.pts.into_columns();
         cols.push(Column::new("gd_n0", true, ColData::F64(r.gd_n0)));
         cols.push(Column::new("speed", true, ColData::F64(r.speed)));
@@ -454,9 +478,9 @@ struct RandomRows {
 }
 
 impl RandomRows {
-    fn new() -> RandomRows {
+    fn new(own: &[String]) -> RandomRows {
         RandomRows {
-            pts: PointCols::new(),
+            pts: PointCols::new(own),
             road: Default::default(),
             seed: vec![],
             realisations: vec![],
@@ -466,7 +490,7 @@ impl RandomRows {
     }
 
     fn push(&mut self, plan: &Plan, p: &Point, r: RandomResult) {
-        self.pts.push(p, |q| plan.uses(p, q));
+        self.pts.push(plan, p, |q| plan.uses(p, q));
         let rt = plan.random_time.as_ref();
         self.road[0].push(rt.map(|r| r.road.gd_n0));
         self.road[1].push(rt.map(|r| r.road.speed));
@@ -486,7 +510,8 @@ impl RandomRows {
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
-        let r = std::mem::replace(self, RandomRows::new());
+        let own = self.pts.own_names();
+        let r = std::mem::replace(self, RandomRows::new(&own));
         let mut cols = r.pts.into_columns();
         let [gd, speed, record] = r.road;
         cols.push(Column::new("gd_n0", true, ColData::F64(gd)));
@@ -654,11 +679,11 @@ pub fn rows_for(plan: &Plan, stem: &str, points: u64) -> u64 {
 /// The empty columns (the schema) of the file `stem`.
 pub fn schema_of(plan: &Plan, stem: &str) -> Vec<Column> {
     match stem {
-        "time" if plan.random_time.is_some() => RandomRows::new().take_columns(),
-        "time" => Rows::new().take_columns(),
-        "frequency" => FreqRows::new().take_columns(),
+        "time" if plan.random_time.is_some() => RandomRows::new(&own_names(plan)).take_columns(),
+        "time" => Rows::new(&own_names(plan)).take_columns(),
+        "frequency" => FreqRows::new(&own_names(plan)).take_columns(),
         "frequency_curves" => CurveRows::default().take_columns(),
-        _ => RmsRows::new().take_columns(),
+        _ => RmsRows::new(&own_names(plan)).take_columns(),
     }
 }
 
@@ -773,11 +798,11 @@ pub fn run_range(
     let mut rms_w = open("rms")?;
     let Shared { wk, profiles } = shared;
     let mut sink = Sink {
-        rows: Rows::new(),
-        frows: FreqRows::new(),
+        rows: Rows::new(&own_names(plan)),
+        frows: FreqRows::new(&own_names(plan)),
         crows: CurveRows::default(),
-        rrows: RmsRows::new(),
-        xrows: RandomRows::new(),
+        rrows: RmsRows::new(&own_names(plan)),
+        xrows: RandomRows::new(&own_names(plan)),
         time_w: time_w.as_mut(),
         freq_w: freq_w.as_mut(),
         curve_w: curve_w.as_mut(),

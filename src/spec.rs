@@ -91,6 +91,9 @@ pub struct ModelSpec {
     /// `layout = "custom"`: the network's elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
+    /// The custom network's own parameters, by name (values of its elements, sweepable).
+    #[serde(default)]
+    pub params: std::collections::BTreeMap<String, f64>,
 }
 
 /// One `[[model.elements]]` entry: a two-terminal element between named nodes.

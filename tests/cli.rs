@@ -1835,6 +1835,113 @@ fn the_series_inerter_network_as_custom_elements_gives_the_presets_numbers() {
     );
 }
 
+/// A custom network may name its own parameters (`[model.params]`) and sweep them: the
+/// centring inerter written with own names `kc` and `bc` gives the preset's metrics to the
+/// bit, the own columns follow the model parameters, and they are null for a preset's rows.
+#[test]
+fn own_parameter_names_are_values_columns_and_sweep_axes() {
+    let el = |k: &str, f: &str, t: &str, v: &str| {
+        format!(
+            "[[model.elements]]\nkind = \"{k}\"\nfrom = \"{f}\"\nto = \"{t}\"\nvalue = \"{v}\"\n"
+        )
+    };
+    let network = [
+        el("spring", "s", "u", "k1"),
+        el("damper", "s", "m", "c"),
+        el("inerter", "m", "u", "bc"),
+        el("spring", "m", "u", "kc"),
+        el("spring", "u", "road", "k_t"),
+    ]
+    .concat();
+    let dir = tempfile::tempdir().unwrap();
+    let body = "[control]\nlaw = \"on-off\"\n[time]\nduration = 3.0\n[frequency]\npoints = 100\n";
+    let custom = write(
+        dir.path(),
+        "c.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"custom\"\nparams = {{ kc = 10000.0, bc = 220.0 }}\n{network}{body}[sweep]\nbc = [220.0, 500.0]\nlayout = [\"custom\", \"centring-inerter\"]\n"),
+    );
+    let out = dir.path().join("o");
+    run_args(&custom, &out, &[]).success();
+    let t = respmap::output::read_parquet(&out.join("n/time.parquet")).unwrap();
+    let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
+    let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
+    assert_eq!(
+        (at("dead_band") + 1, at("dead_band") + 2),
+        (at("bc"), at("kc"))
+    );
+    let col = |n: &str| format!("{:?}", t.columns[at(n)].data);
+    // Rows: (bc 220, custom), (bc 220, preset), (bc 500, custom), (bc 500, preset).
+    assert_eq!(col("bc"), "F64([Some(220.0), None, Some(500.0), None])");
+    for m in [
+        "zs_peak",
+        "acc_rms",
+        "settling_time",
+        "tyre_force_rms",
+        "switches",
+    ] {
+        let c = &t.columns[at(m)].data;
+        let v = format!("{c:?}");
+        let parts: Vec<&str> = v
+            .trim_start_matches(|ch: char| ch != '[')
+            .split(", ")
+            .collect();
+        assert_eq!(
+            parts[0].trim_start_matches('['),
+            parts[1],
+            "{m}: custom with own names vs preset"
+        );
+    }
+    let cases: Vec<(String, &str)> = vec![
+        (
+            format!("layout = \"custom\"\nparams = {{ kc = 1.0, bc = 1.0, kx = 5.0 }}\n{network}"),
+            "model.params.kx: no element of the network reads it",
+        ),
+        (
+            format!("layout = \"custom\"\nparams = {{ k2 = 1.0 }}\n{network}"),
+            "model.params.k2: the name is taken",
+        ),
+        (
+            format!("layout = \"custom\"\nparams = {{ kc = -1.0, bc = 1.0 }}\n{network}"),
+            "model.params.kc: must be zero or positive (N/m)",
+        ),
+        (
+            "params = { kc = 1.0 }\n".to_string(),
+            "model.params.kc: own parameters name values of a custom network",
+        ),
+        (
+            format!(
+                "layout = \"custom\"\nparams = {{ kc = 1.0, bc = 1.0 }}\n{network}{}",
+                el("damper", "s", "u", "kc")
+            ),
+            "\"kc\" is already the value of a Spring",
+        ),
+    ];
+    for (k, (model, needle)) in cases.iter().enumerate() {
+        let spec = write(
+            dir.path(),
+            &format!("e{k}.toml"),
+            &format!("name = \"e\"\n[model]\n{model}[time]\nduration = 1.0\n"),
+        );
+        let o = dir.path().join(format!("eo{k}"));
+        bin()
+            .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+            .arg(&o)
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(*needle));
+        assert!(!o.exists());
+    }
+    // A swept own value is checked like a given one.
+    let spec = write(dir.path(), "s.toml", &format!("name = \"e\"\n[model]\nlayout = \"custom\"\nparams = {{ kc = 1.0, bc = 1.0 }}\n{network}[time]\nduration = 1.0\n[sweep]\nbc = [-1.0]\n"));
+    bin()
+        .args(["plan", spec.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(
+            "sweep.bc: must be zero or positive (kg)",
+        ));
+}
+
 #[test]
 fn custom_networks_are_checked_with_the_key_that_fixes_them() {
     let el = |k: &str, f: &str, t: &str, v: &str| {
