@@ -1775,27 +1775,58 @@ fn same_maps_but_layout(po: &Path, co: &Path) {
     }
 }
 
+/// Runs spec `n` with `layout = preset` and with the network `elements` as `custom` (both
+/// with `body`), checks the maps agree but for `layout`, and returns the preset's spec.
+fn preset_equals_custom(dir: &Path, preset: &str, elements: &str, body: &str) -> PathBuf {
+    let p = write(
+        dir,
+        "p.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"{preset}\"\n{body}"),
+    );
+    let c = write(
+        dir,
+        "c.toml",
+        &format!("name = \"n\"\n[model]\nlayout = \"custom\"\n{elements}{body}"),
+    );
+    let (po, co) = (dir.join("p"), dir.join("c"));
+    run_args(&p, &po, &[]).success();
+    run_args(&c, &co, &[]).success();
+    same_maps_but_layout(&po, &co);
+    p
+}
+
+/// A spec with `[model]` body `model` is an exit-2 error whose message contains `needle`,
+/// and writes nothing.
+fn assert_model_error(dir: &Path, tag: &str, model: &str, needle: &str) {
+    let spec = write(
+        dir,
+        &format!("{tag}.toml"),
+        &format!("name = \"c\"\n[model]\n{model}[time]\nduration = 1.0\n"),
+    );
+    let out = dir.join(format!("o{tag}"));
+    bin()
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(needle));
+    assert!(!out.exists());
+}
+
+/// One `[[model.elements]]` table: kind, from, to, value.
+fn el(kind: &str, from: &str, to: &str, value: &str) -> String {
+    format!("[[model.elements]]\nkind = \"{kind}\"\nfrom = \"{from}\"\nto = \"{to}\"\nvalue = \"{value}\"\n")
+}
+
 const SEED_NETWORK: &str = "[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"u\"\nvalue = \"k1\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"b\"\nvalue = \"k2\"\n[[model.elements]]\nkind = \"damper\"\nfrom = \"s\"\nto = \"b\"\nvalue = \"c\"\n[[model.elements]]\nkind = \"inerter\"\nfrom = \"b\"\nto = \"u\"\nvalue = \"b\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"u\"\nto = \"road\"\nvalue = \"k_t\"\n";
 
 #[test]
 fn the_seed_network_written_as_custom_elements_gives_the_presets_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let body = "[control]\nlaw = \"on-off\"\n[time]\nduration = 3.0\n[frequency]\npoints = 100\n[sweep]\nb = [0.0, 220.0, 500.0]\nlaw = [\"passive\", \"on-off\"]\n";
-    let preset = write(
-        dir.path(),
-        "p.toml",
-        &format!("name = \"n\"\n[model]\nlayout = \"shen-isd\"\n{body}"),
-    );
-    let custom = write(
-        dir.path(),
-        "c.toml",
-        &format!("name = \"n\"\n[model]\nlayout = \"custom\"\n{SEED_NETWORK}{body}"),
-    );
-    let (po, co) = (dir.path().join("p"), dir.path().join("c"));
-    run_args(&preset, &po, &[]).success();
-    run_args(&custom, &co, &[]).success();
-    same_maps_but_layout(&po, &co);
+    preset_equals_custom(dir.path(), "shen-isd", SEED_NETWORK, body);
     // The history of the custom network names its inerter node b too.
+    let custom = dir.path().join("c.toml");
     let a = bin()
         .args(["simulate", custom.to_str().unwrap(), "--set", "b=220"])
         .assert()
@@ -1810,20 +1841,7 @@ fn the_series_inerter_network_as_custom_elements_gives_the_presets_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let series = "[[model.elements]]\nkind = \"spring\"\nfrom = \"s\"\nto = \"u\"\nvalue = \"k1\"\n[[model.elements]]\nkind = \"damper\"\nfrom = \"s\"\nto = \"m\"\nvalue = \"c\"\n[[model.elements]]\nkind = \"inerter\"\nfrom = \"m\"\nto = \"u\"\nvalue = \"b\"\n[[model.elements]]\nkind = \"spring\"\nfrom = \"u\"\nto = \"road\"\nvalue = \"k_t\"\n";
     let body = "[control]\nsensor = \"damper\"\n[time]\nduration = 3.0\n[frequency]\npoints = 100\n[sweep]\nb = [0.0, 220.0, 500.0]\nlaw = [\"passive\", \"on-off\", \"skyhook\"]\n";
-    let preset = write(
-        dir.path(),
-        "p.toml",
-        &format!("name = \"n\"\n[model]\nlayout = \"series-inerter\"\n{body}"),
-    );
-    let custom = write(
-        dir.path(),
-        "c.toml",
-        &format!("name = \"n\"\n[model]\nlayout = \"custom\"\n{series}{body}"),
-    );
-    let (po, co) = (dir.path().join("p"), dir.path().join("c"));
-    run_args(&preset, &po, &[]).success();
-    run_args(&custom, &co, &[]).success();
-    same_maps_but_layout(&po, &co);
+    let preset = preset_equals_custom(dir.path(), "series-inerter", series, body);
     let a = bin()
         .args(["simulate", preset.to_str().unwrap(), "--set", "b=220"])
         .assert()
@@ -1840,11 +1858,6 @@ fn the_series_inerter_network_as_custom_elements_gives_the_presets_numbers() {
 /// bit, the own columns follow the model parameters, and they are null for a preset's rows.
 #[test]
 fn own_parameter_names_are_values_columns_and_sweep_axes() {
-    let el = |k: &str, f: &str, t: &str, v: &str| {
-        format!(
-            "[[model.elements]]\nkind = \"{k}\"\nfrom = \"{f}\"\nto = \"{t}\"\nvalue = \"{v}\"\n"
-        )
-    };
     let network = [
         el("spring", "s", "u", "k1"),
         el("damper", "s", "m", "c"),
@@ -1917,19 +1930,7 @@ fn own_parameter_names_are_values_columns_and_sweep_axes() {
         ),
     ];
     for (k, (model, needle)) in cases.iter().enumerate() {
-        let spec = write(
-            dir.path(),
-            &format!("e{k}.toml"),
-            &format!("name = \"e\"\n[model]\n{model}[time]\nduration = 1.0\n"),
-        );
-        let o = dir.path().join(format!("eo{k}"));
-        bin()
-            .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
-            .arg(&o)
-            .assert()
-            .code(2)
-            .stderr(predicates::str::contains(*needle));
-        assert!(!o.exists());
+        assert_model_error(dir.path(), &format!("e{k}"), model, needle);
     }
     // A swept own value is checked like a given one.
     let spec = write(dir.path(), "s.toml", &format!("name = \"e\"\n[model]\nlayout = \"custom\"\nparams = {{ kc = 1.0, bc = 1.0 }}\n{network}[time]\nduration = 1.0\n[sweep]\nbc = [-1.0]\n"));
@@ -1944,11 +1945,6 @@ fn own_parameter_names_are_values_columns_and_sweep_axes() {
 
 #[test]
 fn custom_networks_are_checked_with_the_key_that_fixes_them() {
-    let el = |k: &str, f: &str, t: &str, v: &str| {
-        format!(
-            "[[model.elements]]\nkind = \"{k}\"\nfrom = \"{f}\"\nto = \"{t}\"\nvalue = \"{v}\"\n"
-        )
-    };
     let tyre = el("spring", "u", "road", "k_t");
     let cases: Vec<(String, &str)> = vec![
         (format!("layout = \"custom\"\n{}{}{tyre}", el("spring", "s", "u", "k1"), el("damper", "s", "u", "cc")), "model.elements[1].value: unknown parameter \"cc\""),
@@ -1964,19 +1960,7 @@ fn custom_networks_are_checked_with_the_key_that_fixes_them() {
     ];
     let dir = tempfile::tempdir().unwrap();
     for (k, (model, needle)) in cases.iter().enumerate() {
-        let spec = write(
-            dir.path(),
-            &format!("c{k}.toml"),
-            &format!("name = \"c\"\n[model]\n{model}[time]\nduration = 1.0\n"),
-        );
-        let out = dir.path().join(format!("o{k}"));
-        bin()
-            .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
-            .arg(&out)
-            .assert()
-            .code(2)
-            .stderr(predicates::str::contains(*needle));
-        assert!(!out.exists());
+        assert_model_error(dir.path(), &format!("c{k}"), model, needle);
     }
 }
 
