@@ -863,6 +863,31 @@ fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
     }
 }
 
+/// On the simulated random road, an on-off dead band wider than any relative velocity is the
+/// passive damper at c_min to the bit, and a moderate one differs from both.
+#[test]
+fn random_road_dead_band_reaches_the_passive_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[model]\nc = 800.0\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\nseed = 3\nrealisations = 1\n[time]\nduration = 3.0\n[sweep]\nlaw = [\"passive\", \"on-off\"]\ndead_band = [10.0, 0.0]\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let t = respmap::output::read_parquet(&out.join("r/time.parquet")).unwrap();
+    let col = |n: &str| match &t.columns.iter().find(|c| c.name == n).unwrap().data {
+        respmap::output::ColData::F64(v) => v.clone(),
+        other => panic!("{n}: {other:?}"),
+    };
+    // Rows: passive (twice: the band is not read), on-off with v0 = 10, on-off with v0 = 0.
+    for m in ["acc_rms", "acc_wk_rms", "travel_rms", "tyre_force_rms"] {
+        let v = col(m);
+        assert_eq!(v[0], v[2], "{m}: wide band vs passive at c_min");
+        assert_ne!(v[2], v[3], "{m}: the band changes the on-off law");
+    }
+}
+
 #[test]
 fn random_road_maps_repeat_to_the_byte() {
     let dir = tempfile::tempdir().unwrap();
