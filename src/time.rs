@@ -459,9 +459,9 @@ struct Sim {
     delta: f64,
     /// The on-off law has a dead band (its fixed modes' events are ZS1, VP, VM).
     dead_band: bool,
-    /// The c_min mode's state space when the controlled damper has a loose terminal (its
-    /// stroke rate is then read from the velocity rows).
-    loose_vel: Option<crate::model::StateSpace>,
+    /// The controlled damper's stroke rate as a velocity row and road coefficient (times
+    /// h) when a terminal is loose (then it is not the rate of a position row).
+    loose_stroke: Option<(Vec<f64>, f64)>,
     /// Node b's history columns: its position if it has one, and its velocity as a row of
     /// the state where it is loose but inertial (the row is then the same in every mode).
     b_has_pos: bool,
@@ -523,14 +523,15 @@ impl Sim {
         // The switching velocity: the rate of a position row, or, where a terminal is a
         // loose node (no position), a velocity row of the state (order 0, with its road
         // term) — the same in every mode, or the point cannot switch on it.
+        // The controlled damper's stroke rate as a velocity row, where a terminal is loose.
+        let loose = job
+            .layout
+            .controlled_damper()
+            .and_then(|e| pm.modes[0].loose_stroke(e));
         let stroke = |e: &crate::model::Element| -> Result<Rate, SimError> {
-            if [e.from, e.to].iter().all(|t| match t {
-                Terminal::Node(i) => pm.modes[0].has_pos[*i],
-                Terminal::Road => true,
-            }) {
+            let Some((row, u)) = loose.clone() else {
                 return Ok(Rate::Of(terminal_row(&pos, nx, e.from, e.to)));
-            }
-            let (row, u) = pm.modes[0].relative_velocity(e.from, e.to);
+            };
             let same = pm
                 .modes
                 .iter()
@@ -659,15 +660,7 @@ impl Sim {
             kt: tyre,
             delta,
             dead_band: dead_band > 0.0,
-            loose_vel: job
-                .layout
-                .controlled_damper()
-                .filter(|e| {
-                    [e.from, e.to]
-                        .iter()
-                        .any(|t| matches!(t, Terminal::Node(i) if !pm.modes[0].has_pos[*i]))
-                })
-                .map(|_| pm.modes[0].clone()),
+            loose_stroke: loose.map(|(row, u)| (row, u * h)),
             b_has_pos: match node_b {
                 Some(b) => pm.modes[0].has_pos[b],
                 None => true,
@@ -692,12 +685,9 @@ impl Sim {
         if dc <= 0.0 {
             return None;
         }
-        let (d_row, d_c) = match &self.loose_vel {
+        let (d_row, d_c) = match &self.loose_stroke {
             // A loose terminal: the stroke rate is a row of the state (same in both modes).
-            Some(vel) => {
-                let (row, u) = vel.relative_velocity(e_el.from, e_el.to);
-                (row, u * self.h)
-            }
+            Some((row, c)) => (row.clone(), *c),
             None => {
                 let disp = terminal_row(&self.pos, self.nx, e_el.from, e_el.to);
                 (row_times(&disp, &m0.a), dot(&disp, &m0.g))
