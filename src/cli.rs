@@ -6,11 +6,11 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-use crate::chunks::{self, Chunking, Shard, DEFAULT_CHUNK_POINTS};
 use crate::error::{Error, Result};
+use crate::jobs::chunks::{self, Chunking, Shard, DEFAULT_CHUNK_POINTS};
 use crate::model::Param;
-use crate::output::{write_csv, ColData, Column, ParquetOut};
 use crate::plan::{Plan, DEFAULT_MAX_POINTS};
+use crate::report::parquet::{write_csv, ColData, Column, ParquetOut};
 use crate::spec::SpecFile;
 
 #[derive(Parser, Debug)]
@@ -199,7 +199,7 @@ fn best_map(input: &str, map: Option<&str>, results: &std::path::Path) -> Result
         return Ok(PathBuf::from(input));
     }
     let plan = load(input, DEFAULT_MAX_POINTS)?;
-    let maps: Vec<&str> = crate::run::stems(&plan)
+    let maps: Vec<&str> = crate::jobs::run::stems(&plan)
         .into_iter()
         .filter(|s| *s != "frequency_curves")
         .collect();
@@ -226,20 +226,20 @@ fn best_map(input: &str, map: Option<&str>, results: &std::path::Path) -> Result
         }
     };
     let file = results.join(&plan.name).join(format!("{stem}.parquet"));
-    let sha = crate::run::spec_sha256(&plan.spec_text);
-    let current = crate::output::read_footer(&file).is_ok_and(|(m, _)| {
+    let sha = crate::jobs::run::spec_sha256(&plan.spec_text);
+    let current = crate::report::parquet::read_footer(&file).is_ok_and(|(m, _)| {
         m.get("respmap.spec_sha256") == Some(&sha)
             && m.get("respmap.version").map(String::as_str) == Some(env!("CARGO_PKG_VERSION"))
     });
     if !current {
         eprintln!("{}: missing or stale, running {input}", file.display());
-        crate::run::run_plan(&plan, results, &|_| {})?;
+        crate::jobs::run::run_plan(&plan, results, &|_| {})?;
     }
     Ok(file)
 }
 
 fn best(a: BestArgs) -> Result<()> {
-    use crate::best::{describe_row, feasible, optimum, pareto, write_rows, Bound};
+    use crate::report::best::{describe_row, feasible, optimum, pareto, write_rows, Bound};
     let objective = a
         .minimize
         .clone()
@@ -252,14 +252,18 @@ fn best(a: BestArgs) -> Result<()> {
         ));
     }
     let file = best_map(&a.input, a.map.as_deref(), &a.results)?;
-    let map = crate::chart::MapFile::read(&file)?;
+    let map = crate::report::chart::MapFile::read(&file)?;
     let bounds = a
         .subject_to
         .iter()
         .map(|s| Bound::parse(s))
         .collect::<Result<Vec<_>>>()?;
     let rows = feasible(&map, &bounds)?;
-    let rows = crate::chart::filter_rows(&map, rows, &crate::chart::parse_wheres(&a.wheres)?)?;
+    let rows = crate::report::chart::filter_rows(
+        &map,
+        rows,
+        &crate::report::chart::parse_wheres(&a.wheres)?,
+    )?;
     let total = map.data.columns.first().map_or(0, |c| c.data.len());
     let mut conditions: Vec<String> = a.subject_to.clone();
     conditions.extend(a.wheres.iter().cloned());
@@ -315,7 +319,7 @@ fn beside(file: &std::path::Path, name: String) -> PathBuf {
 }
 
 fn plot(cmd: PlotCommand) -> Result<()> {
-    use crate::chart;
+    use crate::report::chart;
     let written = match cmd {
         PlotCommand::Map {
             file,
@@ -457,7 +461,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
             let started = std::time::Instant::now();
             let set = |done| bar.set_position(done);
             let Some((ch, shard, work)) = chunking else {
-                let summary = pool.install(|| crate::run::run_plan(&plan, &out, &set))?;
+                let summary = pool.install(|| crate::jobs::run::run_plan(&plan, &out, &set))?;
                 bar.finish_and_clear();
                 if !quiet {
                     let files: Vec<String> = summary
@@ -510,7 +514,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
             let pool = pool(threads)?;
             let started = std::time::Instant::now();
             let sum = pool.install(|| {
-                crate::nightly::nightly(&sweeps, &out, force, &|line| eprintln!("{line}"))
+                crate::jobs::nightly::nightly(&sweeps, &out, force, &|line| eprintln!("{line}"))
             })?;
             eprintln!(
                 "{}: {} specs run, {} unchanged, {} failed, in {:.2} s",
@@ -571,7 +575,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
                     "must be a positive number of seconds",
                 ));
             }
-            let hist = crate::run::simulate(&plan, dt_out)?;
+            let hist = crate::jobs::run::simulate(&plan, dt_out)?;
             match out {
                 None => {
                     let names: Vec<&str> = hist.columns.iter().map(|c| c.0).collect();
@@ -645,7 +649,7 @@ pub fn describe(plan: &Plan) -> String {
         plan.base.sensor.name(),
     ));
     // The continuous laws' gains are listed only when a law of the plan reads them.
-    let laws: Vec<crate::time::Law> = plan
+    let laws: Vec<crate::control::Law> = plan
         .axes
         .iter()
         .find_map(|a| match &a.values {
@@ -714,10 +718,10 @@ pub fn describe(plan: &Plan) -> String {
             rt.realisations,
             rt.seed,
             rt.record,
-            crate::random::WARM_UP,
+            crate::road::simulated::WARM_UP,
             rt.road.gd_n0,
             rt.road.speed,
-            crate::random::step_for(&rt.road, 0.0)
+            crate::road::simulated::step_for(&rt.road, 0.0)
         ));
         files.push("time.parquet");
     }

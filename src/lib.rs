@@ -1,27 +1,30 @@
 //! respmap: exact response maps of vehicle suspensions with an inerter.
 //!
 //! The pipeline is straight: a TOML [`spec`] is checked into a [`plan`] (grid expanded, every
-//! value validated before any work), each grid point runs as a job on the rayon pool
-//! ([`run`]), and the [`output`] writer stores the map as Parquet in plan order, as single
-//! files or as the fixed chunks of a sharded, resumable run ([`chunks`]). [`chart`] turns
-//! the maps into design charts.
-//! Physics ([`model`], [`time`], [`semiactive`], [`frequency`], [`rms`], [`linalg`]) knows nothing of files,
-//! progress bars or the CLI.
+//! value validated before any work), each grid point runs its jobs on the rayon pool
+//! ([`jobs`]), and the writer stores the maps as Parquet in plan order ([`report::parquet`]),
+//! as single files or as the fixed chunks of a sharded, resumable run ([`jobs::chunks`]).
+//! [`report`] turns the maps into design charts and best designs.
+//!
+//! Physics knows nothing of files, progress bars or the CLI:
+//! - [`model`]: a suspension as a network of two-terminal elements, reduced to state space;
+//! - [`control`]: the semi-active laws;
+//! - [`step`]: the step-road time job (the exact piecewise-affine engine, and RK4 for the
+//!   continuous laws);
+//! - [`frequency`]: the frequency job of the linear system;
+//! - [`road`]: ISO 8608 random roads, analytic (H₂) and simulated, and the Wk filter;
+//! - [`numerics`]: the small dense kernels under all of them.
 
-pub mod best;
-pub mod chart;
-pub mod chunks;
 pub mod cli;
+pub mod columns;
+pub mod control;
 pub mod error;
 pub mod frequency;
-pub mod linalg;
+pub mod jobs;
 pub mod model;
-pub mod nightly;
-pub mod output;
+pub mod numerics;
 pub mod plan;
-pub mod random;
-pub mod rms;
-pub mod run;
-pub mod semiactive;
+pub mod report;
+pub mod road;
 pub mod spec;
-pub mod time;
+pub mod step;

@@ -7,8 +7,9 @@
 use std::path::{Path, PathBuf};
 
 use assert_cmd::Command;
+use respmap::control::{Law, Sensor};
 use respmap::model::{default_values, Layout, Param};
-use respmap::time::{step_response, Law, Sensor, StepJob, StepMetrics};
+use respmap::step::{step_response, StepJob, StepMetrics};
 
 fn bin() -> Command {
     Command::cargo_bin("respmap").unwrap()
@@ -32,7 +33,7 @@ fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         sensor: Sensor::Suspension,
         height: 0.02,
         duration: 5.0,
-        dt: respmap::semiactive::DT,
+        dt: respmap::step::rk4::DT,
     }
 }
 
@@ -705,7 +706,8 @@ fn run_writes_frequency_maps_and_curves() {
     );
 }
 
-use respmap::rms::{rms_response, RandomRoad, Wk};
+use respmap::road::rms::rms_response;
+use respmap::road::{RandomRoad, Wk};
 
 fn class_c() -> RandomRoad {
     RandomRoad {
@@ -811,7 +813,7 @@ fn run_writes_the_rms_map() {
 
 #[test]
 fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
-    use respmap::random::{cosines, random_response, step_for, Profile};
+    use respmap::road::simulated::{cosines, random_response, step_for, Profile};
     // Passive ISD on class C at 20 m/s: the simulated RMS against the exact expectation of
     // the realisation (Σ a_k²/2 |G(iω_k)|², the direct-solve FRF) and against H2.
     let layout = Layout::preset("shen-isd").unwrap();
@@ -831,7 +833,11 @@ fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
                 *e += 0.5 * a * a * gain * gain / 2.0;
             }
         }
-        profiles.push(Profile::new(&cos, record + respmap::random::WARM_UP, dt));
+        profiles.push(Profile::new(
+            &cos,
+            record + respmap::road::simulated::WARM_UP,
+            dt,
+        ));
     }
     let sim = random_response(&layout, &v, Law::Passive, &profiles, record, &wk).unwrap();
     let h2 = rms_response(&layout, &v, &road, &wk).unwrap();
@@ -875,9 +881,9 @@ fn random_road_dead_band_reaches_the_passive_limit() {
     );
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
-    let t = respmap::output::read_parquet(&out.join("r/time.parquet")).unwrap();
+    let t = respmap::report::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
     let col = |n: &str| match &t.columns.iter().find(|c| c.name == n).unwrap().data {
-        respmap::output::ColData::F64(v) => v.clone(),
+        respmap::report::parquet::ColData::F64(v) => v.clone(),
         other => panic!("{n}: {other:?}"),
     };
     // Rows: passive (twice: the band is not read), on-off with v0 = 10, on-off with v0 = 0.
@@ -1210,7 +1216,7 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
     // Every visible chunk is whole: a reader sees complete files only.
     let done = visible(&time);
     for p in &done {
-        let (meta, rows) = respmap::output::read_footer(p).unwrap();
+        let (meta, rows) = respmap::report::parquet::read_footer(p).unwrap();
         let first: u64 = meta["respmap.first_point"].parse().unwrap();
         assert_eq!(rows, 256.min(4800 - first), "{}", p.display());
     }
@@ -1282,9 +1288,9 @@ fn plot_cmd(args: &[&str]) -> assert_cmd::assert::Assert {
 }
 
 /// A float column of a map read back.
-fn f64_col(t: &respmap::output::ParquetIn, name: &str) -> Vec<Option<f64>> {
+fn f64_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Option<f64>> {
     match &t.columns.iter().find(|c| c.name == name).unwrap().data {
-        respmap::output::ColData::F64(v) => v.clone(),
+        respmap::report::parquet::ColData::F64(v) => v.clone(),
         other => panic!("{name} is not a float column: {other:?}"),
     }
 }
@@ -1321,7 +1327,7 @@ fn plot_map_draws_a_heat_map_and_names_the_best_point() {
     assert!(out.join("map3/zs_peak-b-k2.png").exists());
     let said = stdout(&a);
     // The best point, found independently from the rows of the file.
-    let t = respmap::output::read_parquet(&map).unwrap();
+    let t = respmap::report::parquet::read_parquet(&map).unwrap();
     let (z, cm, b) = (
         f64_col(&t, "zs_peak"),
         f64_col(&t, "c_max"),
@@ -1334,7 +1340,7 @@ fn plot_map_draws_a_heat_map_and_names_the_best_point() {
         .unwrap();
     let shown = format!(
         "min zs_peak = {} m at b = {} kg",
-        respmap::chart::num(best),
+        respmap::report::chart::num(best),
         b[k].unwrap()
     );
     assert!(said.starts_with(&shown), "{said} vs {shown}");
@@ -1450,12 +1456,12 @@ fn plot_errors_name_the_flag_and_the_fix() {
     fails(&args, "--out: x.jpg: use a .png or .svg file name");
     // A Parquet file respmap did not write.
     let foreign = dir.path().join("foreign.parquet");
-    let cols = vec![respmap::output::Column::new(
+    let cols = vec![respmap::report::parquet::Column::new(
         "b",
         false,
-        respmap::output::ColData::F64(vec![Some(1.0)]),
+        respmap::report::parquet::ColData::F64(vec![Some(1.0)]),
     )];
-    let mut w = respmap::output::ParquetOut::create(&foreign, &cols, &[]).unwrap();
+    let mut w = respmap::report::parquet::ParquetOut::create(&foreign, &cols, &[]).unwrap();
     w.write_group(&cols).unwrap();
     w.finish().unwrap();
     fails(
@@ -1736,7 +1742,7 @@ fn best_runs_a_stale_spec_and_names_bad_bounds() {
     .success();
     assert!(res.join("map3/time.parquet").exists());
     let text = stdout(&a);
-    let t = respmap::output::read_parquet(&res.join("map3/time.parquet")).unwrap();
+    let t = respmap::report::parquet::read_parquet(&res.join("map3/time.parquet")).unwrap();
     let (z, tr, cm) = (
         f64_col(&t, "zs_peak"),
         f64_col(&t, "travel_peak"),
@@ -1783,8 +1789,10 @@ fn best_runs_a_stale_spec_and_names_bad_bounds() {
 /// but `layout` (a custom network assembles into the same M, C, K as its preset).
 fn same_maps_but_layout(po: &Path, co: &Path) {
     for file in ["time", "frequency"] {
-        let a = respmap::output::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
-        let b = respmap::output::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
+        let a =
+            respmap::report::parquet::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
+        let b =
+            respmap::report::parquet::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
         assert_eq!(a.columns.len(), b.columns.len());
         for (x, y) in a.columns.iter().zip(&b.columns) {
             assert_eq!(x.name, y.name);
@@ -1900,7 +1908,7 @@ fn own_parameter_names_are_values_columns_and_sweep_axes() {
     );
     let out = dir.path().join("o");
     run_args(&custom, &out, &[]).success();
-    let t = respmap::output::read_parquet(&out.join("n/time.parquet")).unwrap();
+    let t = respmap::report::parquet::read_parquet(&out.join("n/time.parquet")).unwrap();
     let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
     let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
     assert_eq!(
@@ -2001,7 +2009,7 @@ fn with_law(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
 /// exact one, and its order of convergence.
 #[test]
 fn continuous_laws_with_a_closed_band_are_the_passive_damper() {
-    use respmap::semiactive::{integrate, metrics, step_metrics};
+    use respmap::step::rk4::{integrate, metrics, step_metrics};
     let band = [
         (Param::C, 944.0),
         (Param::CMin, 944.0),
@@ -2046,7 +2054,7 @@ fn continuous_laws_with_a_closed_band_are_the_passive_damper() {
 /// first-order effect that shows most in acc_rms (the acceleration jumps at a switch).
 #[test]
 fn skyhook_with_an_unbounded_gain_meets_the_exact_on_off_law() {
-    use respmap::semiactive::step_metrics;
+    use respmap::step::rk4::step_metrics;
     for layout in ["conventional", "shen-isd"] {
         // The continuous laws read the damper's own stroke rate: the on-off law with the
         // damper sensor is their limit.
@@ -2084,18 +2092,18 @@ fn continuous_laws_run_from_specs_on_both_roads() {
     let step = write(dir.path(), "s.toml", "name = \"s\"\n[time]\nduration = 2.0\n[sweep]\nlaw = [\"skyhook\", \"groundhook\", \"hybrid\"]\nb = [0.0, 220.0]\nc_sky = [1500.0, 3000.0]\n");
     let out = dir.path().join("o");
     run_args(&step, &out, &[]).success();
-    let t = respmap::output::read_parquet(&out.join("s/time.parquet")).unwrap();
+    let t = respmap::report::parquet::read_parquet(&out.join("s/time.parquet")).unwrap();
     let col = |n: &str| t.columns.iter().find(|c| c.name == n).unwrap().data.clone();
-    let respmap::output::ColData::Str(status) = col("status") else {
+    let respmap::report::parquet::ColData::Str(status) = col("status") else {
         panic!()
     };
-    let respmap::output::ColData::F64(b) = col("b") else {
+    let respmap::report::parquet::ColData::F64(b) = col("b") else {
         panic!()
     };
-    let respmap::output::ColData::F64(cg) = col("c_gnd") else {
+    let respmap::report::parquet::ColData::F64(cg) = col("c_gnd") else {
         panic!()
     };
-    let respmap::output::ColData::Str(law) = col("law") else {
+    let respmap::report::parquet::ColData::Str(law) = col("law") else {
         panic!()
     };
     for r in 0..status.len() {
@@ -2116,10 +2124,10 @@ fn continuous_laws_run_from_specs_on_both_roads() {
     let (ao, po) = (dir.path().join("ao"), dir.path().join("po"));
     run_args(&a, &ao, &[]).success();
     run_args(&p, &po, &[]).success();
-    let ra = respmap::output::read_parquet(&ao.join("a/time.parquet")).unwrap();
-    let rp = respmap::output::read_parquet(&po.join("a/time.parquet")).unwrap();
+    let ra = respmap::report::parquet::read_parquet(&ao.join("a/time.parquet")).unwrap();
+    let rp = respmap::report::parquet::read_parquet(&po.join("a/time.parquet")).unwrap();
     for name in ["acc_rms", "acc_wk_rms", "travel_rms", "tyre_force_rms"] {
-        let get = |t: &respmap::output::ParquetIn| {
+        let get = |t: &respmap::report::parquet::ParquetIn| {
             format!(
                 "{:?}",
                 t.columns.iter().find(|c| c.name == name).unwrap().data

@@ -9,11 +9,11 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::output::{read_footer, read_parquet, Column};
-use crate::plan::Plan;
-use crate::run::{
+use crate::jobs::run::{
     base_meta, check_out, group_rows, open_out, rows_for, run_range, schema_of, stems, Shared,
 };
+use crate::plan::Plan;
+use crate::report::parquet::{read_footer, read_parquet, Column};
 
 /// Points per chunk unless `--chunk-points` says otherwise (one row group of a time map).
 pub const DEFAULT_CHUNK_POINTS: u64 = 65_536;

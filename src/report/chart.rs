@@ -13,7 +13,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::output::{read_parquet, ColData, Column, ParquetIn};
+use crate::report::parquet::{read_parquet, ColData, Column, ParquetIn};
 
 /// The unit of a column respmap writes (parameters, metrics, history columns), if it has one.
 pub fn unit(name: &str) -> Option<&'static str> {
@@ -545,7 +545,7 @@ pub fn best_text(s: &Slice, max: bool) -> Option<String> {
 fn font_once() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
+        let bytes: &'static [u8] = include_bytes!("../../assets/DejaVuSans.ttf");
         for style in [FontStyle::Normal, FontStyle::Bold] {
             // The font is part of the binary; a failure here is a bug, not bad input.
             plotters::style::register_font("sans-serif", style, bytes)

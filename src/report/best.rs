@@ -4,9 +4,9 @@
 
 use std::path::Path;
 
-use crate::chart::{num, with_unit, MapFile};
 use crate::error::{Error, Result};
-use crate::output::{ColData, Column, ParquetOut};
+use crate::report::chart::{num, with_unit, MapFile};
+use crate::report::parquet::{ColData, Column, ParquetOut};
 
 /// `metric < value` and the like (`--subject-to`).
 #[derive(Clone, Debug, PartialEq)]

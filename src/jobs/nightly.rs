@@ -6,11 +6,11 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::chart::{self, MapFile};
 use crate::error::{Error, Result};
-use crate::output::read_footer;
+use crate::jobs::run::{run_plan, simulate, spec_sha256, stems};
 use crate::plan::{ChartKind, Plan, DEFAULT_MAX_POINTS};
-use crate::run::{run_plan, simulate, spec_sha256, stems};
+use crate::report::chart::{self, MapFile};
+use crate::report::parquet::read_footer;
 use crate::spec::SpecFile;
 
 const RECORD: &str = "nightly.toml";

@@ -13,8 +13,9 @@
 
 use faer::c64;
 
-use crate::linalg::{Modal, ModalError, Scalar};
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Values, NODE_S, NODE_U};
+use crate::numerics::dense::Scalar;
+use crate::numerics::{Modal, ModalError};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
 pub const OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
@@ -251,10 +252,10 @@ impl PoleResidue {
                 continue;
             }
             let pair = l.im > 0.0;
-            let (v, w) = crate::linalg::eigenvectors(a, n, l, scale, true)?;
+            let (v, w) = crate::numerics::eigen::eigenvectors(a, n, l, scale, true)?;
             let wv: c64 = w.iter().zip(&v).map(|(a, b)| a * b).sum();
             let cond = 1.0 / wv.norm();
-            if !(cond.is_finite() && cond <= crate::linalg::MAX_EIGENVECTOR_CONDITION) {
+            if !(cond.is_finite() && cond <= crate::numerics::modal::MAX_EIGENVECTOR_CONDITION) {
                 return None;
             }
             let ug = w.iter().zip(g).map(|(a, b)| a * b).sum::<c64>() / wv;
@@ -476,9 +477,9 @@ impl PoleResidue {
 /// Solves `a x = b` in place (b → x) by Gaussian elimination with partial pivoting; `a` is
 /// destroyed. False when a pivot vanishes.
 pub fn small_solve<T: Scalar>(a: &mut [T], b: &mut [T], n: usize) -> bool {
-    let mut piv = [0usize; crate::linalg::MAX_LU];
-    crate::linalg::lu_factor(a, &mut piv[..n], n) && {
-        crate::linalg::lu_solve(a, &piv[..n], b, n);
+    let mut piv = [0usize; crate::numerics::dense::MAX_LU];
+    crate::numerics::dense::lu_factor(a, &mut piv[..n], n) && {
+        crate::numerics::dense::lu_solve(a, &piv[..n], b, n);
         true
     }
 }
@@ -655,7 +656,7 @@ pub(crate) fn point_poles(
     let n = ss.a.nrows();
     let kt = layout.tyre_stiffness(values);
     let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
-    Ok(match crate::linalg::small_eigenvalues(&flat, n) {
+    Ok(match crate::numerics::eigen::small_eigenvalues(&flat, n) {
         Some(lam) => {
             let (rows, direct) = PoleResidue::outputs(ss, kt);
             let pr = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct);
@@ -835,7 +836,7 @@ mod tests {
             let pr = PoleResidue::of_state_space(&modal, ss, kt);
             // The production path: residues from left and right eigenvectors.
             let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
-            let lam = crate::linalg::small_eigenvalues(&flat, n).unwrap();
+            let lam = crate::numerics::eigen::small_eigenvalues(&flat, n).unwrap();
             let (rows, direct) = PoleResidue::outputs(ss, kt);
             let fast = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct).unwrap();
             let frf = Frf::new(&layout, &v);

@@ -15,9 +15,10 @@
 
 use faer::c64;
 
+use crate::control::{add_blend, continuous_damper, mixed_blend, Law};
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
-use crate::rms::{static_load, RandomRoad, RmsMetrics, Wk};
-use crate::time::{add_blend, continuous_damper, mixed_blend, Law};
+use crate::road::rms::RmsMetrics;
+use crate::road::{static_load, RandomRoad, Wk};
 
 /// Cosines per realisation.
 pub const COSINES: usize = 200;
@@ -44,7 +45,7 @@ pub fn cosines(road: &RandomRoad, seed: u64, realisation: u32) -> Vec<(f64, f64,
         .map(|k| {
             let (lo, hi) = (N_LO * ratio.powi(k as i32), N_LO * ratio.powi(k as i32 + 1));
             let n = (lo * hi).sqrt();
-            let gd = road.gd_n0 * (n / crate::rms::N0).powi(-2);
+            let gd = road.gd_n0 * (n / crate::road::N0).powi(-2);
             let a = (2.0 * gd * (hi - lo)).sqrt();
             let u = (splitmix(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
             (
@@ -309,7 +310,7 @@ fn check_affine(layout: &Layout, values: &Values, modes: &[ModeRows]) -> Result<
 /// The state at static equilibrium for z_r = 1: x_ss = −A⁻¹ g.
 fn static_state(m: &ModeRows) -> Vec<f64> {
     let n = m.n;
-    match crate::linalg::small_inverse(&m.a, n) {
+    match crate::numerics::dense::small_inverse(&m.a, n) {
         Some(inv) => (0..n)
             .map(|i| -(0..n).map(|j| inv[i * n + j] * m.g[j]).sum::<f64>())
             .collect(),

@@ -2,12 +2,13 @@
 //! axis varying fastest) with every value validated before any work is done. A plan hands out
 //! grid points by index, so huge grids are never materialised.
 
+use crate::control::{Law, Sensor};
 use crate::error::{Error, Result};
 use crate::frequency::FreqGrid;
 use crate::model::{default_values, Layout, Param, Quantity, Values};
-use crate::rms::{class_gd, RandomRoad};
+use crate::road::{class_gd, RandomRoad};
 use crate::spec::SpecFile;
-use crate::time::{Law, Sensor, StepJob};
+use crate::step::StepJob;
 
 /// Default cap on the number of grid points (`--max-points` overrides it).
 pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
@@ -1135,7 +1136,7 @@ impl Plan {
             .time
             .as_ref()
             .and_then(|t| t.dt)
-            .unwrap_or(crate::semiactive::DT);
+            .unwrap_or(crate::step::rk4::DT);
         if random_time.is_some() && spec.time.as_ref().is_some_and(|t| t.dt.is_some()) {
             return Err(key_err(
                 "time.dt",

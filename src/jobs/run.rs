@@ -9,11 +9,12 @@ use sha2::{Digest, Sha256};
 use crate::error::{Error, Result};
 use crate::frequency::{frequency_response, Curves, FreqMetrics, FreqScratch, OUTPUTS};
 use crate::model::Param;
-use crate::output::{ColData, Column, ParquetOut};
 use crate::plan::{Plan, Point};
-use crate::random::{cosines, random_response, step_for, Profile, RandomMetrics, WARM_UP};
-use crate::rms::{rms_response, RmsMetrics, Wk};
-use crate::time::{step_response, StepMetrics};
+use crate::report::parquet::{ColData, Column, ParquetOut};
+use crate::road::rms::{rms_response, RmsMetrics};
+use crate::road::simulated::{cosines, random_response, step_for, Profile, RandomMetrics, WARM_UP};
+use crate::road::Wk;
+use crate::step::{step_response, StepMetrics};
 
 /// Points computed between progress updates and gathered before writing.
 const CHUNK: u64 = 1024;
@@ -52,7 +53,7 @@ pub type PointResult = std::result::Result<StepMetrics, String>;
 /// Runs one grid point. A non-finite metric is a failed point, not a number.
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
-    let m = crate::semiactive::step_metrics(&job).map_err(|e| e.to_string())?;
+    let m = crate::step::rk4::step_metrics(&job).map_err(|e| e.to_string())?;
     if metric_values(&m).iter().all(|v| v.is_finite()) {
         Ok(m)
     } else {
@@ -104,7 +105,7 @@ impl PointCols {
         self.layout.push(Some(p.layout.clone()));
         self.law.push(Some(p.law.name().to_string()));
         // Only the on-off law reads the sensor; the continuous laws use the damper's own velocity.
-        let sensed = p.law == crate::time::Law::OnOff;
+        let sensed = p.law == crate::control::Law::OnOff;
         self.sensor
             .push(sensed.then(|| p.sensor.name().to_string()));
         for (k, param) in Param::ALL.iter().enumerate() {
@@ -611,14 +612,14 @@ impl Sink<'_> {
 }
 
 /// The time history of the plan's base point, sampled every `dt` seconds.
-pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::time::History> {
+pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::step::History> {
     let job = plan.job(&plan.base);
-    let bad = |e: crate::time::SimError| {
+    let bad = |e: crate::step::SimError| {
         Error::input("simulate", format!("this point has no valid response: {e}"))
     };
     // The continuous laws' histories are their RK4 samples, every dt (rounded to the step).
     if job.law.continuous() {
-        let tr = crate::semiactive::integrate(&job, job.dt).map_err(bad)?;
+        let tr = crate::step::rk4::integrate(&job, job.dt).map_err(bad)?;
         return Ok(tr.history(dt));
     }
     Ok(step_response(&job).map_err(bad)?.history(dt))

@@ -6,8 +6,9 @@
 //! are refined between samples by cubic Hermite interpolation on the sampled rates, the
 //! settling exit by the same cubic, the RMS values by the trapezoid rule.
 
+use crate::control::{add_blend, continuous_damper, mixed_blend, Law};
 use crate::model::{Param, PhysicsError, StateSpace, Terminal, NODE_S, NODE_U};
-use crate::time::{add_blend, continuous_damper, mixed_blend, Law, SimError, StepJob, StepMetrics};
+use crate::step::{SimError, StepJob, StepMetrics};
 
 /// The default RK4 step, s (`[time] dt`). The tests measure what it gives against the exact
 /// path (README).
@@ -39,13 +40,13 @@ pub struct Trajectory {
 impl Trajectory {
     /// The samples every `dt_out` (rounded to a whole number of steps, at least one) as the
     /// columns of `respmap simulate`.
-    pub fn history(&self, dt_out: f64) -> crate::time::History {
+    pub fn history(&self, dt_out: f64) -> crate::step::History {
         let every = ((dt_out / self.dt).round() as usize).max(1);
         let picked: Vec<&Sample> = self.samples.iter().step_by(every).collect();
         let col = |f: &dyn Fn(&Sample) -> f64| picked.iter().map(|p| f(p)).collect::<Vec<f64>>();
         let h = self.height;
         let kt = self.kt;
-        crate::time::History {
+        crate::step::History {
             columns: vec![
                 ("t", col(&|p| p.t)),
                 ("z_r", col(&|_| h)),
@@ -379,15 +380,15 @@ pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
     if job.law.continuous() {
         Ok(metrics(&integrate(job, job.dt)?))
     } else {
-        Ok(crate::time::step_response(job)?.metrics)
+        Ok(crate::step::step_response(job)?.metrics)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::{Law, Sensor};
     use crate::model::default_values;
-    use crate::time::{Law, Sensor};
 
     /// The laws at hand-worked states (c_sky = c_gnd = 2500, band 800 … 1500 Ns/m).
     #[test]
@@ -418,7 +419,7 @@ mod tests {
     /// ADD's algebraic loop at hand-worked accelerations.
     #[test]
     fn add_is_solved_consistently() {
-        use crate::time::add_blend;
+        use crate::control::add_blend;
         // Both ends keep z_s'' v_rel > 0: c_max.
         assert_eq!(add_blend(2.0, 1.0, 0.5), 1.0);
         // Both ends keep it ≤ 0: c_min.
@@ -462,7 +463,7 @@ mod tests {
     /// The mixed SH–ADD rule and its loop at hand-worked states (ω_x = 10 rad/s).
     #[test]
     fn mixed_sh_add_at_hand_checked_states() {
-        use crate::time::{mixed_blend, mixed_rule};
+        use crate::control::{mixed_blend, mixed_rule};
         // |z_s''| = 0.5 ≤ 10·0.1: skyhook's rule, z_s' v_d = 0.1·0.2 > 0 → on.
         assert!(mixed_rule(-0.5, 0.1, 0.2, 10.0));
         // |z_s''| = 2 > 1: ADD's rule, z_s'' v_d = −2·0.2 < 0 → off.
@@ -481,7 +482,7 @@ mod tests {
     /// or sits on the rule's boundary.
     #[test]
     fn mixed_trajectory_obeys_the_rule_at_every_sample() {
-        use crate::time::mixed_rule;
+        use crate::control::mixed_rule;
         let v = default_values();
         let omega = v[Param::OmegaX.index()];
         let j = StepJob {

@@ -1,0 +1,8 @@
+//! Running a plan: the job kinds a spec can ask for ([`JobKind`]), the row buffers of their
+//! maps ([`rows`]), the run on the rayon pool in plan order ([`run`]), sharded and resumable
+//! chunked runs ([`chunks`]) and the nightly regeneration of `results/` ([`nightly`]).
+
+pub mod chunks;
+pub mod nightly;
+pub mod rows;
+pub mod run;

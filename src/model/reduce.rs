@@ -1,0 +1,368 @@
+//! The reduction of a network to a first-order state-space system `x' = A x + g z_r` that
+//! stays valid for massless nodes (see the module doc of [`crate::model`]).
+
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use faer::Mat;
+
+use super::{Element, Layout, Network, Terminal, Values};
+use crate::numerics::dense::Dense;
+
+/// Why a grid point has no valid linear model. Becomes the row's `status`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PhysicsError {
+    #[error("node {0} floats: no mass, inerter, damper or spring of non-zero value holds it")]
+    Floating(String),
+    #[error("the {0} matrix of nodes {1} is singular")]
+    Singular(&'static str, String),
+    #[error("no unique static equilibrium: a node has no stiffness path to the road")]
+    NoEquilibrium,
+    #[error("non-finite value in the {0}")]
+    NonFinite(&'static str),
+    #[error("a continuous law needs the state matrix affine in the damper value (the controlled damper between nodes with inertia); it is not here (a massless damped node, e.g. b = 0)")]
+    NotAffine,
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// How each node is reduced; the same for every damping mode of a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reduction {
+    /// Nodes with inertance: position and velocity are states.
+    pub inertial: Vec<usize>,
+    /// Nodes with damping but no inertance: position is a state.
+    pub damped: Vec<usize>,
+    /// Nodes with neither: position condensed out.
+    pub algebraic: Vec<usize>,
+    /// Inertial or damped nodes with no stiffness (no spring of non-zero value): no force
+    /// depends on their position, so it is not a state (its offset would be a free
+    /// integration constant); their velocity still is, or follows from the others'.
+    pub loose: Vec<usize>,
+}
+
+impl Reduction {
+    /// Classifies the nodes from the networks of all modes (a node is damped if any mode damps it).
+    pub fn classify(nets: &[Network], names: &[String]) -> Result<Reduction, PhysicsError> {
+        let n = names.len();
+        let (mut inertial, mut damped, mut algebraic) = (vec![], vec![], vec![]);
+        for i in 0..n {
+            let has = |f: &dyn Fn(&Network) -> f64| nets.iter().any(|net| f(net) > 0.0);
+            if has(&|net| net.m[(i, i)]) {
+                inertial.push(i);
+            } else if has(&|net| net.c[(i, i)]) {
+                damped.push(i);
+            } else if has(&|net| net.k[(i, i)]) {
+                algebraic.push(i);
+            } else {
+                return Err(PhysicsError::Floating(names[i].to_string()));
+            }
+        }
+        let loose = inertial
+            .iter()
+            .chain(&damped)
+            .copied()
+            .filter(|&i| nets.iter().all(|net| net.k[(i, i)] == 0.0))
+            .collect();
+        Ok(Reduction {
+            inertial,
+            damped,
+            algebraic,
+            loose,
+        })
+    }
+
+    /// The state: positions of the inertial nodes, their velocities, positions of the
+    /// damped nodes (loose nodes have no position state).
+    pub fn state_len(&self) -> usize {
+        self.inertial.len() + self.damped.len() - self.loose.len() + self.inertial.len()
+    }
+
+    /// State index of the position of R node k (inertial nodes first, then damped), if any.
+    fn position_state(&self, k: usize) -> Option<usize> {
+        let ni = self.inertial.len();
+        let node = if k < ni {
+            self.inertial[k]
+        } else {
+            self.damped[k - ni]
+        };
+        if self.loose.contains(&node) {
+            return None;
+        }
+        let held = |nodes: &[usize], upto: usize| {
+            nodes[..upto]
+                .iter()
+                .filter(|i| !self.loose.contains(i))
+                .count()
+        };
+        let npi = held(&self.inertial, ni);
+        Some(if k < ni {
+            held(&self.inertial, k)
+        } else {
+            npi + ni + held(&self.damped, k - ni)
+        })
+    }
+
+    /// State index of the velocity of inertial node k.
+    fn velocity_state(&self, k: usize) -> usize {
+        let npi = self
+            .inertial
+            .iter()
+            .filter(|i| !self.loose.contains(i))
+            .count();
+        npi + k
+    }
+
+    /// Whether node i has a position (loose nodes do not).
+    pub fn has_position(&self, i: usize) -> bool {
+        !self.loose.contains(&i)
+    }
+}
+
+/// A linear time-invariant mode `x' = A x + g z_r` with output rows for node positions:
+/// `q_j = pos[j] · x + pos_u[j] z_r`.
+#[derive(Clone, Debug)]
+pub struct StateSpace {
+    pub a: Mat<f64>,
+    pub g: Vec<f64>,
+    pub pos: Mat<f64>,
+    pub pos_u: Vec<f64>,
+    /// Node velocities, `v_j = vel[j] · x + vel_u[j] z_r`.
+    pub vel: Mat<f64>,
+    pub vel_u: Vec<f64>,
+    /// False for loose nodes, whose `pos` row is zero (no position state).
+    pub has_pos: Vec<bool>,
+}
+
+fn names(layout_names: &[String], idx: &[usize]) -> String {
+    idx.iter()
+        .map(|&i| layout_names[i].as_str())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+impl StateSpace {
+    /// Reduces one mode's network. State order: positions of inertial nodes, their velocities,
+    /// then positions of damped massless nodes.
+    pub fn reduce(
+        net: &Network,
+        red: &Reduction,
+        node_names: &[String],
+    ) -> Result<StateSpace, PhysicsError> {
+        let (ii, dd, aa) = (&red.inertial, &red.damped, &red.algebraic);
+        let (ni, nd) = (ii.len(), dd.len());
+        let nx = red.state_len();
+        let n = node_names.len();
+        // R = I ∪ D, in state order.
+        let rr: Vec<usize> = ii.iter().chain(dd.iter()).copied().collect();
+        let nr = rr.len();
+        // Position of each R node as a state index (none for loose nodes, whose columns
+        // of K are zero).
+        let state_of_r = |k: usize| red.position_state(k);
+
+        // Static condensation of algebraic nodes: q_A = Kaa⁻¹ (r_A u − K_AR q_R).
+        let kaa = Dense::select(&net.k, aa, aa);
+        let kaa_inv = kaa
+            .checked_inverse()
+            .ok_or_else(|| PhysicsError::Singular("stiffness", names(node_names, aa)))?;
+        let kar = Dense::select(&net.k, aa, &rr);
+        let r_a = Dense::from_fn(aa.len(), 1, |i, _| net.r[aa[i]]);
+        let qa_q = kaa_inv.mul(&kar).neg(); // nA × nR
+        let qa_u = kaa_inv.mul(&r_a); // nA × 1
+        let kra = Dense::select(&net.k, &rr, aa);
+        // K_RR − K_RA Kaa⁻¹ K_AR
+        let k_hat = Dense::select(&net.k, &rr, &rr).add_scaled(1.0, &kra.mul(&qa_q));
+        let r_r = Dense::from_fn(nr, 1, |i, _| net.r[rr[i]]);
+        let r_hat = r_r.add_scaled(1.0, &kra.mul(&qa_u));
+
+        // Rows over the state for q_R.
+        let mut q_r_rows = Dense::zeros(nr, nx);
+        for k in 0..nr {
+            if let Some(j) = state_of_r(k) {
+                q_r_rows.set(k, j, 1.0);
+            }
+        }
+        let k_hat_x = k_hat.mul(&q_r_rows); // nR × nx: K̂ q_R as rows over x
+        let mut v_i_rows = Dense::zeros(ni, nx);
+        for k in 0..ni {
+            v_i_rows.set(k, red.velocity_state(k), 1.0);
+        }
+
+        // Damped massless nodes: v_D = Cdd⁻¹ (r̂_D u − C_DI v_I − K̂_D q_R).
+        let cdd = Dense::select(&net.c, dd, dd);
+        let cdd_inv = cdd
+            .checked_inverse()
+            .ok_or_else(|| PhysicsError::Singular("damping", names(node_names, dd)))?;
+        let cdi = Dense::select(&net.c, dd, ii);
+        let k_hat_d = Dense::from_fn(nd, nx, |i, j| k_hat_x.at(ni + i, j));
+        let r_hat_d = Dense::from_fn(nd, 1, |i, _| r_hat.at(ni + i, 0));
+        let vd_x = cdd_inv
+            .mul(&cdi.mul(&v_i_rows).add_scaled(1.0, &k_hat_d))
+            .neg(); // nD × nx
+        let vd_u = cdd_inv.mul(&r_hat_d); // nD × 1
+
+        // Inertial nodes: a_I = Mii⁻¹ (r̂_I u − C_II v_I − C_ID v_D − K̂_I q_R).
+        let mii = Dense::select(&net.m, ii, ii);
+        let mii_inv = mii
+            .checked_inverse()
+            .ok_or_else(|| PhysicsError::Singular("inertance", names(node_names, ii)))?;
+        let cii = Dense::select(&net.c, ii, ii);
+        let cid = Dense::select(&net.c, ii, dd);
+        let k_hat_i = Dense::from_fn(ni, nx, |i, j| k_hat_x.at(i, j));
+        let r_hat_i = Dense::from_fn(ni, 1, |i, _| r_hat.at(i, 0));
+        let force_x = cii
+            .mul(&v_i_rows)
+            .add_scaled(1.0, &cid.mul(&vd_x))
+            .add_scaled(1.0, &k_hat_i)
+            .neg();
+        let force_u = r_hat_i.add_scaled(-1.0, &cid.mul(&vd_u));
+        let ai_x = mii_inv.mul(&force_x);
+        let ai_u = mii_inv.mul(&force_u);
+
+        let mut a = Mat::<f64>::zeros(nx, nx);
+        let mut g = vec![0.0; nx];
+        for k in 0..ni {
+            let v = red.velocity_state(k);
+            if let Some(p) = state_of_r(k) {
+                a[(p, v)] = 1.0;
+            }
+            for j in 0..nx {
+                a[(v, j)] = ai_x.at(k, j);
+            }
+            g[v] = ai_u.at(k, 0);
+        }
+        for k in 0..nd {
+            if let Some(p) = state_of_r(ni + k) {
+                for j in 0..nx {
+                    a[(p, j)] = vd_x.at(k, j);
+                }
+                g[p] = vd_u.at(k, 0);
+            }
+        }
+
+        // Output rows for every node's position.
+        let mut pos = Mat::<f64>::zeros(n, nx);
+        let mut pos_u = vec![0.0; n];
+        for (k, &node) in rr.iter().enumerate() {
+            if let Some(j) = state_of_r(k) {
+                pos[(node, j)] = 1.0;
+            }
+        }
+        for (k, &node) in aa.iter().enumerate() {
+            for kr in 0..nr {
+                if let Some(j) = state_of_r(kr) {
+                    pos[(node, j)] = qa_q.at(k, kr);
+                }
+            }
+            pos_u[node] = qa_u.at(k, 0);
+        }
+        // Velocity rows: inertial nodes' are states, damped nodes' follow from the state
+        // (v_D above), an algebraic node's from the nodes it is condensed on (the road's own
+        // rate left out: the step road is at rest after t = 0).
+        let mut vel = Mat::<f64>::zeros(n, nx);
+        let mut vel_u = vec![0.0; n];
+        for (k, &node) in ii.iter().enumerate() {
+            vel[(node, red.velocity_state(k))] = 1.0;
+        }
+        for (k, &node) in dd.iter().enumerate() {
+            for j in 0..nx {
+                vel[(node, j)] = vd_x.at(k, j);
+            }
+            vel_u[node] = vd_u.at(k, 0);
+        }
+        for (k, &node) in aa.iter().enumerate() {
+            for (kr, &src) in rr.iter().enumerate() {
+                let w = qa_q.at(k, kr);
+                for j in 0..nx {
+                    vel[(node, j)] += w * vel[(src, j)];
+                }
+                vel_u[node] += w * vel_u[src];
+            }
+        }
+
+        let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
+            && g.iter().all(|x| x.is_finite());
+        if !finite {
+            return Err(PhysicsError::NonFinite("state matrix"));
+        }
+        let has_pos = (0..n).map(|i| red.has_position(i)).collect();
+        Ok(StateSpace {
+            a,
+            g,
+            pos,
+            pos_u,
+            vel,
+            vel_u,
+            has_pos,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.g.len()
+    }
+
+    /// The velocity of `from` relative to `to` as a row of the state and a road
+    /// coefficient, `v = row · x + u z_r`.
+    pub fn relative_velocity(&self, from: Terminal, to: Terminal) -> (Vec<f64>, f64) {
+        let nx = self.a.nrows();
+        let r = |t: Terminal| -> (Vec<f64>, f64) {
+            match t {
+                Terminal::Node(i) => ((0..nx).map(|j| self.vel[(i, j)]).collect(), self.vel_u[i]),
+                Terminal::Road => (vec![0.0; nx], 0.0),
+            }
+        };
+        let ((a, ua), (b, ub)) = (r(from), r(to));
+        (a.iter().zip(&b).map(|(x, y)| x - y).collect(), ua - ub)
+    }
+
+    /// For an element with a loose terminal (no position), its stroke rate as a velocity
+    /// row (the rate of a position row serves otherwise).
+    pub fn loose_stroke(&self, e: &Element) -> Option<(Vec<f64>, f64)> {
+        let loose = |t: Terminal| matches!(t, Terminal::Node(i) if !self.has_pos[i]);
+        (loose(e.from) || loose(e.to)).then(|| self.relative_velocity(e.from, e.to))
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.g.is_empty()
+    }
+}
+
+/// The linear modes of one grid point: one per damper value the law can select.
+#[derive(Clone, Debug)]
+pub struct PointModel {
+    pub layout: Layout,
+    pub reduction: Reduction,
+    pub modes: Vec<StateSpace>,
+    pub dampers: Vec<f64>,
+}
+
+impl StateSpace {
+    /// The one mode of a point with the controlled damper at `c` (what the frequency job
+    /// needs, without a [`PointModel`]'s copy of the layout).
+    pub fn of_point(layout: &Layout, values: &Values, c: f64) -> Result<Self, PhysicsError> {
+        let net = layout.assemble(values, c);
+        let reduction = Reduction::classify(std::slice::from_ref(&net), &layout.nodes)?;
+        StateSpace::reduce(&net, &reduction, &layout.nodes)
+    }
+}
+
+impl PointModel {
+    /// Builds one mode per controlled-damper value in `dampers`.
+    pub fn new(layout: &Layout, values: &Values, dampers: &[f64]) -> Result<Self, PhysicsError> {
+        let nets: Vec<Network> = dampers
+            .iter()
+            .map(|&c| layout.assemble(values, c))
+            .collect();
+        let reduction = Reduction::classify(&nets, &layout.nodes)?;
+        let modes = nets
+            .iter()
+            .map(|net| StateSpace::reduce(net, &reduction, &layout.nodes))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PointModel {
+            layout: layout.clone(),
+            reduction,
+            modes,
+            dampers: dampers.to_vec(),
+        })
+    }
+}

@@ -1,0 +1,319 @@
+//! The numerics against faer and closed forms.
+
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use faer::{c64, Mat};
+
+use super::dense::*;
+use super::eigen::*;
+use super::modal::*;
+use super::roots::*;
+use super::taylor::*;
+use faer::linalg::solvers::DenseSolveCore;
+
+/// Matrix exponential by scaling and squaring of a degree-13 Taylor polynomial
+/// (‖A/2^s‖₁ ≤ 1/4, truncation below 1e-19 relative), valid for any matrix: the
+/// independent reference for the Taylor cells.
+fn expm(a: &Mat<f64>) -> Mat<f64> {
+    let n = a.nrows();
+    let norm = (0..n)
+        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let mut s = 0i32;
+    if norm > 0.25 {
+        s = (norm / 0.25).log2().ceil() as i32;
+    }
+    let scale = 0.5f64.powi(s);
+    let x: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)] * scale).collect();
+    let mut p = vec![0.0; n * n];
+    let mut t = vec![0.0; n * n];
+    for i in 0..n {
+        p[i * n + i] = 1.0;
+    }
+    let matmul = |l: &[f64], r: &[f64], out: &mut [f64]| {
+        for i in 0..n {
+            let row = &mut out[i * n..(i + 1) * n];
+            row.iter_mut().for_each(|v| *v = 0.0);
+            for k in 0..n {
+                let lik = l[i * n + k];
+                if lik != 0.0 {
+                    let rk = &r[k * n..(k + 1) * n];
+                    for j in 0..n {
+                        row[j] += lik * rk[j];
+                    }
+                }
+            }
+        }
+    };
+    // Horner: I + X (I + X/2 (I + X/3 (...)))
+    for k in (1..=13).rev() {
+        matmul(&x, &p, &mut t);
+        let f = 1.0 / k as f64;
+        for (i, v) in t.iter().enumerate() {
+            p[i] = v * f + if i % (n + 1) == 0 { 1.0 } else { 0.0 };
+        }
+    }
+    for _ in 0..s {
+        matmul(&p, &p, &mut t);
+        std::mem::swap(&mut p, &mut t);
+    }
+    Mat::from_fn(n, n, |i, j| p[i * n + j])
+}
+
+#[test]
+fn modal_state_matches_the_oscillator_closed_form() {
+    // x'' + 2ζω x' + ω² x = ω² u, u = 1: x = 1 − e^{−ζωt}(cos ω_d t + ζω/ω_d sin ω_d t)
+    let (w, z) = (7.0f64, 0.1f64);
+    let a = Mat::from_fn(2, 2, |i, j| match (i, j) {
+        (0, 1) => 1.0,
+        (1, 0) => -w * w,
+        (1, 1) => -2.0 * z * w,
+        _ => 0.0,
+    });
+    let m = Modal::new(a, vec![0.0, w * w], vec![1.0, 0.0]).unwrap();
+    let alpha = m.coords(&[0.0, 0.0]);
+    let wd = w * (1.0 - z * z).sqrt();
+    for &t in &[0.0, 0.1, 0.5, 1.3, 4.0] {
+        let mut x = [0.0; 2];
+        m.state(&alpha, t, &mut x);
+        let want = 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+        assert!((x[0] - want).abs() < 1e-14, "t={t}: {} vs {want}", x[0]);
+    }
+}
+
+#[test]
+fn int_exp_is_continuous_through_the_series_switch() {
+    let l = 2.0;
+    for &mu in &[c64::new(4.9e-4, 1e-5), c64::new(5.1e-4, 1e-5)] {
+        let exact = ((mu * l).exp() - 1.0) / mu;
+        let got = int_exp(mu, l, (mu * l).exp());
+        assert!((got - exact).norm() < 1e-12 * exact.norm());
+    }
+    let got = int_exp(c64::new(0.0, 0.0), l, c64::new(1.0, 0.0));
+    assert_eq!(got, c64::new(2.0, 0.0));
+}
+
+#[test]
+fn expm_matches_the_modal_form_and_a_jordan_block() {
+    let a = Mat::from_fn(3, 3, |i, j| {
+        [[0.0, 1.0, 0.0], [-49.0, -1.4, 0.3], [2.0, 0.0, -5.0]][i][j]
+    });
+    let m = Modal::new(a.clone(), vec![0.0; 3], vec![0.0; 3]).unwrap();
+    let x0 = [0.3, -0.2, 0.1];
+    let alpha = m.coords(&x0);
+    let mut want = [0.0; 3];
+    m.state(&alpha, 0.7, &mut want);
+    let e = expm(&(&a * 0.7));
+    for i in 0..3 {
+        let got: f64 = (0..3).map(|j| e[(i, j)] * x0[j]).sum();
+        assert!((got - want[i]).abs() < 1e-13, "{got} vs {}", want[i]);
+    }
+    // Nilpotent: exp([[0,1],[0,0]] t) = [[1,t],[0,1]]
+    let j = Mat::from_fn(2, 2, |i, k| if i == 0 && k == 1 { 2.5 } else { 0.0 });
+    let e = expm(&j);
+    assert_eq!(
+        (e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]),
+        (1.0, 2.5, 0.0, 1.0)
+    );
+}
+
+#[test]
+fn taylor_track_matches_closed_forms_across_cells() {
+    // Oscillator with a constant force, augmented: x'' + 2ζω x' + ω² x = ω².
+    let (w, z) = (70.0f64, 0.05f64);
+    let aug = [0.0, 1.0, 0.0, -w * w, -2.0 * z * w, w * w, 0.0, 0.0, 0.0];
+    let h = taylor_cell(0.02, w);
+    assert!(h * w <= 1.0 + 1e-15);
+    let mut tr = TaylorTrack::new(&aug, 3, h, &[0.0, 0.0, 1.0]);
+    let wd = w * (1.0 - z * z).sqrt();
+    let exact = |t: f64| 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+    let rate = |t: f64| (-z * w * t).exp() * (w * w / wd) * (wd * t).sin();
+    for &t in &[0.0, 0.003, 0.0141, 0.25, 0.731, 1.9] {
+        let mut x = [0.0; 3];
+        tr.state(t, &mut x);
+        assert!(
+            (x[0] - exact(t)).abs() < 1e-13,
+            "t={t}: {} vs {}",
+            x[0],
+            exact(t)
+        );
+        assert!((x[1] - rate(t)).abs() < 1e-11 * w, "t={t}");
+        // Output of order 1 (velocity) with its derivative (acceleration = −ω²x − 2ζωv + ω²).
+        let (v, acc) = tr.output(&[1.0, 0.0, 0.0], 1, t);
+        assert!((v - rate(t)).abs() < 1e-11 * w);
+        let want_acc = -w * w * exact(t) - 2.0 * z * w * rate(t) + w * w;
+        assert!((acc - want_acc).abs() < 1e-9 * w * w, "{acc} vs {want_acc}");
+    }
+    // A Jordan chain with a constant input: q' = v, v' = 1 → q = t²/2, ∫₀ᴸ q² = L⁵/20.
+    let aug = [0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    let mut tr = TaylorTrack::new(&aug, 3, 0.01, &[0.0, 0.0, 1.0]);
+    let l = 0.537;
+    let got = tr.square_integral(&[1.0, 0.0, 0.0], 0, l);
+    let want = l.powi(5) / 20.0;
+    assert!((got - want).abs() < 1e-14 * want, "{got} vs {want}");
+    let (q, v) = tr.output(&[1.0, 0.0, 0.0], 0, l);
+    assert!((q - l * l / 2.0).abs() < 1e-15 && (v - l).abs() < 1e-15);
+    // Agrees with the matrix exponential on a non-normal, non-symmetric system.
+    let a = Mat::from_fn(4, 4, |i, j| {
+        [
+            [0.0, 1.0, 0.0, 0.3],
+            [-4000.0, -30.0, 800.0, 0.0],
+            [0.0, 0.0, -60.0, 1.0],
+            [0.0, 0.0, 0.0, 0.0],
+        ][i][j]
+    });
+    let flat: Vec<f64> = (0..16).map(|k| a[(k / 4, k % 4)]).collect();
+    let rho = 70.0;
+    let mut tr = TaylorTrack::new(&flat, 4, taylor_cell(0.01, rho), &[0.01, -0.2, 0.05, 1.0]);
+    let t = 0.4321;
+    let e = expm(&(&a * t));
+    let mut x = [0.0; 4];
+    tr.state(t, &mut x);
+    for i in 0..4 {
+        let want: f64 = (0..4).map(|j| e[(i, j)] * [0.01, -0.2, 0.05, 1.0][j]).sum();
+        assert!(
+            (x[i] - want).abs() < 1e-12 * (1.0 + want.abs()),
+            "{i}: {} vs {want}",
+            x[i]
+        );
+    }
+}
+
+#[test]
+fn small_eigensolver_matches_faer() {
+    let cases: Vec<(usize, Vec<f64>)> = vec![
+        (2, vec![0.0, 1.0, -49.0, -1.4]),
+        (3, vec![0.0, 1.0, 0.0, -49.0, -1.4, 0.3, 2.0, 0.0, -5.0]),
+        (
+            4,
+            vec![
+                0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, -4000.0, 800.0, -30.0, 20.0, 120.0,
+                -5000.0, 3.0, -60.0,
+            ],
+        ),
+        (
+            5,
+            (0..25)
+                .map(|q| ((q * 37 % 17) as f64 - 8.0) * if q % 6 == 0 { 3.0 } else { 1.0 })
+                .collect(),
+        ),
+    ];
+    for (n, a) in cases {
+        let m = Mat::from_fn(n, n, |i, j| a[i * n + j]);
+        let mut want = m.eigenvalues().unwrap();
+        let (mut got, v) = small_eigen(&a, n).unwrap();
+        let key = |z: &c64| (z.re, z.im);
+        want.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+        let mut sorted = got.clone();
+        sorted.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+        let scale = a.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+        for (g, w) in sorted.iter().zip(&want) {
+            assert!((g - w).norm() < 1e-11 * scale, "n={n}: {g} vs {w}");
+        }
+        // A v = λ v for every column.
+        for (j, l) in got.iter_mut().enumerate() {
+            for i in 0..n {
+                let av: c64 = (0..n).map(|k| v[k * n + j] * a[i * n + k]).sum();
+                assert!(
+                    (av - *l * v[i * n + j]).norm() < 1e-10 * scale,
+                    "n={n} col {j}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn lu_factor_and_both_solves_match_faer_with_row_swaps() {
+    use faer::linalg::solvers::Solve;
+    // Entries whose column maxima sit in different rows force a swap at every step;
+    // two right-hand sides on one factorisation, as inverse iteration uses them.
+    let n = 7;
+    let a = Mat::from_fn(n, n, |i, j| {
+        c64::new(
+            ((i * 5 + j * 3) % 11) as f64 - 5.0 + if i == (j + 3) % n { 9.0 } else { 0.0 },
+            0.1 * ((i + 2 * j) % 5) as f64,
+        )
+    });
+    let mut lu: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+    let mut piv = [0usize; 7];
+    assert!(lu_factor(&mut lu, &mut piv, n));
+    assert!(piv.iter().enumerate().filter(|(c, p)| c != *p).count() >= 3);
+    for rhs in 0..2 {
+        let b = Mat::from_fn(n, 1, |i, _| {
+            c64::new(1.0 + (i * rhs) as f64, -0.5 * i as f64)
+        });
+        let want = a.partial_piv_lu().solve(&b);
+        let mut x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+        lu_solve(&lu, &piv, &mut x, n);
+        for i in 0..n {
+            assert!((x[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
+        }
+        // The transposed system on the same factors (left eigenvectors use it).
+        let want = a.transpose().to_owned().partial_piv_lu().solve(&b);
+        let mut y: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+        lu_solve_transposed(&lu, &piv, &mut y, n);
+        for i in 0..n {
+            assert!((y[i] - want[(i, 0)]).norm() < 1e-12 * want[(i, 0)].norm().max(1.0));
+        }
+    }
+}
+
+#[test]
+fn left_and_right_eigenvectors_satisfy_their_equations() {
+    // Left eigenvectors of a real matrix (the seed's ISD state matrix: three pairs):
+    // wᵀ A = λ wᵀ to rounding.
+    let layout = crate::model::Layout::preset("shen-isd").unwrap();
+    let v = crate::model::default_values();
+    let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
+    let n = ss.a.nrows();
+    let ar: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+    let scale = ar.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for l in small_eigenvalues(&ar, n).unwrap() {
+        let (v, w) = eigenvectors(&ar, n, l, scale, true).unwrap();
+        for j in 0..n {
+            let wa: c64 = (0..n).map(|i| w[i] * ar[i * n + j]).sum();
+            let av: c64 = (0..n).map(|k| v[k] * ar[j * n + k]).sum();
+            assert!((wa - l * w[j]).norm() < 1e-12 * scale, "left {l}");
+            assert!((av - l * v[j]).norm() < 1e-12 * scale, "right {l}");
+        }
+    }
+}
+
+#[test]
+fn small_inverse_matches_faer_lu() {
+    let n = 7;
+    let a = Mat::from_fn(n, n, |i, j| {
+        ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 0.5 } else { 0.0 }
+    });
+    let flat: Vec<f64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+    let got = small_inverse(&flat, n).unwrap();
+    let want = a.partial_piv_lu().inverse();
+    for q in 0..n * n {
+        let w = want[(q / n, q % n)];
+        assert!(
+            (got[q] - w).abs() < 1e-12 * (1.0 + w.abs()),
+            "{q}: {} vs {w}",
+            got[q]
+        );
+    }
+    let ac = Mat::from_fn(n, n, |i, j| {
+        c64::new(a[(i, j)], (i as f64 - j as f64) * 0.3)
+    });
+    let flat: Vec<c64> = (0..n * n).map(|q| ac[(q / n, q % n)]).collect();
+    let got = small_inverse(&flat, n).unwrap();
+    let want = ac.partial_piv_lu().inverse();
+    for q in 0..n * n {
+        let w = want[(q / n, q % n)];
+        assert!((got[q] - w).norm() < 1e-12 * (1.0 + w.norm()));
+    }
+    assert!(small_inverse(&[1.0, 2.0, 2.0, 4.0], 2).is_none());
+}
+
+#[test]
+fn refine_root_finds_cos_zero() {
+    let ends = (1f64.cos(), 2f64.cos());
+    let r = refine_root(|x: f64| (x.cos(), -x.sin()), 1.0, 2.0, 1.0, ends, 0.0);
+    assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+}

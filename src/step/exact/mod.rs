@@ -1,0 +1,115 @@
+//! The exact piecewise-affine engine on the step road.
+//!
+//! Every damping mode (the passive damper, c_min, c_max, and Filippov sliding on either factor
+//! of the on-off law) is an affine LTI system `x' = A x + g`, solved in closed form through its
+//! modal decomposition ([`mode`]). Each segment ([`segment`]) is probed ([`probe`]) on a step
+//! of π/(8 ω_max) (ω_max the fastest oscillation of the point's modes); sign changes of the
+//! switching factors, of the derivatives of the metrics ([`tracker`]) and of the settling
+//! band are refined by safeguarded Newton on the analytic expressions, so switch instants and
+//! peaks are located to a few ulps of time.
+//!
+//! Sliding: with the controlled damper between two nodes with inertia, the state matrix is
+//! affine in c (`A(c) = A_min + (c − c_min) e dᵀ`). While a factor `f = hᵀx` is held at zero
+//! the extra damper force φ that keeps `hᵀx' = 0` is *linear* in x, so sliding is itself an
+//! LTI mode `x' = (I − e hᵀ/(hᵀe)) (A_min x + g)`, solved exactly like the others
+//! ([`build`]). It ends when the equivalent damper `c_eq = c_min + φ/(dᵀx)` reaches c_min or
+//! c_max, or the other factor changes sign.
+//!
+//! The on-off law's dead band v₀ replaces the factor v_rel by the band's edges v_rel ∓ v₀
+//! (velocity rows with an offset): c_max needs z_s' > 0 with v_rel > v₀ or z_s' < 0 with
+//! v_rel < −v₀. Sliding on an edge is the same construction with `f = hᵀx − v₀`; it has no
+//! equilibrium (the stroke runs at v₀), so it takes the Taylor form.
+
+// Small dense kernels: explicit indices read closer to the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use faer::Mat;
+
+use super::{SimError, StepJob, StepMetrics};
+use crate::control::Law;
+
+mod build;
+mod history;
+mod mode;
+mod probe;
+mod segment;
+mod sim;
+#[cfg(test)]
+mod tests;
+mod tracker;
+
+use mode::{FDef, Mode, VM, VP, VREL, ZS1};
+
+/// One piece of the solution, kept for time histories.
+#[derive(Clone, Debug)]
+pub struct Segment {
+    pub t0: f64,
+    pub len: f64,
+    mode: usize,
+    x0: Vec<f64>,
+}
+
+/// The exact trajectory of a step response plus its metrics.
+pub struct StepResponse {
+    pub metrics: StepMetrics,
+    pub segments: Vec<Segment>,
+    sim: Sim,
+}
+
+struct SlideData {
+    e: Vec<f64>,
+    d_row: Vec<f64>,
+    d_c: f64,
+    dc: f64,
+}
+
+struct Sim {
+    nx: usize,
+    fdefs: Vec<FDef>,
+    modes: Vec<Option<Mode>>,
+    h: f64,
+    duration: f64,
+    law: Law,
+    c_min: f64,
+    pos: Mat<f64>,
+    pos_u: Vec<f64>,
+    node_b: Option<usize>,
+    slide: Option<SlideData>,
+    kt: f64,
+    /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
+    delta: f64,
+    /// The on-off law has a dead band (its fixed modes' events are ZS1, VP, VM).
+    dead_band: bool,
+    /// The controlled damper's stroke rate as a velocity row and road coefficient (times
+    /// h) when a terminal is loose (then it is not the rate of a position row).
+    loose_stroke: Option<(Vec<f64>, f64)>,
+    /// Node b's history columns: its position if it has one, and its velocity as a row of
+    /// the state where it is loose but inertial (the row is then the same in every mode).
+    b_has_pos: bool,
+    b_vel: Option<Vec<f64>>,
+}
+
+/// Signs of the fixed modes' event factors just after an instant, per mode.
+type Signs = [[f64; 3]; 2];
+
+/// The sliding modes by (held factor, the other factor that ends them), at mode index
+/// 2 + position.
+const SLIDES: [(usize, usize); 5] = [(ZS1, VREL), (VREL, ZS1), (VP, ZS1), (VM, ZS1), (ZS1, VM)];
+
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Computes the exact step response of one grid point.
+pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
+    if job.law.continuous() {
+        return Err(SimError::Continuous(job.law.name()));
+    }
+    Sim::new(job)?.run()
+}

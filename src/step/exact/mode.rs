@@ -1,0 +1,327 @@
+//! A mode of the exact engine: an affine LTI system `x' = A x + g` with the functionals the
+//! engine tracks over it (metrics and switching factors), in closed form — modal, or
+//! cell-wise Taylor where the eigenvectors do not form a basis.
+
+use std::cell::{OnceCell, RefCell};
+
+use faer::{c64, Mat};
+
+use crate::numerics::eigen::small_eigenvalues;
+use crate::numerics::taylor::{augmented, taylor_cell};
+use crate::numerics::{dot, row_major, Modal, ModalError};
+
+// Tracked functionals: (position row, order of derivative).
+pub(super) const ZS: usize = 0;
+pub(super) const ZS1: usize = 1;
+pub(super) const ACC: usize = 2;
+pub(super) const JERK: usize = 3;
+pub(super) const TR: usize = 4;
+pub(super) const TR1: usize = 5;
+pub(super) const TY: usize = 6;
+pub(super) const TY1: usize = 7;
+pub(super) const VREL: usize = 8;
+pub(super) const VREL1: usize = 9;
+pub(super) const SA: usize = 10;
+pub(super) const SB: usize = 11;
+pub(super) const SA1: usize = 12;
+pub(super) const SB1: usize = 13;
+// The on-off law's dead band (fixed modes carry zero placeholders at SA..SB1): the
+// relative velocity less and plus the band, v_rel ∓ v₀, as velocity rows, and their rates.
+pub(super) const VP: usize = 14;
+pub(super) const VM: usize = 15;
+pub(super) const VP1: usize = 16;
+pub(super) const VM1: usize = 17;
+/// Functionals every mode has before the sliding modes' own.
+pub(super) const BASE: usize = 10;
+
+/// The functional holding an event factor's time derivative (to find where it turns).
+pub(super) fn slope_of(f: usize) -> usize {
+    match f {
+        ZS1 => ACC,
+        VREL => VREL1,
+        VP => VP1,
+        VM => VM1,
+        SA => SA1,
+        SB => SB1,
+        _ => unreachable!("only switching factors are events"),
+    }
+}
+
+/// A scalar output `row · x^(order) (+ cst when order = 0)`.
+#[derive(Clone, Debug)]
+pub(super) struct FDef {
+    /// Shared between the modes of a point (cloning a mode's list is a reference count).
+    pub(super) row: std::rc::Rc<[f64]>,
+    pub(super) cst: f64,
+    pub(super) order: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Kind {
+    Fixed,
+    /// Sliding on factor `factor` (ZS1 or VREL), the other factor being `other`.
+    Slide {
+        factor: usize,
+        other: usize,
+    },
+}
+
+pub(super) struct Mode {
+    pub(super) a: Mat<f64>,
+    pub(super) g: Vec<f64>,
+    pub(super) xss: Vec<f64>,
+    pub(super) kind: Kind,
+    /// Closed form: modal (diagonalisable modes) or cell-wise Taylor series of the augmented
+    /// system (defective ones: sliding, where the inerter node becomes a double integrator).
+    pub(super) repr: Repr,
+    pub(super) nf: usize,
+    pub(super) fdefs: Vec<FDef>,
+    /// The damper value of a fixed mode (c_min for sliding modes).
+    pub(super) c_fixed: f64,
+    pub(super) events: Vec<usize>,
+    /// Derivative rows of the switching factors and events, for signs at an instant.
+    pub(super) ders: Vec<Option<RefCell<DerRows>>>,
+}
+
+/// `y_k = r_k · x + c_k`, the k-th derivative of a functional at state x under a mode
+/// (`r_k = row A^k`, `c_k = row A^{k−1} g`), with |row| |A|^k for a rounding scale. Orders
+/// are built on demand: a sign is almost always read off the first one or two.
+pub(super) struct DerRows {
+    pub(super) first: usize,
+    pub(super) n: usize,
+    /// Orders 0..len: rows flat (k·n..), constants, and their absolute counterparts.
+    pub(super) rows: Vec<f64>,
+    pub(super) consts: Vec<f64>,
+    pub(super) rows_abs: Vec<f64>,
+    pub(super) consts_abs: Vec<f64>,
+}
+
+impl DerRows {
+    /// Orders from the functional's own up to 2n + 3: past the order where a nonzero
+    /// analytic function must show a nonzero derivative.
+    pub(super) fn max_order(&self) -> usize {
+        2 * self.n + 3
+    }
+
+    pub(super) fn new(f: &FDef, n: usize) -> DerRows {
+        DerRows {
+            first: f.order as usize,
+            n,
+            rows: f.row.to_vec(),
+            consts: vec![f.cst],
+            rows_abs: f.row.iter().map(|v| v.abs()).collect(),
+            consts_abs: vec![f.cst.abs()],
+        }
+    }
+
+    /// Row and constant of order k (and their absolute forms), extending as needed.
+    pub(super) fn order(
+        &mut self,
+        k: usize,
+        a: &Mat<f64>,
+        g: &[f64],
+    ) -> (&[f64], f64, &[f64], f64) {
+        let n = self.n;
+        while self.consts.len() <= k {
+            let j = self.consts.len() - 1;
+            let (r, ra) = (
+                &self.rows[j * n..(j + 1) * n],
+                &self.rows_abs[j * n..(j + 1) * n],
+            );
+            let mut next = vec![0.0; n];
+            let mut next_abs = vec![0.0; n];
+            for i in 0..n {
+                let (ri, rai) = (r[i], ra[i]);
+                if ri == 0.0 && rai == 0.0 {
+                    continue;
+                }
+                for c in 0..n {
+                    next[c] += ri * a[(i, c)];
+                    next_abs[c] += rai * a[(i, c)].abs();
+                }
+            }
+            let c = dot(r, g);
+            let ca: f64 = ra.iter().zip(g).map(|(p, q)| p * q.abs()).sum();
+            self.rows.extend_from_slice(&next);
+            self.rows_abs.extend_from_slice(&next_abs);
+            self.consts.push(c);
+            self.consts_abs.push(ca);
+        }
+        (
+            &self.rows[k * n..(k + 1) * n],
+            self.consts[k],
+            &self.rows_abs[k * n..(k + 1) * n],
+            self.consts_abs[k],
+        )
+    }
+}
+
+pub(super) enum Repr {
+    Modal {
+        modal: Box<Modal>,
+        /// (row V) ∘ λ^order per functional, nf × n.
+        cv: Vec<c64>,
+        yss: Vec<f64>,
+        /// |λ_k| over the half spectrum.
+        lam_abs: Vec<f64>,
+        /// e^{λ_k δ} and e^{Re λ_k δ} over the half spectrum for the run's probe step δ.
+        steps: OnceCell<(Vec<c64>, Vec<f64>)>,
+    },
+    Taylor {
+        /// Ã = [[A, g], [0, 0]] row-major, m = n + 1.
+        aug: Vec<f64>,
+        m: usize,
+        /// Spectral radius and fastest oscillation of A (its eigenvalues exist even when
+        /// its eigenvectors do not form a basis).
+        rho: f64,
+        omega: f64,
+        /// Functional f over the augmented state: [row, cst].
+        arows: Vec<Vec<f64>>,
+    },
+}
+
+impl Mode {
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn new(
+        a: Mat<f64>,
+        g: Vec<f64>,
+        xss: Vec<f64>,
+        kind: Kind,
+        fdefs: Vec<FDef>,
+        c_fixed: f64,
+        events: Vec<usize>,
+    ) -> Mode {
+        let nf = fdefs.len();
+        // Sliding modes are often structurally defective (the inerter node becomes a
+        // double integrator): a repeated eigenvalue sends them to the Taylor form without
+        // the eigenvector attempt.
+        let clustered = match kind {
+            Kind::Fixed => None,
+            Kind::Slide { .. } => {
+                let n = a.nrows();
+                let flat: Vec<f64> = row_major(a.as_ref());
+                small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
+            }
+            .filter(|lam| {
+                // Held at a dead band's edge the stroke runs at ±v₀, so the travel grows
+                // linearly: no equilibrium on the surface, a secular term the modal form
+                // (equilibrium plus exponentials) cannot hold.
+                let secular =
+                    matches!(kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
+                let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
+                secular
+                    || (0..lam.len()).any(|i| {
+                        (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= 1e-6 * scale)
+                    })
+            }),
+        };
+        let modal = match clustered {
+            Some(lam) => Err(ModalError::Defective {
+                cond: f64::INFINITY,
+                lam,
+            }),
+            None => Modal::new(a.clone(), g.clone(), xss.clone()),
+        };
+        let repr = match modal {
+            Ok(modal) => {
+                let n = modal.n;
+                let mut cv = Vec::with_capacity(nf * n);
+                let mut yss = Vec::with_capacity(nf);
+                for f in &fdefs {
+                    let proj = modal.project_row(&f.row);
+                    for (i, p) in proj.iter().enumerate() {
+                        cv.push(*p * modal.lam[i].powu(f.order));
+                    }
+                    yss.push(if f.order == 0 {
+                        dot(&f.row, &modal.xss) + f.cst
+                    } else {
+                        0.0
+                    });
+                }
+                let lam_abs: Vec<f64> = modal.half.iter().map(|&i| modal.lam[i].norm()).collect();
+                Repr::Modal {
+                    lam_abs,
+                    modal: Box::new(modal),
+                    cv,
+                    yss,
+                    steps: OnceCell::new(),
+                }
+            }
+            Err(err) => {
+                let n = a.nrows();
+                let m = n + 1;
+                let aug = augmented(&a, &g);
+                let lam = match err {
+                    ModalError::Defective { lam, .. } => lam,
+                    ModalError::Eigen => vec![],
+                };
+                let mut rho = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+                if !rho.is_finite() || lam.len() != n {
+                    // No spectrum: the 1-norm bounds it.
+                    rho = (0..n)
+                        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
+                        .fold(0.0, f64::max);
+                }
+                let omega = lam.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
+                let arows = fdefs
+                    .iter()
+                    .map(|f| {
+                        let mut r = f.row.to_vec();
+                        r.push(if f.order == 0 { f.cst } else { 0.0 });
+                        r
+                    })
+                    .collect();
+                Repr::Taylor {
+                    aug: row_major(aug.as_ref()),
+                    m,
+                    rho,
+                    omega,
+                    arows,
+                }
+            }
+        };
+        let ders = (0..nf)
+            .map(|f| {
+                (f == ZS1 || f == VREL || events.contains(&f))
+                    .then(|| RefCell::new(DerRows::new(&fdefs[f], a.nrows())))
+            })
+            .collect();
+        Mode {
+            a,
+            g,
+            xss,
+            kind,
+            repr,
+            nf,
+            fdefs,
+            c_fixed,
+            events,
+            ders,
+        }
+    }
+
+    /// The fastest oscillation, rad/s.
+    pub(super) fn omega_max(&self) -> f64 {
+        match &self.repr {
+            Repr::Modal { modal, .. } => modal.omega_max(),
+            Repr::Taylor { omega, .. } => *omega,
+        }
+    }
+
+    /// A rate scale of the mode (1/s): the largest eigenvalue modulus.
+    pub(super) fn omega_scale(&self) -> f64 {
+        match &self.repr {
+            Repr::Modal { modal, .. } => modal.lam.iter().map(|l| l.norm()).fold(1.0, f64::max),
+            Repr::Taylor { rho, .. } => rho.max(1.0),
+        }
+    }
+
+    /// The probe step of a segment under the run's step δ: δ itself in the modal form, the
+    /// Taylor cell (a δ/m with ρ h ≤ 1/2) otherwise.
+    pub(super) fn probe_step(&self, delta: f64) -> f64 {
+        match &self.repr {
+            Repr::Modal { .. } => delta,
+            Repr::Taylor { rho, .. } => taylor_cell(delta, *rho),
+        }
+    }
+}

@@ -1,0 +1,373 @@
+//! One segment's closed form and the probe march along it that finds its events.
+
+use std::cell::RefCell;
+
+use faer::c64;
+
+use super::mode::*;
+use super::probe::Probe;
+use super::sign;
+use super::tracker::{Active, Scratch, Tracker};
+use crate::numerics::roots::{
+    hermite_guess, hermite_range, reach_time, refine_root, refine_root_from,
+};
+use crate::numerics::taylor::TaylorTrack;
+
+/// One segment's closed form: functional f at τ is `yss[f] + Σ_k Re(wh[f,k] e^{λ_k τ})` over
+/// the half spectrum (conjugate pairs once, doubled) in the modal form, or a polynomial in
+/// the offset into a Taylor cell otherwise.
+pub(super) enum Seg {
+    Modal {
+        /// Full-spectrum weights of ACC and TY, 2 × n (the exact integrals of squares pair
+        /// every i, j).
+        w: Vec<c64>,
+        alpha: Vec<c64>,
+        n: usize,
+        /// Half-spectrum weights with multiplicity, nf × nh.
+        wh: Vec<c64>,
+        nh: usize,
+        /// Bounds (|re| + |im|, no square roots) per (f, k): [|wh|, |wh λ|, |wh λ²|,
+        /// |wh λ⁴|], nf × nh.
+        bnd: Vec<[f64; 4]>,
+    },
+    Taylor {
+        track: RefCell<TaylorTrack>,
+    },
+}
+
+impl Seg {
+    /// The segment from state x under mode `md`; `delta` is the run's probe step.
+    pub(super) fn new(md: &Mode, x: &[f64], delta: f64) -> Seg {
+        match &md.repr {
+            Repr::Modal {
+                modal, cv, lam_abs, ..
+            } => {
+                let n = modal.n;
+                let nh = modal.half.len();
+                let alpha = modal.coords(x);
+                // Full-spectrum weights only for the two integrated outputs.
+                let mut w = vec![c64::new(0.0, 0.0); 2 * n];
+                for (row, f) in w.chunks_exact_mut(n).zip([ACC, TY]) {
+                    for ((o, c), a) in row.iter_mut().zip(&cv[f * n..(f + 1) * n]).zip(&alpha) {
+                        *o = c * a;
+                    }
+                }
+                let mut wh = vec![c64::new(0.0, 0.0); md.nf * nh];
+                let mut bnd = vec![[0.0; 4]; md.nf * nh];
+                // |v λ^p| ≤ (|re v| + |im v|) |λ|^p: one modulus per eigenvalue, not per entry.
+                let scale: Vec<(usize, f64, f64, f64)> = modal
+                    .half
+                    .iter()
+                    .zip(&modal.mult)
+                    .zip(lam_abs)
+                    .map(|((&i, &m), &l)| (i, m, l, l * l))
+                    .collect();
+                for ((whf, bf), cvf) in wh
+                    .chunks_exact_mut(nh)
+                    .zip(bnd.chunks_exact_mut(nh))
+                    .zip(cv.chunks_exact(n))
+                {
+                    for ((o, b), &(i, m, l, l2)) in whf.iter_mut().zip(bf.iter_mut()).zip(&scale) {
+                        let v = cvf[i] * alpha[i] * m;
+                        *o = v;
+                        let a = v.re.abs() + v.im.abs();
+                        *b = [a, a * l, a * l2, a * l2 * l2];
+                    }
+                }
+                Seg::Modal {
+                    w,
+                    alpha,
+                    n,
+                    wh,
+                    nh,
+                    bnd,
+                }
+            }
+            Repr::Taylor { aug, m, .. } => {
+                let mut x0 = x.to_vec();
+                x0.push(1.0);
+                Seg::Taylor {
+                    track: RefCell::new(TaylorTrack::new(aug, *m, md.probe_step(delta), &x0)),
+                }
+            }
+        }
+    }
+
+    pub(super) fn state(&self, md: &Mode, tau: f64, out: &mut [f64]) {
+        match (self, &md.repr) {
+            (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }) => modal.state(alpha, tau, out),
+            (Seg::Taylor { track }, Repr::Taylor { m, .. }) => {
+                let mut xa = vec![0.0; *m];
+                track.borrow_mut().state(tau, &mut xa);
+                out.copy_from_slice(&xa[..m - 1]);
+            }
+            _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+
+    /// Value and time derivative of functional f at τ.
+    pub(super) fn eval(&self, md: &Mode, f: usize, tau: f64) -> (f64, f64) {
+        match (self, &md.repr) {
+            (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
+                let mut val = yss[f];
+                let mut der = 0.0;
+                for (k, &i) in modal.half.iter().enumerate() {
+                    let lam = modal.lam[i];
+                    let we = wh[f * nh + k] * (lam * tau).exp();
+                    val += we.re;
+                    der += we.re * lam.re - we.im * lam.im;
+                }
+                (val, der)
+            }
+            (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                track
+                    .borrow_mut()
+                    .output(&arows[f], md.fdefs[f].order as usize, tau)
+            }
+            _ => unreachable!("segment and mode forms agree"),
+        }
+    }
+
+    /// An upper bound of |f'| on [τa, τb]: Σ |wh λ| e^{Re λ τ} at the worse end in the modal
+    /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
+    pub(super) fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
+        match (self, &md.repr) {
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, .. }) => modal
+                .half
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    let re = modal.lam[i].re;
+                    let t = if re > 0.0 { tb } else { ta };
+                    bnd[f * nh + k][1] * (re * t).exp()
+                })
+                .sum(),
+            (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                track
+                    .borrow_mut()
+                    .output_bound(&arows[f], md.fdefs[f].order as usize + 1, ta, tb)
+            }
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// For τ ≥ the probe's instant, a bound of |f⁗| (modal form).
+    pub(super) fn fourth_bound(&self, f: usize, r: &[f64]) -> Option<f64> {
+        match self {
+            Seg::Modal { bnd, nh, .. } => Some((0..*nh).map(|k| bnd[f * nh + k][3] * r[k]).sum()),
+            Seg::Taylor { .. } => None,
+        }
+    }
+
+    /// For τ ≥ the probe's instant, bounds of |f − yss_f| and of |f'| from the decay
+    /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
+    pub(super) fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
+        match (self, &md.repr) {
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { yss, .. }) => {
+                let (mut b, mut br) = (0.0, 0.0);
+                for (q, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
+                    b += q[0] * rk;
+                    br += q[1] * rk;
+                }
+                Some((yss[f], b, br))
+            }
+            _ => None,
+        }
+    }
+
+    /// For τ ≥ the probe's instant (modal form, stable modes): a lower bound of the time
+    /// functional f needs to move by `room` > 0 in the direction it now moves at rate
+    /// `toward`, from the bounds of |f'| and |f''| ([`reach_time`]).
+    pub(super) fn reach(&self, f: usize, r: &[f64], room: f64, toward: f64) -> f64 {
+        let Seg::Modal { bnd, nh, .. } = self else {
+            return 0.0;
+        };
+        let (mut m1, mut m2) = (0.0, 0.0);
+        for (b, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
+            m1 += b[1] * rk;
+            m2 += b[2] * rk;
+        }
+        reach_time(room, toward, m1, m2)
+    }
+
+    /// Probes forward from τ = 0 until an event functional leaves its label's sign or
+    /// `len_max` is reached; feeds the metric tracker on the way. Returns the length reached
+    /// and the events that fired there.
+    ///
+    /// In the modal form, a metric whose bound over the rest of the segment cannot beat
+    /// its running value (or the settling band, once inside for good) is retired, and the
+    /// probe strides by what the rate bounds prove uneventful: no event factor or band edge
+    /// crossed and no running peak reachable (`|f(τ) − f(τa)| ≤ (τ − τa) max |f'|`), never
+    /// less than the probe step.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn advance(
+        &self,
+        md: &Mode,
+        t0: f64,
+        len_max: f64,
+        delta: f64,
+        labels: &[f64],
+        zero: &[usize],
+        tr: &mut Tracker,
+        first: bool,
+    ) -> (f64, Vec<usize>, Option<Vec<c64>>) {
+        let nf = md.nf;
+        let delta = md.probe_step(delta);
+        // Buffers reused across segments (kept by the tracker between calls).
+        let mut sc = std::mem::take(&mut tr.scratch);
+        let (mut va, mut vb, mut need) = (
+            std::mem::take(&mut sc.va),
+            std::mem::take(&mut sc.vb),
+            std::mem::take(&mut sc.need),
+        );
+        va.clear();
+        va.resize(nf, 0.0);
+        vb.clear();
+        vb.resize(nf, 0.0);
+        need.clear();
+        need.resize(nf, true);
+        let mut probe = Probe::new(md, delta);
+        probe.values(self, md, &need, &mut va);
+        tr.point(t0, &va, first);
+        let mut act = Active::ALL;
+        // Strides need bounds that only shrink with τ.
+        let stable = match &md.repr {
+            Repr::Modal { modal, .. } => modal.max_growth() <= 0.0,
+            Repr::Taylor { .. } => false,
+        };
+        let mut labels = labels.to_vec();
+        let zs_monotone = md.events.contains(&ZS1);
+        let mut tau_a = 0.0;
+        // Decay factors at τa (the probe moves on before the interval is inspected).
+        let mut ra: Option<Vec<f64>> = None;
+        let mut ra_buf = std::mem::take(&mut sc.ra);
+        let give_back = |tr: &mut Tracker, va, vb, need, ra: Option<Vec<f64>>, ra_buf| {
+            tr.scratch = Scratch {
+                va,
+                vb,
+                need,
+                ra: ra.unwrap_or(ra_buf),
+            };
+        };
+        loop {
+            let mut step = delta;
+            if let Some(r) = probe.decay() {
+                match &mut ra {
+                    Some(v) => v.copy_from_slice(r),
+                    None => {
+                        let mut v = std::mem::take(&mut ra_buf);
+                        v.clear();
+                        v.extend_from_slice(r);
+                        ra = Some(v);
+                    }
+                }
+            }
+            if let Some(r) = probe.decay() {
+                if act.any() {
+                    let now = tr.retire(self, md, r, act);
+                    if now != act {
+                        act = now;
+                        act.mark(&md.events, &mut need);
+                    }
+                }
+                let mut free = tr.allowance(self, r, act, &va, zs_monotone);
+                for (k, &f) in md.events.iter().enumerate() {
+                    free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
+                        0.0
+                    } else {
+                        let toward = -labels[k] * va[slope_of(f)];
+                        free.min(self.reach(f, r, va[f].abs(), toward))
+                    };
+                }
+                if stable && 0.9 * free >= 2.0 * delta {
+                    // Whole probe steps, so the march stays a product of step factors.
+                    step = (0.9 * free / delta).floor().min(1e6) * delta;
+                }
+            }
+            let mut tau_b = tau_a + step;
+            let last = tau_b >= len_max;
+            if last {
+                tau_b = len_max;
+                probe.jump(md, tau_b);
+            } else {
+                probe.steps((step / delta).round() as u32);
+            }
+            probe.values(self, md, &need, &mut vb);
+            let mut hit_tau = f64::INFINITY;
+            let mut hits: Vec<usize> = vec![];
+            for (k, &f) in md.events.iter().enumerate() {
+                if labels[k] == 0.0 {
+                    labels[k] = sign(vb[f]);
+                    continue;
+                }
+                let (lo, hi, f_hi) = if vb[f] * labels[k] <= 0.0 {
+                    (tau_a, tau_b, vb[f])
+                } else {
+                    // Same sign at both probes: the factor may still have dipped through
+                    // zero and back, which needs a turn toward zero inside; find the turn
+                    // and look at the factor there.
+                    let d = slope_of(f);
+                    let (sa, sb) = (va[d] * labels[k], vb[d] * labels[k]);
+                    if !(sa < 0.0 && sb > 0.0) || (tau_a == 0.0 && zero.contains(&f)) {
+                        continue;
+                    }
+                    // The cubic Hermite interpolant and its error bound max |f⁗| Δ⁴/384
+                    // keep the factor off zero in most cells without refining the turn.
+                    if let Some(m4) = ra.as_deref().and_then(|r| self.fourth_bound(f, r)) {
+                        let dt = tau_b - tau_a;
+                        let l = labels[k];
+                        let (low, _) =
+                            hermite_range(l * va[f], l * vb[f], l * va[d] * dt, l * vb[d] * dt);
+                        if low - m4 * dt.powi(4) / 384.0 > 0.0 {
+                            continue;
+                        }
+                    }
+                    let turn = refine_root(
+                        |tau| self.eval(md, d, tau),
+                        tau_a,
+                        tau_b,
+                        -labels[k],
+                        (va[d], vb[d]),
+                        t0,
+                    );
+                    let f_turn = self.eval(md, f, turn).0;
+                    if f_turn * labels[k] > 0.0 {
+                        continue;
+                    }
+                    (tau_a, turn, f_turn)
+                };
+                {
+                    // A crossing between the probes has both ends' slopes; a dip found by
+                    // its turn has only the values.
+                    let x0 = if hi == tau_b && !(tau_a == 0.0 && zero.contains(&f)) {
+                        hermite_guess(lo, hi, (va[f], vb[f]), (va[slope_of(f)], vb[slope_of(f)]))
+                    } else {
+                        lo + (hi - lo) * va[f] / (va[f] - f_hi)
+                    };
+                    let r =
+                        refine_root_from(|tau| self.eval(md, f, tau), lo, hi, labels[k], x0, t0);
+                    if r < hit_tau - 1e-15 {
+                        hit_tau = r;
+                        hits = vec![f];
+                    } else if (r - hit_tau).abs() <= 1e-15 {
+                        hits.push(f);
+                    }
+                }
+            }
+            if !hits.is_empty() {
+                probe.jump(md, hit_tau);
+                probe.values(self, md, &need, &mut vb);
+                tr.interval(self, md, act, ra.as_deref(), t0, tau_a, hit_tau, &va, &vb);
+                give_back(tr, va, vb, need, ra, ra_buf);
+                return (hit_tau, hits, probe.exps());
+            }
+            tr.interval(self, md, act, ra.as_deref(), t0, tau_a, tau_b, &va, &vb);
+            if last {
+                give_back(tr, va, vb, need, ra, ra_buf);
+                return (len_max, hits, probe.exps());
+            }
+            std::mem::swap(&mut va, &mut vb);
+            tau_a = tau_b;
+        }
+    }
+}

@@ -1,0 +1,212 @@
+//! The engine's march: the law's choice of mode at each switch (with Filippov sliding where
+//! neither fixed mode is consistent) and the loop over segments to the horizon.
+
+use super::mode::*;
+use super::segment::Seg;
+use super::tracker::Tracker;
+use super::{sign, Segment, Signs, Sim, StepResponse};
+use crate::control::Law;
+use crate::step::{SimError, StepMetrics};
+
+impl Sim {
+    /// Sign of functional `fi` just after the current instant under mode `m` (value, or the
+    /// first non-negligible derivative).
+    pub(super) fn sign_after(&self, fi: usize, m: usize, x: &[f64], skip_value: bool) -> f64 {
+        let md = self.mode(m);
+        let mut d = md.ders[fi]
+            .as_ref()
+            .expect("derivative rows exist for the law's functionals")
+            .borrow_mut();
+        let first = d.first;
+        for k in first..=d.max_order() {
+            let (r, c, ra, ca) = d.order(k, &md.a, &md.g);
+            let mut y = c;
+            let mut scale = ca;
+            for j in 0..x.len() {
+                y += r[j] * x[j];
+                scale += ra[j] * x[j].abs();
+            }
+            if !(k == first && skip_value) && y.abs() > 1e-10 * scale {
+                return sign(y);
+            }
+        }
+        0.0
+    }
+
+    /// The on-off law's choice at an instant where factors may be zero (`crossed`).
+    /// Also returns the factors' signs just after under the two fixed modes (in the order
+    /// of their events), which are the labels of the next segment when it runs one of them.
+    pub(super) fn select(
+        &mut self,
+        x: &[f64],
+        prev: usize,
+        crossed: &[usize],
+    ) -> Result<(usize, Signs), SimError> {
+        let mut consistent = [false; 2];
+        let mut signs = [[0.0; 3]; 2];
+        for (m, ok) in consistent.iter_mut().enumerate() {
+            let after = |sim: &Self, f: usize| sim.sign_after(f, m, x, crossed.contains(&f));
+            let s1 = after(self, ZS1);
+            let want_max = if self.dead_band {
+                // c_max only outside the band, on the side that agrees with z_s'.
+                let (sp, sm) = (after(self, VP), after(self, VM));
+                signs[m] = [s1, sp, sm];
+                (s1 > 0.0 && sp > 0.0) || (s1 < 0.0 && sm < 0.0)
+            } else {
+                let s2 = after(self, VREL);
+                signs[m] = [s1, s2, 0.0];
+                s1 * s2 > 0.0
+            };
+            *ok = want_max == (m == 1);
+        }
+        let next = match consistent {
+            [true, false] => 0,
+            [false, true] => 1,
+            [true, true] => {
+                if prev < 2 {
+                    prev
+                } else {
+                    0
+                }
+            }
+            [false, false] => {
+                let factor = [ZS1, VREL, VP, VM]
+                    .into_iter()
+                    .find(|f| crossed.contains(f))
+                    .unwrap_or(VREL);
+                // What ends the slide: the other factor of the law; on z_s' = 0 with a
+                // dead band, the edge of the side v_rel is on.
+                let other = match factor {
+                    ZS1 if self.dead_band && signs[0][2] < 0.0 => VM,
+                    ZS1 if self.dead_band => VP,
+                    ZS1 => VREL,
+                    _ => ZS1,
+                };
+                if crossed.is_empty() || self.slide.is_none() {
+                    0
+                } else {
+                    self.slide_mode(factor, other)?
+                }
+            }
+        };
+        Ok((next, signs))
+    }
+
+    pub(super) fn run(mut self) -> Result<StepResponse, SimError> {
+        let n = self.nx;
+        let t_end = self.duration;
+        let delta = self.delta;
+        let mut tr = Tracker::new(self.h);
+        let mut x = vec![0.0; n];
+        let mut t = 0.0;
+        // Labels of the next segment's events when `select` has found them already.
+        let mut known: Option<Signs> = None;
+        // At rest both factors are zero (with a dead band, v_rel sits inside it).
+        let at_rest: Vec<usize> = if self.dead_band {
+            vec![ZS1]
+        } else {
+            vec![ZS1, VREL]
+        };
+        let mut mode = match self.law {
+            Law::Passive => 0,
+            _ => {
+                let (m, signs) = self.select(&x, 0, &at_rest)?;
+                known = Some(signs);
+                m
+            }
+        };
+        let mut metrics = StepMetrics::default();
+        if mode >= 2 {
+            metrics.sliding += 1;
+        }
+        let mut segments = vec![];
+        let mut tiny = 0usize;
+        let mut first = true;
+        // Factors known to be zero at the current instant (both at rest at t = 0, the crossed
+        // one after a switch): their sign just after comes from their derivatives.
+        let mut zero: Vec<usize> = at_rest;
+        loop {
+            let md = self.mode(mode);
+            let seg = Seg::new(md, &x, delta);
+            let len_max = t_end - t;
+            // Initial labels of the event functionals (a fixed mode's events are
+            // [ZS1, VREL], whose signs `select` found with the same zero set).
+            let labels: Vec<f64> = match known.take() {
+                Some(signs) if mode < 2 => signs[mode][..md.events.len()].to_vec(),
+                _ => md
+                    .events
+                    .iter()
+                    .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
+                    .collect(),
+            };
+            let (len, hit, e_end) =
+                seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
+            first = false;
+            tr.integrate(md, &seg, len, e_end.as_deref());
+            segments.push(Segment {
+                t0: t,
+                len,
+                mode,
+                x0: x.clone(),
+            });
+            let mut xn = vec![0.0; n];
+            match (&seg, &md.repr, &e_end) {
+                (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
+                    modal.state_from_half(alpha, e, &mut xn)
+                }
+                _ => seg.state(md, len, &mut xn),
+            }
+            if !xn.iter().all(|v| v.is_finite()) {
+                return Err(SimError::NonFinite(t + len));
+            }
+            t += len;
+            x = xn;
+            if hit.is_empty() || t >= t_end {
+                break;
+            }
+            if len < 1e-12 {
+                tiny += 1;
+                if tiny > 1000 {
+                    return Err(SimError::Zeno(t));
+                }
+            } else {
+                tiny = 0;
+            }
+            if segments.len() > 1_000_000 {
+                return Err(SimError::Zeno(t));
+            }
+            let (next, now_zero) = match self.mode(mode).kind {
+                Kind::Fixed => {
+                    let (m, signs) = self.select(&x, mode, &hit)?;
+                    known = Some(signs);
+                    (m, hit.clone())
+                }
+                Kind::Slide { factor, other } => {
+                    if hit.contains(&other) {
+                        let (m, signs) = self.select(&x, mode, &[factor, other])?;
+                        known = Some(signs);
+                        (m, vec![factor, other])
+                    } else if hit.contains(&SA) {
+                        (0, vec![factor])
+                    } else {
+                        (1, vec![factor])
+                    }
+                }
+            };
+            zero = now_zero;
+            if next != mode {
+                metrics.switches += 1;
+                if next >= 2 {
+                    metrics.sliding += 1;
+                }
+            }
+            mode = next;
+        }
+        tr.finish(t_end, &mut metrics);
+        Ok(StepResponse {
+            metrics,
+            segments,
+            sim: self,
+        })
+    }
+}

@@ -1,0 +1,253 @@
+//! The exact engine against its limits, RK4 and its own probe grid.
+
+use super::mode::Kind;
+use super::segment::Seg;
+use super::*;
+use crate::control::Sensor;
+use crate::model::{Layout, Param};
+use crate::numerics::dot;
+use crate::numerics::roots::{hermite_range, reach_time};
+
+fn seed_on_off(b: f64, k2: f64) -> StepJob {
+    let mut values = crate::model::default_values();
+    values[Param::B.index()] = b;
+    values[Param::K2.index()] = k2;
+    StepJob {
+        layout: Layout::preset("shen-isd").expect("preset"),
+        values,
+        law: Law::OnOff,
+        sensor: Sensor::Suspension,
+        height: 0.02,
+        duration: 5.0,
+        dt: crate::step::rk4::DT,
+    }
+}
+
+/// `reach_time` is a lower bound: a damped two-mode signal whose rate and curvature stay
+/// under the bounds given never closes the gap before it (dense sampling), and the
+/// bound is not trivially small (at least a tenth of the true time here).
+#[test]
+fn reach_time_never_passes_the_true_crossing() {
+    for &(a1, w1, s1, a2, w2, s2, phase) in &[
+        (1.0, 7.0, 1.2, 0.05, 70.0, 9.0, 0.3),
+        (0.4, 10.0, 0.5, 0.3, 60.0, 15.0, 2.0),
+        (1.0, 6.0, 2.0, 0.0, 1.0, 1.0, -1.0),
+    ] {
+        let f = |t: f64| {
+            a1 * (-s1 * t).exp() * (w1 * t + phase).sin() + a2 * (-s2 * t).exp() * (w2 * t).cos()
+        };
+        let df = |t: f64| (f(t + 1e-7) - f(t - 1e-7)) / 2e-7;
+        // Bounds of |f'| and |f''| for t ≥ 0 as the engine forms them (|w| |λ|^p).
+        let l1 = (s1 * s1 + w1 * w1).sqrt();
+        let l2 = (s2 * s2 + w2 * w2).sqrt();
+        let m1 = a1 * l1 + a2 * l2;
+        let m2 = a1 * l1 * l1 + a2 * l2 * l2;
+        for &level in &[-0.5, 0.0, 0.3] {
+            let (f0, d0) = (f(0.0), df(0.0));
+            if (f0 - level).abs() < 1e-3 {
+                continue;
+            }
+            let side = (f0 - level).signum();
+            let room = (f0 - level).abs();
+            let bound = reach_time(room, -side * d0, m1, m2);
+            let first = (1..200_000)
+                .map(|k| k as f64 * 1e-5)
+                .find(|&t| (f(t) - level) * side <= 0.0)
+                .unwrap_or(f64::INFINITY);
+            assert!(
+                bound <= first,
+                "level {level}: bound {bound} > crossing {first}"
+            );
+            if first.is_finite() {
+                assert!(
+                    bound >= 0.1 * first,
+                    "level {level}: bound {bound} vs {first}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn hermite_range_bounds_a_dense_sampling_of_the_cubic() {
+    for &(f0, f1, d0, d1) in &[
+        (1.0, 1.0, -3.0, 3.0),
+        (-0.2, 0.5, 0.1, -4.0),
+        (0.0, 0.0, 1.0, 1.0),
+        (2.0, -1.0, -3.0, -3.0),
+    ] {
+        let a = 2.0 * f0 + d0 - 2.0 * f1 + d1;
+        let b = -3.0 * f0 - 2.0 * d0 + 3.0 * f1 - d1;
+        let (lo, hi) = hermite_range(f0, f1, d0, d1);
+        let (mut slo, mut shi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..=10_000 {
+            let t = i as f64 / 10_000.0;
+            let v = ((a * t + b) * t + d0) * t + f0;
+            slo = slo.min(v);
+            shi = shi.max(v);
+        }
+        assert!(
+            lo <= slo + 1e-15 && (lo - slo).abs() < 1e-7,
+            "{lo} vs {slo}"
+        );
+        assert!(
+            hi >= shi - 1e-15 && (hi - shi).abs() < 1e-7,
+            "{hi} vs {shi}"
+        );
+    }
+}
+
+/// The series inerter–damper between its limits: at b = 0 the branch carries no force
+/// (the conventional suspension with c = 0, to rounding); with a huge b the inerter is
+/// rigid and the damper acts between the masses (the conventional suspension with c);
+/// and the exact path meets the RK4 path (c_min = c_max, skyhook) in between.
+#[test]
+fn series_inerter_meets_its_limits_and_the_rk4_path() {
+    let job = |layout: &str, law: Law, b: f64, c: f64| {
+        let mut j = seed_on_off(b, 1e4);
+        j.layout = Layout::preset(layout).expect("preset");
+        j.law = law;
+        j.values[Param::C.index()] = c;
+        j
+    };
+    let m = |j: &StepJob| step_response(j).expect("runs").metrics;
+    let free = m(&job("series-inerter", Law::Passive, 0.0, 944.0));
+    close(
+        &free,
+        &m(&job("conventional", Law::Passive, 220.0, 0.0)),
+        1e-12,
+    );
+    let rigid = m(&job("series-inerter", Law::Passive, 1e9, 944.0));
+    close(
+        &rigid,
+        &m(&job("conventional", Law::Passive, 220.0, 944.0)),
+        1e-4,
+    );
+    // The exact path against RK4 on the same network: skyhook with a closed band is
+    // the passive damper at that value.
+    let exact = m(&job("series-inerter", Law::Passive, 220.0, 944.0));
+    let mut rk = job("series-inerter", Law::Skyhook, 220.0, 944.0);
+    rk.values[Param::CMin.index()] = 944.0;
+    rk.values[Param::CMax.index()] = 944.0;
+    let rk = crate::step::rk4::step_metrics(&rk).expect("runs");
+    close(&rk, &exact, 1e-8);
+    // The on-off law switches on the damper's own stroke, a velocity row here.
+    let mut on = job("series-inerter", Law::OnOff, 220.0, 944.0);
+    on.sensor = Sensor::Damper;
+    let on = m(&on);
+    assert!(on.switches > 0 && on.zs_peak < exact.zs_peak, "{on:?}");
+}
+
+/// zs_peak, acc_rms, travel_peak and tyre_force_rms of `a` within `tol` relative of `b`.
+fn close(a: &StepMetrics, b: &StepMetrics, tol: f64) {
+    for (x, y) in [
+        (a.zs_peak, b.zs_peak),
+        (a.acc_rms, b.acc_rms),
+        (a.travel_peak, b.travel_peak),
+        (a.tyre_force_rms, b.tyre_force_rms),
+    ] {
+        assert!((x - y).abs() <= tol * y.abs(), "{x} vs {y} (tol {tol})");
+    }
+}
+
+fn on_off(layout: &str, dead_band: f64) -> StepJob {
+    let mut job = seed_on_off(220.0, 1e4);
+    job.layout = Layout::preset(layout).expect("preset");
+    job.values[Param::DeadBand.index()] = dead_band;
+    job
+}
+
+/// The dead band's limits: a vanishing band is the on-off law (metrics within 1e-6,
+/// settling within 1e-4 s), a band wider than any relative velocity is the passive
+/// damper at c_min (to rounding), and a band in between switches less.
+#[test]
+fn dead_band_reaches_the_on_off_and_passive_limits() {
+    for layout in ["shen-isd", "conventional"] {
+        let base = step_response(&on_off(layout, 0.0)).expect("runs").metrics;
+        let tiny = step_response(&on_off(layout, 1e-9)).expect("runs").metrics;
+        close(&tiny, &base, 1e-6);
+        assert!((tiny.settling_time - base.settling_time).abs() <= 1e-4);
+        let wide = step_response(&on_off(layout, 10.0)).expect("runs").metrics;
+        let mut passive = on_off(layout, 0.0);
+        passive.law = Law::Passive;
+        passive.values[Param::C.index()] = passive.values[Param::CMin.index()];
+        let p = step_response(&passive).expect("runs").metrics;
+        assert_eq!(wide.switches, 0);
+        close(&wide, &p, 1e-12);
+        assert!((wide.settling_time - p.settling_time).abs() <= 1e-12);
+        let banded = step_response(&on_off(layout, 0.01)).expect("runs").metrics;
+        assert!(banded.switches < base.switches, "{layout}: {banded:?}");
+    }
+}
+
+/// Sliding on a band edge holds |v_rel| = v₀ exactly (the Taylor form of a mode whose
+/// travel grows linearly), and the switch decisions do not depend on the probe grid.
+#[test]
+fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
+    let job = on_off("conventional", 0.01);
+    let r = step_response(&job).expect("runs");
+    let sim = &r.sim;
+    let vel = &sim.fdefs[VP].row;
+    let mut edge = 0;
+    for seg in r.segments.iter().filter(|s| {
+        matches!(sim.mode(s.mode).kind, Kind::Slide { factor, .. } if factor == VP || factor == VM)
+    }) {
+        edge += 1;
+        let md = sim.mode(seg.mode);
+        let closed = Seg::new(md, &seg.x0, sim.delta);
+        let mut x = vec![0.0; sim.nx];
+        for k in 0..=8 {
+            closed.state(md, seg.len * k as f64 / 8.0, &mut x);
+            let v = dot(vel, &x);
+            assert!((v.abs() - 0.01).abs() <= 1e-9, "t = {}: v_rel {v}", seg.t0);
+        }
+    }
+    assert!(edge > 0, "no slide on a band edge");
+    let base = with_probe_scale(&job, 1.0);
+    for scale in [0.37, 0.61] {
+        let m = with_probe_scale(&job, scale);
+        assert_eq!((m.switches, m.sliding), (base.switches, base.sliding));
+        assert!((m.acc_rms - base.acc_rms).abs() <= 1e-10 * base.acc_rms);
+    }
+}
+
+fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
+    let mut sim = Sim::new(job).expect("builds");
+    sim.delta *= scale;
+    sim.run().expect("runs").metrics
+}
+
+/// Switch decisions must not depend on where the probes fall: these points have a
+/// switching factor that grazes zero for a few ms (a dip through zero and back inside
+/// one probe cell), found by the turn of its slope, not by luck of the grid.
+#[test]
+fn switching_does_not_depend_on_the_probe_grid() {
+    for (b, k2) in [
+        (220.0, 1e4),
+        (306.666_666_666_666_63, 29_935.772_947),
+        (517.142_857_142_857_1, 35_938.136_638),
+        (913.333_333_333_333_4, 55_722.647_955),
+    ] {
+        let job = seed_on_off(b, k2);
+        let base = with_probe_scale(&job, 1.0);
+        for scale in [0.37, 0.61] {
+            let m = with_probe_scale(&job, scale);
+            assert_eq!(
+                (m.switches, m.sliding),
+                (base.switches, base.sliding),
+                "b={b} k2={k2} scale={scale}"
+            );
+            for (x, y) in [
+                (m.zs_peak, base.zs_peak),
+                (m.acc_rms, base.acc_rms),
+                (m.tyre_force_rms, base.tyre_force_rms),
+                (m.settling_time, base.settling_time),
+            ] {
+                assert!(
+                    (x - y).abs() <= 1e-10 * y.abs(),
+                    "b={b} k2={k2}: {x} vs {y}"
+                );
+            }
+        }
+    }
+}

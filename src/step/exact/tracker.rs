@@ -1,0 +1,356 @@
+//! The metrics of a step response, tracked across segments: running peaks refined at the
+//! zeros of their rates, the settling band's last exit, and the exact integrals of squares.
+
+use faer::c64;
+
+use super::mode::*;
+use super::segment::Seg;
+use super::sign;
+use crate::numerics::modal::int_exp;
+use crate::numerics::roots::{hermite_guess, hermite_range, refine_root, refine_root_from};
+use crate::step::{StepMetrics, SETTLING_BAND};
+
+/// Which metrics a segment still has to watch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Active {
+    pub(super) zs_peak: bool,
+    pub(super) settle: bool,
+    pub(super) acc: bool,
+    pub(super) travel: bool,
+    pub(super) tyre: bool,
+}
+
+impl Active {
+    pub(super) const ALL: Active = Active {
+        zs_peak: true,
+        settle: true,
+        acc: true,
+        travel: true,
+        tyre: true,
+    };
+    pub(super) fn any(&self) -> bool {
+        self.zs_peak || self.settle || self.acc || self.travel || self.tyre
+    }
+
+    /// Marks the functionals the probes must evaluate: the events, their slopes, and
+    /// what the active metrics read.
+    pub(super) fn mark(&self, events: &[usize], need: &mut [bool]) {
+        need.iter_mut().for_each(|v| *v = false);
+        for &f in events {
+            need[f] = true;
+            need[slope_of(f)] = true;
+        }
+        for (on, fs) in [
+            (self.zs_peak, [ZS, ZS1]),
+            (self.settle, [ZS, ZS]),
+            (self.acc, [ACC, JERK]),
+            (self.travel, [TR, TR1]),
+            (self.tyre, [TY, TY1]),
+        ] {
+            if on {
+                for f in fs {
+                    need[f] = true;
+                }
+            }
+        }
+    }
+}
+
+/// Running maxima, integrals and the settling band across segments.
+pub(super) struct Tracker {
+    pub(super) h: f64,
+    pub(super) band: f64,
+    pub(super) zs_peak: f64,
+    pub(super) zs_peak_time: f64,
+    pub(super) acc_peak: f64,
+    pub(super) travel_peak: f64,
+    pub(super) tyre_peak: f64,
+    pub(super) int_acc2: f64,
+    pub(super) int_tyre2: f64,
+    pub(super) settle: f64,
+    pub(super) outside: bool,
+    pub(super) scratch: Scratch,
+}
+
+/// Probe buffers handed from segment to segment.
+#[derive(Default)]
+pub(super) struct Scratch {
+    pub(super) va: Vec<f64>,
+    pub(super) vb: Vec<f64>,
+    pub(super) need: Vec<bool>,
+    pub(super) ra: Vec<f64>,
+}
+
+impl Tracker {
+    pub(super) fn new(h: f64) -> Tracker {
+        Tracker {
+            h,
+            band: SETTLING_BAND * h.abs(),
+            zs_peak: f64::NEG_INFINITY,
+            zs_peak_time: 0.0,
+            acc_peak: 0.0,
+            travel_peak: 0.0,
+            tyre_peak: 0.0,
+            int_acc2: 0.0,
+            int_tyre2: 0.0,
+            settle: 0.0,
+            outside: false,
+            scratch: Scratch::default(),
+        }
+    }
+
+    pub(super) fn outside(&self, zs: f64) -> bool {
+        (zs - self.h).abs() > self.band
+    }
+
+    /// Values at a segment's start (the right-hand limits at a switch).
+    pub(super) fn point(&mut self, t: f64, v: &[f64], first: bool) {
+        if v[ZS] > self.zs_peak {
+            self.zs_peak = v[ZS];
+            self.zs_peak_time = t;
+        }
+        self.acc_peak = self.acc_peak.max(v[ACC].abs());
+        self.travel_peak = self.travel_peak.max(v[TR].abs());
+        self.tyre_peak = self.tyre_peak.max(v[TY].abs());
+        if first {
+            self.outside = self.outside(v[ZS]);
+        }
+    }
+
+    /// Retires the metrics that the rest of the segment provably cannot change: a bound
+    /// `|yss| + Σ |w| e^{Re λ τ}` below the running peak (margin 1e-12 relative), or the
+    /// response inside the settling band with a bound that keeps it there.
+    pub(super) fn retire(&self, seg: &Seg, md: &Mode, r: &[f64], mut act: Active) -> Active {
+        let below = |f: usize, best: f64| -> bool {
+            let (yss, b, _) = seg.tail_bounds(md, f, r).expect("modal form");
+            yss.abs() + b < best * (1.0 - 1e-12)
+        };
+        if act.zs_peak || act.settle {
+            let (yss, b, _) = seg.tail_bounds(md, ZS, r).expect("modal form");
+            if act.zs_peak && yss + b < self.zs_peak - 1e-12 * self.zs_peak.abs() {
+                act.zs_peak = false;
+            }
+            if act.settle && !self.outside && (yss - self.h).abs() + b < self.band * (1.0 - 1e-12) {
+                act.settle = false;
+            }
+        }
+        if act.acc && below(ACC, self.acc_peak) {
+            act.acc = false;
+        }
+        if act.travel && below(TR, self.travel_peak) {
+            act.travel = false;
+        }
+        if act.tyre && below(TY, self.tyre_peak) {
+            act.tyre = false;
+        }
+        act
+    }
+
+    /// How far past the probe's instant the active metrics provably stay put: no running
+    /// peak reachable, no settling-band edge crossed (rate bounds from the decay factors r).
+    ///
+    /// `zs_monotone`: z_s' is an event factor of the segment, whose own bound keeps it off
+    /// zero over any stride, so z_s is monotone there: its maximum is at an end, and it
+    /// crosses each band edge at most once, seen at the ends. Then the peak and the band
+    /// set no limit.
+    pub(super) fn allowance(
+        &self,
+        seg: &Seg,
+        r: &[f64],
+        act: Active,
+        v: &[f64],
+        zs_monotone: bool,
+    ) -> f64 {
+        // `toward`: the rate at which the gap closes now (the worst sign where either
+        // direction closes it).
+        let gap = |room: f64, f: usize, toward: f64| {
+            if room > 0.0 {
+                seg.reach(f, r, room, toward)
+            } else {
+                0.0
+            }
+        };
+        let mut free = f64::INFINITY;
+        if act.zs_peak && !zs_monotone {
+            free = free.min(gap(self.zs_peak - v[ZS], ZS, v[ZS1]));
+        }
+        if act.settle && !zs_monotone {
+            let room = ((v[ZS] - self.h).abs() - self.band).abs();
+            free = free.min(gap(room, ZS, v[ZS1].abs()));
+        }
+        for (on, f, df, best) in [
+            (act.acc, ACC, JERK, self.acc_peak),
+            (act.travel, TR, TR1, self.travel_peak),
+            (act.tyre, TY, TY1, self.tyre_peak),
+        ] {
+            if on {
+                free = free.min(gap(best - v[f].abs(), f, v[df].abs()));
+            }
+        }
+        free
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn interval(
+        &mut self,
+        seg: &Seg,
+        md: &Mode,
+        act: Active,
+        decay: Option<&[f64]>,
+        t0: f64,
+        ta: f64,
+        tb: f64,
+        va: &[f64],
+        vb: &[f64],
+    ) {
+        // A maximum between the probes is refined only if it can beat the running peak:
+        // the cubic Hermite interpolant of the probes' values and slopes plus its error
+        // bound max |y⁗| Δ⁴/384 (modal form), else |y(τa)| + Δ max |y'|.
+        let can_beat = |f: usize, df: usize, best: f64| {
+            if va[f].abs().max(vb[f].abs()) >= best {
+                return true;
+            }
+            if let Some(m4) = decay.and_then(|r| seg.fourth_bound(f, r)) {
+                let d = tb - ta;
+                let (lo, hi) = hermite_range(va[f], vb[f], va[df] * d, vb[df] * d);
+                return lo.abs().max(hi.abs()) + m4 * d.powi(4) / 384.0 >= best;
+            }
+            va[f].abs() + (tb - ta) * seg.rate_bound(md, f, ta, tb) >= best
+        };
+        if act.zs_peak {
+            if vb[ZS] > self.zs_peak {
+                self.zs_peak = vb[ZS];
+                self.zs_peak_time = t0 + tb;
+            }
+            if va[ZS1] > 0.0 && vb[ZS1] < 0.0 && can_beat(ZS, ZS1, self.zs_peak) {
+                let x0 = hermite_guess(ta, tb, (va[ZS1], vb[ZS1]), (va[ACC], vb[ACC]));
+                let r = refine_root_from(|tau| seg.eval(md, ZS1, tau), ta, tb, 1.0, x0, t0);
+                let (z, _) = seg.eval(md, ZS, r);
+                if z > self.zs_peak {
+                    self.zs_peak = z;
+                    self.zs_peak_time = t0 + r;
+                }
+            }
+        }
+        for (on, f, df) in [
+            (act.acc, ACC, JERK),
+            (act.travel, TR, TR1),
+            (act.tyre, TY, TY1),
+        ] {
+            if !on {
+                continue;
+            }
+            let mut peak = vb[f].abs();
+            let best = match f {
+                ACC => self.acc_peak,
+                TR => self.travel_peak,
+                _ => self.tyre_peak,
+            };
+            if va[df] * vb[df] < 0.0 && can_beat(f, df, best) {
+                let r = refine_root(
+                    |tau| seg.eval(md, df, tau),
+                    ta,
+                    tb,
+                    sign(va[df]),
+                    (va[df], vb[df]),
+                    t0,
+                );
+                peak = peak.max(seg.eval(md, f, r).0.abs());
+            }
+            let slot = match f {
+                ACC => &mut self.acc_peak,
+                TR => &mut self.travel_peak,
+                _ => &mut self.tyre_peak,
+            };
+            *slot = slot.max(peak);
+        }
+        if !act.settle {
+            return;
+        }
+        let out_b = self.outside(vb[ZS]);
+        if self.outside && !out_b {
+            let s = sign(va[ZS] - self.h);
+            let (h, band) = (self.h, self.band);
+            let x0 = hermite_guess(
+                ta,
+                tb,
+                (s * (va[ZS] - h) - band, s * (vb[ZS] - h) - band),
+                (s * va[ZS1], s * vb[ZS1]),
+            );
+            let r = refine_root_from(
+                |tau| {
+                    let (z, dz) = seg.eval(md, ZS, tau);
+                    (s * (z - h) - band, s * dz)
+                },
+                ta,
+                tb,
+                1.0,
+                x0,
+                t0,
+            );
+            self.settle = t0 + r;
+        }
+        self.outside = out_b;
+    }
+
+    /// Exact ∫ a² and ∫ F_t² over the segment.
+    /// `e_end`: e^{λ_k len} over the half spectrum (modal form), from the probe.
+    pub(super) fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
+        let mut out = [0.0; 2];
+        match (seg, &md.repr) {
+            (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
+                // y = y0 + Re Σ_i w_i e^{λ_i τ}: ∫y² = y0² L + 2 y0 Re Σ w_i I(λ_i)
+                // + Re Σ_ij w_i w_j I(λ_i + λ_j), I(μ) = ∫₀ᴸ e^{μτ}. Conjugate i give
+                // conjugate rows, so i runs over the half spectrum with its multiplicity;
+                // both outputs share the integrals.
+                let n = *n;
+                let lam = &modal.lam;
+                let el: Vec<c64> = match e_end {
+                    Some(e) => modal.full_from_half(e),
+                    None => lam.iter().map(|l| (l * len).exp()).collect(),
+                };
+                let zero = c64::new(0.0, 0.0);
+                let (wa, wt) = (&w[..n], &w[n..2 * n]);
+                let (mut lin, mut quad) = ([zero; 2], [zero; 2]);
+                for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
+                    let ii = int_exp(lam[i], len, el[i]) * mult;
+                    lin[0] += wa[i] * ii;
+                    lin[1] += wt[i] * ii;
+                    let (mut qa, mut qt) = (zero, zero);
+                    for j in 0..n {
+                        let ij = int_exp(lam[i] + lam[j], len, el[i] * el[j]);
+                        qa += wa[j] * ij;
+                        qt += wt[j] * ij;
+                    }
+                    quad[0] += wa[i] * qa * mult;
+                    quad[1] += wt[i] * qt * mult;
+                }
+                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                    let y0 = yss[f];
+                    out[k] = y0 * y0 * len + 2.0 * y0 * lin[k].re + quad[k].re;
+                }
+            }
+            (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
+                let mut tr = track.borrow_mut();
+                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                    out[k] = tr.square_integral(&arows[f], md.fdefs[f].order as usize, len);
+                }
+            }
+            _ => unreachable!("segment and mode forms agree"),
+        }
+        self.int_acc2 += out[0];
+        self.int_tyre2 += out[1];
+    }
+
+    pub(super) fn finish(&self, t_end: f64, m: &mut StepMetrics) {
+        m.zs_peak = self.zs_peak;
+        m.zs_peak_time = self.zs_peak_time;
+        m.zs_overshoot = (self.zs_peak - self.h) / self.h;
+        m.settling_time = if self.outside { t_end } else { self.settle };
+        m.acc_peak = self.acc_peak;
+        m.acc_rms = (self.int_acc2.max(0.0) / t_end).sqrt();
+        m.travel_peak = self.travel_peak;
+        m.tyre_force_peak = self.tyre_peak;
+        m.tyre_force_rms = (self.int_tyre2.max(0.0) / t_end).sqrt();
+    }
+}
