@@ -157,6 +157,48 @@ pub fn continuous_damper(vs: f64, vu: f64, vrel: f64, alpha: f64, v: &Values) ->
     }
 }
 
+/// The velocities a continuous law reads at a state: z_s', z_u' and the controlled damper's
+/// own stroke rate v_d.
+#[derive(Clone, Copy, Debug)]
+pub struct Velocities {
+    pub vs: f64,
+    pub vu: f64,
+    pub vd: f64,
+}
+
+/// The damper value c and the blend θ (0 at c_min, 1 at c_max; the state matrix is affine in
+/// c, so x' is the θ-blend of the two modes' derivatives) that a continuous law asks for.
+/// `acc` gives z_s'' under the c_min and the c_max mode; only the acceleration-driven laws
+/// (ADD, mixed SH–ADD) call it, so the others never pay for the second derivative.
+pub fn continuous_blend(
+    law: Law,
+    at: Velocities,
+    v: &Values,
+    acc: impl FnOnce() -> (f64, f64),
+) -> (f64, f64) {
+    let (cmin, cmax) = (v[Param::CMin.index()], v[Param::CMax.index()]);
+    match law {
+        Law::Add | Law::MixedShAdd => {
+            let (a_min, a_max) = acc();
+            let theta = if law == Law::Add {
+                add_blend(a_min, a_max, at.vd)
+            } else {
+                mixed_blend(a_min, a_max, at.vs, at.vd, v[Param::OmegaX.index()])
+            };
+            (cmin + theta * (cmax - cmin), theta)
+        }
+        _ => {
+            let c = continuous_damper(at.vs, at.vu, at.vd, law.blend(v), v);
+            let theta = if cmax > cmin {
+                (c - cmin) / (cmax - cmin)
+            } else {
+                0.0
+            };
+            (c, theta)
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sensor {
     /// v_rel = z_s' − z_u' (the seed's equation 4).

@@ -344,7 +344,45 @@ impl StateSpace {
         let reduction = Reduction::classify(std::slice::from_ref(&net), &layout.nodes)?;
         StateSpace::reduce(&net, &reduction, &layout.nodes)
     }
+
+    /// Checks that the state matrix is affine in the controlled damper's value between the
+    /// modes `lo` (at c_min) and `hi` (at c_max): the matrix at the band's middle is the mean
+    /// of its ends, so any damper value between them is the blend of the two modes (what a
+    /// continuous law integrated on the blend needs).
+    pub fn check_affine(
+        layout: &Layout,
+        values: &Values,
+        (c_lo, lo): (f64, &StateSpace),
+        (c_hi, hi): (f64, &StateSpace),
+    ) -> Result<(), PhysicsError> {
+        let n = lo.a.nrows();
+        if hi.a.nrows() != n {
+            return Err(PhysicsError::NotAffine);
+        }
+        if c_hi <= c_lo {
+            return Ok(());
+        }
+        let mid = StateSpace::of_point(layout, values, 0.5 * (c_lo + c_hi))?;
+        if mid.a.nrows() != n {
+            return Err(PhysicsError::NotAffine);
+        }
+        let scale = (0..n * n)
+            .map(|q| hi.a[(q / n, q % n)].abs())
+            .fold(1.0f64, f64::max);
+        let off = (0..n * n).any(|q| {
+            let (i, j) = (q / n, q % n);
+            (mid.a[(i, j)] - 0.5 * (lo.a[(i, j)] + hi.a[(i, j)])).abs() > AFFINE_TOLERANCE * scale
+        });
+        if off {
+            return Err(PhysicsError::NotAffine);
+        }
+        Ok(())
+    }
 }
+
+/// How far (relative to the largest entry) the state matrix at the band's middle may be from
+/// the mean of its ends for the model to count as affine in the damper value.
+pub const AFFINE_TOLERANCE: f64 = 1e-9;
 
 impl PointModel {
     /// Builds one mode per controlled-damper value in `dampers`.

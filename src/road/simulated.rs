@@ -15,8 +15,10 @@
 
 use faer::c64;
 
-use crate::control::{add_blend, continuous_damper, mixed_blend, Law};
+use crate::control::{continuous_blend, Law, Velocities};
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
+use crate::numerics::dense::{dot, row_major};
+use crate::numerics::rk4::{Rk4, Stage};
 use crate::road::rms::RmsMetrics;
 use crate::road::{static_load, RandomRoad, Wk};
 
@@ -112,11 +114,8 @@ struct Outputs {
     loose: Option<(Vec<f64>, f64)>,
 }
 
-/// What a continuous law reads: its blend and the point's values (gains and band).
+/// What a law reads: the point's values (gains and band).
 struct Control<'a> {
-    alpha: f64,
-    cmin: f64,
-    cmax: f64,
     values: &'a Values,
 }
 
@@ -135,7 +134,6 @@ fn simulate(
     let n = modes[0].n;
     let nw = 8;
     let dt = profile.dt;
-    let dot = |r: &[f64], x: &[f64]| r.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
     // Start at the static equilibrium of z_r(0) (x_ss = z_r(0) times the static rows).
     let mut x = vec![0.0; n + nw];
     let xss = static_state(&modes[0]);
@@ -189,18 +187,12 @@ fn simulate(
                 let band = ctl.values[Param::DeadBand.index()];
                 f64::from(u8::from(vs * vrel > 0.0 && vrel.abs() > band))
             }
-            Law::Add => add_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vd),
-            Law::MixedShAdd => {
-                let omega = ctl.values[Param::OmegaX.index()];
-                mixed_blend(acc(&modes[0]), acc(&modes[modes.len() - 1]), vs, vd, omega)
-            }
             _ => {
-                let c = continuous_damper(vs, vu, vd, ctl.alpha, ctl.values);
-                if ctl.cmax > ctl.cmin {
-                    (c - ctl.cmin) / (ctl.cmax - ctl.cmin)
-                } else {
-                    0.0
-                }
+                let at = Velocities { vs, vu, vd };
+                continuous_blend(law, at, ctl.values, || {
+                    (acc(&modes[0]), acc(&modes[modes.len() - 1]))
+                })
+                .1
             }
         };
         let (m0, m1) = (&modes[0], &modes[modes.len() - 1]);
@@ -235,39 +227,25 @@ fn simulate(
     };
     let steps = ((WARM_UP + record) / dt).round() as usize;
     let start = (WARM_UP / dt).round() as usize;
-    let (mut k1, mut k2, mut k3, mut k4) = (
-        vec![0.0; n + nw],
-        vec![0.0; n + nw],
-        vec![0.0; n + nw],
-        vec![0.0; n + nw],
-    );
-    let mut tmp = vec![0.0; n + nw];
+    let mut rk = Rk4::new(n + nw);
     let mut sums = [0.0f64; 4];
     let mut count = 0usize;
     // k1 of a step is the derivative at its start, which is also where the previous step's
     // outputs are read: one evaluation serves both.
-    rhs(&x, profile.z[0], profile.dz[0], &mut k1);
+    rhs(&x, profile.z[0], profile.dz[0], &mut rk.k1);
     for s in 0..steps {
         let j = 2 * s;
         let (z1, z2) = (profile.z[j + 1], profile.z[j + 2]);
         let (d1, d2) = (profile.dz[j + 1], profile.dz[j + 2]);
-        for i in 0..n + nw {
-            tmp[i] = x[i] + 0.5 * dt * k1[i];
-        }
-        rhs(&tmp, z1, d1, &mut k2);
-        for i in 0..n + nw {
-            tmp[i] = x[i] + 0.5 * dt * k2[i];
-        }
-        rhs(&tmp, z1, d1, &mut k3);
-        for i in 0..n + nw {
-            tmp[i] = x[i] + dt * k3[i];
-        }
-        rhs(&tmp, z2, d2, &mut k4);
-        for i in 0..n + nw {
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk.step(&mut x, dt, |stage, at, out| {
+            let (z, d) = match stage {
+                Stage::Mid => (z1, d1),
+                Stage::End => (z2, d2),
+            };
+            rhs(at, z, d, out);
+        });
         // The next step's k1, and the outputs at this step's end.
-        let (acc, weighted) = rhs(&x, z2, d2, &mut k1);
+        let (acc, weighted) = rhs(&x, z2, d2, &mut rk.k1);
         if s + 1 > start {
             let pos = |k: usize| dot(&outs.rows[k].0, &x[..n]) + outs.rows[k].1 * z2;
             let travel = pos(0) - pos(1);
@@ -279,32 +257,6 @@ fn simulate(
         }
     }
     sums.map(|v| (v / count as f64).sqrt())
-}
-
-/// Checks that the state matrix at the band's middle is the mean of its ends, so that a
-/// damper value between them is the blend of the two modes.
-fn check_affine(layout: &Layout, values: &Values, modes: &[ModeRows]) -> Result<(), PhysicsError> {
-    let (lo, hi) = (values[Param::CMin.index()], values[Param::CMax.index()]);
-    if modes.len() < 2 || hi <= lo {
-        return Ok(());
-    }
-    let mid = StateSpace::of_point(layout, values, 0.5 * (lo + hi))?;
-    let n = modes[0].n;
-    if mid.a.nrows() != n {
-        return Err(PhysicsError::NotAffine);
-    }
-    let scale = modes[1]
-        .a
-        .iter()
-        .fold(0.0f64, |m, v| m.max(v.abs()))
-        .max(1.0);
-    for q in 0..n * n {
-        let blend = 0.5 * (modes[0].a[q] + modes[1].a[q]);
-        if (mid.a[(q / n, q % n)] - blend).abs() > 1e-9 * scale {
-            return Err(PhysicsError::NotAffine);
-        }
-    }
-    Ok(())
 }
 
 /// The state at static equilibrium for z_r = 1: x_ss = −A⁻¹ g.
@@ -340,19 +292,19 @@ pub fn random_response(
         Law::Passive => vec![values[Param::C.index()]],
         _ => vec![values[Param::CMin.index()], values[Param::CMax.index()]],
     };
-    let mut modes = vec![];
-    let mut first: Option<StateSpace> = None;
-    for &c in &dampers {
-        let ss = StateSpace::of_point(layout, values, c)?;
-        let n = ss.a.nrows();
-        modes.push(ModeRows {
-            a: (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect(),
+    let spaces = dampers
+        .iter()
+        .map(|&c| StateSpace::of_point(layout, values, c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let modes: Vec<ModeRows> = spaces
+        .iter()
+        .map(|ss| ModeRows {
+            a: row_major(ss.a.as_ref()),
             g: ss.g.clone(),
-            n,
-        });
-        first.get_or_insert(ss);
-    }
-    let ss = first.expect("one mode at least");
+            n: ss.a.nrows(),
+        })
+        .collect();
+    let ss = &spaces[0];
     let n = ss.a.nrows();
     let row = |t: Terminal| -> (Vec<f64>, f64) {
         match t {
@@ -374,14 +326,10 @@ pub fn random_response(
         loose: layout.controlled_damper().and_then(|e| ss.loose_stroke(e)),
     };
     if law.continuous() {
-        check_affine(layout, values, &modes)?;
+        let ends = (dampers[0], &spaces[0]);
+        StateSpace::check_affine(layout, values, ends, (dampers[1], &spaces[1]))?;
     }
-    let ctl = Control {
-        alpha: law.blend(values),
-        cmin: values[Param::CMin.index()],
-        cmax: values[Param::CMax.index()],
-        values,
-    };
+    let ctl = Control { values };
     let kt = layout.tyre_stiffness(values);
     let load = static_load(layout, values);
     let runs: Vec<[f64; 5]> = profiles

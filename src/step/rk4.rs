@@ -6,8 +6,10 @@
 //! are refined between samples by cubic Hermite interpolation on the sampled rates, the
 //! settling exit by the same cubic, the RMS values by the trapezoid rule.
 
-use crate::control::{add_blend, continuous_damper, mixed_blend, Law};
-use crate::model::{Param, PhysicsError, StateSpace, Terminal, NODE_S, NODE_U};
+use crate::control::{continuous_blend, Velocities};
+use crate::model::{Param, StateSpace, Terminal, NODE_S, NODE_U};
+use crate::numerics::dense::{dot, row_major, row_times};
+use crate::numerics::rk4::Rk4;
 use crate::step::{SimError, StepJob, StepMetrics};
 
 /// The default RK4 step, s (`[time] dt`). The tests measure what it gives against the exact
@@ -63,10 +65,6 @@ impl Trajectory {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 /// Integrates the step response of a continuous-law job with RK4 at `dt` (rounded so that
 /// the horizon is a whole number of steps).
 pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
@@ -74,26 +72,9 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
     let (cmin, cmax) = (v[Param::CMin.index()], v[Param::CMax.index()]);
     let m0 = StateSpace::of_point(&job.layout, v, cmin)?;
     let m1 = StateSpace::of_point(&job.layout, v, cmax)?;
+    StateSpace::check_affine(&job.layout, v, (cmin, &m0), (cmax, &m1))?;
     let n = m0.a.nrows();
-    if m1.a.nrows() != n {
-        return Err(PhysicsError::NotAffine.into());
-    }
-    if cmax > cmin {
-        let mid = StateSpace::of_point(&job.layout, v, 0.5 * (cmin + cmax))?;
-        let scale = (0..n * n)
-            .map(|q| m1.a[(q / n, q % n)].abs())
-            .fold(1.0f64, f64::max);
-        let off = (0..n * n).any(|q| {
-            let (i, j) = (q / n, q % n);
-            mid.a.nrows() != n
-                || (mid.a[(i, j)] - 0.5 * (m0.a[(i, j)] + m1.a[(i, j)])).abs() > 1e-9 * scale
-        });
-        if off {
-            return Err(PhysicsError::NotAffine.into());
-        }
-    }
-    let rows = |m: &StateSpace| -> Vec<f64> { (0..n * n).map(|q| m.a[(q / n, q % n)]).collect() };
-    let (a0, a1) = (rows(&m0), rows(&m1));
+    let (a0, a1) = (row_major(m0.a.as_ref()), row_major(m1.a.as_ref()));
     let g = m0.g.clone();
     let pos = |t: Terminal| -> (Vec<f64>, f64) {
         match t {
@@ -117,16 +98,12 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         .controlled_damper()
         .and_then(|e| m0.loose_stroke(e))
         .map(|(row, u)| (row, u * job.height));
-    let alpha = job.law.blend(v);
-    let omega = v[Param::OmegaX.index()];
     let h = job.height;
     let steps = (job.duration / dt).ceil().max(1.0) as usize;
     let dt = job.duration / steps as f64;
     let kt = job.layout.tyre_stiffness(v);
     // z_s'' = w · x' with w = r_s A (the position rows of A do not depend on c).
-    let acc_row: Vec<f64> = (0..n)
-        .map(|j| (0..n).map(|i| rs[i] * a0[i * n + j]).sum())
-        .collect();
+    let acc_row = row_times(&rs, &m0.a);
     let acc_of = |xd: &[f64]| -> f64 { dot(&acc_row, xd) };
     let mut d1 = vec![0.0; n];
     // x' at the state x (road at h for t > 0), with the damper value it implies; `out` holds
@@ -137,36 +114,21 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
             d0[i] = dot(&a0[i * n..(i + 1) * n], x) + g[i] * h;
         }
         let (vs, vu) = (dot(&rs, d0), dot(&ru, d0));
-        let vrel = match &loose {
+        let vd = match &loose {
             Some((row, c)) => dot(row, x) + c,
             None => dot(&rd_from, d0) - dot(&rd_to, d0),
         };
-        let acceleration_driven = matches!(job.law, Law::Add | Law::MixedShAdd);
-        let (c, theta) = if acceleration_driven {
+        // The acceleration-driven laws fill the c_max mode's derivative to read z_s''.
+        let mut have_d1 = false;
+        let (c, theta) = continuous_blend(job.law, Velocities { vs, vu, vd }, v, || {
             for i in 0..n {
                 d1[i] = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
             }
-            let (a_min, a_max) = (acc_of(d0), acc_of(&d1));
-            let theta = if job.law == Law::Add {
-                add_blend(a_min, a_max, vrel)
-            } else {
-                mixed_blend(a_min, a_max, vs, vrel, omega)
-            };
-            (cmin + theta * (cmax - cmin), theta)
-        } else {
-            let c = continuous_damper(vs, vu, vrel, alpha, v);
-            (
-                c,
-                if cmax > cmin {
-                    (c - cmin) / (cmax - cmin)
-                } else {
-                    0.0
-                },
-            )
-        };
+            have_d1 = true;
+            (acc_of(d0), acc_of(&d1))
+        });
         if theta != 0.0 {
-            // The acceleration-driven laws have the c_max mode's derivative already.
-            if !acceleration_driven {
+            if !have_d1 {
                 for i in 0..n {
                     d1[i] = dot(&a1[i * n..(i + 1) * n], x) + g[i] * h;
                 }
@@ -187,33 +149,20 @@ pub fn integrate(job: &StepJob, dt: f64) -> Result<Trajectory, SimError> {
         c,
     };
     let mut x = vec![0.0; n];
-    let [mut k1, mut k2, mut k3, mut k4, mut tmp]: [Vec<f64>; 5] =
-        std::array::from_fn(|_| vec![0.0; n]);
+    let mut rk = Rk4::new(n);
     let mut samples = Vec::with_capacity(steps + 1);
-    let c = rhs(&x, &mut k1);
-    samples.push(sample(0.0, &x, &k1, c));
+    let c = rhs(&x, &mut rk.k1);
+    samples.push(sample(0.0, &x, &rk.k1, c));
     for s in 0..steps {
-        for i in 0..n {
-            tmp[i] = x[i] + 0.5 * dt * k1[i];
-        }
-        rhs(&tmp, &mut k2);
-        for i in 0..n {
-            tmp[i] = x[i] + 0.5 * dt * k2[i];
-        }
-        rhs(&tmp, &mut k3);
-        for i in 0..n {
-            tmp[i] = x[i] + dt * k3[i];
-        }
-        rhs(&tmp, &mut k4);
-        for i in 0..n {
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk.step(&mut x, dt, |_, at, out| {
+            rhs(at, out);
+        });
         let t = (s + 1) as f64 * dt;
-        let c = rhs(&x, &mut k1);
+        let c = rhs(&x, &mut rk.k1);
         if !x.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite(t));
         }
-        samples.push(sample(t, &x, &k1, c));
+        samples.push(sample(t, &x, &rk.k1, c));
     }
     Ok(Trajectory {
         samples,
@@ -387,7 +336,7 @@ pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{Law, Sensor};
+    use crate::control::{continuous_damper, Law, Sensor};
     use crate::model::default_values;
 
     /// The laws at hand-worked states (c_sky = c_gnd = 2500, band 800 … 1500 Ns/m).
