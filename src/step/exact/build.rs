@@ -5,7 +5,7 @@
 use faer::Mat;
 
 use super::mode::*;
-use super::{Sim, SlideData, SLIDES};
+use super::{Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES, UNSTABLE_GROWTH};
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::checked_solve;
@@ -82,11 +82,7 @@ impl Sim {
             _ => Rate::Of(travel.clone()),
         };
         let kt_zu: Vec<f64> = zu.iter().map(|x| x * tyre).collect();
-        let f = |row: &Vec<f64>, cst: f64, order: u32| FDef {
-            row: row.as_slice().into(),
-            cst,
-            order,
-        };
+        let f = fdef;
         let mut fdefs = vec![
             f(&zs, pos_u[NODE_S] * h, 0),
             f(&zs, 0.0, 1),
@@ -112,72 +108,16 @@ impl Sim {
             _ => 0.0,
         };
         if dead_band > 0.0 {
-            // The band's edges are surfaces of the relative velocity itself, so it must be
-            // a state row the same in both modes (the sensor's nodes with inertia).
-            let (vel, same) = match &vrel {
-                Rate::Of(row) => {
-                    let vel = row_times(row, &pm.modes[0].a);
-                    let same = pm
-                        .modes
-                        .iter()
-                        .all(|m| row_times(row, &m.a) == vel && dot(row, &m.g) == 0.0);
-                    (vel, same)
-                }
-                Rate::Row(row, cst) => (row.clone(), *cst == 0.0),
-            };
-            if !same {
-                return Err(PhysicsError::Unsupported(
-                    "model.dead_band needs the sensor's relative velocity as a state (its nodes with inertia); set dead_band = 0 here"
-                        .into(),
-                )
-                .into());
-            }
-            let zero = vec![0.0; nx];
-            for _ in BASE..VP {
-                fdefs.push(f(&zero, 0.0, 0));
-            }
-            fdefs.push(f(&vel, -dead_band, 0));
-            fdefs.push(f(&vel, dead_band, 0));
-            fdefs.push(f(&vel, 0.0, 1));
-            fdefs.push(f(&vel, 0.0, 1));
+            dead_band_functionals(&vrel, &pm, dead_band, &mut fdefs)?;
         }
         let events = match job.law {
             Law::Passive => vec![],
             _ if dead_band > 0.0 => vec![ZS1, VP, VM],
             _ => vec![ZS1, VREL],
         };
-        let mut modes = vec![];
-        for (ss, &c) in pm.modes.iter().zip(&dampers) {
-            let gh: Vec<f64> = ss.g.iter().map(|x| x * h).collect();
-            let xss = equilibrium(&ss.a, &gh)?;
-            let mode = Mode::new(
-                ss.a.clone(),
-                gh,
-                xss,
-                Kind::Fixed,
-                fdefs.clone(),
-                c,
-                events.clone(),
-            );
-            if let Repr::Modal { modal, .. } = &mode.repr {
-                let grow = modal.max_growth();
-                let scale = modal.lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
-                if grow > 1e-9 * scale.max(1.0) {
-                    return Err(SimError::Unstable(grow));
-                }
-            }
-            modes.push(Some(mode));
-        }
+        let modes = fixed_modes(&pm, &dampers, &fdefs, &events, h)?;
         let node_b = job.layout.node_index("b");
-        let omega = modes
-            .iter()
-            .flatten()
-            .map(|m| m.omega_max())
-            .fold(0.0, f64::max);
-        let mut delta = job.duration / 500.0;
-        if omega > 0.0 {
-            delta = delta.min(std::f64::consts::PI / (8.0 * omega));
-        }
+        let delta = probe_step(&modes, job.duration);
         let mut sim = Sim {
             nx,
             fdefs,
@@ -363,4 +303,100 @@ impl Sim {
         self.modes[idx] = Some(mode);
         Ok(idx)
     }
+}
+
+/// A functional `row · x^(order) (+ cst when order = 0)`.
+fn fdef(row: &[f64], cst: f64, order: u32) -> FDef {
+    FDef {
+        row: row.into(),
+        cst,
+        order,
+    }
+}
+
+/// The on-off law's dead band v₀: the band's edges v_rel ∓ v₀ and their rates, after zero
+/// placeholders for the sliding modes' own functionals (SA..SB1).
+fn dead_band_functionals(
+    vrel: &Rate,
+    pm: &PointModel,
+    dead_band: f64,
+    fdefs: &mut Vec<FDef>,
+) -> Result<(), SimError> {
+    // The band's edges are surfaces of the relative velocity itself, so it must be
+    // a state row the same in both modes (the sensor's nodes with inertia).
+    let (vel, same) = match &vrel {
+        Rate::Of(row) => {
+            let vel = row_times(row, &pm.modes[0].a);
+            let same = pm
+                .modes
+                .iter()
+                .all(|m| row_times(row, &m.a) == vel && dot(row, &m.g) == 0.0);
+            (vel, same)
+        }
+        Rate::Row(row, cst) => (row.clone(), *cst == 0.0),
+    };
+    if !same {
+        return Err(PhysicsError::Unsupported(
+                "model.dead_band needs the sensor's relative velocity as a state (its nodes with inertia); set dead_band = 0 here"
+                    .into(),
+            )
+            .into());
+    }
+    let zero = vec![0.0; pm.reduction.state_len()];
+    for _ in BASE..VP {
+        fdefs.push(fdef(&zero, 0.0, 0));
+    }
+    fdefs.push(fdef(&vel, -dead_band, 0));
+    fdefs.push(fdef(&vel, dead_band, 0));
+    fdefs.push(fdef(&vel, 0.0, 1));
+    fdefs.push(fdef(&vel, 0.0, 1));
+    Ok(())
+}
+
+/// The fixed modes of a point, one per damper value, each with the point's functionals;
+/// an unstable one (a mode that grows) fails the point.
+fn fixed_modes(
+    pm: &PointModel,
+    dampers: &[f64],
+    fdefs: &[FDef],
+    events: &[usize],
+    h: f64,
+) -> Result<Vec<Option<Mode>>, SimError> {
+    let mut modes = vec![];
+    for (ss, &c) in pm.modes.iter().zip(dampers) {
+        let gh: Vec<f64> = ss.g.iter().map(|x| x * h).collect();
+        let xss = equilibrium(&ss.a, &gh)?;
+        let mode = Mode::new(
+            ss.a.clone(),
+            gh,
+            xss,
+            Kind::Fixed,
+            fdefs.to_vec(),
+            c,
+            events.to_vec(),
+        );
+        if let Repr::Modal { modal, .. } = &mode.repr {
+            let grow = modal.max_growth();
+            let scale = modal.lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+            if grow > UNSTABLE_GROWTH * scale.max(1.0) {
+                return Err(SimError::Unstable(grow));
+            }
+        }
+        modes.push(Some(mode));
+    }
+    Ok(modes)
+}
+
+/// The probe step of a point: π/(8 ω_max) over its fixed modes, at most T/500.
+fn probe_step(modes: &[Option<Mode>], duration: f64) -> f64 {
+    let omega = modes
+        .iter()
+        .flatten()
+        .map(|m| m.omega_max())
+        .fold(0.0, f64::max);
+    let mut delta = duration / PROBES_PER_HORIZON;
+    if omega > 0.0 {
+        delta = delta.min(std::f64::consts::PI / (PROBES_PER_HALF_PERIOD * omega));
+    }
+    delta
 }

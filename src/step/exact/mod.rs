@@ -89,6 +89,28 @@ struct Sim {
     b_vel: Option<Vec<f64>>,
 }
 
+/// A fixed mode fails the point as unstable when max Re λ exceeds this fraction of its
+/// largest |λ| (at least 1/s): rounding cannot push a stable mode that far.
+const UNSTABLE_GROWTH: f64 = 1e-9;
+/// The probe step is at most the horizon over this many steps ...
+const PROBES_PER_HORIZON: f64 = 500.0;
+/// ... and at most the fastest oscillation's half period over this many (π/(8 ω_max)): a
+/// factor has at most one turn toward zero between two probes.
+const PROBES_PER_HALF_PERIOD: f64 = 8.0;
+/// Zeno guards: a segment shorter than `TINY_SEGMENT` s counts toward a run of at most
+/// `MAX_TINY_SEGMENTS`, and a point has at most `MAX_SEGMENTS` segments; past either the
+/// switching does not progress and the point gets a status.
+const TINY_SEGMENT: f64 = 1e-12;
+const MAX_TINY_SEGMENTS: usize = 1000;
+const MAX_SEGMENTS: usize = 1_000_000;
+/// A probe stride is at most this fraction of what the rate bounds prove uneventful ...
+const STRIDE_SAFETY: f64 = 0.9;
+/// ... and at most this many probe steps.
+const MAX_STRIDE_STEPS: f64 = 1e6;
+
+/// Event roots this close (s, relative to the segment's start) are simultaneous.
+const SIMULTANEOUS: f64 = 1e-15;
+
 /// Signs of the fixed modes' event factors just after an instant, per mode.
 type Signs = [[f64; 3]; 2];
 

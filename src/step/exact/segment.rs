@@ -6,8 +6,8 @@ use faer::c64;
 
 use super::mode::*;
 use super::probe::Probe;
-use super::sign;
 use super::tracker::{Active, Scratch, Tracker};
+use super::{sign, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY};
 use crate::numerics::roots::{
     hermite_guess, hermite_range, reach_time, refine_root, refine_root_from,
 };
@@ -190,6 +190,76 @@ impl Seg {
         reach_time(room, toward, m1, m2)
     }
 
+    /// Where event factor `f`, of sign `label` at τa, first reaches zero on [τa, τb] (values
+    /// `va`, `vb` of every functional at the ends), if it does: a sign change between the
+    /// probes, or a dip through zero and back, which needs a turn toward zero inside.
+    /// `at_zero`: f is zero at τa = 0 (its sign there came from its derivatives).
+    #[allow(clippy::too_many_arguments)]
+    fn event_root(
+        &self,
+        md: &Mode,
+        f: usize,
+        label: f64,
+        (tau_a, tau_b): (f64, f64),
+        (va, vb): (&[f64], &[f64]),
+        ra: Option<&[f64]>,
+        at_zero: bool,
+        t0: f64,
+    ) -> Option<f64> {
+        let (lo, hi, f_hi) = if vb[f] * label <= 0.0 {
+            (tau_a, tau_b, vb[f])
+        } else {
+            // Same sign at both probes: the factor may still have dipped through
+            // zero and back, which needs a turn toward zero inside; find the turn
+            // and look at the factor there.
+            let d = slope_of(f);
+            let (sa, sb) = (va[d] * label, vb[d] * label);
+            if !(sa < 0.0 && sb > 0.0) || at_zero {
+                return None;
+            }
+            // The cubic Hermite interpolant and its error bound max |f⁗| Δ⁴/384
+            // keep the factor off zero in most cells without refining the turn.
+            if let Some(m4) = ra.and_then(|r| self.fourth_bound(f, r)) {
+                let dt = tau_b - tau_a;
+                let l = label;
+                let (low, _) = hermite_range(l * va[f], l * vb[f], l * va[d] * dt, l * vb[d] * dt);
+                if low - m4 * dt.powi(4) / 384.0 > 0.0 {
+                    return None;
+                }
+            }
+            let turn = refine_root(
+                |tau| self.eval(md, d, tau),
+                tau_a,
+                tau_b,
+                -label,
+                (va[d], vb[d]),
+                t0,
+            );
+            let f_turn = self.eval(md, f, turn).0;
+            if f_turn * label > 0.0 {
+                return None;
+            }
+            (tau_a, turn, f_turn)
+        };
+        // A crossing between the probes has both ends' slopes; a dip found by its turn has
+        // only the values.
+        {
+            let x0 = if hi == tau_b && !at_zero {
+                hermite_guess(lo, hi, (va[f], vb[f]), (va[slope_of(f)], vb[slope_of(f)]))
+            } else {
+                lo + (hi - lo) * va[f] / (va[f] - f_hi)
+            };
+            Some(refine_root_from(
+                |tau| self.eval(md, f, tau),
+                lo,
+                hi,
+                label,
+                x0,
+                t0,
+            ))
+        }
+    }
+
     /// Probes forward from τ = 0 until an event functional leaves its label's sign or
     /// `len_max` is reached; feeds the metric tracker on the way. Returns the length reached
     /// and the events that fired there.
@@ -279,9 +349,9 @@ impl Seg {
                         free.min(self.reach(f, r, va[f].abs(), toward))
                     };
                 }
-                if stable && 0.9 * free >= 2.0 * delta {
+                if stable && STRIDE_SAFETY * free >= 2.0 * delta {
                     // Whole probe steps, so the march stays a product of step factors.
-                    step = (0.9 * free / delta).floor().min(1e6) * delta;
+                    step = (STRIDE_SAFETY * free / delta).floor().min(MAX_STRIDE_STEPS) * delta;
                 }
             }
             let mut tau_b = tau_a + step;
@@ -300,58 +370,18 @@ impl Seg {
                     labels[k] = sign(vb[f]);
                     continue;
                 }
-                let (lo, hi, f_hi) = if vb[f] * labels[k] <= 0.0 {
-                    (tau_a, tau_b, vb[f])
-                } else {
-                    // Same sign at both probes: the factor may still have dipped through
-                    // zero and back, which needs a turn toward zero inside; find the turn
-                    // and look at the factor there.
-                    let d = slope_of(f);
-                    let (sa, sb) = (va[d] * labels[k], vb[d] * labels[k]);
-                    if !(sa < 0.0 && sb > 0.0) || (tau_a == 0.0 && zero.contains(&f)) {
-                        continue;
-                    }
-                    // The cubic Hermite interpolant and its error bound max |f⁗| Δ⁴/384
-                    // keep the factor off zero in most cells without refining the turn.
-                    if let Some(m4) = ra.as_deref().and_then(|r| self.fourth_bound(f, r)) {
-                        let dt = tau_b - tau_a;
-                        let l = labels[k];
-                        let (low, _) =
-                            hermite_range(l * va[f], l * vb[f], l * va[d] * dt, l * vb[d] * dt);
-                        if low - m4 * dt.powi(4) / 384.0 > 0.0 {
-                            continue;
-                        }
-                    }
-                    let turn = refine_root(
-                        |tau| self.eval(md, d, tau),
-                        tau_a,
-                        tau_b,
-                        -labels[k],
-                        (va[d], vb[d]),
-                        t0,
-                    );
-                    let f_turn = self.eval(md, f, turn).0;
-                    if f_turn * labels[k] > 0.0 {
-                        continue;
-                    }
-                    (tau_a, turn, f_turn)
+                let at_zero = tau_a == 0.0 && zero.contains(&f);
+                let (ends, vals) = ((tau_a, tau_b), (&va[..], &vb[..]));
+                let found =
+                    self.event_root(md, f, labels[k], ends, vals, ra.as_deref(), at_zero, t0);
+                let Some(r) = found else {
+                    continue;
                 };
-                {
-                    // A crossing between the probes has both ends' slopes; a dip found by
-                    // its turn has only the values.
-                    let x0 = if hi == tau_b && !(tau_a == 0.0 && zero.contains(&f)) {
-                        hermite_guess(lo, hi, (va[f], vb[f]), (va[slope_of(f)], vb[slope_of(f)]))
-                    } else {
-                        lo + (hi - lo) * va[f] / (va[f] - f_hi)
-                    };
-                    let r =
-                        refine_root_from(|tau| self.eval(md, f, tau), lo, hi, labels[k], x0, t0);
-                    if r < hit_tau - 1e-15 {
-                        hit_tau = r;
-                        hits = vec![f];
-                    } else if (r - hit_tau).abs() <= 1e-15 {
-                        hits.push(f);
-                    }
+                if r < hit_tau - SIMULTANEOUS {
+                    hit_tau = r;
+                    hits = vec![f];
+                } else if (r - hit_tau).abs() <= SIMULTANEOUS {
+                    hits.push(f);
                 }
             }
             if !hits.is_empty() {

@@ -4,7 +4,9 @@
 use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
-use super::{sign, Segment, Signs, Sim, StepResponse};
+use super::{
+    sign, Segment, Signs, Sim, StepResponse, MAX_SEGMENTS, MAX_TINY_SEGMENTS, TINY_SEGMENT,
+};
 use crate::control::Law;
 use crate::step::{SimError, StepMetrics};
 
@@ -164,15 +166,15 @@ impl Sim {
             if hit.is_empty() || t >= t_end {
                 break;
             }
-            if len < 1e-12 {
+            if len < TINY_SEGMENT {
                 tiny += 1;
-                if tiny > 1000 {
+                if tiny > MAX_TINY_SEGMENTS {
                     return Err(SimError::Zeno(t));
                 }
             } else {
                 tiny = 0;
             }
-            if segments.len() > 1_000_000 {
+            if segments.len() > MAX_SEGMENTS {
                 return Err(SimError::Zeno(t));
             }
             let (next, now_zero) = match self.mode(mode).kind {
