@@ -252,17 +252,17 @@ fn best(a: BestArgs) -> Result<()> {
         ));
     }
     let file = best_map(&a.input, a.map.as_deref(), &a.results)?;
-    let map = crate::report::chart::MapFile::read(&file)?;
+    let map = crate::report::map_file::MapFile::read(&file)?;
     let bounds = a
         .subject_to
         .iter()
         .map(|s| Bound::parse(s))
         .collect::<Result<Vec<_>>>()?;
     let rows = feasible(&map, &bounds)?;
-    let rows = crate::report::chart::filter_rows(
+    let rows = crate::report::map_file::filter_rows(
         &map,
         rows,
-        &crate::report::chart::parse_wheres(&a.wheres)?,
+        &crate::report::map_file::parse_wheres(&a.wheres)?,
     )?;
     let total = map.data.columns.first().map_or(0, |c| c.data.len());
     let mut conditions: Vec<String> = a.subject_to.clone();
@@ -330,8 +330,14 @@ fn plot(cmd: PlotCommand) -> Result<()> {
             best,
             out,
         } => {
-            let map = chart::MapFile::read(&file)?;
-            let s = chart::slice(&map, &x, &y, &z, &chart::parse_wheres(&wheres)?)?;
+            let map = crate::report::map_file::MapFile::read(&file)?;
+            let s = chart::slice(
+                &map,
+                &x,
+                &y,
+                &z,
+                &crate::report::map_file::parse_wheres(&wheres)?,
+            )?;
             let out = out.unwrap_or_else(|| beside(&file, format!("{z}-{x}-{y}.png")));
             let best = match best.as_str() {
                 "max" => Some(true),

@@ -1,1 +1,81 @@
-//! Column names and units of the maps, per job.
+//! Column names of the maps, per job: which columns are metrics (docs/outputs.md defines
+//! each with its unit), so that everything else a map holds is a design column.
+
+/// The step-road time job's metrics (`time.parquet`), in column order.
+pub const STEP_METRICS: [&str; 9] = [
+    "zs_peak",
+    "zs_peak_time",
+    "zs_overshoot",
+    "settling_time",
+    "acc_peak",
+    "acc_rms",
+    "travel_peak",
+    "tyre_force_peak",
+    "tyre_force_rms",
+];
+
+/// The step job's event counts, after its metrics.
+pub const STEP_COUNTS: [&str; 2] = ["switches", "sliding"];
+
+/// The random-road metrics (`rms.parquet`, and the simulated road's `time.parquet`, which
+/// adds each one's `_spread` over the realisations), in column order.
+pub const RMS_METRICS: [&str; 5] = [
+    "acc_rms",
+    "acc_wk_rms",
+    "travel_rms",
+    "tyre_force_rms",
+    "tyre_load_ratio",
+];
+
+/// The frequency job's outputs; `frequency.parquet` has `{o}_{suffix}` for each.
+pub const FREQUENCY_OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
+/// The frequency job's metric suffixes, in column order per output.
+pub const FREQUENCY_SUFFIXES: [&str; 3] = ["peak", "peak_freq", "band_rms"];
+
+/// The columns of a map that are neither design nor metric: the row id and the status.
+pub const BOOKKEEPING: [&str; 2] = ["point", "status"];
+
+/// Whether `name` is a metric column of any job's map.
+pub fn is_metric(name: &str) -> bool {
+    if STEP_METRICS.contains(&name) || STEP_COUNTS.contains(&name) || RMS_METRICS.contains(&name) {
+        return true;
+    }
+    if let Some(base) = name.strip_suffix("_spread") {
+        return RMS_METRICS.contains(&base);
+    }
+    FREQUENCY_OUTPUTS.iter().any(|o| {
+        FREQUENCY_SUFFIXES
+            .iter()
+            .any(|s| name.len() == o.len() + 1 + s.len() && name == format!("{o}_{s}"))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_of_every_job_are_metrics_and_parameters_are_not() {
+        for m in [
+            "zs_peak",
+            "switches",
+            "acc_wk_rms",
+            "tyre_load_ratio_spread",
+            "zs_peak_freq",
+        ] {
+            assert!(is_metric(m), "{m}");
+        }
+        for d in [
+            "b",
+            "k2",
+            "c_sky",
+            "dead_band",
+            "height",
+            "seed",
+            "kc",
+            "layout",
+        ] {
+            assert!(!is_metric(d), "{d}");
+        }
+    }
+}

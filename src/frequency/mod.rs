@@ -18,7 +18,7 @@ use crate::numerics::dense::Scalar;
 use crate::numerics::{Modal, ModalError};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
-pub const OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
+pub const OUTPUTS: [&str; 4] = crate::columns::FREQUENCY_OUTPUTS;
 
 /// The frequency grid of a spec, Hz.
 #[derive(Clone, Debug, PartialEq)]

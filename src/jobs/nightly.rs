@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::jobs::run::{run_plan, simulate, spec_sha256, stems};
 use crate::plan::{ChartKind, Plan, DEFAULT_MAX_POINTS};
-use crate::report::chart::{self, MapFile};
+use crate::report::chart;
+use crate::report::map_file::MapFile;
 use crate::report::parquet::read_footer;
 use crate::spec::SpecFile;
 

@@ -21,17 +21,7 @@ const CHUNK: u64 = 1024;
 /// Rows per Parquet row group.
 const ROW_GROUP: u64 = 65_536;
 
-pub const METRICS: [&str; 9] = [
-    "zs_peak",
-    "zs_peak_time",
-    "zs_overshoot",
-    "settling_time",
-    "acc_peak",
-    "acc_rms",
-    "travel_peak",
-    "tyre_force_peak",
-    "tyre_force_rms",
-];
+pub use crate::columns::STEP_METRICS as METRICS;
 
 fn metric_values(m: &StepMetrics) -> [f64; 9] {
     [
@@ -347,14 +337,7 @@ pub struct RunSummary {
     pub failed: u64,
 }
 
-/// Column names of `rms.parquet`'s metrics, in order.
-pub const RMS_METRICS: [&str; 5] = [
-    "acc_rms",
-    "acc_wk_rms",
-    "travel_rms",
-    "tyre_force_rms",
-    "tyre_load_ratio",
-];
+pub use crate::columns::RMS_METRICS;
 
 /// The random-road job's outcome at one point.
 pub type RmsResult = std::result::Result<RmsMetrics, String>;

@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::report::chart::{num, with_unit, MapFile};
+use crate::report::chart::{num, with_unit};
+use crate::report::map_file::MapFile;
 use crate::report::parquet::{ColData, Column, ParquetOut};
 
 /// `metric < value` and the like (`--subject-to`).

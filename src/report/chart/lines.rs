@@ -1,0 +1,284 @@
+//! Line charts: time histories from `respmap simulate` files and FRF gain curves from
+//! `frequency_curves.parquet`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::scale::Scale;
+use super::{err, label, render, with_unit, Drawn, AXIS, TICK, TITLE};
+use crate::error::{Error, Result};
+use crate::report::map_file::{cell, Cell, MapFile};
+use crate::report::parquet::{ColData, Column};
+
+/// One curve of a line chart.
+pub struct Series {
+    pub label: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
+/// A line chart: several curves, one legend.
+pub struct Lines {
+    pub title: String,
+    pub x_name: String,
+    pub y_name: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+}
+
+fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, l: &Lines) -> Drawn {
+    root.fill(&WHITE).map_err(err)?;
+    let bounds = |v: &mut dyn Iterator<Item = f64>, log: bool| {
+        let (a, b) = v
+            .filter(|x| x.is_finite() && (!log || *x > 0.0))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            });
+        if !a.is_finite() {
+            return (0.0, 1.0);
+        }
+        if b <= a {
+            let d = a.abs().max(1e-12) * 1e-2;
+            return (a - d, b + d);
+        }
+        if log {
+            (a, b)
+        } else {
+            let pad = (b - a) * 0.04;
+            (a - pad, b + pad)
+        }
+    };
+    let (x0, x1) = bounds(
+        &mut l.series.iter().flat_map(|s| s.x.iter().copied()),
+        l.log_x,
+    );
+    let (y0, y1) = bounds(
+        &mut l.series.iter().flat_map(|s| s.y.iter().copied()),
+        l.log_y,
+    );
+    // Room above the highest curve on a log axis too.
+    let (y0, y1) = if l.log_y {
+        (y0 / 1.2, y1 * 1.2)
+    } else {
+        (y0, y1)
+    };
+    let mut chart = ChartBuilder::on(root)
+        .caption(&l.title, TITLE)
+        .margin(16)
+        .x_label_area_size(60)
+        .y_label_area_size(95)
+        .build_cartesian_2d(
+            Scale {
+                lo: x0,
+                hi: x1,
+                log: l.log_x,
+            },
+            Scale {
+                lo: y0,
+                hi: y1,
+                log: l.log_y,
+            },
+        )
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(label(&l.x_name))
+        .y_desc(label(&l.y_name))
+        .axis_desc_style(AXIS)
+        .label_style(TICK)
+        .light_line_style(BLACK.mix(0.05))
+        .bold_line_style(BLACK.mix(0.15))
+        .x_labels(10)
+        .y_labels(8)
+        .draw()
+        .map_err(err)?;
+    let palette = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+        RGBColor(23, 190, 207),
+    ];
+    for (k, s) in l.series.iter().enumerate() {
+        let c = palette[k % palette.len()];
+        let pts =
+            s.x.iter()
+                .zip(&s.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite() && (!l.log_y || **y > 0.0))
+                .map(|(x, y)| (*x, *y));
+        chart
+            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            .map_err(err)?
+            .label(&s.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .label_font(TICK)
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Renders a line chart.
+pub fn plot_lines(l: &Lines, out: &Path) -> Result<()> {
+    render(out, (1000, 620), |r| draw_lines(r, l), |r| draw_lines(r, l))
+}
+
+fn f64s(map: &MapFile, key: &str, name: &str) -> Result<Vec<f64>> {
+    let c = map.column(key, name)?;
+    match &c.data {
+        ColData::F64(v) => Ok(v.iter().map(|x| x.unwrap_or(f64::NAN)).collect()),
+        ColData::I64(v) => Ok(v.iter().map(|x| x.map_or(f64::NAN, |x| x as f64)).collect()),
+        ColData::U64(v) => Ok(v.iter().map(|x| *x as f64).collect()),
+        _ => Err(Error::input(key, format!("{name} is not a numeric column"))),
+    }
+}
+
+/// The largest value of each curve: `label: y = … at x = …`, joined by "; ".
+pub fn peaks(l: &Lines) -> String {
+    let parts: Vec<String> = l
+        .series
+        .iter()
+        .filter_map(|s| {
+            let (k, v) =
+                s.y.iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.is_finite())
+                    .max_by(|a, b| a.1.total_cmp(b.1))?;
+            Some(format!(
+                "{}: max {} = {} at {} = {}",
+                s.label,
+                l.y_name,
+                with_unit(&l.y_name, *v),
+                l.x_name,
+                with_unit(&l.x_name, s.x[k])
+            ))
+        })
+        .collect();
+    parts.join("; ")
+}
+
+/// Time histories of `y` from `respmap simulate` files, one curve per file.
+pub fn history(files: &[(PathBuf, String)], y: &str) -> Result<Lines> {
+    let mut series = vec![];
+    let mut title = String::new();
+    for (path, lab) in files {
+        let m = MapFile::read(path)?;
+        if m.data.columns.first().map(|c| c.name.as_str()) != Some("t") {
+            return Err(Error::file(
+                path,
+                "not a time history (no t column first); write one with respmap simulate --out FILE.parquet",
+            ));
+        }
+        if title.is_empty() {
+            title = format!("{}: {y}", m.name);
+        }
+        series.push(Series {
+            label: lab.clone(),
+            x: f64s(&m, "FILE", "t")?,
+            y: f64s(&m, "--y", y)?,
+        });
+    }
+    Ok(Lines {
+        title,
+        x_name: "t".into(),
+        y_name: y.into(),
+        log_x: false,
+        log_y: false,
+        series,
+    })
+}
+
+/// Gain curves of `output` (zs, acc, travel, tyre) for the plan points `points` of a
+/// frequency_curves.parquet file; `map` (frequency.parquet beside it) names the points.
+pub fn frf(path: &Path, output: &str, points: &[u64]) -> Result<Lines> {
+    let m = MapFile::read(path)?;
+    let col = format!("{output}_gain");
+    let freq = f64s(&m, "FILE", "freq")?;
+    let gain = f64s(&m, "--output", &col)?;
+    let point = match &m.column("FILE", "point")?.data {
+        ColData::U64(v) => v.clone(),
+        _ => return Err(Error::file(path, "its point column is not respmap's")),
+    };
+    // The design of each point, from the frequency map beside the curves, to label them.
+    let beside = path.with_file_name("frequency.parquet");
+    let names: BTreeMap<u64, String> = match MapFile::read(&beside) {
+        Ok(fm) => describe_points(&fm),
+        Err(_) => BTreeMap::new(),
+    };
+    let mut series = vec![];
+    for &p in points {
+        let rows: Vec<usize> = (0..point.len()).filter(|&r| point[r] == p).collect();
+        if rows.is_empty() {
+            let mut have: Vec<u64> = point.clone();
+            have.dedup();
+            let shown: Vec<String> = have.iter().take(12).map(|p| p.to_string()).collect();
+            return Err(Error::input(
+                "--points",
+                format!(
+                    "point {p} has no curve in {} (points there: {}{})",
+                    path.display(),
+                    shown.join(", "),
+                    if have.len() > 12 { ", …" } else { "" }
+                ),
+            ));
+        }
+        series.push(Series {
+            label: names
+                .get(&p)
+                .cloned()
+                .unwrap_or_else(|| format!("point {p}")),
+            x: rows.iter().map(|&r| freq[r]).collect(),
+            y: rows.iter().map(|&r| gain[r]).collect(),
+        });
+    }
+    Ok(Lines {
+        title: format!("{}: {col}", m.name),
+        x_name: "freq".into(),
+        y_name: col,
+        log_x: true,
+        log_y: true,
+        series,
+    })
+}
+
+/// `point → "b = 220 kg, k2 = 1e4 N/m"` over the design columns that vary in the map.
+fn describe_points(m: &MapFile) -> BTreeMap<u64, String> {
+    let rows = m.rows();
+    let Some(ColData::U64(points)) = m.data.columns.first().map(|c| &c.data) else {
+        return BTreeMap::new();
+    };
+    let varying: Vec<&Column> = m
+        .design_columns()
+        .into_iter()
+        .filter(|c| {
+            let mut v: Vec<String> = (0..rows).map(|r| cell(c, r).show()).collect();
+            v.sort();
+            v.dedup();
+            v.len() > 1
+        })
+        .collect();
+    (0..rows)
+        .map(|r| {
+            // A null is a parameter the point does not use: left out of its label.
+            let parts: Vec<String> = varying
+                .iter()
+                .filter_map(|c| match cell(c, r) {
+                    Cell::Num(v) => Some(format!("{} = {}", c.name, with_unit(&c.name, v))),
+                    Cell::Text(t) => Some(format!("{} = {t}", c.name)),
+                    Cell::Null => None,
+                })
+                .collect();
+            (points[r], parts.join(", "))
+        })
+        .collect()
+}
