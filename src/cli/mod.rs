@@ -1,0 +1,281 @@
+//! The command line: the flags of every subcommand ([`Cli`]) and one function per subcommand
+//! ([`run`], [`best`], [`plot`], [`simulate`]): parse, build the plan, set up the worker pool
+//! and the progress bar, report. No physics here.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+mod best;
+mod plot;
+mod run;
+mod simulate;
+
+use crate::error::{Error, Result};
+use crate::jobs::chunks::{self, Chunking, DEFAULT_CHUNK_POINTS};
+use crate::plan::{Plan, DEFAULT_MAX_POINTS};
+use crate::spec::SpecFile;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "respmap",
+    version,
+    about = "Exact response maps of suspensions with an inerter"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run every grid point of a sweep spec: <out>/<name>/time.parquet, frequency.parquet and/or rms.parquet.
+    Run(RunArgs),
+    /// Report the chunks of a chunked run that are done and those still missing.
+    Status(ChunkedRun),
+    /// Write the single files <out>/<name>/<job>.parquet from a complete chunked run
+    /// (the same bytes as an unchunked run).
+    Merge(ChunkedRun),
+    /// Regenerate every spec in --sweeps: maps, the charts their [[chart]] tables declare,
+    /// and <out>/index.md. Specs unchanged since their last run (same text, same engine) are skipped.
+    Nightly(NightlyArgs),
+    /// The best grid point of a map under bounds, or its Pareto set.
+    Best(BestArgs),
+    /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
+    #[command(subcommand)]
+    Plot(PlotCommand),
+    /// Show the axes, the point count and the estimated work, without running.
+    Plan {
+        /// The sweep spec (TOML).
+        spec: String,
+        /// Largest grid allowed.
+        #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+        max_points: u64,
+    },
+    /// Write one time history (the spec's base point, with --set overrides).
+    Simulate(SimulateArgs),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum PlotCommand {
+    /// Heat map of one metric over two swept axes, with iso-lines, a colour bar and the best point.
+    Map {
+        /// A map: time.parquet, frequency.parquet or rms.parquet.
+        file: PathBuf,
+        /// Horizontal axis (a swept column).
+        #[arg(long)]
+        x: String,
+        /// Vertical axis (a swept column).
+        #[arg(long)]
+        y: String,
+        /// The metric shown as colour.
+        #[arg(long)]
+        z: String,
+        /// Fix another swept axis: KEY=VALUE (repeat for each).
+        #[arg(long = "where", value_name = "KEY=VALUE")]
+        wheres: Vec<String>,
+        /// Mark the minimum or the maximum of z, or nothing.
+        #[arg(long, default_value = "min", value_parser = ["min", "max", "none"])]
+        best: String,
+        /// The chart file, .png or .svg (default: <z>-<x>-<y>.png beside FILE).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Time histories from `respmap simulate --out FILE.parquet` files, one curve per file.
+    History {
+        /// History files (Parquet).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Legend label of each file, in order (default: the file name).
+        #[arg(long = "label")]
+        labels: Vec<String>,
+        /// The column to plot against t.
+        #[arg(long, default_value = "z_s")]
+        y: String,
+        /// The chart file, .png or .svg (default: history-<y>.png beside the first file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Gain curves from frequency_curves.parquet for chosen plan points.
+    Frf {
+        /// A frequency_curves.parquet file.
+        file: PathBuf,
+        /// Plan indices of the points, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        points: Vec<u64>,
+        /// The output: zs, acc, travel or tyre.
+        #[arg(long, default_value = "zs", value_parser = ["zs", "acc", "travel", "tyre"])]
+        output: String,
+        /// The chart file, .png or .svg (default: frf-<output>.png beside FILE).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// The flags of `respmap best`.
+#[derive(clap::Args, Debug)]
+pub struct BestArgs {
+    /// A sweep spec (its map is read from --results, run first if missing or stale) or a map (.parquet).
+    pub(super) input: String,
+    /// The metric to minimise.
+    #[arg(long, conflicts_with = "maximize")]
+    pub(super) minimize: Option<String>,
+    /// The metric to maximise.
+    #[arg(long)]
+    pub(super) maximize: Option<String>,
+    /// A bound on a metric, METRIC<VALUE (also <=, >, >=); repeat for several.
+    #[arg(long = "subject-to", value_name = "BOUND")]
+    pub(super) subject_to: Vec<String>,
+    /// Only rows with KEY=VALUE (e.g. layout=shen-isd); repeat for several.
+    #[arg(long = "where", value_name = "KEY=VALUE")]
+    pub(super) wheres: Vec<String>,
+    /// Write the Pareto set of these metrics (all minimised), comma-separated.
+    #[arg(long, value_delimiter = ',', value_name = "M1,M2")]
+    pub(super) pareto: Vec<String>,
+    /// Which map of a spec: time, frequency or rms (needed when the spec writes several).
+    #[arg(long)]
+    pub(super) map: Option<String>,
+    /// Where a spec's maps are.
+    #[arg(long, default_value = "results")]
+    pub(super) results: PathBuf,
+    /// The Pareto file (default: pareto-<M1>-<M2>.parquet beside the map).
+    #[arg(long)]
+    pub(super) out: Option<PathBuf>,
+}
+
+/// The flags of `respmap run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The sweep spec (TOML).
+    pub(super) spec: String,
+    /// Output folder; the map goes to <out>/<name>/.
+    #[arg(long, default_value = "results")]
+    pub(super) out: PathBuf,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub(super) threads: Option<usize>,
+    /// No progress bar and no summary line.
+    #[arg(long)]
+    pub(super) quiet: bool,
+    /// Largest grid allowed.
+    #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+    pub(super) max_points: u64,
+    /// Write one file per chunk under <out>/<name>/<job>/ and skip chunks already done,
+    /// so a killed run resumes where it stopped.
+    #[arg(long)]
+    pub(super) chunked: bool,
+    /// Points per chunk (chunked runs; every shard of a sweep must use the same).
+    #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
+    pub(super) chunk_points: u64,
+    /// Run only the chunks c with c mod N = I (implies --chunked).
+    #[arg(long, value_name = "I/N", conflicts_with = "shard_from_env")]
+    pub(super) shard: Option<String>,
+    /// Take the shard index I from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX (implies --chunked).
+    #[arg(long, requires = "shard_count")]
+    pub(super) shard_from_env: bool,
+    /// The number of shards N for --shard-from-env.
+    #[arg(long, value_name = "N")]
+    pub(super) shard_count: Option<u64>,
+}
+
+/// The flags of `respmap nightly`.
+#[derive(clap::Args, Debug)]
+pub struct NightlyArgs {
+    /// The folder of specs.
+    #[arg(long, default_value = "sweeps")]
+    pub(super) sweeps: PathBuf,
+    /// Where the maps, charts and index go.
+    #[arg(long, default_value = "results")]
+    pub(super) out: PathBuf,
+    /// Rerun every spec, changed or not.
+    #[arg(long)]
+    pub(super) force: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub(super) threads: Option<usize>,
+}
+
+/// The flags of `respmap simulate`.
+#[derive(clap::Args, Debug)]
+pub struct SimulateArgs {
+    pub(super) spec: String,
+    /// Override a value: a model parameter, layout, law, sensor, height or duration.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub(super) set: Vec<String>,
+    /// Sampling step of the history, s.
+    #[arg(long, default_value_t = 0.001)]
+    pub(super) dt_out: f64,
+    /// Output file, .parquet or .csv (default: CSV on standard output).
+    #[arg(long)]
+    pub(super) out: Option<PathBuf>,
+}
+
+/// A chunked run on disk: the spec, the folder and the chunk size it was run with.
+#[derive(clap::Args, Debug)]
+pub struct ChunkedRun {
+    /// The sweep spec (TOML) the chunks were run from.
+    pub(super) spec: String,
+    /// The output folder of the run; the chunks are under <out>/<name>/<job>/.
+    #[arg(long, default_value = "results")]
+    pub(super) out: PathBuf,
+    /// Points per chunk, as given to the run.
+    #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
+    pub(super) chunk_points: u64,
+    /// Largest grid allowed.
+    #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
+    pub(super) max_points: u64,
+}
+
+impl ChunkedRun {
+    pub(super) fn load(&self) -> Result<(Plan, Chunking)> {
+        let plan = load(&self.spec, self.max_points)?;
+        let ch = Chunking::new(&plan, self.chunk_points)?;
+        Ok((plan, ch))
+    }
+}
+
+fn load(spec: &str, max_points: u64) -> Result<Plan> {
+    let sf = SpecFile::read(spec)?;
+    Plan::new(&sf, max_points)
+}
+
+/// The worker pool: `threads` workers, or one per core.
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(Error::input("--threads", "must be at least 1"));
+        }
+        builder = builder.num_threads(n);
+    }
+    builder
+        .build()
+        .map_err(|e| Error::Internal(format!("worker pool: {e}")))
+}
+
+/// Runs one command; `main` prints the error chain and picks the exit code.
+pub fn main_with(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Plot(cmd) => plot::plot(cmd),
+        Command::Best(args) => best::best(args),
+        Command::Nightly(args) => run::nightly(args),
+        Command::Status(run) => {
+            let (plan, ch) = run.load()?;
+            print!("{}", chunks::status(&plan, &run.out, &ch)?);
+            Ok(())
+        }
+        Command::Merge(run) => {
+            let (plan, ch) = run.load()?;
+            for p in chunks::merge(&plan, &run.out, &ch)? {
+                println!("{}", p.display());
+            }
+            Ok(())
+        }
+        Command::Plan { spec, max_points } => {
+            print!("{}", load(&spec, max_points)?);
+            Ok(())
+        }
+        Command::Simulate(args) => simulate::simulate(args),
+    }
+}

@@ -1,0 +1,80 @@
+//! `respmap simulate`: one time history of the spec's base point, to CSV or Parquet.
+
+use super::{load, SimulateArgs};
+use crate::error::{Error, Result};
+use crate::report::parquet::{write_csv, ColData, Column, ParquetOut};
+
+pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
+    let SimulateArgs {
+        spec,
+        set,
+        dt_out,
+        out,
+    } = a;
+    let mut plan = load(&spec, u64::MAX)?;
+    if plan.random_time.is_some() || plan.rms.is_some() {
+        return Err(Error::input(
+                "road.kind",
+                "simulate writes step-road histories only; use kind = \"step\" (random-road maps come from respmap run)",
+            ));
+    }
+    for kv in &set {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| Error::input("--set", format!("{kv:?} is not KEY=VALUE")))?;
+        plan.set(k.trim(), v.trim())?;
+    }
+    if !(dt_out.is_finite() && dt_out > 0.0) {
+        return Err(Error::input(
+            "--dt-out",
+            "must be a positive number of seconds",
+        ));
+    }
+    let hist = crate::jobs::run::simulate(&plan, dt_out)?;
+    match out {
+        None => {
+            let names: Vec<&str> = hist.columns.iter().map(|c| c.0).collect();
+            println!("{}", names.join(","));
+            let rows = hist.columns[0].1.len();
+            for r in 0..rows {
+                let line: Vec<String> =
+                    hist.columns.iter().map(|c| format!("{}", c.1[r])).collect();
+                println!("{}", line.join(","));
+            }
+        }
+        Some(path) => {
+            let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+            match ext {
+                "csv" => write_csv(&path, &hist.columns)?,
+                "parquet" => {
+                    let cols: Vec<Column> = hist
+                        .columns
+                        .iter()
+                        .map(|(n, v)| {
+                            Column::new(
+                                n,
+                                false,
+                                ColData::F64(v.iter().map(|x| Some(*x)).collect()),
+                            )
+                        })
+                        .collect();
+                    let meta = [
+                        ("respmap.spec", plan.spec_text.clone()),
+                        ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
+                        ("respmap.overrides", set.join(" ")),
+                    ];
+                    let mut w = ParquetOut::create(&path, &cols, &meta)?;
+                    w.write_group(&cols)?;
+                    w.finish()?;
+                }
+                _ => {
+                    return Err(Error::input(
+                        "--out",
+                        format!("{}: use a .parquet or .csv file name", path.display()),
+                    ))
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,30 @@
+//! The defaults of every spec key that has one (docs/spec.md lists them with the keys).
+
+/// `[model] layout`.
+pub const LAYOUT: &str = "shen-isd";
+/// `[control] law`.
+pub const LAW: &str = "passive";
+/// `[control] sensor`.
+pub const SENSOR: &str = "suspension";
+/// `[road] height`, m (the seed's step).
+pub const STEP_HEIGHT: f64 = 0.02;
+/// `[time] duration` on the step road, s.
+pub const STEP_DURATION: f64 = 5.0;
+/// `[time] duration` on the random road (the record after the warm-up), s.
+pub const RANDOM_DURATION: f64 = 60.0;
+/// `[road] seed` of the random road's realisations.
+pub const SEED: i64 = 1;
+/// `[road] realisations` of the random road.
+pub const REALISATIONS: i64 = 4;
+/// The largest `[road] realisations`.
+pub const MAX_REALISATIONS: i64 = 1000;
+/// `[frequency] f_min` and `f_max`, Hz.
+pub const F_MIN: f64 = 0.1;
+pub const F_MAX: f64 = 30.0;
+/// `[frequency] points`, and the most a point may have.
+pub const FREQUENCY_POINTS: i64 = 1000;
+pub const MAX_FREQUENCY_POINTS: i64 = 10_000_000;
+/// `[time] dt`, the RK4 step of the continuous laws, s.
+pub const DT: f64 = crate::step::rk4::DT;
+/// `--max-points`: the largest grid.
+pub const MAX_POINTS: u64 = 100_000_000;

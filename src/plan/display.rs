@@ -1,0 +1,124 @@
+//! The text of `respmap plan`: what a plan will run, shown without running it.
+
+use std::fmt;
+
+use super::{AxisValues, Plan};
+use crate::model::Param;
+
+impl fmt::Display for Plan {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&describe(self))
+    }
+}
+
+/// The text of `respmap plan`.
+fn describe(plan: &Plan) -> String {
+    let mut s = String::new();
+    s.push_str(&format!("sweep {}", plan.name));
+    if !plan.description.is_empty() {
+        s.push_str(&format!(": {}", plan.description));
+    }
+    s.push('\n');
+    let step = if plan.time {
+        format!(
+            ", step height {} m, horizon {} s",
+            plan.height, plan.duration
+        )
+    } else {
+        String::new()
+    };
+    s.push_str(&format!(
+        "base: layout {}, law {}, sensor {}{step}\n",
+        plan.base.layout,
+        plan.base.law.name(),
+        plan.base.sensor.name(),
+    ));
+    // The continuous laws' gains are listed only when a law of the plan reads them.
+    let laws: Vec<crate::control::Law> = plan
+        .axes
+        .iter()
+        .find_map(|a| match &a.values {
+            AxisValues::Law(v) => Some(v.clone()),
+            _ => None,
+        })
+        .unwrap_or_else(|| vec![plan.base.law]);
+    let gain = |p: Param| {
+        matches!(
+            p,
+            Param::CSky | Param::CGnd | Param::Alpha | Param::OmegaX | Param::DeadBand
+        )
+    };
+    let swept = |name: &str| plan.axes.iter().any(|a| a.key == name);
+    let mut fixed: Vec<String> = Param::ALL
+        .iter()
+        .filter(|p| !swept(p.name()))
+        .filter(|p| !gain(**p) || laws.iter().any(|l| l.uses(**p)))
+        .map(|p| format!("{} = {}", p.name(), plan.base.values[p.index()]))
+        .collect();
+    for (k, o) in plan.own.iter().enumerate() {
+        if !swept(&o.name) {
+            let v = plan.base.values[crate::model::OWN_BASE + k];
+            fixed.push(format!("{} = {v}", o.name));
+        }
+    }
+    s.push_str(&format!("fixed: {}\n", fixed.join(", ")));
+    if plan.axes.is_empty() {
+        s.push_str("axes: none (one point)\n");
+    }
+    for a in &plan.axes {
+        s.push_str(&format!(
+            "axis {} ({} values): {}\n",
+            a.key,
+            a.len(),
+            a.describe()
+        ));
+    }
+    s.push_str(&format!("points: {}\n", plan.total));
+    let mut files = vec![];
+    if plan.time {
+        s.push_str(&format!(
+            "work: {} step responses of {} s each\n",
+            plan.total, plan.duration
+        ));
+        files.push("time.parquet");
+    }
+    if let Some(g) = &plan.frequency {
+        s.push_str(&format!(
+            "work: {} frequency responses at {} frequencies, {} to {} Hz ({})\n",
+            plan.total,
+            g.hz.len(),
+            g.hz[0],
+            g.hz[g.hz.len() - 1],
+            if g.log { "log" } else { "linear" }
+        ));
+        files.push("frequency.parquet");
+        if g.curves {
+            files.push("frequency_curves.parquet");
+        }
+    }
+    if let Some(rt) = &plan.random_time {
+        s.push_str(&format!(
+            "work: {} random-road simulations, {} realisations (seed {}) of {} s after {} s warm-up, Gd(n0) = {:e} m³ at {} m/s (RK4, dt = {:.3e} s)\n",
+            plan.total,
+            rt.realisations,
+            rt.seed,
+            rt.record,
+            crate::road::simulated::WARM_UP,
+            rt.road.gd_n0,
+            rt.road.speed,
+            crate::road::simulated::step_for(&rt.road, 0.0)
+        ));
+        files.push("time.parquet");
+    }
+    if let Some(r) = &plan.rms {
+        s.push_str(&format!(
+            "work: {} random-road RMS (analytic, H2) on Gd(n0) = {:e} m³ at {} m/s\n",
+            plan.total, r.gd_n0, r.speed
+        ));
+        files.push("rms.parquet");
+    }
+    for f in files {
+        s.push_str(&format!("output: <out>/{}/{f}\n", plan.name));
+    }
+    s
+}

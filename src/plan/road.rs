@@ -1,0 +1,152 @@
+//! The `[road]` and `[frequency]` tables, checked.
+
+use super::defaults;
+use super::values::key_err;
+use crate::error::Result;
+use crate::frequency::FreqGrid;
+use crate::road::{class_gd, RandomRoad};
+
+/// The time-domain random road of a plan: the road, its realisations and the record length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RandomTime {
+    pub road: RandomRoad,
+    pub seed: u64,
+    pub realisations: u32,
+    /// Record over which the RMS values are taken, after the warm-up, s.
+    pub record: f64,
+}
+
+/// Checks the `[frequency]` table and expands its grid.
+pub(super) fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid> {
+    let log = match f.spacing.as_deref().unwrap_or("log") {
+        "log" => true,
+        "linear" => false,
+        other => {
+            return Err(key_err(
+                "frequency.spacing",
+                format!("unknown spacing {other:?}; expected \"log\" or \"linear\""),
+            ))
+        }
+    };
+    let f_min = f.f_min.unwrap_or(defaults::F_MIN);
+    let f_max = f.f_max.unwrap_or(defaults::F_MAX);
+    if !f_min.is_finite() || f_min < 0.0 || (log && f_min <= 0.0) {
+        let need = if log {
+            "> 0 Hz with log spacing (or use spacing = \"linear\")"
+        } else {
+            "≥ 0 Hz"
+        };
+        return Err(key_err(
+            "frequency.f_min",
+            format!("must be {need}, got {f_min}"),
+        ));
+    }
+    if !(f_max.is_finite() && f_max > f_min) {
+        return Err(key_err(
+            "frequency.f_max",
+            format!("must be a finite frequency above f_min = {f_min} Hz, got {f_max}"),
+        ));
+    }
+    let points = f.points.unwrap_or(defaults::FREQUENCY_POINTS);
+    if points < 2 {
+        return Err(key_err(
+            "frequency.points",
+            format!("must be at least 2, got {points}"),
+        ));
+    }
+    if points > defaults::MAX_FREQUENCY_POINTS {
+        return Err(key_err(
+            "frequency.points",
+            format!("{points} frequencies per point is more than 10⁷; use fewer"),
+        ));
+    }
+    Ok(FreqGrid::new(
+        f_min,
+        f_max,
+        points as usize,
+        log,
+        f.curves.unwrap_or(false),
+    ))
+}
+
+/// Checks `[road]`: the step height, and the ISO 8608 road if `kind = "iso8608"`.
+pub(super) fn check_road(r: &crate::spec::RoadSpec) -> Result<(f64, Option<RandomRoad>)> {
+    match r.kind.as_deref() {
+        None | Some("step") => {
+            for (key, set) in [
+                ("road.class", r.class.is_some()),
+                ("road.gd_n0", r.gd_n0.is_some()),
+                ("road.speed", r.speed.is_some()),
+            ] {
+                if set {
+                    return Err(key_err(
+                        key,
+                        "applies to kind = \"iso8608\" only; remove it or set road.kind",
+                    ));
+                }
+            }
+            let height = r.height.unwrap_or(defaults::STEP_HEIGHT);
+            if !(height.is_finite() && height != 0.0) {
+                return Err(key_err(
+                    "road.height",
+                    format!("must be a non-zero finite height in m, got {height}"),
+                ));
+            }
+            Ok((height, None))
+        }
+        Some("iso8608") => {
+            if r.height.is_some() {
+                return Err(key_err(
+                    "road.height",
+                    "applies to kind = \"step\" only; remove it",
+                ));
+            }
+            let gd_n0 = match (&r.class, r.gd_n0) {
+                (Some(_), Some(_)) => {
+                    return Err(key_err(
+                        "road.gd_n0",
+                        "give either class or gd_n0, not both",
+                    ))
+                }
+                (Some(c), None) => class_gd(c).ok_or_else(|| {
+                    key_err(
+                        "road.class",
+                        format!("unknown ISO 8608 class {c:?}; expected \"A\" … \"H\""),
+                    )
+                })?,
+                (None, Some(g)) => {
+                    if !(g.is_finite() && g > 0.0) {
+                        return Err(key_err(
+                            "road.gd_n0",
+                            format!("must be a positive finite PSD in m³, got {g}"),
+                        ));
+                    }
+                    g
+                }
+                (None, None) => {
+                    return Err(key_err(
+                        "road.class",
+                        "an iso8608 road needs class (\"A\" … \"H\") or gd_n0 (m³)",
+                    ))
+                }
+            };
+            let speed = r.speed.ok_or_else(|| {
+                key_err(
+                    "road.speed",
+                    "an iso8608 road needs the driving speed in m/s",
+                )
+            })?;
+            if !(speed.is_finite() && speed > 0.0) {
+                return Err(key_err(
+                    "road.speed",
+                    format!("must be a positive finite speed in m/s, got {speed}"),
+                ));
+            }
+            Ok((defaults::STEP_HEIGHT, Some(RandomRoad { gd_n0, speed })))
+        }
+        Some(k) => Err(key_err(
+            "road.kind",
+            format!("unknown road kind {k:?}; expected \"step\" or \"iso8608\""),
+        )),
+    }
+}
