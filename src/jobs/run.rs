@@ -6,15 +6,18 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
+use super::point::{
+    run_frequency, run_point, run_random, run_rms, FreqResult, PointResult, RandomResult, RmsResult,
+};
+use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, Rows};
+use super::JobKind;
 use crate::error::{Error, Result};
-use crate::frequency::{frequency_response, Curves, FreqMetrics, FreqScratch, OUTPUTS};
-use crate::model::Param;
+use crate::frequency::FreqScratch;
 use crate::plan::{Plan, Point};
-use crate::report::parquet::{ColData, Column, ParquetOut};
-use crate::road::rms::{rms_response, RmsMetrics};
-use crate::road::simulated::{cosines, random_response, step_for, Profile, RandomMetrics, WARM_UP};
+use crate::report::parquet::{Column, ParquetOut};
+use crate::road::simulated::{cosines, step_for, Profile, WARM_UP};
 use crate::road::Wk;
-use crate::step::{step_response, StepMetrics};
+use crate::step::step_response;
 
 /// Points computed between progress updates and gathered before writing.
 const CHUNK: u64 = 1024;
@@ -22,306 +25,6 @@ const CHUNK: u64 = 1024;
 const ROW_GROUP: u64 = 65_536;
 
 pub use crate::columns::STEP_METRICS as METRICS;
-
-fn metric_values(m: &StepMetrics) -> [f64; 9] {
-    [
-        m.zs_peak,
-        m.zs_peak_time,
-        m.zs_overshoot,
-        m.settling_time,
-        m.acc_peak,
-        m.acc_rms,
-        m.travel_peak,
-        m.tyre_force_peak,
-        m.tyre_force_rms,
-    ]
-}
-
-/// The outcome of one grid point: metrics, or the reason its physics failed.
-pub type PointResult = std::result::Result<StepMetrics, String>;
-
-/// Runs one grid point. A non-finite metric is a failed point, not a number.
-pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
-    let job = plan.job(p);
-    let m = crate::step::rk4::step_metrics(&job).map_err(|e| e.to_string())?;
-    if metric_values(&m).iter().all(|v| v.is_finite()) {
-        Ok(m)
-    } else {
-        Err("non-finite metric".into())
-    }
-}
-
-/// The columns that say which grid point a row is: shared by both maps.
-struct PointCols {
-    point: Vec<u64>,
-    layout: Vec<Option<String>>,
-    law: Vec<Option<String>>,
-    sensor: Vec<Option<String>>,
-    params: Vec<Vec<Option<f64>>>,
-    /// A custom network's own parameters, by name (after the model parameters).
-    own: Vec<(String, Vec<Option<f64>>)>,
-}
-
-/// The names of the plan's own parameters (their columns follow the model parameters).
-fn own_names(plan: &Plan) -> Vec<String> {
-    plan.own.iter().map(|o| o.name.clone()).collect()
-}
-
-impl PointCols {
-    fn new(own: &[String]) -> PointCols {
-        PointCols {
-            point: vec![],
-            layout: vec![],
-            law: vec![],
-            sensor: vec![],
-            params: vec![vec![]; Param::ALL.len()],
-            own: own.iter().map(|n| (n.clone(), vec![])).collect(),
-        }
-    }
-
-    fn own_names(&self) -> Vec<String> {
-        self.own.iter().map(|(n, _)| n.clone()).collect()
-    }
-
-    /// `uses` says which parameters the job reads (the others are written as null).
-    fn push(&mut self, plan: &Plan, p: &Point, uses: impl Fn(Param) -> bool) {
-        for (k, (_, col)) in self.own.iter_mut().enumerate() {
-            col.push(
-                plan.uses_own(p, k)
-                    .then_some(p.values[crate::model::OWN_BASE + k]),
-            );
-        }
-        self.point.push(p.index);
-        self.layout.push(Some(p.layout.clone()));
-        self.law.push(Some(p.law.name().to_string()));
-        // Only the on-off law reads the sensor; the continuous laws use the damper's own velocity.
-        let sensed = p.law == crate::control::Law::OnOff;
-        self.sensor
-            .push(sensed.then(|| p.sensor.name().to_string()));
-        for (k, param) in Param::ALL.iter().enumerate() {
-            self.params[k].push(uses(*param).then_some(p.values[param.index()]));
-        }
-    }
-
-    fn into_columns(self) -> Vec<Column> {
-        let mut cols = vec![
-            Column::new("point", false, ColData::U64(self.point)),
-            Column::new("layout", false, ColData::Str(self.layout)),
-            Column::new("law", false, ColData::Str(self.law)),
-            Column::new("sensor", true, ColData::Str(self.sensor)),
-        ];
-        for (p, v) in Param::ALL.iter().zip(self.params) {
-            cols.push(Column::new(p.name(), true, ColData::F64(v)));
-        }
-        for (name, v) in self.own {
-            cols.push(Column::new(&name, true, ColData::F64(v)));
-        }
-        cols
-    }
-}
-
-/// Column buffers of the time-domain map.
-struct Rows {
-    pts: PointCols,
-    height: Vec<Option<f64>>,
-    duration: Vec<Option<f64>>,
-    metrics: Vec<Vec<Option<f64>>>,
-    switches: Vec<Option<i64>>,
-    sliding: Vec<Option<i64>>,
-    status: Vec<Option<String>>,
-}
-
-impl Rows {
-    fn new(own: &[String]) -> Rows {
-        Rows {
-            pts: PointCols::new(own),
-            height: vec![],
-            duration: vec![],
-            metrics: vec![vec![]; METRICS.len()],
-            switches: vec![],
-            sliding: vec![],
-            status: vec![],
-        }
-    }
-
-    fn push(&mut self, plan: &Plan, p: &Point, r: &PointResult) {
-        self.pts.push(plan, p, |q| plan.uses(p, q));
-        self.height.push(Some(plan.height));
-        self.duration.push(Some(plan.duration));
-        match r {
-            Ok(m) => {
-                for (k, v) in metric_values(m).iter().enumerate() {
-                    self.metrics[k].push(Some(*v));
-                }
-                self.switches.push(Some(m.switches as i64));
-                self.sliding.push(Some(m.sliding as i64));
-                self.status.push(Some("ok".into()));
-            }
-            Err(why) => {
-                for col in &mut self.metrics {
-                    col.push(None);
-                }
-                self.switches.push(None);
-                self.sliding.push(None);
-                self.status.push(Some(why.clone()));
-            }
-        }
-    }
-
-    fn len(&self) -> usize {
-        self.pts.point.len()
-    }
-
-    fn take_columns(&mut self) -> Vec<Column> {
-        let own = self.pts.own_names();
-        let r = std::mem::replace(self, Rows::new(&own));
-        let mut cols = r.pts.into_columns();
-        cols.push(Column::new("height", false, ColData::F64(r.height)));
-        cols.push(Column::new("duration", false, ColData::F64(r.duration)));
-        for (name, v) in METRICS.iter().zip(r.metrics) {
-            cols.push(Column::new(name, true, ColData::F64(v)));
-        }
-        cols.push(Column::new("switches", true, ColData::I64(r.switches)));
-        cols.push(Column::new("sliding", true, ColData::I64(r.sliding)));
-        cols.push(Column::new("status", false, ColData::Str(r.status)));
-        cols
-    }
-}
-
-/// The frequency job's outcome at one point.
-pub type FreqResult = std::result::Result<(FreqMetrics, Option<Curves>), String>;
-
-/// Runs the frequency job of one point (the passive linear system with damper value c).
-pub fn run_frequency(plan: &Plan, p: &Point, scratch: &mut FreqScratch) -> Option<FreqResult> {
-    let grid = plan.frequency.as_ref()?;
-    let layout = plan.layout(&p.layout);
-    let r = frequency_response(layout, &p.values, grid, grid.curves, scratch)
-        .map_err(|e| e.to_string());
-    Some(r.and_then(|(m, c)| {
-        let finite = m
-            .peak
-            .iter()
-            .chain(&m.peak_freq)
-            .chain(&m.band_rms)
-            .all(|v| v.is_finite());
-        if finite {
-            Ok((m, c))
-        } else {
-            Err("non-finite metric".into())
-        }
-    }))
-}
-
-/// Column buffers of the frequency-domain map.
-struct FreqRows {
-    pts: PointCols,
-    metrics: Vec<Vec<Option<f64>>>,
-    modal_freq: Vec<Vec<f64>>,
-    modal_damping: Vec<Vec<f64>>,
-    status: Vec<Option<String>>,
-}
-
-impl FreqRows {
-    fn new(own: &[String]) -> FreqRows {
-        FreqRows {
-            pts: PointCols::new(own),
-            metrics: vec![vec![]; 3 * OUTPUTS.len()],
-            modal_freq: vec![],
-            modal_damping: vec![],
-            status: vec![],
-        }
-    }
-
-    fn push(&mut self, plan: &Plan, p: &Point, r: std::result::Result<FreqMetrics, String>) {
-        self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
-        match r {
-            Ok(m) => {
-                for o in 0..OUTPUTS.len() {
-                    self.metrics[3 * o].push(Some(m.peak[o]));
-                    self.metrics[3 * o + 1].push(Some(m.peak_freq[o]));
-                    self.metrics[3 * o + 2].push(Some(m.band_rms[o]));
-                }
-                self.modal_freq.push(m.modal_freq);
-                self.modal_damping.push(m.modal_damping);
-                self.status.push(Some("ok".into()));
-            }
-            Err(why) => {
-                for col in &mut self.metrics {
-                    col.push(None);
-                }
-                self.modal_freq.push(vec![]);
-                self.modal_damping.push(vec![]);
-                self.status.push(Some(why));
-            }
-        }
-    }
-
-    fn len(&self) -> usize {
-        self.pts.point.len()
-    }
-
-    fn take_columns(&mut self) -> Vec<Column> {
-        let own = self.pts.own_names();
-        let r = std::mem::replace(self, FreqRows::new(&own));
-        let mut cols = r.pts.into_columns();
-        let mut metrics = r.metrics.into_iter();
-        for o in OUTPUTS {
-            for suffix in ["peak", "peak_freq", "band_rms"] {
-                let v = metrics.next().expect("three columns per output");
-                cols.push(Column::new(&format!("{o}_{suffix}"), true, ColData::F64(v)));
-            }
-        }
-        cols.push(Column::new(
-            "modal_freq",
-            false,
-            ColData::ListF64(r.modal_freq),
-        ));
-        cols.push(Column::new(
-            "modal_damping",
-            false,
-            ColData::ListF64(r.modal_damping),
-        ));
-        cols.push(Column::new("status", false, ColData::Str(r.status)));
-        cols
-    }
-}
-
-/// Long-format curve rows: (point, freq) then gains and phases per output.
-#[derive(Default)]
-struct CurveRows {
-    point: Vec<u64>,
-    freq: Vec<Option<f64>>,
-    gain: [Vec<Option<f64>>; 4],
-    phase: [Vec<Option<f64>>; 4],
-}
-
-impl CurveRows {
-    fn push(&mut self, hz: &[f64], p: &Point, c: &Curves) {
-        for (i, f) in hz.iter().enumerate() {
-            self.point.push(p.index);
-            self.freq.push(Some(*f));
-            for o in 0..OUTPUTS.len() {
-                self.gain[o].push(Some(c.gain[o][i]));
-                self.phase[o].push(Some(c.phase[o][i]));
-            }
-        }
-    }
-
-    fn take_columns(&mut self) -> Vec<Column> {
-        let r = std::mem::take(self);
-        let mut cols = vec![
-            Column::new("point", false, ColData::U64(r.point)),
-            Column::new("freq", false, ColData::F64(r.freq)),
-        ];
-        for (o, v) in OUTPUTS.iter().zip(r.gain) {
-            cols.push(Column::new(&format!("{o}_gain"), false, ColData::F64(v)));
-        }
-        for (o, v) in OUTPUTS.iter().zip(r.phase) {
-            cols.push(Column::new(&format!("{o}_phase"), false, ColData::F64(v)));
-        }
-        cols
-    }
-}
 
 pub fn spec_sha256(text: &str) -> String {
     let d = Sha256::digest(text.as_bytes());
@@ -338,186 +41,6 @@ pub struct RunSummary {
 }
 
 pub use crate::columns::RMS_METRICS;
-
-/// The random-road job's outcome at one point.
-pub type RmsResult = std::result::Result<RmsMetrics, String>;
-
-/// Runs the analytic random-road job of one point (the passive linear system).
-pub fn run_rms(plan: &Plan, p: &Point, wk: &Wk) -> Option<RmsResult> {
-    let road = plan.rms.as_ref()?;
-    let layout = plan.layout(&p.layout);
-    let r = rms_response(layout, &p.values, road, wk).map_err(|e| e.to_string());
-    Some(r.and_then(|m| {
-        if m.values().iter().all(|x| x.is_finite()) {
-            Ok(m)
-        } else {
-            Err("non-finite metric".into())
-        }
-    }))
-}
-
-/// Appends one row's metrics (or nulls) and status: "ok", or why the point failed.
-fn push_outcome<const N: usize>(
-    metrics: &mut [Vec<Option<f64>>],
-    status: &mut Vec<Option<String>>,
-    r: std::result::Result<[f64; N], String>,
-) {
-    match r {
-        Ok(v) => {
-            for (col, x) in metrics.iter_mut().zip(v) {
-                col.push(Some(x));
-            }
-            status.push(Some("ok".into()));
-        }
-        Err(why) => {
-            for col in metrics.iter_mut() {
-                col.push(None);
-            }
-            status.push(Some(why));
-        }
-    }
-}
-
-/// Column buffers of the random-road map.
-struct RmsRows {
-    pts: PointCols,
-    gd_n0: Vec<Option<f64>>,
-    speed: Vec<Option<f64>>,
-    metrics: Vec<Vec<Option<f64>>>,
-    status: Vec<Option<String>>,
-}
-
-impl RmsRows {
-    fn new(own: &[String]) -> RmsRows {
-        RmsRows {
-            pts: PointCols::new(own),
-            gd_n0: vec![],
-            speed: vec![],
-            metrics: vec![vec![]; RMS_METRICS.len()],
-            status: vec![],
-        }
-    }
-
-    fn push(&mut self, plan: &Plan, p: &Point, r: RmsResult) {
-        self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
-        let road = plan.rms.as_ref();
-        self.gd_n0.push(road.map(|r| r.gd_n0));
-        self.speed.push(road.map(|r| r.speed));
-        push_outcome(&mut self.metrics, &mut self.status, r.map(|m| m.values()));
-    }
-
-    fn len(&self) -> usize {
-        self.pts.point.len()
-    }
-
-    fn take_columns(&mut self) -> Vec<Column> {
-        let own = self.pts.own_names();
-        let r = std::mem::replace(self, RmsRows::new(&own));
-        let mut cols = r.pts.into_columns();
-        cols.push(Column::new("gd_n0", true, ColData::F64(r.gd_n0)));
-        cols.push(Column::new("speed", true, ColData::F64(r.speed)));
-        for (name, v) in RMS_METRICS.iter().zip(r.metrics) {
-            cols.push(Column::new(name, true, ColData::F64(v)));
-        }
-        cols.push(Column::new("status", false, ColData::Str(r.status)));
-        cols
-    }
-}
-
-/// The time-domain random road's outcome at one point.
-pub type RandomResult = std::result::Result<RandomMetrics, String>;
-
-/// Runs the time-domain random-road job of one point on the plan's realisations.
-pub fn run_random(plan: &Plan, p: &Point, profiles: &[Profile], wk: &Wk) -> Option<RandomResult> {
-    let rt = plan.random_time.as_ref()?;
-    let layout = plan.layout(&p.layout);
-    let r = random_response(layout, &p.values, p.law, profiles, rt.record, wk)
-        .map_err(|e| e.to_string());
-    Some(r.and_then(|m| {
-        let finite = m
-            .mean
-            .values()
-            .iter()
-            .chain(&m.spread.values())
-            .all(|v| v.is_finite());
-        if finite {
-            Ok(m)
-        } else {
-            Err(
-                "non-finite metric (the fixed step may be too coarse for this point's modes)"
-                    .into(),
-            )
-        }
-    }))
-}
-
-/// Column buffers of the time-domain random-road map (`time.parquet` of an iso8608 road).
-struct RandomRows {
-    pts: PointCols,
-    road: [Vec<Option<f64>>; 3],
-    seed: Vec<Option<i64>>,
-    realisations: Vec<Option<i64>>,
-    metrics: Vec<Vec<Option<f64>>>,
-    status: Vec<Option<String>>,
-}
-
-impl RandomRows {
-    fn new(own: &[String]) -> RandomRows {
-        RandomRows {
-            pts: PointCols::new(own),
-            road: Default::default(),
-            seed: vec![],
-            realisations: vec![],
-            metrics: vec![vec![]; 2 * RMS_METRICS.len()],
-            status: vec![],
-        }
-    }
-
-    fn push(&mut self, plan: &Plan, p: &Point, r: RandomResult) {
-        self.pts.push(plan, p, |q| plan.uses(p, q));
-        let rt = plan.random_time.as_ref();
-        self.road[0].push(rt.map(|r| r.road.gd_n0));
-        self.road[1].push(rt.map(|r| r.road.speed));
-        self.road[2].push(rt.map(|r| r.record));
-        self.seed.push(rt.map(|r| r.seed as i64));
-        self.realisations
-            .push(rt.map(|r| i64::from(r.realisations)));
-        let values = r.map(|m| {
-            let (a, b) = (m.mean.values(), m.spread.values());
-            std::array::from_fn::<f64, 10, _>(|i| if i < 5 { a[i] } else { b[i - 5] })
-        });
-        push_outcome(&mut self.metrics, &mut self.status, values);
-    }
-
-    fn len(&self) -> usize {
-        self.pts.point.len()
-    }
-
-    fn take_columns(&mut self) -> Vec<Column> {
-        let own = self.pts.own_names();
-        let r = std::mem::replace(self, RandomRows::new(&own));
-        let mut cols = r.pts.into_columns();
-        let [gd, speed, record] = r.road;
-        cols.push(Column::new("gd_n0", true, ColData::F64(gd)));
-        cols.push(Column::new("speed", true, ColData::F64(speed)));
-        cols.push(Column::new("duration", true, ColData::F64(record)));
-        cols.push(Column::new("seed", true, ColData::I64(r.seed)));
-        cols.push(Column::new(
-            "realisations",
-            true,
-            ColData::I64(r.realisations),
-        ));
-        let names = RMS_METRICS
-            .iter()
-            .map(|m| m.to_string())
-            .chain(RMS_METRICS.iter().map(|m| format!("{m}_spread")));
-        for (name, v) in names.zip(r.metrics) {
-            cols.push(Column::new(&name, true, ColData::F64(v)));
-        }
-        cols.push(Column::new("status", false, ColData::Str(r.status)));
-        cols
-    }
-}
 
 /// One grid point's results: the point, its time, frequency and random-road jobs.
 type Outcome = (
@@ -586,7 +109,7 @@ impl Sink<'_> {
             }
         }
         if let Some(w) = self.curve_w.as_deref_mut() {
-            if !self.crows.point.is_empty() {
+            if !self.crows.is_empty() {
                 w.write_group(&self.crows.take_columns())?;
             }
         }
@@ -636,20 +159,21 @@ impl Shared {
 
 /// The files a plan writes, by stem: `time`, `frequency`, `frequency_curves`, `rms`.
 pub fn stems(plan: &Plan) -> Vec<&'static str> {
-    let mut v = vec![];
-    if plan.time || plan.random_time.is_some() {
-        v.push("time");
-    }
-    if plan.frequency.is_some() {
-        v.push("frequency");
-        if plan.frequency.as_ref().is_some_and(|g| g.curves) {
-            v.push("frequency_curves");
-        }
-    }
-    if plan.rms.is_some() {
-        v.push("rms");
-    }
-    v
+    jobs(plan).into_iter().map(JobKind::stem).collect()
+}
+
+/// The jobs a plan runs, in the order of their files.
+pub fn jobs(plan: &Plan) -> Vec<JobKind> {
+    let curves = plan.frequency.as_ref().is_some_and(|g| g.curves);
+    JobKind::ALL
+        .into_iter()
+        .filter(|k| match k {
+            JobKind::Time => plan.time || plan.random_time.is_some(),
+            JobKind::Frequency => plan.frequency.is_some(),
+            JobKind::FrequencyCurves => curves,
+            JobKind::Rms => plan.rms.is_some(),
+        })
+        .collect()
 }
 
 /// Rows a file of `stem` holds for `points` grid points.
@@ -662,12 +186,13 @@ pub fn rows_for(plan: &Plan, stem: &str, points: u64) -> u64 {
 
 /// The empty columns (the schema) of the file `stem`.
 pub fn schema_of(plan: &Plan, stem: &str) -> Vec<Column> {
-    match stem {
-        "time" if plan.random_time.is_some() => RandomRows::new(&own_names(plan)).take_columns(),
-        "time" => Rows::new(&own_names(plan)).take_columns(),
-        "frequency" => FreqRows::new(&own_names(plan)).take_columns(),
-        "frequency_curves" => CurveRows::default().take_columns(),
-        _ => RmsRows::new(&own_names(plan)).take_columns(),
+    let own = own_names(plan);
+    match JobKind::from_stem(stem).expect("stems come from JobKind") {
+        JobKind::Time if plan.random_time.is_some() => RandomRows::new(&own).take_columns(),
+        JobKind::Time => Rows::new(&own).take_columns(),
+        JobKind::Frequency => FreqRows::new(&own).take_columns(),
+        JobKind::FrequencyCurves => CurveRows::default().take_columns(),
+        JobKind::Rms => RmsRows::new(&own).take_columns(),
     }
 }
 
