@@ -2136,3 +2136,43 @@ fn continuous_laws_run_from_specs_on_both_roads() {
         assert_eq!(get(&ra), get(&rp), "{name}");
     }
 }
+
+/// Every design column of the map's own schema must be fixed: a law gain, a dead band or an
+/// own parameter swept and left unfixed is refused (exit 2, naming it), never drawn as one
+/// slice; fixing it draws the chart.
+#[test]
+fn plot_map_refuses_any_swept_column_left_unfixed() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "db.toml",
+        "name = \"db\"\n[control]\nlaw = \"on-off\"\n[time]\nduration = 1.0\n[sweep]\ndead_band = [0.0, 0.05]\nb = [220.0, 500.0]\nk2 = [1e4, 2e4]\n",
+    );
+    let out = dir.path().join("out");
+    run_args(&spec, &out, &[]).success();
+    let map = out.join("db/time.parquet");
+    let m = map.to_str().unwrap();
+    let png = dir.path().join("a.png");
+    let p = png.to_str().unwrap();
+    let a = plot_cmd(&[
+        "map", m, "--x", "b", "--y", "k2", "--z", "zs_peak", "--out", p,
+    ])
+    .code(2);
+    let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+    assert!(err.contains("dead_band"), "{err}");
+    assert!(!png.exists());
+    let fixed = [
+        "map",
+        m,
+        "--x",
+        "b",
+        "--y",
+        "k2",
+        "--z",
+        "zs_peak",
+        "--where",
+        "dead_band=0.05",
+    ];
+    plot_cmd(&[fixed.as_slice(), &["--out", p]].concat()).success();
+    assert!(png.exists());
+}
