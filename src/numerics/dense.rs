@@ -31,7 +31,13 @@ pub fn mat_vec(a: &Mat<f64>, x: &[f64]) -> Vec<f64> {
 /// The entries of a faer matrix, row-major.
 pub fn row_major<T: Copy>(m: faer::MatRef<'_, T>) -> Vec<T> {
     let (r, c) = (m.nrows(), m.ncols());
-    (0..r * c).map(|q| m[(q / c, q % c)]).collect()
+    let mut out = Vec::with_capacity(r * c);
+    for i in 0..r {
+        for j in 0..c {
+            out.push(m[(i, j)]);
+        }
+    }
+    out
 }
 
 /// Scalars the small dense kernels work on.

@@ -91,27 +91,6 @@ pub fn refine_root_from(
     hi
 }
 
-#[cfg(test)]
-mod hermite_guess_tests {
-    /// The cubic's root is fourth-order accurate: on cos over [1, 2] (Δ = 1) it is within
-    /// 2e-4 of π/2 where the secant is 5.8e-3 off; on a Δ = 0.1 cell, within 1e-6.
-    #[test]
-    fn hermite_guess_beats_the_secant() {
-        let (f, df) = (|t: f64| t.cos(), |t: f64| -t.sin());
-        let g = super::hermite_guess(1.0, 2.0, (f(1.0), f(2.0)), (df(1.0), df(2.0)));
-        let secant = 1.0 + f(1.0) / (f(1.0) - f(2.0));
-        let root = std::f64::consts::FRAC_PI_2;
-        assert!((g - root).abs() < 2e-4, "{g}");
-        assert!((secant - root).abs() > 5e-3);
-        let shifted = |t: f64| t.cos() - 0.5;
-        let g = super::hermite_guess(1.0, 1.1, (shifted(1.0), shifted(1.1)), (df(1.0), df(1.1)));
-        assert!((g - 0.5f64.acos()).abs() < 1e-6, "{g}");
-        // A guess that would leave the bracket falls back to the secant.
-        let g = super::hermite_guess(0.0, 1.0, (1.0, -1.0), (50.0, 50.0));
-        assert!(g > 0.0 && g < 1.0);
-    }
-}
-
 /// A lower bound of the time a gap `room` > 0 needs to close, for a quantity whose gap
 /// closes at rate `toward` now and whose rate and curvature stay within `m1` and `m2`: the
 /// later of `room/m1` and the first root of `toward·s + m2 s²/2 = room` (both valid).
@@ -155,4 +134,25 @@ pub fn hermite_range(f0: f64, f1: f64, d0: f64, d1: f64) -> (f64, f64) {
         }
     }
     (lo, hi)
+}
+
+#[cfg(test)]
+mod hermite_guess_tests {
+    /// The cubic's root is fourth-order accurate: on cos over [1, 2] (Δ = 1) it is within
+    /// 2e-4 of π/2 where the secant is 5.8e-3 off; on a Δ = 0.1 cell, within 1e-6.
+    #[test]
+    fn hermite_guess_beats_the_secant() {
+        let (f, df) = (|t: f64| t.cos(), |t: f64| -t.sin());
+        let g = super::hermite_guess(1.0, 2.0, (f(1.0), f(2.0)), (df(1.0), df(2.0)));
+        let secant = 1.0 + f(1.0) / (f(1.0) - f(2.0));
+        let root = std::f64::consts::FRAC_PI_2;
+        assert!((g - root).abs() < 2e-4, "{g}");
+        assert!((secant - root).abs() > 5e-3);
+        let shifted = |t: f64| t.cos() - 0.5;
+        let g = super::hermite_guess(1.0, 1.1, (shifted(1.0), shifted(1.1)), (df(1.0), df(1.1)));
+        assert!((g - 0.5f64.acos()).abs() < 1e-6, "{g}");
+        // A guess that would leave the bracket falls back to the secant.
+        let g = super::hermite_guess(0.0, 1.0, (1.0, -1.0), (50.0, 50.0));
+        assert!(g > 0.0 && g < 1.0);
+    }
 }
