@@ -1,0 +1,290 @@
+//! Chunked, sharded and resumed runs: the bytes of a single run, clear errors, kill -9.
+
+#[allow(unused_imports)]
+use crate::util::*;
+
+const STEP_BOTH: &str = include_str!("specs/step-both.toml");
+const RANDOM_BOTH: &str = include_str!("specs/random-both.toml");
+
+#[test]
+fn shards_merge_to_the_bytes_of_a_single_run() {
+    for (name, text) in [("both", STEP_BOTH), ("road", RANDOM_BOTH)] {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = write(dir.path(), "s.toml", text);
+        let single = dir.path().join("single");
+        run_args(&spec, &single, &[]).success();
+        let sharded = dir.path().join("sharded");
+        for i in 0..3 {
+            let s = format!("{i}/3");
+            run_args(&spec, &sharded, &["--shard", &s, "--chunk-points", "5"]).success();
+        }
+        // Chunk files only, no single files and no temporary files.
+        let top: Vec<_> = std::fs::read_dir(sharded.join(name))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert!(
+            top.iter()
+                .all(|n| !n.ends_with(".parquet") && !n.starts_with('.')),
+            "{top:?}"
+        );
+        // A retried task and a resized array find every chunk done.
+        let again = bin()
+            .args(["run", spec.to_str().unwrap(), "--out"])
+            .arg(&sharded)
+            .args(["--shard", "1/2", "--chunk-points", "5"])
+            .assert()
+            .success();
+        let said = String::from_utf8(again.get_output().stderr.clone()).unwrap();
+        assert!(said.contains("0 chunks written (0 points"), "{said}");
+        let status = chunked("status", &spec, &sharded, "5").success();
+        let text = stdout(&status);
+        let chunks = if name == "both" { 9 } else { 2 };
+        assert!(
+            text.contains(&format!("{chunks} of {chunks} chunks done")),
+            "{text}"
+        );
+        chunked("merge", &spec, &sharded, "5").success();
+        let want = single_files(&single.join(name));
+        assert_eq!(want.len(), if name == "both" { 3 } else { 2 });
+        assert_eq!(single_files(&sharded.join(name)), want, "{name}");
+    }
+}
+
+#[test]
+fn status_lists_missing_chunks_and_merge_refuses_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", STEP_BOTH);
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &["--shard", "1/4", "--chunk-points", "4"]).success();
+    let st = chunked("status", &spec, &out, "4").success();
+    let text = stdout(&st);
+    // 42 points in 11 chunks; shard 1/4 owns chunks 1, 5 and 9 (4 + 4 + 4 points).
+    assert!(
+        text.contains("3 of 11 chunks done (12 of 42 points)"),
+        "{text}"
+    );
+    assert!(text.contains("missing chunks: 0, 2-4, 6-8, 10"), "{text}");
+    chunked("merge", &spec, &out, "4")
+        .code(2)
+        .stderr(predicates::str::contains("8 of 11 chunks are missing"));
+    assert!(!out.join("both/time.parquet").exists());
+}
+
+#[test]
+fn shard_flags_and_foreign_chunks_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", STEP_BOTH);
+    let out = dir.path().join("o");
+    let err = |extra: &[&str], envs: &[(&str, &str)], needle: &str| {
+        let mut c = bin();
+        c.args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+            .arg(&out)
+            .args(extra)
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .env_remove("JOB_COMPLETION_INDEX");
+        for (k, v) in envs {
+            c.env(k, v);
+        }
+        c.assert().code(2).stderr(predicates::str::contains(needle));
+    };
+    err(
+        &["--shard", "3/3"],
+        &[],
+        "--shard: shard index 3 is not below the shard count 3",
+    );
+    err(&["--shard", "two"], &[], "--shard: \"two\" is not I/N");
+    err(
+        &["--shard", "0/0"],
+        &[],
+        "--shard: the number of shards must be at least 1",
+    );
+    err(
+        &["--chunked", "--chunk-points", "0"],
+        &[],
+        "--chunk-points: must be at least 1",
+    );
+    err(
+        &["--shard-from-env", "--shard-count", "4"],
+        &[],
+        "--shard-from-env: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set",
+    );
+    err(
+        &["--shard-from-env", "--shard-count", "4"],
+        &[("SLURM_ARRAY_TASK_ID", "4")],
+        "--shard-from-env: shard index 4 is not below the shard count 4",
+    );
+    err(
+        &["--shard-from-env", "--shard-count", "4"],
+        &[("JOB_COMPLETION_INDEX", "x")],
+        "JOB_COMPLETION_INDEX=\"x\" is not a shard index",
+    );
+    assert!(!out.exists(), "a refused run wrote something");
+    // The index from the environment picks the same chunks as --shard.
+    bin()
+        .args([
+            "run",
+            spec.to_str().unwrap(),
+            "--quiet",
+            "--chunk-points",
+            "4",
+            "--out",
+        ])
+        .arg(&out)
+        .args(["--shard-from-env", "--shard-count", "4"])
+        .env("JOB_COMPLETION_INDEX", "2")
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .assert()
+        .success();
+    let mut names: Vec<String> = std::fs::read_dir(out.join("both/time"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "chunk=000002.parquet",
+            "chunk=000006.parquet",
+            "chunk=000010.parquet"
+        ]
+    );
+    // Chunks of another spec, or another chunk size, are not mixed in.
+    let other = write(
+        dir.path(),
+        "t.toml",
+        &STEP_BOTH.replace("duration = 2.0", "duration = 3.0"),
+    );
+    bin()
+        .args([
+            "run",
+            other.to_str().unwrap(),
+            "--quiet",
+            "--chunked",
+            "--chunk-points",
+            "4",
+            "--out",
+        ])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(
+            "belongs to another run (another spec",
+        ));
+    bin()
+        .args([
+            "run",
+            spec.to_str().unwrap(),
+            "--quiet",
+            "--chunked",
+            "--chunk-points",
+            "8",
+            "--out",
+        ])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("is not a chunk of this run"));
+}
+
+/// Starts a run, waits until `ready` holds (or the run ends), then kills it with SIGKILL.
+fn kill_when(mut cmd: std::process::Command, ready: impl Fn() -> bool) -> bool {
+    let mut child = cmd.spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while !ready() {
+        if child.try_wait().unwrap().is_some() {
+            return false;
+        }
+        assert!(t0.elapsed().as_secs() < 120, "the run never got ready");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    true
+}
+
+const LONG: &str = include_str!("specs/long.toml");
+
+#[test]
+fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", LONG);
+    let exe = assert_cmd::cargo::cargo_bin("respmap");
+    let whole = dir.path().join("whole");
+    run_args(&spec, &whole, &[]).success();
+    let want = std::fs::read(whole.join("long/time.parquet")).unwrap();
+
+    // Chunked: killed once at least one chunk is in place, then resumed.
+    let out = dir.path().join("chunked");
+    let time = out.join("long/time");
+    let mut cmd = std::process::Command::new(&exe);
+    cmd.args(["run", spec.to_str().unwrap(), "--quiet", "--threads", "1"])
+        .args(["--chunked", "--chunk-points", "256", "--out"])
+        .arg(&out);
+    let visible = |d: &Path| -> Vec<PathBuf> {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.map(|e| e.unwrap().path())
+                    .filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with('.'))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let killed = kill_when(cmd, || !visible(&time).is_empty());
+    assert!(killed, "the run finished before it could be killed");
+    // Every visible chunk is whole: a reader sees complete files only.
+    let done = visible(&time);
+    for p in &done {
+        let (meta, rows) = respmap::report::parquet::read_footer(p).unwrap();
+        let first: u64 = meta["respmap.first_point"].parse().unwrap();
+        assert_eq!(rows, 256.min(4800 - first), "{}", p.display());
+    }
+    let st = chunked("status", &spec, &out, "256").success();
+    let text = stdout(&st);
+    assert!(
+        text.contains(&format!("{} of 19 chunks done", done.len())),
+        "{text}"
+    );
+    assert!(text.contains("missing chunks"), "{text}");
+    run_args(&spec, &out, &["--chunked", "--chunk-points", "256"]).success();
+    // The killed run's temporary file is gone, and the merged map is the whole run's.
+    let hidden: Vec<_> = std::fs::read_dir(&time)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "{hidden:?}");
+    chunked("merge", &spec, &out, "256").success();
+    assert!(std::fs::read(out.join("long/time.parquet")).unwrap() == want);
+
+    // Unchunked: killed mid-run leaves no time.parquet, and a rerun writes the same bytes.
+    let out = dir.path().join("single");
+    let mut cmd = std::process::Command::new(&exe);
+    cmd.args([
+        "run",
+        spec.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+        "--out",
+    ])
+    .arg(&out);
+    let started = || {
+        std::fs::read_dir(out.join("long"))
+            .map(|mut r| r.next().is_some())
+            .unwrap_or(false)
+    };
+    assert!(
+        kill_when(cmd, started),
+        "the run finished before it could be killed"
+    );
+    assert!(!out.join("long/time.parquet").exists());
+    run_args(&spec, &out, &[]).success();
+    assert!(std::fs::read(out.join("long/time.parquet")).unwrap() == want);
+    // The rerun cleared the dead run's temporary file.
+    let names: Vec<_> = std::fs::read_dir(out.join("long"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, vec![std::ffi::OsString::from("time.parquet")]);
+}

@@ -1,0 +1,237 @@
+//! Random roads: H2 RMS against closed forms and the FRF, simulated roads against exact sums.
+
+#[allow(unused_imports)]
+use crate::frequency::{gains_direct, run_and_list};
+use crate::util::*;
+
+use respmap::road::rms::rms_response;
+use respmap::road::{RandomRoad, Wk};
+
+fn class_c() -> RandomRoad {
+    RandomRoad {
+        gd_n0: 256e-6,
+        speed: 20.0,
+    }
+}
+
+#[test]
+fn h2_rms_matches_the_conventional_closed_form() {
+    // White road velocity of intensity W: var(z_s − z_u) = W (m_s + m_u) / (2c) and
+    // var(z_s'') = W (c² k_t + k1² (m_s + m_u)) / (2 c m_s²).
+    let layout = Layout::preset("conventional").unwrap();
+    let road = class_c();
+    let w = road.intensity();
+    for c in [300.0, 944.0, 3000.0] {
+        let mut v = default_values();
+        v[Param::C.index()] = c;
+        let (ms, mu, kt, k1) = (350.0, 50.0, 200e3, 42e3);
+        let m = rms_response(&layout, &v, &road, &Wk::new()).unwrap();
+        let travel = (w * (ms + mu) / (2.0 * c)).sqrt();
+        let acc = (w * (c * c * kt + k1 * k1 * (ms + mu)) / (2.0 * c * ms * ms)).sqrt();
+        assert!(
+            (m.travel_rms - travel).abs() <= 1e-10 * travel,
+            "c {c}: {} vs {travel}",
+            m.travel_rms
+        );
+        assert!(
+            (m.acc_rms - acc).abs() <= 1e-10 * acc,
+            "c {c}: {} vs {acc}",
+            m.acc_rms
+        );
+        let load = (ms + mu) * 9.81;
+        assert!((m.tyre_load_ratio - m.tyre_force_rms / load).abs() <= 1e-15);
+    }
+}
+
+#[test]
+fn h2_rms_matches_the_integrated_frf() {
+    // σ² = 2W ∫₀^∞ |G(i2πf)|² df with G the response to road velocity (the displacement
+    // FRF of the direct solve over iω), trapezoid in ln f over 1e-4 … 1e5 Hz, plus the
+    // tyre force's 1/f² tail k_t²/(4π² f) beyond.
+    let wk = Wk::new();
+    let road = class_c();
+    for (name, b, c) in [
+        ("shen-isd", 220.0, 944.0),
+        ("shen-isd", 600.0, 300.0),
+        ("conventional", 0.0, 944.0),
+    ] {
+        let layout = Layout::preset(name).unwrap();
+        let mut v = default_values();
+        v[Param::B.index()] = b;
+        v[Param::C.index()] = c;
+        let m = rms_response(&layout, &v, &road, &wk).unwrap();
+        let n = 90_000;
+        let (lo, hi) = (1e-4f64, 1e5f64);
+        let mut acc = [0.0f64; 4]; // acc, acc_wk, travel, tyre
+        let mut prev: Option<[f64; 4]> = None;
+        let dl = (hi / lo).ln() / (n - 1) as f64;
+        for k in 0..n {
+            let f = lo * (dl * k as f64).exp();
+            let g = gains_direct(&layout, &v, f);
+            let om = 2.0 * std::f64::consts::PI * f;
+            let a = g[1] / om;
+            let y = [
+                a * a,
+                (wk.gain(f) * a).powi(2),
+                (g[2] / om).powi(2),
+                (g[3] / om).powi(2),
+            ]
+            .map(|x| x * f);
+            if let Some(p) = prev {
+                for i in 0..4 {
+                    acc[i] += 0.5 * (p[i] + y[i]) * dl;
+                }
+            }
+            prev = Some(y);
+        }
+        let kt = 200e3;
+        acc[3] += kt * kt / (4.0 * std::f64::consts::PI.powi(2) * hi);
+        let w = road.intensity();
+        let want = acc.map(|x| (2.0 * w * x).sqrt());
+        let got = [m.acc_rms, m.acc_wk_rms, m.travel_rms, m.tyre_force_rms];
+        for i in 0..4 {
+            assert!(
+                (got[i] - want[i]).abs() <= 1e-5 * want[i],
+                "{name} b {b} c {c} metric {i}: H2 {} vs integrated FRF {}",
+                got[i],
+                want[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn run_writes_the_rms_map() {
+    let spec = "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[frequency]\npoints = 20\n[sweep]\nb = [0.0, 220.0]\n";
+    assert_eq!(
+        run_and_list("r", spec),
+        ["frequency.parquet", "rms.parquet"]
+    );
+}
+
+#[test]
+fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
+    use respmap::road::simulated::{cosines, random_response, step_for, Profile};
+    // Passive ISD on class C at 20 m/s: the simulated RMS against the exact expectation of
+    // the realisation (Σ a_k²/2 |G(iω_k)|², the direct-solve FRF) and against H2.
+    let layout = Layout::preset("shen-isd").unwrap();
+    let v = default_values();
+    let road = class_c();
+    let wk = Wk::new();
+    let record = 100.0;
+    let dt = step_for(&road, 5000.0);
+    let mut expect = [0.0f64; 4];
+    let mut profiles = vec![];
+    for r in 0..2 {
+        let cos = cosines(&road, 7, r);
+        for &(a, w, _) in &cos {
+            let f = w / (2.0 * std::f64::consts::PI);
+            let g = gains_direct(&layout, &v, f);
+            for (e, gain) in expect.iter_mut().zip([g[1], wk.gain(f) * g[1], g[2], g[3]]) {
+                *e += 0.5 * a * a * gain * gain / 2.0;
+            }
+        }
+        profiles.push(Profile::new(
+            &cos,
+            record + respmap::road::simulated::WARM_UP,
+            dt,
+        ));
+    }
+    let sim = random_response(&layout, &v, Law::Passive, &profiles, record, &wk).unwrap();
+    let h2 = rms_response(&layout, &v, &road, &wk).unwrap();
+    let got = [
+        sim.mean.acc_rms,
+        sim.mean.acc_wk_rms,
+        sim.mean.travel_rms,
+        sim.mean.tyre_force_rms,
+    ];
+    let want_h2 = [h2.acc_rms, h2.acc_wk_rms, h2.travel_rms, h2.tyre_force_rms];
+    for i in 0..4 {
+        let want = expect[i].sqrt();
+        eprintln!(
+            "metric {i}: simulated {} expected {want} H2 {}",
+            got[i], want_h2[i]
+        );
+        // A 100 s record of 200 cosines: finite-record cross terms of a few 1e-3 (measured
+        // 4e-3 at most); the band 0.01-10 cycles/m misses ~1% of the tyre force's H2 variance.
+        assert!(
+            (got[i] - want).abs() <= 0.02 * want,
+            "metric {i}: {} vs {want}",
+            got[i]
+        );
+        assert!(
+            (want - want_h2[i]).abs() <= 0.01 * want_h2[i],
+            "metric {i}: {want} vs H2 {}",
+            want_h2[i]
+        );
+    }
+}
+
+/// On the simulated random road, an on-off dead band wider than any relative velocity is the
+/// passive damper at c_min to the bit, and a moderate one differs from both.
+#[test]
+fn random_road_dead_band_reaches_the_passive_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[model]\nc = 800.0\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\nseed = 3\nrealisations = 1\n[time]\nduration = 3.0\n[sweep]\nlaw = [\"passive\", \"on-off\"]\ndead_band = [10.0, 0.0]\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let t = respmap::report::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
+    let col = |n: &str| match &t.columns.iter().find(|c| c.name == n).unwrap().data {
+        respmap::report::parquet::ColData::F64(v) => v.clone(),
+        other => panic!("{n}: {other:?}"),
+    };
+    // Rows: passive (twice: the band is not read), on-off with v0 = 10, on-off with v0 = 0.
+    for m in ["acc_rms", "acc_wk_rms", "travel_rms", "tyre_force_rms"] {
+        let v = col(m);
+        assert_eq!(v[0], v[2], "{m}: wide band vs passive at c_min");
+        assert_ne!(v[2], v[3], "{m}: the band changes the on-off law");
+    }
+}
+
+#[test]
+fn random_road_maps_repeat_to_the_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"D\"\nspeed = 15.0\nseed = 11\nrealisations = 2\n[time]\nduration = 4.0\n[sweep]\nlaw = [\"passive\", \"on-off\"]\nb = [220.0, 500.0]\n",
+    );
+    let mut files = vec![];
+    for threads in ["1", "2", "2"] {
+        let out = dir.path().join(format!("out{}", files.len()));
+        bin()
+            .args([
+                "run",
+                spec.to_str().unwrap(),
+                "--quiet",
+                "--threads",
+                threads,
+                "--out",
+            ])
+            .arg(&out)
+            .assert()
+            .success();
+        files.push(std::fs::read(out.join("r").join("time.parquet")).unwrap());
+    }
+    assert_eq!(files[0], files[1]);
+    assert_eq!(files[1], files[2]);
+    // Another seed is another road.
+    let text = std::fs::read_to_string(&spec)
+        .unwrap()
+        .replace("seed = 11", "seed = 12");
+    let other = write(dir.path(), "o.toml", &text);
+    let out = dir.path().join("other");
+    bin()
+        .args(["run", other.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    assert_ne!(
+        std::fs::read(out.join("r").join("time.parquet")).unwrap(),
+        files[0]
+    );
+}
