@@ -1,15 +1,30 @@
 //! The one error type of respmap's pipeline. Every message names the spec key, flag or file
-//! that fixes it; `main` prints the chain once and picks the exit code.
+//! that fixes it; the failure underneath (an I/O or Parquet error) is kept as the error's
+//! source, and `main` prints the chain once, on one line ([`Error::chain`]), and picks the
+//! exit code.
+
+/// What an error of the pipeline wraps: the failure of a library underneath.
+pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// A failure of the pipeline (not of one grid point's physics: those are status rows).
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// Bad input in the spec or on the command line, named by its key or flag.
     #[error("{key}: {msg}")]
-    Input { key: String, msg: String },
+    Input {
+        key: String,
+        msg: String,
+        #[source]
+        source: Option<Source>,
+    },
     /// A file that cannot be read or written.
     #[error("{path}: {msg}")]
-    File { path: String, msg: String },
+    File {
+        path: String,
+        msg: String,
+        #[source]
+        source: Option<Source>,
+    },
     /// A failure inside respmap (a bug or a full disk); exit code 1.
     #[error("{0}")]
     Internal(String),
@@ -20,6 +35,7 @@ impl Error {
         Error::Input {
             key: key.into(),
             msg: msg.into(),
+            source: None,
         }
     }
 
@@ -27,7 +43,46 @@ impl Error {
         Error::File {
             path: path.as_ref().display().to_string(),
             msg: msg.to_string(),
+            source: None,
         }
+    }
+
+    /// A file error caused by `source` (its text follows the message in [`Error::chain`]).
+    pub fn file_because(
+        path: impl AsRef<std::path::Path>,
+        msg: impl std::fmt::Display,
+        source: impl Into<Source>,
+    ) -> Error {
+        Error::File {
+            path: path.as_ref().display().to_string(),
+            msg: msg.to_string(),
+            source: Some(source.into()),
+        }
+    }
+
+    /// The same failure blamed on the flag or key `key` (e.g. a folder that cannot be
+    /// written is the `--out` flag's fault), its source kept.
+    pub fn blame(self, key: &str) -> Error {
+        match self {
+            Error::File { path, msg, source } => Error::Input {
+                key: key.to_string(),
+                msg: format!("{path}: {msg}"),
+                source,
+            },
+            other => other,
+        }
+    }
+
+    /// The message and every source under it, joined by ": " — what `main` prints.
+    pub fn chain(&self) -> String {
+        let mut s = self.to_string();
+        let mut cur = std::error::Error::source(self);
+        while let Some(e) = cur {
+            s.push_str(": ");
+            s.push_str(&e.to_string());
+            cur = e.source();
+        }
+        s
     }
 
     /// 2 for bad input (spec, flags, paths), 1 for internal failures.
@@ -40,3 +95,23 @@ impl Error {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chain_carries_the_source_and_blame_keeps_it() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        let e = Error::file_because("x/time.parquet", "cannot open", io);
+        assert_eq!(e.to_string(), "x/time.parquet: cannot open");
+        assert_eq!(e.chain(), "x/time.parquet: cannot open: No such file");
+        let b = e.blame("--out");
+        assert_eq!(
+            b.chain(),
+            "--out: x/time.parquet: cannot open: No such file"
+        );
+        assert_eq!(b.exit_code(), 2);
+        assert!(std::error::Error::source(&b).is_some());
+    }
+}

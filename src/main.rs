@@ -9,7 +9,7 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 fn main() {
     let cli = respmap::cli::Cli::parse();
     if let Err(e) = respmap::cli::main_with(cli) {
-        eprintln!("error: {e}");
+        eprintln!("error: {}", e.chain());
         std::process::exit(e.exit_code());
     }
 }

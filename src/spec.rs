@@ -209,7 +209,7 @@ impl Spec {
 impl SpecFile {
     pub fn read(path: &str) -> Result<SpecFile> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::file(path, format!("cannot read the spec: {e}")))?;
+            .map_err(|e| Error::file_because(path, "cannot read the spec", e))?;
         let spec = Spec::parse(&text, path)?;
         Ok(SpecFile {
             path: path.to_string(),

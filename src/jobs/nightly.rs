@@ -239,7 +239,7 @@ fn regenerate(sf: &SpecFile, plan: &Plan, out: &Path) -> Result<Record> {
     let tmp = dir.join(format!(".{RECORD}.tmp-{}", std::process::id()));
     std::fs::write(&tmp, rec.to_toml())
         .and_then(|_| std::fs::rename(&tmp, &path))
-        .map_err(|e| Error::file(&path, format!("cannot write: {e}")))?;
+        .map_err(|e| Error::file_because(&path, "cannot write", e))?;
     Ok(rec)
 }
 
@@ -282,8 +282,8 @@ pub fn nightly(sweeps: &Path, out: &Path, force: bool, say: &dyn Fn(&str)) -> Re
         let (sf, plan) = match loaded {
             Ok(x) => x,
             Err(e) => {
-                say(&format!("{shown}: failed: {e}"));
-                sum.failed.push((shown, e.to_string()));
+                say(&format!("{shown}: failed: {}", e.chain()));
+                sum.failed.push((shown, e.chain()));
                 continue;
             }
         };
@@ -306,8 +306,8 @@ pub fn nightly(sweeps: &Path, out: &Path, force: bool, say: &dyn Fn(&str)) -> Re
                 records.push((plan.name.clone(), rec));
             }
             Err(e) => {
-                say(&format!("{shown}: failed: {e}"));
-                sum.failed.push((shown, e.to_string()));
+                say(&format!("{shown}: failed: {}", e.chain()));
+                sum.failed.push((shown, e.chain()));
             }
         }
     }
@@ -356,5 +356,5 @@ fn write_index(path: &Path, records: &[(String, Record)]) -> Result<()> {
     std::fs::create_dir_all(path.parent().unwrap_or(Path::new(".")))
         .and_then(|_| std::fs::write(&tmp, md))
         .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Error::file(path, format!("cannot write: {e}")))
+        .map_err(|e| Error::file_because(path, "cannot write", e))
 }

@@ -1,12 +1,33 @@
 //! One grid point's jobs: each runs the physics of the point and turns a failure, or a
 //! non-finite metric, into the reason that becomes the row's status.
 
-use crate::frequency::{frequency_response, Curves, FreqMetrics, FreqScratch};
+use crate::frequency::{frequency_response, Curves, FreqError, FreqMetrics, FreqScratch};
+use crate::model::PhysicsError;
 use crate::plan::{Plan, Point};
-use crate::road::rms::{rms_response, RmsMetrics};
+use crate::road::rms::{rms_response, RmsError, RmsMetrics};
 use crate::road::simulated::{random_response, Profile, RandomMetrics};
 use crate::road::Wk;
-use crate::step::StepMetrics;
+use crate::step::{SimError, StepMetrics};
+
+/// Why a grid point's job has no numbers: its row's `status` is this error's text. The
+/// physics' own errors are kept as sources.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PointError {
+    #[error(transparent)]
+    Step(#[from] SimError),
+    #[error(transparent)]
+    Frequency(#[from] FreqError),
+    #[error(transparent)]
+    Rms(#[from] RmsError),
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    /// A metric came out NaN or infinite although the physics reported no failure.
+    #[error("non-finite metric")]
+    NonFinite,
+    /// The same on the simulated random road, whose fixed step may not resolve the modes.
+    #[error("non-finite metric (the fixed step may be too coarse for this point's modes)")]
+    NonFiniteSimulated,
+}
 
 pub(crate) fn metric_values(m: &StepMetrics) -> [f64; 9] {
     [
@@ -23,28 +44,28 @@ pub(crate) fn metric_values(m: &StepMetrics) -> [f64; 9] {
 }
 
 /// The outcome of one grid point: metrics, or the reason its physics failed.
-pub type PointResult = std::result::Result<StepMetrics, String>;
+pub type PointResult = std::result::Result<StepMetrics, PointError>;
 
 /// Runs one grid point. A non-finite metric is a failed point, not a number.
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
-    let m = crate::step::rk4::step_metrics(&job).map_err(|e| e.to_string())?;
+    let m = crate::step::rk4::step_metrics(&job)?;
     if metric_values(&m).iter().all(|v| v.is_finite()) {
         Ok(m)
     } else {
-        Err("non-finite metric".into())
+        Err(PointError::NonFinite)
     }
 }
 
 /// The frequency job's outcome at one point.
-pub type FreqResult = std::result::Result<(FreqMetrics, Option<Curves>), String>;
+pub type FreqResult = std::result::Result<(FreqMetrics, Option<Curves>), PointError>;
 
 /// Runs the frequency job of one point (the passive linear system with damper value c).
 pub fn run_frequency(plan: &Plan, p: &Point, scratch: &mut FreqScratch) -> Option<FreqResult> {
     let grid = plan.frequency.as_ref()?;
     let layout = plan.layout(&p.layout);
-    let r = frequency_response(layout, &p.values, grid, grid.curves, scratch)
-        .map_err(|e| e.to_string());
+    let r =
+        frequency_response(layout, &p.values, grid, grid.curves, scratch).map_err(PointError::from);
     Some(r.and_then(|(m, c)| {
         let finite = m
             .peak
@@ -55,37 +76,37 @@ pub fn run_frequency(plan: &Plan, p: &Point, scratch: &mut FreqScratch) -> Optio
         if finite {
             Ok((m, c))
         } else {
-            Err("non-finite metric".into())
+            Err(PointError::NonFinite)
         }
     }))
 }
 
 /// The random-road job's outcome at one point.
-pub type RmsResult = std::result::Result<RmsMetrics, String>;
+pub type RmsResult = std::result::Result<RmsMetrics, PointError>;
 
 /// Runs the analytic random-road job of one point (the passive linear system).
 pub fn run_rms(plan: &Plan, p: &Point, wk: &Wk) -> Option<RmsResult> {
     let road = plan.rms.as_ref()?;
     let layout = plan.layout(&p.layout);
-    let r = rms_response(layout, &p.values, road, wk).map_err(|e| e.to_string());
+    let r = rms_response(layout, &p.values, road, wk).map_err(PointError::from);
     Some(r.and_then(|m| {
         if m.values().iter().all(|x| x.is_finite()) {
             Ok(m)
         } else {
-            Err("non-finite metric".into())
+            Err(PointError::NonFinite)
         }
     }))
 }
 
 /// The time-domain random road's outcome at one point.
-pub type RandomResult = std::result::Result<RandomMetrics, String>;
+pub type RandomResult = std::result::Result<RandomMetrics, PointError>;
 
 /// Runs the time-domain random-road job of one point on the plan's realisations.
 pub fn run_random(plan: &Plan, p: &Point, profiles: &[Profile], wk: &Wk) -> Option<RandomResult> {
     let rt = plan.random_time.as_ref()?;
     let layout = plan.layout(&p.layout);
     let r = random_response(layout, &p.values, p.law, profiles, rt.record, wk)
-        .map_err(|e| e.to_string());
+        .map_err(PointError::from);
     Some(r.and_then(|m| {
         let finite = m
             .mean
@@ -96,10 +117,7 @@ pub fn run_random(plan: &Plan, p: &Point, profiles: &[Profile], wk: &Wk) -> Opti
         if finite {
             Ok(m)
         } else {
-            Err(
-                "non-finite metric (the fixed step may be too coarse for this point's modes)"
-                    .into(),
-            )
+            Err(PointError::NonFiniteSimulated)
         }
     }))
 }

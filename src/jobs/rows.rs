@@ -2,7 +2,7 @@
 //! takes a point's outcome as a row (nulls and the reason where it failed) and hands its
 //! columns to the writer in schema order.
 
-use super::point::{metric_values, PointResult, RandomResult, RmsResult};
+use super::point::{metric_values, PointError, PointResult, RandomResult, RmsResult};
 use crate::columns::{RMS_METRICS, STEP_METRICS as METRICS};
 use crate::frequency::{Curves, FreqMetrics, OUTPUTS};
 use crate::model::Param;
@@ -133,7 +133,7 @@ impl Rows {
                 }
                 self.switches.push(None);
                 self.sliding.push(None);
-                self.status.push(Some(why.clone()));
+                self.status.push(Some(why.to_string()));
             }
         }
     }
@@ -184,7 +184,7 @@ impl FreqRows {
         &mut self,
         plan: &Plan,
         p: &Point,
-        r: std::result::Result<FreqMetrics, String>,
+        r: std::result::Result<FreqMetrics, PointError>,
     ) {
         self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
         match r {
@@ -204,7 +204,7 @@ impl FreqRows {
                 }
                 self.modal_freq.push(vec![]);
                 self.modal_damping.push(vec![]);
-                self.status.push(Some(why));
+                self.status.push(Some(why.to_string()));
             }
         }
     }
@@ -288,7 +288,7 @@ impl MapRows for CurveRows {
 fn push_outcome<const N: usize>(
     metrics: &mut [Vec<Option<f64>>],
     status: &mut Vec<Option<String>>,
-    r: std::result::Result<[f64; N], String>,
+    r: std::result::Result<[f64; N], PointError>,
 ) {
     match r {
         Ok(v) => {
@@ -301,7 +301,7 @@ fn push_outcome<const N: usize>(
             for col in metrics.iter_mut() {
                 col.push(None);
             }
-            status.push(Some(why));
+            status.push(Some(why.to_string()));
         }
     }
 }

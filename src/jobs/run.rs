@@ -226,10 +226,7 @@ pub fn check_out(out: &Path) -> Result<()> {
 
 /// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.
 pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
-    ParquetOut::create(dest, schema, meta).map_err(|e| match e {
-        Error::File { path, msg } => Error::input("--out", format!("{path}: {msg}")),
-        other => other,
-    })
+    ParquetOut::create(dest, schema, meta).map_err(|e| e.blame("--out"))
 }
 
 /// Runs the whole plan on the current rayon pool and writes, as the spec asks,

@@ -41,200 +41,233 @@ pub(super) fn toml_text(v: &toml::Value) -> String {
 }
 
 /// Checks the `[[chart]]` tables against the jobs the spec asks for.
+/// One `[[chart]]` table being checked: its index (for the keys of its errors) and fields.
+struct Table<'a> {
+    k: usize,
+    c: &'a crate::spec::ChartSpec,
+}
+
+impl Table<'_> {
+    fn key(&self, field: &str) -> String {
+        format!("chart[{}].{field}", self.k)
+    }
+
+    /// A field the chart's kind needs.
+    fn need(&self, field: &str, v: &Option<String>) -> Result<String> {
+        v.clone().ok_or_else(|| {
+            key_err(
+                &self.key(field),
+                format!("a {} chart needs {field}", self.c.kind),
+            )
+        })
+    }
+
+    /// Fields that do not apply to the chart's kind must be absent.
+    fn unused(&self, fields: &[(&str, bool)]) -> Result<()> {
+        match fields.iter().find(|(_, set)| *set) {
+            Some((f, _)) => Err(key_err(
+                &self.key(f),
+                format!("does not apply to a {} chart", self.c.kind),
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A `kind = "map"` table: the map, its axes (swept ones), the metric, the best mark.
+fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
+    t.unused(&[
+        ("output", t.c.output.is_some()),
+        ("points", t.c.points.is_some()),
+        ("runs", !t.c.runs.is_empty()),
+    ])?;
+    let maps: Vec<&str> = [
+        ("time", plan.time || plan.random_time.is_some()),
+        ("frequency", plan.frequency.is_some()),
+        ("rms", plan.rms.is_some()),
+    ]
+    .iter()
+    .filter(|m| m.1)
+    .map(|m| m.0)
+    .collect();
+    let map = match &t.c.map {
+        Some(m) if maps.contains(&m.as_str()) => m.clone(),
+        Some(m) => {
+            return Err(key_err(
+                &t.key("map"),
+                format!(
+                    "{m:?} is not a map of this spec; its maps are {}",
+                    maps.join(", ")
+                ),
+            ))
+        }
+        None if maps.len() == 1 => maps[0].to_string(),
+        None => {
+            return Err(key_err(
+                &t.key("map"),
+                format!(
+                    "the spec writes several maps; name one of {}",
+                    maps.join(", ")
+                ),
+            ))
+        }
+    };
+    let (x, y, z) = (
+        t.need("x", &t.c.x)?,
+        t.need("y", &t.c.y)?,
+        t.need("z", &t.c.z)?,
+    );
+    for (f, axis) in [("x", &x), ("y", &y)] {
+        if !plan.axes.iter().any(|a| a.key == *axis) {
+            let swept: Vec<&str> = plan.axes.iter().map(|a| a.key.as_str()).collect();
+            return Err(key_err(
+                &t.key(f),
+                format!(
+                    "{axis} is not swept; the swept axes are {}",
+                    swept.join(", ")
+                ),
+            ));
+        }
+    }
+    let best = match t.c.best.as_deref().unwrap_or("min") {
+        "min" => Some(false),
+        "max" => Some(true),
+        "none" => None,
+        other => {
+            return Err(key_err(
+                &t.key("best"),
+                format!("{other:?} is not \"min\", \"max\" or \"none\""),
+            ))
+        }
+    };
+    let wheres =
+        t.c.wheres
+            .iter()
+            .map(|(k, v)| (k.clone(), toml_text(v)))
+            .collect();
+    let stem = format!("{z}-{x}-{y}");
+    Ok((
+        ChartKind::Map {
+            map,
+            x,
+            y,
+            z,
+            wheres,
+            best,
+        },
+        stem,
+    ))
+}
+
+/// A `kind = "frf"` table: the curves exist, the output and the plan points.
+fn frf_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
+    t.unused(&[
+        ("x", t.c.x.is_some()),
+        ("y", t.c.y.is_some()),
+        ("z", t.c.z.is_some()),
+        ("where", !t.c.wheres.is_empty()),
+        ("best", t.c.best.is_some()),
+        ("runs", !t.c.runs.is_empty()),
+    ])?;
+    if !plan.frequency.as_ref().is_some_and(|g| g.curves) {
+        return Err(key_err(
+            &t.key("kind"),
+            "an frf chart needs the curves: set curves = true in [frequency]",
+        ));
+    }
+    let output = t.c.output.clone().unwrap_or_else(|| "zs".into());
+    if !crate::frequency::OUTPUTS.contains(&output.as_str()) {
+        return Err(key_err(
+            &t.key("output"),
+            format!(
+                "{output:?} is not one of {}",
+                crate::frequency::OUTPUTS.join(", ")
+            ),
+        ));
+    }
+    let points = t.c.points.clone().unwrap_or_default();
+    if points.is_empty() {
+        return Err(key_err(
+            &t.key("points"),
+            "name at least one plan point, e.g. points = [0, 1]",
+        ));
+    }
+    let points = points
+        .iter()
+        .map(|&p| {
+            u64::try_from(p)
+                .ok()
+                .filter(|p| *p < plan.total)
+                .ok_or_else(|| {
+                    key_err(
+                        &t.key("points"),
+                        format!(
+                            "{p} is not a plan point (0 … {})",
+                            plan.total.saturating_sub(1)
+                        ),
+                    )
+                })
+        })
+        .collect::<Result<Vec<u64>>>()?;
+    let stem = format!("frf-{output}");
+    Ok((ChartKind::Frf { output, points }, stem))
+}
+
+/// A `kind = "history"` table: the step job, its runs with overrides valid now.
+fn history_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
+    t.unused(&[
+        ("x", t.c.x.is_some()),
+        ("z", t.c.z.is_some()),
+        ("where", !t.c.wheres.is_empty()),
+        ("best", t.c.best.is_some()),
+        ("output", t.c.output.is_some()),
+        ("points", t.c.points.is_some()),
+        ("map", t.c.map.is_some()),
+    ])?;
+    if !plan.time {
+        return Err(key_err(
+            &t.key("kind"),
+            "a history chart needs the step-road time job ([time] with a step road)",
+        ));
+    }
+    if t.c.runs.is_empty() {
+        return Err(key_err(
+            &t.key("runs"),
+            "name at least one run, e.g. runs = [{ label = \"ISD on-off\", set = { law = \"on-off\" } }]",
+        ));
+    }
+    let mut runs = vec![];
+    for (r, run) in t.c.runs.iter().enumerate() {
+        let sets: Vec<(String, String)> = run
+            .set
+            .iter()
+            .map(|(k, v)| (k.clone(), toml_text(v)))
+            .collect();
+        // The overrides must be valid now, not when the chart is drawn.
+        let mut probe = plan.clone();
+        for (sk, sv) in &sets {
+            probe
+                .set(sk, sv)
+                .map_err(|e| key_err(&format!("chart[{}].runs[{r}].set.{sk}", t.k), e.chain()))?;
+        }
+        runs.push((run.label.clone(), sets));
+    }
+    let y = t.c.y.clone().unwrap_or_else(|| "z_s".into());
+    let stem = format!("history-{y}");
+    Ok((ChartKind::History { y, runs }, stem))
+}
+
 pub(super) fn check_charts(spec: &crate::spec::Spec, plan: &Plan) -> Result<Vec<Chart>> {
     let mut out: Vec<Chart> = vec![];
     for (k, c) in spec.chart.iter().enumerate() {
-        let key = |field: &str| format!("chart[{k}].{field}");
-        let need = |field: &str, v: &Option<String>| -> Result<String> {
-            v.clone()
-                .ok_or_else(|| key_err(&key(field), format!("a {} chart needs {field}", c.kind)))
-        };
-        let unused = |fields: &[(&str, bool)]| -> Result<()> {
-            match fields.iter().find(|(_, set)| *set) {
-                Some((f, _)) => Err(key_err(
-                    &key(f),
-                    format!("does not apply to a {} chart", c.kind),
-                )),
-                None => Ok(()),
-            }
-        };
+        let t = Table { k, c };
         let (kind, stem) = match c.kind.as_str() {
-            "map" => {
-                unused(&[
-                    ("output", c.output.is_some()),
-                    ("points", c.points.is_some()),
-                    ("runs", !c.runs.is_empty()),
-                ])?;
-                let maps: Vec<&str> = [
-                    ("time", plan.time || plan.random_time.is_some()),
-                    ("frequency", plan.frequency.is_some()),
-                    ("rms", plan.rms.is_some()),
-                ]
-                .iter()
-                .filter(|m| m.1)
-                .map(|m| m.0)
-                .collect();
-                let map = match &c.map {
-                    Some(m) if maps.contains(&m.as_str()) => m.clone(),
-                    Some(m) => {
-                        return Err(key_err(
-                            &key("map"),
-                            format!(
-                                "{m:?} is not a map of this spec; its maps are {}",
-                                maps.join(", ")
-                            ),
-                        ))
-                    }
-                    None if maps.len() == 1 => maps[0].to_string(),
-                    None => {
-                        return Err(key_err(
-                            &key("map"),
-                            format!(
-                                "the spec writes several maps; name one of {}",
-                                maps.join(", ")
-                            ),
-                        ))
-                    }
-                };
-                let (x, y, z) = (need("x", &c.x)?, need("y", &c.y)?, need("z", &c.z)?);
-                for (f, axis) in [("x", &x), ("y", &y)] {
-                    if !plan.axes.iter().any(|a| a.key == *axis) {
-                        let swept: Vec<&str> = plan.axes.iter().map(|a| a.key.as_str()).collect();
-                        return Err(key_err(
-                            &key(f),
-                            format!(
-                                "{axis} is not swept; the swept axes are {}",
-                                swept.join(", ")
-                            ),
-                        ));
-                    }
-                }
-                let best = match c.best.as_deref().unwrap_or("min") {
-                    "min" => Some(false),
-                    "max" => Some(true),
-                    "none" => None,
-                    other => {
-                        return Err(key_err(
-                            &key("best"),
-                            format!("{other:?} is not \"min\", \"max\" or \"none\""),
-                        ))
-                    }
-                };
-                let wheres = c
-                    .wheres
-                    .iter()
-                    .map(|(k, v)| (k.clone(), toml_text(v)))
-                    .collect();
-                let stem = format!("{z}-{x}-{y}");
-                (
-                    ChartKind::Map {
-                        map,
-                        x,
-                        y,
-                        z,
-                        wheres,
-                        best,
-                    },
-                    stem,
-                )
-            }
-            "frf" => {
-                unused(&[
-                    ("x", c.x.is_some()),
-                    ("y", c.y.is_some()),
-                    ("z", c.z.is_some()),
-                    ("where", !c.wheres.is_empty()),
-                    ("best", c.best.is_some()),
-                    ("runs", !c.runs.is_empty()),
-                ])?;
-                if !plan.frequency.as_ref().is_some_and(|g| g.curves) {
-                    return Err(key_err(
-                        &key("kind"),
-                        "an frf chart needs the curves: set curves = true in [frequency]",
-                    ));
-                }
-                let output = c.output.clone().unwrap_or_else(|| "zs".into());
-                if !crate::frequency::OUTPUTS.contains(&output.as_str()) {
-                    return Err(key_err(
-                        &key("output"),
-                        format!(
-                            "{output:?} is not one of {}",
-                            crate::frequency::OUTPUTS.join(", ")
-                        ),
-                    ));
-                }
-                let points = c.points.clone().unwrap_or_default();
-                if points.is_empty() {
-                    return Err(key_err(
-                        &key("points"),
-                        "name at least one plan point, e.g. points = [0, 1]",
-                    ));
-                }
-                let points = points
-                    .iter()
-                    .map(|&p| {
-                        u64::try_from(p)
-                            .ok()
-                            .filter(|p| *p < plan.total)
-                            .ok_or_else(|| {
-                                key_err(
-                                    &key("points"),
-                                    format!(
-                                        "{p} is not a plan point (0 … {})",
-                                        plan.total.saturating_sub(1)
-                                    ),
-                                )
-                            })
-                    })
-                    .collect::<Result<Vec<u64>>>()?;
-                let stem = format!("frf-{output}");
-                (ChartKind::Frf { output, points }, stem)
-            }
-            "history" => {
-                unused(&[
-                    ("x", c.x.is_some()),
-                    ("z", c.z.is_some()),
-                    ("where", !c.wheres.is_empty()),
-                    ("best", c.best.is_some()),
-                    ("output", c.output.is_some()),
-                    ("points", c.points.is_some()),
-                    ("map", c.map.is_some()),
-                ])?;
-                if !plan.time {
-                    return Err(key_err(
-                        &key("kind"),
-                        "a history chart needs the step-road time job ([time] with a step road)",
-                    ));
-                }
-                if c.runs.is_empty() {
-                    return Err(key_err(
-                        &key("runs"),
-                        "name at least one run, e.g. runs = [{ label = \"ISD on-off\", set = { law = \"on-off\" } }]",
-                    ));
-                }
-                let mut runs = vec![];
-                for (r, run) in c.runs.iter().enumerate() {
-                    let sets: Vec<(String, String)> = run
-                        .set
-                        .iter()
-                        .map(|(k, v)| (k.clone(), toml_text(v)))
-                        .collect();
-                    // The overrides must be valid now, not when the chart is drawn.
-                    let mut probe = plan.clone();
-                    for (sk, sv) in &sets {
-                        probe.set(sk, sv).map_err(|e| {
-                            key_err(&format!("chart[{k}].runs[{r}].set.{sk}"), e.to_string())
-                        })?;
-                    }
-                    runs.push((run.label.clone(), sets));
-                }
-                let y = c.y.clone().unwrap_or_else(|| "z_s".into());
-                let stem = format!("history-{y}");
-                (ChartKind::History { y, runs }, stem)
-            }
+            "map" => map_chart(&t, plan)?,
+            "frf" => frf_chart(&t, plan)?,
+            "history" => history_chart(&t, plan)?,
             other => {
                 return Err(key_err(
-                    &key("kind"),
+                    &t.key("kind"),
                     format!("{other:?} is not \"map\", \"frf\" or \"history\""),
                 ))
             }
@@ -242,17 +275,17 @@ pub(super) fn check_charts(spec: &crate::spec::Spec, plan: &Plan) -> Result<Vec<
         let ext = c.format.clone().unwrap_or_else(|| "png".into());
         if ext != "png" && ext != "svg" {
             return Err(key_err(
-                &key("format"),
+                &t.key("format"),
                 format!("{ext:?} is not \"png\" or \"svg\""),
             ));
         }
         let file = format!("{}.{ext}", c.file.clone().unwrap_or(stem));
         if file.contains('/') || file.starts_with('.') {
-            return Err(key_err(&key("file"), "must be a plain file name"));
+            return Err(key_err(&t.key("file"), "must be a plain file name"));
         }
         if out.iter().any(|o| o.file == file) {
             return Err(key_err(
-                &key("file"),
+                &t.key("file"),
                 format!("{file} is already another chart's file; give this one file = \"…\""),
             ));
         }

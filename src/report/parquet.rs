@@ -16,7 +16,7 @@ use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::parser::parse_message_type;
 use parquet::schema::types::ColumnPath;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Source};
 
 /// One column's values for a row group.
 #[derive(Clone, Debug)]
@@ -68,8 +68,8 @@ impl Column {
     }
 }
 
-fn pq(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::file(path, format!("cannot write Parquet: {e}"))
+fn pq(path: &Path, e: impl Into<Source>) -> Error {
+    Error::file_because(path, "cannot write Parquet", e)
 }
 
 /// A temporary file beside `dest` that becomes `dest` on [`Staged::commit`] and is removed
@@ -84,11 +84,11 @@ impl Staged {
     pub fn create(dest: &Path) -> Result<(Staged, File)> {
         let dir = dest.parent().unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir)
-            .map_err(|e| Error::file(dir, format!("cannot create the output folder: {e}")))?;
+            .map_err(|e| Error::file_because(dir, "cannot create the output folder", e))?;
         let fname = dest.file_name().and_then(|s| s.to_str()).unwrap_or("out");
         let tmp = dir.join(format!(".{fname}.tmp-{}", std::process::id()));
         let file = File::create(&tmp)
-            .map_err(|e| Error::file(dir, format!("cannot write in the output folder: {e}")))?;
+            .map_err(|e| Error::file_because(dir, "cannot write in the output folder", e))?;
         Ok((
             Staged {
                 tmp,
@@ -258,13 +258,13 @@ pub struct ParquetIn {
     pub groups: Vec<u64>,
 }
 
-fn rd(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::file(path, format!("cannot read Parquet: {e}"))
+fn rd(path: &Path, e: impl Into<Source>) -> Error {
+    Error::file_because(path, "cannot read Parquet", e)
 }
 
 /// The key-value metadata and the row count of a Parquet file, from its footer alone.
 pub fn read_footer(path: &Path) -> Result<(BTreeMap<String, String>, u64)> {
-    let file = File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let file = File::open(path).map_err(|e| Error::file_because(path, "cannot open", e))?;
     let reader = SerializedFileReader::new(file).map_err(|e| rd(path, e))?;
     let fm = reader.metadata().file_metadata();
     Ok((key_values(fm.key_value_metadata()), fm.num_rows() as u64))
@@ -282,7 +282,7 @@ fn key_values(kv: Option<&Vec<KeyValue>>) -> BTreeMap<String, String> {
 pub fn read_parquet(path: &Path) -> Result<ParquetIn> {
     use parquet::basic::{LogicalType, Type as Physical};
     use parquet::column::reader::get_typed_column_reader;
-    let file = File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let file = File::open(path).map_err(|e| Error::file_because(path, "cannot open", e))?;
     let reader = SerializedFileReader::new(file).map_err(|e| rd(path, e))?;
     let md = reader.metadata();
     let schema = md.file_metadata().schema_descr();
@@ -441,7 +441,7 @@ pub fn write_csv(dest: &Path, cols: &[(&str, Vec<f64>)]) -> Result<()> {
     use std::io::Write;
     let (staged, file) = Staged::create(dest)?;
     let mut w = std::io::BufWriter::new(file);
-    let io = |e: std::io::Error| Error::file(dest, format!("cannot write CSV: {e}"));
+    let io = |e: std::io::Error| Error::file_because(dest, "cannot write CSV", e);
     let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
     writeln!(w, "{}", names.join(",")).map_err(io)?;
     let rows = cols.first().map(|c| c.1.len()).unwrap_or(0);
