@@ -8,10 +8,9 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use super::files::{base_meta, check_out, group_rows, open_out, rows_for, schema_of, stems};
+use super::run::{run_range, Shared};
 use crate::error::{Error, Result};
-use crate::jobs::run::{
-    base_meta, check_out, group_rows, open_out, rows_for, run_range, schema_of, stems, Shared,
-};
 use crate::plan::Plan;
 use crate::report::parquet::{read_footer, read_parquet, Column};
 

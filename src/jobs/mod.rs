@@ -3,6 +3,7 @@
 //! chunked runs ([`chunks`]) and the nightly regeneration of `results/` ([`nightly`]).
 
 pub mod chunks;
+pub mod files;
 pub mod nightly;
 pub mod point;
 pub mod rows;

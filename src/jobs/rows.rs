@@ -91,7 +91,7 @@ impl PointCols {
 }
 
 /// Column buffers of the time-domain map.
-pub(crate) struct Rows {
+pub(crate) struct StepRows {
     pts: PointCols,
     height: Vec<Option<f64>>,
     duration: Vec<Option<f64>>,
@@ -101,9 +101,9 @@ pub(crate) struct Rows {
     status: Vec<Option<String>>,
 }
 
-impl Rows {
-    pub(crate) fn new(own: &[String]) -> Rows {
-        Rows {
+impl StepRows {
+    pub(crate) fn new(own: &[String]) -> StepRows {
+        StepRows {
             pts: PointCols::new(own),
             height: vec![],
             duration: vec![],
@@ -139,14 +139,14 @@ impl Rows {
     }
 }
 
-impl MapRows for Rows {
+impl MapRows for StepRows {
     fn len(&self) -> usize {
         self.pts.point.len()
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
         let own = self.pts.own_names();
-        let r = std::mem::replace(self, Rows::new(&own));
+        let r = std::mem::replace(self, StepRows::new(&own));
         let mut cols = r.pts.into_columns();
         cols.push(Column::new("height", false, ColData::F64(r.height)));
         cols.push(Column::new("duration", false, ColData::F64(r.duration)));

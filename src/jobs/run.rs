@@ -4,32 +4,22 @@
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
-use sha2::{Digest, Sha256};
 
+use super::files::{base_meta, check_out, open_out, schema_of, CHUNK, ROW_GROUP};
+pub use super::files::{group_rows, jobs, rows_for, spec_sha256, stems};
 use super::point::{
     run_frequency, run_point, run_random, run_rms, FreqResult, PointResult, RandomResult, RmsResult,
 };
-use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, Rows};
-use super::JobKind;
+use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, StepRows};
 use crate::error::{Error, Result};
 use crate::frequency::FreqScratch;
 use crate::plan::{Plan, Point};
-use crate::report::parquet::{Column, ParquetOut};
+use crate::report::parquet::ParquetOut;
 use crate::road::simulated::{cosines, step_for, Profile, WARM_UP};
 use crate::road::Wk;
 use crate::step::step_response;
 
-/// Points computed between progress updates and gathered before writing.
-const CHUNK: u64 = 1024;
-/// Rows per Parquet row group.
-const ROW_GROUP: u64 = 65_536;
-
 pub use crate::columns::STEP_METRICS as METRICS;
-
-pub fn spec_sha256(text: &str) -> String {
-    let d = Sha256::digest(text.as_bytes());
-    d.iter().map(|b| format!("{b:02x}")).collect()
-}
 
 /// What a run produced.
 pub struct RunSummary {
@@ -42,23 +32,33 @@ pub struct RunSummary {
 
 pub use crate::columns::RMS_METRICS;
 
-/// One grid point's results: the point, its time, frequency and random-road jobs.
-type Outcome = (
-    Point,
-    Option<PointResult>,
-    Option<FreqResult>,
-    Option<RmsResult>,
-    Option<RandomResult>,
-);
+/// One grid point's results: the point and the outcome of each job the plan runs.
+struct Outcome {
+    point: Point,
+    step: Option<PointResult>,
+    frequency: Option<FreqResult>,
+    rms: Option<RmsResult>,
+    random: Option<RandomResult>,
+}
+
+impl Outcome {
+    /// Whether any of the point's jobs failed.
+    fn failed(&self) -> bool {
+        self.step.as_ref().is_some_and(|r| r.is_err())
+            || self.frequency.as_ref().is_some_and(|r| r.is_err())
+            || self.rms.as_ref().is_some_and(|r| r.is_err())
+            || self.random.as_ref().is_some_and(|r| r.is_err())
+    }
+}
 
 /// Row buffers and open writers of a run: takes computed chunks in plan order.
 struct Sink<'a> {
-    rows: Rows,
-    frows: FreqRows,
-    crows: CurveRows,
-    rrows: RmsRows,
-    xrows: RandomRows,
-    time_w: Option<&'a mut ParquetOut>,
+    step: StepRows,
+    freq: FreqRows,
+    curves: CurveRows,
+    rms: RmsRows,
+    random: RandomRows,
+    step_w: Option<&'a mut ParquetOut>,
     freq_w: Option<&'a mut ParquetOut>,
     curve_w: Option<&'a mut ParquetOut>,
     rms_w: Option<&'a mut ParquetOut>,
@@ -68,49 +68,52 @@ struct Sink<'a> {
 impl Sink<'_> {
     /// Appends a chunk's rows and writes the row groups that are full (curves: every chunk).
     fn absorb(&mut self, plan: &Plan, results: Vec<Outcome>) -> Result<()> {
-        for (p, t, f, q, x) in results {
-            let bad = t.as_ref().is_some_and(|r| r.is_err())
-                || f.as_ref().is_some_and(|r| r.is_err())
-                || q.as_ref().is_some_and(|r| r.is_err())
-                || x.as_ref().is_some_and(|r| r.is_err());
-            self.failed += u64::from(bad);
+        for o in results {
+            self.failed += u64::from(o.failed());
+            let Outcome {
+                point: p,
+                step: t,
+                frequency: f,
+                rms: q,
+                random: x,
+            } = o;
             if let Some(t) = &t {
-                self.rows.push(plan, &p, t);
+                self.step.push(plan, &p, t);
             }
             if let Some(f) = f {
                 if let (Ok((_, Some(c))), Some(g)) = (&f, &plan.frequency) {
-                    self.crows.push(&g.hz, &p, c);
+                    self.curves.push(&g.hz, &p, c);
                 }
-                self.frows.push(plan, &p, f.map(|(m, _)| m));
+                self.freq.push(plan, &p, f.map(|(m, _)| m));
             }
             if let Some(q) = q {
-                self.rrows.push(plan, &p, q);
+                self.rms.push(plan, &p, q);
             }
             if let Some(x) = x {
-                self.xrows.push(plan, &p, x);
+                self.random.push(plan, &p, x);
             }
         }
-        if let Some(w) = self.time_w.as_deref_mut() {
-            if self.rows.len() as u64 >= ROW_GROUP {
-                w.write_group(&self.rows.take_columns())?;
+        if let Some(w) = self.step_w.as_deref_mut() {
+            if self.step.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.step.take_columns())?;
             }
-            if self.xrows.len() as u64 >= ROW_GROUP {
-                w.write_group(&self.xrows.take_columns())?;
+            if self.random.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.random.take_columns())?;
             }
         }
         if let Some(w) = self.freq_w.as_deref_mut() {
-            if self.frows.len() as u64 >= ROW_GROUP {
-                w.write_group(&self.frows.take_columns())?;
+            if self.freq.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.freq.take_columns())?;
             }
         }
         if let Some(w) = self.rms_w.as_deref_mut() {
-            if self.rrows.len() as u64 >= ROW_GROUP {
-                w.write_group(&self.rrows.take_columns())?;
+            if self.rms.len() as u64 >= ROW_GROUP {
+                w.write_group(&self.rms.take_columns())?;
             }
         }
         if let Some(w) = self.curve_w.as_deref_mut() {
-            if !self.crows.is_empty() {
-                w.write_group(&self.crows.take_columns())?;
+            if !self.curves.is_empty() {
+                w.write_group(&self.curves.take_columns())?;
             }
         }
         Ok(())
@@ -155,78 +158,6 @@ impl Shared {
             profiles,
         }
     }
-}
-
-/// The files a plan writes, by stem: `time`, `frequency`, `frequency_curves`, `rms`.
-pub fn stems(plan: &Plan) -> Vec<&'static str> {
-    jobs(plan).into_iter().map(JobKind::stem).collect()
-}
-
-/// The jobs a plan runs, in the order of their files.
-pub fn jobs(plan: &Plan) -> Vec<JobKind> {
-    let curves = plan.frequency.as_ref().is_some_and(|g| g.curves);
-    JobKind::ALL
-        .into_iter()
-        .filter(|k| match k {
-            JobKind::Time => plan.time || plan.random_time.is_some(),
-            JobKind::Frequency => plan.frequency.is_some(),
-            JobKind::FrequencyCurves => curves,
-            JobKind::Rms => plan.rms.is_some(),
-        })
-        .collect()
-}
-
-/// Rows a file of `stem` holds for `points` grid points.
-pub fn rows_for(plan: &Plan, stem: &str, points: u64) -> u64 {
-    match (stem, &plan.frequency) {
-        ("frequency_curves", Some(g)) => points * g.hz.len() as u64,
-        _ => points,
-    }
-}
-
-/// The empty columns (the schema) of the file `stem`.
-pub fn schema_of(plan: &Plan, stem: &str) -> Vec<Column> {
-    let own = own_names(plan);
-    match JobKind::from_stem(stem).expect("stems come from JobKind") {
-        JobKind::Time if plan.random_time.is_some() => RandomRows::new(&own).take_columns(),
-        JobKind::Time => Rows::new(&own).take_columns(),
-        JobKind::Frequency => FreqRows::new(&own).take_columns(),
-        JobKind::FrequencyCurves => CurveRows::default().take_columns(),
-        JobKind::Rms => RmsRows::new(&own).take_columns(),
-    }
-}
-
-/// Rows per row group of the file `stem` (curves: one group per computed chunk).
-pub fn group_rows(plan: &Plan, stem: &str) -> u64 {
-    match stem {
-        "frequency_curves" => rows_for(plan, stem, CHUNK),
-        _ => ROW_GROUP,
-    }
-}
-
-/// The key-value metadata every file of the plan carries.
-pub fn base_meta(plan: &Plan) -> Vec<(&'static str, String)> {
-    vec![
-        ("respmap.spec", plan.spec_text.clone()),
-        ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
-        ("respmap.spec_sha256", spec_sha256(&plan.spec_text)),
-    ]
-}
-
-/// Checks that `out` can be the output folder.
-pub fn check_out(out: &Path) -> Result<()> {
-    if out.exists() && !out.is_dir() {
-        return Err(Error::input(
-            "--out",
-            format!("{} is not a folder", out.display()),
-        ));
-    }
-    Ok(())
-}
-
-/// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.
-pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
-    ParquetOut::create(dest, schema, meta).map_err(|e| e.blame("--out"))
 }
 
 /// Runs the whole plan on the current rayon pool and writes, as the spec asks,
@@ -298,18 +229,18 @@ pub fn run_range(
             .map(|d| open_out(d, &schema_of(plan, stem), meta))
             .transpose()
     };
-    let mut time_w = open("time")?;
+    let mut step_w = open("time")?;
     let mut freq_w = open("frequency")?;
     let mut curve_w = open("frequency_curves")?;
     let mut rms_w = open("rms")?;
     let Shared { wk, profiles } = shared;
     let mut sink = Sink {
-        rows: Rows::new(&own_names(plan)),
-        frows: FreqRows::new(&own_names(plan)),
-        crows: CurveRows::default(),
-        rrows: RmsRows::new(&own_names(plan)),
-        xrows: RandomRows::new(&own_names(plan)),
-        time_w: time_w.as_mut(),
+        step: StepRows::new(&own_names(plan)),
+        freq: FreqRows::new(&own_names(plan)),
+        curves: CurveRows::default(),
+        rms: RmsRows::new(&own_names(plan)),
+        random: RandomRows::new(&own_names(plan)),
+        step_w: step_w.as_mut(),
         freq_w: freq_w.as_mut(),
         curve_w: curve_w.as_mut(),
         rms_w: rms_w.as_mut(),
@@ -331,7 +262,13 @@ pub fn run_range(
                     let f = run_frequency(plan, &p, scratch);
                     let q = run_rms(plan, &p, wk);
                     let x = run_random(plan, &p, profiles, wk);
-                    (p, t, f, q, x)
+                    Outcome {
+                        point: p,
+                        step: t,
+                        frequency: f,
+                        rms: q,
+                        random: x,
+                    }
                 })
                 .collect()
         };
@@ -349,27 +286,27 @@ pub fn run_range(
         sink.absorb(plan, prev)?;
     }
     let Sink {
-        mut rows,
-        mut frows,
-        mut rrows,
-        mut xrows,
+        mut step,
+        mut freq,
+        mut rms,
+        mut random,
         failed,
         ..
     } = sink;
     let mut finished = vec![];
-    if let Some(mut w) = time_w {
+    if let Some(mut w) = step_w {
         if plan.random_time.is_some() {
-            if xrows.len() > 0 || total == 0 {
-                w.write_group(&xrows.take_columns())?;
+            if random.len() > 0 || total == 0 {
+                w.write_group(&random.take_columns())?;
             }
-        } else if rows.len() > 0 || total == 0 {
-            w.write_group(&rows.take_columns())?;
+        } else if step.len() > 0 || total == 0 {
+            w.write_group(&step.take_columns())?;
         }
         finished.push(w);
     }
     if let Some(mut w) = freq_w {
-        if frows.len() > 0 || total == 0 {
-            w.write_group(&frows.take_columns())?;
+        if freq.len() > 0 || total == 0 {
+            w.write_group(&freq.take_columns())?;
         }
         finished.push(w);
     }
@@ -377,8 +314,8 @@ pub fn run_range(
         finished.push(w);
     }
     if let Some(mut w) = rms_w {
-        if rrows.len() > 0 || total == 0 {
-            w.write_group(&rrows.take_columns())?;
+        if rms.len() > 0 || total == 0 {
+            w.write_group(&rms.take_columns())?;
         }
         finished.push(w);
     }

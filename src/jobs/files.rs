@@ -1,0 +1,95 @@
+//! What a plan writes: its files by job kind, their schemas, row-group sizes and metadata,
+//! and the output folder's checks. Single-file runs ([`super::run`]) and chunked runs
+//! ([`super::chunks`]) both lay out their files from here.
+
+use std::path::Path;
+
+use sha2::{Digest, Sha256};
+
+use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, StepRows};
+use super::JobKind;
+use crate::error::{Error, Result};
+use crate::plan::Plan;
+use crate::report::parquet::{Column, ParquetOut};
+
+/// Points computed between progress updates and gathered before writing.
+pub const CHUNK: u64 = 1024;
+/// Rows per Parquet row group.
+pub const ROW_GROUP: u64 = 65_536;
+
+pub fn spec_sha256(text: &str) -> String {
+    let d = Sha256::digest(text.as_bytes());
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The files a plan writes, by stem: `time`, `frequency`, `frequency_curves`, `rms`.
+pub fn stems(plan: &Plan) -> Vec<&'static str> {
+    jobs(plan).into_iter().map(JobKind::stem).collect()
+}
+
+/// The jobs a plan runs, in the order of their files.
+pub fn jobs(plan: &Plan) -> Vec<JobKind> {
+    let curves = plan.frequency.as_ref().is_some_and(|g| g.curves);
+    JobKind::ALL
+        .into_iter()
+        .filter(|k| match k {
+            JobKind::Time => plan.time || plan.random_time.is_some(),
+            JobKind::Frequency => plan.frequency.is_some(),
+            JobKind::FrequencyCurves => curves,
+            JobKind::Rms => plan.rms.is_some(),
+        })
+        .collect()
+}
+
+/// Rows a file of `stem` holds for `points` grid points.
+pub fn rows_for(plan: &Plan, stem: &str, points: u64) -> u64 {
+    match (stem, &plan.frequency) {
+        ("frequency_curves", Some(g)) => points * g.hz.len() as u64,
+        _ => points,
+    }
+}
+
+/// The empty columns (the schema) of the file `stem`.
+pub fn schema_of(plan: &Plan, stem: &str) -> Vec<Column> {
+    let own = own_names(plan);
+    match JobKind::from_stem(stem).expect("stems come from JobKind") {
+        JobKind::Time if plan.random_time.is_some() => RandomRows::new(&own).take_columns(),
+        JobKind::Time => StepRows::new(&own).take_columns(),
+        JobKind::Frequency => FreqRows::new(&own).take_columns(),
+        JobKind::FrequencyCurves => CurveRows::default().take_columns(),
+        JobKind::Rms => RmsRows::new(&own).take_columns(),
+    }
+}
+
+/// Rows per row group of the file `stem` (curves: one group per computed chunk).
+pub fn group_rows(plan: &Plan, stem: &str) -> u64 {
+    match stem {
+        "frequency_curves" => rows_for(plan, stem, CHUNK),
+        _ => ROW_GROUP,
+    }
+}
+
+/// The key-value metadata every file of the plan carries.
+pub fn base_meta(plan: &Plan) -> Vec<(&'static str, String)> {
+    vec![
+        ("respmap.spec", plan.spec_text.clone()),
+        ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
+        ("respmap.spec_sha256", spec_sha256(&plan.spec_text)),
+    ]
+}
+
+/// Checks that `out` can be the output folder.
+pub fn check_out(out: &Path) -> Result<()> {
+    if out.exists() && !out.is_dir() {
+        return Err(Error::input(
+            "--out",
+            format!("{} is not a folder", out.display()),
+        ));
+    }
+    Ok(())
+}
+
+/// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.
+pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
+    ParquetOut::create(dest, schema, meta).map_err(|e| e.blame("--out"))
+}
