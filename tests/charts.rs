@@ -459,7 +459,7 @@ fn plot_map_refuses_any_swept_column_left_unfixed() {
     let spec = write(
         dir.path(),
         "db.toml",
-        "name = \"db\"\n[control]\nlaw = \"on-off\"\n[time]\nduration = 1.0\n[sweep]\ndead_band = [0.0, 0.05]\nb = [220.0, 500.0]\nk2 = [1e4, 2e4]\n",
+        include_str!("specs/dead-band-b-k2.toml"),
     );
     let out = dir.path().join("out");
     run_args(&spec, &out, &[]).success();
@@ -467,25 +467,16 @@ fn plot_map_refuses_any_swept_column_left_unfixed() {
     let m = map.to_str().unwrap();
     let png = dir.path().join("a.png");
     let p = png.to_str().unwrap();
-    let a = plot_cmd(&[
-        "map", m, "--x", "b", "--y", "k2", "--z", "zs_peak", "--out", p,
-    ])
-    .code(2);
+    let b_k2 = |extra: &[&str]| {
+        let args = [
+            "map", m, "--x", "b", "--y", "k2", "--z", "zs_peak", "--out", p,
+        ];
+        plot_cmd(&[args.as_slice(), extra].concat())
+    };
+    let a = b_k2(&[]).code(2);
     let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
     assert!(err.contains("dead_band"), "{err}");
     assert!(!png.exists());
-    let fixed = [
-        "map",
-        m,
-        "--x",
-        "b",
-        "--y",
-        "k2",
-        "--z",
-        "zs_peak",
-        "--where",
-        "dead_band=0.05",
-    ];
-    plot_cmd(&[fixed.as_slice(), &["--out", p]].concat()).success();
+    b_k2(&["--where", "dead_band=0.05"]).success();
     assert!(png.exists());
 }
