@@ -14,7 +14,7 @@
 use faer::c64;
 
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Values};
-use crate::numerics::{Modal, ModalError};
+use crate::numerics::{row_major, Modal, ModalError};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
 mod peaks;
@@ -23,6 +23,11 @@ mod poles;
 use peaks::{local_maxima, refine_max, weighted_sum};
 use poles::Evaluator;
 pub use poles::{small_solve, Frf, PoleResidue};
+
+/// A mode with damping ratio at most this is undamped: inside the band its peak is infinite.
+const UNDAMPED: f64 = 1e-12;
+/// An eigenvalue is oscillatory (a pair) when |Im λ| exceeds this fraction of the spectrum.
+const OSCILLATORY: f64 = 1e-12;
 
 pub const OUTPUTS: [&str; 4] = crate::columns::FREQUENCY_OUTPUTS;
 
@@ -116,7 +121,7 @@ pub(crate) fn point_poles(
     let ss = &StateSpace::of_point(layout, values, c)?;
     let n = ss.a.nrows();
     let kt = layout.tyre_stiffness(values);
-    let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+    let flat: Vec<f64> = row_major(ss.a.as_ref());
     Ok(match crate::numerics::eigen::small_eigenvalues(&flat, n) {
         Some(lam) => {
             let (rows, direct) = PoleResidue::outputs(ss, kt);
@@ -153,7 +158,7 @@ pub fn frequency_response(
     // An undamped mode inside the band makes the peaks infinite: a status, not a number.
     let (lo, hi) = (grid.hz[0], grid.hz[grid.hz.len() - 1]);
     for (f, z) in modal_freq.iter().zip(&modal_damping) {
-        if *z <= 1e-12 && *f >= lo && *f <= hi {
+        if *z <= UNDAMPED && *f >= lo && *f <= hi {
             return Err(FreqError::Undamped(*f));
         }
     }
@@ -260,7 +265,7 @@ fn modal_rows(lam: &[c64]) -> (Vec<f64>, Vec<f64>) {
     let mut rows: Vec<(f64, f64)> = vec![];
     for l in lam {
         let w = l.norm();
-        if l.im.abs() > 1e-12 * scale {
+        if l.im.abs() > OSCILLATORY * scale {
             if l.im > 0.0 {
                 rows.push((w / (2.0 * std::f64::consts::PI), 0.0 - l.re / w));
             }
@@ -296,7 +301,7 @@ mod tests {
             let kt = layout.tyre_stiffness(&v);
             let pr = PoleResidue::of_state_space(&modal, ss, kt);
             // The production path: residues from left and right eigenvectors.
-            let flat: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+            let flat: Vec<f64> = row_major(ss.a.as_ref());
             let lam = crate::numerics::eigen::small_eigenvalues(&flat, n).unwrap();
             let (rows, direct) = PoleResidue::outputs(ss, kt);
             let fast = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct).unwrap();
@@ -424,7 +429,7 @@ mod tests {
         });
         let b = Mat::from_fn(n, 1, |i, _| c64::new(1.0 + i as f64, -0.5));
         let want = a.partial_piv_lu().solve(&b);
-        let mut af: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+        let mut af: Vec<c64> = row_major(a.as_ref());
         let mut x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
         assert!(small_solve(&mut af, &mut x, n));
         for i in 0..n {

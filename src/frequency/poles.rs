@@ -10,7 +10,7 @@ use faer::c64;
 
 use crate::model::{Layout, Param, StateSpace, Values, NODE_S, NODE_U};
 use crate::numerics::dense::Scalar;
-use crate::numerics::Modal;
+use crate::numerics::{row_major, Modal};
 
 /// The node-level model of one point for frequency responses (damper value c).
 #[derive(Clone, Debug)]
@@ -27,7 +27,7 @@ impl Frf {
     pub fn new(layout: &Layout, values: &Values) -> Frf {
         let net = layout.assemble(values, values[Param::C.index()]);
         let n = net.r.len();
-        let flat = |m: &faer::Mat<f64>| (0..n * n).map(|q| m[(q / n, q % n)]).collect();
+        let flat = |m: &faer::Mat<f64>| row_major(m.as_ref());
         Frf {
             n,
             m: flat(&net.m),

@@ -69,6 +69,11 @@ impl Scalar for c64 {
     }
 }
 
+/// A small inverse counts as singular to working precision when m·m⁻¹ − I exceeds this.
+pub const INVERSE_RESIDUAL: f64 = 1e-8;
+/// LU pivots that spread by more than 1/this send [`checked_solve`] to the residual test.
+pub const PIVOT_SPREAD: f64 = 1e-6;
+
 /// The largest system [`lu_factor`] callers keep their pivots on the stack for.
 pub const MAX_LU: usize = 32;
 
@@ -285,7 +290,7 @@ impl Dense {
                 err = err.max(e.abs());
             }
         }
-        (err < 1e-8).then_some(inv)
+        (err < INVERSE_RESIDUAL).then_some(inv)
     }
 }
 
@@ -320,7 +325,7 @@ pub fn checked_solve(m: &Mat<f64>, rhs: &[f64]) -> Option<Vec<f64>> {
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
             (lo.min(p), hi.max(p))
         });
-    if lo < 1e-6 * hi {
+    if lo < PIVOT_SPREAD * hi {
         checked_inverse(m)?;
     }
     let mut x = rhs.to_vec();

@@ -236,7 +236,7 @@ fn lu_factor_and_both_solves_match_faer_with_row_swaps() {
             0.1 * ((i + 2 * j) % 5) as f64,
         )
     });
-    let mut lu: Vec<c64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+    let mut lu: Vec<c64> = row_major(a.as_ref());
     let mut piv = [0usize; 7];
     assert!(lu_factor(&mut lu, &mut piv, n));
     assert!(piv.iter().enumerate().filter(|(c, p)| c != *p).count() >= 3);
@@ -268,7 +268,7 @@ fn left_and_right_eigenvectors_satisfy_their_equations() {
     let v = crate::model::default_values();
     let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
     let n = ss.a.nrows();
-    let ar: Vec<f64> = (0..n * n).map(|q| ss.a[(q / n, q % n)]).collect();
+    let ar: Vec<f64> = row_major(ss.a.as_ref());
     let scale = ar.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for l in small_eigenvalues(&ar, n).unwrap() {
         let (v, w) = eigenvectors(&ar, n, l, scale, true).unwrap();
@@ -287,7 +287,7 @@ fn small_inverse_matches_faer_lu() {
     let a = Mat::from_fn(n, n, |i, j| {
         ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 0.5 } else { 0.0 }
     });
-    let flat: Vec<f64> = (0..n * n).map(|q| a[(q / n, q % n)]).collect();
+    let flat: Vec<f64> = row_major(a.as_ref());
     let got = small_inverse(&flat, n).unwrap();
     let want = a.partial_piv_lu().inverse();
     for q in 0..n * n {
@@ -301,7 +301,7 @@ fn small_inverse_matches_faer_lu() {
     let ac = Mat::from_fn(n, n, |i, j| {
         c64::new(a[(i, j)], (i as f64 - j as f64) * 0.3)
     });
-    let flat: Vec<c64> = (0..n * n).map(|q| ac[(q / n, q % n)]).collect();
+    let flat: Vec<c64> = row_major(ac.as_ref());
     let got = small_inverse(&flat, n).unwrap();
     let want = ac.partial_piv_lu().inverse();
     for q in 0..n * n {

@@ -5,7 +5,10 @@
 use faer::Mat;
 
 use super::mode::*;
-use super::{Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES, UNSTABLE_GROWTH};
+use super::{
+    Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES, SLIDE_G_TOLERANCE,
+    SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
+};
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::checked_solve;
@@ -186,12 +189,8 @@ impl Sim {
         let dg: f64 = (0..n)
             .map(|i| (m1.g[i] - m0.g[i]).abs())
             .fold(0.0, f64::max);
-        (resid <= 1e-9 * norm && dg <= 1e-12 * (1.0 + norm)).then_some(SlideData {
-            e,
-            d_row,
-            d_c,
-            dc,
-        })
+        (resid <= SLIDE_RANK_ONE_TOLERANCE * norm && dg <= SLIDE_G_TOLERANCE * (1.0 + norm))
+            .then_some(SlideData { e, d_row, d_c, dc })
     }
 
     pub(super) fn mode(&self, m: usize) -> &Mode {
@@ -235,7 +234,7 @@ impl Sim {
         let ha = row_times(&h_row, a0);
         let scale =
             h_row.iter().map(|x| x.abs()).sum::<f64>() * sd.e.iter().map(|x| x.abs()).sum::<f64>();
-        if he.abs() <= 1e-12 * scale {
+        if he.abs() <= SLIDE_HOLD_TOLERANCE * scale {
             return Err(PhysicsError::Unsupported(
                 "the damper cannot hold the switching surface".into(),
             )

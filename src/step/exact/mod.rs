@@ -108,6 +108,21 @@ const STRIDE_SAFETY: f64 = 0.9;
 /// ... and at most this many probe steps.
 const MAX_STRIDE_STEPS: f64 = 1e6;
 
+/// A derivative of a functional counts as nonzero (it gives the sign just after an
+/// instant) above this fraction of its rounding scale.
+const SIGN_TOLERANCE: f64 = 1e-10;
+/// The c_max and c_min modes differ by Δc e dᵀ (rank one) to this fraction of the largest
+/// entry of A (and in g to `SLIDE_G_TOLERANCE`), or the point has no sliding construction.
+const SLIDE_RANK_ONE_TOLERANCE: f64 = 1e-9;
+const SLIDE_G_TOLERANCE: f64 = 1e-12;
+/// The damper cannot hold a surface whose hᵀe is below this fraction of |h| |e|.
+const SLIDE_HOLD_TOLERANCE: f64 = 1e-12;
+/// A metric is retired when its bound is below the running peak by this fraction.
+const RETIRE_MARGIN: f64 = 1e-12;
+/// Eigenvalues closer than this fraction of the spectral radius are a cluster: the sliding
+/// mode is treated as defective (Taylor form) without the eigenvector attempt.
+const CLUSTER_TOLERANCE: f64 = 1e-6;
+
 /// Event roots this close (s, relative to the segment's start) are simultaneous.
 const SIMULTANEOUS: f64 = 1e-15;
 

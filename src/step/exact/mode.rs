@@ -6,6 +6,7 @@ use std::cell::{OnceCell, RefCell};
 
 use faer::{c64, Mat};
 
+use super::CLUSTER_TOLERANCE;
 use crate::numerics::eigen::small_eigenvalues;
 use crate::numerics::taylor::{augmented, taylor_cell};
 use crate::numerics::{dot, row_major, Modal, ModalError};
@@ -211,7 +212,8 @@ impl Mode {
                 let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
                 secular
                     || (0..lam.len()).any(|i| {
-                        (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= 1e-6 * scale)
+                        (i + 1..lam.len())
+                            .any(|j| (lam[i] - lam[j]).norm() <= CLUSTER_TOLERANCE * scale)
                     })
             }),
         };

@@ -5,7 +5,8 @@ use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
 use super::{
-    sign, Segment, Signs, Sim, StepResponse, MAX_SEGMENTS, MAX_TINY_SEGMENTS, TINY_SEGMENT,
+    sign, Segment, Signs, Sim, StepResponse, MAX_SEGMENTS, MAX_TINY_SEGMENTS, SIGN_TOLERANCE,
+    TINY_SEGMENT,
 };
 use crate::control::Law;
 use crate::step::{SimError, StepMetrics};
@@ -28,7 +29,7 @@ impl Sim {
                 y += r[j] * x[j];
                 scale += ra[j] * x[j].abs();
             }
-            if !(k == first && skip_value) && y.abs() > 1e-10 * scale {
+            if !(k == first && skip_value) && y.abs() > SIGN_TOLERANCE * scale {
                 return sign(y);
             }
         }

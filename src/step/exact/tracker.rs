@@ -5,7 +5,7 @@ use faer::c64;
 
 use super::mode::*;
 use super::segment::Seg;
-use super::sign;
+use super::{sign, RETIRE_MARGIN};
 use crate::numerics::modal::int_exp;
 use crate::numerics::roots::{hermite_guess, hermite_range, refine_root, refine_root_from};
 use crate::step::{StepMetrics, SETTLING_BAND};
@@ -123,14 +123,17 @@ impl Tracker {
     pub(super) fn retire(&self, seg: &Seg, md: &Mode, r: &[f64], mut act: Active) -> Active {
         let below = |f: usize, best: f64| -> bool {
             let (yss, b, _) = seg.tail_bounds(md, f, r).expect("modal form");
-            yss.abs() + b < best * (1.0 - 1e-12)
+            yss.abs() + b < best * (1.0 - RETIRE_MARGIN)
         };
         if act.zs_peak || act.settle {
             let (yss, b, _) = seg.tail_bounds(md, ZS, r).expect("modal form");
-            if act.zs_peak && yss + b < self.zs_peak - 1e-12 * self.zs_peak.abs() {
+            if act.zs_peak && yss + b < self.zs_peak - RETIRE_MARGIN * self.zs_peak.abs() {
                 act.zs_peak = false;
             }
-            if act.settle && !self.outside && (yss - self.h).abs() + b < self.band * (1.0 - 1e-12) {
+            if act.settle
+                && !self.outside
+                && (yss - self.h).abs() + b < self.band * (1.0 - RETIRE_MARGIN)
+            {
                 act.settle = false;
             }
         }
