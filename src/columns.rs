@@ -35,6 +35,49 @@ pub const FREQUENCY_SUFFIXES: [&str; 3] = ["peak", "peak_freq", "band_rms"];
 /// The columns of a map that are neither design nor metric: the row id and the status.
 pub const BOOKKEEPING: [&str; 2] = ["point", "status"];
 
+/// The unit of output `o`'s gain: road displacement in, so z_s and travel are m/m, z_s'' is
+/// (m/s²)/m and the tyre force N/m.
+pub fn gain_unit(o: &str) -> Option<&'static str> {
+    match o {
+        "zs" | "travel" => Some("m/m"),
+        "acc" => Some("(m/s²)/m"),
+        "tyre" => Some("N/m"),
+        _ => None,
+    }
+}
+
+/// The unit of a column of a job's file that is not a model or own parameter (those carry
+/// their quantity's unit), or None for text and id columns.
+pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
+    let base = name.strip_suffix("_spread").unwrap_or(name);
+    let fixed = match base {
+        "height" | "zs_peak" | "travel_peak" | "travel_rms" => "m",
+        "duration" | "zs_peak_time" | "settling_time" => "s",
+        "acc_peak" | "acc_rms" | "acc_wk_rms" => "m/s²",
+        "tyre_force_peak" | "tyre_force_rms" => "N",
+        "zs_overshoot" | "tyre_load_ratio" | "modal_damping" => "1",
+        "switches" | "sliding" | "seed" | "realisations" => "count",
+        "gd_n0" => "m³",
+        "speed" => "m/s",
+        "freq" | "modal_freq" => "Hz",
+        _ => "",
+    };
+    // The frequency files' columns `{o}_{suffix}` are gains (or where the peak is).
+    if job == "frequency" || job == "frequency_curves" {
+        for o in FREQUENCY_OUTPUTS {
+            if let Some(suffix) = name.strip_prefix(o).and_then(|r| r.strip_prefix('_')) {
+                return match suffix {
+                    "peak_freq" => Some("Hz"),
+                    "peak" | "band_rms" | "gain" => gain_unit(o),
+                    "phase" => Some("rad"),
+                    _ => None,
+                };
+            }
+        }
+    }
+    (!fixed.is_empty()).then_some(fixed)
+}
+
 /// Whether `name` is a metric column of any job's map.
 pub fn is_metric(name: &str) -> bool {
     if STEP_METRICS.contains(&name) || STEP_COUNTS.contains(&name) || RMS_METRICS.contains(&name) {
@@ -53,6 +96,18 @@ pub fn is_metric(name: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn units_depend_on_the_job() {
+        assert_eq!(unit_of("time", "zs_peak"), Some("m"));
+        assert_eq!(unit_of("frequency", "zs_peak"), Some("m/m"));
+        assert_eq!(unit_of("frequency", "acc_peak"), Some("(m/s²)/m"));
+        assert_eq!(unit_of("frequency", "tyre_band_rms"), Some("N/m"));
+        assert_eq!(unit_of("frequency", "travel_peak_freq"), Some("Hz"));
+        assert_eq!(unit_of("frequency_curves", "acc_phase"), Some("rad"));
+        assert_eq!(unit_of("time", "acc_wk_rms_spread"), Some("m/s²"));
+        assert_eq!(unit_of("time", "layout"), None);
+    }
 
     #[test]
     fn metrics_of_every_job_are_metrics_and_parameters_are_not() {

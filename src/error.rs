@@ -96,9 +96,51 @@ impl Error {
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// The candidate closest to a mistyped `name`, if one is close enough to be what was meant
+/// (an edit distance of at most 2, and less than half the name).
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
+    let best = candidates
+        .into_iter()
+        .map(|c| (edit_distance(name, c), c))
+        .min_by_key(|(d, _)| *d)?;
+    (best.0 > 0 && best.0 <= 2 && 2 * best.0 < name.chars().count()).then_some(best.1)
+}
+
+/// Levenshtein distance over characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = if ca == *cb {
+                prev
+            } else {
+                1 + prev.min(cur).min(row[j])
+            };
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn near_misses_are_suggested_and_strangers_are_not() {
+        let keys = ["c", "c_min", "c_max", "c_sky", "dead_band"];
+        assert_eq!(did_you_mean("c_maxx", keys), Some("c_max"));
+        assert_eq!(did_you_mean("deadband", keys), Some("dead_band"));
+        assert_eq!(did_you_mean("bogus", keys), None);
+        assert_eq!(did_you_mean("c_max", keys), None);
+    }
 
     #[test]
     fn the_chain_carries_the_source_and_blame_keeps_it() {

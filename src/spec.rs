@@ -182,6 +182,24 @@ impl ModelSpec {
     }
 }
 
+/// The field and the expected names of serde's "unknown field `x`, expected one of `a`, `b`".
+fn unknown_field(msg: &str) -> Option<(&str, Vec<&str>)> {
+    let rest = msg.strip_prefix("unknown field `")?;
+    let (field, rest) = rest.split_once('`')?;
+    let expected = rest.split('`').skip(1).step_by(2).collect::<Vec<&str>>();
+    Some((field, expected))
+}
+
+/// The table (`model`, `chart[0]`-style arrays as their name) whose body holds byte `at`.
+fn table_at(text: &str, at: usize) -> Option<String> {
+    text[..at].lines().rev().find_map(|l| {
+        let l = l.trim();
+        let inner = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]"));
+        let inner = inner.or_else(|| l.strip_prefix('[').and_then(|r| r.strip_suffix(']')));
+        inner.map(|t| t.trim().to_string())
+    })
+}
+
 /// A spec with its source text (stored in the output's metadata).
 #[derive(Clone, Debug)]
 pub struct SpecFile {
@@ -194,14 +212,30 @@ impl Spec {
     pub fn parse(text: &str, path: &str) -> Result<Spec> {
         toml::from_str(text).map_err(|e| {
             let msg = e.message().to_string();
-            let at = e
-                .span()
-                .map(|s| {
-                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-                    format!(" (line {line})")
-                })
+            let start = e.span().map(|s| s.start.min(text.len()));
+            let at = start
+                .map(|s| format!(" (line {})", text[..s].matches('\n').count() + 1))
                 .unwrap_or_default();
-            Error::file(path, format!("{msg}{at}"))
+            match unknown_field(&msg) {
+                Some((field, expected)) => {
+                    let table = start.and_then(|s| table_at(text, s));
+                    let key = match table {
+                        Some(t) => format!("{t}.{field}"),
+                        None => field.to_string(),
+                    };
+                    let hint = crate::error::did_you_mean(field, expected.iter().copied())
+                        .map(|m| format!("did you mean `{m}`? "))
+                        .unwrap_or_default();
+                    Error::input(
+                        key,
+                        format!(
+                            "unknown key in {path}{at}; {hint}expected one of {}",
+                            expected.join(", ")
+                        ),
+                    )
+                }
+                None => Error::file(path, format!("{msg}{at}")),
+            }
         })
     }
 }

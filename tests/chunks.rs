@@ -184,7 +184,9 @@ fn shard_flags_and_foreign_chunks_are_clear_errors() {
         .arg(&out)
         .assert()
         .code(2)
-        .stderr(predicates::str::contains("is not a chunk of this run"));
+        .stderr(predicates::str::contains(
+            "was written with --chunk-points 4, this run's is 8; pass --chunk-points 4",
+        ));
 }
 
 /// Starts a run, waits until `ready` holds (or the run ends), then kills it with SIGKILL.

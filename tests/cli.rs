@@ -143,6 +143,7 @@ fn plan_text_is_stable() {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(dir.path(), "s.toml", SMALL);
     let a = bin()
+        .env("RAYON_NUM_THREADS", "2")
         .args(["plan", spec.to_str().unwrap()])
         .assert()
         .success();

@@ -13,5 +13,6 @@ mod cli;
 mod frequency;
 mod laws;
 mod layouts;
+mod newcomer;
 mod physics;
 mod road;

@@ -12,7 +12,7 @@ mod run;
 mod simulate;
 
 use crate::error::{Error, Result};
-use crate::jobs::chunks::{self, Chunking, DEFAULT_CHUNK_POINTS};
+use crate::jobs::chunks::{self, Chunking};
 use crate::plan::{Plan, DEFAULT_MAX_POINTS};
 use crate::spec::SpecFile;
 
@@ -164,9 +164,10 @@ pub struct RunArgs {
     /// so a killed run resumes where it stopped.
     #[arg(long)]
     pub(super) chunked: bool,
-    /// Points per chunk (chunked runs; every shard of a sweep must use the same).
-    #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
-    pub(super) chunk_points: u64,
+    /// Points per chunk (chunked runs; every shard of a sweep must use the same). Default:
+    /// what the chunks already under --out were written with, else 65536.
+    #[arg(long)]
+    pub(super) chunk_points: Option<u64>,
     /// Run only the chunks c with c mod N = I (implies --chunked).
     #[arg(long, value_name = "I/N", conflicts_with = "shard_from_env")]
     pub(super) shard: Option<String>,
@@ -198,6 +199,7 @@ pub struct NightlyArgs {
 /// The flags of `respmap simulate`.
 #[derive(clap::Args, Debug)]
 pub struct SimulateArgs {
+    /// The sweep spec (TOML); its base point is simulated (the sweep is ignored).
     pub(super) spec: String,
     /// Override a value: a model parameter, layout, law, sensor, height or duration.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -218,9 +220,9 @@ pub struct ChunkedRun {
     /// The output folder of the run; the chunks are under <out>/<name>/<job>/.
     #[arg(long, default_value = "results")]
     pub(super) out: PathBuf,
-    /// Points per chunk, as given to the run.
-    #[arg(long, default_value_t = DEFAULT_CHUNK_POINTS)]
-    pub(super) chunk_points: u64,
+    /// Points per chunk, as given to the run. Default: read from the chunks on disk.
+    #[arg(long)]
+    pub(super) chunk_points: Option<u64>,
     /// Largest grid allowed.
     #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
     pub(super) max_points: u64,
@@ -229,7 +231,8 @@ pub struct ChunkedRun {
 impl ChunkedRun {
     pub(super) fn load(&self) -> Result<(Plan, Chunking)> {
         let plan = load(&self.spec, self.max_points)?;
-        let ch = Chunking::new(&plan, self.chunk_points)?;
+        let n = chunks::chunk_points(&plan, &self.out, self.chunk_points);
+        let ch = Chunking::new(&plan, n)?;
         Ok((plan, ch))
     }
 }

@@ -21,13 +21,18 @@ pub(super) fn run(a: RunArgs) -> Result<()> {
         shard_count,
     } = a;
     let plan = load(&spec, max_points)?;
+    if !quiet {
+        for w in plan.warnings() {
+            eprintln!("warning: {w}");
+        }
+    }
     let shard = match (shard, shard_from_env) {
         (Some(s), _) => Some(Shard::parse(&s)?),
         (None, true) => Some(Shard::from_env(shard_count, |v| std::env::var(v).ok())?),
         (None, false) => None,
     };
     let chunking = if chunked || shard.is_some() {
-        let ch = Chunking::new(&plan, chunk_points)?;
+        let ch = Chunking::new(&plan, chunks::chunk_points(&plan, &out, chunk_points))?;
         let shard = shard.unwrap_or(Shard::ALL);
         let work = chunks::work(&plan, &out, &ch, shard)?;
         Some((ch, shard, work))
@@ -42,9 +47,15 @@ pub(super) fn run(a: RunArgs) -> Result<()> {
         let b = indicatif::ProgressBar::new(todo);
         b.set_style(
             indicatif::ProgressStyle::with_template(
-                "{spinner} {msg} [{bar:40}] {pos}/{len} points, {per_sec}, eta {eta}",
+                "{spinner} {msg} [{bar:40}] {pos}/{len} points, {rate}, eta {eta}",
             )
             .expect("valid template")
+            .with_key(
+                "rate",
+                |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                    let _ = w.write_str(&rate_text(s.per_sec()));
+                },
+            )
             .progress_chars("=> "),
         );
         b.set_message(plan.name.clone());
@@ -62,12 +73,11 @@ pub(super) fn run(a: RunArgs) -> Result<()> {
                 .map(|p| p.display().to_string())
                 .collect();
             eprintln!(
-                "{}: {} points ({} failed) in {:.2} s, {:.0} points/s",
+                "{}: {} points, {}, {}",
                 files.join(", "),
                 summary.points,
                 summary.failed,
-                started.elapsed().as_secs_f64(),
-                summary.points as f64 / started.elapsed().as_secs_f64().max(1e-9)
+                timing(summary.points, started.elapsed().as_secs_f64())
             );
         }
         return Ok(());
@@ -75,26 +85,40 @@ pub(super) fn run(a: RunArgs) -> Result<()> {
     let failed = pool.install(|| chunks::run_chunks(&plan, &out, &ch, &work, &set))?;
     bar.finish_and_clear();
     if !quiet {
-        let secs = started.elapsed().as_secs_f64();
-        let rate = if work.points > 0 {
-            format!(", {:.0} points/s", work.points as f64 / secs.max(1e-9))
-        } else {
-            String::new()
-        };
         eprintln!(
-                "{}: shard {}/{}: {} chunks written ({} points, {} failed), {} already done, in {:.2} s{rate}",
-                out.join(&plan.name).display(),
-                shard.index,
-                shard.count,
-                work.todo.len(),
-                work.points,
-                failed,
-                work.done,
-                secs,
-            );
+            "{}: shard {}/{}: {} chunks written ({} points, {}), {} already done, {}",
+            out.join(&plan.name).display(),
+            shard.index,
+            shard.count,
+            work.todo.len(),
+            work.points,
+            failed,
+            work.done,
+            timing(work.points, started.elapsed().as_secs_f64()),
+        );
     }
     Ok(())
 }
+
+/// "in 1.23 s, 2454 points/s", or, for a run too short to time a rate, "in 3 ms".
+fn timing(points: u64, secs: f64) -> String {
+    if secs < MIN_RATE_SECONDS {
+        format!("in {:.0} ms", secs * 1e3)
+    } else if points == 0 {
+        format!("in {secs:.2} s")
+    } else {
+        format!("in {secs:.2} s, {:.0} points/s", points as f64 / secs)
+    }
+}
+
+/// The progress bar's rate: whole points per second.
+fn rate_text(per_sec: f64) -> String {
+    format!("{per_sec:.0} points/s")
+}
+
+/// Runs shorter than this (s) report their time only: a rate over a few milliseconds is
+/// noise (process start and writing dominate).
+const MIN_RATE_SECONDS: f64 = 0.05;
 
 /// Regenerates every spec of a folder.
 pub(super) fn nightly(a: NightlyArgs) -> Result<()> {
@@ -125,4 +149,17 @@ pub(super) fn nightly(a: NightlyArgs) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rates_and_times_read_as_a_person_expects() {
+        assert_eq!(rate_text(2454.123), "2454 points/s");
+        assert_eq!(timing(8, 0.003), "in 3 ms");
+        assert_eq!(timing(0, 2.0), "in 2.00 s");
+        assert_eq!(timing(4096, 0.25), "in 0.25 s, 16384 points/s");
+    }
 }

@@ -2,7 +2,9 @@
 
 use super::{load, SimulateArgs};
 use crate::error::{Error, Result};
-use crate::report::parquet::{write_csv, ColData, Column, ParquetOut};
+use std::io::Write;
+
+use crate::report::parquet::{csv_rows, write_csv, ColData, Column, ParquetOut};
 
 pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
     let SimulateArgs {
@@ -33,13 +35,13 @@ pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
     let hist = crate::jobs::run::simulate(&plan, dt_out)?;
     match out {
         None => {
-            let names: Vec<&str> = hist.columns.iter().map(|c| c.0).collect();
-            println!("{}", names.join(","));
-            let rows = hist.columns[0].1.len();
-            for r in 0..rows {
-                let line: Vec<String> =
-                    hist.columns.iter().map(|c| format!("{}", c.1[r])).collect();
-                println!("{}", line.join(","));
+            let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+            let wrote = csv_rows(&mut w, &hist.columns).and_then(|()| w.flush());
+            match wrote {
+                // A reader that closes the pipe (`| head`) has what it wanted.
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+                Err(e) => return Err(Error::file_because("standard output", "cannot write", e)),
+                Ok(()) => {}
             }
         }
         Some(path) => {

@@ -8,14 +8,45 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use super::files::{base_meta, check_out, group_rows, open_out, rows_for, schema_of, stems};
-use super::run::{run_range, Shared};
+use super::files::{base_meta, check_out, group_rows, open_map, rows_for, schema_of, stems};
+use super::run::{run_range, Failures, Shared};
 use crate::error::{Error, Result};
 use crate::plan::Plan;
 use crate::report::parquet::{read_footer, read_parquet, Column};
 
 /// Points per chunk unless `--chunk-points` says otherwise (one row group of a time map).
 pub const DEFAULT_CHUNK_POINTS: u64 = 65_536;
+
+/// The chunk size the chunks of `plan` under `out` were written with (their footers say),
+/// if any are there.
+pub fn chunk_points_on_disk(plan: &Plan, out: &Path) -> Option<u64> {
+    let dir = out.join(&plan.name);
+    for stem in stems(plan) {
+        let Ok(entries) = std::fs::read_dir(dir.join(stem)) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if !(name.starts_with("chunk=") && name.ends_with(".parquet")) {
+                continue;
+            }
+            let points = read_footer(&e.path())
+                .ok()
+                .and_then(|(m, _)| m.get("respmap.chunk_points")?.parse().ok());
+            if points.is_some() {
+                return points;
+            }
+        }
+    }
+    None
+}
+
+/// The chunk size of a command: `--chunk-points` if given, else what the chunks on disk were
+/// written with, else [`DEFAULT_CHUNK_POINTS`].
+pub fn chunk_points(plan: &Plan, out: &Path, flag: Option<u64>) -> u64 {
+    flag.or_else(|| chunk_points_on_disk(plan, out))
+        .unwrap_or(DEFAULT_CHUNK_POINTS)
+}
 
 /// How a plan is cut into chunks.
 #[derive(Clone, Debug)]
@@ -156,18 +187,30 @@ fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Re
     for (key, value) in want.iter().filter(|(k, _)| *k != "respmap.spec") {
         let have = meta.get(*key).map(String::as_str).unwrap_or("(none)");
         if have != value {
-            let what = match *key {
-                "respmap.spec_sha256" => "another spec",
-                "respmap.version" => "another respmap version",
-                "respmap.chunk_points" => "another --chunk-points",
-                _ => "another plan",
+            let (flag, what, fix) = match *key {
+                "respmap.chunk_points" => (
+                    "--chunk-points",
+                    "another --chunk-points",
+                    format!("pass --chunk-points {have} to continue that run"),
+                ),
+                k => (
+                    "--out",
+                    match k {
+                        "respmap.spec_sha256" => "another spec",
+                        "respmap.version" => "another respmap version",
+                        _ => "another plan",
+                    },
+                    format!(
+                        "choose another --out for this run (or move {} away)",
+                        path.parent().unwrap_or(path).display()
+                    ),
+                ),
             };
             return Err(Error::input(
-                "--out",
+                flag,
                 format!(
-                    "{} belongs to another run ({what}: {key} is {have}, this run's is {value}); remove {} or choose another --out",
-                    path.display(),
-                    path.parent().unwrap_or(path).display()
+                    "{} belongs to another run ({what}: {key} is {have}, this run's is {value}); {fix}",
+                    path.display()
                 ),
             ));
         }
@@ -211,12 +254,28 @@ fn check_strays(plan: &Plan, ch: &Chunking, dir: &Path) -> Result<()> {
                 .and_then(|n| n.parse::<u64>().ok())
                 .is_some_and(|id| id < ch.count && ch.name(id) == name);
             if !ours {
+                let path = folder.join(&name);
+                let theirs = read_footer(&path)
+                    .ok()
+                    .and_then(|(m, _)| m.get("respmap.chunk_points").cloned())
+                    .filter(|n| *n != ch.points.to_string());
+                if let Some(n) = theirs {
+                    return Err(Error::input(
+                        "--chunk-points",
+                        format!(
+                            "{} was written with --chunk-points {n}, this run's is {}; pass --chunk-points {n} to continue that run, or choose another --out",
+                            path.display(),
+                            ch.points
+                        ),
+                    ));
+                }
                 return Err(Error::input(
                     "--out",
                     format!(
-                        "{} is not a chunk of this run (its {} chunks are {} … {}); remove {} or choose another --out",
-                        folder.join(&name).display(),
+                        "{} is not a chunk of this run (its {} chunks of {} points are {} … {}); choose another --out (or move {} away)",
+                        path.display(),
                         ch.count,
+                        ch.points,
                         ch.name(0),
                         ch.name(ch.count.saturating_sub(1)),
                         folder.display()
@@ -274,17 +333,17 @@ fn remove_leftovers(ch: &Chunking, dir: &Path, stem: &str, id: u64) {
 }
 
 /// Computes and writes the chunks of `work` on the current rayon pool. `progress` gets the
-/// points finished so far. Returns the number of failed points.
+/// points finished so far. Returns the failed points.
 pub fn run_chunks(
     plan: &Plan,
     out: &Path,
     ch: &Chunking,
     work: &Work,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<u64> {
+) -> Result<Failures> {
     let dir = out.join(&plan.name);
     let shared = Shared::new(plan);
-    let (mut failed, mut finished) = (0, 0);
+    let (mut failed, mut finished) = (Failures::default(), 0);
     for &id in &work.todo {
         let dests: Vec<(&str, PathBuf)> = stems(plan)
             .into_iter()
@@ -295,9 +354,14 @@ pub fn run_chunks(
         }
         let range = ch.range(plan, id);
         let n = range.end - range.start;
-        failed += run_range(plan, &shared, range, &dests, &ch.meta(plan, id), &|d| {
-            progress(finished + d)
-        })?;
+        failed.add(run_range(
+            plan,
+            &shared,
+            range,
+            &dests,
+            &ch.meta(plan, id),
+            &|d| progress(finished + d),
+        )?);
         finished += n;
     }
     Ok(failed)
@@ -380,7 +444,7 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
             }
         }
         let dest = dir.join(format!("{stem}.parquet"));
-        let mut wr = open_out(&dest, &schema_of(plan, stem), &base_meta(plan))?;
+        let mut wr = open_map(plan, stem, &dest, &base_meta(plan))?;
         let rows = cols.first().map(|c| c.data.len()).unwrap_or(0);
         let group = group_rows(plan, stem).max(1) as usize;
         // A single run writes one empty row group for an empty map, none for empty curves.

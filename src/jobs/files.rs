@@ -89,6 +89,39 @@ pub fn check_out(out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `name=unit;…` for the columns of the file `stem` that have a unit: the quantity of a model
+/// or own parameter, else the job's own ([`crate::columns::unit_of`]). Written to every map
+/// as `respmap.units`, so that readers and charts label gains as gains.
+pub fn units_text(plan: &Plan, stem: &str) -> String {
+    schema_of(plan, stem)
+        .iter()
+        .filter_map(|c| {
+            let name = c.name.as_str();
+            let u = match crate::model::Param::from_name(name) {
+                Some(p) => Some(p.quantity().unit()),
+                None => match plan.own.iter().find(|o| o.name == name) {
+                    Some(o) => Some(o.quantity.unit()),
+                    None => crate::columns::unit_of(stem, name),
+                },
+            };
+            u.map(|u| format!("{name}={u}"))
+        })
+        .collect::<Vec<_>>()
+        .join(";")
+}
+
+/// Opens the writer of the file `stem` at `dest` with `meta` and the file's units.
+pub fn open_map(
+    plan: &Plan,
+    stem: &str,
+    dest: &Path,
+    meta: &[(&str, String)],
+) -> Result<ParquetOut> {
+    let mut meta = meta.to_vec();
+    meta.push(("respmap.units", units_text(plan, stem)));
+    open_out(dest, &schema_of(plan, stem), &meta)
+}
+
 /// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.
 pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
     ParquetOut::create(dest, schema, meta).map_err(|e| e.blame("--out"))

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use super::files::{base_meta, check_out, open_out, schema_of, CHUNK, ROW_GROUP};
+use super::files::{base_meta, check_out, open_map, CHUNK, ROW_GROUP};
 pub use super::files::{group_rows, jobs, rows_for, spec_sha256, stems};
 use super::point::{
     run_frequency, run_point, run_random, run_rms, FreqResult, PointResult, RandomResult, RmsResult,
@@ -26,8 +26,48 @@ pub struct RunSummary {
     /// The files written, in the order time, frequency, curves.
     pub paths: Vec<PathBuf>,
     pub points: u64,
-    /// Points whose time job, or frequency job, failed.
-    pub failed: u64,
+    /// The failed points, by job.
+    pub failed: Failures,
+}
+
+/// How many points failed, in all and per job (a point counts once in `points` however many
+/// of its jobs failed).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Failures {
+    pub points: u64,
+    /// The time job (`time.parquet`: the step road or the simulated random road).
+    pub time: u64,
+    pub frequency: u64,
+    pub rms: u64,
+}
+
+impl Failures {
+    pub fn add(&mut self, o: Failures) {
+        self.points += o.points;
+        self.time += o.time;
+        self.frequency += o.frequency;
+        self.rms += o.rms;
+    }
+}
+
+/// "0 failed", or "3 failed (time 2, frequency 1)" naming the jobs that failed.
+impl std::fmt::Display for Failures {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} failed", self.points)?;
+        let jobs: Vec<String> = [
+            ("time", self.time),
+            ("frequency", self.frequency),
+            ("rms", self.rms),
+        ]
+        .iter()
+        .filter(|j| j.1 > 0)
+        .map(|(j, n)| format!("{j} {n}"))
+        .collect();
+        if !jobs.is_empty() {
+            write!(f, " ({})", jobs.join(", "))?;
+        }
+        Ok(())
+    }
 }
 
 pub use crate::columns::RMS_METRICS;
@@ -42,12 +82,18 @@ struct Outcome {
 }
 
 impl Outcome {
-    /// Whether any of the point's jobs failed.
-    fn failed(&self) -> bool {
-        self.step.as_ref().is_some_and(|r| r.is_err())
-            || self.frequency.as_ref().is_some_and(|r| r.is_err())
-            || self.rms.as_ref().is_some_and(|r| r.is_err())
-            || self.random.as_ref().is_some_and(|r| r.is_err())
+    /// The point's failures by job.
+    fn failures(&self) -> Failures {
+        let time = self.step.as_ref().is_some_and(|r| r.is_err())
+            || self.random.as_ref().is_some_and(|r| r.is_err());
+        let frequency = self.frequency.as_ref().is_some_and(|r| r.is_err());
+        let rms = self.rms.as_ref().is_some_and(|r| r.is_err());
+        Failures {
+            points: u64::from(time || frequency || rms),
+            time: u64::from(time),
+            frequency: u64::from(frequency),
+            rms: u64::from(rms),
+        }
     }
 }
 
@@ -62,14 +108,14 @@ struct Sink<'a> {
     freq_w: Option<&'a mut ParquetOut>,
     curve_w: Option<&'a mut ParquetOut>,
     rms_w: Option<&'a mut ParquetOut>,
-    failed: u64,
+    failed: Failures,
 }
 
 impl Sink<'_> {
     /// Appends a chunk's rows and writes the row groups that are full (curves: every chunk).
     fn absorb(&mut self, plan: &Plan, results: Vec<Outcome>) -> Result<()> {
         for o in results {
-            self.failed += u64::from(o.failed());
+            self.failed.add(o.failures());
             let Outcome {
                 point: p,
                 step: t,
@@ -213,7 +259,7 @@ fn remove_dead_temporaries(dest: &Path) {
 }
 
 /// Runs the points `range` and writes them to `dests` (stem, file), each file with `meta`.
-/// Returns the number of failed points. Every file is renamed into place only after all
+/// Returns the failed points. Every file is renamed into place only after all
 /// of them are written.
 pub fn run_range(
     plan: &Plan,
@@ -222,11 +268,11 @@ pub fn run_range(
     dests: &[(&str, PathBuf)],
     meta: &[(&str, String)],
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<u64> {
+) -> Result<Failures> {
     let dest = |stem: &str| dests.iter().find(|(s, _)| *s == stem).map(|(_, p)| p);
     let open = |stem: &str| -> Result<Option<ParquetOut>> {
         dest(stem)
-            .map(|d| open_out(d, &schema_of(plan, stem), meta))
+            .map(|d| open_map(plan, stem, d, meta))
             .transpose()
     };
     let mut step_w = open("time")?;
@@ -244,7 +290,7 @@ pub fn run_range(
         freq_w: freq_w.as_mut(),
         curve_w: curve_w.as_mut(),
         rms_w: rms_w.as_mut(),
-        failed: 0,
+        failed: Failures::default(),
     };
     // Chunk k + 1 is computed on the pool while chunk k's rows are gathered and written,
     // so only the last chunk's gathering is serial.

@@ -2,7 +2,8 @@
 
 use std::fmt;
 
-use super::{AxisValues, Plan};
+use super::cost::{duration_text, size_text};
+use super::Plan;
 use crate::model::Param;
 
 impl fmt::Display for Plan {
@@ -33,30 +34,15 @@ fn describe(plan: &Plan) -> String {
         plan.base.law.name(),
         plan.base.sensor.name(),
     ));
-    // The continuous laws' gains are listed only when a law of the plan reads them.
-    let laws: Vec<crate::control::Law> = plan
-        .axes
-        .iter()
-        .find_map(|a| match &a.values {
-            AxisValues::Law(v) => Some(v.clone()),
-            _ => None,
-        })
-        .unwrap_or_else(|| vec![plan.base.law]);
-    let gain = |p: Param| {
-        matches!(
-            p,
-            Param::CSky | Param::CGnd | Param::Alpha | Param::OmegaX | Param::DeadBand
-        )
-    };
+    // Only the values some job of the plan reads are listed.
     let swept = |name: &str| plan.axes.iter().any(|a| a.key == name);
     let mut fixed: Vec<String> = Param::ALL
         .iter()
-        .filter(|p| !swept(p.name()))
-        .filter(|p| !gain(**p) || laws.iter().any(|l| l.uses(**p)))
+        .filter(|p| !swept(p.name()) && plan.reads(**p))
         .map(|p| format!("{} = {}", p.name(), plan.base.values[p.index()]))
         .collect();
     for (k, o) in plan.own.iter().enumerate() {
-        if !swept(&o.name) {
+        if !swept(&o.name) && plan.reads_own(k) {
             let v = plan.base.values[crate::model::OWN_BASE + k];
             fixed.push(format!("{} = {v}", o.name));
         }
@@ -72,6 +58,9 @@ fn describe(plan: &Plan) -> String {
             a.len(),
             a.describe()
         ));
+    }
+    for w in plan.warnings() {
+        s.push_str(&format!("warning: {w}\n"));
     }
     s.push_str(&format!("points: {}\n", plan.total));
     let mut files = vec![];
@@ -119,6 +108,17 @@ fn describe(plan: &Plan) -> String {
     }
     for f in files {
         s.push_str(&format!("output: <out>/{}/{f}\n", plan.name));
+    }
+    let e = plan.estimate();
+    let threads = rayon::current_num_threads();
+    s.push_str(&format!(
+        "estimate: about {} of work ({} on {threads} threads) and {} of output (a cost model; machines differ)\n",
+        duration_text(e.core_seconds),
+        duration_text(e.core_seconds / threads as f64),
+        size_text(e.bytes)
+    ));
+    if e.suggests_chunks(plan.total) {
+        s.push_str("hint: a run this size is better resumable: respmap run --chunked (docs/large-sweeps.md)\n");
     }
     s
 }

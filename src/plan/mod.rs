@@ -11,9 +11,11 @@ use crate::spec::SpecFile;
 use crate::step::StepJob;
 
 mod charts;
+pub mod cost;
 pub mod defaults;
 mod display;
 mod network;
+mod reads;
 mod road;
 mod sweep;
 mod values;

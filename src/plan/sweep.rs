@@ -54,13 +54,7 @@ impl Axis {
                     let list: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
                     format!("{} [{}] {unit}", self.spacing, list.join(", "))
                 } else {
-                    format!(
-                        "{} {} .. {} {unit}, {} values",
-                        self.spacing,
-                        v[0],
-                        v[v.len() - 1],
-                        v.len()
-                    )
+                    format!("{} {} .. {} {unit}", self.spacing, v[0], v[v.len() - 1])
                 }
             }
             AxisValues::Layout(v) => v.join(", "),
@@ -194,11 +188,20 @@ pub(super) fn axes(
                 let p = match own_slot {
                     Some(_) => Param::C,
                     None => Param::from_name(other).ok_or_else(|| {
+                        let names = Param::ALL.map(|p| p.name());
+                        let known = names
+                            .iter()
+                            .copied()
+                            .chain(own.iter().map(|o| o.name.as_str()))
+                            .chain(["layout", "law", "sensor"]);
+                        let hint = crate::error::did_you_mean(other, known)
+                            .map(|m| format!("did you mean {m}? "))
+                            .unwrap_or_default();
                         key_err(
                             &key,
                             format!(
-                                "unknown sweep key; expected a model parameter ({}), an own parameter of [model.params], or layout, law, sensor",
-                                Param::ALL.map(|p| p.name()).join(", ")
+                                "unknown sweep key; {hint}expected a model parameter ({}), an own parameter of [model.params], or layout, law, sensor",
+                                names.join(", ")
                             ),
                         )
                     })?,

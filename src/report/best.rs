@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::report::chart::{num, with_unit};
+use crate::report::chart::num;
 use crate::report::map_file::MapFile;
 use crate::report::parquet::{ColData, Column, ParquetOut};
 
@@ -150,11 +150,11 @@ pub fn pareto(map: &MapFile, rows: &[usize], objectives: &[String]) -> Result<Ve
     Ok(front.into_iter().map(|(r, _)| r).collect())
 }
 
-fn show(c: &Column, r: usize) -> Option<String> {
+fn show(map: &MapFile, c: &Column, r: usize) -> Option<String> {
     let v = match &c.data {
         ColData::U64(v) => v[r].to_string(),
         ColData::I64(v) => v[r]?.to_string(),
-        ColData::F64(v) => with_unit(&c.name, v[r]?),
+        ColData::F64(v) => map.units.with_unit(&c.name, v[r]?),
         ColData::Str(v) => v[r].clone()?,
         ColData::ListF64(v) => {
             let parts: Vec<String> = v[r].iter().map(|x| num(*x)).collect();
@@ -169,7 +169,7 @@ pub fn describe_row(map: &MapFile, r: usize) -> String {
     map.data
         .columns
         .iter()
-        .filter_map(|c| show(c, r).map(|v| format!("  {:<16} {v}\n", c.name)))
+        .filter_map(|c| show(map, c, r).map(|v| format!("  {:<16} {v}\n", c.name)))
         .collect()
 }
 

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::report::chart::num;
+use crate::report::chart::{num, Units};
 use crate::report::parquet::{read_parquet, ColData, Column, ParquetIn};
 
 /// A value of a `--where key=value` filter, or of a column in one row.
@@ -22,16 +22,6 @@ impl Cell {
             Cell::Num(v) => num(*v),
             Cell::Text(s) => s.clone(),
             Cell::Null => "null".into(),
-        }
-    }
-
-    pub fn matches(&self, want: &str) -> bool {
-        match self {
-            Cell::Num(v) => want
-                .parse::<f64>()
-                .is_ok_and(|w| (v - w).abs() <= 1e-9 * v.abs().max(w.abs())),
-            Cell::Text(s) => s == want,
-            Cell::Null => want == "null",
         }
     }
 }
@@ -51,6 +41,8 @@ pub struct MapFile {
     pub path: PathBuf,
     pub name: String,
     pub data: ParquetIn,
+    /// The units of its columns.
+    pub units: Units,
 }
 
 impl MapFile {
@@ -68,10 +60,12 @@ impl MapFile {
             .ok()
             .and_then(|t| t.get("name").and_then(|v| v.as_str()).map(str::to_string))
             .unwrap_or_else(|| "respmap".into());
+        let units = Units::from_meta(&data.meta);
         Ok(MapFile {
             path: path.to_path_buf(),
             name,
             data,
+            units,
         })
     }
 
@@ -131,7 +125,10 @@ pub fn parse_wheres(w: &[String]) -> Result<Vec<(String, String)>> {
 }
 
 /// The rows of `keep` where every `key = value` of `wheres` holds (numbers to 1e-9 relative).
-/// A filter that leaves no row is an error listing the values there are.
+/// The rows of `keep` where every `key = value` of `wheres` holds. A number names the grid
+/// value it is at the precision it is written with (`1021` is 1020.69…, `910.3` is
+/// 910.3448…), or the value itself; a filter that names no value, or several, is an error
+/// listing the values there are, sorted and printed so that they can be typed back.
 pub fn filter_rows(
     map: &MapFile,
     mut keep: Vec<usize>,
@@ -140,16 +137,126 @@ pub fn filter_rows(
     for (k, v) in wheres {
         let c = map.column("--where", k)?;
         let before: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
-        keep.retain(|&r| cell(c, r).matches(v));
-        if keep.is_empty() {
-            let mut seen: Vec<String> = before.iter().map(Cell::show).collect();
-            seen.sort();
-            seen.dedup();
-            return Err(Error::input(
-                "--where",
-                format!("no row has {k} = {v}; its values are {}", seen.join(", ")),
-            ));
-        }
+        let target = resolve(k, v, &before)?;
+        keep.retain(|&r| cell(c, r) == target);
     }
     Ok(keep)
+}
+
+/// The value of a column that `want` names among `cells`.
+fn resolve(key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
+    let nums = distinct_numbers(cells);
+    if let (Ok(w), false) = (want.trim().parse::<f64>(), nums.is_empty()) {
+        if let Some(&x) = nums.iter().find(|&&x| same(x, w)) {
+            return Ok(Cell::Num(x));
+        }
+        let tol = written_tolerance(want.trim());
+        let near: Vec<f64> = nums
+            .iter()
+            .copied()
+            .filter(|x| (x - w).abs() <= tol)
+            .collect();
+        match near.as_slice() {
+            [x] => return Ok(Cell::Num(*x)),
+            [] => {}
+            more => return Err(Error::input(
+                "--where",
+                format!(
+                    "{key} = {want} could be any of {} at the precision written; give more digits",
+                    show_numbers(more).join(", ")
+                ),
+            )),
+        }
+    }
+    let exact = cells.iter().find(|c| match c {
+        Cell::Text(s) => s == want,
+        Cell::Null => want == "null",
+        Cell::Num(_) => false,
+    });
+    exact.cloned().ok_or_else(|| {
+        Error::input(
+            "--where",
+            format!(
+                "no row has {key} = {want}; its values are {}",
+                show_values(cells).join(", ")
+            ),
+        )
+    })
+}
+
+/// Numbers equal to rounding.
+fn same(x: f64, w: f64) -> bool {
+    (x - w).abs() <= SAME_NUMBER * x.abs().max(w.abs())
+}
+
+/// Two numbers within this relative distance are the same grid value.
+const SAME_NUMBER: f64 = 1e-9;
+/// The fewest significant digits a listed grid value is printed with.
+const MIN_DIGITS: usize = 4;
+
+/// The sorted distinct numbers among `cells`.
+fn distinct_numbers(cells: &[Cell]) -> Vec<f64> {
+    let mut v: Vec<f64> = cells
+        .iter()
+        .filter_map(|c| match c {
+            Cell::Num(x) => Some(*x),
+            _ => None,
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|a, b| same(*a, *b));
+    v
+}
+
+/// Half a unit in the last digit of a number as written: `1021` → 0.5, `910.3` → 0.05,
+/// `1.5e3` → 50.
+fn written_tolerance(s: &str) -> f64 {
+    let (mant, exp) = match s.find(['e', 'E']) {
+        Some(i) => (&s[..i], s[i + 1..].parse::<i32>().unwrap_or(0)),
+        None => (s, 0),
+    };
+    let decimals = mant.split_once('.').map_or(0, |(_, d)| d.len() as i32);
+    0.5 * 10f64.powi(exp - decimals)
+}
+
+/// `x` with `digits` significant digits, as the shortest text that reads back to that.
+fn with_digits(x: f64, digits: usize) -> String {
+    let rounded: f64 = format!("{:.*e}", digits - 1, x).parse().unwrap_or(x);
+    crate::report::parquet::csv_number(rounded)
+}
+
+/// Distinct numbers printed with the fewest digits (at least four) at which each printed
+/// value names its own number and no other.
+pub fn show_numbers(nums: &[f64]) -> Vec<String> {
+    for digits in MIN_DIGITS..=17 {
+        let shown: Vec<String> = nums.iter().map(|&x| with_digits(x, digits)).collect();
+        let unique = shown.iter().zip(nums).all(|(s, &x)| {
+            let (w, tol) = (s.parse::<f64>().unwrap_or(x), written_tolerance(s));
+            nums.iter().all(|&y| same(y, x) || (y - w).abs() > tol)
+        });
+        if unique {
+            return shown;
+        }
+    }
+    nums.iter().map(|x| format!("{x}")).collect()
+}
+
+/// The distinct values among `cells`: numbers sorted ascending ([`show_numbers`]), then
+/// texts sorted, then `null`.
+pub fn show_values(cells: &[Cell]) -> Vec<String> {
+    let mut out = show_numbers(&distinct_numbers(cells));
+    let mut texts: Vec<String> = cells
+        .iter()
+        .filter_map(|c| match c {
+            Cell::Text(s) => Some(s.clone()),
+            _ => None,
+        })
+        .collect();
+    texts.sort();
+    texts.dedup();
+    out.extend(texts);
+    if cells.contains(&Cell::Null) {
+        out.push("null".into());
+    }
+    out
 }

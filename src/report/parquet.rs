@@ -442,14 +442,31 @@ pub fn write_csv(dest: &Path, cols: &[(&str, Vec<f64>)]) -> Result<()> {
     let (staged, file) = Staged::create(dest)?;
     let mut w = std::io::BufWriter::new(file);
     let io = |e: std::io::Error| Error::file_because(dest, "cannot write CSV", e);
-    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
-    writeln!(w, "{}", names.join(",")).map_err(io)?;
-    let rows = cols.first().map(|c| c.1.len()).unwrap_or(0);
-    for r in 0..rows {
-        let line: Vec<String> = cols.iter().map(|c| format!("{}", c.1[r])).collect();
-        writeln!(w, "{}", line.join(",")).map_err(io)?;
-    }
+    csv_rows(&mut w, cols).map_err(io)?;
     w.flush().map_err(io)?;
     drop(w);
     staged.commit()
+}
+
+/// The CSV text of `cols` (a header, then one line per row) into `w`.
+pub fn csv_rows(w: &mut impl std::io::Write, cols: &[(&str, Vec<f64>)]) -> std::io::Result<()> {
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    writeln!(w, "{}", names.join(","))?;
+    let rows = cols.first().map(|c| c.1.len()).unwrap_or(0);
+    for r in 0..rows {
+        let line: Vec<String> = cols.iter().map(|c| csv_number(c.1[r])).collect();
+        writeln!(w, "{}", line.join(","))?;
+    }
+    Ok(())
+}
+
+/// A number as CSV text: the shortest digits that read back to the same f64, in scientific
+/// notation where plain decimals would need a run of zeros (|x| < 1e-4 or ≥ 1e16).
+pub fn csv_number(x: f64) -> String {
+    let a = x.abs();
+    if x != 0.0 && x.is_finite() && !(1e-4..1e16).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }

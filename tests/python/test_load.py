@@ -178,3 +178,22 @@ def test_best_and_pareto_agree_with_a_brute_force_pandas_search(tmp_path):
     assert list(front["acc_wk_rms"]) == sorted(front["acc_wk_rms"])
     meta = pq.ParquetFile(tmp_path / "p.parquet").schema_arrow.metadata
     assert meta[b"respmap.selection"].startswith(b"pareto acc_wk_rms,travel_rms")
+
+
+def test_counts_stay_integers_with_the_nullable_read(tmp_path):
+    """A failed point makes switches/sliding null: the default pandas read turns them into
+    float64, the nullable read the README gives keeps them integers (Int64 with <NA>)."""
+    spec = tmp_path / "f.toml"
+    spec.write_text('name = "f"\n[model]\nb = 0.0\nc = 0.0\n[time]\n[sweep]\nk2 = [0.0, 1000.0]\n')
+    out = tmp_path / "o"
+    subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(out)], check=True)
+    path = out / "f" / "time.parquet"
+    plain = pd.read_parquet(path)
+    assert (plain["status"] != "ok").sum() == 1
+    assert plain["switches"].dtype == "float64"
+    nullable = pd.read_parquet(path, dtype_backend="numpy_nullable")
+    assert str(nullable["switches"].dtype) == "Int64"
+    assert nullable["switches"].isna().sum() == 1
+    units = dict(kv.split("=") for kv in
+                 pq.ParquetFile(path).schema_arrow.metadata[b"respmap.units"].decode().split(";"))
+    assert units["zs_peak"] == "m" and units["k2"] == "N/m" and units["switches"] == "count"

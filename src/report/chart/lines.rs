@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::scale::Scale;
-use super::{err, label, render, with_unit, Drawn, AXIS, TICK, TITLE};
+use super::{err, render, Drawn, Units, AXIS, TICK, TITLE};
 use crate::error::{Error, Result};
 use crate::report::map_file::{cell, Cell, MapFile};
 use crate::report::parquet::{ColData, Column};
@@ -28,6 +28,8 @@ pub struct Lines {
     pub log_x: bool,
     pub log_y: bool,
     pub series: Vec<Series>,
+    /// The units of x and y (the files').
+    pub units: Units,
 }
 
 fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, l: &Lines) -> Drawn {
@@ -86,8 +88,8 @@ fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, l: &Lines) -> D
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc(label(&l.x_name))
-        .y_desc(label(&l.y_name))
+        .x_desc(l.units.label(&l.x_name))
+        .y_desc(l.units.label(&l.y_name))
         .axis_desc_style(AXIS)
         .label_style(TICK)
         .light_line_style(BLACK.mix(0.05))
@@ -158,9 +160,9 @@ pub fn peaks(l: &Lines) -> String {
                 "{}: max {} = {} at {} = {}",
                 s.label,
                 l.y_name,
-                with_unit(&l.y_name, *v),
+                l.units.with_unit(&l.y_name, *v),
                 l.x_name,
-                with_unit(&l.x_name, s.x[k])
+                l.units.with_unit(&l.x_name, s.x[k])
             ))
         })
         .collect();
@@ -195,6 +197,7 @@ pub fn history(files: &[(PathBuf, String)], y: &str) -> Result<Lines> {
         log_x: false,
         log_y: false,
         series,
+        units: Units::default(),
     })
 }
 
@@ -248,6 +251,7 @@ pub fn frf(path: &Path, output: &str, points: &[u64]) -> Result<Lines> {
         log_x: true,
         log_y: true,
         series,
+        units: m.units.clone(),
     })
 }
 
@@ -273,7 +277,7 @@ fn describe_points(m: &MapFile) -> BTreeMap<u64, String> {
             let parts: Vec<String> = varying
                 .iter()
                 .filter_map(|c| match cell(c, r) {
-                    Cell::Num(v) => Some(format!("{} = {}", c.name, with_unit(&c.name, v))),
+                    Cell::Num(v) => Some(format!("{} = {}", c.name, m.units.with_unit(&c.name, v))),
                     Cell::Text(t) => Some(format!("{} = {t}", c.name)),
                     Cell::Null => None,
                 })

@@ -7,9 +7,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::scale::{nice_ticks, Axis, Scale};
-use super::{err, label, num, render, with_unit, Drawn, AXIS, TICK, TITLE};
+use super::{err, num, render, Drawn, Units, AXIS, TICK, TITLE};
 use crate::error::{Error, Result};
-use crate::report::map_file::{cell, filter_rows, Cell, MapFile};
+use crate::report::map_file::{cell, filter_rows, show_values, Cell, MapFile};
 use crate::report::parquet::{ColData, Column};
 
 /// One metric over two swept axes, every other swept axis fixed.
@@ -22,6 +22,8 @@ pub struct Slice {
     pub z: Vec<Option<f64>>,
     /// The fixed `--where` values and the axes that hold a single value, as `key = value`.
     pub fixed: Vec<String>,
+    /// The units of x, y and z (the map's).
+    pub units: Units,
 }
 
 /// Takes the slice of `map` for the chart: z over x and y where every `wheres` holds. Any
@@ -47,11 +49,8 @@ pub fn slice(
         if name == x || name == y {
             continue;
         }
-        let mut vals: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
-        vals.dedup_by(|a, b| a == b);
-        let mut distinct: Vec<String> = vals.iter().map(Cell::show).collect();
-        distinct.sort();
-        distinct.dedup();
+        let vals: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
+        let distinct = show_values(&vals);
         if distinct.len() > 1 {
             return Err(Error::input(
                 "--where",
@@ -67,6 +66,13 @@ pub fn slice(
         keep.iter()
             .map(|&r| match cell(c, r) {
                 Cell::Num(v) => Ok(v),
+                Cell::Null => Err(Error::input(
+                    key,
+                    format!(
+                        "{} is null in a row here: that row's job does not read it (a law that does not use it, a layout without it, or the frequency job, which reads c only); fix the rows with --where (e.g. law or layout) or pick an axis the job reads",
+                        c.name
+                    ),
+                )),
                 other => Err(Error::input(
                     key,
                     format!(
@@ -114,6 +120,7 @@ pub fn slice(
         z_name: z.to_string(),
         z: zs,
         fixed,
+        units: map.units.clone(),
     })
 }
 
@@ -142,11 +149,11 @@ pub fn best_text(s: &Slice, max: bool) -> Option<String> {
         "{} {} = {} at {} = {}, {} = {}",
         if max { "max" } else { "min" },
         s.z_name,
-        with_unit(&s.z_name, v),
+        s.units.with_unit(&s.z_name, v),
         s.x.name,
-        with_unit(&s.x.name, s.x.values[i]),
+        s.units.with_unit(&s.x.name, s.x.values[i]),
         s.y.name,
-        with_unit(&s.y.name, s.y.values[j])
+        s.units.with_unit(&s.y.name, s.y.values[j])
     ))
 }
 
@@ -243,8 +250,8 @@ fn draw_map<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc(label(&s.x.name))
-        .y_desc(label(&s.y.name))
+        .x_desc(s.units.label(&s.x.name))
+        .y_desc(s.units.label(&s.y.name))
         .axis_desc_style(AXIS)
         .label_style(TICK)
         .x_labels(8)
@@ -328,7 +335,7 @@ fn draw_map<DB: DrawingBackend>(
     )
     .map_err(err)?;
     bar.draw(&Text::new(
-        label(&s.z_name),
+        s.units.label(&s.z_name),
         (4, h as i32 - 70 - 40 - 50),
         TICK.into_font(),
     ))

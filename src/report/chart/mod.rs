@@ -58,6 +58,46 @@ pub fn unit(name: &str) -> Option<&'static str> {
     Some(u)
 }
 
+/// The units of a file's columns: what its metadata says (`respmap.units`, written by every
+/// map), else the unit a column of that name has in respmap's files ([`unit`]: histories,
+/// and maps from before the metadata).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Units(pub std::collections::BTreeMap<String, String>);
+
+impl Units {
+    /// From a file's key-value metadata.
+    pub fn from_meta(meta: &std::collections::BTreeMap<String, String>) -> Units {
+        let pairs = meta.get("respmap.units").map_or("", String::as_str);
+        Units(
+            pairs
+                .split(';')
+                .filter_map(|kv| kv.split_once('='))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+        )
+    }
+
+    pub fn unit(&self, name: &str) -> Option<&str> {
+        self.0.get(name).map(String::as_str).or_else(|| unit(name))
+    }
+
+    /// `name (unit)`, or the name alone.
+    pub fn label(&self, name: &str) -> String {
+        match self.unit(name) {
+            Some(u) => format!("{name} ({u})"),
+            None => name.to_string(),
+        }
+    }
+
+    /// `value unit`.
+    pub fn with_unit(&self, name: &str, v: f64) -> String {
+        match self.unit(name) {
+            Some("1") | Some("count") | None => num(v),
+            Some(u) => format!("{} {u}", num(v)),
+        }
+    }
+}
+
 /// `name (unit)`, or the name alone.
 pub fn label(name: &str) -> String {
     match unit(name) {

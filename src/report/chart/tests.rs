@@ -23,6 +23,7 @@ fn slice_of(f: impl Fn(f64, f64) -> f64, log_y: bool) -> Slice {
         z_name: "zs_peak".into(),
         z,
         fixed: vec![],
+        units: Units::default(),
     }
 }
 

@@ -1,0 +1,145 @@
+//! What a run of the plan will cost, before it runs: a per-job cost model (core-seconds per
+//! point, measured on the benchmark machine, docs/benchmarks.md) and the output's size.
+//! An estimate: machines differ by a factor of two either way.
+
+use super::Plan;
+use crate::control::Law;
+
+/// Core-seconds per simulated second of an exact step response: the passive damper, and a
+/// switching law (on-off).
+const EXACT_PASSIVE_PER_SECOND: f64 = 8e-6;
+const EXACT_SWITCHING_PER_SECOND: f64 = 2e-5;
+/// Core-seconds per RK4 step (the continuous laws on the step road, the simulated road).
+const RK4_STEP: f64 = 3e-7;
+/// Core-seconds per point of the frequency job, and per frequency.
+const FREQUENCY_POINT: f64 = 1.1e-5;
+const FREQUENCY_PER_FREQUENCY: f64 = 1e-8;
+/// Core-seconds per point of the analytic random-road job.
+const RMS_POINT: f64 = 1e-5;
+/// Bytes per row of the written files (ZSTD Parquet, large maps).
+const TIME_ROW_BYTES: f64 = 64.0;
+const RANDOM_ROW_BYTES: f64 = 96.0;
+const FREQUENCY_ROW_BYTES: f64 = 136.0;
+const CURVE_ROW_BYTES: f64 = 44.0;
+const RMS_ROW_BYTES: f64 = 28.0;
+/// Bytes of a file's footer (schema, the spec, metadata).
+const FILE_BYTES: f64 = 8_000.0;
+/// Beyond this many core-seconds, or this many points, `plan` suggests `--chunked`.
+const CHUNKED_HINT_SECONDS: f64 = 600.0;
+const CHUNKED_HINT_POINTS: u64 = 1_000_000;
+
+/// The estimated work and output of a plan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Core-seconds of work.
+    pub core_seconds: f64,
+    /// Bytes of output.
+    pub bytes: f64,
+}
+
+impl Estimate {
+    /// Whether a run this size is better made resumable.
+    pub fn suggests_chunks(&self, points: u64) -> bool {
+        self.core_seconds > CHUNKED_HINT_SECONDS || points > CHUNKED_HINT_POINTS
+    }
+}
+
+impl Plan {
+    /// The estimated core-seconds and bytes of a run.
+    pub fn estimate(&self) -> Estimate {
+        let n = self.total as f64;
+        let (mut secs, mut bytes) = (0.0, 0.0);
+        if self.time {
+            // The laws share the points equally.
+            let laws = self.laws();
+            let per: f64 = laws
+                .iter()
+                .map(|l| match l {
+                    Law::Passive => EXACT_PASSIVE_PER_SECOND * self.duration,
+                    l if l.continuous() => RK4_STEP * self.duration / self.dt,
+                    _ => EXACT_SWITCHING_PER_SECOND * self.duration,
+                })
+                .sum::<f64>()
+                / laws.len() as f64;
+            secs += n * per;
+            bytes += n * TIME_ROW_BYTES;
+        }
+        if let Some(rt) = &self.random_time {
+            let dt = crate::road::simulated::step_for(&rt.road, 0.0);
+            let steps =
+                f64::from(rt.realisations) * (rt.record + crate::road::simulated::WARM_UP) / dt;
+            secs += n * RK4_STEP * steps;
+            bytes += n * RANDOM_ROW_BYTES;
+        }
+        if let Some(g) = &self.frequency {
+            let f = g.hz.len() as f64;
+            secs += n * (FREQUENCY_POINT + FREQUENCY_PER_FREQUENCY * f);
+            bytes += n * FREQUENCY_ROW_BYTES;
+            if g.curves {
+                bytes += n * f * CURVE_ROW_BYTES;
+            }
+        }
+        if self.rms.is_some() {
+            secs += n * RMS_POINT;
+            bytes += n * RMS_ROW_BYTES;
+        }
+        let files = [
+            self.time || self.random_time.is_some(),
+            self.frequency.is_some(),
+            self.frequency.as_ref().is_some_and(|g| g.curves),
+            self.rms.is_some(),
+        ]
+        .iter()
+        .filter(|f| **f)
+        .count() as f64;
+        Estimate {
+            core_seconds: secs,
+            bytes: bytes + files * FILE_BYTES,
+        }
+    }
+}
+
+/// A duration in words: "40 ms", "3.2 s", "12 min", "2.5 h".
+pub fn duration_text(secs: f64) -> String {
+    if secs < 1.0 {
+        format!("{:.0} ms", (secs * 1e3).max(1.0))
+    } else if secs < 120.0 {
+        format!("{secs:.1} s")
+    } else if secs < 7200.0 {
+        format!("{:.0} min", secs / 60.0)
+    } else {
+        format!("{:.1} h", secs / 3600.0)
+    }
+}
+
+/// A size in words: "85 kB", "1.3 GB".
+pub fn size_text(bytes: f64) -> String {
+    let units = ["B", "kB", "MB", "GB", "TB"];
+    let mut v = bytes;
+    let mut k = 0;
+    while v >= 1000.0 && k + 1 < units.len() {
+        v /= 1000.0;
+        k += 1;
+    }
+    if v < 10.0 && k > 0 {
+        format!("{v:.1} {}", units[k])
+    } else {
+        format!("{v:.0} {}", units[k])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_and_sizes_read_as_words() {
+        assert_eq!(duration_text(0.04), "40 ms");
+        assert_eq!(duration_text(3.21), "3.2 s");
+        assert_eq!(duration_text(720.0), "12 min");
+        assert_eq!(duration_text(9000.0), "2.5 h");
+        assert_eq!(size_text(850.0), "850 B");
+        assert_eq!(size_text(131_597.0), "132 kB");
+        assert_eq!(size_text(1.3e9), "1.3 GB");
+    }
+}

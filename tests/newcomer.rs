@@ -1,0 +1,283 @@
+//! What a newcomer meets in the first hour: values typed back into `--where`, units per job,
+//! warnings for axes that do nothing, readable summaries and numbers, suggestions for typos,
+//! chunk sizes read from disk.
+
+#[allow(unused_imports)]
+use crate::util::*;
+
+fn stderr(a: &assert_cmd::assert::Assert) -> String {
+    String::from_utf8(a.get_output().stderr.clone()).unwrap()
+}
+
+fn out_text(a: &assert_cmd::assert::Assert) -> String {
+    String::from_utf8(a.get_output().stdout.clone()).unwrap()
+}
+
+/// `--where` takes a value as printed (four digits names the grid value it rounds to), and a
+/// value that names none lists the values sorted as numbers, each of which types back.
+#[test]
+fn where_takes_the_values_it_prints() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", include_str!("specs/cmax30.toml"));
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let map = out.join("cmax30/time.parquet");
+    let m = map.to_str().unwrap();
+    let best = |w: &str| {
+        bin()
+            .args(["best", m, "--minimize", "zs_peak", "--where", w])
+            .assert()
+    };
+    // 1020.689… printed as 1021.
+    let a = best("c_max=1021").success();
+    assert!(
+        out_text(&a).contains("c_max            1021 Ns/m"),
+        "{}",
+        out_text(&a)
+    );
+    let e = stderr(&best("c_max=1000").code(2));
+    let listed = e
+        .split("its values are ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{e}"))
+        .trim();
+    let values: Vec<&str> = listed.split(", ").collect();
+    assert_eq!(values.len(), 30, "{e}");
+    assert_eq!(&values[..3], &["800", "910.3", "1021"], "{e}");
+    let nums: Vec<f64> = values.iter().map(|v| v.parse().unwrap()).collect();
+    assert!(
+        nums.windows(2).all(|w| w[0] < w[1]),
+        "sorted as numbers: {e}"
+    );
+    for v in values {
+        best(&format!("c_max={v}")).success();
+    }
+}
+
+/// The frequency job's peaks are gains: `best` prints them in m/m and (m/s²)/m, and every map
+/// carries its columns' units, own parameters included, in its metadata.
+#[test]
+fn units_come_from_the_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "f.toml",
+        "name = \"f\"\n[frequency]\npoints = 50\n[sweep]\nb = [220.0, 500.0]\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let map = out.join("f/frequency.parquet");
+    let a = bin()
+        .args(["best", map.to_str().unwrap(), "--minimize", "zs_peak"])
+        .assert()
+        .success();
+    let text = out_text(&a);
+    assert!(
+        text.contains(" m/m\n") && text.contains("(m/s²)/m"),
+        "{text}"
+    );
+    assert!(
+        !text.contains("zs_peak          ") || !text.contains(" m\n  zs_peak_freq"),
+        "{text}"
+    );
+    let t = respmap::report::parquet::read_parquet(&map).unwrap();
+    let units = &t.meta["respmap.units"];
+    assert!(
+        units.contains("zs_peak=m/m") && units.contains("b=kg"),
+        "{units}"
+    );
+    // An own parameter's unit follows the element that reads it.
+    let custom = write(
+        dir.path(),
+        "c.toml",
+        &format!(
+            "name = \"c\"\n[model]\nlayout = \"custom\"\n[model.params]\nkc = 10000.0\n{}[time]\nduration = 0.5\n",
+            include_str!("specs/seed-network.toml").replace("value = \"k2\"", "value = \"kc\"")
+        ),
+    );
+    run_args(&custom, &out, &[]).success();
+    let t = respmap::report::parquet::read_parquet(&out.join("c/time.parquet")).unwrap();
+    assert!(t.meta["respmap.units"].contains("kc=N/m"), "{:?}", t.meta);
+}
+
+/// An axis no job reads is a `warning:` line in `plan` and `run`, naming it and why; `plan`
+/// lists only the fixed values some job reads; a run's summary names the failing job.
+#[test]
+fn axes_that_do_nothing_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "i.toml", include_str!("specs/idle-axes.toml"));
+    let plan = out_text(
+        &bin()
+            .args(["plan", spec.to_str().unwrap()])
+            .assert()
+            .success(),
+    );
+    assert!(
+        plan.contains(
+            "warning: sweep.c_max: the spec's jobs (frequency) compute the passive linear system"
+        ),
+        "{plan}"
+    );
+    assert!(
+        plan.contains("warning: sweep.b: no element of the layout (conventional) has the value b"),
+        "{plan}"
+    );
+    assert!(!plan.contains("warning: sweep.k1"), "{plan}");
+    assert!(plan.contains("estimate: about"), "{plan}");
+    let out = dir.path().join("o");
+    let run = stderr(
+        &bin()
+            .args(["run", spec.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .assert()
+            .success(),
+    );
+    assert!(run.contains("warning: sweep.c_max:"), "{run}");
+    // On-off reads c_min and c_max, not c: the time job's plan does not list c.
+    let onoff = write(dir.path(), "o.toml", include_str!("specs/small.toml"));
+    let plan = out_text(
+        &bin()
+            .args(["plan", onoff.to_str().unwrap()])
+            .assert()
+            .success(),
+    );
+    let fixed = plan.lines().find(|l| l.starts_with("fixed:")).unwrap();
+    assert!(
+        fixed.contains("c_min = 800") && !fixed.contains(" c = 944"),
+        "{fixed}"
+    );
+    // A failing frequency point (ISD at b = 0: undamped inside the band) is named by its job.
+    let f = write(
+        dir.path(),
+        "fail.toml",
+        "name = \"fail\"\n[frequency]\npoints = 20\n[sweep]\nb = [0.0, 220.0]\n",
+    );
+    let said = stderr(
+        &bin()
+            .args(["run", f.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .assert()
+            .success(),
+    );
+    assert!(
+        said.contains("2 points, 1 failed (frequency 1), in "),
+        "{said}"
+    );
+}
+
+/// Typos get a suggestion, naming the table and key.
+#[test]
+fn near_misses_of_keys_are_suggested() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, needle) in [
+        (
+            "[model]\nc_maxx = 1.0\n[time]\n",
+            "model.c_maxx: unknown key in",
+        ),
+        ("[model]\nc_maxx = 1.0\n[time]\n", "did you mean `c_max`?"),
+        (
+            "[time]\n[sweep]\nc_maxx = [1.0]\n",
+            "sweep.c_maxx: unknown sweep key; did you mean c_max?",
+        ),
+    ] {
+        let spec = write(dir.path(), "t.toml", &format!("name = \"t\"\n{body}"));
+        let e = stderr(
+            &bin()
+                .args(["plan", spec.to_str().unwrap()])
+                .assert()
+                .code(2),
+        );
+        assert!(e.contains(needle), "{e}");
+    }
+}
+
+/// `simulate` writes numbers in their shortest round-trip form and exits quietly when its
+/// reader closes the pipe.
+#[test]
+fn simulate_numbers_read_back_and_a_closed_pipe_is_not_an_error() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", include_str!("specs/small.toml"));
+    let a = bin()
+        .args(["simulate", spec.to_str().unwrap()])
+        .assert()
+        .success();
+    let text = out_text(&a);
+    for field in text.lines().skip(1).flat_map(|l| l.split(',')) {
+        // No run of leading zeros: small numbers are written in scientific notation.
+        assert!(
+            !field.trim_start_matches('-').starts_with("0.0000"),
+            "{field}"
+        );
+        let v: f64 = field.parse().unwrap();
+        assert_eq!(
+            respmap::report::parquet::csv_number(v)
+                .parse::<f64>()
+                .unwrap(),
+            v
+        );
+    }
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("respmap"))
+        .args(["simulate", spec.to_str().unwrap(), "--dt-out", "0.00001"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("t,"), "{first}");
+    let done = child.wait_with_output().unwrap();
+    assert!(done.status.success(), "{:?}", done);
+    assert!(
+        done.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+}
+
+/// `status` and `merge` read the chunk size from the chunks; a wrong one is named with the
+/// value that fits, and no message suggests deleting results.
+#[test]
+fn status_reads_the_chunk_size_from_the_chunks() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", include_str!("specs/small.toml"));
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &["--chunked", "--chunk-points", "3"]).success();
+    let s = out_text(
+        &bin()
+            .args(["status", spec.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .assert()
+            .success(),
+    );
+    assert!(s.contains("3 of 3 chunks"), "{s}");
+    bin()
+        .args(["merge", spec.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let e = stderr(&run_args(&spec, &out, &["--chunked", "--chunk-points", "4"]).code(2));
+    assert!(e.contains("--chunk-points 3"), "{e}");
+    assert!(!e.contains("remove"), "{e}");
+}
+
+/// `results/index.md` names the folder the specs came from.
+#[test]
+fn the_index_names_the_sweeps_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweeps = dir.path().join("my-specs");
+    std::fs::create_dir(&sweeps).unwrap();
+    write(&sweeps, "b.toml", include_str!("specs/night-b.toml"));
+    let out = dir.path().join("res");
+    bin()
+        .args(["nightly", "--sweeps"])
+        .arg(&sweeps)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let index = std::fs::read_to_string(out.join("index.md")).unwrap();
+    assert!(index.contains("my-specs/`"), "{index}");
+}
