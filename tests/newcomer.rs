@@ -281,3 +281,34 @@ fn the_index_names_the_sweeps_folder() {
     let index = std::fs::read_to_string(out.join("index.md")).unwrap();
     assert!(index.contains("my-specs/`"), "{index}");
 }
+
+/// A reader that closes the pipe at once (`| head -0`) is no error for the commands that
+/// print: exit 0, nothing on stderr.
+#[test]
+fn printing_commands_exit_quietly_on_a_closed_pipe() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", include_str!("specs/small.toml"));
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let map = out.join("small/time.parquet");
+    let spec_s = spec.to_str().unwrap();
+    for args in [
+        vec!["best", map.to_str().unwrap(), "--minimize", "zs_peak"],
+        vec!["plan", spec_s],
+    ] {
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("respmap"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let done = child.wait_with_output().unwrap();
+        assert!(done.status.success(), "{args:?}: {done:?}");
+        assert!(
+            done.stderr.is_empty(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&done.stderr)
+        );
+    }
+}

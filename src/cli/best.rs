@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::{load, BestArgs};
+use super::{load, say, BestArgs};
 use crate::error::{Error, Result};
 use crate::plan::DEFAULT_MAX_POINTS;
 
@@ -87,13 +87,13 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
     };
     if let Some((objective, max)) = &objective {
         let r = optimum(&map, &rows, objective, *max)?;
-        println!(
-            "{} {objective}{cond}: {} of {total} points feasible; the best is point {}:",
+        say(&format!(
+            "{} {objective}{cond}: {} of {total} points feasible; the best is point {}:\n",
             if *max { "maximise" } else { "minimise" },
             rows.len(),
             r
-        );
-        print!("{}", describe_row(&map, r));
+        ))?;
+        say(&describe_row(&map, r))?;
     }
     if !a.pareto.is_empty() {
         let front = pareto(&map, &rows, &a.pareto)?;
@@ -102,13 +102,13 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
         });
         let selection = format!("pareto {}{cond}", a.pareto.join(","));
         write_rows(&map, &front, &out, &selection)?;
-        println!(
-            "Pareto set of {}{cond}: {} of {} feasible points, written to {}",
+        say(&format!(
+            "Pareto set of {}{cond}: {} of {} feasible points, written to {}\n",
             a.pareto.join(", "),
             front.len(),
             rows.len(),
             out.display()
-        );
+        ))?;
     }
     Ok(())
 }

@@ -256,6 +256,18 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::Internal(format!("worker pool: {e}")))
 }
 
+/// Writes `text` to standard output. A reader that closed the pipe (`respmap best … | head -1`)
+/// has what it wanted: that is not an error, and nothing more is written.
+pub(crate) fn say(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(Error::file_because("standard output", "cannot write", e)),
+        Ok(()) => Ok(()),
+    }
+}
+
 /// Runs one command; `main` prints the error chain and picks the exit code.
 pub fn main_with(cli: Cli) -> Result<()> {
     match cli.command {
@@ -265,20 +277,15 @@ pub fn main_with(cli: Cli) -> Result<()> {
         Command::Nightly(args) => run::nightly(args),
         Command::Status(run) => {
             let (plan, ch) = run.load()?;
-            print!("{}", chunks::status(&plan, &run.out, &ch)?);
-            Ok(())
+            say(&chunks::status(&plan, &run.out, &ch)?)
         }
         Command::Merge(run) => {
             let (plan, ch) = run.load()?;
-            for p in chunks::merge(&plan, &run.out, &ch)? {
-                println!("{}", p.display());
-            }
-            Ok(())
+            let files = chunks::merge(&plan, &run.out, &ch)?;
+            let lines: String = files.iter().map(|p| format!("{}\n", p.display())).collect();
+            say(&lines)
         }
-        Command::Plan { spec, max_points } => {
-            print!("{}", load(&spec, max_points)?);
-            Ok(())
-        }
+        Command::Plan { spec, max_points } => say(&load(&spec, max_points)?.to_string()),
         Command::Simulate(args) => simulate::simulate(args),
     }
 }

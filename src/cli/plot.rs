@@ -37,7 +37,7 @@ pub(super) fn plot(cmd: PlotCommand) -> Result<()> {
             };
             chart::plot_map(&s, best, &out)?;
             if let Some(b) = best.and_then(|m| chart::best_text(&s, m)) {
-                println!("{b}");
+                super::say(&format!("{b}\n"))?;
             }
             out
         }

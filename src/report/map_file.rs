@@ -159,13 +159,15 @@ fn resolve(key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
         match near.as_slice() {
             [x] => return Ok(Cell::Num(*x)),
             [] => {}
-            more => return Err(Error::input(
-                "--where",
-                format!(
+            more => {
+                return Err(Error::input(
+                    "--where",
+                    format!(
                     "{key} = {want} could be any of {} at the precision written; give more digits",
                     show_numbers(more).join(", ")
                 ),
-            )),
+                ))
+            }
         }
     }
     let exact = cells.iter().find(|c| match c {
