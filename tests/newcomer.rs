@@ -312,3 +312,60 @@ fn printing_commands_exit_quietly_on_a_closed_pipe() {
         );
     }
 }
+
+/// The help of `plan` and `simulate` says what SPEC and --max-points are; a large plan hints
+/// at --chunked; a chart over a column the map's job does not read says why it is null.
+#[test]
+fn help_hints_and_null_axes_say_what_they_mean() {
+    for cmd in ["plan", "simulate"] {
+        let h = out_text(&bin().args([cmd, "--help"]).assert().success());
+        assert!(h.contains("The sweep spec (TOML)"), "{h}");
+    }
+    let h = out_text(&bin().args(["plan", "--help"]).assert().success());
+    assert!(h.contains("Largest grid allowed"), "{h}");
+    let dir = tempfile::tempdir().unwrap();
+    let big = write(
+        dir.path(),
+        "big.toml",
+        "name = \"big\"\n[control]\nlaw = \"on-off\"\n[time]\n[sweep]\nb = { start = 0.0, stop = 1000.0, steps = 2000 }\nk2 = { start = 1e3, stop = 1e5, steps = 1000 }\n",
+    );
+    let plan = out_text(
+        &bin()
+            .args(["plan", big.to_str().unwrap()])
+            .assert()
+            .success(),
+    );
+    assert!(
+        plan.contains("hint: a run this size is better resumable: respmap run --chunked"),
+        "{plan}"
+    );
+    // c_max is null in a frequency map (the job reads c): the chart says so.
+    let f = write(
+        dir.path(),
+        "f.toml",
+        "name = \"f\"\n[frequency]\npoints = 20\n[sweep]\nb = [220.0, 500.0]\nc_max = [1500.0, 2000.0]\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&f, &out, &[]).success();
+    let map = out.join("f/frequency.parquet");
+    let e = stderr(
+        &bin()
+            .args([
+                "plot",
+                "map",
+                map.to_str().unwrap(),
+                "--x",
+                "b",
+                "--y",
+                "c_max",
+                "--z",
+                "zs_peak",
+            ])
+            .assert()
+            .code(2),
+    );
+    assert!(
+        e.contains("c_max is null in a row here: that row's job does not read it"),
+        "{e}"
+    );
+}
