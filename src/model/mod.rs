@@ -137,6 +137,21 @@ impl Param {
         }
     }
 
+    /// Whether the parameter belongs to a semi-active law (the damper's band, the laws' gains,
+    /// the dead band) rather than to an element of the suspension.
+    pub fn is_law_param(self) -> bool {
+        matches!(
+            self,
+            Param::CMin
+                | Param::CMax
+                | Param::CSky
+                | Param::CGnd
+                | Param::Alpha
+                | Param::OmegaX
+                | Param::DeadBand
+        )
+    }
+
     pub fn quantity(self) -> Quantity {
         match self {
             Param::Ms | Param::Mu => Quantity::Mass,

@@ -216,30 +216,15 @@ impl Plan {
     /// Whether parameter `p` matters to the frequency job at `pt`: the passive linear
     /// system uses c as the controlled damper's value whatever the law.
     pub fn uses_frequency(&self, pt: &Point, p: Param) -> bool {
-        match p {
-            Param::CMin
-            | Param::CMax
-            | Param::CSky
-            | Param::CGnd
-            | Param::Alpha
-            | Param::OmegaX
-            | Param::DeadBand => false,
-            _ => self.layout(&pt.layout).uses(p),
-        }
+        !p.is_law_param() && self.layout(&pt.layout).uses(p)
     }
 
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
-        match p {
-            Param::C
-            | Param::CMin
-            | Param::CMax
-            | Param::CSky
-            | Param::CGnd
-            | Param::Alpha
-            | Param::OmegaX
-            | Param::DeadBand => pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C),
-            _ => self.layout(&pt.layout).uses(p),
+        if p == Param::C || p.is_law_param() {
+            pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C)
+        } else {
+            self.layout(&pt.layout).uses(p)
         }
     }
 

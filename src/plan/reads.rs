@@ -59,17 +59,7 @@ impl Plan {
     fn idle_reason(&self, p: Param) -> String {
         let kinds = self.kinds();
         let layouts: Vec<&str> = kinds.iter().map(|k| k.layout.as_str()).collect();
-        let law_param = matches!(
-            p,
-            Param::CMin
-                | Param::CMax
-                | Param::CSky
-                | Param::CGnd
-                | Param::Alpha
-                | Param::OmegaX
-                | Param::DeadBand
-        );
-        if !law_param && !kinds.iter().any(|k| self.layout(&k.layout).uses(p)) {
+        if !p.is_law_param() && !kinds.iter().any(|k| self.layout(&k.layout).uses(p)) {
             let mut l = layouts.clone();
             l.dedup();
             return format!(
