@@ -129,7 +129,7 @@ impl Plan {
             values,
         };
 
-        let axes = sweep::axes(&spec.sweep, custom.is_some(), &own)?;
+        let axes = sweep::axes(&spec.sweep, custom.is_some(), &own, max_points)?;
 
         check_band(&base, &axes)?;
         let total = grid_size(&axes, max_points)?;
@@ -477,17 +477,16 @@ mod tests {
         s.parse::<toml::Table>().unwrap()
     }
 
+    const LIMIT: u64 = DEFAULT_MAX_POINTS;
+
     #[test]
     fn ranges_include_both_ends() {
-        let (v, _) =
-            expand_range("sweep.b", &table("start = 0.0\nstop = 1000.0\nsteps = 51")).unwrap();
+        let b = table("start = 0.0\nstop = 1000.0\nsteps = 51");
+        let (v, _) = expand_range("sweep.b", &b, LIMIT).unwrap();
         assert_eq!(v.len(), 51);
         assert_eq!((v[0], v[50], v[1]), (0.0, 1000.0, 20.0));
-        let (v, s) = expand_range(
-            "sweep.k2",
-            &table("start = 1e3\nstop = 1e5\nsteps = 3\nspacing = \"log\""),
-        )
-        .unwrap();
+        let k2 = table("start = 1e3\nstop = 1e5\nsteps = 3\nspacing = \"log\"");
+        let (v, s) = expand_range("sweep.k2", &k2, LIMIT).unwrap();
         assert_eq!(s, "log");
         assert_eq!(v[0], 1e3);
         assert!((v[1] - 1e4).abs() < 1e-9);
@@ -496,13 +495,22 @@ mod tests {
 
     #[test]
     fn bad_ranges_name_the_key() {
-        let e = expand_range("sweep.b", &table("start = 0.0\nstop = 1.0\nsteps = 0")).unwrap_err();
+        let zero = table("start = 0.0\nstop = 1.0\nsteps = 0");
+        let e = expand_range("sweep.b", &zero, LIMIT).unwrap_err();
         assert_eq!(e.to_string(), "sweep.b: steps must be at least 1");
-        let e = expand_range(
-            "sweep.k2",
-            &table("start = 0.0\nstop = 1.0\nsteps = 3\nspacing = \"log\""),
-        )
-        .unwrap_err();
+        let log = table("start = 0.0\nstop = 1.0\nsteps = 3\nspacing = \"log\"");
+        let e = expand_range("sweep.k2", &log, LIMIT).unwrap_err();
         assert!(e.to_string().starts_with("sweep.k2: log spacing"));
+    }
+
+    /// An axis longer than the grid's limit is refused before anything is allocated (steps
+    /// of 2⁶³ − 1 used to abort with a capacity overflow).
+    #[test]
+    fn huge_steps_are_refused_before_allocating() {
+        for steps in [i64::MAX, 9_007_199_254_740_993, 100_000_001] {
+            let t = table(&format!("start = 0.0\nstop = 1.0\nsteps = {steps}"));
+            let e = expand_range("sweep.b", &t, LIMIT).unwrap_err();
+            assert!(e.to_string().starts_with("sweep.b.steps: "), "{e}");
+        }
     }
 }

@@ -65,7 +65,11 @@ impl Axis {
 }
 
 /// Expands `{ start, stop, steps, spacing }`: both ends included.
-pub fn expand_range(key: &str, t: &toml::Table) -> Result<(Vec<f64>, &'static str)> {
+pub fn expand_range(
+    key: &str,
+    t: &toml::Table,
+    max_points: u64,
+) -> Result<(Vec<f64>, &'static str)> {
     for k in t.keys() {
         if !["start", "stop", "steps", "spacing"].contains(&k.as_str()) {
             return Err(key_err(
@@ -102,6 +106,13 @@ pub fn expand_range(key: &str, t: &toml::Table) -> Result<(Vec<f64>, &'static st
             ))
         }
     };
+    // Checked before anything is allocated: one axis alone may not exceed the grid's limit.
+    if steps as u64 > max_points {
+        return Err(key_err(
+            &format!("{key}.steps"),
+            format!("{steps} values are more than the grid's limit of {max_points} points; use fewer steps or pass --max-points"),
+        ));
+    }
     let n = steps as usize;
     let same_sign = start * stop > 0.0;
     if spacing == "log" && !same_sign {
@@ -136,7 +147,28 @@ pub(super) fn axes(
     sweep: &toml::map::Map<String, toml::Value>,
     custom: bool,
     own: &[OwnParam],
+    max_points: u64,
 ) -> Result<Vec<Axis>> {
+    // The grid's size from the axes' lengths, before any axis is expanded.
+    let total = sweep
+        .values()
+        .map(|v| match v {
+            toml::Value::Table(t) => t
+                .get("steps")
+                .and_then(toml::Value::as_integer)
+                .map_or(1, |n| n.max(1) as u64),
+            toml::Value::Array(a) => a.len().max(1) as u64,
+            _ => 1,
+        })
+        .fold(1u64, u64::saturating_mul);
+    if total > max_points {
+        return Err(key_err(
+            "sweep",
+            format!(
+                "the grid has {total} points, more than the limit of {max_points}; shrink the axes or pass --max-points"
+            ),
+        ));
+    }
     let mut axes = vec![];
     for (name, v) in sweep {
         let key = format!("sweep.{name}");
@@ -207,7 +239,7 @@ pub(super) fn axes(
                     })?,
                 };
                 let (vals, spacing) = match v {
-                    toml::Value::Table(t) => expand_range(&key, t)?,
+                    toml::Value::Table(t) => expand_range(&key, t, max_points)?,
                     toml::Value::Array(a) => {
                         if a.is_empty() {
                             return Err(key_err(

@@ -180,7 +180,10 @@ fn resolve(key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
             "--where",
             format!(
                 "no row has {key} = {want}; its values are {}",
-                show_values(cells).join(", ")
+                match show_values(cells) {
+                    v if v.is_empty() => "none (no row is left)".to_string(),
+                    v => v.join(", "),
+                }
             ),
         )
     })

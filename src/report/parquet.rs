@@ -259,6 +259,14 @@ pub struct ParquetIn {
 }
 
 fn rd(path: &Path, e: impl Into<Source>) -> Error {
+    let e: Source = e.into();
+    if e.to_string().contains("Disabled feature at compile time") {
+        return Error::file_because(
+            path,
+            "is compressed with a codec respmap does not write (respmap's files are ZSTD), so it is not a respmap file",
+            e,
+        );
+    }
     Error::file_because(path, "cannot read Parquet", e)
 }
 

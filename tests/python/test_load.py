@@ -197,3 +197,30 @@ def test_counts_stay_integers_with_the_nullable_read(tmp_path):
     units = dict(kv.split("=") for kv in
                  pq.ParquetFile(path).schema_arrow.metadata[b"respmap.units"].decode().split(";"))
     assert units["zs_peak"] == "m" and units["k2"] == "N/m" and units["switches"] == "count"
+
+
+def test_plot_refuses_empty_and_damaged_maps_without_a_panic(tmp_path):
+    """A map with no rows, or with NaN in a row whose status is ok, is an exit-2 error naming
+    the file, not a panic (exit 101)."""
+    spec = tmp_path / "bk.toml"
+    spec.write_text('name = "bk"\n[time]\nduration = 1.0\n[sweep]\nb = [220.0, 500.0]\nk2 = [1e4, 2e4]\n')
+    subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(tmp_path / "o")], check=True)
+    table = pq.read_table(tmp_path / "o" / "bk" / "time.parquet")
+    empty = tmp_path / "empty.parquet"
+    pq.write_table(table.slice(0, 0), empty, compression="zstd")
+    import pyarrow as pa
+    col = table.schema.get_field_index("zs_peak")
+    values = table.column(col).to_pylist()
+    values[0] = float("nan")  # a NaN, not a null
+    damaged_table = table.set_column(col, table.schema.field(col), pa.array(values, pa.float64()))
+    damaged = tmp_path / "damaged.parquet"
+    pq.write_table(damaged_table, damaged, compression="zstd")
+    snappy = tmp_path / "snappy.parquet"
+    pq.write_table(table, snappy)
+    for f, needle in [(empty, "the map has no rows"), (damaged, "zs_peak is NaN in row 0"),
+                      (snappy, "so it is not a respmap file")]:
+        res = subprocess.run([BIN, "plot", "map", str(f), "--x", "b", "--y", "k2", "--z", "zs_peak",
+                              "--out", str(tmp_path / "x.png")],
+                             capture_output=True, text=True)
+        assert res.returncode == 2, (f, res.returncode, res.stderr)
+        assert needle in res.stderr, res.stderr

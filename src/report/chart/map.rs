@@ -41,6 +41,12 @@ pub fn slice(
     if !matches!(zc.data, ColData::F64(_) | ColData::I64(_) | ColData::U64(_)) {
         return Err(Error::input("--z", format!("{z} is not a numeric column")));
     }
+    if map.rows() == 0 {
+        return Err(Error::file(
+            &map.path,
+            "the map has no rows: there is nothing to draw (was its run empty?)",
+        ));
+    }
     let keep = filter_rows(map, (0..map.rows()).collect(), wheres)?;
     // Every design column other than x and y must now hold one value.
     let fixed: Vec<String> = wheres.iter().map(|(k, v)| format!("{k} = {v}")).collect();
@@ -110,6 +116,12 @@ pub fn slice(
         let j = ay.values.partition_point(|v| *v < ys[k]);
         let ok = !matches!(status, Some(s) if cell(s, r) != Cell::Text("ok".into()));
         if let (true, Cell::Num(v)) = (ok, cell(zc, r)) {
+            if !v.is_finite() {
+                return Err(Error::file(
+                    &map.path,
+                    format!("{z} is {v} in row {r}, whose status is ok: respmap never writes that, so the file is damaged or not respmap's; rerun its spec"),
+                ));
+            }
             zs[j * nx + i] = Some(v);
         }
     }
