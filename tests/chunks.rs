@@ -290,3 +290,109 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
         .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("time.parquet")]);
 }
+
+/// A byte flipped inside a finished chunk (its data pages or its footer) is found: `status`
+/// names the chunk as damaged, `merge` refuses it (exit 2), and the next run recomputes only
+/// that chunk, after which the merge is the single run's bytes again. Two runs of the same
+/// chunks at once both succeed.
+#[test]
+fn damaged_chunks_are_found_recomputed_and_never_merged() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", STEP_BOTH);
+    let single = dir.path().join("single");
+    run_args(&spec, &single, &[]).success();
+    let want = single_files(&single.join("both"));
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &["--chunked", "--chunk-points", "5"]).success();
+    for (chunk, at) in [
+        ("chunk=000001.parquet", 0.5),
+        ("chunk=000003.parquet", 0.97),
+    ] {
+        let f = out.join("both/time").join(chunk);
+        let mut bytes = std::fs::read(&f).unwrap();
+        let k = (bytes.len() as f64 * at) as usize;
+        bytes[k] ^= 0x5a;
+        std::fs::write(&f, bytes).unwrap();
+    }
+    let text = stdout(&chunked("status", &spec, &out, "5").success());
+    assert!(text.contains("damaged chunks: 1, 3"), "{text}");
+    let e = String::from_utf8(
+        chunked("merge", &spec, &out, "5")
+            .code(2)
+            .get_output()
+            .stderr
+            .clone(),
+    )
+    .unwrap();
+    assert!(e.contains("chunks 1, 3 are damaged"), "{e}");
+    // Two reruns at once: each recomputes the damaged chunks, neither fails.
+    let run = || {
+        std::process::Command::new(assert_cmd::cargo::cargo_bin("respmap"))
+            .args([
+                "run",
+                spec.to_str().unwrap(),
+                "--chunked",
+                "--chunk-points",
+                "5",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(run);
+        let b = s.spawn(run);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    for o in [&a, &b] {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let text = stdout(&chunked("status", &spec, &out, "5").success());
+    assert!(
+        text.contains("complete") && !text.contains("damaged"),
+        "{text}"
+    );
+    chunked("merge", &spec, &out, "5").success();
+    assert_eq!(single_files(&out.join("both")), want);
+}
+
+/// Whatever byte of a chunk is flipped, no damaged value is ever merged: either `status`
+/// finds the chunk damaged (and `merge` refuses), or the damage did not touch what the map
+/// holds and the merge is still the single run's bytes.
+#[test]
+fn no_flipped_byte_reaches_a_merged_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", STEP_BOTH);
+    let single = dir.path().join("single");
+    run_args(&spec, &single, &[]).success();
+    let want = single_files(&single.join("both"));
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &["--chunked", "--chunk-points", "5"]).success();
+    let f = out.join("both/time/chunk=000002.parquet");
+    let original = std::fs::read(&f).unwrap();
+    let (mut found, mut harmless) = (0, 0);
+    for k in (0..original.len()).step_by(original.len() / 24 + 1) {
+        let mut bytes = original.clone();
+        bytes[k] ^= 0x01;
+        std::fs::write(&f, &bytes).unwrap();
+        let a = chunked("status", &spec, &out, "5");
+        let text = String::from_utf8(a.get_output().stdout.clone()).unwrap();
+        if text.contains("damaged chunks: 2") {
+            found += 1;
+            chunked("merge", &spec, &out, "5").code(2);
+        } else {
+            // Undetected damage must have been harmless to the map's contents.
+            let merged = chunked("merge", &spec, &out, "5");
+            if merged.get_output().status.success() {
+                assert_eq!(single_files(&out.join("both")), want, "byte {k}");
+                harmless += 1;
+            } else {
+                found += 1;
+            }
+        }
+    }
+    std::fs::write(&f, &original).unwrap();
+    assert!(found > 0, "no flip was found ({harmless} harmless)");
+    eprintln!("flipped bytes: {found} found damaged, {harmless} harmless");
+}

@@ -9,10 +9,10 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use super::files::{base_meta, check_out, group_rows, open_map, rows_for, schema_of, stems};
-use super::run::{run_range, Failures, Shared};
+use super::run::{remove_dead_temporaries, run_range, Failures, Shared};
 use crate::error::{Error, Result};
 use crate::plan::Plan;
-use crate::report::parquet::{read_footer, read_parquet, Column};
+use crate::report::parquet::{digest_holds, read_footer, read_parquet, Column};
 
 /// Points per chunk unless `--chunk-points` says otherwise (one row group of a time map).
 pub const DEFAULT_CHUNK_POINTS: u64 = 65_536;
@@ -172,20 +172,33 @@ impl Shard {
     }
 }
 
+/// What a chunk's file on disk is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum State {
+    Done,
+    Missing,
+    /// On disk but damaged: its footer or its rows do not read back as written.
+    Damaged,
+}
+
 /// Whether chunk `id`'s file for `stem` is on disk, whole, and of this run. A file of
 /// another run (other spec, engine version, chunk size) is an error: mixing it in would
 /// give a dataset of two runs.
-fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Result<bool> {
+fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Result<State> {
     if !path.exists() {
-        return Ok(false);
+        return Ok(State::Missing);
     }
-    // An unreadable file cannot be one this engine renamed into place; rewrite it.
+    // A file whose footer does not read cannot be one this engine renamed into place.
     let Ok((meta, rows)) = read_footer(path) else {
-        return Ok(false);
+        return Ok(State::Damaged);
     };
     let want = ch.meta(plan, id);
     for (key, value) in want.iter().filter(|(k, _)| *k != "respmap.spec") {
         let have = meta.get(*key).map(String::as_str).unwrap_or("(none)");
+        if have != value && digest_holds(path) == Some(false) {
+            // Not another run's file: this one's footer or rows were damaged.
+            return Ok(State::Damaged);
+        }
         if have != value {
             let (flag, what, fix) = match *key {
                 "respmap.chunk_points" => (
@@ -218,21 +231,25 @@ fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Re
     // One row per point; curves have no rows for a failed point.
     let r = ch.range(plan, id);
     let most = rows_for(plan, stem, r.end - r.start);
-    Ok(if stem == "frequency_curves" {
+    let whole = if stem == "frequency_curves" {
         rows <= most
     } else {
         rows == most
+    };
+    // The rows must read back as written (the digest in the footer).
+    Ok(match (whole, digest_holds(path)) {
+        (true, Some(true)) => State::Done,
+        _ => State::Damaged,
     })
 }
 
-/// Whether every file of chunk `id` is done.
-pub fn chunk_done(plan: &Plan, ch: &Chunking, dir: &Path, id: u64) -> Result<bool> {
+/// The state of chunk `id`: done when every file is; damaged when any file is.
+pub fn chunk_state(plan: &Plan, ch: &Chunking, dir: &Path, id: u64) -> Result<State> {
+    let mut state = State::Done;
     for stem in stems(plan) {
-        if !file_done(plan, ch, &ch.file(dir, stem, id), stem, id)? {
-            return Ok(false);
-        }
+        state = state.max(file_done(plan, ch, &ch.file(dir, stem, id), stem, id)?);
     }
-    Ok(true)
+    Ok(state)
 }
 
 /// Chunk files in `dir/<stem>/` whose names are not chunks of this plan (another chunk size,
@@ -295,6 +312,8 @@ pub struct Work {
     pub done: u64,
     /// Points in `todo`.
     pub points: u64,
+    /// Chunks of `todo` that are on disk but damaged (they are recomputed).
+    pub damaged: Vec<u64>,
 }
 
 /// Checks the folder and finds the chunks of `shard` still missing.
@@ -306,9 +325,14 @@ pub fn work(plan: &Plan, out: &Path, ch: &Chunking, shard: Shard) -> Result<Work
         todo: vec![],
         done: 0,
         points: 0,
+        damaged: vec![],
     };
     for id in (0..ch.count).filter(|&c| shard.owns(c)) {
-        if chunk_done(plan, ch, &dir, id)? {
+        let state = chunk_state(plan, ch, &dir, id)?;
+        if state == State::Damaged {
+            w.damaged.push(id);
+        }
+        if state == State::Done {
             w.done += 1;
         } else {
             let r = ch.range(plan, id);
@@ -319,17 +343,11 @@ pub fn work(plan: &Plan, out: &Path, ch: &Chunking, shard: Shard) -> Result<Work
     Ok(w)
 }
 
-/// Removes the temporary files a killed run left for chunk `id`.
+/// Removes the temporary files a killed run left for chunk `id`: only those whose process
+/// is gone, so that a second run of the same chunks (a re-queued task) leaves the first
+/// one's live files alone; both then rename the same bytes into place.
 fn remove_leftovers(ch: &Chunking, dir: &Path, stem: &str, id: u64) {
-    let prefix = format!(".{}.tmp-", ch.name(id));
-    let folder = dir.join(stem);
-    if let Ok(entries) = std::fs::read_dir(&folder) {
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
+    remove_dead_temporaries(&ch.file(dir, stem, id));
 }
 
 /// Computes and writes the chunks of `work` on the current rayon pool. `progress` gets the
@@ -406,13 +424,58 @@ pub fn status(plan: &Plan, out: &Path, ch: &Chunking) -> Result<String> {
     } else {
         s.push_str(&format!("missing chunks: {}\n", id_list(&w.todo)));
     }
+    if !w.damaged.is_empty() {
+        s.push_str(&format!(
+            "damaged chunks: {} (their files do not read back as written; the next run recomputes them)\n",
+            id_list(&w.damaged)
+        ));
+    }
     Ok(s)
+}
+
+/// Every plan point once, in order, in a merged map (curves: in order, within the plan).
+fn check_points(plan: &Plan, stem: &str, cols: &[Column], dir: &Path) -> Result<()> {
+    let Some(crate::report::parquet::ColData::U64(points)) = cols.first().map(|c| &c.data) else {
+        return Err(Error::file(
+            dir.join(stem),
+            "its chunks have no point column",
+        ));
+    };
+    let ok = if stem == "frequency_curves" {
+        points.windows(2).all(|w| w[0] <= w[1]) && points.iter().all(|p| *p < plan.total)
+    } else {
+        points.len() as u64 == plan.total && points.iter().enumerate().all(|(i, p)| *p == i as u64)
+    };
+    if ok {
+        Ok(())
+    } else {
+        let bad = points
+            .iter()
+            .enumerate()
+            .find(|(i, p)| **p != *i as u64)
+            .map_or(String::new(), |(i, p)| format!(" (row {i} has point {p})"));
+        Err(Error::file(
+            dir.join(stem),
+            format!(
+                "its chunks do not hold every plan point once, in order{bad}; run the sweep again"
+            ),
+        ))
+    }
 }
 
 /// Writes `<out>/<name>/<stem>.parquet` from the complete chunks: the same bytes as a
 /// single-machine `respmap run`. Every chunk must be done.
 pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
     let w = work(plan, out, ch, Shard::ALL)?;
+    if !w.damaged.is_empty() {
+        return Err(Error::input(
+            "merge",
+            format!(
+                "chunks {} are damaged (their files do not read back as written); run the sweep again to recompute them, then merge",
+                id_list(&w.damaged)
+            ),
+        ));
+    }
     if !w.todo.is_empty() {
         return Err(Error::input(
             "merge",
@@ -443,6 +506,7 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
                 }
             }
         }
+        check_points(plan, stem, &cols, &dir)?;
         let dest = dir.join(format!("{stem}.parquet"));
         let mut wr = open_map(plan, stem, &dest, &base_meta(plan))?;
         let rows = cols.first().map(|c| c.data.len()).unwrap_or(0);

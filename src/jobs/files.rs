@@ -119,7 +119,10 @@ pub fn open_map(
 ) -> Result<ParquetOut> {
     let mut meta = meta.to_vec();
     meta.push(("respmap.units", units_text(plan, stem)));
-    open_out(dest, &schema_of(plan, stem), &meta)
+    let w = open_out(dest, &schema_of(plan, stem), &meta)?;
+    // A chunk carries the digest of its rows, so that a damaged one is found, not merged.
+    let chunk = meta.iter().any(|(k, _)| *k == "respmap.chunk");
+    Ok(if chunk { w.with_digest() } else { w })
 }
 
 /// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.

@@ -238,7 +238,7 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
 
 /// Removes the temporary files of `dest` that a killed run left behind: those whose
 /// process no longer exists (where /proc tells; elsewhere nothing is removed).
-fn remove_dead_temporaries(dest: &Path) {
+pub(crate) fn remove_dead_temporaries(dest: &Path) {
     let (Some(dir), Some(name)) = (dest.parent(), dest.file_name()) else {
         return;
     };

@@ -123,6 +123,91 @@ impl Drop for Staged {
 pub struct ParquetOut {
     writer: SerializedFileWriter<File>,
     staged: Staged,
+    /// The column names, in schema order, and the footer's key-value pairs.
+    names: Vec<String>,
+    meta: Vec<(String, String)>,
+    /// The digest of the rows written so far ([`Digest`]), kept when asked for.
+    digest: Option<Digest>,
+}
+
+/// A SHA-256 digest of a file's rows, independent of how they are cut into row groups: one
+/// hash per column over its values in row order (nulls and list lengths included, numbers
+/// by their bits), then one over the footer's key-value pairs and the columns' names and
+/// hashes. Written into a chunk's footer as `respmap.digest` and recomputed from the decoded
+/// file, it tells a chunk whose pages or metadata were damaged but still decode from a whole
+/// one.
+#[derive(Clone)]
+pub struct Digest {
+    columns: Vec<(String, sha2::Sha256)>,
+    /// The footer's key-value pairs (but the digest's own), sorted by key.
+    meta: BTreeMap<String, String>,
+}
+
+impl Digest {
+    /// The digest of no rows of the columns `names` in a file with footer pairs `meta`.
+    pub fn new<'a>(
+        names: impl IntoIterator<Item = &'a str>,
+        meta: impl IntoIterator<Item = (String, String)>,
+    ) -> Digest {
+        use sha2::Digest as _;
+        Digest {
+            columns: names
+                .into_iter()
+                .map(|n| (n.to_string(), sha2::Sha256::new()))
+                .collect(),
+            meta: meta
+                .into_iter()
+                .filter(|(k, _)| k != "respmap.digest")
+                .collect(),
+        }
+    }
+
+    pub fn add(&mut self, cols: &[Column]) {
+        use sha2::Digest as _;
+        for ((_, h), c) in self.columns.iter_mut().zip(cols) {
+            let opt = |h: &mut sha2::Sha256, bits: Option<u64>| match bits {
+                Some(b) => {
+                    h.update([1]);
+                    h.update(b.to_le_bytes());
+                }
+                None => h.update([0]),
+            };
+            match &c.data {
+                ColData::U64(v) => v.iter().for_each(|x| opt(h, Some(*x))),
+                ColData::I64(v) => v.iter().for_each(|x| opt(h, x.map(|x| x as u64))),
+                ColData::F64(v) => v.iter().for_each(|x| opt(h, x.map(f64::to_bits))),
+                ColData::Str(v) => v.iter().for_each(|x| match x {
+                    Some(s) => {
+                        opt(h, Some(s.len() as u64));
+                        h.update(s.as_bytes());
+                    }
+                    None => opt(h, None),
+                }),
+                ColData::ListF64(v) => v.iter().for_each(|row| {
+                    opt(h, Some(row.len() as u64));
+                    row.iter().for_each(|x| h.update(x.to_bits().to_le_bytes()));
+                }),
+            }
+        }
+    }
+
+    /// The digest as hex.
+    pub fn hex(&self) -> String {
+        use sha2::Digest as _;
+        let mut all = sha2::Sha256::new();
+        for (k, v) in &self.meta {
+            all.update((k.len() as u64).to_le_bytes());
+            all.update(k.as_bytes());
+            all.update((v.len() as u64).to_le_bytes());
+            all.update(v.as_bytes());
+        }
+        for (name, h) in &self.columns {
+            all.update(name.as_bytes());
+            all.update([0]);
+            all.update(h.clone().finalize());
+        }
+        all.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
 }
 
 impl ParquetOut {
@@ -161,10 +246,31 @@ impl ParquetOut {
         let props = props.build();
         let writer =
             SerializedFileWriter::new(file, schema, Arc::new(props)).map_err(|e| pq(dest, e))?;
-        Ok(ParquetOut { writer, staged })
+        Ok(ParquetOut {
+            writer,
+            staged,
+            names: schema_of.iter().map(|c| c.name.clone()).collect(),
+            meta: meta
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
+            digest: None,
+        })
+    }
+
+    /// Keeps a digest of the rows and writes it into the footer as `respmap.digest`.
+    pub fn with_digest(mut self) -> ParquetOut {
+        self.digest = Some(Digest::new(
+            self.names.iter().map(String::as_str),
+            self.meta.iter().cloned(),
+        ));
+        self
     }
 
     pub fn write_group(&mut self, cols: &[Column]) -> Result<()> {
+        if let Some(d) = &mut self.digest {
+            d.add(cols);
+        }
         let dest = self.staged.dest.clone();
         let mut rg = self.writer.next_row_group().map_err(|e| pq(&dest, e))?;
         for c in cols {
@@ -243,8 +349,12 @@ impl ParquetOut {
     }
 
     /// Writes the footer and closes the file, still under its temporary name.
-    pub fn close(self) -> Result<Staged> {
+    pub fn close(mut self) -> Result<Staged> {
         let dest = self.staged.dest.clone();
+        if let Some(d) = &self.digest {
+            self.writer
+                .append_key_value_metadata(KeyValue::new("respmap.digest".into(), d.hex()));
+        }
         self.writer.close().map_err(|e| pq(&dest, e))?;
         Ok(self.staged)
     }
@@ -268,6 +378,18 @@ fn rd(path: &Path, e: impl Into<Source>) -> Error {
         );
     }
     Error::file_because(path, "cannot read Parquet", e)
+}
+
+/// Whether a file's rows match the digest in its footer: None if it has none, Some(false) if
+/// it does not decode or its rows differ (a damaged file).
+pub fn digest_holds(path: &Path) -> Option<bool> {
+    let (meta, _) = read_footer(path).ok()?;
+    let want = meta.get("respmap.digest")?.clone();
+    Some(read_parquet(path).is_ok_and(|t| {
+        let mut d = Digest::new(t.columns.iter().map(|c| c.name.as_str()), meta.clone());
+        d.add(&t.columns);
+        d.hex() == want
+    }))
 }
 
 /// The key-value metadata and the row count of a Parquet file, from its footer alone.
