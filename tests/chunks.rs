@@ -291,12 +291,9 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
     assert_eq!(names, vec![std::ffi::OsString::from("time.parquet")]);
 }
 
-/// A byte flipped inside a finished chunk (its data pages or its footer) is found: `status`
-/// names the chunk as damaged, `merge` refuses it (exit 2), and the next run recomputes only
-/// that chunk, after which the merge is the single run's bytes again. Two runs of the same
-/// chunks at once both succeed.
-#[test]
-fn damaged_chunks_are_found_recomputed_and_never_merged() {
+/// STEP_BOTH run once as single files and once in chunks of 5 points: (the folder, the spec,
+/// the single run's files, the chunked run's output folder).
+fn single_and_chunked() -> (tempfile::TempDir, PathBuf, Vec<(String, Vec<u8>)>, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(dir.path(), "s.toml", STEP_BOTH);
     let single = dir.path().join("single");
@@ -304,6 +301,17 @@ fn damaged_chunks_are_found_recomputed_and_never_merged() {
     let want = single_files(&single.join("both"));
     let out = dir.path().join("o");
     run_args(&spec, &out, &["--chunked", "--chunk-points", "5"]).success();
+    (dir, spec, want, out)
+}
+
+/// A byte flipped inside a finished chunk (its data pages or its footer) is found: `status`
+/// names the chunk as damaged, `merge` refuses it (exit 2), and the next run recomputes only
+/// that chunk, after which the merge is the single run's bytes again. Two runs of the same
+/// chunks at once both succeed.
+#[test]
+fn damaged_chunks_are_found_recomputed_and_never_merged() {
+    let (dir, spec, want, out) = single_and_chunked();
+    let _keep = &dir;
     for (chunk, at) in [
         ("chunk=000001.parquet", 0.5),
         ("chunk=000003.parquet", 0.97),
@@ -362,13 +370,8 @@ fn damaged_chunks_are_found_recomputed_and_never_merged() {
 /// holds and the merge is still the single run's bytes.
 #[test]
 fn no_flipped_byte_reaches_a_merged_map() {
-    let dir = tempfile::tempdir().unwrap();
-    let spec = write(dir.path(), "s.toml", STEP_BOTH);
-    let single = dir.path().join("single");
-    run_args(&spec, &single, &[]).success();
-    let want = single_files(&single.join("both"));
-    let out = dir.path().join("o");
-    run_args(&spec, &out, &["--chunked", "--chunk-points", "5"]).success();
+    let (dir, spec, want, out) = single_and_chunked();
+    let _keep = &dir;
     let f = out.join("both/time/chunk=000002.parquet");
     let original = std::fs::read(&f).unwrap();
     let (mut found, mut harmless) = (0, 0);

@@ -13,6 +13,23 @@ fn out_text(a: &assert_cmd::assert::Assert) -> String {
     String::from_utf8(a.get_output().stdout.clone()).unwrap()
 }
 
+/// The binary with `args`, its standard output and error piped.
+fn spawn_piped(args: &[&str]) -> std::process::Child {
+    std::process::Command::new(assert_cmd::cargo::cargo_bin("respmap"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// A process that exited 0 and said nothing on standard error.
+fn assert_quiet_success(done: &std::process::Output, what: &str) {
+    assert!(done.status.success(), "{what}: {done:?}");
+    let err = String::from_utf8_lossy(&done.stderr);
+    assert!(done.stderr.is_empty(), "{what}: {err}");
+}
+
 /// `--where` takes a value as printed (four digits names the grid value it rounds to), and a
 /// value that names none lists the values sorted as numbers, each of which types back.
 #[test]
@@ -217,24 +234,13 @@ fn simulate_numbers_read_back_and_a_closed_pipe_is_not_an_error() {
             v
         );
     }
-    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("respmap"))
-        .args(["simulate", spec.to_str().unwrap(), "--dt-out", "0.00001"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_piped(&["simulate", spec.to_str().unwrap(), "--dt-out", "0.00001"]);
     let mut first = String::new();
     std::io::BufReader::new(child.stdout.take().unwrap())
         .read_line(&mut first)
         .unwrap();
     assert!(first.starts_with("t,"), "{first}");
-    let done = child.wait_with_output().unwrap();
-    assert!(done.status.success(), "{:?}", done);
-    assert!(
-        done.stderr.is_empty(),
-        "{}",
-        String::from_utf8_lossy(&done.stderr)
-    );
+    assert_quiet_success(&child.wait_with_output().unwrap(), "simulate | head -1");
 }
 
 /// `status` and `merge` read the chunk size from the chunks; a wrong one is named with the
@@ -296,20 +302,9 @@ fn printing_commands_exit_quietly_on_a_closed_pipe() {
         vec!["best", map.to_str().unwrap(), "--minimize", "zs_peak"],
         vec!["plan", spec_s],
     ] {
-        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("respmap"))
-            .args(&args)
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut child = spawn_piped(&args);
         drop(child.stdout.take());
-        let done = child.wait_with_output().unwrap();
-        assert!(done.status.success(), "{args:?}: {done:?}");
-        assert!(
-            done.stderr.is_empty(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&done.stderr)
-        );
+        assert_quiet_success(&child.wait_with_output().unwrap(), &args.join(" "));
     }
 }
 

@@ -8,11 +8,13 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use super::files::{base_meta, check_out, group_rows, open_map, rows_for, schema_of, stems};
-use super::run::{remove_dead_temporaries, run_range, Failures, Shared};
+use super::files::{
+    base_meta, check_out, group_rows, open_map, remove_dead_temporaries, rows_for, schema_of, stems,
+};
+use super::run::{run_range, Failures, Shared};
 use crate::error::{Error, Result};
 use crate::plan::Plan;
-use crate::report::parquet::{digest_holds, read_footer, read_parquet, Column};
+use crate::report::parquet::{digest_holds, digest_matches, read_footer, read_parquet, Column};
 
 /// Points per chunk unless `--chunk-points` says otherwise (one row group of a time map).
 pub const DEFAULT_CHUNK_POINTS: u64 = 65_536;
@@ -181,10 +183,17 @@ pub enum State {
     Damaged,
 }
 
-/// Whether chunk `id`'s file for `stem` is on disk, whole, and of this run. A file of
-/// another run (other spec, engine version, chunk size) is an error: mixing it in would
-/// give a dataset of two runs.
-fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Result<State> {
+/// Whether chunk `id`'s file for `stem` is on disk, whole, and of this run; `verify` also
+/// decodes it against its digest. A file of another run (other spec, engine version, chunk
+/// size) is an error: mixing it in would give a dataset of two runs.
+fn file_done(
+    plan: &Plan,
+    ch: &Chunking,
+    path: &Path,
+    stem: &str,
+    id: u64,
+    verify: bool,
+) -> Result<State> {
     if !path.exists() {
         return Ok(State::Missing);
     }
@@ -195,7 +204,7 @@ fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Re
     let want = ch.meta(plan, id);
     for (key, value) in want.iter().filter(|(k, _)| *k != "respmap.spec") {
         let have = meta.get(*key).map(String::as_str).unwrap_or("(none)");
-        if have != value && digest_holds(path) == Some(false) {
+        if have != value && digest_holds(path, &meta) == Some(false) {
             // Not another run's file: this one's footer or rows were damaged.
             return Ok(State::Damaged);
         }
@@ -237,17 +246,20 @@ fn file_done(plan: &Plan, ch: &Chunking, path: &Path, stem: &str, id: u64) -> Re
         rows == most
     };
     // The rows must read back as written (the digest in the footer).
-    Ok(match (whole, digest_holds(path)) {
-        (true, Some(true)) => State::Done,
-        _ => State::Damaged,
+    let holds = !verify || digest_holds(path, &meta) == Some(true);
+    Ok(if whole && holds {
+        State::Done
+    } else {
+        State::Damaged
     })
 }
 
 /// The state of chunk `id`: done when every file is; damaged when any file is.
-pub fn chunk_state(plan: &Plan, ch: &Chunking, dir: &Path, id: u64) -> Result<State> {
+fn chunk_state(plan: &Plan, ch: &Chunking, dir: &Path, id: u64, verify: bool) -> Result<State> {
     let mut state = State::Done;
     for stem in stems(plan) {
-        state = state.max(file_done(plan, ch, &ch.file(dir, stem, id), stem, id)?);
+        let path = ch.file(dir, stem, id);
+        state = state.max(file_done(plan, ch, &path, stem, id, verify)?);
     }
     Ok(state)
 }
@@ -316,8 +328,14 @@ pub struct Work {
     pub damaged: Vec<u64>,
 }
 
-/// Checks the folder and finds the chunks of `shard` still missing.
+/// Checks the folder and finds the chunks of `shard` still missing or damaged (each chunk
+/// on disk decoded against its digest).
 pub fn work(plan: &Plan, out: &Path, ch: &Chunking, shard: Shard) -> Result<Work> {
+    scan(plan, out, ch, shard, true)
+}
+
+/// [`work`], decoding the chunks only if `verify` (merge decodes them itself).
+fn scan(plan: &Plan, out: &Path, ch: &Chunking, shard: Shard, verify: bool) -> Result<Work> {
     check_out(out)?;
     let dir = out.join(&plan.name);
     check_strays(plan, ch, &dir)?;
@@ -328,7 +346,7 @@ pub fn work(plan: &Plan, out: &Path, ch: &Chunking, shard: Shard) -> Result<Work
         damaged: vec![],
     };
     for id in (0..ch.count).filter(|&c| shard.owns(c)) {
-        let state = chunk_state(plan, ch, &dir, id)?;
+        let state = chunk_state(plan, ch, &dir, id, verify)?;
         if state == State::Damaged {
             w.damaged.push(id);
         }
@@ -464,36 +482,42 @@ fn check_points(plan: &Plan, stem: &str, cols: &[Column], dir: &Path) -> Result<
 }
 
 /// Writes `<out>/<name>/<stem>.parquet` from the complete chunks: the same bytes as a
-/// single-machine `respmap run`. Every chunk must be done.
+/// single-machine `respmap run`. Every chunk must be done and read back as written (each is
+/// decoded once, and checked against its digest there); the files are renamed into place
+/// only when all of them are written.
 pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
-    let w = work(plan, out, ch, Shard::ALL)?;
-    if !w.damaged.is_empty() {
-        return Err(Error::input(
-            "merge",
-            format!(
-                "chunks {} are damaged (their files do not read back as written); run the sweep again to recompute them, then merge",
-                id_list(&w.damaged)
-            ),
-        ));
-    }
-    if !w.todo.is_empty() {
+    let w = scan(plan, out, ch, Shard::ALL, false)?;
+    // Chunks the scan found damaged fail their digest below and are named with the others.
+    let missing: Vec<u64> = w
+        .todo
+        .iter()
+        .copied()
+        .filter(|id| !w.damaged.contains(id))
+        .collect();
+    if !missing.is_empty() {
         return Err(Error::input(
             "merge",
             format!(
                 "{} of {} chunks are missing ({}); run the sweep to completion first (respmap status shows progress)",
-                w.todo.len(),
+                missing.len(),
                 ch.count,
-                id_list(&w.todo)
+                id_list(&missing)
             ),
         ));
     }
     let dir = out.join(&plan.name);
-    let mut paths = vec![];
+    let (mut paths, mut staged, mut damaged) = (vec![], vec![], vec![]);
     for stem in stems(plan) {
         let mut cols: Vec<Column> = schema_of(plan, stem);
         for id in 0..ch.count {
             let path = ch.file(&dir, stem, id);
-            let chunk = read_parquet(&path)?;
+            let Some(chunk) = read_parquet(&path)
+                .ok()
+                .filter(|c| digest_matches(c) == Some(true))
+            else {
+                damaged.push(id);
+                continue;
+            };
             if chunk.columns.len() != cols.len() {
                 return Err(Error::file(&path, "its columns are not this run's"));
             }
@@ -505,6 +529,9 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
                     ));
                 }
             }
+        }
+        if !damaged.is_empty() {
+            continue;
         }
         check_points(plan, stem, &cols, &dir)?;
         let dest = dir.join(format!("{stem}.parquet"));
@@ -530,8 +557,23 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
             }
             start = end;
         }
-        wr.finish()?;
+        staged.push(wr.close()?);
         paths.push(dest);
+    }
+    if !damaged.is_empty() {
+        damaged.sort_unstable();
+        damaged.dedup();
+        // The staged files are dropped, so removed: nothing is half-merged.
+        return Err(Error::input(
+            "merge",
+            format!(
+                "chunks {} are damaged (their files do not read back as written); run the sweep again to recompute them, then merge",
+                id_list(&damaged)
+            ),
+        ));
+    }
+    for s in staged {
+        s.commit()?;
     }
     Ok(paths)
 }

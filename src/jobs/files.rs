@@ -29,16 +29,7 @@ pub fn stems(plan: &Plan) -> Vec<&'static str> {
 
 /// The jobs a plan runs, in the order of their files.
 pub fn jobs(plan: &Plan) -> Vec<JobKind> {
-    let curves = plan.frequency.as_ref().is_some_and(|g| g.curves);
-    JobKind::ALL
-        .into_iter()
-        .filter(|k| match k {
-            JobKind::Time => plan.time || plan.random_time.is_some(),
-            JobKind::Frequency => plan.frequency.is_some(),
-            JobKind::FrequencyCurves => curves,
-            JobKind::Rms => plan.rms.is_some(),
-        })
-        .collect()
+    plan.job_kinds()
 }
 
 /// Rows a file of `stem` holds for `points` grid points.
@@ -128,4 +119,26 @@ pub fn open_map(
 /// Opens a writer at `dest`; a folder that cannot be written is the `--out` flag's fault.
 pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Result<ParquetOut> {
     ParquetOut::create(dest, schema, meta).map_err(|e| e.blame("--out"))
+}
+
+/// Removes the temporary files of `dest` that a killed run left behind: those whose
+/// process no longer exists (where /proc tells; elsewhere nothing is removed).
+pub fn remove_dead_temporaries(dest: &Path) {
+    let (Some(dir), Some(name)) = (dest.parent(), dest.file_name()) else {
+        return;
+    };
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{}.tmp-", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        let pid = n.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok());
+        if pid.is_some_and(|p| !Path::new(&format!("/proc/{p}")).exists()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }

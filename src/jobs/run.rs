@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use super::files::{base_meta, check_out, open_map, CHUNK, ROW_GROUP};
+use super::files::{base_meta, check_out, open_map, remove_dead_temporaries, CHUNK, ROW_GROUP};
 pub use super::files::{group_rows, jobs, rows_for, spec_sha256, stems};
 use super::point::{
     run_frequency, run_point, run_random, run_rms, FreqResult, PointResult, RandomResult, RmsResult,
@@ -18,8 +18,6 @@ use crate::report::parquet::ParquetOut;
 use crate::road::simulated::{cosines, step_for, Profile, WARM_UP};
 use crate::road::Wk;
 use crate::step::step_response;
-
-pub use crate::columns::STEP_METRICS as METRICS;
 
 /// What a run produced.
 pub struct RunSummary {
@@ -69,8 +67,6 @@ impl std::fmt::Display for Failures {
         Ok(())
     }
 }
-
-pub use crate::columns::RMS_METRICS;
 
 /// One grid point's results: the point and the outcome of each job the plan runs.
 struct Outcome {
@@ -234,28 +230,6 @@ pub fn run_plan(plan: &Plan, out: &Path, progress: &(dyn Fn(u64) + Sync)) -> Res
         points: plan.total,
         failed,
     })
-}
-
-/// Removes the temporary files of `dest` that a killed run left behind: those whose
-/// process no longer exists (where /proc tells; elsewhere nothing is removed).
-pub(crate) fn remove_dead_temporaries(dest: &Path) {
-    let (Some(dir), Some(name)) = (dest.parent(), dest.file_name()) else {
-        return;
-    };
-    if !Path::new("/proc/self").exists() {
-        return;
-    }
-    let prefix = format!(".{}.tmp-", name.to_string_lossy());
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let n = e.file_name().to_string_lossy().into_owned();
-        let pid = n.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok());
-        if pid.is_some_and(|p| !Path::new(&format!("/proc/{p}")).exists()) {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
 }
 
 /// Runs the points `range` and writes them to `dests` (stem, file), each file with `meta`.

@@ -83,15 +83,7 @@ impl Plan {
             secs += n * RMS_POINT;
             bytes += n * RMS_ROW_BYTES;
         }
-        let files = [
-            self.time || self.random_time.is_some(),
-            self.frequency.is_some(),
-            self.frequency.as_ref().is_some_and(|g| g.curves),
-            self.rms.is_some(),
-        ]
-        .iter()
-        .filter(|f| **f)
-        .count() as f64;
+        let files = self.job_kinds().len() as f64;
         Estimate {
             core_seconds: secs,
             bytes: bytes + files * FILE_BYTES,

@@ -2,6 +2,7 @@
 //! axis varying fastest) with every value validated before any work is done. A plan hands out
 //! grid points by index, so huge grids are never materialised.
 
+use crate::columns::JobKind;
 use crate::control::{Law, Sensor};
 use crate::error::Result;
 use crate::frequency::FreqGrid;
@@ -172,6 +173,20 @@ impl Plan {
         };
         plan.charts = check_charts(spec, &plan)?;
         Ok(plan)
+    }
+
+    /// The jobs the plan runs, in the order of their files.
+    pub fn job_kinds(&self) -> Vec<JobKind> {
+        let curves = self.frequency.as_ref().is_some_and(|g| g.curves);
+        JobKind::ALL
+            .into_iter()
+            .filter(|k| match k {
+                JobKind::Time => self.time || self.random_time.is_some(),
+                JobKind::Frequency => self.frequency.is_some(),
+                JobKind::FrequencyCurves => curves,
+                JobKind::Rms => self.rms.is_some(),
+            })
+            .collect()
     }
 
     /// Grid point `index` (row-major over the axes, the last axis fastest).

@@ -84,18 +84,10 @@ impl Plan {
         )
     }
 
+    /// The stems of the maps the plan writes (its jobs but the curves).
     fn job_names(&self) -> Vec<&'static str> {
-        let mut v = vec![];
-        if self.time || self.random_time.is_some() {
-            v.push("time");
-        }
-        if self.frequency.is_some() {
-            v.push("frequency");
-        }
-        if self.rms.is_some() {
-            v.push("rms");
-        }
-        v
+        let kinds = self.job_kinds().into_iter();
+        kinds.filter(|k| k.is_map()).map(|k| k.stem()).collect()
     }
 
     /// One line per swept axis that no job reads: `sweep.KEY: …; its N values give identical

@@ -380,16 +380,20 @@ fn rd(path: &Path, e: impl Into<Source>) -> Error {
     Error::file_because(path, "cannot read Parquet", e)
 }
 
-/// Whether a file's rows match the digest in its footer: None if it has none, Some(false) if
-/// it does not decode or its rows differ (a damaged file).
-pub fn digest_holds(path: &Path) -> Option<bool> {
-    let (meta, _) = read_footer(path).ok()?;
-    let want = meta.get("respmap.digest")?.clone();
-    Some(read_parquet(path).is_ok_and(|t| {
-        let mut d = Digest::new(t.columns.iter().map(|c| c.name.as_str()), meta.clone());
-        d.add(&t.columns);
-        d.hex() == want
-    }))
+/// Whether a decoded file's rows and footer match the digest in its footer: None if it has
+/// none.
+pub fn digest_matches(t: &ParquetIn) -> Option<bool> {
+    let want = t.meta.get("respmap.digest")?;
+    let mut d = Digest::new(t.columns.iter().map(|c| c.name.as_str()), t.meta.clone());
+    d.add(&t.columns);
+    Some(d.hex() == *want)
+}
+
+/// The same for the file at `path`, whose footer pairs `meta` the caller has read: None if it
+/// has no digest, Some(false) if it does not decode or does not match (a damaged file).
+pub fn digest_holds(path: &Path, meta: &BTreeMap<String, String>) -> Option<bool> {
+    meta.get("respmap.digest")?;
+    Some(read_parquet(path).is_ok_and(|t| digest_matches(&t) == Some(true)))
 }
 
 /// The key-value metadata and the row count of a Parquet file, from its footer alone.

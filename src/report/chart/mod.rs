@@ -98,14 +98,6 @@ impl Units {
     }
 }
 
-/// `name (unit)`, or the name alone.
-pub fn label(name: &str) -> String {
-    match unit(name) {
-        Some(u) => format!("{name} ({u})"),
-        None => name.to_string(),
-    }
-}
-
 /// A number in four significant digits, scientific outside [1e-3, 1e5).
 pub fn num(v: f64) -> String {
     if v == 0.0 {
@@ -129,14 +121,6 @@ pub fn num(v: f64) -> String {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         s
-    }
-}
-
-/// `value unit`.
-pub fn with_unit(name: &str, v: f64) -> String {
-    match unit(name) {
-        Some("1") | Some("count") | None => num(v),
-        Some(u) => format!("{} {u}", num(v)),
     }
 }
 
