@@ -9,11 +9,9 @@ fn with_law(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
     j
 }
 
-/// With c_min = c_max the continuous laws are the passive damper: the RK4 path against the
-/// exact one, and its order of convergence.
+/// With c_min = c_max the continuous laws are the passive damper, to the bit.
 #[test]
 fn continuous_laws_with_a_closed_band_are_the_passive_damper() {
-    use respmap::step::rk4::{integrate, metrics, step_metrics};
     let band = [
         (Param::C, 944.0),
         (Param::CMin, 944.0),
@@ -22,43 +20,218 @@ fn continuous_laws_with_a_closed_band_are_the_passive_damper() {
     let exact = step_response(&job("shen-isd", Law::Passive, &band))
         .unwrap()
         .metrics;
-    let mut worst: Vec<(&str, f64)> = vec![];
     for law in [Law::Skyhook, Law::Groundhook, Law::Hybrid] {
-        let m = step_metrics(&with_law("shen-isd", law, &band)).unwrap();
-        for (name, tol) in [
-            ("zs_peak", 1e-10),
-            ("zs_peak_time", 1e-8),
-            ("settling_time", 1e-8),
-            ("acc_peak", 1e-6),
-            ("acc_rms", 1e-7),
-            ("travel_peak", 1e-9),
-            ("tyre_force_peak", 1e-12),
-            ("tyre_force_rms", 1e-8),
-        ] {
-            let (a, b) = (metric(&exact, name), metric(&m, name));
-            let rel = (a - b).abs() / a.abs();
-            assert!(rel <= tol, "{law:?} {name}: {b} vs exact {a} ({rel:.1e})");
-            if law == Law::Skyhook {
-                worst.push((name, rel));
-            }
-        }
-        assert_eq!(m.switches, 0);
+        let m = step_response(&with_law("shen-isd", law, &band))
+            .unwrap()
+            .metrics;
+        assert_eq!(format!("{m:?}"), format!("{exact:?}"), "{law:?}");
     }
-    eprintln!("RK4 at dt = 1e-4 against the exact path: {worst:?}");
-    // Fourth order in the peak: halving the step divides the error by about 16.
-    let j = with_law("shen-isd", Law::Skyhook, &band);
-    let err =
-        |dt: f64| (metrics(&integrate(&j, dt).unwrap()).travel_peak - exact.travel_peak).abs();
-    let (e1, e2) = (err(8e-4), err(4e-4));
-    assert!(e1 / e2 > 10.0, "order: {e1:.3e} → {e2:.3e}");
 }
 
-/// As c_sky grows without bound skyhook becomes the on-off law with the damper sensor: the RK4
-/// path meets the exact on-off response. The fixed step crosses each switch within a step, a
-/// first-order effect that shows most in acc_rms (the acceleration jumps at a switch).
+/// A seeded stream of uniform numbers in [0, 1).
+fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The region of a continuous law at a state: at c_min, at c_max, or inside the band with
+/// the skyhook and groundhook terms on or off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Region {
+    Min,
+    Max,
+    Inside(bool, bool),
+}
+
+/// An independent reference for the continuous laws: classical RK4 with the law's region
+/// frozen over each step (the field is then linear, so RK4 keeps its fourth order), each
+/// region change located by bisection on the step's length, and the law read from
+/// `control::continuous_damper`. Returns (z_s, z_u, z_s', z_u') at `times`.
+fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
+    use respmap::control::continuous_damper;
+    use respmap::model::{StateSpace, Terminal, NODE_S, NODE_U};
+    let v = &j.values;
+    let (cmin, cmax) = (v[Param::CMin.index()], v[Param::CMax.index()]);
+    let m0 = StateSpace::of_point(&j.layout, v, cmin).unwrap();
+    let m1 = StateSpace::of_point(&j.layout, v, cmax).unwrap();
+    let n = m0.a.nrows();
+    let h = j.height;
+    let alpha = j.law.blend(v);
+    let (sky, gnd) = (v[Param::CSky.index()], v[Param::CGnd.index()]);
+    let e = j.layout.controlled_damper().unwrap();
+    let vel = |t: Terminal, x: &[f64]| match t {
+        Terminal::Node(i) => (0..n).map(|k| m0.vel[(i, k)] * x[k]).sum::<f64>() + m0.vel_u[i] * h,
+        Terminal::Road => 0.0,
+    };
+    let speeds = |x: &[f64]| {
+        let vd = vel(e.from, x) - vel(e.to, x);
+        (
+            vel(Terminal::Node(NODE_S), x),
+            vel(Terminal::Node(NODE_U), x),
+            vd,
+        )
+    };
+    let region = |x: &[f64]| {
+        let (vs, vu, vd) = speeds(x);
+        let c = continuous_damper(vs, vu, vd, alpha, v);
+        if c <= cmin {
+            Region::Min
+        } else if c >= cmax {
+            Region::Max
+        } else {
+            Region::Inside(vs * vd > 0.0, -vu * vd > 0.0)
+        }
+    };
+    let field = |r: Region, x: &[f64], out: &mut [f64]| {
+        let d =
+            |m: &StateSpace, i: usize| (0..n).map(|k| m.a[(i, k)] * x[k]).sum::<f64>() + m.g[i] * h;
+        let theta = match r {
+            Region::Min => 0.0,
+            Region::Max => 1.0,
+            Region::Inside(s_on, g_on) => {
+                let (vs, vu, vd) = speeds(x);
+                let f = if s_on { alpha * sky * vs } else { 0.0 }
+                    - if g_on { (1.0 - alpha) * gnd * vu } else { 0.0 };
+                (f / vd - cmin) / (cmax - cmin)
+            }
+        };
+        for i in 0..n {
+            let (a, b) = (d(&m0, i), d(&m1, i));
+            out[i] = a + theta * (b - a);
+        }
+    };
+    let step = |r: Region, x: &[f64], dt: f64| -> Vec<f64> {
+        let mut k = vec![vec![0.0; n]; 4];
+        let mut y = vec![0.0; n];
+        field(r, x, &mut k[0]);
+        for s in 1..4 {
+            let c = if s == 3 { dt } else { 0.5 * dt };
+            let (done, rest) = k.split_at_mut(s);
+            for i in 0..n {
+                y[i] = x[i] + c * done[s - 1][i];
+            }
+            field(r, &y, &mut rest[0]);
+        }
+        (0..n)
+            .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
+            .collect()
+    };
+    let out_of = |x: &[f64]| {
+        let p = |i: usize| (0..n).map(|k| m0.pos[(i, k)] * x[k]).sum::<f64>() + m0.pos_u[i] * h;
+        let (vs, vu, _) = speeds(x);
+        [p(NODE_S), p(NODE_U), vs, vu]
+    };
+    // Just after t = 0 the road has stepped and the state is at rest: the region comes from
+    // a tiny step under each candidate (the one that stays in its own region).
+    let mut x = vec![0.0; n];
+    let mut t = 0.0;
+    let enter = |x: &[f64]| {
+        let cands = [
+            Region::Min,
+            Region::Max,
+            Region::Inside(true, false),
+            Region::Inside(false, true),
+            Region::Inside(true, true),
+        ];
+        cands
+            .into_iter()
+            .find(|&r| region(&step(r, x, 1e-9)) == r)
+            .unwrap_or(Region::Min)
+    };
+    let mut r = enter(&x);
+    let mut out = vec![];
+    for &stop in times {
+        while t < stop {
+            let len = dt.min(stop - t);
+            let next = step(r, &x, len);
+            if region(&next) != r {
+                let (mut lo, mut hi) = (0.0, len);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if region(&step(r, &x, mid)) == r {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                // Just past the change, in the region the motion entered.
+                x = step(r, &x, hi);
+                t += hi;
+                r = region(&x);
+                continue;
+            }
+            x = next;
+            t += len;
+        }
+        out.push(out_of(&x));
+    }
+    out
+}
+
+/// The exact continuous laws against the frozen-region RK4 reference (Richardson-extrapolated
+/// from two steps) at random points of both layouts: the states of the masses at fixed
+/// instants agree to 1e-9 of the step height, and the metrics to RK4's own accuracy.
+#[test]
+fn continuous_laws_meet_an_independent_integrator_at_random_points() {
+    let mut u = uniform(20261215);
+    let times = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
+    let mut worst = 0.0f64;
+    for case in 0..12 {
+        let law = [Law::Skyhook, Law::Groundhook, Law::Hybrid][case % 3];
+        let layout = ["shen-isd", "conventional"][(case / 3) % 2];
+        let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
+        let c_min = r(100.0, 1200.0);
+        let set = [
+            (Param::B, r(50.0, 800.0)),
+            (Param::K2, r(2e3, 3e4)),
+            (Param::CMin, c_min),
+            (Param::CMax, c_min + r(300.0, 4000.0)),
+            (Param::CSky, r(500.0, 6000.0)),
+            (Param::CGnd, r(500.0, 6000.0)),
+            (Param::Alpha, r(0.1, 0.9)),
+        ];
+        let mut j = with_law(layout, law, &set);
+        j.height = r(0.005, 0.05);
+        j.duration = 3.0;
+        let hist = step_response(&j).unwrap().history(0.05);
+        let col = |name: &str| &hist.columns.iter().find(|c| c.0 == name).unwrap().1;
+        let (coarse, fine) = (frozen_rk4(&j, 4e-5, &times), frozen_rk4(&j, 2e-5, &times));
+        for (k, &t) in times.iter().enumerate() {
+            let row = (t / 0.05).round() as usize;
+            let got = [
+                col("z_s")[row],
+                col("z_u")[row],
+                col("v_s")[row],
+                col("v_u")[row],
+            ];
+            for q in 0..4 {
+                let want = (16.0 * fine[k][q] - coarse[k][q]) / 15.0;
+                // Velocities against the step height over the body's time scale (0.1 s).
+                let scale = if q < 2 { j.height } else { j.height / 0.1 };
+                let err = (got[q] - want).abs() / scale;
+                worst = worst.max(err);
+                assert!(
+                    err <= 1e-9,
+                    "{law:?} on {layout}, case {case}, t = {t}, output {q}: {} against {want} ({err:.2e})",
+                    got[q]
+                );
+            }
+        }
+    }
+    eprintln!("exact continuous laws against frozen-region RK4: worst {worst:.2e} of the step");
+}
+
+/// As c_sky grows without bound skyhook becomes the on-off law with the damper sensor: its
+/// band between c_min and c_max shrinks to |z_s'| ≤ c_max v_d / c_sky, so at c_sky = 1e9 the
+/// exact skyhook meets the exact on-off response (with its sliding) to about 1e-9.
 #[test]
 fn skyhook_with_an_unbounded_gain_meets_the_exact_on_off_law() {
-    use respmap::step::rk4::step_metrics;
+    let step_metrics = |j: &StepJob| step_response(j).map(|r| r.metrics);
     for layout in ["conventional", "shen-isd"] {
         // The continuous laws read the damper's own stroke rate: the on-off law with the
         // damper sensor is their limit.
@@ -67,10 +240,10 @@ fn skyhook_with_an_unbounded_gain_meets_the_exact_on_off_law() {
         let exact = step_response(&on_off).unwrap().metrics;
         let sky = step_metrics(&with_law(layout, Law::Skyhook, &[(Param::CSky, 1e9)])).unwrap();
         for (name, tol) in [
-            ("zs_peak", 1e-7),
-            ("acc_rms", 2e-5),
-            ("travel_peak", 1e-7),
-            ("tyre_force_rms", 1e-7),
+            ("zs_peak", 1e-12),
+            ("acc_rms", 1e-8),
+            ("travel_peak", 1e-12),
+            ("tyre_force_rms", 1e-8),
         ] {
             let (a, b) = (metric(&exact, name), metric(&sky, name));
             eprintln!("{layout} {name}: {:.1e}", (b - a) / a);
@@ -112,12 +285,8 @@ fn continuous_laws_run_from_specs_on_both_roads() {
     };
     for r in 0..status.len() {
         let s = status[r].as_deref().unwrap();
-        // At b = 0 the inerter node is massless and damped: c enters A non-affinely, a status row.
-        if b[r] == Some(0.0) {
-            assert!(s.contains("affine"), "{s}");
-        } else {
-            assert_eq!(s, "ok");
-        }
+        // At b = 0 too: the branch carries no force, whatever the law asks of its damper.
+        assert_eq!(s, "ok", "b = {:?}", b[r]);
         // Unused gains are null: skyhook reads no c_gnd.
         assert_eq!(cg[r].is_some(), law[r].as_deref() != Some("skyhook"));
     }
@@ -138,5 +307,113 @@ fn continuous_laws_run_from_specs_on_both_roads() {
             )
         };
         assert_eq!(get(&ra), get(&rp), "{name}");
+    }
+}
+
+/// The public reference of the continuous laws (skyhook, groundhook, hybrid on the seed's
+/// step, both layouts; an independent high-order integrator): the exact engine within 1e-9.
+#[test]
+fn continuous_laws_meet_the_shared_reference() {
+    let r = reference_file("continuous.json");
+    let defaults = r["defaults"].as_object().unwrap();
+    let mut worst = 0.0f64;
+    for case in r["cases"].as_array().unwrap() {
+        let law = Law::from_name(case["law"].as_str().unwrap()).unwrap();
+        let layout = case["layout"].as_str().unwrap();
+        let mut set: Vec<(Param, f64)> = vec![];
+        for (k, v) in defaults.iter().chain(case["model"].as_object().unwrap()) {
+            set.push((Param::from_name(k).unwrap(), v.as_f64().unwrap()));
+        }
+        let mut j = with_law(layout, law, &set);
+        j.height = case["height"].as_f64().unwrap();
+        j.duration = case["duration"].as_f64().unwrap();
+        let m = step_response(&j).unwrap().metrics;
+        for (name, want) in case["metrics"].as_object().unwrap() {
+            let want = want.as_f64().unwrap();
+            let got = metric(&m, name);
+            let rel = (got - want).abs() / want.abs();
+            worst = worst.max(rel);
+            assert!(
+                rel <= 1e-9,
+                "{law:?} on {layout}, {name}: {got} against {want} ({rel:.2e})"
+            );
+        }
+    }
+    eprintln!("continuous laws against the shared reference: worst {worst:.2e}");
+}
+
+/// At b = 0 the seed's branch carries no force: every continuous law gives the motion of the
+/// masses on k1 alone, the passive response at any damper value.
+#[test]
+fn continuous_laws_at_zero_inertance_are_the_bare_spring() {
+    let bare = step_response(&job("shen-isd", Law::Passive, &[(Param::B, 0.0)]))
+        .unwrap()
+        .metrics;
+    let other_c = step_response(&job(
+        "shen-isd",
+        Law::Passive,
+        &[(Param::B, 0.0), (Param::C, 3000.0)],
+    ))
+    .unwrap()
+    .metrics;
+    for law in [Law::Skyhook, Law::Groundhook, Law::Hybrid] {
+        let m = step_response(&with_law("shen-isd", law, &[(Param::B, 0.0)]))
+            .unwrap()
+            .metrics;
+        for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+            let (a, b, c) = (
+                metric(&bare, name),
+                metric(&m, name),
+                metric(&other_c, name),
+            );
+            assert!(
+                (a - b).abs() <= 1e-12 * a.abs(),
+                "{law:?} {name}: {b} vs {a}"
+            );
+            assert!(
+                (a - c).abs() <= 1e-9 * a.abs(),
+                "passive {name}: {c} vs {a}"
+            );
+        }
+        assert_eq!(m.switches, 0);
+    }
+}
+
+/// Without a dead band every law is homogeneous of degree one in the road: twice the step
+/// gives twice z_s, the travel, the acceleration and the tyre force at the same instants, and
+/// the same switches.
+#[test]
+fn every_law_without_a_dead_band_is_homogeneous_in_the_step() {
+    for layout in ["shen-isd", "conventional"] {
+        for law in Law::ALL {
+            let mut j = with_law(layout, law, &[]);
+            j.duration = 3.0;
+            let one = respmap::step::rk4::step_metrics(&j).unwrap();
+            j.height *= 2.0;
+            let two = respmap::step::rk4::step_metrics(&j).unwrap();
+            for name in [
+                "zs_peak",
+                "acc_peak",
+                "acc_rms",
+                "travel_peak",
+                "tyre_force_peak",
+                "tyre_force_rms",
+            ] {
+                let (a, b) = (metric(&one, name), metric(&two, name));
+                assert!(
+                    (b - 2.0 * a).abs() <= 1e-12 * b.abs(),
+                    "{law:?} on {layout}, {name}: {b} against 2 × {a}"
+                );
+            }
+            for name in ["zs_overshoot", "zs_peak_time", "settling_time"] {
+                let (a, b) = (metric(&one, name), metric(&two, name));
+                assert!(
+                    (b - a).abs() <= 1e-9 * a.abs().max(1e-3),
+                    "{law:?} on {layout}, {name}: {b} against {a}"
+                );
+            }
+            assert_eq!(one.switches, two.switches, "{law:?} on {layout}");
+            assert_eq!(one.sliding, two.sliding, "{law:?} on {layout}");
+        }
     }
 }

@@ -49,7 +49,14 @@ pub fn metric(m: &StepMetrics, name: &str) -> f64 {
 }
 
 pub fn reference() -> serde_json::Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/step.json");
+    reference_file("step.json")
+}
+
+/// One of the shared reference files (../shared/reference/).
+pub fn reference_file(name: &str) -> serde_json::Value {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/reference")
+        .join(name);
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     serde_json::from_str(&text).unwrap()
 }

@@ -169,7 +169,7 @@ pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::step::History> {
         Error::input("simulate", format!("this point has no valid response: {e}"))
     };
     // The continuous laws' histories are their RK4 samples, every dt (rounded to the step).
-    if job.law.continuous() {
+    if !job.law.exact_on_step() {
         let tr = crate::step::rk4::integrate(&job, job.dt).map_err(bad)?;
         return Ok(tr.history(dt));
     }

@@ -323,10 +323,10 @@ pub fn metrics(tr: &Trajectory) -> StepMetrics {
     }
 }
 
-/// The metrics of a job: exact for the piecewise-constant laws, RK4 at the job's step for
-/// the continuous ones.
+/// The metrics of a job: exact where the law's damper force is piecewise linear, RK4 at
+/// the job's step for ADD and mixed SH–ADD.
 pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
-    if job.law.continuous() {
+    if !job.law.exact_on_step() {
         Ok(metrics(&integrate(job, job.dt)?))
     } else {
         Ok(crate::step::step_response(job)?.metrics)

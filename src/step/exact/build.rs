@@ -4,10 +4,11 @@
 
 use faer::Mat;
 
+use super::law::{Piece, PwlLaw};
 use super::mode::*;
 use super::{
-    Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES, SLIDE_G_TOLERANCE,
-    SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
+    Sim, SlideData, BLIND_TOLERANCE, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
+    SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
 };
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
@@ -113,28 +114,49 @@ impl Sim {
         if dead_band > 0.0 {
             dead_band_functionals(&vrel, &pm, dead_band, &mut fdefs)?;
         }
-        let events = match job.law {
-            Law::Passive => vec![],
+        link_slopes(&mut fdefs, &ON_OFF_SLOPES);
+        // A continuous law with a closed band is the passive damper at c_min, and so is one
+        // whose damper carries no force to the masses (the seed's branch at b = 0).
+        let closed = dampers.len() == 2
+            && (dampers[1] <= dampers[0] || (job.law.continuous() && masses_blind(&pm, h)));
+        let pwl = PwlLaw::of(job.law, v).filter(|_| !closed);
+        let law = if closed && job.law.continuous() {
+            Law::Passive
+        } else {
+            job.law
+        };
+        let events = match (law, &pwl) {
+            (Law::Passive, _) => vec![],
+            (_, Some(t)) => {
+                let e = job.layout.controlled_damper().ok_or_else(|| {
+                    PhysicsError::Unsupported("the law needs a damper of value c".into())
+                })?;
+                let vd = match stroke(e)? {
+                    Rate::Of(disp) => velocity_row(&pm, &disp, 0.0, h)?,
+                    Rate::Row(row, cst) => (row, cst),
+                };
+                pwl_functionals(t, &pm, &vd, (dampers[0], dampers[1]), h, &mut fdefs)?
+            }
             _ if dead_band > 0.0 => vec![ZS1, VP, VM],
             _ => vec![ZS1, VREL],
         };
         let modes = fixed_modes(&pm, &dampers, &fdefs, &events, h)?;
         let node_b = job.layout.node_index("b");
-        let delta = probe_step(&modes, job.duration);
         let mut sim = Sim {
             nx,
             fdefs,
             modes,
             h,
             duration: job.duration,
-            law: job.law,
+            law,
             c_min: dampers[0],
             pos,
             pos_u,
             node_b,
             slide: None,
+            pwl: None,
             kt: tyre,
-            delta,
+            delta: 0.0,
             dead_band: dead_band > 0.0,
             loose_stroke: loose.map(|(row, u)| (row, u * h)),
             b_has_pos: match node_b {
@@ -145,10 +167,16 @@ impl Sim {
                 .filter(|&b| !pm.modes[0].has_pos[b] && pm.reduction.inertial.contains(&b))
                 .map(|b| (0..nx).map(|j| pm.modes[0].vel[(b, j)]).collect()),
         };
-        sim.modes.resize_with(2 + SLIDES.len(), || None);
-        if job.law == Law::OnOff {
+        if law == Law::OnOff {
+            sim.modes.resize_with(2 + SLIDES.len(), || None);
             sim.slide = sim.slide_data(&job.layout);
         }
+        if let Some(t) = pwl {
+            sim.slide = sim.slide_data(&job.layout);
+            sim.target_modes(&t, &events)?;
+            sim.pwl = Some(t);
+        }
+        sim.delta = probe_step(&sim.modes, job.duration);
         Ok(sim)
     }
 
@@ -191,6 +219,44 @@ impl Sim {
             .fold(0.0, f64::max);
         (resid <= SLIDE_RANK_ONE_TOLERANCE * norm && dg <= SLIDE_G_TOLERANCE * (1.0 + norm))
             .then_some(SlideData { e, d_row, d_c, dc })
+    }
+
+    /// The continuous law's target modes (index 2 + k): the c_min mode plus the target
+    /// force's excess over c_min v_d along the damper direction e, `x' = A_min x + g +
+    /// e (F(x) − c_min v_d(x))`.
+    fn target_modes(&mut self, t: &PwlLaw, events: &[usize]) -> Result<(), SimError> {
+        let sd = self.slide.as_ref().ok_or_else(|| {
+            PhysicsError::Unsupported(
+                "a continuous law needs the controlled damper between nodes with inertia".into(),
+            )
+        })?;
+        let m0 = self.mode(0);
+        let n = self.nx;
+        // The target rows sit after the law's v_d (and z_s', z_u'): u₁ + c_min v_d = F.
+        let first = events[t.first_band()];
+        let mut out = vec![];
+        for k in 0..t.targets.len() {
+            let u1 = &self.fdefs[first + 2 * k];
+            // φ = F − c_min v_d = u₁ as rows over the state.
+            let (p, pc) = (&u1.row, u1.cst);
+            let a = Mat::from_fn(n, n, |i, j| m0.a[(i, j)] + sd.e[i] * p[j]);
+            let g: Vec<f64> = (0..n).map(|i| m0.g[i] + sd.e[i] * pc).collect();
+            // At rest the velocities vanish, so φ = 0: the c_min mode's equilibrium, unless
+            // the target's own system says otherwise.
+            let xss = equilibrium(&a, &g).unwrap_or_else(|_| m0.xss.clone());
+            out.push(Mode::new(
+                a,
+                g,
+                xss,
+                Kind::Target(k),
+                self.fdefs.clone(),
+                self.c_min,
+                events.to_vec(),
+            ));
+        }
+        debug_assert_eq!(Piece::Target(0).mode(), self.modes.len());
+        self.modes.extend(out.into_iter().map(Some));
+        Ok(())
     }
 
     pub(super) fn mode(&self, m: usize) -> &Mode {
@@ -280,15 +346,12 @@ impl Sim {
             (&phi_row, 0.0, 1),
             (&sb_row, 0.0, 1),
         ] {
-            fdefs.push(FDef {
-                row: row.as_slice().into(),
-                cst,
-                order,
-            });
+            fdefs.push(fdef(row, cst, order));
         }
         if self.dead_band {
             fdefs.extend_from_slice(&self.fdefs[VP..]);
         }
+        link_slopes(&mut fdefs, &ON_OFF_SLOPES);
         let c_min = self.c_min;
         let mode = Mode::new(
             a_sl,
@@ -304,12 +367,123 @@ impl Sim {
     }
 }
 
+/// Whether the motion of the masses is the same under every damper value: the rows
+/// z·A^k (and their road terms) of z_s and z_u agree between the modes up to order n, so
+/// the damper's branch carries no force to them (the inerter node of the seed's ISD at
+/// b = 0, held by k2 and c alone).
+fn masses_blind(pm: &PointModel, h: f64) -> bool {
+    let nx = pm.reduction.state_len();
+    let (m0, m1) = (&pm.modes[0], &pm.modes[1]);
+    let entries = |m: &crate::model::StateSpace| {
+        (0..nx * nx)
+            .map(|k| m.a[(k / nx, k % nx)].abs())
+            .fold(0.0, f64::max)
+    };
+    let scale = entries(m0).max(entries(m1)).max(1.0);
+    let g_scale = m0.g.iter().map(|v| (v * h).abs()).fold(0.0, f64::max);
+    [NODE_S, NODE_U].into_iter().all(|node| {
+        let mut r0: Vec<f64> = (0..nx).map(|j| m0.pos[(node, j)]).collect();
+        let mut r1 = r0.clone();
+        let mut norm = 1.0;
+        for _ in 0..=nx {
+            let (c0, c1) = (dot(&r0, &m0.g) * h, dot(&r1, &m1.g) * h);
+            let rows_agree = r0
+                .iter()
+                .zip(&r1)
+                .all(|(a, b)| (a - b).abs() <= BLIND_TOLERANCE * norm);
+            if !rows_agree || (c0 - c1).abs() > BLIND_TOLERANCE * norm * g_scale {
+                return false;
+            }
+            r0 = row_times(&r0, &m0.a);
+            r1 = row_times(&r1, &m1.a);
+            norm *= scale;
+        }
+        true
+    })
+}
+
+/// Points each listed event factor at its slope functional, where both exist.
+fn link_slopes(fdefs: &mut [FDef], pairs: &[(usize, usize)]) {
+    for &(f, d) in pairs {
+        if f < fdefs.len() && d < fdefs.len() {
+            fdefs[f].slope = Some(d);
+        }
+    }
+}
+
+/// The rate of a position row (a difference of node positions) as a row of the state and
+/// its road term, which must be the same in every mode (the nodes have inertia).
+fn velocity_row(
+    pm: &PointModel,
+    disp: &[f64],
+    u: f64,
+    h: f64,
+) -> Result<(Vec<f64>, f64), SimError> {
+    let rate = |m: usize| {
+        (
+            row_times(disp, &pm.modes[m].a),
+            dot(disp, &pm.modes[m].g) * h,
+        )
+    };
+    let first = rate(0);
+    if (1..pm.modes.len()).any(|m| rate(m) != first) {
+        return Err(PhysicsError::Unsupported(
+            "a velocity the law reads depends on the damper value here (a node without inertia); the exact path cannot switch on it".into(),
+        )
+        .into());
+    }
+    Ok((first.0, first.1 + u))
+}
+
+/// The switching functionals of a continuous law (v_d; z_s' and z_u' for hybrid; u₁, u₂ per
+/// target) as velocity rows, their slopes after them; returns the events (the values).
+fn pwl_functionals(
+    t: &PwlLaw,
+    pm: &PointModel,
+    vd: &(Vec<f64>, f64),
+    (c_min, c_max): (f64, f64),
+    h: f64,
+    fdefs: &mut Vec<FDef>,
+) -> Result<Vec<usize>, SimError> {
+    let nx = pm.reduction.state_len();
+    let pos = &pm.modes[0].pos;
+    let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
+    let vs = velocity_row(pm, &prow(NODE_S), 0.0, h)?;
+    let vu = velocity_row(pm, &prow(NODE_U), 0.0, h)?;
+    let comb = |ws: f64, wu: f64, wd: f64| -> (Vec<f64>, f64) {
+        let row = (0..nx)
+            .map(|j| ws * vs.0[j] + wu * vu.0[j] + wd * vd.0[j])
+            .collect();
+        (row, ws * vs.1 + wu * vu.1 + wd * vd.1)
+    };
+    let mut rows = vec![vd.clone()];
+    if t.terms {
+        rows.push(vs.clone());
+        rows.push(vu.clone());
+    }
+    for tg in &t.targets {
+        rows.push(comb(tg.ws, tg.wu, -c_min));
+        rows.push(comb(tg.ws, tg.wu, -c_max));
+    }
+    let first = fdefs.len();
+    let nl = rows.len();
+    for (row, cst) in &rows {
+        fdefs.push(fdef(row, *cst, 0));
+    }
+    for (k, (row, _)) in rows.iter().enumerate() {
+        fdefs.push(fdef(row, 0.0, 1));
+        fdefs[first + k].slope = Some(first + nl + k);
+    }
+    Ok((first..first + nl).collect())
+}
+
 /// A functional `row · x^(order) (+ cst when order = 0)`.
 fn fdef(row: &[f64], cst: f64, order: u32) -> FDef {
     FDef {
         row: row.into(),
         cst,
         order,
+        slope: None,
     }
 }
 

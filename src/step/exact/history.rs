@@ -71,6 +71,22 @@ impl StepResponse {
             row.push(sim.kt * (posf(NODE_U, &x, h) - h));
             let c_active = match md.kind {
                 Kind::Fixed => md.c_fixed,
+                Kind::Target(k) => {
+                    // c = F / v_d, with F − c_min v_d the law's u₁ row of target k.
+                    let sd = sim
+                        .slide
+                        .as_ref()
+                        .expect("targets imply the damper direction");
+                    let table = sim.pwl.as_ref().expect("targets imply a continuous law");
+                    let u1 = &sim.fdefs[md.events[table.first_band() + 2 * k]];
+                    let vd = dot(&sd.d_row, &x) + sd.d_c;
+                    let phi = dot(&u1.row, &x) + u1.cst;
+                    if vd != 0.0 {
+                        sim.c_min + phi / vd
+                    } else {
+                        sim.c_min
+                    }
+                }
                 Kind::Slide { .. } => {
                     let sd = sim.slide.as_ref().expect("sliding implies slide data");
                     let phi = dot(&md.fdefs[SA].row, &x) + md.fdefs[SA].cst;

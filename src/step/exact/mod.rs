@@ -30,6 +30,7 @@ use crate::control::Law;
 
 mod build;
 mod history;
+mod law;
 mod mode;
 mod probe;
 mod segment;
@@ -75,6 +76,8 @@ struct Sim {
     pos_u: Vec<f64>,
     node_b: Option<usize>,
     slide: Option<SlideData>,
+    /// The continuous law's table (its target modes are 2, 3, …).
+    pwl: Option<law::PwlLaw>,
     kt: f64,
     /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
     delta: f64,
@@ -123,6 +126,10 @@ const RETIRE_MARGIN: f64 = 1e-12;
 /// mode is treated as defective (Taylor form) without the eigenvector attempt.
 const CLUSTER_TOLERANCE: f64 = 1e-6;
 
+/// The masses do not see the damper when the rows z A^k of z_s and z_u agree between the
+/// c_min and c_max modes to this fraction of |A|^k.
+const BLIND_TOLERANCE: f64 = 1e-12;
+
 /// Event roots this close (s, relative to the segment's start) are simultaneous.
 const SIMULTANEOUS: f64 = 1e-15;
 
@@ -145,7 +152,7 @@ fn sign(x: f64) -> f64 {
 
 /// Computes the exact step response of one grid point.
 pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
-    if job.law.continuous() {
+    if !job.law.exact_on_step() {
         return Err(SimError::Continuous(job.law.name()));
     }
     Sim::new(job)?.run()

@@ -35,17 +35,21 @@ pub(super) const VM1: usize = 17;
 /// Functionals every mode has before the sliding modes' own.
 pub(super) const BASE: usize = 10;
 
+/// The slopes of the on-off law's functionals (the rest are set where they are built).
+pub(super) const ON_OFF_SLOPES: [(usize, usize); 6] = [
+    (ZS1, ACC),
+    (VREL, VREL1),
+    (VP, VP1),
+    (VM, VM1),
+    (SA, SA1),
+    (SB, SB1),
+];
+
 /// The functional holding an event factor's time derivative (to find where it turns).
-pub(super) fn slope_of(f: usize) -> usize {
-    match f {
-        ZS1 => ACC,
-        VREL => VREL1,
-        VP => VP1,
-        VM => VM1,
-        SA => SA1,
-        SB => SB1,
-        _ => unreachable!("only switching factors are events"),
-    }
+pub(super) fn slope_of(md: &Mode, f: usize) -> usize {
+    md.fdefs[f]
+        .slope
+        .expect("every event factor has its slope functional")
 }
 
 /// A scalar output `row · x^(order) (+ cst when order = 0)`.
@@ -55,6 +59,8 @@ pub(super) struct FDef {
     pub(super) row: std::rc::Rc<[f64]>,
     pub(super) cst: f64,
     pub(super) order: u32,
+    /// The functional holding this one's time derivative, where it is an event factor.
+    pub(super) slope: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,6 +71,8 @@ pub(super) enum Kind {
         factor: usize,
         other: usize,
     },
+    /// A continuous law's target force (its k-th target).
+    Target(usize),
 }
 
 pub(super) struct Mode {
@@ -197,7 +205,7 @@ impl Mode {
         // double integrator): a repeated eigenvalue sends them to the Taylor form without
         // the eigenvector attempt.
         let clustered = match kind {
-            Kind::Fixed => None,
+            Kind::Fixed | Kind::Target(_) => None,
             Kind::Slide { .. } => {
                 let n = a.nrows();
                 let flat: Vec<f64> = row_major(a.as_ref());

@@ -212,7 +212,7 @@ impl Seg {
             // Same sign at both probes: the factor may still have dipped through
             // zero and back, which needs a turn toward zero inside; find the turn
             // and look at the factor there.
-            let d = slope_of(f);
+            let d = slope_of(md, f);
             let (sa, sb) = (va[d] * label, vb[d] * label);
             if !(sa < 0.0 && sb > 0.0) || at_zero {
                 return None;
@@ -245,7 +245,12 @@ impl Seg {
         // only the values.
         {
             let x0 = if hi == tau_b && !at_zero {
-                hermite_guess(lo, hi, (va[f], vb[f]), (va[slope_of(f)], vb[slope_of(f)]))
+                hermite_guess(
+                    lo,
+                    hi,
+                    (va[f], vb[f]),
+                    (va[slope_of(md, f)], vb[slope_of(md, f)]),
+                )
             } else {
                 lo + (hi - lo) * va[f] / (va[f] - f_hi)
             };
@@ -321,7 +326,9 @@ impl Seg {
         };
         loop {
             let mut step = delta;
-            if let Some(r) = probe.decay() {
+            // Tail and fourth-derivative bounds from τa on need modes that only decay (a
+            // continuous law's target mode may grow; it holds only inside its region).
+            if let Some(r) = probe.decay().filter(|_| stable) {
                 match &mut ra {
                     Some(v) => v.copy_from_slice(r),
                     None => {
@@ -332,12 +339,12 @@ impl Seg {
                     }
                 }
             }
-            if let Some(r) = probe.decay() {
+            if let Some(r) = probe.decay().filter(|_| stable) {
                 if act.any() {
                     let now = tr.retire(self, md, r, act);
                     if now != act {
                         act = now;
-                        act.mark(&md.events, &mut need);
+                        act.mark(md, &mut need);
                     }
                 }
                 let mut free = tr.allowance(self, r, act, &va, zs_monotone);
@@ -345,7 +352,7 @@ impl Seg {
                     free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
                         0.0
                     } else {
-                        let toward = -labels[k] * va[slope_of(f)];
+                        let toward = -labels[k] * va[slope_of(md, f)];
                         free.min(self.reach(f, r, va[f].abs(), toward))
                     };
                 }

@@ -1,6 +1,7 @@
 //! The engine's march: the law's choice of mode at each switch (with Filippov sliding where
 //! neither fixed mode is consistent) and the loop over segments to the horizon.
 
+use super::law::Piece;
 use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
@@ -36,10 +37,55 @@ impl Sim {
         0.0
     }
 
+    /// The law's choice of mode at an instant where factors may be zero (`crossed`), with
+    /// the labels of the next segment's events where the choice found them.
+    pub(super) fn select(
+        &mut self,
+        x: &[f64],
+        prev: usize,
+        crossed: &[usize],
+    ) -> Result<(usize, Option<Vec<f64>>), SimError> {
+        if self.pwl.is_some() {
+            let (m, labels) = self.select_pwl(x, prev, crossed);
+            return Ok((m, Some(labels)));
+        }
+        let (m, signs) = self.select_on_off(x, prev, crossed)?;
+        let labels = (m < 2).then(|| signs[m][..self.mode(m).events.len()].to_vec());
+        Ok((m, labels))
+    }
+
+    /// A continuous law's choice: the mode whose own motion just after the instant stays in
+    /// its region (the field is continuous, so one does; the previous mode first, then by
+    /// index). Its factor signs are the next segment's labels.
+    fn select_pwl(&self, x: &[f64], prev: usize, crossed: &[usize]) -> (usize, Vec<f64>) {
+        let table = self.pwl.as_ref().expect("a continuous law");
+        let events = &self.mode(0).events;
+        let signs_under = |m: usize| -> Vec<f64> {
+            events
+                .iter()
+                .map(|&f| self.sign_after(f, m, x, crossed.contains(&f)))
+                .collect()
+        };
+        let count = 2 + table.targets.len();
+        let order = std::iter::once(prev).chain((0..count).filter(|&m| m != prev));
+        let mut first = None;
+        for m in order {
+            let s = signs_under(m);
+            if table.piece(&s).mode() == m {
+                return (m, s);
+            }
+            first.get_or_insert(s);
+        }
+        // No mode keeps its region (a degenerate instant): the law's choice under the
+        // previous mode's motion.
+        let s = first.expect("at least one mode");
+        (table.piece(&s).mode(), s)
+    }
+
     /// The on-off law's choice at an instant where factors may be zero (`crossed`).
     /// Also returns the factors' signs just after under the two fixed modes (in the order
     /// of their events), which are the labels of the next segment when it runs one of them.
-    pub(super) fn select(
+    fn select_on_off(
         &mut self,
         x: &[f64],
         prev: usize,
@@ -95,6 +141,10 @@ impl Sim {
         Ok((next, signs))
     }
 
+    fn sliding(&self, m: usize) -> bool {
+        matches!(self.mode(m).kind, Kind::Slide { .. })
+    }
+
     pub(super) fn run(mut self) -> Result<StepResponse, SimError> {
         let n = self.nx;
         let t_end = self.duration;
@@ -103,9 +153,12 @@ impl Sim {
         let mut x = vec![0.0; n];
         let mut t = 0.0;
         // Labels of the next segment's events when `select` has found them already.
-        let mut known: Option<Signs> = None;
-        // At rest both factors are zero (with a dead band, v_rel sits inside it).
-        let at_rest: Vec<usize> = if self.dead_band {
+        let mut known: Option<Vec<f64>> = None;
+        // At rest both factors are zero (with a dead band, v_rel sits inside it); a
+        // continuous law's factors are all velocities, zero at rest.
+        let at_rest: Vec<usize> = if self.pwl.is_some() {
+            self.mode(0).events.clone()
+        } else if self.dead_band {
             vec![ZS1]
         } else {
             vec![ZS1, VREL]
@@ -113,13 +166,13 @@ impl Sim {
         let mut mode = match self.law {
             Law::Passive => 0,
             _ => {
-                let (m, signs) = self.select(&x, 0, &at_rest)?;
-                known = Some(signs);
+                let (m, labels) = self.select(&x, 0, &at_rest)?;
+                known = labels;
                 m
             }
         };
         let mut metrics = StepMetrics::default();
-        if mode >= 2 {
+        if self.sliding(mode) {
             metrics.sliding += 1;
         }
         let mut segments = vec![];
@@ -132,11 +185,11 @@ impl Sim {
             let md = self.mode(mode);
             let seg = Seg::new(md, &x, delta);
             let len_max = t_end - t;
-            // Initial labels of the event functionals (a fixed mode's events are
-            // [ZS1, VREL], whose signs `select` found with the same zero set).
+            // Initial labels of the event functionals, where `select` found them with the
+            // same zero set.
             let labels: Vec<f64> = match known.take() {
-                Some(signs) if mode < 2 => signs[mode][..md.events.len()].to_vec(),
-                _ => md
+                Some(labels) => labels,
+                None => md
                     .events
                     .iter()
                     .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
@@ -179,15 +232,15 @@ impl Sim {
                 return Err(SimError::Zeno(t));
             }
             let (next, now_zero) = match self.mode(mode).kind {
-                Kind::Fixed => {
-                    let (m, signs) = self.select(&x, mode, &hit)?;
-                    known = Some(signs);
+                Kind::Fixed | Kind::Target(_) => {
+                    let (m, labels) = self.select(&x, mode, &hit)?;
+                    known = labels;
                     (m, hit.clone())
                 }
                 Kind::Slide { factor, other } => {
                     if hit.contains(&other) {
-                        let (m, signs) = self.select(&x, mode, &[factor, other])?;
-                        known = Some(signs);
+                        let (m, labels) = self.select(&x, mode, &[factor, other])?;
+                        known = labels;
                         (m, vec![factor, other])
                     } else if hit.contains(&SA) {
                         (0, vec![factor])
@@ -197,9 +250,15 @@ impl Sim {
                 }
             };
             zero = now_zero;
-            if next != mode {
+            // A continuous law switches where its regime changes (c_min, inside the band,
+            // c_max), not between its targets.
+            let switched = match self.pwl {
+                Some(_) => Piece::regime(next) != Piece::regime(mode),
+                None => next != mode,
+            };
+            if switched {
                 metrics.switches += 1;
-                if next >= 2 {
+                if self.sliding(next) {
                     metrics.sliding += 1;
                 }
             }

@@ -34,11 +34,11 @@ impl Active {
 
     /// Marks the functionals the probes must evaluate: the events, their slopes, and
     /// what the active metrics read.
-    pub(super) fn mark(&self, events: &[usize], need: &mut [bool]) {
+    pub(super) fn mark(&self, md: &Mode, need: &mut [bool]) {
         need.iter_mut().for_each(|v| *v = false);
-        for &f in events {
+        for &f in &md.events {
             need[f] = true;
-            need[slope_of(f)] = true;
+            need[slope_of(md, f)] = true;
         }
         for (on, fs) in [
             (self.zs_peak, [ZS, ZS1]),
