@@ -63,13 +63,6 @@ impl Law {
         )
     }
 
-    /// Laws the exact engine runs on the step road: every law whose damper force is
-    /// piecewise linear in the state with a continuous field, or the on-off law (with
-    /// Filippov sliding). ADD and mixed SH–ADD are integrated by RK4.
-    pub fn exact_on_step(self) -> bool {
-        !matches!(self, Law::Add | Law::MixedShAdd)
-    }
-
     pub fn uses(self, p: Param) -> bool {
         let band = p == Param::CMin || p == Param::CMax;
         match self {

@@ -50,7 +50,7 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[model]\ndead_band = -0.01\n[time]\n", "model.dead_band: must be zero or positive (m/s)"),
         ("name = \"x\"\n[time]\ndt = 0.0\n", "time.dt: must be a positive step"),
         ("name = \"x\"\n[time]\nduration = 1.0\ndt = 0.5\n", "time.dt: must be a positive step of at most a tenth"),
-        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\ndt = 1e-4\n", "time.dt: applies to the continuous laws on the step road"),
+        ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\ndt = 1e-4\n", "time.dt: sets the step road's RK4 step"),
         ("name = \"x\"\n[control]\nlaw = \"sky\"\n[time]\n", "control.law"),
         ("name = \"x\"\n[model]\nc_min = 2000.0\n[time]\n", "c_min/c_max"),
         ("name = \"x\"\n[time]\n[sweep]\nb = { start = 0.0, stop = 1.0, steps = 0 }\n", "sweep.b: steps must be at least 1"),
@@ -100,6 +100,20 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         assert_eq!(err.trim().lines().count(), 1, "one-line error: {err:?}");
         assert!(!out.exists(), "spec {text:?} wrote output");
     }
+}
+
+/// A short horizon with no step set is not blamed on the step: unset, it follows the horizon.
+#[test]
+fn a_short_horizon_needs_no_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "s.toml",
+        "name = \"short\"\n[control]\nlaw = \"skyhook\"\n[time]\nduration = 1e-6\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    assert!(out.join("short/time.parquet").exists());
 }
 
 #[test]

@@ -76,8 +76,38 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
             vd,
         )
     };
+    // z_s'' the state would have at c_min and at c_max (ADD reads them).
+    let accs = |x: &[f64]| {
+        let acc = |m: &StateSpace| {
+            (0..n)
+                .map(|i| {
+                    let d = (0..n).map(|k| m.a[(i, k)] * x[k]).sum::<f64>() + m.g[i] * h;
+                    m0.vel[(NODE_S, i)] * d
+                })
+                .sum::<f64>()
+        };
+        (acc(&m0), acc(&m1))
+    };
+    // The acceleration-driven laws' own blend (the consistent θ of their algebraic loop).
+    let omega = v[Param::OmegaX.index()];
+    let blend = |x: &[f64]| {
+        let (a0, a1) = accs(x);
+        let (vs, _, vd) = speeds(x);
+        match j.law {
+            Law::Add => respmap::control::add_blend(a0, a1, vd),
+            _ => respmap::control::mixed_blend(a0, a1, vs, vd, omega),
+        }
+    };
     let region = |x: &[f64]| {
         let (vs, vu, vd) = speeds(x);
+        if matches!(j.law, Law::Add | Law::MixedShAdd) {
+            let theta = blend(x);
+            return match theta {
+                0.0 => Region::Min,
+                1.0 => Region::Max,
+                _ => Region::Inside(false, false),
+            };
+        }
         let c = continuous_damper(vs, vu, vd, alpha, v);
         if c <= cmin {
             Region::Min
@@ -93,6 +123,7 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
         let theta = match r {
             Region::Min => 0.0,
             Region::Max => 1.0,
+            Region::Inside(..) if matches!(j.law, Law::Add | Law::MixedShAdd) => blend(x),
             Region::Inside(s_on, g_on) => {
                 let (vs, vu, vd) = speeds(x);
                 let f = if s_on { alpha * sky * vs } else { 0.0 }
@@ -181,9 +212,16 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
     let mut u = uniform(20261215);
     let times = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
     let mut worst = 0.0f64;
-    for case in 0..12 {
-        let law = [Law::Skyhook, Law::Groundhook, Law::Hybrid][case % 3];
-        let layout = ["shen-isd", "conventional"][(case / 3) % 2];
+    let laws = [
+        Law::Skyhook,
+        Law::Groundhook,
+        Law::Hybrid,
+        Law::Add,
+        Law::MixedShAdd,
+    ];
+    for case in 0..20 {
+        let law = laws[case % 5];
+        let layout = ["shen-isd", "conventional"][(case / 5) % 2];
         let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
         let c_min = r(100.0, 1200.0);
         let set = [
@@ -194,12 +232,27 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
             (Param::CSky, r(500.0, 6000.0)),
             (Param::CGnd, r(500.0, 6000.0)),
             (Param::Alpha, r(0.1, 0.9)),
+            (Param::OmegaX, r(2.0, 40.0)),
         ];
         let mut j = with_law(layout, law, &set);
         j.height = r(0.005, 0.05);
         j.duration = 3.0;
         let hist = step_response(&j).unwrap().history(0.05);
         let col = |name: &str| &hist.columns.iter().find(|c| c.0 == name).unwrap().1;
+        // Every law spends time inside its band (a target mode), not only at its ends.
+        let fine_hist = step_response(&j).unwrap().history(1e-3);
+        let c_active = &fine_hist
+            .columns
+            .iter()
+            .find(|c| c.0 == "c_active")
+            .unwrap()
+            .1;
+        let (lo, hi) = (set[2].1, set[3].1);
+        let inside = c_active.iter().filter(|&&c| c > lo && c < hi).count();
+        assert!(
+            inside > 10,
+            "{law:?} on {layout}: {inside} samples inside the band"
+        );
         let (coarse, fine) = (frozen_rk4(&j, 4e-5, &times), frozen_rk4(&j, 2e-5, &times));
         for (k, &t) in times.iter().enumerate() {
             let row = (t / 0.05).round() as usize;

@@ -169,11 +169,15 @@ pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::step::History> {
         Error::input("simulate", format!("this point has no valid response: {e}"))
     };
     // The continuous laws' histories are their RK4 samples, every dt (rounded to the step).
-    if !job.law.exact_on_step() {
-        let tr = crate::step::rk4::integrate(&job, job.dt).map_err(bad)?;
-        return Ok(tr.history(dt));
+    match step_response(&job) {
+        Ok(r) => Ok(r.history(dt)),
+        // RK4's samples, every dt (rounded to the step), where the exact path cannot go.
+        Err(crate::step::SimError::Continuous(_)) => {
+            let tr = crate::step::rk4::integrate(&job, job.dt).map_err(bad)?;
+            Ok(tr.history(dt))
+        }
+        Err(e) => Err(bad(e)),
     }
-    Ok(step_response(&job).map_err(bad)?.history(dt))
 }
 
 /// What every grid point's jobs share: the Wk filter and the road realisations, built once

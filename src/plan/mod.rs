@@ -136,15 +136,13 @@ impl Plan {
         let total = grid_size(&axes, max_points)?;
         let layouts = layouts(custom, &base, &axes)?;
         check_job_laws(&base, &axes, random_time.is_some(), rms.is_some())?;
-        let dt = spec
-            .time
-            .as_ref()
-            .and_then(|t| t.dt)
-            .unwrap_or(defaults::DT);
-        if random_time.is_some() && spec.time.as_ref().is_some_and(|t| t.dt.is_some()) {
+        let set_dt = spec.time.as_ref().and_then(|t| t.dt);
+        // Unset, the step follows a short horizon down (only a set value can be wrong).
+        let dt = set_dt.unwrap_or(defaults::DT.min(duration / 10.0));
+        if random_time.is_some() && set_dt.is_some() {
             return Err(key_err(
                 "time.dt",
-                "applies to the continuous laws on the step road; the random road's step follows from its speed and wavelengths",
+                "sets the step road's RK4 step (only where the exact path cannot go); the random road's step follows from its speed and wavelengths",
             ));
         }
         if !(dt.is_finite() && dt > 0.0 && dt <= duration / 10.0) {

@@ -58,7 +58,9 @@ pub enum SimError {
     Zeno(f64),
     #[error("non-finite response near t = {0:.6} s")]
     NonFinite(f64),
-    #[error("the exact path takes the piecewise-constant laws; {0} is integrated by RK4")]
+    #[error(
+        "the exact path needs a continuous piecewise-linear damper force; {0} is integrated by RK4"
+    )]
     Continuous(&'static str),
 }
 

@@ -323,13 +323,13 @@ pub fn metrics(tr: &Trajectory) -> StepMetrics {
     }
 }
 
-/// The metrics of a job: exact where the law's damper force is piecewise linear, RK4 at
-/// the job's step for ADD and mixed SH–ADD.
+/// The metrics of a job: exact, except for an acceleration-driven law whose damper does not
+/// act on the sprung mass (a custom network; its field is then discontinuous), which RK4
+/// integrates at the job's step.
 pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
-    if !job.law.exact_on_step() {
-        Ok(metrics(&integrate(job, job.dt)?))
-    } else {
-        Ok(crate::step::step_response(job)?.metrics)
+    match crate::step::step_response(job) {
+        Err(SimError::Continuous(_)) => Ok(metrics(&integrate(job, job.dt)?)),
+        r => Ok(r?.metrics),
     }
 }
 

@@ -225,20 +225,18 @@ impl Sim {
     /// force's excess over c_min v_d along the damper direction e, `x' = A_min x + g +
     /// e (F(x) − c_min v_d(x))`.
     fn target_modes(&mut self, t: &PwlLaw, events: &[usize]) -> Result<(), SimError> {
-        let sd = self.slide.as_ref().ok_or_else(|| {
-            PhysicsError::Unsupported(
+        if self.slide.is_none() {
+            return Err(PhysicsError::Unsupported(
                 "a continuous law needs the controlled damper between nodes with inertia".into(),
             )
-        })?;
-        let m0 = self.mode(0);
+            .into());
+        }
         let n = self.nx;
-        // The target rows sit after the law's v_d (and z_s', z_u'): u₁ + c_min v_d = F.
-        let first = events[t.first_band()];
         let mut out = vec![];
-        for k in 0..t.targets.len() {
-            let u1 = &self.fdefs[first + 2 * k];
-            // φ = F − c_min v_d = u₁ as rows over the state.
-            let (p, pc) = (&u1.row, u1.cst);
+        for k in 0..t.target_count() {
+            let (p, pc) = self.target_excess(t, events, k)?;
+            let sd = self.slide.as_ref().expect("checked above");
+            let m0 = self.mode(0);
             let a = Mat::from_fn(n, n, |i, j| m0.a[(i, j)] + sd.e[i] * p[j]);
             let g: Vec<f64> = (0..n).map(|i| m0.g[i] + sd.e[i] * pc).collect();
             // At rest the velocities vanish, so φ = 0: the c_min mode's equilibrium, unless
@@ -257,6 +255,37 @@ impl Sim {
         debug_assert_eq!(Piece::Target(0).mode(), self.modes.len());
         self.modes.extend(out.into_iter().map(Some));
         Ok(())
+    }
+
+    /// Target k's excess force over c_min v_d as a row over the state: u₁ = F − c_min v_d
+    /// for the band laws (their target rows sit after v_d, and z_s', z_u' for hybrid);
+    /// −a₀/κ for ADD, with κ = ∂z_s''/∂F, which must be negative (a damper on the sprung
+    /// mass) for the law to have a continuous field.
+    pub(super) fn target_excess(
+        &self,
+        t: &PwlLaw,
+        events: &[usize],
+        k: usize,
+    ) -> Result<(Vec<f64>, f64), SimError> {
+        if !t.add {
+            let u1 = &self.fdefs[events[t.first_band()] + 2 * k];
+            return Ok((u1.row.to_vec(), u1.cst));
+        }
+        let sd = self
+            .slide
+            .as_ref()
+            .expect("targets imply the damper direction");
+        let vs_row = row_times(&self.fdefs[ZS1].row, &self.mode(0).a);
+        let kappa = dot(&vs_row, &sd.e);
+        let scale =
+            vs_row.iter().map(|x| x.abs()).sum::<f64>() * sd.e.iter().map(|x| x.abs()).sum::<f64>();
+        if kappa.is_nan() || kappa >= -SLIDE_HOLD_TOLERANCE * scale {
+            return Err(SimError::Continuous(
+                "an acceleration-driven law whose damper does not act on the sprung mass",
+            ));
+        }
+        let a0 = &self.fdefs[events[1]];
+        Ok((a0.row.iter().map(|v| -v / kappa).collect(), -a0.cst / kappa))
     }
 
     pub(super) fn mode(&self, m: usize) -> &Mode {
@@ -457,6 +486,22 @@ fn pwl_functionals(
         (row, ws * vs.1 + wu * vu.1 + wd * vd.1)
     };
     let mut rows = vec![vd.clone()];
+    if t.add {
+        // a₀, a₁: z_s'' the state would have at c_min and at c_max (plus ω z_s' for
+        // mixed SH–ADD).
+        let acc = |m: usize| {
+            let row = row_times(&vs.0, &pm.modes[m].a);
+            (
+                row.iter()
+                    .zip(&vs.0)
+                    .map(|(a, b)| a + t.omega * b)
+                    .collect(),
+                dot(&vs.0, &pm.modes[m].g) * h + t.omega * vs.1,
+            )
+        };
+        rows.push(acc(0));
+        rows.push(acc(1));
+    }
     if t.terms {
         rows.push(vs.clone());
         rows.push(vu.clone());

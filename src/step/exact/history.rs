@@ -72,15 +72,17 @@ impl StepResponse {
             let c_active = match md.kind {
                 Kind::Fixed => md.c_fixed,
                 Kind::Target(k) => {
-                    // c = F / v_d, with F − c_min v_d the law's u₁ row of target k.
+                    // c = c_min + φ / v_d, φ the target's excess force over c_min v_d.
                     let sd = sim
                         .slide
                         .as_ref()
                         .expect("targets imply the damper direction");
                     let table = sim.pwl.as_ref().expect("targets imply a continuous law");
-                    let u1 = &sim.fdefs[md.events[table.first_band() + 2 * k]];
+                    let (row, cst) = sim
+                        .target_excess(table, &md.events, k)
+                        .expect("built with its mode");
                     let vd = dot(&sd.d_row, &x) + sd.d_c;
-                    let phi = dot(&u1.row, &x) + u1.cst;
+                    let phi = dot(&row, &x) + cst;
                     if vd != 0.0 {
                         sim.c_min + phi / vd
                     } else {

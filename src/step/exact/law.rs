@@ -14,6 +14,20 @@
 //! Hybrid's target is α c_sky z_s' [z_s' v_d > 0] − (1 − α) c_gnd z_u' [−z_u' v_d > 0]: which
 //! terms are on depends on the signs of z_s' and z_u' against v_d, so it has three targets
 //! (skyhook's term, groundhook's, both), each with its own u₁ and u₂.
+//!
+//! The acceleration-driven damper (ADD) asks for c_max when z_s'' v_d > 0. z_s'' depends on
+//! the damper itself: with a₀(x) and a₁(x) the sprung acceleration the state would have at
+//! c_min and at c_max (both linear in x), a₁ − a₀ = κ Δc v_d where κ = ∂z_s''/∂F < 0 for a
+//! damper on the sprung mass. The law, solved consistently ([`crate::control::add_blend`]),
+//! is c_min where a₀ v_d ≤ 0, c_max where a₁ v_d > 0, and between them the force that holds
+//! z_s'' = 0: an excess φ = −a₀(x)/κ over c_min v_d, linear again. At a₁ = 0 that force is
+//! c_max's and at a₀ = 0 it is c_min's, so with κ < 0 ADD's field is continuous too.
+//!
+//! Mixed SH–ADD takes skyhook's on-off rule (z_s' v_d > 0) where z_s''² ≤ ω_x² z_s'² and
+//! ADD's (z_s'' v_d > 0) elsewhere. Both rules agree with one condition,
+//! (z_s'' + ω_x z_s') v_d > 0 (check the four sign cases), so it is ADD with z_s'' replaced
+//! by z_s'' + ω_x z_s': its functionals are v_d, a₀ + ω_x z_s' and a₁ + ω_x z_s', and its
+//! held regime keeps z_s'' = −ω_x z_s'.
 
 use crate::control::Law;
 use crate::model::{Param, Values};
@@ -55,12 +69,16 @@ pub(super) struct Target {
 }
 
 /// A continuous law's table: its targets and the order of its switching functionals
-/// (v_d; for hybrid z_s' and z_u'; then u₁, u₂ per target).
+/// (v_d; for hybrid z_s' and z_u'; then u₁, u₂ per target — or, for ADD, v_d, a₀, a₁).
 #[derive(Clone, Debug)]
 pub(super) struct PwlLaw {
     pub(super) targets: Vec<Target>,
     /// Hybrid: the terms switch on the signs of z_s' and z_u'.
     pub(super) terms: bool,
+    /// ADD and mixed SH–ADD: one target, the force that holds z_s'' + ω z_s' = 0.
+    pub(super) add: bool,
+    /// ω_x of mixed SH–ADD (0 for ADD), 1/s.
+    pub(super) omega: f64,
 }
 
 impl PwlLaw {
@@ -72,10 +90,23 @@ impl PwlLaw {
             Law::Skyhook => Some(PwlLaw {
                 targets: vec![Target { ws: sky, wu: 0.0 }],
                 terms: false,
+                add: false,
+                omega: 0.0,
             }),
             Law::Groundhook => Some(PwlLaw {
                 targets: vec![Target { ws: 0.0, wu: -gnd }],
                 terms: false,
+                add: false,
+                omega: 0.0,
+            }),
+            Law::Add | Law::MixedShAdd => Some(PwlLaw {
+                targets: vec![],
+                terms: false,
+                add: true,
+                omega: match law {
+                    Law::MixedShAdd => v[Param::OmegaX.index()],
+                    _ => 0.0,
+                },
             }),
             // At its ends hybrid is skyhook or groundhook, table and all.
             Law::Hybrid if v[Param::Alpha.index()] == 1.0 => PwlLaw::of(Law::Skyhook, v),
@@ -93,6 +124,8 @@ impl PwlLaw {
                 Some(PwlLaw {
                     targets: vec![s, g, Target { ws: s.ws, wu: g.wu }],
                     terms: true,
+                    add: false,
+                    omega: 0.0,
                 })
             }
             _ => None,
@@ -108,11 +141,29 @@ impl PwlLaw {
         }
     }
 
+    /// How many target modes the law has.
+    pub(super) fn target_count(&self) -> usize {
+        if self.add {
+            1
+        } else {
+            self.targets.len()
+        }
+    }
+
     /// The law's piece for the signs of its functionals just after an instant.
     pub(super) fn piece(&self, s: &[f64]) -> Piece {
         let sd = s[0];
         if sd == 0.0 {
             return Piece::Min;
+        }
+        if self.add {
+            return if s[1] * sd <= 0.0 {
+                Piece::Min
+            } else if s[2] * sd > 0.0 {
+                Piece::Max
+            } else {
+                Piece::Target(0)
+            };
         }
         let k = if self.terms {
             match (s[1] * sd > 0.0, -s[2] * sd > 0.0) {
@@ -139,11 +190,75 @@ impl PwlLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::continuous_damper;
+    use crate::control::{add_blend, continuous_damper, mixed_blend};
     use crate::model::default_values;
 
     /// The table's piece at a state gives the damper value of `continuous_damper`: the
     /// median form and the clipped ratio are the same law.
+    /// ADD's piece at (v_d, a₀, a₁ = a₀ + κ Δc v_d) with κ < 0 is add_blend's θ: 0, 1 or
+    /// strictly between.
+    #[test]
+    fn add_pieces_agree_with_the_blend_of_the_law() {
+        let t = PwlLaw::of(Law::Add, &default_values()).expect("ADD has a table");
+        for vd in [-0.3, -1e-3, 1e-3, 0.2] {
+            for a0 in [-2.0, -0.1, 0.0, 0.1, 3.0] {
+                for kd in [0.05, 1.0, 10.0] {
+                    let a1 = a0 - kd * vd;
+                    let theta = add_blend(a0, a1, vd);
+                    let s = [
+                        vd.signum(),
+                        a0.signum() * (a0 != 0.0) as i32 as f64,
+                        a1.signum() * (a1 != 0.0) as i32 as f64,
+                    ];
+                    let want = if theta == 0.0 {
+                        Piece::Min
+                    } else if theta == 1.0 {
+                        Piece::Max
+                    } else {
+                        Piece::Target(0)
+                    };
+                    assert_eq!(t.piece(&s), want, "v_d {vd}, a₀ {a0}, a₁ {a1}");
+                }
+            }
+        }
+    }
+
+    /// Mixed SH–ADD's piece from the signs of v_d, a₀ + ω z_s' and a₁ + ω z_s' is the θ of
+    /// `mixed_blend`, which applies the two rules by bisection.
+    #[test]
+    fn mixed_pieces_agree_with_the_blend_of_the_law() {
+        let mut v = default_values();
+        let omega = 6.0;
+        v[Param::OmegaX.index()] = omega;
+        let t = PwlLaw::of(Law::MixedShAdd, &v).expect("mixed SH–ADD has a table");
+        let sg = |x: f64| if x == 0.0 { 0.0 } else { x.signum() };
+        let mut checked = [0usize; 3];
+        for vd in [-0.3, -1e-2, 1e-2, 0.2] {
+            for vs in [-0.2, -0.01, 0.0, 0.03, 0.25] {
+                for a0 in [-2.5, -0.7, -0.05, 0.0, 0.04, 0.6, 3.0] {
+                    for kd in [0.05, 1.0, 10.0] {
+                        let a1 = a0 - kd * vd;
+                        let theta = mixed_blend(a0, a1, vs, vd, omega);
+                        let s = [sg(vd), sg(a0 + omega * vs), sg(a1 + omega * vs)];
+                        if s[1] == 0.0 || s[2] == 0.0 {
+                            continue;
+                        }
+                        let want = if theta == 0.0 {
+                            Piece::Min
+                        } else if theta == 1.0 {
+                            Piece::Max
+                        } else {
+                            Piece::Target(0)
+                        };
+                        checked[want.mode().min(2)] += 1;
+                        assert_eq!(t.piece(&s), want, "v_d {vd}, z_s' {vs}, a₀ {a0}, a₁ {a1}");
+                    }
+                }
+            }
+        }
+        assert!(checked.iter().all(|&c| c > 10), "{checked:?}");
+    }
+
     #[test]
     fn pieces_agree_with_the_damper_value_of_the_law() {
         let v = default_values();

@@ -152,8 +152,5 @@ fn sign(x: f64) -> f64 {
 
 /// Computes the exact step response of one grid point.
 pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
-    if !job.law.exact_on_step() {
-        return Err(SimError::Continuous(job.law.name()));
-    }
     Sim::new(job)?.run()
 }
