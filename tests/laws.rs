@@ -470,3 +470,54 @@ fn every_law_without_a_dead_band_is_homogeneous_in_the_step() {
         }
     }
 }
+
+/// Maps whose physics is defined everywhere have no status rows: on-off where sliding meets
+/// the decayed tail of the motion (the ISD over b × c_max, the conventional strut down to
+/// c_min = 0), and every switching law down to b = 0 and c_min = 0 (where the seed's branch
+/// carries no force). The conventional point at c_min = 258.6, c_max = 6000 slides once and
+/// peaks at 20.881 mm.
+#[test]
+fn switching_maps_have_no_holes() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text, rows) in [
+        ("holes-isd", include_str!("specs/holes-isd.toml"), 900),
+        (
+            "holes-conventional",
+            include_str!("specs/holes-conventional.toml"),
+            900,
+        ),
+        ("holes-laws", include_str!("specs/holes-laws.toml"), 5184),
+    ] {
+        let spec = write(dir.path(), &format!("{name}.toml"), text);
+        let out = dir.path().join("o");
+        run_args(&spec, &out, &[]).success();
+        let t = respmap::report::parquet::read_parquet(&out.join(format!("{name}/time.parquet")))
+            .unwrap();
+        let status = str_col(&t, "status");
+        assert_eq!(status.len(), rows, "{name}");
+        let bad: Vec<&String> = status.iter().filter(|s| s.as_str() != "ok").collect();
+        assert!(
+            bad.is_empty(),
+            "{name}: {} status rows, e.g. {:?}",
+            bad.len(),
+            bad[0]
+        );
+        if name == "holes-conventional" {
+            let (c_min, c_max) = (f64_col(&t, "c_min"), f64_col(&t, "c_max"));
+            let zs = f64_col(&t, "zs_peak");
+            let k = (0..rows)
+                .find(|&k| (c_min[k].unwrap() - 258.62).abs() < 0.01 && c_max[k] == Some(6000.0))
+                .unwrap();
+            assert!((zs[k].unwrap() - 0.020881).abs() < 5e-7, "{:?}", zs[k]);
+        }
+    }
+}
+
+fn str_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<String> {
+    match &t.columns.iter().find(|c| c.name == name).unwrap().data {
+        respmap::report::parquet::ColData::Str(v) => {
+            v.iter().map(|s| s.clone().unwrap_or_default()).collect()
+        }
+        other => panic!("{name} is not text: {other:?}"),
+    }
+}

@@ -45,9 +45,25 @@ impl Sim {
             Law::Passive => vec![v[Param::C.index()]],
             _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
         };
-        let pm = PointModel::new(&job.layout, v, &dampers)?;
-        let nx = pm.reduction.state_len();
         let h = job.height;
+        let (pm, dampers, blind) = match PointModel::new(&job.layout, v, &dampers) {
+            // c_min = 0 takes the only damping off a node damped by c alone (the seed's
+            // inerter node at b = 0), so the state has another shape there. If the masses
+            // do not see the damper at any positive value, the motion does not depend on it
+            // at all: the point is the passive suspension (at c_max; any value gives it).
+            Err(PhysicsError::Singular("damping", nodes))
+                if dampers.len() == 2 && dampers[0] == 0.0 && dampers[1] > 0.0 =>
+            {
+                let alt = vec![dampers[1], 2.0 * dampers[1]];
+                let pm = PointModel::new(&job.layout, v, &alt)?;
+                if !masses_blind(&pm, h) {
+                    return Err(PhysicsError::Singular("damping", nodes).into());
+                }
+                (pm, alt, true)
+            }
+            r => (r?, dampers, false),
+        };
+        let nx = pm.reduction.state_len();
         let pos = pm.modes[0].pos.clone();
         let pos_u = pm.modes[0].pos_u.clone();
         let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
@@ -120,7 +136,7 @@ impl Sim {
         let closed = dampers.len() == 2
             && (dampers[1] <= dampers[0] || (job.law.continuous() && masses_blind(&pm, h)));
         let pwl = PwlLaw::of(job.law, v).filter(|_| !closed);
-        let law = if closed && job.law.continuous() {
+        let law = if blind || (closed && job.law.continuous()) {
             Law::Passive
         } else {
             job.law
@@ -286,6 +302,30 @@ impl Sim {
         }
         let a0 = &self.fdefs[events[1]];
         Ok((a0.row.iter().map(|v| -v / kappa).collect(), -a0.cst / kappa))
+    }
+
+    /// Whether the factor `f` (a velocity: order 1 of a position row, or a velocity row)
+    /// is the controlled damper's stroke rate itself, up to a scale.
+    pub(super) fn is_stroke(&self, f: usize) -> bool {
+        let Some(sd) = &self.slide else {
+            return false;
+        };
+        let fd = &self.fdefs[f];
+        let m0 = self.mode(0);
+        let (h, hc) = if fd.order == 1 {
+            (row_times(&fd.row, &m0.a), dot(&fd.row, &m0.g))
+        } else {
+            (fd.row.to_vec(), fd.cst)
+        };
+        let dd = dot(&sd.d_row, &sd.d_row);
+        let lam = dot(&h, &sd.d_row) / dd;
+        let size = h.iter().map(|v| v.abs()).fold(hc.abs(), f64::max);
+        let off = h
+            .iter()
+            .zip(&sd.d_row)
+            .map(|(a, b)| (a - lam * b).abs())
+            .fold((hc - lam * sd.d_c).abs(), f64::max);
+        lam != 0.0 && off <= SLIDE_RANK_ONE_TOLERANCE * size
     }
 
     pub(super) fn mode(&self, m: usize) -> &Mode {

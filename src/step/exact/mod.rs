@@ -114,6 +114,17 @@ const MAX_STRIDE_STEPS: f64 = 1e6;
 /// A derivative of a functional counts as nonzero (it gives the sign just after an
 /// instant) above this fraction of its rounding scale.
 const SIGN_TOLERANCE: f64 = 1e-10;
+/// ... and above this many rounding units of the state it is computed from (the state's own
+/// resolution: a derivative is a row times the deviation from the equilibrium, whose
+/// rounding is that of the state).
+const SIGN_ROUNDING: f64 = 4.0 * f64::EPSILON;
+/// A mode's `xss` is its equilibrium when A xss + g vanishes to this fraction of its terms.
+const EQUILIBRIUM_RESIDUAL: f64 = 1e-12;
+/// The motion has come to rest when the state is within this fraction of the equilibrium's
+/// size of the equilibrium (a few hundred rounding units: the factors' signs are still
+/// resolved there, and below it they soon are not). The rest of the horizon is then the
+/// equilibrium itself, to the state's resolution.
+const REST_TOLERANCE: f64 = 1e-14;
 /// The c_max and c_min modes differ by Δc e dᵀ (rank one) to this fraction of the largest
 /// entry of A (and in g to `SLIDE_G_TOLERANCE`), or the point has no sliding construction.
 const SLIDE_RANK_ONE_TOLERANCE: f64 = 1e-9;

@@ -6,7 +6,7 @@ use std::cell::{OnceCell, RefCell};
 
 use faer::{c64, Mat};
 
-use super::CLUSTER_TOLERANCE;
+use super::{CLUSTER_TOLERANCE, EQUILIBRIUM_RESIDUAL};
 use crate::numerics::eigen::small_eigenvalues;
 use crate::numerics::taylor::{augmented, taylor_cell};
 use crate::numerics::{dot, row_major, Modal, ModalError};
@@ -79,6 +79,9 @@ pub(super) struct Mode {
     pub(super) a: Mat<f64>,
     pub(super) g: Vec<f64>,
     pub(super) xss: Vec<f64>,
+    /// `xss` is the mode's equilibrium (A xss + g = 0 to rounding), so the derivatives of
+    /// a functional are rows times the deviation x − xss (dead-band slides have none).
+    pub(super) xss_valid: bool,
     pub(super) kind: Kind,
     /// Closed form: modal (diagonalisable modes) or cell-wise Taylor series of the augmented
     /// system (defective ones: sliding, where the inerter node becomes a double integrator).
@@ -290,6 +293,17 @@ impl Mode {
                 }
             }
         };
+        let xss_valid = {
+            let n = a.nrows();
+            (0..n).all(|i| {
+                let (mut r, mut scale) = (g[i], g[i].abs());
+                for j in 0..n {
+                    r += a[(i, j)] * xss[j];
+                    scale += (a[(i, j)] * xss[j]).abs();
+                }
+                r.abs() <= EQUILIBRIUM_RESIDUAL * scale
+            })
+        };
         let ders = (0..nf)
             .map(|f| {
                 (f == ZS1 || f == VREL || events.contains(&f))
@@ -300,6 +314,7 @@ impl Mode {
             a,
             g,
             xss,
+            xss_valid,
             kind,
             repr,
             nf,

@@ -6,10 +6,11 @@ use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
 use super::{
-    sign, Segment, Signs, Sim, StepResponse, MAX_SEGMENTS, MAX_TINY_SEGMENTS, SIGN_TOLERANCE,
-    TINY_SEGMENT,
+    sign, Segment, Signs, Sim, StepResponse, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE,
+    SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
 };
 use crate::control::Law;
+use crate::numerics::dot;
 use crate::step::{SimError, StepMetrics};
 
 impl Sim {
@@ -24,13 +25,32 @@ impl Sim {
         let first = d.first;
         for k in first..=d.max_order() {
             let (r, c, ra, ca) = d.order(k, &md.a, &md.g);
-            let mut y = c;
-            let mut scale = ca;
-            for j in 0..x.len() {
-                y += r[j] * x[j];
-                scale += ra[j] * x[j].abs();
+            if k == first && skip_value {
+                continue;
             }
-            if !(k == first && skip_value) && y.abs() > SIGN_TOLERANCE * scale {
+            let (y, tol) = if md.xss_valid {
+                // Around the equilibrium: r_k (x − xss) plus the value there (zero for a
+                // derivative), free of the cancellation of the absolute positions, so a
+                // decayed motion keeps its signs down to the state's resolution.
+                let at_eq = if k == 0 { c + dot(r, &md.xss) } else { 0.0 };
+                let (mut y, mut dev, mut abs) = (at_eq, at_eq.abs(), ca);
+                for j in 0..x.len() {
+                    let dj = x[j] - md.xss[j];
+                    y += r[j] * dj;
+                    dev += ra[j] * dj.abs();
+                    abs += ra[j] * x[j].abs();
+                }
+                (y, SIGN_TOLERANCE * dev + SIGN_ROUNDING * abs)
+            } else {
+                let mut y = c;
+                let mut scale = ca;
+                for j in 0..x.len() {
+                    y += r[j] * x[j];
+                    scale += ra[j] * x[j].abs();
+                }
+                (y, SIGN_TOLERANCE * scale)
+            };
+            if y.abs() > tol {
                 return sign(y);
             }
         }
@@ -133,12 +153,27 @@ impl Sim {
                 };
                 if crossed.is_empty() || self.slide.is_none() {
                     0
+                } else if self.is_stroke(factor) {
+                    // The damper's own stroke rate: on v_d = 0 both modes have the same field
+                    // (the force c v_d is zero), so the motion crosses and cannot slide; the
+                    // two modes only disagree through rounding. The law under c_min's motion.
+                    let [s1, s2, _] = signs[0];
+                    usize::from(s1 * s2 > 0.0)
                 } else {
                     self.slide_mode(factor, other)?
                 }
             }
         };
         Ok((next, signs))
+    }
+
+    /// Whether the state is the static equilibrium to its resolution: every component
+    /// within `REST_TOLERANCE` of the equilibrium's size (velocities over the fastest rate).
+    fn at_rest(&self, x: &[f64]) -> bool {
+        let m0 = self.mode(0);
+        let size = m0.xss.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let bound = REST_TOLERANCE * size * m0.omega_scale();
+        x.iter().zip(&m0.xss).all(|(a, b)| (a - b).abs() <= bound)
     }
 
     fn sliding(&self, m: usize) -> bool {
@@ -219,6 +254,15 @@ impl Sim {
             x = xn;
             if hit.is_empty() || t >= t_end {
                 break;
+            }
+            if self.at_rest(&x) {
+                // The motion has decayed to the state's resolution: the rest of the horizon
+                // is the equilibrium, whatever the law would ask for (no switch counted).
+                x = self.mode(0).xss.clone();
+                mode = 0;
+                known = None;
+                zero = vec![];
+                continue;
             }
             if len < TINY_SEGMENT {
                 tiny += 1;
