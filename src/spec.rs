@@ -190,14 +190,86 @@ fn unknown_field(msg: &str) -> Option<(&str, Vec<&str>)> {
     Some((field, expected))
 }
 
-/// The table (`model`, `chart[0]`-style arrays as their name) whose body holds byte `at`.
+/// The table whose body holds byte `at`: `model`, or an array's element with its index,
+/// `chart[1]`.
 fn table_at(text: &str, at: usize) -> Option<String> {
-    text[..at].lines().rev().find_map(|l| {
+    let array = |l: &str| {
+        l.trim()
+            .strip_prefix("[[")
+            .and_then(|r| r.strip_suffix("]]"))
+            .map(|t| t.trim().to_string())
+    };
+    let lines: Vec<&str> = text[..at].lines().collect();
+    lines.iter().enumerate().rev().find_map(|(k, l)| {
+        if let Some(name) = array(l) {
+            let index = lines[..k]
+                .iter()
+                .filter(|p| array(p).as_deref() == Some(name.as_str()))
+                .count();
+            return Some(format!("{name}[{index}]"));
+        }
         let l = l.trim();
-        let inner = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]"));
-        let inner = inner.or_else(|| l.strip_prefix('[').and_then(|r| r.strip_suffix(']')));
-        inner.map(|t| t.trim().to_string())
+        l.strip_prefix('[')
+            .and_then(|r| r.strip_suffix(']'))
+            .map(|t| t.trim().to_string())
     })
+}
+
+/// The `table.key` (or `key`) whose line holds byte `at`: the key left of the `=` on that
+/// line, under the table the line is in.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    Some(match table_at(text, line_start) {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    })
+}
+
+/// serde's wording in a user's terms: no internal type names.
+fn plain(msg: &str) -> String {
+    let mut m = msg.to_string();
+    for (from, to) in [
+        ("expected struct ModelSpec", "expected the [model] table"),
+        (
+            "expected struct ControlSpec",
+            "expected the [control] table",
+        ),
+        ("expected struct RoadSpec", "expected the [road] table"),
+        ("expected struct TimeSpec", "expected the [time] table"),
+        (
+            "expected struct FrequencySpec",
+            "expected the [frequency] table",
+        ),
+        ("expected struct RmsSpec", "expected the [rms] table"),
+        ("expected struct ChartSpec", "expected a [[chart]] table"),
+        (
+            "expected struct ElementSpec",
+            "expected a [[model.elements]] table",
+        ),
+        (
+            "expected struct HistoryRun",
+            "expected a [[chart.runs]] table",
+        ),
+        ("expected a sequence", "expected a list [ … ]"),
+        ("expected f64", "expected a number"),
+        ("expected i64", "expected a whole number"),
+        ("expected a boolean", "expected true or false"),
+        ("floating point", "number"),
+        ("invalid type: ", ""),
+        (
+            "cannot recurse further; max recursion depth met",
+            "nested too deeply (arrays or tables inside each other, more than the parser takes)",
+        ),
+    ] {
+        m = m.replace(from, to);
+    }
+    m
 }
 
 /// A spec with its source text (stored in the output's metadata).
@@ -234,7 +306,10 @@ impl Spec {
                         ),
                     )
                 }
-                None => Error::file(path, format!("{msg}{at}")),
+                None => match start.and_then(|s| key_at(text, s)) {
+                    Some(key) => Error::input(key, format!("{} in {path}{at}", plain(&msg))),
+                    None => Error::file(path, format!("{}{at}", plain(&msg))),
+                },
             }
         })
     }

@@ -39,6 +39,12 @@ fn results_do_not_depend_on_the_thread_count() {
 fn bad_input_names_the_key_exits_2_and_writes_nothing() {
     let cases: &[(&str, &str)] = &[
         ("name = \"x\"\nbogus = 1\n[time]\n", "bogus"),
+        // serde's type errors name the key, in a user's words (no internal type names).
+        ("name = \"x\"\nmodel = 944.0\n[time]\n", "model: number `944.0`, expected the [model] table"),
+        ("name = \"x\"\n[model]\nc = \"abc\"\n[time]\n", "model.c: string \"abc\", expected a number"),
+        ("name = \"x\"\n[model]\nc = 1.0\nc = 2.0\n[time]\n", "model.c: duplicate key"),
+        ("name = \"x\"\n[time]\n[frequency]\npoints = 1.5\n", "frequency.points: number `1.5`, expected a whole number"),
+        ("name = \"x\"\n[time]\n[[chart]]\nkind = \"map\"\n[[chart]]\nkind = 3\n", "chart[1].kind: integer `3`, expected a string"),
         ("name = \"x\"\n[model]\nm_s = -1.0\n[time]\n", "model.m_s"),
         ("name = \"x\"\n[model]\nm_u = 0.0\n[time]\n", "model.m_u"),
         ("name = \"x\"\n[model]\nk1 = -5.0\n[time]\n", "model.k1"),
