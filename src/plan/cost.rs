@@ -5,11 +5,14 @@
 use super::Plan;
 use crate::control::Law;
 
-/// Core-seconds per simulated second of an exact step response: the passive damper, and a
-/// switching law (on-off).
+/// Core-seconds per simulated second of an exact step response, per law (the benchmark map,
+/// docs/benchmarks.md): the passive damper, on-off, skyhook and groundhook (three planes),
+/// and the laws with more planes or a held regime (hybrid, ADD, mixed SH–ADD).
 const EXACT_PASSIVE_PER_SECOND: f64 = 8e-6;
-const EXACT_SWITCHING_PER_SECOND: f64 = 2e-5;
-/// Core-seconds per RK4 step (the continuous laws on the step road, the simulated road).
+const EXACT_ON_OFF_PER_SECOND: f64 = 2e-5;
+const EXACT_BAND_PER_SECOND: f64 = 4e-5;
+const EXACT_MANY_PLANES_PER_SECOND: f64 = 1.1e-4;
+/// Core-seconds per RK4 step (the simulated road).
 const RK4_STEP: f64 = 3e-7;
 /// Core-seconds per point of the frequency job, and per frequency.
 const FREQUENCY_POINT: f64 = 1.1e-5;
@@ -54,10 +57,16 @@ impl Plan {
             let laws = self.laws();
             let per: f64 = laws
                 .iter()
-                .map(|l| match l {
-                    Law::Passive => EXACT_PASSIVE_PER_SECOND * self.duration,
-                    l if l.continuous() => RK4_STEP * self.duration / self.dt,
-                    _ => EXACT_SWITCHING_PER_SECOND * self.duration,
+                .map(|l| {
+                    self.duration
+                        * match l {
+                            Law::Passive => EXACT_PASSIVE_PER_SECOND,
+                            Law::OnOff => EXACT_ON_OFF_PER_SECOND,
+                            Law::Skyhook | Law::Groundhook => EXACT_BAND_PER_SECOND,
+                            Law::Hybrid | Law::Add | Law::MixedShAdd => {
+                                EXACT_MANY_PLANES_PER_SECOND
+                            }
+                        }
                 })
                 .sum::<f64>()
                 / laws.len() as f64;
