@@ -441,9 +441,9 @@ fn every_law_without_a_dead_band_is_homogeneous_in_the_step() {
         for law in Law::ALL {
             let mut j = with_law(layout, law, &[]);
             j.duration = 3.0;
-            let one = respmap::step::rk4::step_metrics(&j).unwrap();
+            let one = respmap::step::step_metrics(&j).unwrap();
             j.height *= 2.0;
-            let two = respmap::step::rk4::step_metrics(&j).unwrap();
+            let two = respmap::step::step_metrics(&j).unwrap();
             for name in [
                 "zs_peak",
                 "acc_peak",

@@ -187,3 +187,37 @@ fn isd_on_off_lowers_the_peak_and_b_500_lowers_it_further() {
         .metrics;
     assert!((isd1000.zs_peak - isd500.zs_peak).abs() < 0.01 * isd500.zs_peak);
 }
+
+/// Every point runs in bounded time and memory: a horizon of 1e308 s completes for every law
+/// (the motion comes to rest at the state's resolution, then the equilibrium holds), a tiny
+/// unsprung mass has its static equilibrium, and an undamped suspension over that horizon is a
+/// status row naming the horizon, not a hang.
+#[test]
+fn every_point_runs_in_bounded_work() {
+    for layout in ["shen-isd", "conventional"] {
+        for law in Law::ALL {
+            let mut j = job(layout, law, &[]);
+            j.duration = 1e308;
+            let m = respmap::step::step_metrics(&j).unwrap_or_else(|e| panic!("{law:?}: {e}"));
+            let mut short = job(layout, law, &[]);
+            short.duration = 5.0;
+            let s = respmap::step::step_metrics(&short).unwrap();
+            // The peak comes early, so it is the 5 s one; the RMS over 1e308 s vanishes.
+            assert_eq!(m.zs_peak, s.zs_peak, "{law:?} on {layout}");
+            assert!(
+                m.acc_rms.is_finite() && m.acc_rms < 1e-150,
+                "{law:?}: {}",
+                m.acc_rms
+            );
+        }
+    }
+    let mut tiny = job("conventional", Law::OnOff, &[(Param::Mu, 1e-6)]);
+    tiny.duration = 0.01;
+    respmap::step::step_metrics(&tiny).expect("a tiny mass has an equilibrium");
+    let mut undamped = job("conventional", Law::Passive, &[(Param::C, 0.0)]);
+    undamped.duration = 1e308;
+    let e = respmap::step::step_metrics(&undamped)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("[time] duration"), "{e}");
+}

@@ -49,7 +49,7 @@ pub type PointResult = std::result::Result<StepMetrics, PointError>;
 /// Runs one grid point. A non-finite metric is a failed point, not a number.
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
-    let m = crate::step::rk4::step_metrics(&job)?;
+    let m = crate::step::step_metrics(&job)?;
     if metric_values(&m).iter().all(|v| v.is_finite()) {
         Ok(m)
     } else {

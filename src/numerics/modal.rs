@@ -120,9 +120,7 @@ impl Modal {
     /// The state at τ from modal coordinates α.
     pub fn state(&self, alpha: &[c64], tau: f64, out: &mut [f64]) {
         let n = self.n;
-        let e: Vec<c64> = (0..n)
-            .map(|i| alpha[i] * (self.lam[i] * tau).exp())
-            .collect();
+        let e: Vec<c64> = (0..n).map(|i| alpha[i] * cexp(self.lam[i] * tau)).collect();
         for i in 0..n {
             let mut s = 0.0;
             for j in 0..n {
@@ -171,3 +169,16 @@ pub fn int_exp(mu: c64, l: f64, emul: c64) -> c64 {
         (emul - 1.0) / mu
     }
 }
+
+/// e^z, exactly 0 where |e^z| underflows: a mode decayed past the smallest double, whatever
+/// its phase (e^{re} cos(im) would be 0 × NaN once im·τ overflows, at τ ~ 1e308).
+pub fn cexp(z: c64) -> c64 {
+    if z.re < UNDERFLOW_EXPONENT {
+        c64::new(0.0, 0.0)
+    } else {
+        z.exp()
+    }
+}
+
+/// Below this exponent e^x is below the smallest subnormal double.
+const UNDERFLOW_EXPONENT: f64 = -746.0;

@@ -31,8 +31,12 @@ pub struct TaylorTrack {
     aug_t: Vec<f64>,
     /// The same columns padded to eight entries each when m ≤ 8 (else empty).
     aug_t8: Vec<f64>,
-    /// Stack of cell k: rows of m values, `D_0` first.
-    stacks: Vec<Vec<f64>>,
+    /// Stacks of the cells `base ..`: rows of m values, `D_0` first. A window of the last
+    /// `TAYLOR_WINDOW` cells is kept (the march reads only the cells of its probe interval),
+    /// so a long segment does not grow memory; an older cell is rebuilt from cell 0.
+    stacks: std::collections::VecDeque<Vec<f64>>,
+    base: usize,
+    first: Vec<f64>,
     /// Series coefficients of the output being evaluated (reused, no allocation per call).
     coef: Vec<f64>,
 }
@@ -40,6 +44,8 @@ pub struct TaylorTrack {
 /// Consecutive negligible terms that end a stack (one could be a chance cancellation).
 const TAYLOR_ORDER_PAD: usize = 2;
 const TAYLOR_MAX_TERMS: usize = 96;
+/// Cells of a track kept in memory (see `TaylorTrack::stacks`).
+const TAYLOR_WINDOW: usize = 64;
 
 impl TaylorTrack {
     /// `aug` is Ã row-major (m × m), `x0` the augmented initial state (last entry 1).
@@ -62,11 +68,14 @@ impl TaylorTrack {
             } else {
                 Vec::new()
             },
-            stacks: Vec::new(),
+            stacks: std::collections::VecDeque::new(),
+            base: 0,
+            first: Vec::new(),
             coef: Vec::with_capacity(32),
         };
         let s = t.build(x0);
-        t.stacks.push(s);
+        t.first = s.clone();
+        t.stacks.push_back(s);
         t
     }
 
@@ -124,23 +133,38 @@ impl TaylorTrack {
         st
     }
 
-    /// The stack of cell k (built from the cells before it).
+    /// The stack of cell k (built from the cells before it, bit for bit the same however
+    /// often it is rebuilt).
     fn stack(&mut self, k: usize) -> &[f64] {
-        while self.stacks.len() <= k {
-            let last = self.stacks.last().expect("cell 0 exists");
+        if k < self.base {
+            self.stacks.clear();
+            self.stacks.push_back(self.first.clone());
+            self.base = 0;
+        }
+        while self.base + self.stacks.len() <= k {
+            let last = self.stacks.back().expect("a cell is kept");
             let mut next = vec![0.0; self.m];
             Self::series(last, self.m, 0, self.h, &mut next);
             let s = self.build(&next);
-            self.stacks.push(s);
+            self.stacks.push_back(s);
+            if self.stacks.len() > TAYLOR_WINDOW {
+                self.stacks.pop_front();
+                self.base += 1;
+            }
         }
-        &self.stacks[k]
+        &self.stacks[k - self.base]
+    }
+
+    /// How many cells' stacks the track holds now.
+    pub fn cells_kept(&self) -> usize {
+        self.stacks.len()
     }
 
     /// Like [`Self::derivs`] at the start of cell k, where the series is its first rows.
     pub fn derivs_at_cell(&mut self, k: usize, max_order: usize, out: &mut [f64]) {
         let m = self.m;
         self.stack(k);
-        let st = &self.stacks[k];
+        let st = &self.stacks[k - self.base];
         for o in 0..=max_order {
             let dst = &mut out[o * m..(o + 1) * m];
             match st.get(o * m..(o + 1) * m) {
@@ -185,7 +209,7 @@ impl TaylorTrack {
     fn coeffs(&mut self, k: usize, row: &[f64], o: usize) {
         let m = self.m;
         self.stack(k);
-        let st = &self.stacks[k];
+        let st = &self.stacks[k - self.base];
         let rows = st.len() / m;
         self.coef.clear();
         if rows <= o {
@@ -224,7 +248,7 @@ impl TaylorTrack {
         let (k, s) = self.locate(tau);
         let m = self.m;
         self.stack(k);
-        let st = &self.stacks[k];
+        let st = &self.stacks[k - self.base];
         for o in 0..=max_order {
             Self::series(st, m, o, s, &mut out[o * m..(o + 1) * m]);
         }

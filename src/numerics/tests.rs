@@ -180,6 +180,29 @@ fn taylor_track_matches_closed_forms_across_cells() {
     }
 }
 
+/// A long Taylor track keeps a window of cells, not all of them: far down the track and back
+/// at its start it gives the bits a fresh track gives.
+#[test]
+fn a_long_taylor_track_keeps_a_window_and_its_bits() {
+    let flat = [
+        0.0, 1.0, 0.0, 0.3, -4000.0, -30.0, 800.0, 0.0, 0.0, 0.0, -60.0, 1.0, 0.0, 0.0, 0.0, 0.0,
+    ];
+    let x0 = [0.01, -0.2, 0.05, 1.0];
+    let h = taylor_cell(0.01, 70.0);
+    let at = |tr: &mut TaylorTrack, tau: f64| {
+        let mut x = [0.0; 4];
+        tr.state(tau, &mut x);
+        x
+    };
+    let mut long = TaylorTrack::new(&flat, 4, h, &x0);
+    let far = at(&mut long, 20_000.0 * h);
+    assert!(long.cells_kept() <= 64, "{} cells kept", long.cells_kept());
+    let back = at(&mut long, 3.5 * h);
+    let mut fresh = TaylorTrack::new(&flat, 4, h, &x0);
+    assert_eq!(back, at(&mut fresh, 3.5 * h));
+    assert_eq!(far, at(&mut fresh, 20_000.0 * h));
+}
+
 #[test]
 fn small_eigensolver_matches_faer() {
     let cases: Vec<(usize, Vec<f64>)> = vec![

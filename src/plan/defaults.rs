@@ -28,3 +28,5 @@ pub const MAX_FREQUENCY_POINTS: i64 = 10_000_000;
 pub const DT: f64 = crate::step::rk4::DT;
 /// `--max-points`: the largest grid.
 pub const MAX_POINTS: u64 = 100_000_000;
+/// The most memory the random road's sampled realisations may take, bytes.
+pub const MAX_PROFILE_BYTES: f64 = 2e9;

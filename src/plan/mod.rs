@@ -454,6 +454,25 @@ fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
                     format!("must be between 1 and 1000, got {realisations}"),
                 ));
             }
+            // The realisations are sampled once per run (two arrays at half the step) and
+            // shared by every point: their size is known before anything is allocated.
+            let dt = crate::road::simulated::step_for(road, 0.0);
+            let per_second = 2.0 * 8.0 * 2.0 / dt * realisations as f64;
+            let bytes = per_second * (duration + crate::road::simulated::WARM_UP);
+            if bytes.is_nan() || bytes > defaults::MAX_PROFILE_BYTES {
+                let most =
+                    defaults::MAX_PROFILE_BYTES / per_second - crate::road::simulated::WARM_UP;
+                return Err(key_err(
+                    "time.duration",
+                    format!(
+                        "the road's {realisations} realisation(s) of {duration} s (plus {} s warm-up) at a {dt:.1e} s step take {:.1} GB; at most {:.1} GB: use at most {:.0} s here, or fewer road.realisations",
+                        crate::road::simulated::WARM_UP,
+                        bytes / 1e9,
+                        defaults::MAX_PROFILE_BYTES / 1e9,
+                        most.max(0.0)
+                    ),
+                ));
+            }
             Some(RandomTime {
                 road: road.clone(),
                 seed: seed as u64,

@@ -1,7 +1,7 @@
 //! The step-road time job: one grid point's response to a road step, its metrics and time
-//! history. The piecewise-constant laws run on the exact piecewise-affine engine
-//! ([`exact`]); the continuous laws on the fixed-step RK4 path ([`rk4`]). [`step_metrics`]
-//! is the one dispatch between them.
+//! history. Every law runs on the exact piecewise-affine engine ([`exact`]); the fixed-step
+//! RK4 ([`rk4`]) is the tests' cross-check and the one fallback, and [`step_metrics`] the
+//! one dispatch between them.
 
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, PhysicsError, Values};
@@ -10,7 +10,7 @@ use crate::numerics::ModalError;
 pub mod exact;
 pub mod rk4;
 
-pub use exact::{step_response, Segment, StepResponse};
+pub use exact::{exact_metrics, step_response, Segment, StepResponse};
 
 /// The settling band: z_s has settled once it stays within this fraction of the step
 /// height around it.
@@ -54,6 +54,13 @@ pub enum SimError {
     Modal(#[from] ModalError),
     #[error("unstable: a mode grows (max Re λ = {0:.3e} 1/s)")]
     Unstable(f64),
+    #[error("the point needs more than {probes} probe steps of {delta:.3e} s (its fastest mode) to reach its horizon of {duration:.6e} s (stopped at t = {t:.6e} s); shorten [time] duration or soften the stiffest element")]
+    Budget {
+        probes: u64,
+        t: f64,
+        delta: f64,
+        duration: f64,
+    },
     #[error("switching does not progress (Zeno) near t = {0:.6} s")]
     Zeno(f64),
     #[error("non-finite response near t = {0:.6} s")]
@@ -68,4 +75,14 @@ pub enum SimError {
 #[derive(Clone, Debug, Default)]
 pub struct History {
     pub columns: Vec<(&'static str, Vec<f64>)>,
+}
+
+/// The metrics of a job: exact, except for an acceleration-driven law whose damper does not
+/// act on the sprung mass (a custom network; its field is then discontinuous), which RK4
+/// integrates at the job's step.
+pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
+    match crate::step::exact::exact_metrics(job) {
+        Err(SimError::Continuous(_)) => Ok(rk4::metrics(&rk4::integrate(job, job.dt)?)),
+        r => r,
+    }
 }

@@ -323,16 +323,6 @@ pub fn metrics(tr: &Trajectory) -> StepMetrics {
     }
 }
 
-/// The metrics of a job: exact, except for an acceleration-driven law whose damper does not
-/// act on the sprung mass (a custom network; its field is then discontinuous), which RK4
-/// integrates at the job's step.
-pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
-    match crate::step::step_response(job) {
-        Err(SimError::Continuous(_)) => Ok(metrics(&integrate(job, job.dt)?)),
-        r => Ok(r?.metrics),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -34,7 +34,22 @@ fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<
 }
 
 fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
-    let x = checked_solve(a, g).ok_or(PhysicsError::NoEquilibrium)?;
+    // A tiny mass scales its rows of A by 1/m (k_t/m_u = 2e11 at m_u = 1e-6): where the
+    // plain solve cannot vouch for its answer, the rows scaled to unit size can.
+    let x = checked_solve(a, g)
+        .or_else(|| {
+            let n = a.nrows();
+            let scale: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| a[(i, j)].abs()).fold(0.0, f64::max))
+                .collect();
+            if scale.contains(&0.0) {
+                return None;
+            }
+            let scaled = Mat::from_fn(n, n, |i, j| a[(i, j)] / scale[i]);
+            let rhs: Vec<f64> = (0..n).map(|i| g[i] / scale[i]).collect();
+            checked_solve(&scaled, &rhs)
+        })
+        .ok_or(PhysicsError::NoEquilibrium)?;
     Ok(x.into_iter().map(|v| -v).collect())
 }
 

@@ -106,6 +106,9 @@ const PROBES_PER_HALF_PERIOD: f64 = 8.0;
 const TINY_SEGMENT: f64 = 1e-12;
 const MAX_TINY_SEGMENTS: usize = 1000;
 const MAX_SEGMENTS: usize = 1_000_000;
+/// A point's work budget in probe steps: past it the point is a status row that names its
+/// probe step and horizon (about seven seconds of one core; a map point takes ~200).
+const MAX_PROBES: u64 = 50_000_000;
 /// A probe stride is at most this fraction of what the rate bounds prove uneventful ...
 const STRIDE_SAFETY: f64 = 0.9;
 /// ... and at most this many probe steps.
@@ -121,10 +124,11 @@ const SIGN_ROUNDING: f64 = 4.0 * f64::EPSILON;
 /// A mode's `xss` is its equilibrium when A xss + g vanishes to this fraction of its terms.
 const EQUILIBRIUM_RESIDUAL: f64 = 1e-12;
 /// The motion has come to rest when the state is within this fraction of the equilibrium's
-/// size of the equilibrium (a few hundred rounding units: the factors' signs are still
-/// resolved there, and below it they soon are not). The rest of the horizon is then the
-/// equilibrium itself, to the state's resolution.
-const REST_TOLERANCE: f64 = 1e-14;
+/// size of the equilibrium (velocities over the fastest rate): about 1e4 rounding units, where
+/// the factors' signs are still resolved; a little below it a velocity's derivative is lost
+/// in the rounding of the positions it is computed from. The rest of the horizon is then the
+/// equilibrium itself: the motion left is 1e-12 of the step, nothing any metric can show.
+const REST_TOLERANCE: f64 = 1e-12;
 /// The c_max and c_min modes differ by Δc e dᵀ (rank one) to this fraction of the largest
 /// entry of A (and in g to `SLIDE_G_TOLERANCE`), or the point has no sliding construction.
 const SLIDE_RANK_ONE_TOLERANCE: f64 = 1e-9;
@@ -161,7 +165,12 @@ fn sign(x: f64) -> f64 {
     }
 }
 
-/// Computes the exact step response of one grid point.
+/// Computes the exact step response of one grid point, with its segments (for histories).
 pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
-    Sim::new(job)?.run()
+    Sim::new(job)?.run(true)
+}
+
+/// The metrics of one grid point's exact step response, keeping no trajectory.
+pub fn exact_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
+    Ok(Sim::new(job)?.run(false)?.metrics)
 }

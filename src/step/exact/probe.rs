@@ -6,6 +6,7 @@ use faer::c64;
 use super::mode::*;
 use super::segment::Seg;
 use crate::numerics::dot;
+use crate::numerics::modal::cexp;
 
 /// Marches a segment over the probe grid: by the recurrence e^{λ(τ+δ)} = e^{λτ} e^{λδ} in
 /// the modal form (half spectrum), cell by cell along the Taylor track otherwise.
@@ -92,7 +93,7 @@ impl<'a> Probe<'a> {
                 if let Repr::Modal { modal, .. } = &md.repr {
                     for (k, &i) in modal.half.iter().enumerate() {
                         let l = modal.lam[i];
-                        e[k] = (l * to).exp();
+                        e[k] = cexp(l * to);
                         r[k] = (l.re * to).exp();
                     }
                 }

@@ -7,7 +7,8 @@ use faer::c64;
 use super::mode::*;
 use super::probe::Probe;
 use super::tracker::{Active, Scratch, Tracker};
-use super::{sign, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY};
+use super::{sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY};
+use crate::numerics::modal::cexp;
 use crate::numerics::roots::{
     hermite_guess, hermite_range, reach_time, refine_root, refine_root_from,
 };
@@ -93,6 +94,11 @@ impl Seg {
         }
     }
 
+    /// A segment from its mode's equilibrium: every functional is constant.
+    pub(super) fn is_constant(&self) -> bool {
+        matches!(self, Seg::Modal { alpha, .. } if alpha.iter().all(|a| a.re == 0.0 && a.im == 0.0))
+    }
+
     pub(super) fn state(&self, md: &Mode, tau: f64, out: &mut [f64]) {
         match (self, &md.repr) {
             (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }) => modal.state(alpha, tau, out),
@@ -113,7 +119,7 @@ impl Seg {
                 let mut der = 0.0;
                 for (k, &i) in modal.half.iter().enumerate() {
                     let lam = modal.lam[i];
-                    let we = wh[f * nh + k] * (lam * tau).exp();
+                    let we = wh[f * nh + k] * cexp(lam * tau);
                     val += we.re;
                     der += we.re * lam.re - we.im * lam.im;
                 }
@@ -304,6 +310,19 @@ impl Seg {
         let mut probe = Probe::new(md, delta);
         probe.values(self, md, &need, &mut va);
         tr.point(t0, &va, first);
+        // From its mode's equilibrium the segment is constant (a motion at rest): nothing
+        // crosses, nothing changes; the whole horizon left in one step.
+        if self.is_constant() {
+            vb.clone_from(&va);
+            tr.interval(self, md, Active::ALL, None, t0, 0.0, len_max, &va, &vb);
+            tr.scratch = Scratch {
+                va,
+                vb,
+                need,
+                ra: std::mem::take(&mut sc.ra),
+            };
+            return (len_max, vec![], None);
+        }
         let mut act = Active::ALL;
         // Strides need bounds that only shrink with τ.
         let stable = match &md.repr {
@@ -360,6 +379,15 @@ impl Seg {
                     // Whole probe steps, so the march stays a product of step factors.
                     step = (STRIDE_SAFETY * free / delta).floor().min(MAX_STRIDE_STEPS) * delta;
                 }
+            }
+            // Nothing left to watch and nothing to cross: the rest of the segment at once.
+            if !act.any() && md.events.is_empty() && stable {
+                step = len_max - tau_a;
+            }
+            tr.probes += 1;
+            if tr.probes > MAX_PROBES {
+                give_back(tr, va, vb, need, ra, ra_buf);
+                return (tau_a, vec![], None);
             }
             let mut tau_b = tau_a + step;
             let last = tau_b >= len_max;

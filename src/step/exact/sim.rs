@@ -6,8 +6,8 @@ use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
 use super::{
-    sign, Segment, Signs, Sim, StepResponse, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE,
-    SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
+    sign, Segment, Signs, Sim, StepResponse, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS,
+    REST_TOLERANCE, SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
 };
 use crate::control::Law;
 use crate::numerics::dot;
@@ -180,7 +180,9 @@ impl Sim {
         matches!(self.mode(m).kind, Kind::Slide { .. })
     }
 
-    pub(super) fn run(mut self) -> Result<StepResponse, SimError> {
+    /// Runs the point to its horizon; `keep` keeps the segments for a time history (a map's
+    /// metrics need none, so a point's memory does not grow with its horizon).
+    pub(super) fn run(mut self, keep: bool) -> Result<StepResponse, SimError> {
         let n = self.nx;
         let t_end = self.duration;
         let delta = self.delta;
@@ -211,6 +213,7 @@ impl Sim {
             metrics.sliding += 1;
         }
         let mut segments = vec![];
+        let mut count = 0usize;
         let mut tiny = 0usize;
         let mut first = true;
         // Factors known to be zero at the current instant (both at rest at t = 0, the crossed
@@ -232,16 +235,28 @@ impl Sim {
             };
             let (len, hit, e_end) =
                 seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
+            if tr.probes > MAX_PROBES {
+                return Err(SimError::Budget {
+                    probes: MAX_PROBES,
+                    t: t + len,
+                    delta,
+                    duration: t_end,
+                });
+            }
             first = false;
             tr.integrate(md, &seg, len, e_end.as_deref());
-            segments.push(Segment {
-                t0: t,
-                len,
-                mode,
-                x0: x.clone(),
-            });
+            count += 1;
+            if keep {
+                segments.push(Segment {
+                    t0: t,
+                    len,
+                    mode,
+                    x0: x.clone(),
+                });
+            }
             let mut xn = vec![0.0; n];
             match (&seg, &md.repr, &e_end) {
+                _ if seg.is_constant() => xn.copy_from_slice(&x),
                 (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
                     modal.state_from_half(alpha, e, &mut xn)
                 }
@@ -272,7 +287,7 @@ impl Sim {
             } else {
                 tiny = 0;
             }
-            if segments.len() > MAX_SEGMENTS {
+            if count > MAX_SEGMENTS {
                 return Err(SimError::Zeno(t));
             }
             let (next, now_zero) = match self.mode(mode).kind {

@@ -129,7 +129,7 @@ fn series_inerter_meets_its_limits_and_the_rk4_path() {
     let mut rk = job("series-inerter", Law::Skyhook, 220.0, 944.0);
     rk.values[Param::CMin.index()] = 944.0;
     rk.values[Param::CMax.index()] = 944.0;
-    let rk = crate::step::rk4::step_metrics(&rk).expect("runs");
+    let rk = crate::step::step_metrics(&rk).expect("runs");
     close(&rk, &exact, 1e-8);
     // The on-off law switches on the damper's own stroke, a velocity row here.
     let mut on = job("series-inerter", Law::OnOff, 220.0, 944.0);
@@ -214,7 +214,7 @@ fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
 fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
     let mut sim = Sim::new(job).expect("builds");
     sim.delta *= scale;
-    sim.run().expect("runs").metrics
+    sim.run(false).expect("runs").metrics
 }
 
 /// Switch decisions must not depend on where the probes fall: these points have a

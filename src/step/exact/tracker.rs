@@ -6,7 +6,7 @@ use faer::c64;
 use super::mode::*;
 use super::segment::Seg;
 use super::{sign, RETIRE_MARGIN};
-use crate::numerics::modal::int_exp;
+use crate::numerics::modal::{cexp, int_exp};
 use crate::numerics::roots::{hermite_guess, hermite_range, refine_root, refine_root_from};
 use crate::step::{StepMetrics, SETTLING_BAND};
 
@@ -70,6 +70,8 @@ pub(super) struct Tracker {
     pub(super) settle: f64,
     pub(super) outside: bool,
     pub(super) scratch: Scratch,
+    /// Probe steps taken so far, against the point's budget (`MAX_PROBES`).
+    pub(super) probes: u64,
 }
 
 /// Probe buffers handed from segment to segment.
@@ -96,6 +98,7 @@ impl Tracker {
             settle: 0.0,
             outside: false,
             scratch: Scratch::default(),
+            probes: 0,
         }
     }
 
@@ -301,6 +304,14 @@ impl Tracker {
     pub(super) fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
         let mut out = [0.0; 2];
         match (seg, &md.repr) {
+            (Seg::Modal { w, .. }, Repr::Modal { yss, .. })
+                if w.iter().all(|v| *v == c64::new(0.0, 0.0)) =>
+            {
+                // A motion at rest: y = y0 all along (no exponentials, whatever the length).
+                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                    out[k] = yss[f] * yss[f] * len;
+                }
+            }
             (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
                 // y = y0 + Re Σ_i w_i e^{λ_i τ}: ∫y² = y0² L + 2 y0 Re Σ w_i I(λ_i)
                 // + Re Σ_ij w_i w_j I(λ_i + λ_j), I(μ) = ∫₀ᴸ e^{μτ}. Conjugate i give
@@ -310,7 +321,7 @@ impl Tracker {
                 let lam = &modal.lam;
                 let el: Vec<c64> = match e_end {
                     Some(e) => modal.full_from_half(e),
-                    None => lam.iter().map(|l| (l * len).exp()).collect(),
+                    None => lam.iter().map(|&l| cexp(l * len)).collect(),
                 };
                 let zero = c64::new(0.0, 0.0);
                 let (wa, wt) = (&w[..n], &w[n..2 * n]);
