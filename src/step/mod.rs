@@ -61,7 +61,7 @@ pub enum SimError {
         delta: f64,
         duration: f64,
     },
-    #[error("switching does not progress (Zeno) near t = {0:.6} s")]
+    #[error("switching does not progress near t = {0:.6} s: switches accumulate (Zeno) where the engine has no sliding mode for them; a dead band (model.dead_band > 0, on-off) spaces them")]
     Zeno(f64),
     #[error("non-finite response near t = {0:.6} s")]
     NonFinite(f64),
