@@ -195,6 +195,25 @@ mod tests {
 
     /// The table's piece at a state gives the damper value of `continuous_damper`: the
     /// median form and the clipped ratio are the same law.
+    fn sign(x: f64) -> f64 {
+        if x == 0.0 {
+            0.0
+        } else {
+            x.signum()
+        }
+    }
+
+    /// The piece a blend θ of the acceleration-driven laws stands for.
+    fn piece_of_blend(theta: f64) -> Piece {
+        if theta == 0.0 {
+            Piece::Min
+        } else if theta == 1.0 {
+            Piece::Max
+        } else {
+            Piece::Target(0)
+        }
+    }
+
     /// ADD's piece at (v_d, a₀, a₁ = a₀ + κ Δc v_d) with κ < 0 is add_blend's θ: 0, 1 or
     /// strictly between.
     #[test]
@@ -205,18 +224,8 @@ mod tests {
                 for kd in [0.05, 1.0, 10.0] {
                     let a1 = a0 - kd * vd;
                     let theta = add_blend(a0, a1, vd);
-                    let s = [
-                        vd.signum(),
-                        a0.signum() * (a0 != 0.0) as i32 as f64,
-                        a1.signum() * (a1 != 0.0) as i32 as f64,
-                    ];
-                    let want = if theta == 0.0 {
-                        Piece::Min
-                    } else if theta == 1.0 {
-                        Piece::Max
-                    } else {
-                        Piece::Target(0)
-                    };
+                    let s = [sign(vd), sign(a0), sign(a1)];
+                    let want = piece_of_blend(theta);
                     assert_eq!(t.piece(&s), want, "v_d {vd}, a₀ {a0}, a₁ {a1}");
                 }
             }
@@ -231,7 +240,6 @@ mod tests {
         let omega = 6.0;
         v[Param::OmegaX.index()] = omega;
         let t = PwlLaw::of(Law::MixedShAdd, &v).expect("mixed SH–ADD has a table");
-        let sg = |x: f64| if x == 0.0 { 0.0 } else { x.signum() };
         let mut checked = [0usize; 3];
         for vd in [-0.3, -1e-2, 1e-2, 0.2] {
             for vs in [-0.2, -0.01, 0.0, 0.03, 0.25] {
@@ -239,17 +247,11 @@ mod tests {
                     for kd in [0.05, 1.0, 10.0] {
                         let a1 = a0 - kd * vd;
                         let theta = mixed_blend(a0, a1, vs, vd, omega);
-                        let s = [sg(vd), sg(a0 + omega * vs), sg(a1 + omega * vs)];
+                        let s = [sign(vd), sign(a0 + omega * vs), sign(a1 + omega * vs)];
                         if s[1] == 0.0 || s[2] == 0.0 {
                             continue;
                         }
-                        let want = if theta == 0.0 {
-                            Piece::Min
-                        } else if theta == 1.0 {
-                            Piece::Max
-                        } else {
-                            Piece::Target(0)
-                        };
+                        let want = piece_of_blend(theta);
                         checked[want.mode().min(2)] += 1;
                         assert_eq!(t.piece(&s), want, "v_d {vd}, z_s' {vs}, a₀ {a0}, a₁ {a1}");
                     }
