@@ -61,23 +61,7 @@ impl Sim {
             _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
         };
         let h = job.height;
-        let (pm, dampers, blind) = match PointModel::new(&job.layout, v, &dampers) {
-            // c_min = 0 takes the only damping off a node damped by c alone (the seed's
-            // inerter node at b = 0), so the state has another shape there. If the masses
-            // do not see the damper at any positive value, the motion does not depend on it
-            // at all: the point is the passive suspension (at c_max; any value gives it).
-            Err(PhysicsError::Singular("damping", nodes))
-                if dampers.len() == 2 && dampers[0] == 0.0 && dampers[1] > 0.0 =>
-            {
-                let alt = vec![dampers[1], 2.0 * dampers[1]];
-                let pm = PointModel::new(&job.layout, v, &alt)?;
-                if !masses_blind(&pm, h) {
-                    return Err(PhysicsError::Singular("damping", nodes).into());
-                }
-                (pm, alt, true)
-            }
-            r => (r?, dampers, false),
-        };
+        let (pm, dampers, blind) = point_model(job, dampers)?;
         let nx = pm.reduction.state_len();
         let pos = pm.modes[0].pos.clone();
         let pos_u = pm.modes[0].pos_u.clone();
@@ -448,6 +432,28 @@ impl Sim {
         );
         self.modes[idx] = Some(mode);
         Ok(idx)
+    }
+}
+
+/// The point's modes at its damper values. c_min = 0 takes the only damping off a node
+/// damped by c alone (the seed's inerter node at b = 0), so the state has another shape
+/// there. If the masses do not see the damper at any positive value, the motion does not
+/// depend on it at all: the point is the passive suspension (at c_max; any value gives it),
+/// flagged by the returned `true`.
+fn point_model(job: &StepJob, dampers: Vec<f64>) -> Result<(PointModel, Vec<f64>, bool), SimError> {
+    let v = &job.values;
+    match PointModel::new(&job.layout, v, &dampers) {
+        Err(PhysicsError::Singular("damping", nodes))
+            if dampers.len() == 2 && dampers[0] == 0.0 && dampers[1] > 0.0 =>
+        {
+            let alt = vec![dampers[1], 2.0 * dampers[1]];
+            let pm = PointModel::new(&job.layout, v, &alt)?;
+            if !masses_blind(&pm, job.height) {
+                return Err(PhysicsError::Singular("damping", nodes).into());
+            }
+            Ok((pm, alt, true))
+        }
+        r => Ok((r?, dampers, false)),
     }
 }
 
