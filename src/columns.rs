@@ -119,6 +119,28 @@ pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
     (!fixed.is_empty()).then_some(fixed)
 }
 
+/// The metric columns of a map (`time`, `frequency`, `rms`); `random`: the time map is the
+/// simulated random road's.
+pub fn metrics_of_map(map: &str, random: bool) -> Vec<String> {
+    let own = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+    match map {
+        "time" if random => RMS_METRICS
+            .iter()
+            .flat_map(|m| [m.to_string(), format!("{m}_spread")])
+            .collect(),
+        "time" => own(&STEP_METRICS)
+            .into_iter()
+            .chain(own(&STEP_COUNTS))
+            .collect(),
+        "frequency" => FREQUENCY_OUTPUTS
+            .iter()
+            .flat_map(|o| FREQUENCY_SUFFIXES.iter().map(move |s| format!("{o}_{s}")))
+            .collect(),
+        "rms" => own(&RMS_METRICS),
+        _ => vec![],
+    }
+}
+
 /// Whether `name` is a metric column of any job's map.
 pub fn is_metric(name: &str) -> bool {
     if STEP_METRICS.contains(&name) || STEP_COUNTS.contains(&name) || RMS_METRICS.contains(&name) {

@@ -367,6 +367,18 @@ fn chart_tables_are_checked_before_any_work() {
             "[[chart]]\nkind = \"map\"\nx = \"b\"\ny = \"k2\"\nz = \"zs_peak\"\npoints = [1]\n",
             "chart[0].points: does not apply to a map chart",
         ),
+        (
+            "[[chart]]\nkind = \"map\"\nx = \"b\"\ny = \"k2\"\nz = \"zs_pek\"\n",
+            "chart[0].z: \"zs_pek\" is not a metric of the time map; did you mean \"zs_peak\"?",
+        ),
+        (
+            "[[chart]]\nkind = \"map\"\nx = \"b\"\ny = \"k2\"\nz = \"zs_peak\"\nwhere = { c_max = 1700.0 }\n",
+            "chart[0].where.c_max: c_max is not swept",
+        ),
+        (
+            "[[chart]]\nkind = \"map\"\nx = \"b\"\ny = \"k2\"\nz = \"zs_peak\"\nwhere = { b = 0.0 }\n",
+            "chart[0].where.b: b is an axis of the chart itself",
+        ),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (k, (chart, needle)) in cases.iter().enumerate() {

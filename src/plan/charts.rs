@@ -129,6 +129,48 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
             ));
         }
     }
+    // The metric and the fixed axes are checked here, before any work, not when the chart
+    // is drawn after the sweep.
+    let metrics = crate::columns::metrics_of_map(&map, plan.random_time.is_some());
+    if !metrics.contains(&z) {
+        let hint = crate::error::did_you_mean(&z, metrics.iter().map(|m| m.as_str()))
+            .map(|m| format!("did you mean {m:?}? "))
+            .unwrap_or_default();
+        return Err(key_err(
+            &t.key("z"),
+            format!(
+                "{z:?} is not a metric of the {map} map; {hint}its metrics are {}",
+                metrics.join(", ")
+            ),
+        ));
+    }
+    for key in t.c.wheres.keys() {
+        let swept = plan.axes.iter().any(|a| a.key == *key);
+        if !swept || *key == x || *key == y {
+            let others: Vec<&str> = plan
+                .axes
+                .iter()
+                .map(|a| a.key.as_str())
+                .filter(|k| *k != x && *k != y)
+                .collect();
+            let why = if swept {
+                "is an axis of the chart itself".to_string()
+            } else {
+                "is not swept".to_string()
+            };
+            return Err(key_err(
+                &format!("{}.{key}", t.key("where")),
+                format!(
+                    "{key} {why}; where fixes the other swept axes: {}",
+                    if others.is_empty() {
+                        "there are none".to_string()
+                    } else {
+                        others.join(", ")
+                    }
+                ),
+            ));
+        }
+    }
     let best = match t.c.best.as_deref().unwrap_or("min") {
         "min" => Some(false),
         "max" => Some(true),
