@@ -219,9 +219,9 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         Law::Add,
         Law::MixedShAdd,
     ];
-    for case in 0..20 {
+    for case in 0..30 {
         let law = laws[case % 5];
-        let layout = ["shen-isd", "conventional"][(case / 5) % 2];
+        let layout = ["shen-isd", "conventional", "series-inerter"][(case / 5) % 3];
         let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
         let c_min = r(100.0, 1200.0);
         let set = [

@@ -129,7 +129,7 @@ fn series_inerter_meets_its_limits_and_the_rk4_path() {
     let mut rk = job("series-inerter", Law::Skyhook, 220.0, 944.0);
     rk.values[Param::CMin.index()] = 944.0;
     rk.values[Param::CMax.index()] = 944.0;
-    let rk = crate::step::step_metrics(&rk).expect("runs");
+    let rk = crate::step::rk4::metrics(&crate::step::rk4::integrate(&rk, rk.dt).expect("runs"));
     close(&rk, &exact, 1e-8);
     // The on-off law switches on the damper's own stroke, a velocity row here.
     let mut on = job("series-inerter", Law::OnOff, 220.0, 944.0);
