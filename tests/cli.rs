@@ -39,6 +39,7 @@ fn results_do_not_depend_on_the_thread_count() {
 fn bad_input_names_the_key_exits_2_and_writes_nothing() {
     let cases: &[(&str, &str)] = &[
         ("name = \"x\"\nbogus = 1\n[time]\n", "bogus"),
+        (&format!("name = \"{}\"\n[time]\n", "a".repeat(300)), "name: is 300 characters; at most 200"),
         // The random road's realisations are sized before they are sampled.
         ("name = \"x\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[time]\nduration = 1e19\n", "time.duration: the road's 4 realisation(s)"),
         // serde's type errors name the key, in a user's words (no internal type names).

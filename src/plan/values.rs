@@ -34,6 +34,9 @@ pub fn check_quantity(key: &str, q: Quantity, v: f64) -> Result<()> {
     }
 }
 
+/// The longest spec name: a folder name, with room for the temporaries' suffixes.
+const MAX_NAME: usize = 200;
+
 pub(super) fn check_name(name: &str) -> Result<()> {
     let ok = !name.is_empty()
         && name != "."
@@ -41,7 +44,15 @@ pub(super) fn check_name(name: &str) -> Result<()> {
         && name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.');
-    if ok {
+    if ok && name.len() > MAX_NAME {
+        Err(key_err(
+            "name",
+            format!(
+                "is {} characters; at most {MAX_NAME}: it names the output folder and its files, and file systems take 255",
+                name.len()
+            ),
+        ))
+    } else if ok {
         Ok(())
     } else {
         Err(key_err(
