@@ -170,6 +170,7 @@ impl Sim {
             node_b,
             slide: None,
             pwl: None,
+            excess: vec![],
             kt: tyre,
             delta: 0.0,
             dead_band: dead_band > 0.0,
@@ -248,8 +249,11 @@ impl Sim {
         }
         let n = self.nx;
         let mut out = vec![];
-        for k in 0..t.target_count() {
-            let (p, pc) = self.target_excess(t, events, k)?;
+        self.excess = (0..t.target_count())
+            .map(|k| self.target_excess(t, events, k))
+            .collect::<Result<_, _>>()?;
+        for (k, (p, pc)) in self.excess.iter().enumerate() {
+            let pc = *pc;
             let sd = self.slide.as_ref().expect("checked above");
             let m0 = self.mode(0);
             let a = Mat::from_fn(n, n, |i, j| m0.a[(i, j)] + sd.e[i] * p[j]);
@@ -276,7 +280,7 @@ impl Sim {
     /// for the band laws (their target rows sit after v_d, and z_s', z_u' for hybrid);
     /// −a₀/κ for ADD, with κ = ∂z_s''/∂F, which must be negative (a damper on the sprung
     /// mass) for the law to have a continuous field.
-    pub(super) fn target_excess(
+    fn target_excess(
         &self,
         t: &PwlLaw,
         events: &[usize],
@@ -303,19 +307,24 @@ impl Sim {
         Ok((a0.row.iter().map(|v| -v / kappa).collect(), -a0.cst / kappa))
     }
 
+    /// A velocity factor as `hᵀx + h_c` over the state: the rate of a position row under the
+    /// c_min mode (order 1), or a velocity row with its offset (order 0).
+    fn factor_row(&self, f: usize) -> (Vec<f64>, f64) {
+        let (fd, m0) = (&self.fdefs[f], self.mode(0));
+        if fd.order == 1 {
+            (row_times(&fd.row, &m0.a), dot(&fd.row, &m0.g))
+        } else {
+            (fd.row.to_vec(), fd.cst)
+        }
+    }
+
     /// Whether the factor `f` (a velocity: order 1 of a position row, or a velocity row)
     /// is the controlled damper's stroke rate itself, up to a scale.
     pub(super) fn is_stroke(&self, f: usize) -> bool {
         let Some(sd) = &self.slide else {
             return false;
         };
-        let fd = &self.fdefs[f];
-        let m0 = self.mode(0);
-        let (h, hc) = if fd.order == 1 {
-            (row_times(&fd.row, &m0.a), dot(&fd.row, &m0.g))
-        } else {
-            (fd.row.to_vec(), fd.cst)
-        };
+        let (h, hc) = self.factor_row(f);
         let dd = dot(&sd.d_row, &sd.d_row);
         let lam = dot(&h, &sd.d_row) / dd;
         let size = h.iter().map(|v| v.abs()).fold(hc.abs(), f64::max);
@@ -358,12 +367,7 @@ impl Sim {
         let g0 = &m0.g;
         // The held factor as hᵀx + h_c: a velocity (order 1 of a position row), or a
         // velocity row with its offset (the dead band's edges).
-        let fd = &self.fdefs[factor];
-        let (h_row, h_c) = if fd.order == 1 {
-            (row_times(&fd.row, a0), dot(&fd.row, g0))
-        } else {
-            (fd.row.to_vec(), fd.cst)
-        };
+        let (h_row, h_c) = self.factor_row(factor);
         let he = dot(&h_row, &sd.e);
         let ha = row_times(&h_row, a0);
         let scale =

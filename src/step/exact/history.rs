@@ -77,12 +77,9 @@ impl StepResponse {
                         .slide
                         .as_ref()
                         .expect("targets imply the damper direction");
-                    let table = sim.pwl.as_ref().expect("targets imply a continuous law");
-                    let (row, cst) = sim
-                        .target_excess(table, &md.events, k)
-                        .expect("built with its mode");
+                    let (row, cst) = &sim.excess[k];
                     let vd = dot(&sd.d_row, &x) + sd.d_c;
-                    let phi = dot(&row, &x) + cst;
+                    let phi = dot(row, &x) + cst;
                     if vd != 0.0 {
                         sim.c_min + phi / vd
                     } else {

@@ -76,8 +76,10 @@ struct Sim {
     pos_u: Vec<f64>,
     node_b: Option<usize>,
     slide: Option<SlideData>,
-    /// The continuous law's table (its target modes are 2, 3, …).
+    /// The continuous law's table (its target modes are 2, 3, …) and each target's excess
+    /// force over c_min v_d as a row over the state, φ = pᵀx + p_c.
     pwl: Option<law::PwlLaw>,
+    excess: Vec<(Vec<f64>, f64)>,
     kt: f64,
     /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
     delta: f64,

@@ -304,9 +304,7 @@ impl Tracker {
     pub(super) fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
         let mut out = [0.0; 2];
         match (seg, &md.repr) {
-            (Seg::Modal { w, .. }, Repr::Modal { yss, .. })
-                if w.iter().all(|v| *v == c64::new(0.0, 0.0)) =>
-            {
+            (Seg::Modal { .. }, Repr::Modal { yss, .. }) if seg.is_constant() => {
                 // A motion at rest: y = y0 all along (no exponentials, whatever the length).
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
                     out[k] = yss[f] * yss[f] * len;
