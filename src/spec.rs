@@ -231,6 +231,16 @@ fn key_at(text: &str, at: usize) -> Option<String> {
     })
 }
 
+/// Whether the value that starts at byte `at` is a TOML date-time.
+fn is_datetime(text: &str, at: usize) -> bool {
+    let token = text[at..]
+        .split(['\n', ',', ']', '}', '#'])
+        .next()
+        .unwrap_or("")
+        .trim();
+    token.parse::<toml::value::Datetime>().is_ok()
+}
+
 /// serde's wording in a user's terms: no internal type names.
 fn plain(msg: &str) -> String {
     let mut m = msg.to_string();
@@ -262,6 +272,7 @@ fn plain(msg: &str) -> String {
         ("expected a boolean", "expected true or false"),
         ("floating point", "number"),
         ("invalid type: ", ""),
+        ("map, expected", "table, expected"),
         (
             "cannot recurse further; max recursion depth met",
             "nested too deeply (arrays or tables inside each other, more than the parser takes)",
@@ -307,7 +318,14 @@ impl Spec {
                     )
                 }
                 None => match start.and_then(|s| key_at(text, s)) {
-                    Some(key) => Error::input(key, format!("{} in {path}{at}", plain(&msg))),
+                    Some(key) => {
+                        let mut msg = plain(&msg);
+                        // toml hands a date-time to serde as a map with a private key.
+                        if start.is_some_and(|s| is_datetime(text, s)) {
+                            msg = msg.replacen("table, expected", "date-time, expected", 1);
+                        }
+                        Error::input(key, format!("{msg} in {path}{at}"))
+                    }
                     None => Error::file(path, format!("{}{at}", plain(&msg))),
                 },
             }

@@ -220,4 +220,18 @@ fn every_point_runs_in_bounded_work() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("[time] duration"), "{e}");
+    // A tyre of 1e12 N/m under 1e-6 kg rings at 1e9 rad/s: too ill-conditioned for the modal
+    // form, its Taylor cells count against the same budget, so the point is a status row
+    // after a few seconds instead of running for minutes.
+    let mut stiff = job(
+        "conventional",
+        Law::Passive,
+        &[(Param::Kt, 1e12), (Param::Mu, 1e-6)],
+    );
+    stiff.duration = 0.01;
+    let e = respmap::step::step_metrics(&stiff).unwrap_err().to_string();
+    assert!(
+        e.contains("budget") && e.contains("soften the stiffest element"),
+        "{e}"
+    );
 }

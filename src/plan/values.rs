@@ -92,7 +92,10 @@ pub(super) fn number(key: &str, v: &toml::Value) -> Result<f64> {
         toml::Value::Integer(i) => Ok(*i as f64),
         other => Err(key_err(
             key,
-            format!("expected a number, got {}", other.type_str()),
+            format!(
+                "expected a number, got {}",
+                other.type_str().replace("datetime", "date-time")
+            ),
         )),
     }
 }

@@ -54,7 +54,7 @@ pub enum SimError {
     Modal(#[from] ModalError),
     #[error("unstable: a mode grows (max Re λ = {0:.3e} 1/s)")]
     Unstable(f64),
-    #[error("the point needs more than {probes} probe steps of {delta:.3e} s (its fastest mode) to reach its horizon of {duration:.6e} s (stopped at t = {t:.6e} s); shorten [time] duration or soften the stiffest element")]
+    #[error("the point needs more than its budget of {probes} probe steps of {delta:.3e} s (set by its fastest mode) to reach its horizon of {duration:.6e} s (stopped at t = {t:.6e} s); shorten [time] duration or soften the stiffest element")]
     Budget {
         probes: u64,
         t: f64,

@@ -109,8 +109,13 @@ const TINY_SEGMENT: f64 = 1e-12;
 const MAX_TINY_SEGMENTS: usize = 1000;
 const MAX_SEGMENTS: usize = 1_000_000;
 /// A point's work budget in probe steps: past it the point is a status row that names its
-/// probe step and horizon (about seven seconds of one core; a map point takes ~200).
+/// probe step and horizon (about four seconds of one core; a map point takes ~200).
 const MAX_PROBES: u64 = 50_000_000;
+/// A probe of a Taylor-form segment counts this many toward the budget: its cell costs
+/// about 7 modal probes (0.69 µs against 94 ns, measured here on 4-state points: a stiff
+/// tyre and an undamped one running into the budget), so a stiff point that needs the
+/// Taylor form meets the budget in about the same wall time.
+const TAYLOR_PROBE_COST: u64 = 8;
 /// A probe stride is at most this fraction of what the rate bounds prove uneventful ...
 const STRIDE_SAFETY: f64 = 0.9;
 /// ... and at most this many probe steps.

@@ -7,7 +7,7 @@ use faer::c64;
 use super::mode::*;
 use super::probe::Probe;
 use super::tracker::{Active, Scratch, Tracker};
-use super::{sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY};
+use super::{sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY, TAYLOR_PROBE_COST};
 use crate::numerics::modal::cexp;
 use crate::numerics::roots::{
     hermite_guess, hermite_range, reach_time, refine_root, refine_root_from,
@@ -324,6 +324,10 @@ impl Seg {
             return (len_max, vec![], None);
         }
         let mut act = Active::ALL;
+        let cost = match md.repr {
+            Repr::Modal { .. } => 1,
+            Repr::Taylor { .. } => TAYLOR_PROBE_COST,
+        };
         // Strides need bounds that only shrink with τ.
         let stable = match &md.repr {
             Repr::Modal { modal, .. } => modal.max_growth() <= 0.0,
@@ -384,7 +388,7 @@ impl Seg {
             if !act.any() && md.events.is_empty() && stable {
                 step = len_max - tau_a;
             }
-            tr.probes += 1;
+            tr.probes += cost;
             if tr.probes > MAX_PROBES {
                 give_back(tr, va, vb, need, ra, ra_buf);
                 return (tau_a, vec![], None);

@@ -239,7 +239,7 @@ impl Sim {
                 return Err(SimError::Budget {
                     probes: MAX_PROBES,
                     t: t + len,
-                    delta,
+                    delta: md.probe_step(delta),
                     duration: t_end,
                 });
             }
