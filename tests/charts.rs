@@ -393,6 +393,16 @@ fn chart_tables_are_checked_before_any_work() {
             .stderr(predicates::str::contains(*needle));
         assert!(!out.exists());
     }
+    // A fixed value that is no grid value is refused with the plan, as `--where` would.
+    let text = "name = \"c\"\n[time]\nduration = 1.0\n[sweep]\nb = [0.0, 500.0]\nk2 = [1e3, 1e4]\nc_max = [1200.0, 1500.0]\n[[chart]]\nkind = \"map\"\nx = \"b\"\ny = \"k2\"\nz = \"zs_peak\"\nwhere = { c_max = 1700.0 }\n";
+    let spec = write(dir.path(), "grid.toml", text);
+    bin()
+        .args(["plan", spec.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(
+            "chart[0].where.c_max: no row has c_max = 1700.0; its values are 1200, 1500",
+        ));
 }
 
 #[test]

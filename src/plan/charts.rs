@@ -40,6 +40,20 @@ pub(super) fn toml_text(v: &toml::Value) -> String {
     }
 }
 
+/// An axis' values as the map file holds them (numbers, or names).
+fn axis_cells(axis: &super::sweep::Axis) -> Vec<crate::report::map_file::Cell> {
+    use super::sweep::AxisValues;
+    use crate::report::map_file::Cell;
+    match &axis.values {
+        AxisValues::Param(_, v) | AxisValues::Own(_, _, v) => {
+            v.iter().map(|&x| Cell::Num(x)).collect()
+        }
+        AxisValues::Layout(v) => v.iter().map(|s| Cell::Text(s.clone())).collect(),
+        AxisValues::Law(v) => v.iter().map(|l| Cell::Text(l.name().to_string())).collect(),
+        AxisValues::Sensor(v) => v.iter().map(|s| Cell::Text(s.name().to_string())).collect(),
+    }
+}
+
 /// Checks the `[[chart]]` tables against the jobs the spec asks for.
 /// One `[[chart]]` table being checked: its index (for the keys of its errors) and fields.
 struct Table<'a> {
@@ -170,6 +184,21 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
                 ),
             ));
         }
+    }
+    // Each fixed value must name one of its axis' grid values, as `--where` would.
+    for (key, v) in &t.c.wheres {
+        let axis = plan
+            .axes
+            .iter()
+            .find(|a| a.key == *key)
+            .expect("checked to be swept above");
+        let cells = axis_cells(axis);
+        crate::report::map_file::resolve(
+            &format!("{}.{key}", t.key("where")),
+            key,
+            &toml_text(v),
+            &cells,
+        )?;
     }
     let best = match t.c.best.as_deref().unwrap_or("min") {
         "min" => Some(false),

@@ -137,14 +137,15 @@ pub fn filter_rows(
     for (k, v) in wheres {
         let c = map.column("--where", k)?;
         let before: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
-        let target = resolve(k, v, &before)?;
+        let target = resolve("--where", k, v, &before)?;
         keep.retain(|&r| cell(c, r) == target);
     }
     Ok(keep)
 }
 
-/// The value of a column that `want` names among `cells`.
-fn resolve(key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
+/// The value of a column that `want` names among `cells`; errors name `flag` (the CLI flag,
+/// or a chart's `where` key).
+pub(crate) fn resolve(flag: &str, key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
     let nums = distinct_numbers(cells);
     if let (Ok(w), false) = (want.trim().parse::<f64>(), nums.is_empty()) {
         if let Some(&x) = nums.iter().find(|&&x| same(x, w)) {
@@ -161,7 +162,7 @@ fn resolve(key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
             [] => {}
             more => {
                 return Err(Error::input(
-                    "--where",
+                    flag,
                     format!(
                     "{key} = {want} could be any of {} at the precision written; give more digits",
                     show_numbers(more).join(", ")
@@ -177,7 +178,7 @@ fn resolve(key: &str, want: &str, cells: &[Cell]) -> Result<Cell> {
     });
     exact.cloned().ok_or_else(|| {
         Error::input(
-            "--where",
+            flag,
             format!(
                 "no row has {key} = {want}; its values are {}",
                 match show_values(cells) {
