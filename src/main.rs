@@ -8,6 +8,7 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
     let cli = respmap::cli::Cli::parse();
+    respmap::cli::signals::install();
     if let Err(e) = respmap::cli::main_with(cli) {
         eprintln!("error: {}", e.chain());
         std::process::exit(e.exit_code());

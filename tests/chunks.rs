@@ -291,6 +291,58 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
     assert_eq!(names, vec![std::ffi::OsString::from("time.parquet")]);
 }
 
+/// SIGTERM and SIGINT stop a run with the shell's status (143, 130) and leave no file at
+/// all: the run removes its own temporaries before it exits, single-file and chunked.
+#[test]
+fn sigterm_and_sigint_leave_no_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", LONG);
+    let exe = assert_cmd::cargo::cargo_bin("respmap");
+    let names = |d: &Path| -> Vec<String> {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.map(|e| e.unwrap().file_name().into_string().unwrap())
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    for (k, (signal, status, chunked)) in [("TERM", 143, false), ("INT", 130, true)]
+        .into_iter()
+        .enumerate()
+    {
+        let out = dir.path().join(format!("o{k}"));
+        let folder = if chunked {
+            out.join("long/time")
+        } else {
+            out.join("long")
+        };
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.args(["run", spec.to_str().unwrap(), "--quiet", "--threads", "1"]);
+        if chunked {
+            cmd.args(["--chunked", "--chunk-points", "4800"]);
+        }
+        let mut child = cmd.arg("--out").arg(&out).spawn().unwrap();
+        let t0 = std::time::Instant::now();
+        while !names(&folder).iter().any(|n| n.contains(".tmp-")) {
+            assert!(child.try_wait().unwrap().is_none(), "the run ended first");
+            assert!(t0.elapsed().as_secs() < 120, "the run never started a file");
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        let sent = std::process::Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let code = child.wait().unwrap().code();
+        assert_eq!(code, Some(status), "SIG{signal}");
+        assert!(
+            names(&folder).is_empty(),
+            "SIG{signal}: {:?}",
+            names(&folder)
+        );
+    }
+}
+
 /// STEP_BOTH run once as single files and once in chunks of 5 points: (the folder, the spec,
 /// the single run's files, the chunked run's output folder).
 fn single_and_chunked() -> (tempfile::TempDir, PathBuf, Vec<(String, Vec<u8>)>, PathBuf) {

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 mod best;
 mod plot;
 mod run;
+pub mod signals;
 mod simulate;
 
 use crate::error::{Error, Result};

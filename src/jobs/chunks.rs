@@ -572,8 +572,6 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
             ),
         ));
     }
-    for s in staged {
-        s.commit()?;
-    }
+    crate::report::staged::commit_all(staged)?;
     Ok(paths)
 }

@@ -237,10 +237,7 @@ fn regenerate(sf: &SpecFile, plan: &Plan, out: &Path) -> Result<Record> {
         charts,
     };
     let path = dir.join(RECORD);
-    let tmp = dir.join(format!(".{RECORD}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, rec.to_toml())
-        .and_then(|_| std::fs::rename(&tmp, &path))
-        .map_err(|e| Error::file_because(&path, "cannot write", e))?;
+    crate::report::staged::Staged::write(&path, rec.to_toml().as_bytes())?;
     Ok(rec)
 }
 
@@ -354,9 +351,5 @@ fn write_index(path: &Path, sweeps: &Path, records: &[(String, Record)]) -> Resu
             ));
         }
     }
-    let tmp = path.with_file_name(format!(".index.md.tmp-{}", std::process::id()));
-    std::fs::create_dir_all(path.parent().unwrap_or(Path::new(".")))
-        .and_then(|_| std::fs::write(&tmp, md))
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Error::file_because(path, "cannot write", e))
+    crate::report::staged::Staged::write(path, md.as_bytes())
 }

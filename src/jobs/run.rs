@@ -343,14 +343,13 @@ pub fn run_range(
         }
         finished.push(w);
     }
-    // Close every file first, then rename them all: a crash in between leaves whole files
-    // only (a resumed chunk with some of its files in place is recomputed).
+    // Close and flush every file first, then rename them all ([`crate::report::staged::commit_all`]): a crash
+    // leaves whole files only (a resumed chunk with some of its files in place is
+    // recomputed).
     let closed = finished
         .into_iter()
         .map(ParquetOut::close)
         .collect::<Result<Vec<_>>>()?;
-    for staged in closed {
-        staged.commit()?;
-    }
+    crate::report::staged::commit_all(closed)?;
     Ok(failed)
 }

@@ -5,3 +5,4 @@ pub mod best;
 pub mod chart;
 pub mod map_file;
 pub mod parquet;
+pub mod staged;

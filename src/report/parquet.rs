@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use parquet::basic::{Compression, ZstdLevel};
@@ -16,6 +16,7 @@ use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::parser::parse_message_type;
 use parquet::schema::types::ColumnPath;
 
+use super::staged::Staged;
 use crate::error::{Error, Result, Source};
 
 /// One column's values for a row group.
@@ -70,53 +71,6 @@ impl Column {
 
 fn pq(path: &Path, e: impl Into<Source>) -> Error {
     Error::file_because(path, "cannot write Parquet", e)
-}
-
-/// A temporary file beside `dest` that becomes `dest` on [`Staged::commit`] and is removed
-/// if dropped uncommitted.
-pub struct Staged {
-    pub tmp: PathBuf,
-    pub dest: PathBuf,
-    done: bool,
-}
-
-impl Staged {
-    pub fn create(dest: &Path) -> Result<(Staged, File)> {
-        let dir = dest.parent().unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Error::file_because(dir, "cannot create the output folder", e))?;
-        let fname = dest.file_name().and_then(|s| s.to_str()).unwrap_or("out");
-        let tmp = dir.join(format!(".{fname}.tmp-{}", std::process::id()));
-        let file = File::create(&tmp)
-            .map_err(|e| Error::file_because(dir, "cannot write in the output folder", e))?;
-        Ok((
-            Staged {
-                tmp,
-                dest: dest.to_path_buf(),
-                done: false,
-            },
-            file,
-        ))
-    }
-
-    pub fn commit(mut self) -> Result<()> {
-        std::fs::rename(&self.tmp, &self.dest).map_err(|e| {
-            Error::file(
-                &self.dest,
-                format!("cannot move the output into place: {e}"),
-            )
-        })?;
-        self.done = true;
-        Ok(())
-    }
-}
-
-impl Drop for Staged {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
 }
 
 /// A Parquet file being written row group by row group.

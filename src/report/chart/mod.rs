@@ -10,6 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::report::staged::Staged;
 
 pub mod lines;
 pub mod map;
@@ -157,13 +158,10 @@ pub(crate) fn render(
             format!("{}: cannot create the folder: {e}", dir.display()),
         )
     })?;
-    let fname = out.file_name().and_then(|f| f.to_str()).unwrap_or("chart");
     // The temporary name keeps the extension: the PNG encoder picks the format from it.
-    let tmp = dir.join(format!(".{fname}.tmp-{}.{ext}", std::process::id()));
-    let fail = |e: String| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::file(out, format!("cannot draw the chart: {e}"))
-    };
+    let staged = Staged::name(out, Some(ext))?;
+    let tmp = staged.tmp.clone();
+    let fail = |e: String| Error::file(out, format!("cannot draw the chart: {e}"));
     match ext {
         "png" => {
             let root = BitMapBackend::new(&tmp, size).into_drawing_area();
@@ -182,10 +180,7 @@ pub(crate) fn render(
             ))
         }
     }
-    std::fs::rename(&tmp, out).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::file(out, format!("cannot move the chart into place: {e}"))
-    })
+    staged.commit()
 }
 
 pub(crate) fn err(e: impl std::fmt::Display) -> String {
