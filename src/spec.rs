@@ -23,7 +23,7 @@ pub struct Spec {
     /// The analytic random-road job (needs `[road] kind = "iso8608"`).
     pub rms: Option<RmsSpec>,
     /// Axis name → `{ start, stop, steps, spacing }` or a list of values; kept in file order.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "table")]
     pub sweep: toml::Table,
     /// `[[chart]]`: the design charts `respmap nightly` renders from this spec's maps.
     #[serde(default)]
@@ -43,7 +43,7 @@ pub struct ChartSpec {
     pub y: Option<String>,
     pub z: Option<String>,
     /// map: fixed values of the other swept axes.
-    #[serde(default, rename = "where")]
+    #[serde(default, rename = "where", deserialize_with = "table")]
     pub wheres: toml::Table,
     /// map: "min" (default) | "max" | "none".
     pub best: Option<String>,
@@ -66,8 +66,22 @@ pub struct HistoryRun {
     pub label: String,
     /// Overrides as in `respmap simulate --set`: a model parameter, layout, law, sensor,
     /// height or duration.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "table")]
     pub set: toml::Table,
+}
+
+/// A free-form table (`[sweep]`, `where`, `set`). toml hands a date-time to serde as a table
+/// with one private key; that is a date-time where a table belongs, not a key to report.
+fn table<'de, D: serde::Deserializer<'de>>(d: D) -> Result<toml::Table, D::Error> {
+    use serde::Deserialize;
+    let t = toml::Table::deserialize(d)?;
+    if t.len() == 1 && t.keys().all(|k| k.starts_with("$__toml_private")) {
+        return Err(serde::de::Error::invalid_type(
+            serde::de::Unexpected::Other("date-time"),
+            &"a table { key = value, … }",
+        ));
+    }
+    Ok(t)
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]

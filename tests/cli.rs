@@ -50,6 +50,8 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = 1979-05-27\n[time]\n", "name: date-time, expected a string"),
         ("name = \"x\"\n[model]\nc = 1979-05-27T07:32:00Z\n[time]\n", "model.c: date-time, expected a number"),
         ("name = \"x\"\n[model]\nc = { a = 1 }\n[time]\n", "model.c: table, expected a number"),
+        ("name = \"x\"\nsweep = 1979-05-27\n[time]\n", "sweep: date-time, expected a table"),
+        ("name = \"x\"\n[time]\n[[chart]]\nkind = \"map\"\nwhere = 1979-05-27\n", "chart[0].where: date-time, expected a table"),
         ("name = \"x\"\n[time]\n[sweep]\nb = [1979-05-27]\n", "sweep.b: expected a number, got date-time"),
         ("name = \"x\"\n[time]\n[frequency]\npoints = 1.5\n", "frequency.points: number `1.5`, expected a whole number"),
         ("name = \"x\"\n[time]\n[[chart]]\nkind = \"map\"\n[[chart]]\nkind = 3\n", "chart[1].kind: integer `3`, expected a string"),

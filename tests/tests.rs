@@ -11,6 +11,7 @@ mod charts;
 mod chunks;
 mod cli;
 mod frequency;
+mod fuzz;
 mod laws;
 mod layouts;
 mod newcomer;
