@@ -134,10 +134,15 @@ pub struct ControlSpec {
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RoadSpec {
-    /// "step" | "iso8608".
+    /// "step" | "bump" | "sine" | "iso8608".
     pub kind: Option<String>,
-    /// Step height, m.
+    /// Step or bump height, m.
     pub height: Option<f64>,
+    /// Bump length along the road, m.
+    pub length: Option<f64>,
+    /// Sine amplitude, m, and frequency, Hz.
+    pub amplitude: Option<f64>,
+    pub frequency: Option<f64>,
     /// ISO 8608 class "A" … "H" (Gd(n0) the class's geometric mean), or `gd_n0` in m³.
     pub class: Option<String>,
     pub gd_n0: Option<f64>,

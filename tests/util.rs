@@ -28,6 +28,7 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         law,
         sensor: Sensor::Suspension,
         height: 0.02,
+        road: respmap::step::RoadShape::Step,
         duration: 5.0,
         dt: respmap::step::rk4::DT,
     }

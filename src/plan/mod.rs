@@ -51,6 +51,8 @@ pub struct Plan {
     pub axes: Vec<Axis>,
     pub base: Point,
     pub height: f64,
+    /// The deterministic road's shape (`height` is its height or amplitude).
+    pub road: crate::step::RoadShape,
     pub duration: f64,
     /// The RK4 step of the continuous laws on the step road, s.
     pub dt: f64,
@@ -93,6 +95,7 @@ impl Plan {
             frequency,
             duration,
             height,
+            road,
             random_time,
             rms,
         } = check_jobs(spec)?;
@@ -159,6 +162,7 @@ impl Plan {
             axes,
             base,
             height,
+            road,
             duration,
             time: spec.time.is_some() && random_time.is_none(),
             frequency,
@@ -221,6 +225,7 @@ impl Plan {
             law: p.law,
             sensor: p.sensor,
             height: self.height,
+            road: self.road,
             duration: self.duration,
             dt: self.dt,
         }
@@ -404,6 +409,7 @@ struct Jobs {
     frequency: Option<FreqGrid>,
     duration: f64,
     height: f64,
+    road: crate::step::RoadShape,
     random_time: Option<RandomTime>,
     rms: Option<RandomRoad>,
 }
@@ -426,7 +432,7 @@ fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
             format!("must be a positive number of seconds, got {duration}"),
         ));
     }
-    let (height, random) = check_road(&spec.road)?;
+    let (height, road, random) = check_road(&spec.road)?;
     for (key, set) in [
         ("road.seed", spec.road.seed.is_some()),
         ("road.realisations", spec.road.realisations.is_some()),
@@ -496,6 +502,7 @@ fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
         frequency,
         duration,
         height,
+        road,
         random_time,
         rms,
     })

@@ -5,6 +5,7 @@ use super::values::key_err;
 use crate::error::Result;
 use crate::frequency::FreqGrid;
 use crate::road::{class_gd, RandomRoad};
+use crate::step::RoadShape;
 
 /// The time-domain random road of a plan: the road, its realisations and the record length.
 #[derive(Clone, Debug, PartialEq)]
@@ -69,22 +70,45 @@ pub(super) fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid
     ))
 }
 
-/// Checks `[road]`: the step height, and the ISO 8608 road if `kind = "iso8608"`.
-pub(super) fn check_road(r: &crate::spec::RoadSpec) -> Result<(f64, Option<RandomRoad>)> {
-    match r.kind.as_deref() {
-        None | Some("step") => {
-            for (key, set) in [
-                ("road.class", r.class.is_some()),
-                ("road.gd_n0", r.gd_n0.is_some()),
-                ("road.speed", r.speed.is_some()),
-            ] {
-                if set {
-                    return Err(key_err(
-                        key,
-                        "applies to kind = \"iso8608\" only; remove it or set road.kind",
-                    ));
-                }
+/// Checks `[road]`: the deterministic road's height and shape, and the ISO 8608 road if
+/// `kind = "iso8608"`.
+pub(super) fn check_road(
+    r: &crate::spec::RoadSpec,
+) -> Result<(f64, RoadShape, Option<RandomRoad>)> {
+    let kind = r.kind.as_deref().unwrap_or("step");
+    // Each key belongs to some kinds; set elsewhere it is an error naming the kinds.
+    let owners: [(&str, bool, &[&str]); 7] = [
+        ("road.height", r.height.is_some(), &["step", "bump"]),
+        ("road.length", r.length.is_some(), &["bump"]),
+        ("road.speed", r.speed.is_some(), &["bump", "iso8608"]),
+        ("road.amplitude", r.amplitude.is_some(), &["sine"]),
+        ("road.frequency", r.frequency.is_some(), &["sine"]),
+        ("road.class", r.class.is_some(), &["iso8608"]),
+        ("road.gd_n0", r.gd_n0.is_some(), &["iso8608"]),
+    ];
+    if ["step", "bump", "sine", "iso8608"].contains(&kind) {
+        for (key, set, kinds) in owners {
+            if set && !kinds.contains(&kind) {
+                let list: Vec<String> = kinds.iter().map(|k| format!("kind = \"{k}\"")).collect();
+                return Err(key_err(
+                    key,
+                    format!("applies to {} only; remove it or set road.kind", list.join(" and ")),
+                ));
             }
+        }
+    }
+    let positive = |key: &str, v: Option<f64>, what: &str, unit: &str| -> Result<f64> {
+        let v = v.ok_or_else(|| key_err(key, format!("a {kind} road needs its {what} in {unit}")))?;
+        if !(v.is_finite() && v > 0.0) {
+            return Err(key_err(
+                key,
+                format!("must be a positive finite {what} in {unit}, got {v}"),
+            ));
+        }
+        Ok(v)
+    };
+    match kind {
+        "step" => {
             let height = r.height.unwrap_or(defaults::STEP_HEIGHT);
             if !(height.is_finite() && height != 0.0) {
                 return Err(key_err(
@@ -92,15 +116,28 @@ pub(super) fn check_road(r: &crate::spec::RoadSpec) -> Result<(f64, Option<Rando
                     format!("must be a non-zero finite height in m, got {height}"),
                 ));
             }
-            Ok((height, None))
+            Ok((height, RoadShape::Step, None))
         }
-        Some("iso8608") => {
-            if r.height.is_some() {
+        "bump" => {
+            let height = r
+                .height
+                .ok_or_else(|| key_err("road.height", "a bump road needs its height in m (negative for a pothole)"))?;
+            if !(height.is_finite() && height != 0.0) {
                 return Err(key_err(
                     "road.height",
-                    "applies to kind = \"step\" only; remove it",
+                    format!("must be a non-zero finite height in m, got {height}"),
                 ));
             }
+            let length = positive("road.length", r.length, "length", "m")?;
+            let speed = positive("road.speed", r.speed, "speed", "m/s")?;
+            Ok((height, RoadShape::Bump { length, speed }, None))
+        }
+        "sine" => {
+            let amplitude = positive("road.amplitude", r.amplitude, "amplitude", "m")?;
+            let frequency = positive("road.frequency", r.frequency, "frequency", "Hz")?;
+            Ok((amplitude, RoadShape::Sine { frequency }, None))
+        }
+        "iso8608" => {
             let gd_n0 = match (&r.class, r.gd_n0) {
                 (Some(_), Some(_)) => {
                     return Err(key_err(
@@ -142,11 +179,17 @@ pub(super) fn check_road(r: &crate::spec::RoadSpec) -> Result<(f64, Option<Rando
                     format!("must be a positive finite speed in m/s, got {speed}"),
                 ));
             }
-            Ok((defaults::STEP_HEIGHT, Some(RandomRoad { gd_n0, speed })))
+            Ok((
+                defaults::STEP_HEIGHT,
+                RoadShape::Step,
+                Some(RandomRoad { gd_n0, speed }),
+            ))
         }
-        Some(k) => Err(key_err(
+        k => Err(key_err(
             "road.kind",
-            format!("unknown road kind {k:?}; expected \"step\" or \"iso8608\""),
+            format!(
+                "unknown road kind {k:?}; expected \"step\", \"bump\", \"sine\" or \"iso8608\""
+            ),
         )),
     }
 }

@@ -16,7 +16,45 @@ pub use exact::{exact_metrics, step_response, Segment, StepResponse};
 /// height around it.
 pub const SETTLING_BAND: f64 = 0.02;
 
-/// One step-response job.
+/// The road of a time job: its shape, with `StepJob::height` its height (the step's, the
+/// bump's, or the sine's amplitude), m.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum RoadShape {
+    /// z_r = height for t > 0.
+    #[default]
+    Step,
+    /// z_r = height/2 (1 − cos(2π speed t / length)) for 0 ≤ t ≤ length/speed, then 0.
+    Bump { length: f64, speed: f64 },
+    /// z_r = height sin(2π frequency t) for t ≥ 0.
+    Sine { frequency: f64 },
+}
+
+impl RoadShape {
+    /// The road's level once its shape is over (where z_s settles), per unit height.
+    pub fn final_level(&self) -> f64 {
+        match self {
+            RoadShape::Step => 1.0,
+            RoadShape::Bump { .. } | RoadShape::Sine { .. } => 0.0,
+        }
+    }
+
+    /// z_r(t) per unit height.
+    pub fn at(&self, t: f64) -> f64 {
+        match *self {
+            RoadShape::Step => 1.0,
+            RoadShape::Bump { length, speed } => {
+                if t <= length / speed {
+                    0.5 * (1.0 - (2.0 * std::f64::consts::PI * speed * t / length).cos())
+                } else {
+                    0.0
+                }
+            }
+            RoadShape::Sine { frequency } => (2.0 * std::f64::consts::PI * frequency * t).sin(),
+        }
+    }
+}
+
+/// One time-domain job.
 #[derive(Clone, Debug)]
 pub struct StepJob {
     pub layout: Layout,
@@ -24,6 +62,7 @@ pub struct StepJob {
     pub law: Law,
     pub sensor: Sensor,
     pub height: f64,
+    pub road: RoadShape,
     pub duration: f64,
     /// The RK4 step of the continuous laws, s (the exact path does not read it).
     pub dt: f64,
@@ -82,6 +121,12 @@ pub struct History {
 /// integrates at the job's step.
 pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
     match crate::step::exact::exact_metrics(job) {
+        Err(SimError::Continuous(_)) if job.road != RoadShape::Step => {
+            Err(PhysicsError::Unsupported(
+                "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback takes the step road only".into(),
+            )
+            .into())
+        }
         Err(SimError::Continuous(_)) => Ok(rk4::metrics(&rk4::integrate(job, job.dt)?)),
         r => r,
     }

@@ -378,6 +378,7 @@ mod tests {
             law: Law::Add,
             sensor: Sensor::Suspension,
             height: 0.02,
+            road: crate::step::RoadShape::Step,
             duration: 2.0,
             dt: DT,
         };
@@ -430,6 +431,7 @@ mod tests {
             law: Law::MixedShAdd,
             sensor: Sensor::Suspension,
             height: 0.02,
+            road: crate::step::RoadShape::Step,
             duration: 2.0,
             dt: DT,
         };

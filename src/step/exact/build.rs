@@ -7,11 +7,13 @@ use faer::Mat;
 use super::law::{Piece, PwlLaw};
 use super::mode::*;
 use super::{
-    Sim, SlideData, BLIND_TOLERANCE, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
+    Phase, Sim, SlideData, BLIND_TOLERANCE, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
     SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
 };
 use crate::control::{Law, Sensor};
-use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
+use crate::model::{
+    Layout, Param, PhysicsError, PointModel, StateSpace, Terminal, NODE_S, NODE_U,
+};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::dense::{dot, row_times};
 use crate::step::{SimError, StepJob};
@@ -54,15 +56,26 @@ fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
 }
 
 impl Sim {
-    pub(super) fn new(job: &StepJob) -> Result<Sim, SimError> {
+    pub(super) fn new(job: &StepJob, phase: &Phase) -> Result<Sim, SimError> {
         let v = &job.values;
         let dampers = match job.law {
             Law::Passive => vec![v[Param::C.index()]],
             _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
         };
-        let h = job.height;
-        let (pm, dampers, blind) = point_model(job, dampers)?;
-        let nx = pm.reduction.state_len();
+        let h = phase.h;
+        let (mut pm, dampers, blind) = point_model(job, dampers)?;
+        if let Some(omega) = phase.omega {
+            road_rate_free(&job.layout)?;
+            for ss in &mut pm.modes {
+                *ss = with_exosystem(ss, omega);
+            }
+        }
+        let nx = pm.modes[0].a.nrows();
+        // z_r = h + zr_row · x: the exosystem's w₁ where the road is harmonic.
+        let mut zr_row = vec![0.0; nx];
+        if phase.omega.is_some() {
+            zr_row[nx - 2] = 1.0;
+        }
         let pos = pm.modes[0].pos.clone();
         let pos_u = pm.modes[0].pos_u.clone();
         let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
@@ -100,7 +113,7 @@ impl Sim {
             (Sensor::Damper, Some(e)) if job.law != Law::Passive => stroke(e)?,
             _ => Rate::Of(travel.clone()),
         };
-        let kt_zu: Vec<f64> = zu.iter().map(|x| x * tyre).collect();
+        let kt_zu: Vec<f64> = zu.iter().zip(&zr_row).map(|(x, r)| (x - r) * tyre).collect();
         let f = fdef;
         let mut fdefs = vec![
             f(&zs, pos_u[NODE_S] * h, 0),
@@ -172,6 +185,8 @@ impl Sim {
             pwl: None,
             excess: vec![],
             kt: tyre,
+            zr_row,
+            scale: job.height.abs(),
             delta: 0.0,
             dead_band: dead_band > 0.0,
             loose_stroke: loose.map(|(row, u)| (row, u * h)),
@@ -439,6 +454,56 @@ impl Sim {
     }
 }
 
+/// A road that moves (not a step) enters the network through springs only: the state space
+/// takes z_r, not its rate, so a damper or inerter on the road would miss its force.
+fn road_rate_free(layout: &Layout) -> Result<(), SimError> {
+    use crate::model::ElementKind;
+    let on_road = layout.elements.iter().any(|e| {
+        e.kind != ElementKind::Spring && (e.from == Terminal::Road || e.to == Terminal::Road)
+    });
+    if on_road {
+        return Err(PhysicsError::Unsupported(
+            "a damper or inerter on the road takes the road's rate, which only the step road has here (zero after t = 0); use springs to the road".into(),
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// One mode's state space with the harmonic exosystem of angular frequency ω appended:
+/// `x' = A x + g (h + w₁)`, `w' = ω [[0, 1], [−1, 0]] w`. Node positions and velocities read
+/// w₁ as they read the road (pos_u, vel_u); g stays the input of the constant level h.
+fn with_exosystem(ss: &StateSpace, omega: f64) -> StateSpace {
+    let n = ss.a.nrows();
+    let m = n + 2;
+    let a = Mat::from_fn(m, m, |i, j| match (i, j) {
+        _ if i < n && j < n => ss.a[(i, j)],
+        _ if i < n && j == n => ss.g[i],
+        _ if i == n && j == n + 1 => omega,
+        _ if i == n + 1 && j == n => -omega,
+        _ => 0.0,
+    });
+    let mut g = ss.g.clone();
+    g.extend([0.0, 0.0]);
+    let nodes = ss.pos.nrows();
+    let widen = |p: &Mat<f64>, u: &[f64]| {
+        Mat::from_fn(nodes, m, |i, j| match j {
+            _ if j < n => p[(i, j)],
+            _ if j == n => u[i],
+            _ => 0.0,
+        })
+    };
+    StateSpace {
+        a,
+        g,
+        pos: widen(&ss.pos, &ss.pos_u),
+        pos_u: ss.pos_u.clone(),
+        vel: widen(&ss.vel, &ss.vel_u),
+        vel_u: ss.vel_u.clone(),
+        has_pos: ss.has_pos.clone(),
+    }
+}
+
 /// The point's modes at its damper values. c_min = 0 takes the only damping off a node
 /// damped by c alone (the seed's inerter node at b = 0), so the state has another shape
 /// there. If the masses do not see the damper at any positive value, the motion does not
@@ -466,7 +531,7 @@ fn point_model(job: &StepJob, dampers: Vec<f64>) -> Result<(PointModel, Vec<f64>
 /// the damper's branch carries no force to them (the inerter node of the seed's ISD at
 /// b = 0, held by k2 and c alone).
 fn masses_blind(pm: &PointModel, h: f64) -> bool {
-    let nx = pm.reduction.state_len();
+    let nx = pm.modes[0].a.nrows();
     let (m0, m1) = (&pm.modes[0], &pm.modes[1]);
     let entries = |m: &crate::model::StateSpace| {
         (0..nx * nx)
@@ -539,7 +604,7 @@ fn pwl_functionals(
     h: f64,
     fdefs: &mut Vec<FDef>,
 ) -> Result<Vec<usize>, SimError> {
-    let nx = pm.reduction.state_len();
+    let nx = pm.modes[0].a.nrows();
     let pos = &pm.modes[0].pos;
     let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
     let vs = velocity_row(pm, &prow(NODE_S), 0.0, h)?;
@@ -625,7 +690,7 @@ fn dead_band_functionals(
             )
             .into());
     }
-    let zero = vec![0.0; pm.reduction.state_len()];
+    let zero = vec![0.0; pm.modes[0].a.nrows()];
     for _ in BASE..VP {
         fdefs.push(fdef(&zero, 0.0, 0));
     }

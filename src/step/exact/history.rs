@@ -10,8 +10,7 @@ use crate::step::History;
 impl StepResponse {
     /// Samples the exact solution every `dt` seconds from 0 to the horizon (inclusive).
     pub fn history(&self, dt: f64) -> History {
-        let sim = &self.sim;
-        let n = sim.nx;
+        let sim = &self.sims[0];
         let count = (sim.duration / dt + 1e-9).floor() as usize + 1;
         // z_b where node b has a position; v_b where it has either.
         let b_pos = sim.node_b.filter(|_| sim.b_has_pos);
@@ -30,7 +29,6 @@ impl StepResponse {
         };
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(count); names.len()];
         let mut si = 0;
-        let mut x = vec![0.0; n];
         let mut cur: Option<(usize, Seg)> = None;
         for k in 0..count {
             let t = (k as f64 * dt).min(sim.duration);
@@ -38,6 +36,10 @@ impl StepResponse {
                 si += 1;
             }
             let seg = &self.segments[si];
+            // The segment's own phase: its engine, state size and road.
+            let sim = &self.sims[seg.phase];
+            let n = sim.nx;
+            let mut x = vec![0.0; n];
             let md = sim.mode(seg.mode);
             if cur.as_ref().map(|c| c.0) != Some(si) {
                 cur = Some((si, Seg::new(md, &seg.x0, sim.delta)));
@@ -54,7 +56,8 @@ impl StepResponse {
                 (0..n).map(|j| sim.pos[(node, j)] * s[j]).sum::<f64>() + sim.pos_u[node] * u
             };
             let h = sim.h;
-            let mut row = vec![t, h, posf(NODE_S, &x, h), posf(NODE_U, &x, h)];
+            let zr = h + dot(&sim.zr_row, &x);
+            let mut row = vec![t, zr, posf(NODE_S, &x, h), posf(NODE_U, &x, h)];
             if let Some(b) = b_pos {
                 row.push(posf(b, &x, h));
             }
@@ -68,7 +71,7 @@ impl StepResponse {
             }
             row.push(posf(NODE_S, &xdd, 0.0));
             row.push(posf(NODE_S, &x, h) - posf(NODE_U, &x, h));
-            row.push(sim.kt * (posf(NODE_U, &x, h) - h));
+            row.push(sim.kt * (posf(NODE_U, &x, h) - zr));
             let c_active = match md.kind {
                 Kind::Fixed => md.c_fixed,
                 Kind::Target(k) => {

@@ -1,4 +1,9 @@
-//! The exact piecewise-affine engine on the step road.
+//! The exact piecewise-affine engine of the time job: the step, the bump and the sine road.
+//!
+//! The road is an input of each phase: a constant level plus, on a harmonic road (a sine, a
+//! 1 − cos bump), two exosystem states appended to the network's, so that each mode is still
+//! one affine LTI system `x' = A x + g` and everything below holds unchanged. A bump ends in
+//! a second phase on the flat road ([`Phase`]).
 //!
 //! Every damping mode (the passive damper, c_min, c_max, and Filippov sliding on either factor
 //! of the on-off law) is an affine LTI system `x' = A x + g`, solved in closed form through its
@@ -25,7 +30,7 @@
 
 use faer::Mat;
 
-use super::{SimError, StepJob, StepMetrics};
+use super::{RoadShape, SimError, StepJob, StepMetrics};
 use crate::control::Law;
 
 mod build;
@@ -40,6 +45,8 @@ mod tests;
 mod tracker;
 
 use mode::{FDef, Mode, VM, VP, VREL, ZS1};
+use sim::March;
+use tracker::Tracker;
 
 /// One piece of the solution, kept for time histories.
 #[derive(Clone, Debug)]
@@ -47,14 +54,104 @@ pub struct Segment {
     pub t0: f64,
     pub len: f64,
     mode: usize,
+    /// The road phase whose engine ran it.
+    phase: usize,
     x0: Vec<f64>,
 }
 
-/// The exact trajectory of a step response plus its metrics.
+/// The exact trajectory of a time job plus its metrics.
 pub struct StepResponse {
     pub metrics: StepMetrics,
     pub segments: Vec<Segment>,
-    sim: Sim,
+    sims: Vec<Sim>,
+}
+
+/// A stretch of the horizon with one form of the road: z_r = h + w₁, where w₁ is the first
+/// of two exosystem states `w' = ω [[0, 1], [−1, 0]] w` after the network's (a harmonic road;
+/// none where `omega` is unset), starting from `exo` (or carrying on where they were).
+#[derive(Clone, Copy, Debug)]
+struct Phase {
+    h: f64,
+    omega: Option<f64>,
+    exo: [f64; 2],
+    until: f64,
+}
+
+/// The phases of a job's road: one for a step or a sine; a bump's harmonic stretch, then
+/// the flat road after it (the exosystem dropped: z_r is 0 and stays 0).
+fn phases(job: &StepJob) -> Vec<Phase> {
+    let (hgt, t_end) = (job.height, job.duration);
+    let tau = 2.0 * std::f64::consts::PI;
+    match job.road {
+        RoadShape::Step => vec![Phase {
+            h: hgt,
+            omega: None,
+            exo: [0.0; 2],
+            until: t_end,
+        }],
+        RoadShape::Sine { frequency } => vec![Phase {
+            h: 0.0,
+            omega: Some(tau * frequency),
+            exo: [0.0, hgt],
+            until: t_end,
+        }],
+        RoadShape::Bump { length, speed } => {
+            let over = length / speed;
+            let mut v = vec![Phase {
+                h: hgt / 2.0,
+                omega: Some(tau * speed / length),
+                exo: [-hgt / 2.0, 0.0],
+                until: over.min(t_end),
+            }];
+            if over < t_end {
+                v.push(Phase {
+                    h: 0.0,
+                    omega: None,
+                    exo: [0.0; 2],
+                    until: t_end,
+                });
+            }
+            v
+        }
+    }
+}
+
+/// Runs a job's phases in turn, carrying the state (the network's part of it) and the
+/// metric tracker across; `keep` keeps the segments for a time history.
+fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
+    let list = phases(job);
+    let level = job.road.final_level() * job.height;
+    let mut sims = vec![];
+    let mut march: Option<March> = None;
+    for (k, ph) in list.iter().enumerate() {
+        let mut sim = Sim::new(job, ph)?;
+        let m = march.get_or_insert_with(|| {
+            let mut x = vec![0.0; sim.nx];
+            if ph.omega.is_some() {
+                x[sim.nx - 2..].copy_from_slice(&ph.exo);
+            }
+            March::new(x, Tracker::new(level, job.height), keep)
+        });
+        // A later phase takes the network's states; its exosystem starts from `exo`.
+        if m.x.len() != sim.nx {
+            let base = sim.nx - if ph.omega.is_some() { 2 } else { 0 };
+            m.x.truncate(base.min(m.x.len()));
+            m.x.resize(sim.nx, 0.0);
+            if ph.omega.is_some() {
+                m.x[base..].copy_from_slice(&ph.exo);
+            }
+        }
+        sim.start(m)?;
+        sim.march(m, ph.until, k)?;
+        sims.push(sim);
+    }
+    let mut m = march.expect("a job has a phase");
+    m.tr.finish(job.duration, &mut m.metrics);
+    Ok(StepResponse {
+        metrics: m.metrics,
+        segments: m.segments,
+        sims,
+    })
 }
 
 struct SlideData {
@@ -81,6 +178,11 @@ struct Sim {
     pwl: Option<law::PwlLaw>,
     excess: Vec<(Vec<f64>, f64)>,
     kt: f64,
+    /// The road's varying part over the state (the exosystem's w₁; zeros without one):
+    /// z_r = h + zr_row · x.
+    zr_row: Vec<f64>,
+    /// The road's height scale |height|, m: the size at rest where the road ends at 0.
+    scale: f64,
     /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
     delta: f64,
     /// The on-off law has a dead band (its fixed modes' events are ZS1, VP, VM).
@@ -172,12 +274,12 @@ fn sign(x: f64) -> f64 {
     }
 }
 
-/// Computes the exact step response of one grid point, with its segments (for histories).
+/// Computes the exact response of one grid point, with its segments (for histories).
 pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
-    Sim::new(job)?.run(true)
+    run_phases(job, true)
 }
 
-/// The metrics of one grid point's exact step response, keeping no trajectory.
+/// The metrics of one grid point's exact response, keeping no trajectory.
 pub fn exact_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
-    Ok(Sim::new(job)?.run(false)?.metrics)
+    Ok(run_phases(job, false)?.metrics)
 }

@@ -6,8 +6,8 @@ use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
 use super::{
-    sign, Segment, Signs, Sim, StepResponse, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS,
-    REST_TOLERANCE, SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
+    sign, Segment, Signs, Sim, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE,
+    SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
 };
 use crate::control::Law;
 use crate::numerics::dot;
@@ -171,7 +171,12 @@ impl Sim {
     /// within `REST_TOLERANCE` of the equilibrium's size (velocities over the fastest rate).
     fn at_rest(&self, x: &[f64]) -> bool {
         let m0 = self.mode(0);
-        let size = m0.xss.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        // The equilibrium's size, or the road's height where the road ends at 0.
+        let size = m0
+            .xss
+            .iter()
+            .map(|v| v.abs())
+            .fold(self.scale, f64::max);
         let bound = REST_TOLERANCE * size * m0.omega_scale();
         x.iter().zip(&m0.xss).all(|(a, b)| (a - b).abs() <= bound)
     }
@@ -180,127 +185,148 @@ impl Sim {
         matches!(self.mode(m).kind, Kind::Slide { .. })
     }
 
-    /// Runs the point to its horizon; `keep` keeps the segments for a time history (a map's
-    /// metrics need none, so a point's memory does not grow with its horizon).
-    pub(super) fn run(mut self, keep: bool) -> Result<StepResponse, SimError> {
-        let n = self.nx;
-        let t_end = self.duration;
-        let delta = self.delta;
-        let mut tr = Tracker::new(self.h);
-        let mut x = vec![0.0; n];
-        let mut t = 0.0;
-        // Labels of the next segment's events when `select` has found them already.
-        let mut known: Option<Vec<f64>> = None;
-        // At rest both factors are zero (with a dead band, v_rel sits inside it); a
-        // continuous law's factors are all velocities, zero at rest.
-        let at_rest: Vec<usize> = if self.pwl.is_some() {
-            self.mode(0).events.clone()
-        } else if self.dead_band {
-            vec![ZS1]
-        } else {
-            vec![ZS1, VREL]
-        };
-        let mut mode = match self.law {
-            Law::Passive => 0,
-            _ => {
-                let (m, labels) = self.select(&x, 0, &at_rest)?;
-                known = labels;
-                m
-            }
-        };
-        let mut metrics = StepMetrics::default();
-        if self.sliding(mode) {
-            metrics.sliding += 1;
+    /// Where the march stands when this phase takes over: at t = 0, the state at rest and
+    /// every factor zero; later, the previous phase's last state, its mode and the factor
+    /// held at zero if it was sliding.
+    pub(super) fn start(&mut self, m: &mut March) -> Result<(), SimError> {
+        if m.t == 0.0 {
+            // At rest both factors are zero (with a dead band, v_rel sits inside it); a
+            // continuous law's factors are all velocities, zero at rest.
+            m.zero = if self.pwl.is_some() {
+                self.mode(0).events.clone()
+            } else if self.dead_band {
+                vec![ZS1]
+            } else {
+                vec![ZS1, VREL]
+            };
         }
-        let mut segments = vec![];
-        let mut count = 0usize;
-        let mut tiny = 0usize;
-        let mut first = true;
-        // Factors known to be zero at the current instant (both at rest at t = 0, the crossed
-        // one after a switch): their sign just after comes from their derivatives.
-        let mut zero: Vec<usize> = at_rest;
+        if self.law == Law::Passive {
+            m.mode = 0;
+            return Ok(());
+        }
+        let zero = m.zero.clone();
+        let (next, labels) = self.select(&m.x, m.mode, &zero)?;
+        m.known = labels;
+        if m.t == 0.0 {
+            if self.sliding(next) {
+                m.metrics.sliding += 1;
+            }
+        } else {
+            self.count_switch(m, next);
+        }
+        m.mode = next;
+        Ok(())
+    }
+
+    /// Counts a change of mode as a switch: a continuous law switches where its regime
+    /// changes (c_min, inside the band, c_max), not between its targets.
+    fn count_switch(&self, m: &mut March, next: usize) {
+        let switched = match self.pwl {
+            Some(_) => Piece::regime(next) != Piece::regime(m.mode),
+            None => next != m.mode,
+        };
+        if switched {
+            m.metrics.switches += 1;
+            if self.sliding(next) {
+                m.metrics.sliding += 1;
+            }
+        }
+    }
+
+    /// Marches this phase from `m` to `t_stop`; `phase` labels the kept segments (a map's
+    /// metrics keep none, so a point's memory does not grow with its horizon).
+    pub(super) fn march(&mut self, m: &mut March, t_stop: f64, phase: usize) -> Result<(), SimError> {
+        let n = self.nx;
+        let delta = self.delta;
         loop {
+            let mode = m.mode;
             let md = self.mode(mode);
-            let seg = Seg::new(md, &x, delta);
-            let len_max = t_end - t;
+            let seg = Seg::new(md, &m.x, delta);
+            let len_max = t_stop - m.t;
             // Initial labels of the event functionals, where `select` found them with the
             // same zero set.
-            let labels: Vec<f64> = match known.take() {
+            let labels: Vec<f64> = match m.known.take() {
                 Some(labels) => labels,
                 None => md
                     .events
                     .iter()
-                    .map(|&f| self.sign_after(f, mode, &x, zero.contains(&f)))
+                    .map(|&f| self.sign_after(f, mode, &m.x, m.zero.contains(&f)))
                     .collect(),
             };
             let (len, hit, e_end) =
-                seg.advance(md, t, len_max, delta, &labels, &zero, &mut tr, first);
-            if tr.probes > MAX_PROBES {
+                seg.advance(md, m.t, len_max, delta, &labels, &m.zero, &mut m.tr, m.first);
+            if m.tr.probes > MAX_PROBES {
                 return Err(SimError::Budget {
                     probes: MAX_PROBES,
-                    t: t + len,
+                    t: m.t + len,
                     delta: md.probe_step(delta),
-                    duration: t_end,
+                    duration: self.duration,
                 });
             }
-            first = false;
-            tr.integrate(md, &seg, len, e_end.as_deref());
-            count += 1;
-            if keep {
-                segments.push(Segment {
-                    t0: t,
+            m.first = false;
+            m.tr.integrate(md, &seg, len, e_end.as_deref());
+            m.count += 1;
+            if m.keep {
+                m.segments.push(Segment {
+                    t0: m.t,
                     len,
                     mode,
-                    x0: x.clone(),
+                    phase,
+                    x0: m.x.clone(),
                 });
             }
             let mut xn = vec![0.0; n];
             match (&seg, &md.repr, &e_end) {
-                _ if seg.is_constant() => xn.copy_from_slice(&x),
+                _ if seg.is_constant() => xn.copy_from_slice(&m.x),
                 (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
                     modal.state_from_half(alpha, e, &mut xn)
                 }
                 _ => seg.state(md, len, &mut xn),
             }
             if !xn.iter().all(|v| v.is_finite()) {
-                return Err(SimError::NonFinite(t + len));
+                return Err(SimError::NonFinite(m.t + len));
             }
-            t += len;
-            x = xn;
-            if hit.is_empty() || t >= t_end {
-                break;
+            m.t += len;
+            m.x = xn;
+            if hit.is_empty() || m.t >= t_stop {
+                // The phase is over: what is held at zero carries into the next one.
+                m.zero = match self.mode(m.mode).kind {
+                    Kind::Slide { factor, .. } => vec![factor],
+                    _ => vec![],
+                };
+                return Ok(());
             }
-            if self.at_rest(&x) {
-                // The motion has decayed to the state's resolution: the rest of the horizon
+            if self.at_rest(&m.x) {
+                // The motion has decayed to the state's resolution: the rest of the phase
                 // is the equilibrium, whatever the law would ask for (no switch counted).
-                x = self.mode(0).xss.clone();
-                mode = 0;
-                known = None;
-                zero = vec![];
+                m.x = self.mode(0).xss.clone();
+                m.mode = 0;
+                m.known = None;
+                m.zero = vec![];
                 continue;
             }
             if len < TINY_SEGMENT {
-                tiny += 1;
-                if tiny > MAX_TINY_SEGMENTS {
-                    return Err(SimError::Zeno(t));
+                m.tiny += 1;
+                if m.tiny > MAX_TINY_SEGMENTS {
+                    return Err(SimError::Zeno(m.t));
                 }
             } else {
-                tiny = 0;
+                m.tiny = 0;
             }
-            if count > MAX_SEGMENTS {
-                return Err(SimError::Zeno(t));
+            if m.count > MAX_SEGMENTS {
+                return Err(SimError::Zeno(m.t));
             }
             let (next, now_zero) = match self.mode(mode).kind {
                 Kind::Fixed | Kind::Target(_) => {
-                    let (m, labels) = self.select(&x, mode, &hit)?;
-                    known = labels;
-                    (m, hit.clone())
+                    let (nm, labels) = self.select(&m.x, mode, &hit)?;
+                    m.known = labels;
+                    (nm, hit.clone())
                 }
                 Kind::Slide { factor, other } => {
                     if hit.contains(&other) {
-                        let (m, labels) = self.select(&x, mode, &[factor, other])?;
-                        known = labels;
-                        (m, vec![factor, other])
+                        let (nm, labels) = self.select(&m.x, mode, &[factor, other])?;
+                        m.known = labels;
+                        (nm, vec![factor, other])
                     } else if hit.contains(&SA) {
                         (0, vec![factor])
                     } else {
@@ -308,26 +334,48 @@ impl Sim {
                     }
                 }
             };
-            zero = now_zero;
-            // A continuous law switches where its regime changes (c_min, inside the band,
-            // c_max), not between its targets.
-            let switched = match self.pwl {
-                Some(_) => Piece::regime(next) != Piece::regime(mode),
-                None => next != mode,
-            };
-            if switched {
-                metrics.switches += 1;
-                if self.sliding(next) {
-                    metrics.sliding += 1;
-                }
-            }
-            mode = next;
+            m.zero = now_zero;
+            self.count_switch(m, next);
+            m.mode = next;
         }
-        tr.finish(t_end, &mut metrics);
-        Ok(StepResponse {
-            metrics,
-            segments,
-            sim: self,
-        })
+    }
+}
+
+/// The state of a march across segments and phases: time, state, mode, the factors zero at
+/// the current instant, the metric tracker and the guards' counters.
+pub(super) struct March {
+    pub(super) t: f64,
+    pub(super) x: Vec<f64>,
+    pub(super) mode: usize,
+    /// Factors known to be zero at the current instant (both at rest at t = 0, the crossed
+    /// one after a switch): their sign just after comes from their derivatives.
+    pub(super) zero: Vec<usize>,
+    /// Labels of the next segment's events when `select` has found them already.
+    pub(super) known: Option<Vec<f64>>,
+    pub(super) tr: Tracker,
+    pub(super) metrics: StepMetrics,
+    pub(super) first: bool,
+    pub(super) count: usize,
+    pub(super) tiny: usize,
+    pub(super) keep: bool,
+    pub(super) segments: Vec<Segment>,
+}
+
+impl March {
+    pub(super) fn new(x: Vec<f64>, tr: Tracker, keep: bool) -> March {
+        March {
+            t: 0.0,
+            x,
+            mode: 0,
+            zero: vec![],
+            known: None,
+            tr,
+            metrics: StepMetrics::default(),
+            first: true,
+            count: 0,
+            tiny: 0,
+            keep,
+            segments: vec![],
+        }
     }
 }

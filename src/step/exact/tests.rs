@@ -18,6 +18,7 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
         law: Law::OnOff,
         sensor: Sensor::Suspension,
         height: 0.02,
+        road: crate::step::RoadShape::Step,
         duration: 5.0,
         dt: crate::step::rk4::DT,
     }
@@ -186,7 +187,7 @@ fn dead_band_reaches_the_on_off_and_passive_limits() {
 fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
     let job = on_off("conventional", 0.01);
     let r = step_response(&job).expect("runs");
-    let sim = &r.sim;
+    let sim = &r.sims[0];
     let vel = &sim.fdefs[VP].row;
     let mut edge = 0;
     for seg in r.segments.iter().filter(|s| {
@@ -212,9 +213,14 @@ fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
 }
 
 fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
-    let mut sim = Sim::new(job).expect("builds");
+    let ph = phases(job)[0];
+    let mut sim = Sim::new(job, &ph).expect("builds");
     sim.delta *= scale;
-    sim.run(false).expect("runs").metrics
+    let mut m = March::new(vec![0.0; sim.nx], Tracker::new(job.height, job.height), false);
+    sim.start(&mut m).expect("starts");
+    sim.march(&mut m, job.duration, 0).expect("runs");
+    m.tr.finish(job.duration, &mut m.metrics);
+    m.metrics
 }
 
 /// Switch decisions must not depend on where the probes fall: these points have a

@@ -58,7 +58,9 @@ impl Active {
 
 /// Running maxima, integrals and the settling band across segments.
 pub(super) struct Tracker {
+    /// The road's final level (where z_s settles) and its height (step, bump or amplitude).
     pub(super) h: f64,
+    pub(super) height: f64,
     pub(super) band: f64,
     pub(super) zs_peak: f64,
     pub(super) zs_peak_time: f64,
@@ -84,10 +86,11 @@ pub(super) struct Scratch {
 }
 
 impl Tracker {
-    pub(super) fn new(h: f64) -> Tracker {
+    pub(super) fn new(level: f64, height: f64) -> Tracker {
         Tracker {
-            h,
-            band: SETTLING_BAND * h.abs(),
+            h: level,
+            height,
+            band: SETTLING_BAND * height.abs(),
             zs_peak: f64::NEG_INFINITY,
             zs_peak_time: 0.0,
             acc_peak: 0.0,
@@ -357,7 +360,7 @@ impl Tracker {
     pub(super) fn finish(&self, t_end: f64, m: &mut StepMetrics) {
         m.zs_peak = self.zs_peak;
         m.zs_peak_time = self.zs_peak_time;
-        m.zs_overshoot = (self.zs_peak - self.h) / self.h;
+        m.zs_overshoot = (self.zs_peak - self.height) / self.height;
         m.settling_time = if self.outside { t_end } else { self.settle };
         m.acc_peak = self.acc_peak;
         m.acc_rms = (self.int_acc2.max(0.0) / t_end).sqrt();
