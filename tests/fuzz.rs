@@ -220,7 +220,10 @@ fn plan_of(text: &str) -> respmap::error::Result<Plan> {
 fn small(plan: &Plan) -> bool {
     plan.total <= RUN_POINTS
         && plan.random_time.as_ref().map_or(true, |r| r.record <= 60.0)
-        && plan.frequency.as_ref().map_or(true, |f| f.hz.len() <= 10_000)
+        && plan
+            .frequency
+            .as_ref()
+            .map_or(true, |f| f.hz.len() <= 10_000)
 }
 
 #[test]

@@ -60,24 +60,25 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
     let m0 = StateSpace::of_point(&j.layout, v, cmin).unwrap();
     let m1 = StateSpace::of_point(&j.layout, v, cmax).unwrap();
     let n = m0.a.nrows();
-    let h = j.height;
+    // The road at t (the step's height for t > 0, or the bump's or sine's profile).
+    let road = |t: f64| j.height * j.road.at(t);
     let alpha = j.law.blend(v);
     let (sky, gnd) = (v[Param::CSky.index()], v[Param::CGnd.index()]);
     let e = j.layout.controlled_damper().unwrap();
-    let vel = |t: Terminal, x: &[f64]| match t {
+    let vel = |t: Terminal, x: &[f64], h: f64| match t {
         Terminal::Node(i) => (0..n).map(|k| m0.vel[(i, k)] * x[k]).sum::<f64>() + m0.vel_u[i] * h,
         Terminal::Road => 0.0,
     };
-    let speeds = |x: &[f64]| {
-        let vd = vel(e.from, x) - vel(e.to, x);
+    let speeds = |x: &[f64], h: f64| {
+        let vd = vel(e.from, x, h) - vel(e.to, x, h);
         (
-            vel(Terminal::Node(NODE_S), x),
-            vel(Terminal::Node(NODE_U), x),
+            vel(Terminal::Node(NODE_S), x, h),
+            vel(Terminal::Node(NODE_U), x, h),
             vd,
         )
     };
     // z_s'' the state would have at c_min and at c_max (ADD reads them).
-    let accs = |x: &[f64]| {
+    let accs = |x: &[f64], h: f64| {
         let acc = |m: &StateSpace| {
             (0..n)
                 .map(|i| {
@@ -90,18 +91,18 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
     };
     // The acceleration-driven laws' own blend (the consistent θ of their algebraic loop).
     let omega = v[Param::OmegaX.index()];
-    let blend = |x: &[f64]| {
-        let (a0, a1) = accs(x);
-        let (vs, _, vd) = speeds(x);
+    let blend = |x: &[f64], h: f64| {
+        let (a0, a1) = accs(x, h);
+        let (vs, _, vd) = speeds(x, h);
         match j.law {
             Law::Add => respmap::control::add_blend(a0, a1, vd),
             _ => respmap::control::mixed_blend(a0, a1, vs, vd, omega),
         }
     };
-    let region = |x: &[f64]| {
-        let (vs, vu, vd) = speeds(x);
+    let region = |x: &[f64], h: f64| {
+        let (vs, vu, vd) = speeds(x, h);
         if matches!(j.law, Law::Add | Law::MixedShAdd) {
-            let theta = blend(x);
+            let theta = blend(x, h);
             return match theta {
                 0.0 => Region::Min,
                 1.0 => Region::Max,
@@ -117,15 +118,15 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
             Region::Inside(vs * vd > 0.0, -vu * vd > 0.0)
         }
     };
-    let field = |r: Region, x: &[f64], out: &mut [f64]| {
+    let field = |r: Region, x: &[f64], h: f64, out: &mut [f64]| {
         let d =
             |m: &StateSpace, i: usize| (0..n).map(|k| m.a[(i, k)] * x[k]).sum::<f64>() + m.g[i] * h;
         let theta = match r {
             Region::Min => 0.0,
             Region::Max => 1.0,
-            Region::Inside(..) if matches!(j.law, Law::Add | Law::MixedShAdd) => blend(x),
+            Region::Inside(..) if matches!(j.law, Law::Add | Law::MixedShAdd) => blend(x, h),
             Region::Inside(s_on, g_on) => {
-                let (vs, vu, vd) = speeds(x);
+                let (vs, vu, vd) = speeds(x, h);
                 let f = if s_on { alpha * sky * vs } else { 0.0 }
                     - if g_on { (1.0 - alpha) * gnd * vu } else { 0.0 };
                 (f / vd - cmin) / (cmax - cmin)
@@ -136,25 +137,25 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
             out[i] = a + theta * (b - a);
         }
     };
-    let step = |r: Region, x: &[f64], dt: f64| -> Vec<f64> {
+    let step = |r: Region, x: &[f64], t: f64, dt: f64| -> Vec<f64> {
         let mut k = vec![vec![0.0; n]; 4];
         let mut y = vec![0.0; n];
-        field(r, x, &mut k[0]);
+        field(r, x, road(t), &mut k[0]);
         for s in 1..4 {
             let c = if s == 3 { dt } else { 0.5 * dt };
             let (done, rest) = k.split_at_mut(s);
             for i in 0..n {
                 y[i] = x[i] + c * done[s - 1][i];
             }
-            field(r, &y, &mut rest[0]);
+            field(r, &y, road(t + c), &mut rest[0]);
         }
         (0..n)
             .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
             .collect()
     };
-    let out_of = |x: &[f64]| {
+    let out_of = |x: &[f64], h: f64| {
         let p = |i: usize| (0..n).map(|k| m0.pos[(i, k)] * x[k]).sum::<f64>() + m0.pos_u[i] * h;
-        let (vs, vu, _) = speeds(x);
+        let (vs, vu, _) = speeds(x, h);
         [p(NODE_S), p(NODE_U), vs, vu]
     };
     // Just after t = 0 the road has stepped and the state is at rest: the region comes from
@@ -171,42 +172,52 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
         ];
         cands
             .into_iter()
-            .find(|&r| region(&step(r, x, 1e-9)) == r)
+            .find(|&r| region(&step(r, x, 0.0, 1e-9), road(1e-9)) == r)
             .unwrap_or(Region::Min)
     };
     let mut r = enter(&x);
     let mut out = vec![];
+    // No step straddles the end of a bump, where the road's curvature jumps.
+    let kink = match j.road {
+        respmap::step::RoadShape::Bump { length, speed } => length / speed,
+        _ => f64::INFINITY,
+    };
     for &stop in times {
         while t < stop {
-            let len = dt.min(stop - t);
-            let next = step(r, &x, len);
-            if region(&next) != r {
+            let mut len = dt.min(stop - t);
+            if t < kink && t + len > kink {
+                len = kink - t;
+            }
+            let next = step(r, &x, t, len);
+            if region(&next, road(t + len)) != r {
                 let (mut lo, mut hi) = (0.0, len);
                 for _ in 0..80 {
                     let mid = 0.5 * (lo + hi);
-                    if region(&step(r, &x, mid)) == r {
+                    if region(&step(r, &x, t, mid), road(t + mid)) == r {
                         lo = mid;
                     } else {
                         hi = mid;
                     }
                 }
                 // Just past the change, in the region the motion entered.
-                x = step(r, &x, hi);
+                x = step(r, &x, t, hi);
                 t += hi;
-                r = region(&x);
+                r = region(&x, road(t));
                 continue;
             }
             x = next;
             t += len;
         }
-        out.push(out_of(&x));
+        out.push(out_of(&x, road(t)));
     }
     out
 }
 
 /// The exact continuous laws against the frozen-region RK4 reference (Richardson-extrapolated
-/// from two steps) at random points of both layouts: the states of the masses at fixed
-/// instants agree to 1e-9 of the step height, and the metrics to RK4's own accuracy.
+/// from two steps) at random points of three layouts, on the step, a bump and a sine road
+/// (30 points each): the states of the masses at fixed instants agree to 1e-9 of the road's
+/// height (velocities over the motion's time scale; near a resonance, of the motion's own
+/// size).
 #[test]
 fn continuous_laws_meet_an_independent_integrator_at_random_points() {
     let mut u = uniform(20261215);
@@ -219,10 +230,21 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         Law::Add,
         Law::MixedShAdd,
     ];
-    for case in 0..30 {
+    // The step, and the roads that move: a bump (its end inside the horizon) and a sine.
+    for case in 0..90 {
         let law = laws[case % 5];
         let layout = ["shen-isd", "conventional", "series-inerter"][(case / 5) % 3];
         let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
+        let road = match case / 30 {
+            0 => respmap::step::RoadShape::Step,
+            1 => respmap::step::RoadShape::Bump {
+                length: r(0.5, 4.0),
+                speed: r(4.0, 25.0),
+            },
+            _ => respmap::step::RoadShape::Sine {
+                frequency: r(0.5, 12.0),
+            },
+        };
         let c_min = r(100.0, 1200.0);
         let set = [
             (Param::B, r(50.0, 800.0)),
@@ -236,6 +258,7 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         ];
         let mut j = with_law(layout, law, &set);
         j.height = r(0.005, 0.05);
+        j.road = road;
         j.duration = 3.0;
         let hist = step_response(&j).unwrap().history(0.05);
         let col = |name: &str| &hist.columns.iter().find(|c| c.0 == name).unwrap().1;
@@ -251,7 +274,7 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         let inside = c_active.iter().filter(|&&c| c > lo && c < hi).count();
         assert!(
             inside > 10,
-            "{law:?} on {layout}: {inside} samples inside the band"
+            "{law:?} on {layout}, {road:?}: {inside} samples inside the band"
         );
         let (coarse, fine) = (frozen_rk4(&j, 4e-5, &times), frozen_rk4(&j, 2e-5, &times));
         for (k, &t) in times.iter().enumerate() {
@@ -264,19 +287,34 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
             ];
             for q in 0..4 {
                 let want = (16.0 * fine[k][q] - coarse[k][q]) / 15.0;
-                // Velocities against the step height over the body's time scale (0.1 s).
-                let scale = if q < 2 { j.height } else { j.height / 0.1 };
+                // Velocities against the height over the motion's time scale: the body's
+                // (0.1 s), or the sine's period over 2π where that is shorter.
+                let rate = match road {
+                    respmap::step::RoadShape::Sine { frequency } => {
+                        (2.0 * std::f64::consts::PI * frequency).max(10.0)
+                    }
+                    _ => 10.0,
+                };
+                // Near a resonance a moving road's motion outgrows it: then its own size
+                // (the step keeps the step's scale).
+                let size = match road {
+                    respmap::step::RoadShape::Step => 0.0,
+                    _ => fine.iter().map(|o| o[q].abs()).fold(0.0, f64::max),
+                };
+                let scale = size.max(if q < 2 { j.height } else { j.height * rate });
                 let err = (got[q] - want).abs() / scale;
                 worst = worst.max(err);
                 assert!(
                     err <= 1e-9,
-                    "{law:?} on {layout}, case {case}, t = {t}, output {q}: {} against {want} ({err:.2e})",
+                    "{law:?} on {layout}, {road:?}, case {case}, t = {t}, output {q}: {} against {want} ({err:.2e})",
                     got[q]
                 );
             }
         }
     }
-    eprintln!("exact continuous laws against frozen-region RK4: worst {worst:.2e} of the step");
+    eprintln!(
+        "exact continuous laws against frozen-region RK4: worst {worst:.2e} of the motion's scale"
+    );
 }
 
 /// As c_sky grows without bound skyhook becomes the on-off law with the damper sensor: its

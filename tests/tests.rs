@@ -17,3 +17,4 @@ mod layouts;
 mod newcomer;
 mod physics;
 mod road;
+mod roads_exact;

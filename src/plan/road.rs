@@ -92,13 +92,17 @@ pub(super) fn check_road(
                 let list: Vec<String> = kinds.iter().map(|k| format!("kind = \"{k}\"")).collect();
                 return Err(key_err(
                     key,
-                    format!("applies to {} only; remove it or set road.kind", list.join(" and ")),
+                    format!(
+                        "applies to {} only; remove it or set road.kind",
+                        list.join(" and ")
+                    ),
                 ));
             }
         }
     }
     let positive = |key: &str, v: Option<f64>, what: &str, unit: &str| -> Result<f64> {
-        let v = v.ok_or_else(|| key_err(key, format!("a {kind} road needs its {what} in {unit}")))?;
+        let v =
+            v.ok_or_else(|| key_err(key, format!("a {kind} road needs its {what} in {unit}")))?;
         if !(v.is_finite() && v > 0.0) {
             return Err(key_err(
                 key,
@@ -119,9 +123,12 @@ pub(super) fn check_road(
             Ok((height, RoadShape::Step, None))
         }
         "bump" => {
-            let height = r
-                .height
-                .ok_or_else(|| key_err("road.height", "a bump road needs its height in m (negative for a pothole)"))?;
+            let height = r.height.ok_or_else(|| {
+                key_err(
+                    "road.height",
+                    "a bump road needs its height in m (negative for a pothole)",
+                )
+            })?;
             if !(height.is_finite() && height != 0.0) {
                 return Err(key_err(
                     "road.height",

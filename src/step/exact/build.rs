@@ -11,9 +11,7 @@ use super::{
     SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
 };
 use crate::control::{Law, Sensor};
-use crate::model::{
-    Layout, Param, PhysicsError, PointModel, StateSpace, Terminal, NODE_S, NODE_U,
-};
+use crate::model::{Layout, Param, PhysicsError, PointModel, StateSpace, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::dense::{dot, row_times};
 use crate::step::{SimError, StepJob};
@@ -113,7 +111,11 @@ impl Sim {
             (Sensor::Damper, Some(e)) if job.law != Law::Passive => stroke(e)?,
             _ => Rate::Of(travel.clone()),
         };
-        let kt_zu: Vec<f64> = zu.iter().zip(&zr_row).map(|(x, r)| (x - r) * tyre).collect();
+        let kt_zu: Vec<f64> = zu
+            .iter()
+            .zip(&zr_row)
+            .map(|(x, r)| (x - r) * tyre)
+            .collect();
         let f = fdef;
         let mut fdefs = vec![
             f(&zs, pos_u[NODE_S] * h, 0),

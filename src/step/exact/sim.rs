@@ -172,11 +172,7 @@ impl Sim {
     fn at_rest(&self, x: &[f64]) -> bool {
         let m0 = self.mode(0);
         // The equilibrium's size, or the road's height where the road ends at 0.
-        let size = m0
-            .xss
-            .iter()
-            .map(|v| v.abs())
-            .fold(self.scale, f64::max);
+        let size = m0.xss.iter().map(|v| v.abs()).fold(self.scale, f64::max);
         let bound = REST_TOLERANCE * size * m0.omega_scale();
         x.iter().zip(&m0.xss).all(|(a, b)| (a - b).abs() <= bound)
     }
@@ -235,7 +231,12 @@ impl Sim {
 
     /// Marches this phase from `m` to `t_stop`; `phase` labels the kept segments (a map's
     /// metrics keep none, so a point's memory does not grow with its horizon).
-    pub(super) fn march(&mut self, m: &mut March, t_stop: f64, phase: usize) -> Result<(), SimError> {
+    pub(super) fn march(
+        &mut self,
+        m: &mut March,
+        t_stop: f64,
+        phase: usize,
+    ) -> Result<(), SimError> {
         let n = self.nx;
         let delta = self.delta;
         loop {
@@ -253,8 +254,9 @@ impl Sim {
                     .map(|&f| self.sign_after(f, mode, &m.x, m.zero.contains(&f)))
                     .collect(),
             };
-            let (len, hit, e_end) =
-                seg.advance(md, m.t, len_max, delta, &labels, &m.zero, &mut m.tr, m.first);
+            let (len, hit, e_end) = seg.advance(
+                md, m.t, len_max, delta, &labels, &m.zero, &mut m.tr, m.first,
+            );
             if m.tr.probes > MAX_PROBES {
                 return Err(SimError::Budget {
                     probes: MAX_PROBES,

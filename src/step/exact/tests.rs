@@ -216,7 +216,11 @@ fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
     let ph = phases(job)[0];
     let mut sim = Sim::new(job, &ph).expect("builds");
     sim.delta *= scale;
-    let mut m = March::new(vec![0.0; sim.nx], Tracker::new(job.height, job.height), false);
+    let mut m = March::new(
+        vec![0.0; sim.nx],
+        Tracker::new(job.height, job.height),
+        false,
+    );
     sim.start(&mut m).expect("starts");
     sim.march(&mut m, job.duration, 0).expect("runs");
     m.tr.finish(job.duration, &mut m.metrics);
