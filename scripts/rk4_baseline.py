@@ -1,7 +1,8 @@
 """Baseline for the benchmark: the seed's ISD quarter car with on-off damping, integrated by
 classical RK4 at a fixed step, vectorised with numpy across all grid points at once.
 
-Usage: rk4_baseline.py B_MIN B_MAX NB K2_MIN K2_MAX NK2 DURATION DT
+Usage: rk4_baseline.py B_MIN B_MAX NB K2_MIN K2_MAX NK2 DURATION DT [ROAD]
+ROAD: "step" (default, 0.02 m) or "bump" (0.05 m high, 2 m long, at 10 m/s: z_r = h/2 (1 − cos)).
 Prints one JSON line: points, seconds, and the seed point's metrics if it is on the grid.
 """
 import json
@@ -17,11 +18,21 @@ def main():
     k2 = np.geomspace(float(k0), float(k1_), int(nk))
     B, K2 = [a.ravel() for a in np.meshgrid(b, k2, indexing="ij")]
     n = B.size
-    ms, mu, kt, k1, cmin, cmax, h = 350.0, 50.0, 200e3, 42e3, 800.0, 1500.0, 0.02
+    ms, mu, kt, k1, cmin, cmax = 350.0, 50.0, 200e3, 42e3, 800.0, 1500.0
     dt = float(dt)
     steps = int(round(float(duration) / dt))
+    bump = len(sys.argv) > 9 and sys.argv[9] == "bump"
 
-    def f(x):
+    def road(t):
+        if not bump:
+            return 0.02
+        height, length, speed = 0.05, 2.0, 10.0
+        if t > length / speed:
+            return 0.0
+        return 0.5 * height * (1.0 - np.cos(2.0 * np.pi * speed * t / length))
+
+    def f(x, t):
+        h = road(t)
         zs, zu, zb, vs, vu, vb = x
         c = np.where(vs * (vs - vu) > 0.0, cmax, cmin)
         F = K2 * (zs - zb) + c * (vs - vb)
@@ -35,14 +46,15 @@ def main():
     acc2 = np.zeros(n)
     t0 = time.perf_counter()
     # Four evaluations a step: the first stage at the new state also gives its acceleration.
-    k1v, a_prev = f(x)
-    for _ in range(steps):
-        k2v, _ = f(x + 0.5 * dt * k1v)
-        k3v, _ = f(x + 0.5 * dt * k2v)
-        k4v, _ = f(x + dt * k3v)
+    k1v, a_prev = f(x, 0.0)
+    for s in range(steps):
+        t = s * dt
+        k2v, _ = f(x + 0.5 * dt * k1v, t + 0.5 * dt)
+        k3v, _ = f(x + 0.5 * dt * k2v, t + 0.5 * dt)
+        k4v, _ = f(x + dt * k3v, t + dt)
         x = x + (dt / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
         np.maximum(zs_peak, x[0], out=zs_peak)
-        k1v, a = f(x)
+        k1v, a = f(x, t + dt)
         acc2 += 0.5 * dt * (a_prev * a_prev + a * a)
         a_prev = a
     secs = time.perf_counter() - t0
