@@ -188,6 +188,22 @@ fn plot_errors_name_the_flag_and_the_fix() {
         "not a respmap file (no respmap.spec in its metadata)",
     );
     fails(&["frf", m, "--points", "0"], "has no column \"freq\"");
+    // A respmap file that is not a map (gain curves) is refused by map charts and best.
+    let curves =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("results/isd-frf-b/frequency_curves.parquet");
+    let curves = curves.to_str().unwrap();
+    let refusal = "holds gain curves (plot frf draws them): it is not a map (no status column)";
+    fails(
+        &[
+            "map", curves, "--x", "point", "--y", "freq", "--z", "zs_gain",
+        ],
+        refusal,
+    );
+    bin()
+        .args(["best", curves, "--minimize", "zs_gain"])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(refusal));
 }
 
 #[test]

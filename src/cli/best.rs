@@ -65,7 +65,7 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
         ));
     }
     let file = best_map(&a.input, a.map.as_deref(), &a.results)?;
-    let map = crate::report::map_file::MapFile::read(&file)?;
+    let map = crate::report::map_file::MapFile::read_map(&file)?;
     let bounds = a
         .subject_to
         .iter()

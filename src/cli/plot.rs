@@ -21,7 +21,7 @@ pub(super) fn plot(cmd: PlotCommand) -> Result<()> {
             best,
             out,
         } => {
-            let map = crate::report::map_file::MapFile::read(&file)?;
+            let map = crate::report::map_file::MapFile::read_map(&file)?;
             let s = chart::slice(
                 &map,
                 &x,

@@ -150,7 +150,7 @@ fn draw(plan: &Plan, dir: &Path, c: &crate::plan::Chart) -> Result<ChartRecord> 
             wheres,
             best,
         } => {
-            let m = MapFile::read(&dir.join(format!("{map}.parquet")))?;
+            let m = MapFile::read_map(&dir.join(format!("{map}.parquet")))?;
             let s = chart::slice(&m, x, y, z, wheres)?;
             chart::plot_map(&s, *best, &out)?;
             let key = best

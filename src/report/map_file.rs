@@ -69,6 +69,24 @@ impl MapFile {
         })
     }
 
+    /// Reads a map — one row per grid point with its `status` — for `best` and map charts;
+    /// any other respmap file (gain curves, a time history) is an error naming it.
+    pub fn read_map(path: &Path) -> Result<MapFile> {
+        let m = MapFile::read(path)?;
+        if !m.data.columns.iter().any(|c| c.name == "status") {
+            let what = if m.data.columns.iter().any(|c| c.name == "freq") {
+                "holds gain curves (plot frf draws them)"
+            } else {
+                "holds no grid points"
+            };
+            return Err(Error::file(
+                path,
+                format!("{what}: it is not a map (no status column); best and map charts read time.parquet, frequency.parquet or rms.parquet"),
+            ));
+        }
+        Ok(m)
+    }
+
     /// The design columns, in schema order: every column but the row id, the status, the
     /// metrics of its job ([`crate::columns::is_metric`]) and list columns. A map swept over
     /// a law gain, a dead band or an own parameter has that column among them.
