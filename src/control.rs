@@ -67,7 +67,7 @@ impl Law {
         let band = p == Param::CMin || p == Param::CMax;
         match self {
             Law::Passive => p == Param::C,
-            Law::OnOff => band || p == Param::DeadBand,
+            Law::OnOff => band || p == Param::DeadBand || p == Param::Delay,
             Law::Skyhook => band || p == Param::CSky,
             Law::Groundhook => band || p == Param::CGnd,
             Law::Hybrid => band || matches!(p, Param::CSky | Param::CGnd | Param::Alpha),

@@ -129,6 +129,8 @@ pub struct ElementSpec {
 pub struct ControlSpec {
     pub law: Option<String>,
     pub sensor: Option<String>,
+    /// The on-off damper's response delay, s.
+    pub delay: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]

@@ -161,3 +161,85 @@ fn bump_and_sine_responses_are_homogeneous_in_the_height() {
         }
     }
 }
+
+/// `roads.json`'s delayed on-off case (15 ms, the seed's ISD on the step): zs_peak,
+/// travel_peak, acc_rms and tyre_force_rms within 1e-7 relative.
+#[test]
+fn delayed_on_off_meets_the_shared_reference() {
+    let r = reference_file("roads.json");
+    let case = r["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c.get("delay").is_some())
+        .expect("a delay case");
+    let mut j = road_job(
+        case["layout"].as_str().unwrap(),
+        law_named(case["law"].as_str().unwrap()),
+        RoadShape::Step,
+        case["road"]["height"].as_f64().unwrap(),
+        case["duration"].as_f64().unwrap(),
+    );
+    j.values[Param::Delay.index()] = case["delay"].as_f64().unwrap();
+    let m = step_response(&j).unwrap().metrics;
+    assert_eq!(m.sliding, 0, "a delayed damper never slides");
+    assert!(m.switches > 0);
+    for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
+        let (got, w) = (metric(&m, name), case["metrics"][name].as_f64().unwrap());
+        eprintln!(
+            "delay {name}: {got} vs {w} ({:.1e})",
+            (got - w).abs() / w.abs()
+        );
+        assert!((got - w).abs() <= 1e-7 * w.abs(), "{name}: {got} vs {w}");
+    }
+}
+
+/// The delayed damper takes, at every instant, the value the law demanded `delay` earlier:
+/// on a history sampled at 0.1 ms, c_active at t is c_max exactly where z_s' v_rel > 0 at
+/// t − 15 ms (samples next to a sign change of the demand are skipped), on the step and on
+/// a bump, both layouts; and without a dead band the response is homogeneous in the height.
+#[test]
+fn the_delayed_damper_follows_the_demand_of_delay_earlier() {
+    let d = 0.015;
+    let lag = 150;
+    for layout in ["shen-isd", "conventional"] {
+        for road in [
+            RoadShape::Step,
+            RoadShape::Bump {
+                length: 2.0,
+                speed: 10.0,
+            },
+        ] {
+            let mut j = road_job(layout, Law::OnOff, road, 0.03, 3.0);
+            j.values[Param::Delay.index()] = d;
+            let resp = step_response(&j).unwrap();
+            assert_eq!(resp.metrics.sliding, 0);
+            assert!(resp.metrics.switches > 4, "{layout} {road:?}");
+            let h = resp.history(1e-4);
+            let (vs, vu, c) = (col(&h, "v_s"), col(&h, "v_u"), col(&h, "c_active"));
+            let want = |k: usize| vs[k] * (vs[k] - vu[k]) > 0.0;
+            let mut checked = 0;
+            for k in lag + 1..c.len() - 1 {
+                let i = k - lag;
+                if want(i - 1) != want(i) || want(i) != want(i + 1) {
+                    continue;
+                }
+                let expect = if want(i) { 1500.0 } else { 800.0 };
+                assert_eq!(c[k], expect, "{layout} {road:?} at t = {}", k as f64 * 1e-4);
+                checked += 1;
+            }
+            assert!(checked > 25_000, "{checked}");
+            let mut twice = j.clone();
+            twice.height *= 2.0;
+            let (a, b) = (&resp.metrics, &step_response(&twice).unwrap().metrics);
+            assert_eq!(a.switches, b.switches);
+            for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+                let (x, y) = (metric(a, name), metric(b, name));
+                assert!(
+                    (y - 2.0 * x).abs() <= 1e-11 * y.abs(),
+                    "{name}: {y} vs 2 × {x}"
+                );
+            }
+        }
+    }
+}

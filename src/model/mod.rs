@@ -43,6 +43,9 @@ pub enum Param {
     /// The on-off law's dead band on the relative velocity, m/s: c_max only where
     /// |v_rel| exceeds it.
     DeadBand,
+    /// The on-off damper's response delay, s: a change of the law's demand takes effect
+    /// this long after it (`[control] delay`).
+    Delay,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -58,6 +61,8 @@ pub enum Quantity {
     Frequency,
     /// A velocity, m/s (zero or more).
     Velocity,
+    /// A time, s (zero or more).
+    Time,
 }
 
 impl Quantity {
@@ -69,12 +74,13 @@ impl Quantity {
             Quantity::Ratio => "1",
             Quantity::Frequency => "rad/s",
             Quantity::Velocity => "m/s",
+            Quantity::Time => "s",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 14] = [
+    pub const ALL: [Param; 15] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -89,6 +95,7 @@ impl Param {
         Param::Alpha,
         Param::OmegaX,
         Param::DeadBand,
+        Param::Delay,
     ];
 
     pub fn name(self) -> &'static str {
@@ -107,6 +114,7 @@ impl Param {
             Param::Alpha => "alpha",
             Param::OmegaX => "omega_x",
             Param::DeadBand => "dead_band",
+            Param::Delay => "delay",
         }
     }
 
@@ -134,6 +142,8 @@ impl Param {
             Param::OmegaX => 22.0,
             // No dead band: the seed's law.
             Param::DeadBand => 0.0,
+            // An ideal damper: the seed's law.
+            Param::Delay => 0.0,
         }
     }
 
@@ -149,6 +159,7 @@ impl Param {
                 | Param::Alpha
                 | Param::OmegaX
                 | Param::DeadBand
+                | Param::Delay
         )
     }
 
@@ -160,6 +171,7 @@ impl Param {
             Param::Alpha => Quantity::Ratio,
             Param::OmegaX => Quantity::Frequency,
             Param::DeadBand => Quantity::Velocity,
+            Param::Delay => Quantity::Time,
             Param::B => Quantity::Inertance,
         }
     }

@@ -106,6 +106,10 @@ impl Plan {
                 values[p.index()] = v;
             }
         }
+        if let Some(d) = spec.control.delay {
+            check_value("control.delay", Param::Delay, d)?;
+            values[Param::Delay.index()] = d;
+        }
         let (custom, own) = custom_layout(&spec.model.elements, &spec.model.params)?;
         for (k, o) in own.iter().enumerate() {
             let v = spec.model.params[&o.name];
@@ -173,6 +177,7 @@ impl Plan {
             own,
             layouts,
         };
+        check_delay(&plan, spec.control.delay.is_some())?;
         plan.charts = check_charts(spec, &plan)?;
         Ok(plan)
     }
@@ -400,6 +405,37 @@ fn check_job_laws(base: &Point, axes: &[Axis], random_time: bool, rms: bool) -> 
                 "the [rms] job is exact for linear systems only: set law = \"passive\", or simulate the law with a [time] table instead",
             ));
         }
+    }
+    Ok(())
+}
+
+/// A response delay belongs to the on-off law (the only law whose demand is discrete: a
+/// continuous law's delayed demand would not be piecewise affine), and the time job reads it.
+fn check_delay(plan: &Plan, set: bool) -> Result<()> {
+    let swept = plan.axes.iter().any(|a| a.key == "delay");
+    if !set && !swept {
+        return Ok(());
+    }
+    let key = if set { "control.delay" } else { "sweep.delay" };
+    let on_off = plan.base.law == Law::OnOff
+        || plan.axes.iter().any(|a| match &a.values {
+            AxisValues::Law(v) => v.contains(&Law::OnOff),
+            _ => false,
+        });
+    if !on_off {
+        return Err(key_err(
+            key,
+            format!(
+                "applies to the on-off law only (this spec's law is {}); remove it or set control.law = \"on-off\"",
+                plan.base.law.name()
+            ),
+        ));
+    }
+    if !plan.time {
+        return Err(key_err(
+            key,
+            "applies to the time job on the step, bump or sine road (the frequency and random-road jobs take the ideal damper); add a [time] table or remove it",
+        ));
     }
     Ok(())
 }

@@ -189,6 +189,10 @@ impl Sim {
             kt: tyre,
             zr_row,
             scale: job.height.abs(),
+            delay: match law {
+                Law::OnOff => v[Param::Delay.index()],
+                _ => 0.0,
+            },
             delta: 0.0,
             dead_band: dead_band > 0.0,
             loose_stroke: loose.map(|(row, u)| (row, u * h)),

@@ -34,6 +34,7 @@ use super::{RoadShape, SimError, StepJob, StepMetrics};
 use crate::control::Law;
 
 mod build;
+mod delay;
 mod history;
 mod law;
 mod mode;
@@ -141,8 +142,13 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
                 m.x[base..].copy_from_slice(&ph.exo);
             }
         }
-        sim.start(m)?;
-        sim.march(m, ph.until, k)?;
+        if sim.delay > 0.0 {
+            sim.start_delayed(m);
+            sim.march_delayed(m, ph.until, k)?;
+        } else {
+            sim.start(m)?;
+            sim.march(m, ph.until, k)?;
+        }
         sims.push(sim);
     }
     let mut m = march.expect("a job has a phase");
@@ -183,6 +189,8 @@ struct Sim {
     zr_row: Vec<f64>,
     /// The road's height scale |height|, m: the size at rest where the road ends at 0.
     scale: f64,
+    /// The on-off damper's response delay, s (0: the ideal damper).
+    delay: f64,
     /// Probe step: π/(8 ω_max) over the fixed modes, at most T/500.
     delta: f64,
     /// The on-off law has a dead band (its fixed modes' events are ZS1, VP, VM).

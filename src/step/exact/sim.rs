@@ -169,7 +169,7 @@ impl Sim {
 
     /// Whether the state is the static equilibrium to its resolution: every component
     /// within `REST_TOLERANCE` of the equilibrium's size (velocities over the fastest rate).
-    fn at_rest(&self, x: &[f64]) -> bool {
+    pub(super) fn at_rest(&self, x: &[f64]) -> bool {
         let m0 = self.mode(0);
         // The equilibrium's size, or the road's height where the road ends at 0.
         let size = m0.xss.iter().map(|v| v.abs()).fold(self.scale, f64::max);
@@ -229,6 +229,86 @@ impl Sim {
         }
     }
 
+    /// Runs one segment of the current mode from `m` toward `t_stop` (its events end it
+    /// sooner): feeds the tracker, keeps the segment where asked, moves `m` to its end, and
+    /// returns the events that ended it (none at `t_stop`).
+    pub(super) fn run_segment(
+        &self,
+        m: &mut March,
+        t_stop: f64,
+        phase: usize,
+    ) -> Result<Vec<usize>, SimError> {
+        let n = self.nx;
+        let delta = self.delta;
+        let mode = m.mode;
+        let md = self.mode(mode);
+        let seg = Seg::new(md, &m.x, delta);
+        let len_max = t_stop - m.t;
+        // Initial labels of the event functionals, where `select` found them with the
+        // same zero set.
+        let labels: Vec<f64> = match m.known.take() {
+            Some(labels) => labels,
+            None => md
+                .events
+                .iter()
+                .map(|&f| self.sign_after(f, mode, &m.x, m.zero.contains(&f)))
+                .collect(),
+        };
+        let (len, hit, e_end) = seg.advance(
+            md, m.t, len_max, delta, &labels, &m.zero, &mut m.tr, m.first,
+        );
+        if m.tr.probes > MAX_PROBES {
+            return Err(SimError::Budget {
+                probes: MAX_PROBES,
+                t: m.t + len,
+                delta: md.probe_step(delta),
+                duration: self.duration,
+            });
+        }
+        m.first = false;
+        m.tr.integrate(md, &seg, len, e_end.as_deref());
+        m.count += 1;
+        if m.keep {
+            m.segments.push(Segment {
+                t0: m.t,
+                len,
+                mode,
+                phase,
+                x0: m.x.clone(),
+            });
+        }
+        let mut xn = vec![0.0; n];
+        match (&seg, &md.repr, &e_end) {
+            _ if seg.is_constant() => xn.copy_from_slice(&m.x),
+            (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
+                modal.state_from_half(alpha, e, &mut xn)
+            }
+            _ => seg.state(md, len, &mut xn),
+        }
+        if !xn.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite(m.t + len));
+        }
+        // A segment that ran to the stop ends on it exactly (a scheduled instant).
+        m.t = if hit.is_empty() && len == len_max {
+            t_stop
+        } else {
+            m.t + len
+        };
+        m.x = xn;
+        if len < TINY_SEGMENT {
+            m.tiny += 1;
+            if m.tiny > MAX_TINY_SEGMENTS {
+                return Err(SimError::Zeno(m.t));
+            }
+        } else {
+            m.tiny = 0;
+        }
+        if m.count > MAX_SEGMENTS {
+            return Err(SimError::Zeno(m.t));
+        }
+        Ok(hit)
+    }
+
     /// Marches this phase from `m` to `t_stop`; `phase` labels the kept segments (a map's
     /// metrics keep none, so a point's memory does not grow with its horizon).
     pub(super) fn march(
@@ -237,59 +317,9 @@ impl Sim {
         t_stop: f64,
         phase: usize,
     ) -> Result<(), SimError> {
-        let n = self.nx;
-        let delta = self.delta;
         loop {
             let mode = m.mode;
-            let md = self.mode(mode);
-            let seg = Seg::new(md, &m.x, delta);
-            let len_max = t_stop - m.t;
-            // Initial labels of the event functionals, where `select` found them with the
-            // same zero set.
-            let labels: Vec<f64> = match m.known.take() {
-                Some(labels) => labels,
-                None => md
-                    .events
-                    .iter()
-                    .map(|&f| self.sign_after(f, mode, &m.x, m.zero.contains(&f)))
-                    .collect(),
-            };
-            let (len, hit, e_end) = seg.advance(
-                md, m.t, len_max, delta, &labels, &m.zero, &mut m.tr, m.first,
-            );
-            if m.tr.probes > MAX_PROBES {
-                return Err(SimError::Budget {
-                    probes: MAX_PROBES,
-                    t: m.t + len,
-                    delta: md.probe_step(delta),
-                    duration: self.duration,
-                });
-            }
-            m.first = false;
-            m.tr.integrate(md, &seg, len, e_end.as_deref());
-            m.count += 1;
-            if m.keep {
-                m.segments.push(Segment {
-                    t0: m.t,
-                    len,
-                    mode,
-                    phase,
-                    x0: m.x.clone(),
-                });
-            }
-            let mut xn = vec![0.0; n];
-            match (&seg, &md.repr, &e_end) {
-                _ if seg.is_constant() => xn.copy_from_slice(&m.x),
-                (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
-                    modal.state_from_half(alpha, e, &mut xn)
-                }
-                _ => seg.state(md, len, &mut xn),
-            }
-            if !xn.iter().all(|v| v.is_finite()) {
-                return Err(SimError::NonFinite(m.t + len));
-            }
-            m.t += len;
-            m.x = xn;
+            let hit = self.run_segment(m, t_stop, phase)?;
             if hit.is_empty() || m.t >= t_stop {
                 // The phase is over: what is held at zero carries into the next one.
                 m.zero = match self.mode(m.mode).kind {
@@ -306,17 +336,6 @@ impl Sim {
                 m.known = None;
                 m.zero = vec![];
                 continue;
-            }
-            if len < TINY_SEGMENT {
-                m.tiny += 1;
-                if m.tiny > MAX_TINY_SEGMENTS {
-                    return Err(SimError::Zeno(m.t));
-                }
-            } else {
-                m.tiny = 0;
-            }
-            if m.count > MAX_SEGMENTS {
-                return Err(SimError::Zeno(m.t));
             }
             let (next, now_zero) = match self.mode(mode).kind {
                 Kind::Fixed | Kind::Target(_) => {
@@ -361,6 +380,10 @@ pub(super) struct March {
     pub(super) tiny: usize,
     pub(super) keep: bool,
     pub(super) segments: Vec<Segment>,
+    /// The delayed on-off law: the changes of demand not yet applied (instant, mode), and
+    /// the last value demanded.
+    pub(super) pending: std::collections::VecDeque<(f64, usize)>,
+    pub(super) demanded: usize,
 }
 
 impl March {
@@ -378,6 +401,8 @@ impl March {
             tiny: 0,
             keep,
             segments: vec![],
+            pending: Default::default(),
+            demanded: 0,
         }
     }
 }
