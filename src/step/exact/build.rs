@@ -463,11 +463,7 @@ impl Sim {
 /// A road that moves (not a step) enters the network through springs only: the state space
 /// takes z_r, not its rate, so a damper or inerter on the road would miss its force.
 fn road_rate_free(layout: &Layout) -> Result<(), SimError> {
-    use crate::model::ElementKind;
-    let on_road = layout.elements.iter().any(|e| {
-        e.kind != ElementKind::Spring && (e.from == Terminal::Road || e.to == Terminal::Road)
-    });
-    if on_road {
+    if layout.rate_element_on_road().is_some() {
         return Err(PhysicsError::Unsupported(
             "a damper or inerter on the road takes the road's rate, which only the step road has here (zero after t = 0); use springs to the road".into(),
         )
