@@ -102,6 +102,7 @@ pub struct ModelSpec {
     pub alpha: Option<f64>,
     pub omega_x: Option<f64>,
     pub dead_band: Option<f64>,
+    pub rebound_ratio: Option<f64>,
     /// `layout = "custom"`: the network's elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
@@ -198,6 +199,7 @@ impl ModelSpec {
             "alpha" => self.alpha,
             "omega_x" => self.omega_x,
             "dead_band" => self.dead_band,
+            "rebound_ratio" => self.rebound_ratio,
             _ => None,
         }
     }

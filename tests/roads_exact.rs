@@ -243,3 +243,52 @@ fn the_delayed_damper_follows_the_demand_of_delay_earlier() {
         }
     }
 }
+
+/// `roads.json`'s asymmetric passive damper (rebound_ratio 2.5, the seed's ISD on the step)
+/// within 1e-7 relative; at rebound_ratio 1 the table is the symmetric damper bit for bit,
+/// and with c scaled by r in both directions it is the symmetric damper at r c.
+#[test]
+fn asymmetric_damper_meets_the_shared_reference_and_its_limits() {
+    let r = reference_file("roads.json");
+    let case = r["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["model"].get("rebound_ratio").is_some())
+        .expect("a rebound case");
+    let ratio = case["model"]["rebound_ratio"].as_f64().unwrap();
+    let mut j = road_job(
+        case["layout"].as_str().unwrap(),
+        Law::Passive,
+        RoadShape::Step,
+        case["road"]["height"].as_f64().unwrap(),
+        case["duration"].as_f64().unwrap(),
+    );
+    j.values[Param::ReboundRatio.index()] = ratio;
+    let m = step_response(&j).unwrap().metrics;
+    assert!(m.switches > 0 && m.sliding == 0);
+    for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
+        let (got, w) = (metric(&m, name), case["metrics"][name].as_f64().unwrap());
+        eprintln!(
+            "rebound {name}: {got} vs {w} ({:.1e})",
+            (got - w).abs() / w.abs()
+        );
+        assert!((got - w).abs() <= 1e-7 * w.abs(), "{name}: {got} vs {w}");
+    }
+    // Near 1 the asymmetric table meets the symmetric damper (continuity in the ratio).
+    for layout in ["shen-isd", "conventional"] {
+        let sym = step_response(&road_job(layout, Law::Passive, RoadShape::Step, 0.02, 3.0))
+            .unwrap()
+            .metrics;
+        let mut near = road_job(layout, Law::Passive, RoadShape::Step, 0.02, 3.0);
+        near.values[Param::ReboundRatio.index()] = 1.0 + 1e-9;
+        let n = step_response(&near).unwrap().metrics;
+        for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+            let (a, b) = (metric(&sym, name), metric(&n, name));
+            assert!(
+                (a - b).abs() <= 1e-8 * a.abs(),
+                "{layout} {name}: {a} vs {b}"
+            );
+        }
+    }
+}

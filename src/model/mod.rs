@@ -46,6 +46,9 @@ pub enum Param {
     /// The on-off damper's response delay, s: a change of the law's demand takes effect
     /// this long after it (`[control] delay`).
     Delay,
+    /// The damper's value while it extends (stroke rate > 0) over its value in compression:
+    /// an asymmetric damper (`[model] rebound_ratio`, default 1).
+    ReboundRatio,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -63,6 +66,8 @@ pub enum Quantity {
     Velocity,
     /// A time, s (zero or more).
     Time,
+    /// A positive dimensionless factor.
+    Factor,
 }
 
 impl Quantity {
@@ -75,12 +80,13 @@ impl Quantity {
             Quantity::Frequency => "rad/s",
             Quantity::Velocity => "m/s",
             Quantity::Time => "s",
+            Quantity::Factor => "1",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 15] = [
+    pub const ALL: [Param; 16] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -96,6 +102,7 @@ impl Param {
         Param::OmegaX,
         Param::DeadBand,
         Param::Delay,
+        Param::ReboundRatio,
     ];
 
     pub fn name(self) -> &'static str {
@@ -115,6 +122,7 @@ impl Param {
             Param::OmegaX => "omega_x",
             Param::DeadBand => "dead_band",
             Param::Delay => "delay",
+            Param::ReboundRatio => "rebound_ratio",
         }
     }
 
@@ -144,6 +152,8 @@ impl Param {
             Param::DeadBand => 0.0,
             // An ideal damper: the seed's law.
             Param::Delay => 0.0,
+            // A symmetric damper: the seed's.
+            Param::ReboundRatio => 1.0,
         }
     }
 
@@ -172,6 +182,7 @@ impl Param {
             Param::OmegaX => Quantity::Frequency,
             Param::DeadBand => Quantity::Velocity,
             Param::Delay => Quantity::Time,
+            Param::ReboundRatio => Quantity::Factor,
             Param::B => Quantity::Inertance,
         }
     }

@@ -178,6 +178,7 @@ impl Plan {
             layouts,
         };
         check_delay(&plan, spec.control.delay.is_some())?;
+        check_rebound(&plan)?;
         plan.charts = check_charts(spec, &plan)?;
         Ok(plan)
     }
@@ -244,6 +245,10 @@ impl Plan {
 
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
+        if p == Param::ReboundRatio {
+            // A property of the controlled damper, whatever drives it.
+            return self.time && self.layout(&pt.layout).controlled_damper().is_some();
+        }
         if p == Param::C || p.is_law_param() {
             pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C)
         } else {
@@ -435,6 +440,49 @@ fn check_delay(plan: &Plan, set: bool) -> Result<()> {
         return Err(key_err(
             key,
             "applies to the time job on the step, bump or sine road (the frequency and random-road jobs take the ideal damper); add a [time] table or remove it",
+        ));
+    }
+    Ok(())
+}
+
+/// An asymmetric damper (rebound_ratio ≠ 1) is built for the passive law on the time job's
+/// deterministic roads: the frequency and random-road jobs are linear in a symmetric damper,
+/// and the semi-active laws' tables do not take it yet.
+fn check_rebound(plan: &Plan) -> Result<()> {
+    let base = plan.base.values[Param::ReboundRatio.index()];
+    let swept = plan.axes.iter().find_map(|a| match &a.values {
+        AxisValues::Param(Param::ReboundRatio, v) => Some(v.clone()),
+        _ => None,
+    });
+    let asymmetric = match &swept {
+        Some(v) => v.iter().any(|&r| r != 1.0),
+        None => base != 1.0,
+    };
+    if !asymmetric {
+        return Ok(());
+    }
+    let key = if swept.is_some() {
+        "sweep.rebound_ratio"
+    } else {
+        "model.rebound_ratio"
+    };
+    let laws: Vec<Law> = match plan.axes.iter().find_map(|a| match &a.values {
+        AxisValues::Law(v) => Some(v.clone()),
+        _ => None,
+    }) {
+        Some(v) => v,
+        None => vec![plan.base.law],
+    };
+    if let Some(l) = laws.iter().find(|&&l| l != Law::Passive) {
+        return Err(key_err(
+            key,
+            format!("an asymmetric damper is exact for the passive law only so far; the {} law takes rebound_ratio = 1", l.name()),
+        ));
+    }
+    if plan.frequency.is_some() || plan.rms.is_some() || plan.random_time.is_some() || !plan.time {
+        return Err(key_err(
+            key,
+            "applies to the time job on the step, bump or sine road; the frequency and random-road jobs are linear in a symmetric damper, so set 1 or drop those jobs",
         ));
     }
     Ok(())

@@ -26,6 +26,9 @@ pub fn check_quantity(key: &str, q: Quantity, v: f64) -> Result<()> {
         Quantity::Ratio if !(0.0..=1.0).contains(&v) => {
             Err(key_err(key, format!("must be between 0 and 1, got {v}")))
         }
+        Quantity::Factor if v <= 0.0 => {
+            Err(key_err(key, format!("must be a positive factor, got {v}")))
+        }
         q if v < 0.0 => Err(key_err(
             key,
             format!("must be zero or positive ({}), got {v}", q.unit()),

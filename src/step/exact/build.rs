@@ -56,7 +56,10 @@ fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
 impl Sim {
     pub(super) fn new(job: &StepJob, phase: &Phase) -> Result<Sim, SimError> {
         let v = &job.values;
+        let rebound = v[Param::ReboundRatio.index()];
+        let asymmetric = job.law == Law::Passive && rebound != 1.0;
         let dampers = match job.law {
+            Law::Passive if asymmetric => vec![v[Param::C.index()], rebound * v[Param::C.index()]],
             Law::Passive => vec![v[Param::C.index()]],
             _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
         };
@@ -148,15 +151,20 @@ impl Sim {
         // A continuous law with a closed band is the passive damper at c_min, and so is one
         // whose damper carries no force to the masses (the seed's branch at b = 0).
         let closed = dampers.len() == 2
+            && !asymmetric
             && (dampers[1] <= dampers[0] || (job.law.continuous() && masses_blind(&pm, h)));
-        let pwl = PwlLaw::of(job.law, v).filter(|_| !closed);
+        let pwl = if asymmetric {
+            Some(PwlLaw::rebound()).filter(|_| !blind && !masses_blind(&pm, h))
+        } else {
+            PwlLaw::of(job.law, v).filter(|_| !closed)
+        };
         let law = if blind || (closed && job.law.continuous()) {
             Law::Passive
         } else {
             job.law
         };
         let events = match (law, &pwl) {
-            (Law::Passive, _) => vec![],
+            (Law::Passive, None) => vec![],
             (_, Some(t)) => {
                 let e = job.layout.controlled_damper().ok_or_else(|| {
                     PhysicsError::Unsupported("the law needs a damper of value c".into())
@@ -210,7 +218,9 @@ impl Sim {
         }
         if let Some(t) = pwl {
             sim.slide = sim.slide_data(&job.layout);
-            sim.target_modes(&t, &events)?;
+            if !t.rebound {
+                sim.target_modes(&t, &events)?;
+            }
             sim.pwl = Some(t);
         }
         sim.delta = probe_step(&sim.modes, job.duration);

@@ -196,7 +196,7 @@ impl Sim {
                 vec![ZS1, VREL]
             };
         }
-        if self.law == Law::Passive {
+        if self.law == Law::Passive && self.pwl.is_none() {
             m.mode = 0;
             return Ok(());
         }
