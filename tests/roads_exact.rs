@@ -13,6 +13,33 @@ fn road_job(layout: &str, law: Law, road: RoadShape, height: f64, duration: f64)
     j
 }
 
+/// The four target metrics of a `roads.json` case within 1e-7 relative (each printed).
+fn meets(case: &serde_json::Value, m: &StepMetrics, what: &str) {
+    for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
+        let (got, w) = (metric(m, name), case["metrics"][name].as_f64().unwrap());
+        eprintln!(
+            "{what} {name}: {got} vs {w} ({:.1e})",
+            (got - w).abs() / w.abs()
+        );
+        assert!(
+            (got - w).abs() <= 1e-7 * w.abs(),
+            "{what} {name}: {got} vs {w}"
+        );
+    }
+}
+
+/// The case of `roads.json` that `pick` selects.
+fn case_where(pick: impl Fn(&serde_json::Value) -> bool) -> serde_json::Value {
+    let r = reference_file("roads.json");
+    r["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| pick(c))
+        .expect("a reference case")
+        .clone()
+}
+
 fn law_named(name: &str) -> Law {
     Law::ALL
         .into_iter()
@@ -48,14 +75,7 @@ fn bumps_meet_the_shared_reference() {
         let resp = step_response(&j).unwrap();
         let m = &resp.metrics;
         let want = &case["metrics"];
-        for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
-            let (got, w) = (metric(m, name), want[name].as_f64().unwrap());
-            assert!(
-                (got - w).abs() <= 1e-7 * w.abs(),
-                "{} {name}: {got} vs {w}",
-                case["law"]
-            );
-        }
+        meets(case, m, case["law"].as_str().unwrap());
         let end = length / speed;
         let h = resp.history(end / 1000.0);
         let (t, a) = (&h.columns[0].1, col(&h, "a_s"));
@@ -166,13 +186,7 @@ fn bump_and_sine_responses_are_homogeneous_in_the_height() {
 /// travel_peak, acc_rms and tyre_force_rms within 1e-7 relative.
 #[test]
 fn delayed_on_off_meets_the_shared_reference() {
-    let r = reference_file("roads.json");
-    let case = r["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c.get("delay").is_some())
-        .expect("a delay case");
+    let case = case_where(|c| c.get("delay").is_some());
     let mut j = road_job(
         case["layout"].as_str().unwrap(),
         law_named(case["law"].as_str().unwrap()),
@@ -184,14 +198,7 @@ fn delayed_on_off_meets_the_shared_reference() {
     let m = step_response(&j).unwrap().metrics;
     assert_eq!(m.sliding, 0, "a delayed damper never slides");
     assert!(m.switches > 0);
-    for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
-        let (got, w) = (metric(&m, name), case["metrics"][name].as_f64().unwrap());
-        eprintln!(
-            "delay {name}: {got} vs {w} ({:.1e})",
-            (got - w).abs() / w.abs()
-        );
-        assert!((got - w).abs() <= 1e-7 * w.abs(), "{name}: {got} vs {w}");
-    }
+    meets(&case, &m, "delay");
 }
 
 /// The delayed damper takes, at every instant, the value the law demanded `delay` earlier:
@@ -249,13 +256,7 @@ fn the_delayed_damper_follows_the_demand_of_delay_earlier() {
 /// and with c scaled by r in both directions it is the symmetric damper at r c.
 #[test]
 fn asymmetric_damper_meets_the_shared_reference_and_its_limits() {
-    let r = reference_file("roads.json");
-    let case = r["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["model"].get("rebound_ratio").is_some())
-        .expect("a rebound case");
+    let case = case_where(|c| c["model"].get("rebound_ratio").is_some());
     let ratio = case["model"]["rebound_ratio"].as_f64().unwrap();
     let mut j = road_job(
         case["layout"].as_str().unwrap(),
@@ -267,14 +268,7 @@ fn asymmetric_damper_meets_the_shared_reference_and_its_limits() {
     j.values[Param::ReboundRatio.index()] = ratio;
     let m = step_response(&j).unwrap().metrics;
     assert!(m.switches > 0 && m.sliding == 0);
-    for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
-        let (got, w) = (metric(&m, name), case["metrics"][name].as_f64().unwrap());
-        eprintln!(
-            "rebound {name}: {got} vs {w} ({:.1e})",
-            (got - w).abs() / w.abs()
-        );
-        assert!((got - w).abs() <= 1e-7 * w.abs(), "{name}: {got} vs {w}");
-    }
+    meets(&case, &m, "rebound");
     // Near 1 the asymmetric table meets the symmetric damper (continuity in the ratio).
     for layout in ["shen-isd", "conventional"] {
         let sym = step_response(&road_job(layout, Law::Passive, RoadShape::Step, 0.02, 3.0))
