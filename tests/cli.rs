@@ -88,6 +88,8 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[control]\nlaw = \"skyhook\"\n[time]\n[sweep]\ndelay = [0.0, 0.01]\n", "sweep.delay: applies to the on-off law only"),
         ("name = \"x\"\n[control]\nlaw = \"on-off\"\ndelay = 0.01\n[frequency]\n", "control.delay: applies to the time job"),
         ("name = \"x\"\n[model]\nrebound_ratio = 0.0\n[time]\n", "model.rebound_ratio: must be a positive factor, got 0"),
+        ("name = \"x\"\n[time]\n[sweep]\nbump_speed = [5.0, 10.0]\n", "sweep.bump_speed: is a sweep axis of the time job's bump road only"),
+        ("name = \"x\"\n[road]\nkind = \"bump\"\nheight = 0.05\nspeed = 10.0\n[time]\n[sweep]\nbump_length = [0.0, 2.0]\n", "sweep.bump_length: must be positive (m), got 0"),
         ("name = \"x\"\n[model]\nrebound_ratio = 2.0\n[control]\nlaw = \"on-off\"\n[time]\n", "model.rebound_ratio: an asymmetric damper is exact for the passive law only so far; the on-off law takes rebound_ratio = 1"),
         ("name = \"x\"\n[model]\nrebound_ratio = 2.0\n[time]\n[frequency]\n", "model.rebound_ratio: applies to the time job on the step, bump or sine road"),
         ("name = \"x\"\n[time]\n[sweep]\nrebound_ratio = [1.0, 2.0]\nlaw = [\"passive\", \"skyhook\"]\n", "sweep.rebound_ratio: an asymmetric damper is exact for the passive law only so far; the skyhook law"),
@@ -230,4 +232,37 @@ fn simulate_writes_csv_and_parquet_histories() {
         .args(["simulate", spec.to_str().unwrap(), "--set", "wheelbase=2"])
         .assert()
         .code(2);
+}
+
+/// Every file of every shipped sweep and fixture names each column once (pandas and Polars
+/// refuse a file with a repeated name).
+#[test]
+fn every_map_names_each_column_once() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut seen = 0;
+    for dir in ["sweeps", "tests/specs"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().map_or(true, |x| x != "toml") {
+                continue;
+            }
+            // Fragments (a network to include) are not specs.
+            let Ok(sf) = respmap::spec::SpecFile::read(p.to_str().unwrap()) else {
+                continue;
+            };
+            let Ok(plan) = respmap::plan::Plan::new(&sf, respmap::plan::DEFAULT_MAX_POINTS) else {
+                continue;
+            };
+            for stem in respmap::jobs::files::stems(&plan) {
+                let cols = respmap::jobs::files::schema_of(&plan, stem);
+                let mut names: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
+                let n = names.len();
+                names.sort_unstable();
+                names.dedup();
+                assert_eq!(names.len(), n, "{} {stem}: a repeated column", p.display());
+                seen += 1;
+            }
+        }
+    }
+    assert!(seen > 15, "{seen} files checked");
 }

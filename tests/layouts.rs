@@ -175,7 +175,7 @@ fn own_parameter_names_are_values_columns_and_sweep_axes() {
     let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
     let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
     assert_eq!(
-        (at("rebound_ratio") + 1, at("rebound_ratio") + 2),
+        (at("bump_length") + 1, at("bump_length") + 2),
         (at("bc"), at("kc"))
     );
     let col = |n: &str| format!("{:?}", t.columns[at(n)].data);

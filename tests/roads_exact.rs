@@ -286,3 +286,48 @@ fn asymmetric_damper_meets_the_shared_reference_and_its_limits() {
         }
     }
 }
+
+/// A bump's speed and length are sweep axes: each row of a speed × length map is the job at
+/// that row's own bump, bit for bit, and the row carries the values it ran with.
+#[test]
+fn bump_speed_and_length_are_sweep_axes() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "b.toml",
+        "name = \"b\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"bump\"\nheight = 0.05\n[time]\nduration = 2.0\n[sweep]\nbump_speed = [3.0, 12.0]\nbump_length = [1.0, 4.0]\n",
+    );
+    let out = dir.path().join("o");
+    bin()
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let t = respmap::report::parquet::read_parquet(&out.join("b/time.parquet")).unwrap();
+    let num = |name: &str| -> Vec<f64> {
+        match &t.columns.iter().find(|c| c.name == name).unwrap().data {
+            respmap::report::parquet::ColData::F64(v) => v.iter().map(|x| x.unwrap()).collect(),
+            _ => panic!("{name}"),
+        }
+    };
+    let (speed, length, zs, acc) = (
+        num("bump_speed"),
+        num("bump_length"),
+        num("zs_peak"),
+        num("acc_rms"),
+    );
+    assert_eq!(speed, vec![3.0, 3.0, 12.0, 12.0]);
+    assert_eq!(length, vec![1.0, 4.0, 1.0, 4.0]);
+    for k in 0..4 {
+        let road = RoadShape::Bump {
+            length: length[k],
+            speed: speed[k],
+        };
+        let m = step_response(&road_job("shen-isd", Law::OnOff, road, 0.05, 2.0))
+            .unwrap()
+            .metrics;
+        assert_eq!((m.zs_peak, m.acc_rms), (zs[k], acc[k]), "row {k}");
+    }
+    // The rows differ: the axes reach the engine.
+    assert!(zs[0] != zs[2] && zs[0] != zs[1]);
+}

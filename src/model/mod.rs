@@ -49,6 +49,11 @@ pub enum Param {
     /// The damper's value while it extends (stroke rate > 0) over its value in compression:
     /// an asymmetric damper (`[model] rebound_ratio`, default 1).
     ReboundRatio,
+    /// A bump road's driving speed, m/s (`[road] speed`; the column and axis `bump_speed`,
+    /// apart from the random road's `speed`).
+    Speed,
+    /// A bump's length along the road, m (`[road] length`; the column and axis `bump_length`).
+    Length,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -68,6 +73,10 @@ pub enum Quantity {
     Time,
     /// A positive dimensionless factor.
     Factor,
+    /// A driving speed, m/s (positive).
+    Speed,
+    /// A length along the road, m (positive).
+    Length,
 }
 
 impl Quantity {
@@ -81,12 +90,14 @@ impl Quantity {
             Quantity::Velocity => "m/s",
             Quantity::Time => "s",
             Quantity::Factor => "1",
+            Quantity::Speed => "m/s",
+            Quantity::Length => "m",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 16] = [
+    pub const ALL: [Param; 18] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -103,6 +114,8 @@ impl Param {
         Param::DeadBand,
         Param::Delay,
         Param::ReboundRatio,
+        Param::Speed,
+        Param::Length,
     ];
 
     pub fn name(self) -> &'static str {
@@ -123,6 +136,8 @@ impl Param {
             Param::DeadBand => "dead_band",
             Param::Delay => "delay",
             Param::ReboundRatio => "rebound_ratio",
+            Param::Speed => "bump_speed",
+            Param::Length => "bump_length",
         }
     }
 
@@ -154,6 +169,9 @@ impl Param {
             Param::Delay => 0.0,
             // A symmetric damper: the seed's.
             Param::ReboundRatio => 1.0,
+            // Placeholders: a bump road sets both (they are null elsewhere).
+            Param::Speed => 10.0,
+            Param::Length => 2.0,
         }
     }
 
@@ -183,6 +201,8 @@ impl Param {
             Param::DeadBand => Quantity::Velocity,
             Param::Delay => Quantity::Time,
             Param::ReboundRatio => Quantity::Factor,
+            Param::Speed => Quantity::Speed,
+            Param::Length => Quantity::Length,
             Param::B => Quantity::Inertance,
         }
     }

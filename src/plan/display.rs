@@ -21,10 +21,14 @@ fn describe(plan: &Plan) -> String {
     }
     s.push('\n');
     let step = if plan.time {
-        format!(
-            ", step height {} m, horizon {} s",
-            plan.height, plan.duration
-        )
+        let road = match plan.road {
+            crate::step::RoadShape::Step => format!("step height {} m", plan.height),
+            crate::step::RoadShape::Bump { .. } => format!("bump height {} m", plan.height),
+            crate::step::RoadShape::Sine { frequency } => {
+                format!("sine amplitude {} m at {frequency} Hz", plan.height)
+            }
+        };
+        format!(", {road}, horizon {} s", plan.duration)
     } else {
         String::new()
     };

@@ -106,6 +106,10 @@ impl Plan {
                 values[p.index()] = v;
             }
         }
+        if let crate::step::RoadShape::Bump { length, speed } = road {
+            values[Param::Speed.index()] = speed;
+            values[Param::Length.index()] = length;
+        }
         if let Some(d) = spec.control.delay {
             check_value("control.delay", Param::Delay, d)?;
             values[Param::Delay.index()] = d;
@@ -179,6 +183,15 @@ impl Plan {
         };
         check_delay(&plan, spec.control.delay.is_some())?;
         check_rebound(&plan)?;
+        for key in ["bump_speed", "bump_length"] {
+            let bump = plan.time && matches!(plan.road, crate::step::RoadShape::Bump { .. });
+            if plan.axes.iter().any(|a| a.key == key) && !bump {
+                return Err(key_err(
+                    &format!("sweep.{key}"),
+                    "is a sweep axis of the time job's bump road only ([road] kind = \"bump\" with a [time] table)",
+                ));
+            }
+        }
         plan.charts = check_charts(spec, &plan)?;
         Ok(plan)
     }
@@ -225,13 +238,21 @@ impl Plan {
     }
 
     pub fn job(&self, p: &Point) -> StepJob {
+        // A bump's speed and length are the point's own (sweep axes).
+        let road = match self.road {
+            crate::step::RoadShape::Bump { .. } => crate::step::RoadShape::Bump {
+                length: p.values[Param::Length.index()],
+                speed: p.values[Param::Speed.index()],
+            },
+            other => other,
+        };
         StepJob {
             layout: self.layout(&p.layout).clone(),
             values: p.values,
             law: p.law,
             sensor: p.sensor,
             height: self.height,
-            road: self.road,
+            road,
             duration: self.duration,
             dt: self.dt,
         }
@@ -245,6 +266,9 @@ impl Plan {
 
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
+        if matches!(p, Param::Speed | Param::Length) {
+            return self.time && matches!(self.road, crate::step::RoadShape::Bump { .. });
+        }
         if p == Param::ReboundRatio {
             // A property of the controlled damper, whatever drives it.
             return self.time && self.layout(&pt.layout).controlled_damper().is_some();
@@ -516,7 +540,7 @@ fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
             format!("must be a positive number of seconds, got {duration}"),
         ));
     }
-    let (height, road, random) = check_road(&spec.road)?;
+    let (height, road, random) = check_road(&spec.road, &spec.sweep)?;
     for (key, set) in [
         ("road.seed", spec.road.seed.is_some()),
         ("road.realisations", spec.road.realisations.is_some()),

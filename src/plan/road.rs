@@ -74,6 +74,7 @@ pub(super) fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid
 /// `kind = "iso8608"`.
 pub(super) fn check_road(
     r: &crate::spec::RoadSpec,
+    sweep: &toml::Table,
 ) -> Result<(f64, RoadShape, Option<RandomRoad>)> {
     let kind = r.kind.as_deref().unwrap_or("step");
     // Each key belongs to some kinds; set elsewhere it is an error naming the kinds.
@@ -135,8 +136,22 @@ pub(super) fn check_road(
                     format!("must be a non-zero finite height in m, got {height}"),
                 ));
             }
-            let length = positive("road.length", r.length, "length", "m")?;
-            let speed = positive("road.speed", r.speed, "speed", "m/s")?;
+            // A swept key needs no base value: every point takes the axis's.
+            let or_swept = |key: &str, v: Option<f64>, p: crate::model::Param| {
+                v.or_else(|| sweep.contains_key(key).then(|| p.default_value()))
+            };
+            let length = positive(
+                "road.length",
+                or_swept("bump_length", r.length, crate::model::Param::Length),
+                "length",
+                "m",
+            )?;
+            let speed = positive(
+                "road.speed",
+                or_swept("bump_speed", r.speed, crate::model::Param::Speed),
+                "speed",
+                "m/s",
+            )?;
             Ok((height, RoadShape::Bump { length, speed }, None))
         }
         "sine" => {

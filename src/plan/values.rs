@@ -29,6 +29,10 @@ pub fn check_quantity(key: &str, q: Quantity, v: f64) -> Result<()> {
         Quantity::Factor if v <= 0.0 => {
             Err(key_err(key, format!("must be a positive factor, got {v}")))
         }
+        Quantity::Speed | Quantity::Length if v <= 0.0 => Err(key_err(
+            key,
+            format!("must be positive ({}), got {v}", q.unit()),
+        )),
         q if v < 0.0 => Err(key_err(
             key,
             format!("must be zero or positive ({}), got {v}", q.unit()),
