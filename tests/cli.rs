@@ -238,30 +238,23 @@ fn simulate_writes_csv_and_parquet_histories() {
 /// refuse a file with a repeated name).
 #[test]
 fn every_map_names_each_column_once() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut seen = 0;
-    for dir in ["sweeps", "tests/specs"] {
-        for e in std::fs::read_dir(root.join(dir)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().map_or(true, |x| x != "toml") {
-                continue;
-            }
-            // Fragments (a network to include) are not specs.
-            let Ok(sf) = respmap::spec::SpecFile::read(p.to_str().unwrap()) else {
-                continue;
-            };
-            let Ok(plan) = respmap::plan::Plan::new(&sf, respmap::plan::DEFAULT_MAX_POINTS) else {
-                continue;
-            };
-            for stem in respmap::jobs::files::stems(&plan) {
-                let cols = respmap::jobs::files::schema_of(&plan, stem);
-                let mut names: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
-                let n = names.len();
-                names.sort_unstable();
-                names.dedup();
-                assert_eq!(names.len(), n, "{} {stem}: a repeated column", p.display());
-                seen += 1;
-            }
+    for p in spec_files() {
+        // Fragments (a network to include) are not specs.
+        let Ok(sf) = respmap::spec::SpecFile::read(p.to_str().unwrap()) else {
+            continue;
+        };
+        let Ok(plan) = respmap::plan::Plan::new(&sf, respmap::plan::DEFAULT_MAX_POINTS) else {
+            continue;
+        };
+        for stem in respmap::jobs::files::stems(&plan) {
+            let cols = respmap::jobs::files::schema_of(&plan, stem);
+            let mut names: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
+            let n = names.len();
+            names.sort_unstable();
+            names.dedup();
+            assert_eq!(names.len(), n, "{} {stem}: a repeated column", p.display());
+            seen += 1;
         }
     }
     assert!(seen > 15, "{seen} files checked");

@@ -167,15 +167,7 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
 
 /// Every shipped sweep and spec fixture.
 fn corpus() -> Vec<String> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut files: Vec<PathBuf> = ["sweeps", "tests/specs"]
-        .iter()
-        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    files.sort();
-    files
+    spec_files()
         .iter()
         .map(|p| std::fs::read_to_string(p).unwrap())
         .collect()

@@ -298,18 +298,10 @@ fn bump_speed_and_length_are_sweep_axes() {
         "name = \"b\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"bump\"\nheight = 0.05\n[time]\nduration = 2.0\n[sweep]\nbump_speed = [3.0, 12.0]\nbump_length = [1.0, 4.0]\n",
     );
     let out = dir.path().join("o");
-    bin()
-        .args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
-        .arg(&out)
-        .assert()
-        .success();
+    run_args(&spec, &out, &[]).success();
     let t = respmap::report::parquet::read_parquet(&out.join("b/time.parquet")).unwrap();
-    let num = |name: &str| -> Vec<f64> {
-        match &t.columns.iter().find(|c| c.name == name).unwrap().data {
-            respmap::report::parquet::ColData::F64(v) => v.iter().map(|x| x.unwrap()).collect(),
-            _ => panic!("{name}"),
-        }
-    };
+    let num =
+        |name: &str| -> Vec<f64> { f64_col(&t, name).into_iter().map(Option::unwrap).collect() };
     let (speed, length, zs, acc) = (
         num("bump_speed"),
         num("bump_length"),

@@ -131,3 +131,16 @@ pub fn f64_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Optio
         other => panic!("{name} is not a float column: {other:?}"),
     }
 }
+
+/// Every shipped sweep and spec fixture (`sweeps/`, `tests/specs/`), sorted.
+pub fn spec_files() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<PathBuf> = ["sweeps", "tests/specs"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}

@@ -124,13 +124,13 @@ pub fn open_out(dest: &Path, schema: &[Column], meta: &[(&str, String)]) -> Resu
 /// Removes the temporary files of `dest` that a killed run left behind: those whose
 /// process no longer exists (where /proc tells; elsewhere nothing is removed).
 pub fn remove_dead_temporaries(dest: &Path) {
-    let (Some(dir), Some(name)) = (dest.parent(), dest.file_name()) else {
+    let Some(dir) = dest.parent() else {
         return;
     };
     if !Path::new("/proc/self").exists() {
         return;
     }
-    let prefix = format!(".{}.tmp-", name.to_string_lossy());
+    let prefix = crate::report::staged::temporary_prefix(dest);
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };

@@ -147,14 +147,6 @@ impl Layout {
         self.elements.iter().any(|e| e.value == slot)
     }
 
-    /// The first element other than a spring on the road, by index: it would take the road's
-    /// rate, which the state space (driven by z_r alone) does not carry.
-    pub fn rate_element_on_road(&self) -> Option<usize> {
-        self.elements.iter().position(|e| {
-            e.kind != ElementKind::Spring && (e.from == Terminal::Road || e.to == Terminal::Road)
-        })
-    }
-
     pub fn controlled_damper(&self) -> Option<&Element> {
         self.elements
             .iter()

@@ -17,30 +17,39 @@ fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     LIVE.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Removes every live temporary of this process.
-pub fn remove_live() {
-    for p in live().drain(..) {
+fn remove_listed(files: &mut Vec<PathBuf>) {
+    for p in files.drain(..) {
         let _ = std::fs::remove_file(p);
     }
+}
+
+/// Removes every live temporary of this process.
+pub fn remove_live() {
+    remove_listed(&mut live());
 }
 
 /// Removes every live temporary and exits with `status`, holding the list so that no writer
 /// renames or starts a file in between (an interrupted run, signal `sig`).
 pub fn remove_live_and_exit(status: i32, sig: i32) -> ! {
     let mut files = live();
-    for p in files.drain(..) {
-        let _ = std::fs::remove_file(p);
-    }
+    remove_listed(&mut files);
     eprintln!("respmap: stopped by signal {sig}; its temporary files are removed");
     std::process::exit(status)
+}
+
+/// What every temporary of `dest` is named before its owner's pid: `.name.tmp-`.
+pub fn temporary_prefix(dest: &Path) -> String {
+    let fname = dest
+        .file_name()
+        .map_or("out".into(), |s| s.to_string_lossy());
+    format!(".{fname}.tmp-")
 }
 
 /// The hidden temporary name of `dest` for this process: `.name.tmp-<pid>`, plus `.ext` where
 /// a writer picks its format from the extension.
 pub fn temporary_of(dest: &Path, ext: Option<&str>) -> PathBuf {
     let dir = folder_of(dest);
-    let fname = dest.file_name().and_then(|s| s.to_str()).unwrap_or("out");
-    let mut name = format!(".{fname}.tmp-{}", std::process::id());
+    let mut name = format!("{}{}", temporary_prefix(dest), std::process::id());
     if let Some(e) = ext {
         name = format!("{name}.{e}");
     }

@@ -66,7 +66,6 @@ impl Sim {
         let h = phase.h;
         let (mut pm, dampers, blind) = point_model(job, dampers)?;
         if let Some(omega) = phase.omega {
-            road_rate_free(&job.layout)?;
             for ss in &mut pm.modes {
                 *ss = with_exosystem(ss, omega);
             }
@@ -470,19 +469,8 @@ impl Sim {
     }
 }
 
-/// A road that moves (not a step) enters the network through springs only: the state space
-/// takes z_r, not its rate, so a damper or inerter on the road would miss its force.
-fn road_rate_free(layout: &Layout) -> Result<(), SimError> {
-    if layout.rate_element_on_road().is_some() {
-        return Err(PhysicsError::Unsupported(
-            "a damper or inerter on the road takes the road's rate, which only the step road has here (zero after t = 0); use springs to the road".into(),
-        )
-        .into());
-    }
-    Ok(())
-}
-
-/// One mode's state space with the harmonic exosystem of angular frequency ω appended:
+/// One mode's state space with the harmonic exosystem of angular frequency ω appended (the
+/// road meets the network through springs only, `Layout::check`, so z_r is its whole input):
 /// `x' = A x + g (h + w₁)`, `w' = ω [[0, 1], [−1, 0]] w`. Node positions and velocities read
 /// w₁ as they read the road (pos_u, vel_u); g stays the input of the constant level h.
 fn with_exosystem(ss: &StateSpace, omega: f64) -> StateSpace {

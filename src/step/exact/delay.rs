@@ -41,11 +41,7 @@ impl Sim {
         if m.t == 0.0 {
             m.mode = 0;
             m.demanded = 0;
-            m.zero = if self.dead_band {
-                vec![ZS1]
-            } else {
-                vec![ZS1, VREL]
-            };
+            m.zero = self.zero_at_rest();
             let zero = m.zero.clone();
             self.schedule(m, &zero);
         }

@@ -186,15 +186,7 @@ impl Sim {
     /// held at zero if it was sliding.
     pub(super) fn start(&mut self, m: &mut March) -> Result<(), SimError> {
         if m.t == 0.0 {
-            // At rest both factors are zero (with a dead band, v_rel sits inside it); a
-            // continuous law's factors are all velocities, zero at rest.
-            m.zero = if self.pwl.is_some() {
-                self.mode(0).events.clone()
-            } else if self.dead_band {
-                vec![ZS1]
-            } else {
-                vec![ZS1, VREL]
-            };
+            m.zero = self.zero_at_rest();
         }
         if self.law == Law::Passive && self.pwl.is_none() {
             m.mode = 0;
@@ -212,6 +204,18 @@ impl Sim {
         }
         m.mode = next;
         Ok(())
+    }
+
+    /// The factors that are zero with the car at rest: both of on-off's (with a dead band,
+    /// v_rel sits inside it, so only z_s'); a continuous law's, all velocities.
+    pub(super) fn zero_at_rest(&self) -> Vec<usize> {
+        if self.pwl.is_some() {
+            self.mode(0).events.clone()
+        } else if self.dead_band {
+            vec![ZS1]
+        } else {
+            vec![ZS1, VREL]
+        }
     }
 
     /// Counts a change of mode as a switch: a continuous law switches where its regime
