@@ -58,6 +58,14 @@ pub const STEP_METRICS: [&str; 9] = [
 /// The step job's event counts, after its metrics.
 pub const STEP_COUNTS: [&str; 2] = ["switches", "sliding"];
 
+/// The strut's metrics, after the counts (null where the job has no stops, or no lift-off).
+pub const STRUT_METRICS: [&str; 4] = [
+    "stop_hits",
+    "stop_force_peak",
+    "contact_loss_time",
+    "lift_offs",
+];
+
 /// The random-road metrics (`rms.parquet`, and the simulated road's `time.parquet`, which
 /// adds each one's `_spread` over the realisations), in column order.
 pub const RMS_METRICS: [&str; 5] = [
@@ -95,7 +103,9 @@ pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
         "height" | "zs_peak" | "travel_peak" | "travel_rms" => "m",
         "duration" | "zs_peak_time" | "settling_time" => "s",
         "acc_peak" | "acc_rms" | "acc_wk_rms" => "m/s²",
-        "tyre_force_peak" | "tyre_force_rms" => "N",
+        "tyre_force_peak" | "tyre_force_rms" | "stop_force_peak" => "N",
+        "contact_loss_time" => "s",
+        "stop_hits" | "lift_offs" => "count",
         "zs_overshoot" | "tyre_load_ratio" | "modal_damping" => "1",
         "switches" | "sliding" | "seed" | "realisations" => "count",
         "gd_n0" => "m³",
@@ -131,6 +141,7 @@ pub fn metrics_of_map(map: &str, random: bool) -> Vec<String> {
         "time" => own(&STEP_METRICS)
             .into_iter()
             .chain(own(&STEP_COUNTS))
+            .chain(own(&STRUT_METRICS))
             .collect(),
         "frequency" => FREQUENCY_OUTPUTS
             .iter()
@@ -143,7 +154,11 @@ pub fn metrics_of_map(map: &str, random: bool) -> Vec<String> {
 
 /// Whether `name` is a metric column of any job's map.
 pub fn is_metric(name: &str) -> bool {
-    if STEP_METRICS.contains(&name) || STEP_COUNTS.contains(&name) || RMS_METRICS.contains(&name) {
+    if STEP_METRICS.contains(&name)
+        || STEP_COUNTS.contains(&name)
+        || STRUT_METRICS.contains(&name)
+        || RMS_METRICS.contains(&name)
+    {
         return true;
     }
     if let Some(base) = name.strip_suffix("_spread") {

@@ -103,6 +103,11 @@ pub struct ModelSpec {
     pub omega_x: Option<f64>,
     pub dead_band: Option<f64>,
     pub rebound_ratio: Option<f64>,
+    /// End stops: their clearance on the travel (m) and stiffness (N/m).
+    pub stop_gap: Option<f64>,
+    pub k_stop: Option<f64>,
+    /// The tyre can leave the road (its contact force cannot pull).
+    pub tyre_lift_off: Option<bool>,
     /// `layout = "custom"`: the network's elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
@@ -200,6 +205,8 @@ impl ModelSpec {
             "omega_x" => self.omega_x,
             "dead_band" => self.dead_band,
             "rebound_ratio" => self.rebound_ratio,
+            "stop_gap" => self.stop_gap,
+            "k_stop" => self.k_stop,
             _ => None,
         }
     }

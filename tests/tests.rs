@@ -18,3 +18,4 @@ mod newcomer;
 mod physics;
 mod road;
 mod roads_exact;
+mod struts;

@@ -30,6 +30,7 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         height: 0.02,
         road: respmap::step::RoadShape::Step,
         duration: 5.0,
+        struts: Default::default(),
         dt: respmap::step::rk4::DT,
     }
 }

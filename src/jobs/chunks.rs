@@ -487,7 +487,7 @@ fn check_points(plan: &Plan, stem: &str, cols: &[Column], dir: &Path) -> Result<
 /// only when all of them are written.
 pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
     let w = scan(plan, out, ch, Shard::ALL, false)?;
-    // Chunks the scan found damaged fail their digest below and are named with the others.
+    // Chunks the scan found damaged are named with those that fail their digest below.
     let missing: Vec<u64> = w
         .todo
         .iter()
@@ -506,10 +506,15 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
         ));
     }
     let dir = out.join(&plan.name);
-    let (mut paths, mut staged, mut damaged) = (vec![], vec![], vec![]);
+    // The scan's verdict stands: a chunk whose footer says another row count is damaged
+    // even where its pages still decode to their digest.
+    let (mut paths, mut staged, mut damaged) = (vec![], vec![], w.damaged.clone());
     for stem in stems(plan) {
         let mut cols: Vec<Column> = schema_of(plan, stem);
         for id in 0..ch.count {
+            if damaged.contains(&id) {
+                continue;
+            }
             let path = ch.file(&dir, stem, id);
             let Some(chunk) = read_parquet(&path)
                 .ok()

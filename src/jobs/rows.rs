@@ -98,6 +98,10 @@ pub(crate) struct StepRows {
     metrics: Vec<Vec<Option<f64>>>,
     switches: Vec<Option<i64>>,
     sliding: Vec<Option<i64>>,
+    stop_hits: Vec<Option<i64>>,
+    stop_force_peak: Vec<Option<f64>>,
+    contact_loss_time: Vec<Option<f64>>,
+    lift_offs: Vec<Option<i64>>,
     status: Vec<Option<String>>,
 }
 
@@ -110,6 +114,10 @@ impl StepRows {
             metrics: vec![vec![]; METRICS.len()],
             switches: vec![],
             sliding: vec![],
+            stop_hits: vec![],
+            stop_force_peak: vec![],
+            contact_loss_time: vec![],
+            lift_offs: vec![],
             status: vec![],
         }
     }
@@ -125,6 +133,10 @@ impl StepRows {
                 }
                 self.switches.push(Some(m.switches as i64));
                 self.sliding.push(Some(m.sliding as i64));
+                self.stop_hits.push(m.stop_hits.map(|n| n as i64));
+                self.stop_force_peak.push(m.stop_force_peak);
+                self.contact_loss_time.push(m.contact_loss_time);
+                self.lift_offs.push(m.lift_offs.map(|n| n as i64));
                 self.status.push(Some("ok".into()));
             }
             Err(why) => {
@@ -133,6 +145,10 @@ impl StepRows {
                 }
                 self.switches.push(None);
                 self.sliding.push(None);
+                self.stop_hits.push(None);
+                self.stop_force_peak.push(None);
+                self.contact_loss_time.push(None);
+                self.lift_offs.push(None);
                 self.status.push(Some(why.to_string()));
             }
         }
@@ -155,6 +171,18 @@ impl MapRows for StepRows {
         }
         cols.push(Column::new("switches", true, ColData::I64(r.switches)));
         cols.push(Column::new("sliding", true, ColData::I64(r.sliding)));
+        cols.push(Column::new("stop_hits", true, ColData::I64(r.stop_hits)));
+        cols.push(Column::new(
+            "stop_force_peak",
+            true,
+            ColData::F64(r.stop_force_peak),
+        ));
+        cols.push(Column::new(
+            "contact_loss_time",
+            true,
+            ColData::F64(r.contact_loss_time),
+        ));
+        cols.push(Column::new("lift_offs", true, ColData::I64(r.lift_offs)));
         cols.push(Column::new("status", false, ColData::Str(r.status)));
         cols
     }

@@ -54,6 +54,11 @@ pub enum Param {
     Speed,
     /// A bump's length along the road, m (`[road] length`; the column and axis `bump_length`).
     Length,
+    /// The end stops' clearance on the suspension travel d = z_s − z_u, m: a stop acts
+    /// while |d| exceeds it (`[model] stop_gap`; set with `k_stop`, or no stops).
+    StopGap,
+    /// The end stops' stiffness, N/m: the force k_stop (|d| − gap) against d.
+    KStop,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -77,6 +82,8 @@ pub enum Quantity {
     Speed,
     /// A length along the road, m (positive).
     Length,
+    /// A clearance, m (zero or more).
+    Clearance,
 }
 
 impl Quantity {
@@ -91,13 +98,13 @@ impl Quantity {
             Quantity::Time => "s",
             Quantity::Factor => "1",
             Quantity::Speed => "m/s",
-            Quantity::Length => "m",
+            Quantity::Length | Quantity::Clearance => "m",
         }
     }
 }
 
 impl Param {
-    pub const ALL: [Param; 18] = [
+    pub const ALL: [Param; 20] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -116,6 +123,8 @@ impl Param {
         Param::ReboundRatio,
         Param::Speed,
         Param::Length,
+        Param::StopGap,
+        Param::KStop,
     ];
 
     pub fn name(self) -> &'static str {
@@ -138,6 +147,8 @@ impl Param {
             Param::ReboundRatio => "rebound_ratio",
             Param::Speed => "bump_speed",
             Param::Length => "bump_length",
+            Param::StopGap => "stop_gap",
+            Param::KStop => "k_stop",
         }
     }
 
@@ -172,6 +183,9 @@ impl Param {
             // Placeholders: a bump road sets both (they are null elsewhere).
             Param::Speed => 10.0,
             Param::Length => 2.0,
+            // Placeholders: a spec with stops sets both (they are null elsewhere).
+            Param::StopGap => 0.05,
+            Param::KStop => 1e6,
         }
     }
 
@@ -203,6 +217,8 @@ impl Param {
             Param::ReboundRatio => Quantity::Factor,
             Param::Speed => Quantity::Speed,
             Param::Length => Quantity::Length,
+            Param::StopGap => Quantity::Clearance,
+            Param::KStop => Quantity::Stiffness,
             Param::B => Quantity::Inertance,
         }
     }
@@ -234,4 +250,8 @@ mod reduce;
 mod tests;
 
 pub use layout::{Element, ElementKind, Layout, Network, NetworkError, Terminal, NODE_S, NODE_U};
-pub use reduce::{PhysicsError, PointModel, Reduction, StateSpace};
+pub use reduce::{PhysicsError, PointModel, Reduction, StateSpace, StrutState};
+
+/// Standard gravity, m/s²: the static tyre load of a tyre that can lift off is
+/// (m_s + m_u) g.
+pub const GRAVITY: f64 = 9.81;

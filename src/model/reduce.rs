@@ -6,7 +6,7 @@
 
 use faer::Mat;
 
-use super::{Element, Layout, Network, Terminal, Values};
+use super::{Element, Layout, Network, Terminal, Values, NODE_S, NODE_U};
 use crate::numerics::dense::Dense;
 
 /// Why a grid point has no valid linear model. Becomes the row's `status`.
@@ -334,6 +334,27 @@ pub struct PointModel {
     pub reduction: Reduction,
     pub modes: Vec<StateSpace>,
     pub dampers: Vec<f64>,
+    /// Per mode, the state's response to the constant forces of the strut state
+    /// ([`StrutState`]): `x' = A x + g z_r + forced` (zeros without them).
+    pub forced: Vec<Vec<f64>>,
+}
+
+/// What a strut's nonlinear elements add to a point's network in one of their regions
+/// (each region is linear): an engaged end stop, a spring `stop_k` between the sprung and
+/// the unsprung mass with the constant force `stop_preload` on the sprung mass (its
+/// opposite on the unsprung), and a tyre off the road, its spring gone and the static
+/// load `airborne_load` (N) no longer carried, so it acts on the unsprung mass downward.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StrutState {
+    pub stop_k: f64,
+    pub stop_preload: f64,
+    pub airborne_load: Option<f64>,
+}
+
+impl StrutState {
+    fn is_none(&self) -> bool {
+        *self == StrutState::default()
+    }
 }
 
 impl StateSpace {
@@ -387,20 +408,73 @@ pub const AFFINE_TOLERANCE: f64 = 1e-9;
 impl PointModel {
     /// Builds one mode per controlled-damper value in `dampers`.
     pub fn new(layout: &Layout, values: &Values, dampers: &[f64]) -> Result<Self, PhysicsError> {
+        PointModel::with_struts(layout, values, dampers, &StrutState::default())
+    }
+
+    /// The point's modes in one region of its strut's nonlinear elements. The state is
+    /// the same as without them (the reduction is the plain network's), so a march can
+    /// move between regions; an engaged stop and an airborne tyre need both masses to
+    /// have a position state.
+    pub fn with_struts(
+        layout: &Layout,
+        values: &Values,
+        dampers: &[f64],
+        st: &StrutState,
+    ) -> Result<Self, PhysicsError> {
         let nets: Vec<Network> = dampers
             .iter()
             .map(|&c| layout.assemble(values, c))
             .collect();
         let reduction = Reduction::classify(&nets, &layout.nodes)?;
-        let modes = nets
-            .iter()
-            .map(|net| StateSpace::reduce(net, &reduction, &layout.nodes))
-            .collect::<Result<Vec<_>, _>>()?;
+        let n = layout.nodes.len();
+        if !st.is_none()
+            && ![NODE_S, NODE_U]
+                .iter()
+                .all(|i| reduction.inertial.contains(i))
+        {
+            return Err(PhysicsError::Unsupported(
+                "end stops and tyre lift-off need the sprung and the unsprung mass to have inertia"
+                    .into(),
+            ));
+        }
+        let mut force = vec![0.0; n];
+        force[NODE_S] += st.stop_preload;
+        force[NODE_U] -= st.stop_preload;
+        if let Some(load) = st.airborne_load {
+            force[NODE_U] -= load;
+        }
+        let tyre = layout.tyre_stiffness(values);
+        let mut modes = vec![];
+        let mut forced = vec![];
+        for mut net in nets {
+            if st.stop_k != 0.0 {
+                let k = st.stop_k;
+                net.k[(NODE_S, NODE_S)] += k;
+                net.k[(NODE_U, NODE_U)] += k;
+                net.k[(NODE_S, NODE_U)] -= k;
+                net.k[(NODE_U, NODE_S)] -= k;
+            }
+            if st.airborne_load.is_some() {
+                net.k[(NODE_U, NODE_U)] -= tyre;
+                net.r[NODE_U] -= tyre;
+            }
+            let ss = StateSpace::reduce(&net, &reduction, &layout.nodes)?;
+            forced.push(if force.iter().all(|&f| f == 0.0) {
+                vec![0.0; ss.len()]
+            } else {
+                // The constant forces enter as the road does, through the force vector.
+                let mut by_force = net.clone();
+                by_force.r = force.clone();
+                StateSpace::reduce(&by_force, &reduction, &layout.nodes)?.g
+            });
+            modes.push(ss);
+        }
         Ok(PointModel {
             layout: layout.clone(),
             reduction,
             modes,
             dampers: dampers.to_vec(),
+            forced,
         })
     }
 }

@@ -58,6 +58,8 @@ pub struct Plan {
     pub dt: f64,
     /// Whether the spec asks for the time job (`[time]`) and the frequency job.
     pub time: bool,
+    /// The strut's nonlinear elements of the time job: end stops, tyre lift-off.
+    pub struts: crate::step::Struts,
     pub frequency: Option<FreqGrid>,
     /// The analytic random-road job (`[rms]`) and its road.
     pub rms: Option<RandomRoad>,
@@ -173,6 +175,7 @@ impl Plan {
             road,
             duration,
             time: spec.time.is_some() && random_time.is_none(),
+            struts: Default::default(),
             frequency,
             rms,
             random_time,
@@ -183,6 +186,7 @@ impl Plan {
         };
         check_delay(&plan, spec.control.delay.is_some())?;
         check_rebound(&plan)?;
+        plan.struts = check_struts(&plan, &spec.model)?;
         for key in ["bump_speed", "bump_length"] {
             let bump = plan.time && matches!(plan.road, crate::step::RoadShape::Bump { .. });
             if plan.axes.iter().any(|a| a.key == key) && !bump {
@@ -254,6 +258,7 @@ impl Plan {
             height: self.height,
             road,
             duration: self.duration,
+            struts: self.struts,
             dt: self.dt,
         }
     }
@@ -268,6 +273,9 @@ impl Plan {
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         if matches!(p, Param::Speed | Param::Length) {
             return self.time && matches!(self.road, crate::step::RoadShape::Bump { .. });
+        }
+        if matches!(p, Param::StopGap | Param::KStop) {
+            return self.time && self.struts.stops;
         }
         if p == Param::ReboundRatio {
             // A property of the controlled damper, whatever drives it.
@@ -510,6 +518,52 @@ fn check_rebound(plan: &Plan) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The strut's nonlinear elements: end stops where `stop_gap` is set or swept (with
+/// `k_stop`, or they have no stiffness), the tyre's lift-off where asked. Both belong to the
+/// time job on the deterministic roads; the frequency and random-road jobs are linear.
+fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<crate::step::Struts> {
+    let given = |p: Param| -> Option<String> {
+        if plan.axes.iter().any(|a| a.key == p.name()) {
+            Some(format!("sweep.{}", p.name()))
+        } else {
+            model.get(p.name()).map(|_| format!("model.{}", p.name()))
+        }
+    };
+    let (gap, k) = (given(Param::StopGap), given(Param::KStop));
+    match (&gap, &k) {
+        (Some(key), None) => {
+            return Err(key_err(
+                key,
+                "an end stop needs its stiffness: set model.k_stop (N/m) or sweep it",
+            ))
+        }
+        (None, Some(key)) => {
+            return Err(key_err(
+                key,
+                "is the end stops' stiffness: set model.stop_gap too (m, the clearance on the travel z_s − z_u), or remove it",
+            ))
+        }
+        _ => {}
+    }
+    let struts = crate::step::Struts {
+        stops: gap.is_some(),
+        lift_off: model.tyre_lift_off == Some(true),
+    };
+    if struts.any()
+        && (plan.frequency.is_some()
+            || plan.rms.is_some()
+            || plan.random_time.is_some()
+            || !plan.time)
+    {
+        let key = gap.unwrap_or_else(|| "model.tyre_lift_off".into());
+        return Err(key_err(
+            &key,
+            "applies to the time job on the step, bump or sine road; the frequency and random-road jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
+        ));
+    }
+    Ok(struts)
 }
 
 /// The jobs of a spec and their time and road settings, checked.

@@ -54,6 +54,20 @@ impl RoadShape {
     }
 }
 
+/// Which of the strut's nonlinear elements a time job has: end stops (`stop_gap`,
+/// `k_stop` in its values) and a tyre that can lift off.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Struts {
+    pub stops: bool,
+    pub lift_off: bool,
+}
+
+impl Struts {
+    pub fn any(&self) -> bool {
+        self.stops || self.lift_off
+    }
+}
+
 /// One time-domain job.
 #[derive(Clone, Debug)]
 pub struct StepJob {
@@ -64,6 +78,7 @@ pub struct StepJob {
     pub height: f64,
     pub road: RoadShape,
     pub duration: f64,
+    pub struts: Struts,
     /// The RK4 step of the continuous laws, s (the exact path does not read it).
     pub dt: f64,
 }
@@ -82,6 +97,14 @@ pub struct StepMetrics {
     pub tyre_force_rms: f64,
     pub switches: u64,
     pub sliding: u64,
+    /// Entries into an end stop's region (null without stops).
+    pub stop_hits: Option<u64>,
+    /// The largest end-stop force, N: k_stop (travel_peak − stop_gap) where positive.
+    pub stop_force_peak: Option<f64>,
+    /// Time with the tyre off the road, s, and how many times it left it (null without
+    /// lift-off).
+    pub contact_loss_time: Option<f64>,
+    pub lift_offs: Option<u64>,
 }
 
 /// Why a point's simulation failed; becomes the row's `status`.
@@ -121,6 +144,10 @@ pub struct History {
 /// integrates at the job's step.
 pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
     match crate::step::exact::exact_metrics(job) {
+        Err(SimError::Continuous(_)) if job.struts.any() => Err(PhysicsError::Unsupported(
+            "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback has no end stops or tyre lift-off".into(),
+        )
+        .into()),
         Err(SimError::Continuous(_)) if job.road != RoadShape::Step => {
             Err(PhysicsError::Unsupported(
                 "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback takes the step road only".into(),

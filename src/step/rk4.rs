@@ -320,6 +320,7 @@ pub fn metrics(tr: &Trajectory) -> StepMetrics {
         tyre_force_rms: rms(tr, |p| kt * (p.zu - h)),
         switches,
         sliding: 0,
+        ..Default::default()
     }
 }
 
@@ -380,6 +381,7 @@ mod tests {
             height: 0.02,
             road: crate::step::RoadShape::Step,
             duration: 2.0,
+            struts: Default::default(),
             dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();
@@ -433,6 +435,7 @@ mod tests {
             height: 0.02,
             road: crate::step::RoadShape::Step,
             duration: 2.0,
+            struts: Default::default(),
             dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();

@@ -7,11 +7,15 @@ use faer::Mat;
 use super::law::{Piece, PwlLaw};
 use super::mode::*;
 use super::{
-    Phase, Sim, SlideData, BLIND_TOLERANCE, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
-    SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
+    Cfg, Phase, Sim, SlideData, StrutFns, BLIND_TOLERANCE, PROBES_PER_HALF_PERIOD,
+    PROBES_PER_HORIZON, SLIDES, SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE,
+    UNSTABLE_GROWTH,
 };
 use crate::control::{Law, Sensor};
-use crate::model::{Layout, Param, PhysicsError, PointModel, StateSpace, Terminal, NODE_S, NODE_U};
+use crate::model::{
+    Layout, Param, PhysicsError, PointModel, StateSpace, StrutState, Terminal, GRAVITY, NODE_S,
+    NODE_U,
+};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::dense::{dot, row_times};
 use crate::step::{SimError, StepJob};
@@ -54,7 +58,7 @@ fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
 }
 
 impl Sim {
-    pub(super) fn new(job: &StepJob, phase: &Phase) -> Result<Sim, SimError> {
+    pub(super) fn new(job: &StepJob, phase: &Phase, cfg: Cfg) -> Result<Sim, SimError> {
         let v = &job.values;
         let rebound = v[Param::ReboundRatio.index()];
         let asymmetric = job.law == Law::Passive && rebound != 1.0;
@@ -64,10 +68,14 @@ impl Sim {
             _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
         };
         let h = phase.h;
-        let (mut pm, dampers, blind) = point_model(job, dampers)?;
+        let load = static_load(job);
+        let (mut pm, dampers, blind) = point_model(job, dampers, &strut_state(job, cfg, load))?;
         if let Some(omega) = phase.omega {
             for ss in &mut pm.modes {
                 *ss = with_exosystem(ss, omega);
+            }
+            for f in &mut pm.forced {
+                f.extend([0.0, 0.0]);
             }
         }
         let nx = pm.modes[0].a.nrows();
@@ -147,6 +155,13 @@ impl Sim {
             dead_band_functionals(&vrel, &pm, dead_band, &mut fdefs)?;
         }
         link_slopes(&mut fdefs, &ON_OFF_SLOPES);
+        if cfg.air {
+            // Off the road the tyre carries nothing: its dynamic force (contact force less
+            // the static load) is −load, so k_t (z_u − z_r) reads as the load itself.
+            let zero = vec![0.0; nx];
+            fdefs[TY] = f(&zero, load, 0);
+            fdefs[TY1] = f(&zero, 0.0, 1);
+        }
         // A continuous law with a closed band is the passive damper at c_min, and so is one
         // whose damper carries no force to the masses (the seed's branch at b = 0).
         let closed = dampers.len() == 2
@@ -177,7 +192,16 @@ impl Sim {
             _ if dead_band > 0.0 => vec![ZS1, VP, VM],
             _ => vec![ZS1, VREL],
         };
-        let modes = fixed_modes(&pm, &dampers, &fdefs, &events, h)?;
+        let mut events = events;
+        let (strut_fns, strut_events) = strut_functionals(
+            job,
+            law == Law::OnOff,
+            (&travel, (pos_u[NODE_S] - pos_u[NODE_U]) * h),
+            (&kt_zu, tyre * (pos_u[NODE_U] * h - h) - load),
+            &mut fdefs,
+        );
+        events.extend(&strut_events);
+        let modes = fixed_modes(&pm, &dampers, &fdefs, &events, h, cfg.air)?;
         let node_b = job.layout.node_index("b");
         let mut sim = Sim {
             nx,
@@ -193,7 +217,6 @@ impl Sim {
             slide: None,
             pwl: None,
             excess: vec![],
-            kt: tyre,
             zr_row,
             scale: job.height.abs(),
             delay: match law {
@@ -210,6 +233,9 @@ impl Sim {
             b_vel: node_b
                 .filter(|&b| !pm.modes[0].has_pos[b] && pm.reduction.inertial.contains(&b))
                 .map(|b| (0..nx).map(|j| pm.modes[0].vel[(b, j)]).collect()),
+            cfg,
+            strut_fns,
+            strut_events,
         };
         if law == Law::OnOff {
             sim.modes.resize_with(2 + SLIDES.len(), || None);
@@ -422,16 +448,21 @@ impl Sim {
         let g_sl: Vec<f64> = (0..n)
             .map(|i| g0[i] - sd.e[i] * hg / he - sigma * q[i] * h_c)
             .collect();
-        // Equilibrium on the surface: x_ss,min + β A_min⁻¹ e.
+        // Equilibrium on the surface: x_ss,min + β A_min⁻¹ e (none off the road, where the
+        // masses are free: the mode then takes the Taylor form).
         let xs0 = &m0.xss;
-        let ae = checked_solve(a0, &sd.e).ok_or(PhysicsError::NoEquilibrium)?;
-        let hae = dot(&h_row, &ae);
-        let beta = if hae.abs() > 0.0 {
-            -(dot(&h_row, xs0) + h_c) / hae
+        let xss: Vec<f64> = if m0.xss_valid {
+            let ae = checked_solve(a0, &sd.e).ok_or(PhysicsError::NoEquilibrium)?;
+            let hae = dot(&h_row, &ae);
+            let beta = if hae.abs() > 0.0 {
+                -(dot(&h_row, xs0) + h_c) / hae
+            } else {
+                0.0
+            };
+            (0..n).map(|i| xs0[i] + beta * ae[i]).collect()
         } else {
-            0.0
+            xs0.clone()
         };
-        let xss: Vec<f64> = (0..n).map(|i| xs0[i] + beta * ae[i]).collect();
         let mut fdefs = self.fdefs[..BASE].to_vec();
         // φ(x) = −hᵀ(A_min x + g)/(hᵀe); SB = φ − Δc (dᵀx + d_c).
         let phi_row: Vec<f64> = ha.iter().map(|x| -x / he).collect();
@@ -450,7 +481,8 @@ impl Sim {
         ] {
             fdefs.push(fdef(row, cst, order));
         }
-        if self.dead_band {
+        // The dead band's edges (or their placeholders) and the strut's functionals.
+        if self.fdefs.len() > VP {
             fdefs.extend_from_slice(&self.fdefs[VP..]);
         }
         link_slopes(&mut fdefs, &ON_OFF_SLOPES);
@@ -462,7 +494,10 @@ impl Sim {
             Kind::Slide { factor, other },
             fdefs,
             c_min,
-            vec![other, SA, SB],
+            [other, SA, SB]
+                .into_iter()
+                .chain(self.strut_events.iter().copied())
+                .collect(),
         );
         self.modes[idx] = Some(mode);
         Ok(idx)
@@ -509,14 +544,18 @@ fn with_exosystem(ss: &StateSpace, omega: f64) -> StateSpace {
 /// there. If the masses do not see the damper at any positive value, the motion does not
 /// depend on it at all: the point is the passive suspension (at c_max; any value gives it),
 /// flagged by the returned `true`.
-fn point_model(job: &StepJob, dampers: Vec<f64>) -> Result<(PointModel, Vec<f64>, bool), SimError> {
+fn point_model(
+    job: &StepJob,
+    dampers: Vec<f64>,
+    st: &StrutState,
+) -> Result<(PointModel, Vec<f64>, bool), SimError> {
     let v = &job.values;
-    match PointModel::new(&job.layout, v, &dampers) {
+    match PointModel::with_struts(&job.layout, v, &dampers, st) {
         Err(PhysicsError::Singular("damping", nodes))
             if dampers.len() == 2 && dampers[0] == 0.0 && dampers[1] > 0.0 =>
         {
             let alt = vec![dampers[1], 2.0 * dampers[1]];
-            let pm = PointModel::new(&job.layout, v, &alt)?;
+            let pm = PointModel::with_struts(&job.layout, v, &alt, st)?;
             if !masses_blind(&pm, job.height) {
                 return Err(PhysicsError::Singular("damping", nodes).into());
             }
@@ -539,13 +578,14 @@ fn masses_blind(pm: &PointModel, h: f64) -> bool {
             .fold(0.0, f64::max)
     };
     let scale = entries(m0).max(entries(m1)).max(1.0);
-    let g_scale = m0.g.iter().map(|v| (v * h).abs()).fold(0.0, f64::max);
+    let (g0, g1) = (affine(pm, 0, h), affine(pm, 1, h));
+    let g_scale = g0.iter().map(|v| v.abs()).fold(0.0, f64::max);
     [NODE_S, NODE_U].into_iter().all(|node| {
         let mut r0: Vec<f64> = (0..nx).map(|j| m0.pos[(node, j)]).collect();
         let mut r1 = r0.clone();
         let mut norm = 1.0;
         for _ in 0..=nx {
-            let (c0, c1) = (dot(&r0, &m0.g) * h, dot(&r1, &m1.g) * h);
+            let (c0, c1) = (dot(&r0, &g0), dot(&r1, &g1));
             let rows_agree = r0
                 .iter()
                 .zip(&r1)
@@ -581,7 +621,7 @@ fn velocity_row(
     let rate = |m: usize| {
         (
             row_times(disp, &pm.modes[m].a),
-            dot(disp, &pm.modes[m].g) * h,
+            dot(disp, &affine(pm, m, h)),
         )
     };
     let first = rate(0);
@@ -626,7 +666,7 @@ fn pwl_functionals(
                     .zip(&vs.0)
                     .map(|(a, b)| a + t.omega * b)
                     .collect(),
-                dot(&vs.0, &pm.modes[m].g) * h + t.omega * vs.1,
+                dot(&vs.0, &affine(pm, m, h)) + t.omega * vs.1,
             )
         };
         rows.push(acc(0));
@@ -709,11 +749,17 @@ fn fixed_modes(
     fdefs: &[FDef],
     events: &[usize],
     h: f64,
+    free: bool,
 ) -> Result<Vec<Option<Mode>>, SimError> {
     let mut modes = vec![];
-    for (ss, &c) in pm.modes.iter().zip(dampers) {
-        let gh: Vec<f64> = ss.g.iter().map(|x| x * h).collect();
-        let xss = equilibrium(&ss.a, &gh)?;
+    for (k, (ss, &c)) in pm.modes.iter().zip(dampers).enumerate() {
+        let gh = affine(pm, k, h);
+        // Off the road the masses are free (no equilibrium): such a mode takes the Taylor
+        // form, which needs none.
+        let xss = match equilibrium(&ss.a, &gh) {
+            Err(_) if free => vec![0.0; gh.len()],
+            r => r?,
+        };
         let mode = Mode::new(
             ss.a.clone(),
             gh,
@@ -747,4 +793,82 @@ fn probe_step(modes: &[Option<Mode>], duration: f64) -> f64 {
         delta = delta.min(std::f64::consts::PI / (PROBES_PER_HALF_PERIOD * omega));
     }
     delta
+}
+
+/// Mode k's constant term: the road level's input plus the strut's constant forces.
+fn affine(pm: &PointModel, k: usize, h: f64) -> Vec<f64> {
+    pm.modes[k]
+        .g
+        .iter()
+        .zip(&pm.forced[k])
+        .map(|(g, f)| g * h + f)
+        .collect()
+}
+
+/// The static tyre load, N: the weight of the layout's masses, (m_s + m_u) g for the
+/// presets.
+fn static_load(job: &StepJob) -> f64 {
+    let v = &job.values;
+    GRAVITY
+        * job
+            .layout
+            .masses
+            .iter()
+            .map(|&(_, p)| v[p.index()])
+            .sum::<f64>()
+}
+
+/// What region `cfg` of the strut adds to the network.
+fn strut_state(job: &StepJob, cfg: Cfg, load: f64) -> StrutState {
+    let v = &job.values;
+    let (k, gap) = (v[Param::KStop.index()], v[Param::StopGap.index()]);
+    StrutState {
+        stop_k: if cfg.stop != 0 { k } else { 0.0 },
+        stop_preload: f64::from(cfg.stop) * k * gap,
+        airborne_load: cfg.air.then_some(load),
+    }
+}
+
+/// The strut's switching functionals, after the law's (the on-off law's placeholders
+/// first, so that its sliding modes find them at the same index): the stop planes
+/// d ∓ gap (their slope is the travel's rate) and the contact plane k_t (z_u − z_r) −
+/// load with its own rate. Returns their indices and the events.
+fn strut_functionals(
+    job: &StepJob,
+    on_off: bool,
+    (travel, travel_c): (&[f64], f64),
+    (tyre, tyre_c): (&[f64], f64),
+    fdefs: &mut Vec<FDef>,
+) -> (StrutFns, Vec<usize>) {
+    let mut fns = StrutFns::default();
+    if !job.struts.any() {
+        return (fns, vec![]);
+    }
+    if on_off {
+        let zero = vec![0.0; travel.len()];
+        while fdefs.len() < VM1 + 1 {
+            fdefs.push(fdef(&zero, 0.0, 0));
+        }
+    }
+    let mut events = vec![];
+    if job.struts.stops {
+        let gap = job.values[Param::StopGap.index()];
+        for (slot, side) in [(&mut fns.hi, -1.0), (&mut fns.lo, 1.0)] {
+            let mut fd = fdef(travel, travel_c + side * gap, 0);
+            fd.slope = Some(TR1);
+            *slot = Some(fdefs.len());
+            events.push(fdefs.len());
+            fdefs.push(fd);
+        }
+    }
+    if job.struts.lift_off {
+        let at = fdefs.len();
+        let mut fd = fdef(tyre, tyre_c, 0);
+        fd.slope = Some(at + 1);
+        fdefs.push(fd);
+        fdefs.push(fdef(tyre, 0.0, 1));
+        fns.contact = Some(at);
+        events.push(at);
+    }
+    (fns, events)
 }

@@ -6,8 +6,8 @@
 //! exactly.
 
 use super::mode::{VM, VP, VREL, ZS1};
-use super::sim::March;
-use super::Sim;
+use super::sim::{Crossing, March};
+use super::{Cfg, Sim};
 use crate::step::SimError;
 
 impl Sim {
@@ -47,21 +47,27 @@ impl Sim {
         }
     }
 
-    /// Marches this phase to `t_stop` under the delayed law.
+    /// Marches this phase to `t_stop` under the delayed law, or to where the strut leaves
+    /// this engine's region (the region it enters is returned).
     pub(super) fn march_delayed(
         &mut self,
         m: &mut March,
         t_stop: f64,
-        phase: usize,
-    ) -> Result<(), SimError> {
+        sim: usize,
+    ) -> Result<Option<Cfg>, SimError> {
         loop {
             let next = m.pending.front().map_or(f64::INFINITY, |p| p.0);
             let stop = t_stop.min(next);
-            let hit = self.run_segment(m, stop, phase)?;
+            let hit = self.run_segment(m, stop, sim)?;
             if hit.is_empty() && m.t >= t_stop {
                 m.zero = vec![];
-                return Ok(());
+                return Ok(None);
             }
+            let hit = match self.strut_crossing(m, hit) {
+                // The applied damper and the queue carry on in the next region.
+                Crossing::Leave(next) => return Ok(Some(next)),
+                Crossing::Stay(hit) => hit,
+            };
             if self.at_rest(&m.x) {
                 // At rest to the state's resolution: both dampers give the equilibrium, and
                 // no factor will cross again.

@@ -1,6 +1,6 @@
 //! Sampled time histories of an exact step response (`respmap simulate`).
 
-use super::mode::{Kind, SA};
+use super::mode::{Kind, SA, TY};
 use super::segment::Seg;
 use super::StepResponse;
 use crate::model::{NODE_S, NODE_U};
@@ -36,8 +36,8 @@ impl StepResponse {
                 si += 1;
             }
             let seg = &self.segments[si];
-            // The segment's own phase: its engine, state size and road.
-            let sim = &self.sims[seg.phase];
+            // The segment's own engine: its state size, road and strut region.
+            let sim = &self.sims[seg.sim];
             let n = sim.nx;
             let mut x = vec![0.0; n];
             let md = sim.mode(seg.mode);
@@ -71,7 +71,9 @@ impl StepResponse {
             }
             row.push(posf(NODE_S, &xdd, 0.0));
             row.push(posf(NODE_S, &x, h) - posf(NODE_U, &x, h));
-            row.push(sim.kt * (posf(NODE_U, &x, h) - zr));
+            // k_t (z_u − z_r) on the road; the static load while the tyre is off it.
+            let ty = &sim.fdefs[TY];
+            row.push(dot(&ty.row, &x) + ty.cst);
             let c_active = match md.kind {
                 Kind::Fixed => md.c_fixed,
                 Kind::Target(k) => {

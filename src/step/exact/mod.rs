@@ -32,6 +32,7 @@ use faer::Mat;
 
 use super::{RoadShape, SimError, StepJob, StepMetrics};
 use crate::control::Law;
+use crate::model::Param;
 
 mod build;
 mod delay;
@@ -55,8 +56,9 @@ pub struct Segment {
     pub t0: f64,
     pub len: f64,
     mode: usize,
-    /// The road phase whose engine ran it.
-    phase: usize,
+    /// The engine that ran it (its road phase and strut region), an index of
+    /// `StepResponse::sims`.
+    sim: usize,
     x0: Vec<f64>,
 }
 
@@ -117,42 +119,103 @@ fn phases(job: &StepJob) -> Vec<Phase> {
     }
 }
 
+/// Where a strut's nonlinear elements are: the end stop engaged in extension (`stop` 1,
+/// travel above the gap), free (0) or engaged in compression (−1); the tyre on the road or
+/// off it. Each region is one linear network, so one engine ([`Sim`]) per region and phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Cfg {
+    stop: i8,
+    air: bool,
+}
+
+/// The strut's switching functionals in an engine's list: the stop planes d − gap (`hi`)
+/// and d + gap (`lo`), and the contact plane k_t (z_u − z_r) − load (`contact`).
+#[derive(Clone, Copy, Debug, Default)]
+struct StrutFns {
+    hi: Option<usize>,
+    lo: Option<usize>,
+    contact: Option<usize>,
+}
+
 /// Runs a job's phases in turn, carrying the state (the network's part of it) and the
-/// metric tracker across; `keep` keeps the segments for a time history.
+/// metric tracker across; within a phase, the strut's regions in turn, each on its own
+/// engine (built on first entry). `keep` keeps the segments for a time history.
 fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
     let list = phases(job);
     let level = job.road.final_level() * job.height;
-    let mut sims = vec![];
+    let mut sims: Vec<Sim> = vec![];
+    let mut keys: Vec<(usize, Cfg)> = vec![];
     let mut march: Option<March> = None;
+    let mut cfg = Cfg::default();
     for (k, ph) in list.iter().enumerate() {
-        let mut sim = Sim::new(job, ph)?;
-        let m = march.get_or_insert_with(|| {
-            let mut x = vec![0.0; sim.nx];
-            if ph.omega.is_some() {
-                x[sim.nx - 2..].copy_from_slice(&ph.exo);
+        let mut entering = true;
+        loop {
+            let si = match keys.iter().position(|&key| key == (k, cfg)) {
+                Some(i) => i,
+                None => {
+                    sims.push(Sim::new(job, ph, cfg)?);
+                    keys.push((k, cfg));
+                    sims.len() - 1
+                }
+            };
+            let sim = &mut sims[si];
+            let m = march.get_or_insert_with(|| {
+                let mut x = vec![0.0; sim.nx];
+                if ph.omega.is_some() {
+                    x[sim.nx - 2..].copy_from_slice(&ph.exo);
+                }
+                March::new(x, Tracker::new(level, job.height), keep)
+            });
+            if entering {
+                entering = false;
+                // A later phase takes the network's states; its exosystem starts from `exo`.
+                if m.x.len() != sim.nx {
+                    let base = sim.nx - if ph.omega.is_some() { 2 } else { 0 };
+                    m.x.truncate(base.min(m.x.len()));
+                    m.x.resize(sim.nx, 0.0);
+                    if ph.omega.is_some() {
+                        m.x[base..].copy_from_slice(&ph.exo);
+                    }
+                }
+                // Just after t = 0 the road may already hold the strut in another region
+                // (a drop deeper than the tyre's static deflection lifts the wheel).
+                if m.t == 0.0 && job.struts.any() {
+                    let first = sim.region_after(m, &[]);
+                    if first != cfg {
+                        m.enter(cfg, first);
+                        cfg = first;
+                        continue;
+                    }
+                }
             }
-            March::new(x, Tracker::new(level, job.height), keep)
-        });
-        // A later phase takes the network's states; its exosystem starts from `exo`.
-        if m.x.len() != sim.nx {
-            let base = sim.nx - if ph.omega.is_some() { 2 } else { 0 };
-            m.x.truncate(base.min(m.x.len()));
-            m.x.resize(sim.nx, 0.0);
-            if ph.omega.is_some() {
-                m.x[base..].copy_from_slice(&ph.exo);
+            let next = if sim.delay > 0.0 {
+                sim.start_delayed(m);
+                sim.march_delayed(m, ph.until, si)?
+            } else {
+                sim.start(m)?;
+                sim.march(m, ph.until, si)?
+            };
+            match next {
+                Some(c) => {
+                    m.enter(cfg, c);
+                    cfg = c;
+                }
+                None => break,
             }
         }
-        if sim.delay > 0.0 {
-            sim.start_delayed(m);
-            sim.march_delayed(m, ph.until, k)?;
-        } else {
-            sim.start(m)?;
-            sim.march(m, ph.until, k)?;
-        }
-        sims.push(sim);
     }
     let mut m = march.expect("a job has a phase");
     m.tr.finish(job.duration, &mut m.metrics);
+    if job.struts.stops {
+        let v = &job.values;
+        let over = m.metrics.travel_peak - v[Param::StopGap.index()];
+        m.metrics.stop_hits = Some(m.stop_hits);
+        m.metrics.stop_force_peak = Some(v[Param::KStop.index()] * over.max(0.0));
+    }
+    if job.struts.lift_off {
+        m.metrics.contact_loss_time = Some(m.air_time);
+        m.metrics.lift_offs = Some(m.lift_offs);
+    }
     Ok(StepResponse {
         metrics: m.metrics,
         segments: m.segments,
@@ -183,7 +246,6 @@ struct Sim {
     /// force over c_min v_d as a row over the state, φ = pᵀx + p_c.
     pwl: Option<law::PwlLaw>,
     excess: Vec<(Vec<f64>, f64)>,
-    kt: f64,
     /// The road's varying part over the state (the exosystem's w₁; zeros without one):
     /// z_r = h + zr_row · x.
     zr_row: Vec<f64>,
@@ -202,6 +264,11 @@ struct Sim {
     /// the state where it is loose but inertial (the row is then the same in every mode).
     b_has_pos: bool,
     b_vel: Option<Vec<f64>>,
+    /// The strut region this engine runs, its switching functionals and their events
+    /// (the last of every mode's events).
+    cfg: Cfg,
+    strut_fns: StrutFns,
+    strut_events: Vec<usize>,
 }
 
 /// A fixed mode fails the point as unstable when max Re λ exceeds this fraction of its

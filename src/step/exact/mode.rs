@@ -204,17 +204,30 @@ impl Mode {
         events: Vec<usize>,
     ) -> Mode {
         let nf = fdefs.len();
+        let xss_valid = {
+            let n = a.nrows();
+            (0..n).all(|i| {
+                let (mut r, mut scale) = (g[i], g[i].abs());
+                for j in 0..n {
+                    r += a[(i, j)] * xss[j];
+                    scale += (a[(i, j)] * xss[j]).abs();
+                }
+                r.abs() <= EQUILIBRIUM_RESIDUAL * scale
+            })
+        };
+        let spectrum = || {
+            let n = a.nrows();
+            let flat: Vec<f64> = row_major(a.as_ref());
+            small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
+        };
         // Sliding modes are often structurally defective (the inerter node becomes a
         // double integrator): a repeated eigenvalue sends them to the Taylor form without
-        // the eigenvector attempt.
+        // the eigenvector attempt. So does a mode without an equilibrium (the free masses
+        // of a tyre off the road), whose motion has a secular part.
         let clustered = match kind {
+            Kind::Fixed | Kind::Target(_) if !xss_valid => Some(spectrum().unwrap_or_default()),
             Kind::Fixed | Kind::Target(_) => None,
-            Kind::Slide { .. } => {
-                let n = a.nrows();
-                let flat: Vec<f64> = row_major(a.as_ref());
-                small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
-            }
-            .filter(|lam| {
+            Kind::Slide { .. } => spectrum().filter(|lam| {
                 // Held at a dead band's edge the stroke runs at ±v₀, so the travel grows
                 // linearly: no equilibrium on the surface, a secular term the modal form
                 // (equilibrium plus exponentials) cannot hold.
@@ -292,17 +305,6 @@ impl Mode {
                     arows,
                 }
             }
-        };
-        let xss_valid = {
-            let n = a.nrows();
-            (0..n).all(|i| {
-                let (mut r, mut scale) = (g[i], g[i].abs());
-                for j in 0..n {
-                    r += a[(i, j)] * xss[j];
-                    scale += (a[(i, j)] * xss[j]).abs();
-                }
-                r.abs() <= EQUILIBRIUM_RESIDUAL * scale
-            })
         };
         let ders = (0..nf)
             .map(|f| {

@@ -6,7 +6,7 @@ use super::mode::*;
 use super::segment::Seg;
 use super::tracker::Tracker;
 use super::{
-    sign, Segment, Signs, Sim, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE,
+    sign, Cfg, Segment, Signs, Sim, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE,
     SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
 };
 use crate::control::Law;
@@ -70,7 +70,17 @@ impl Sim {
             return Ok((m, Some(labels)));
         }
         let (m, signs) = self.select_on_off(x, prev, crossed)?;
-        let labels = (m < 2).then(|| signs[m][..self.mode(m).events.len()].to_vec());
+        let labels = (m < 2).then(|| {
+            // The law's factors, then the strut's planes (their signs are the state's).
+            let own = self.mode(m).events.len() - self.strut_events.len();
+            let mut labels = signs[m][..own].to_vec();
+            labels.extend(
+                self.strut_events
+                    .iter()
+                    .map(|&f| self.sign_after(f, m, x, crossed.contains(&f))),
+            );
+            labels
+        });
         Ok((m, labels))
     }
 
@@ -171,6 +181,10 @@ impl Sim {
     /// within `REST_TOLERANCE` of the equilibrium's size (velocities over the fastest rate).
     pub(super) fn at_rest(&self, x: &[f64]) -> bool {
         let m0 = self.mode(0);
+        if !m0.xss_valid {
+            // Off the road: no equilibrium to rest at.
+            return false;
+        }
         // The equilibrium's size, or the road's height where the road ends at 0.
         let size = m0.xss.iter().map(|v| v.abs()).fold(self.scale, f64::max);
         let bound = REST_TOLERANCE * size * m0.omega_scale();
@@ -210,7 +224,9 @@ impl Sim {
     /// v_rel sits inside it, so only z_s'); a continuous law's, all velocities.
     pub(super) fn zero_at_rest(&self) -> Vec<usize> {
         if self.pwl.is_some() {
-            self.mode(0).events.clone()
+            // The law's own (the strut's planes are away from zero at rest).
+            let own = self.mode(0).events.len() - self.strut_events.len();
+            self.mode(0).events[..own].to_vec()
         } else if self.dead_band {
             vec![ZS1]
         } else {
@@ -240,7 +256,7 @@ impl Sim {
         &self,
         m: &mut March,
         t_stop: f64,
-        phase: usize,
+        sim: usize,
     ) -> Result<Vec<usize>, SimError> {
         let n = self.nx;
         let delta = self.delta;
@@ -272,12 +288,15 @@ impl Sim {
         m.first = false;
         m.tr.integrate(md, &seg, len, e_end.as_deref());
         m.count += 1;
+        if self.cfg.air {
+            m.air_time += len;
+        }
         if m.keep {
             m.segments.push(Segment {
                 t0: m.t,
                 len,
                 mode,
-                phase,
+                sim,
                 x0: m.x.clone(),
             });
         }
@@ -313,24 +332,32 @@ impl Sim {
         Ok(hit)
     }
 
-    /// Marches this phase from `m` to `t_stop`; `phase` labels the kept segments (a map's
+    /// Marches this phase from `m` to `t_stop`, or to where the strut leaves this engine's
+    /// region (the region it enters is returned); `sim` labels the kept segments (a map's
     /// metrics keep none, so a point's memory does not grow with its horizon).
     pub(super) fn march(
         &mut self,
         m: &mut March,
         t_stop: f64,
-        phase: usize,
-    ) -> Result<(), SimError> {
+        sim: usize,
+    ) -> Result<Option<super::Cfg>, SimError> {
         loop {
             let mode = m.mode;
-            let hit = self.run_segment(m, t_stop, phase)?;
+            let hit = self.run_segment(m, t_stop, sim)?;
             if hit.is_empty() || m.t >= t_stop {
                 // The phase is over: what is held at zero carries into the next one.
-                m.zero = match self.mode(m.mode).kind {
-                    Kind::Slide { factor, .. } => vec![factor],
-                    _ => vec![],
-                };
-                return Ok(());
+                m.zero = self.held(m.mode);
+                return Ok(None);
+            }
+            let hit = match self.strut_crossing(m, hit) {
+                Crossing::Leave(next) => return Ok(Some(next)),
+                Crossing::Stay(hit) => hit,
+            };
+            if hit.is_empty() {
+                // The strut touched a plane and stayed in its region.
+                m.known = None;
+                m.zero = self.held(m.mode);
+                continue;
             }
             if self.at_rest(&m.x) {
                 // The motion has decayed to the state's resolution: the rest of the phase
@@ -366,6 +393,69 @@ impl Sim {
     }
 }
 
+/// A segment's end for the strut: it stays in its region (with the law's events that
+/// ended the segment), or it leaves for another.
+pub(super) enum Crossing {
+    Stay(Vec<usize>),
+    Leave(Cfg),
+}
+
+impl Sim {
+    /// What is held at zero while mode `mode` runs: its factor where it slides.
+    pub(super) fn held(&self, mode: usize) -> Vec<usize> {
+        match self.mode(mode).kind {
+            Kind::Slide { factor, .. } => vec![factor],
+            _ => vec![],
+        }
+    }
+
+    /// The strut's region just after the current instant, the planes in `crossed` being
+    /// zero there (the field is continuous across each: the force of a stop and the
+    /// tyre's load are continuous at its plane, so the current mode's motion tells).
+    pub(super) fn region_after(&self, m: &March, crossed: &[usize]) -> Cfg {
+        let sign = |f: Option<usize>| {
+            f.map_or(0.0, |f| {
+                self.sign_after(f, m.mode, &m.x, crossed.contains(&f))
+            })
+        };
+        let stop = if sign(self.strut_fns.hi) > 0.0 {
+            1
+        } else if sign(self.strut_fns.lo) < 0.0 {
+            -1
+        } else {
+            0
+        };
+        Cfg {
+            stop,
+            air: sign(self.strut_fns.contact) > 0.0,
+        }
+    }
+
+    /// Splits a segment's events into the law's and the strut's. Where a strut plane was
+    /// crossed into another region the march leaves this engine, with what is held or was
+    /// crossed at the instant in `m.zero` for the next engine's choice of mode.
+    pub(super) fn strut_crossing(&self, m: &mut March, hit: Vec<usize>) -> Crossing {
+        let (strut, law): (Vec<usize>, Vec<usize>) =
+            hit.into_iter().partition(|f| self.strut_events.contains(f));
+        if strut.is_empty() {
+            return Crossing::Stay(law);
+        }
+        let next = self.region_after(m, &strut);
+        if next == self.cfg {
+            return Crossing::Stay(law);
+        }
+        let mut zero = self.held(m.mode);
+        for f in law {
+            if !zero.contains(&f) {
+                zero.push(f);
+            }
+        }
+        m.zero = zero;
+        m.known = None;
+        Crossing::Leave(next)
+    }
+}
+
 /// The state of a march across segments and phases: time, state, mode, the factors zero at
 /// the current instant, the metric tracker and the guards' counters.
 pub(super) struct March {
@@ -388,6 +478,10 @@ pub(super) struct March {
     /// the last value demanded.
     pub(super) pending: std::collections::VecDeque<(f64, usize)>,
     pub(super) demanded: usize,
+    /// The strut: time off the road (s), lift-offs, entries into a stop.
+    pub(super) air_time: f64,
+    pub(super) lift_offs: u64,
+    pub(super) stop_hits: u64,
 }
 
 impl March {
@@ -407,6 +501,19 @@ impl March {
             segments: vec![],
             pending: Default::default(),
             demanded: 0,
+            air_time: 0.0,
+            lift_offs: 0,
+            stop_hits: 0,
+        }
+    }
+
+    /// Counts the strut's move from region `from` to `to`.
+    pub(super) fn enter(&mut self, from: Cfg, to: Cfg) {
+        if to.air && !from.air {
+            self.lift_offs += 1;
+        }
+        if to.stop != 0 && from.stop == 0 {
+            self.stop_hits += 1;
         }
     }
 }

@@ -20,6 +20,7 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
         height: 0.02,
         road: crate::step::RoadShape::Step,
         duration: 5.0,
+        struts: Default::default(),
         dt: crate::step::rk4::DT,
     }
 }
@@ -214,7 +215,7 @@ fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
 
 fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
     let ph = phases(job)[0];
-    let mut sim = Sim::new(job, &ph).expect("builds");
+    let mut sim = Sim::new(job, &ph, Default::default()).expect("builds");
     sim.delta *= scale;
     let mut m = March::new(
         vec![0.0; sim.nx],

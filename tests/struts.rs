@@ -1,0 +1,404 @@
+//! End stops and tyre lift-off on the exact engine: an independent region-frozen RK4 of the
+//! strut's forces written from the issue's formulas, energy balance with c = 0, the limits
+//! where the strut never leaves its free region, and maps without holes.
+
+use crate::util::*;
+use respmap::model::{StateSpace, GRAVITY, NODE_S, NODE_U};
+use respmap::step::{RoadShape, Struts};
+
+const BOTH: Struts = Struts {
+    stops: true,
+    lift_off: true,
+};
+
+fn strut_job(layout: &str, law: Law, road: RoadShape, height: f64, gap: f64) -> StepJob {
+    let mut j = job(layout, law, &[(Param::StopGap, gap), (Param::KStop, 5e5)]);
+    j.road = road;
+    j.height = height;
+    j.duration = 2.0;
+    j.struts = BOTH;
+    j
+}
+
+/// What the reference integrator reports: (z_s, z_u, z_s', z_u') at the sample times, the
+/// time off the road, the lift-offs and the stop entries.
+struct Reference {
+    samples: Vec<[f64; 4]>,
+    air_time: f64,
+    lift_offs: u64,
+    stop_hits: u64,
+}
+
+/// The strut's region: the stop's side (1 extended past the gap, −1 compressed past it)
+/// and whether the tyre is off the road.
+type Region = (i8, bool);
+
+/// An independent reference for a passive strut: classical RK4 on the linear network at
+/// damper value c, plus the strut's forces as the issue states them — the stop force
+/// k_stop (|d| − gap) against d = z_s − z_u while |d| > gap, and the tyre's contact force
+/// max(0, (m_s + m_u) g + k_t (z_r − z_u)) in place of the linear tyre — each region
+/// frozen over a step (the field is then affine, so RK4 keeps its fourth order) and each
+/// region change located by bisection on the step's length.
+fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
+    let v = &j.values;
+    let ss = StateSpace::of_point(&j.layout, v, v[Param::C.index()]).unwrap();
+    let n = ss.a.nrows();
+    let kt = v[Param::Kt.index()];
+    let (gap, ks) = (v[Param::StopGap.index()], v[Param::KStop.index()]);
+    let load = GRAVITY * (v[Param::Ms.index()] + v[Param::Mu.index()]);
+    let road = |t: f64| j.height * j.road.at(t);
+    // A unit force on u enters as the road does (through the tyre, k_t per metre); one on
+    // s through its own velocity state, 1/m_s (no inerter meets s in the presets).
+    let e_u: Vec<f64> = ss.g.iter().map(|g| g / kt).collect();
+    let mut e_s = vec![0.0; n];
+    let vs_state = (0..n).find(|&k| ss.vel[(NODE_S, k)] == 1.0).unwrap();
+    e_s[vs_state] = 1.0 / v[Param::Ms.index()];
+    let pos = |i: usize, x: &[f64], h: f64| {
+        (0..n).map(|k| ss.pos[(i, k)] * x[k]).sum::<f64>() + ss.pos_u[i] * h
+    };
+    let vel = |i: usize, x: &[f64], h: f64| {
+        (0..n).map(|k| ss.vel[(i, k)] * x[k]).sum::<f64>() + ss.vel_u[i] * h
+    };
+    let region = |x: &[f64], h: f64| -> Region {
+        let d = pos(NODE_S, x, h) - pos(NODE_U, x, h);
+        let side = if d > gap {
+            1
+        } else if d < -gap {
+            -1
+        } else {
+            0
+        };
+        (side, kt * (pos(NODE_U, x, h) - h) > load)
+    };
+    let field = |r: Region, x: &[f64], h: f64, out: &mut [f64]| {
+        let d = pos(NODE_S, x, h) - pos(NODE_U, x, h);
+        let stop = match r.0 {
+            1 => -ks * (d - gap),
+            -1 => -ks * (d + gap),
+            _ => 0.0,
+        };
+        // Off the road the linear tyre's −k_t (z_u − z_r) is replaced by −load.
+        let tyre = if r.1 {
+            kt * (pos(NODE_U, x, h) - h) - load
+        } else {
+            0.0
+        };
+        for i in 0..n {
+            out[i] = (0..n).map(|k| ss.a[(i, k)] * x[k]).sum::<f64>()
+                + ss.g[i] * h
+                + (e_s[i] - e_u[i]) * stop
+                + e_u[i] * tyre;
+        }
+    };
+    let step = |r: Region, x: &[f64], t: f64, dt: f64| -> Vec<f64> {
+        let mut k = vec![vec![0.0; n]; 4];
+        let mut y = vec![0.0; n];
+        field(r, x, road(t), &mut k[0]);
+        for s in 1..4 {
+            let c = if s == 3 { dt } else { 0.5 * dt };
+            let (done, rest) = k.split_at_mut(s);
+            for i in 0..n {
+                y[i] = x[i] + c * done[s - 1][i];
+            }
+            field(r, &y, road(t + c), &mut rest[0]);
+        }
+        (0..n)
+            .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
+            .collect()
+    };
+    let kink = match j.road {
+        RoadShape::Bump { length, speed } => length / speed,
+        _ => f64::INFINITY,
+    };
+    let mut x = vec![0.0; n];
+    let mut t = 0.0;
+    // Just after t = 0: the region a tiny step stays in.
+    let mut r = region(&step((0, false), &x, 0.0, 1e-9), road(1e-9));
+    let mut r_ref = Reference {
+        samples: vec![],
+        air_time: 0.0,
+        lift_offs: u64::from(r.1),
+        stop_hits: u64::from(r.0 != 0),
+    };
+    let entered = |from: Region, to: Region, rr: &mut Reference| {
+        rr.lift_offs += u64::from(to.1 && !from.1);
+        rr.stop_hits += u64::from(to.0 != 0 && from.0 == 0);
+    };
+    for &stop in times {
+        while t < stop {
+            let mut len = dt.min(stop - t);
+            if t < kink && t + len > kink {
+                len = kink - t;
+            }
+            let next = step(r, &x, t, len);
+            if region(&next, road(t + len)) != r {
+                let (mut lo, mut hi) = (0.0, len);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if region(&step(r, &x, t, mid), road(t + mid)) == r {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                x = step(r, &x, t, hi);
+                if r.1 {
+                    r_ref.air_time += hi;
+                }
+                t += hi;
+                let to = region(&x, road(t));
+                entered(r, to, &mut r_ref);
+                r = to;
+                continue;
+            }
+            if r.1 {
+                r_ref.air_time += len;
+            }
+            x = next;
+            t += len;
+        }
+        let h = road(t);
+        r_ref.samples.push([
+            pos(NODE_S, &x, h),
+            pos(NODE_U, &x, h),
+            vel(NODE_S, &x, h),
+            vel(NODE_U, &x, h),
+        ]);
+    }
+    r_ref
+}
+
+/// The exact engine's (z_s, z_u, z_s', z_u') at multiples of `dt` from its history.
+fn exact_samples(j: &StepJob, dt: f64, count: usize) -> Vec<[f64; 4]> {
+    let h = step_response(j).unwrap().history(dt);
+    let col = |name: &str| &h.columns.iter().find(|c| c.0 == name).unwrap().1;
+    let (zs, zu, vs, vu) = (col("z_s"), col("z_u"), col("v_s"), col("v_u"));
+    (1..=count).map(|k| [zs[k], zu[k], vs[k], vu[k]]).collect()
+}
+
+/// Bumps fast enough to lift the wheel and hit both stops, a drop that starts in the air,
+/// and a sine at wheel hop, on both layouts: the exact trajectory, the time off the road
+/// and the counts against the region-frozen RK4 (Richardson-extrapolated from two steps).
+#[test]
+fn end_stops_and_lift_off_meet_an_independent_integrator() {
+    let cases = [
+        (
+            RoadShape::Bump {
+                length: 2.0,
+                speed: 25.0,
+            },
+            0.05,
+            0.02,
+        ),
+        (
+            RoadShape::Bump {
+                length: 0.5,
+                speed: 12.0,
+            },
+            0.04,
+            0.01,
+        ),
+        (RoadShape::Step, -0.04, 0.015),
+        (RoadShape::Sine { frequency: 11.0 }, 0.025, 0.02),
+    ];
+    let mut worst: f64 = 0.0;
+    let mut worst_air: f64 = 0.0;
+    for layout in ["shen-isd", "conventional"] {
+        for &(road, height, gap) in &cases {
+            let j = strut_job(layout, Law::Passive, road, height, gap);
+            let m = step_response(&j).unwrap().metrics;
+            let (every, count) = (0.01, 200);
+            let times: Vec<f64> = (1..=count).map(|k| k as f64 * every).collect();
+            let (coarse, fine) = (strut_rk4(&j, 2e-5, &times), strut_rk4(&j, 1e-5, &times));
+            let exact = exact_samples(&j, every, count);
+            let what = format!("{layout} {road:?} h {height}");
+            assert_eq!(m.lift_offs, Some(fine.lift_offs), "{what}: lift-offs");
+            assert_eq!(m.stop_hits, Some(fine.stop_hits), "{what}: stop hits");
+            assert_eq!(
+                coarse.lift_offs, fine.lift_offs,
+                "{what}: the reference agrees"
+            );
+            assert!(
+                fine.lift_offs > 0 && fine.stop_hits > 0,
+                "{what}: a case that uses both"
+            );
+            let air = m.contact_loss_time.unwrap();
+            let err_air = (air - fine.air_time).abs();
+            worst_air = worst_air.max(err_air);
+            eprintln!(
+                "{what}: contact_loss_time {air:.9} s vs {:.9} s ({err_air:.1e} s), {} lift-offs, {} stop hits",
+                fine.air_time, fine.lift_offs, fine.stop_hits
+            );
+            assert!(
+                err_air <= 1e-6,
+                "{what}: contact_loss_time {air} vs {}",
+                fine.air_time
+            );
+            // Positions against the height, velocities against it over the motion's 0.1 s.
+            let scale = [
+                height.abs(),
+                height.abs(),
+                height.abs() / 0.1,
+                height.abs() / 0.1,
+            ];
+            for k in 0..count {
+                for q in 0..4 {
+                    let rich = (16.0 * fine.samples[k][q] - coarse.samples[k][q]) / 15.0;
+                    let err = (exact[k][q] - rich).abs() / scale[q];
+                    worst = worst.max(err);
+                    assert!(
+                        err <= 1e-7,
+                        "{what} t = {}: {q} {} vs {rich}",
+                        times[k],
+                        exact[k][q]
+                    );
+                }
+            }
+        }
+    }
+    eprintln!(
+        "worst trajectory error {worst:.2e} of the scale, contact_loss_time {worst_air:.1e} s"
+    );
+}
+
+/// With c = 0 the strut conserves energy after the step (the road stands still): kinetic,
+/// the springs', the stops' ½ k_stop (|d| − gap)² and the tyre's — ½ k_t δ² on the road,
+/// load δ − load²/(2 k_t) off it (δ = z_u − z_r; the two meet at k_t δ = load).
+#[test]
+fn an_undamped_strut_conserves_energy_through_stops_and_flight() {
+    for (layout, height) in [
+        ("conventional", 0.06),
+        ("shen-isd", 0.06),
+        ("conventional", -0.05),
+    ] {
+        let mut j = strut_job(layout, Law::Passive, RoadShape::Step, height, 0.012);
+        j.values[Param::C.index()] = 0.0;
+        let v = j.values;
+        let r = step_response(&j).unwrap();
+        let m = &r.metrics;
+        assert!(
+            m.stop_hits.unwrap() > 0 && m.lift_offs.unwrap() > 0,
+            "{layout}: {m:?}"
+        );
+        let h = r.history(1e-4);
+        let col = |name: &str| h.columns.iter().find(|c| c.0 == name).map(|c| c.1.clone());
+        let (zs, zu, vs, vu, zr) = (
+            col("z_s").unwrap(),
+            col("z_u").unwrap(),
+            col("v_s").unwrap(),
+            col("v_u").unwrap(),
+            col("z_r").unwrap(),
+        );
+        let (zb, vb) = (col("z_b"), col("v_b"));
+        let p = |q: Param| v[q.index()];
+        let (kt, gap, ks) = (p(Param::Kt), p(Param::StopGap), p(Param::KStop));
+        let load = GRAVITY * (p(Param::Ms) + p(Param::Mu));
+        let energy = |k: usize| {
+            let d = zs[k] - zu[k];
+            let delta = zu[k] - zr[k];
+            let mut e = 0.5 * p(Param::Ms) * vs[k] * vs[k]
+                + 0.5 * p(Param::Mu) * vu[k] * vu[k]
+                + 0.5 * p(Param::K1) * d * d;
+            let over = (d.abs() - gap).max(0.0);
+            e += 0.5 * ks * over * over;
+            e += if kt * delta > load {
+                load * delta - load * load / (2.0 * kt)
+            } else {
+                0.5 * kt * delta * delta
+            };
+            if let (Some(zb), Some(vb)) = (&zb, &vb) {
+                let s = zs[k] - zb[k];
+                e += 0.5 * p(Param::K2) * s * s + 0.5 * p(Param::B) * (vb[k] - vu[k]).powi(2);
+            }
+            e
+        };
+        let e0 = energy(1);
+        let drift = (1..zs.len())
+            .map(|k| (energy(k) - e0).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{layout} h {height}: energy {e0:.6e} J, drift {:.1e} relative; {} stop hits, {} lift-offs, {:.4} s off the road",
+            drift / e0,
+            m.stop_hits.unwrap(),
+            m.lift_offs.unwrap(),
+            m.contact_loss_time.unwrap()
+        );
+        assert!(
+            drift <= 1e-9 * e0,
+            "{layout}: energy drifts by {drift} of {e0}"
+        );
+    }
+}
+
+/// A strut that never leaves its free region changes nothing: stops beyond the travel and
+/// a tyre that stays down give every law's metrics as without them, with zero counts.
+#[test]
+fn a_strut_that_stays_free_changes_nothing() {
+    for layout in ["shen-isd", "conventional"] {
+        for law in [
+            Law::Passive,
+            Law::OnOff,
+            Law::Skyhook,
+            Law::Groundhook,
+            Law::Add,
+        ] {
+            let plain = job(layout, law, &[]);
+            let base = step_response(&plain).unwrap().metrics;
+            let mut j = plain.clone();
+            j.struts = BOTH;
+            j.values[Param::StopGap.index()] = 1.0;
+            j.values[Param::KStop.index()] = 1e6;
+            let m = step_response(&j).unwrap().metrics;
+            assert_eq!((m.stop_hits, m.lift_offs), (Some(0), Some(0)));
+            assert_eq!(m.contact_loss_time, Some(0.0));
+            assert_eq!(m.stop_force_peak, Some(0.0));
+            for name in [
+                "zs_peak",
+                "acc_rms",
+                "travel_peak",
+                "tyre_force_rms",
+                "settling_time",
+            ] {
+                let (a, b) = (metric(&m, name), metric(&base, name));
+                assert!(
+                    (a - b).abs() <= 1e-12 * b.abs(),
+                    "{layout} {law:?} {name}: {a} vs {b}"
+                );
+            }
+            assert_eq!((m.switches, m.sliding), (base.switches, base.sliding));
+        }
+    }
+}
+
+/// Every law runs through stops and flight (on-off slides inside a stop's region): a
+/// map of bump speed × b × law with both, from a spec, has no holes, and the counts are
+/// where the physics puts them (no lift-off at walking pace, lift-offs at 30 m/s).
+#[test]
+fn strut_maps_have_no_holes() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "s.toml",
+        "name = \"s\"\n[model]\nstop_gap = 0.03\nk_stop = 5e5\ntyre_lift_off = true\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\n[time]\nduration = 2.0\n[sweep]\nlaw = [\"passive\", \"on-off\", \"skyhook\", \"groundhook\", \"hybrid\", \"add\", \"mixed-sh-add\"]\nlayout = [\"shen-isd\", \"conventional\"]\nbump_speed = [2.0, 30.0]\nb = [0.0, 500.0]\n",
+    );
+    run_args(&spec, dir.path(), &[]).success();
+    let t = respmap::report::parquet::read_parquet(&dir.path().join("s/time.parquet")).unwrap();
+    let status = match &t.columns.iter().find(|c| c.name == "status").unwrap().data {
+        respmap::report::parquet::ColData::Str(v) => v.clone(),
+        _ => unreachable!(),
+    };
+    assert!(
+        status.iter().all(|s| s.as_deref() == Some("ok")),
+        "{status:?}"
+    );
+    let speed = f64_col(&t, "bump_speed");
+    let air = f64_col(&t, "contact_loss_time");
+    for (s, a) in speed.iter().zip(&air) {
+        let (s, a) = (s.unwrap(), a.unwrap());
+        if s == 2.0 {
+            assert_eq!(a, 0.0);
+        } else {
+            assert!(a > 0.0, "30 m/s over a 5 cm bump lifts the wheel");
+        }
+    }
+}
