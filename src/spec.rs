@@ -47,6 +47,8 @@ pub struct ChartSpec {
     pub wheres: toml::Table,
     /// map: "min" (default) | "max" | "none".
     pub best: Option<String>,
+    /// map: a metric whose cells above zero are hatched (e.g. contact_loss_time).
+    pub mark: Option<String>,
     /// frf: "zs" (default) | "acc" | "travel" | "tyre", and the plan points.
     pub output: Option<String>,
     pub points: Option<Vec<i64>>,

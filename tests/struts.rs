@@ -177,41 +177,40 @@ fn exact_samples(j: &StepJob, dt: f64, count: usize) -> Vec<[f64; 4]> {
 }
 
 /// Bumps fast enough to lift the wheel and hit both stops, a drop that starts in the air,
-/// and a sine at wheel hop, on both layouts: the exact trajectory, the time off the road
-/// and the counts against the region-frozen RK4 (Richardson-extrapolated from two steps).
+/// and a sine at wheel hop, on both layouts, and the undamped wheel of the ISD at b = 0
+/// with hops shorter than a probe step: the exact trajectory, the time off the road and
+/// the counts against the region-frozen RK4 (Richardson-extrapolated from two steps).
 #[test]
 fn end_stops_and_lift_off_meet_an_independent_integrator() {
+    let bump = |length: f64, speed: f64| RoadShape::Bump { length, speed };
     let cases = [
-        (
-            RoadShape::Bump {
-                length: 2.0,
-                speed: 25.0,
-            },
-            0.05,
-            0.02,
-        ),
-        (
-            RoadShape::Bump {
-                length: 0.5,
-                speed: 12.0,
-            },
-            0.04,
-            0.01,
-        ),
+        (bump(2.0, 25.0), 0.05, 0.02),
+        (bump(0.5, 12.0), 0.04, 0.01),
         (RoadShape::Step, -0.04, 0.015),
         (RoadShape::Sine { frequency: 11.0 }, 0.025, 0.02),
     ];
-    let mut worst: f64 = 0.0;
-    let mut worst_air: f64 = 0.0;
+    // (layout, road, height, gap, b, horizon)
+    let mut all = vec![];
     for layout in ["shen-isd", "conventional"] {
         for &(road, height, gap) in &cases {
-            let j = strut_job(layout, Law::Passive, road, height, gap);
+            all.push((layout, road, height, gap, 220.0, 2.0));
+        }
+    }
+    all.push(("shen-isd", bump(2.0, 3.243742), 0.05, 0.06, 0.0, 3.0));
+    let mut worst: f64 = 0.0;
+    let mut worst_air: f64 = 0.0;
+    {
+        for &(layout, road, height, gap, b, duration) in &all {
+            let mut j = strut_job(layout, Law::Passive, road, height, gap);
+            j.values[Param::B.index()] = b;
+            j.duration = duration;
             let m = step_response(&j).unwrap().metrics;
-            let (every, count) = (0.01, 200);
+            let every = 0.01;
+            let count = (duration / every).round() as usize;
             let times: Vec<f64> = (1..=count).map(|k| k as f64 * every).collect();
             let (coarse, fine) = (strut_rk4(&j, 2e-5, &times), strut_rk4(&j, 1e-5, &times));
             let exact = exact_samples(&j, every, count);
-            let what = format!("{layout} {road:?} h {height}");
+            let what = format!("{layout} {road:?} h {height} b {b}");
             assert_eq!(m.lift_offs, Some(fine.lift_offs), "{what}: lift-offs");
             assert_eq!(m.stop_hits, Some(fine.stop_hits), "{what}: stop hits");
             assert_eq!(

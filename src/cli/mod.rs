@@ -78,6 +78,10 @@ pub enum PlotCommand {
         /// Mark the minimum or the maximum of z, or nothing.
         #[arg(long, default_value = "min", value_parser = ["min", "max", "none"])]
         best: String,
+        /// Hatch the cells where this metric is above zero (e.g. contact_loss_time: where the
+        /// tyre leaves the road).
+        #[arg(long)]
+        mark: Option<String>,
         /// The chart file, .png or .svg (default: <z>-<x>-<y>.png beside FILE).
         #[arg(long)]
         out: Option<PathBuf>,

@@ -19,6 +19,7 @@ pub(super) fn plot(cmd: PlotCommand) -> Result<()> {
             z,
             wheres,
             best,
+            mark,
             out,
         } => {
             let map = crate::report::map_file::MapFile::read_map(&file)?;
@@ -28,6 +29,7 @@ pub(super) fn plot(cmd: PlotCommand) -> Result<()> {
                 &y,
                 &z,
                 &crate::report::map_file::parse_wheres(&wheres)?,
+                mark.as_deref(),
             )?;
             let out = out.unwrap_or_else(|| beside(&file, format!("{z}-{x}-{y}.png")));
             let best = match best.as_str() {

@@ -149,9 +149,10 @@ fn draw(plan: &Plan, dir: &Path, c: &crate::plan::Chart) -> Result<ChartRecord> 
             z,
             wheres,
             best,
+            mark,
         } => {
             let m = MapFile::read_map(&dir.join(format!("{map}.parquet")))?;
-            let s = chart::slice(&m, x, y, z, wheres)?;
+            let s = chart::slice(&m, x, y, z, wheres, mark.as_deref())?;
             chart::plot_map(&s, *best, &out)?;
             let key = best
                 .and_then(|b| chart::best_text(&s, b))

@@ -100,8 +100,13 @@ pub fn reach_time(room: f64, toward: f64, m1: f64, m2: f64) -> f64 {
     }
     let linear = room / m1;
     let disc = toward * toward + 2.0 * m2 * room;
-    let quadratic = if toward + disc.sqrt() > 0.0 {
+    // The positive root in the form without cancellation: where the gap opens now
+    // (toward < 0), toward + √disc loses the tiny room to rounding (and read as zero, would
+    // prove the gap never closes).
+    let quadratic = if toward > 0.0 {
         2.0 * room / (toward + disc.sqrt())
+    } else if m2 > 0.0 {
+        (disc.sqrt() - toward) / m2
     } else {
         f64::INFINITY
     };

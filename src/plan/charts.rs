@@ -23,6 +23,8 @@ pub enum ChartKind {
         wheres: Vec<(String, String)>,
         /// Mark the maximum (true), the minimum (false), or nothing.
         best: Option<bool>,
+        /// A metric whose cells above zero are hatched.
+        mark: Option<String>,
     },
     /// Gain curves of `output` at plan points.
     Frf { output: String, points: Vec<u64> },
@@ -146,17 +148,20 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
     // The metric and the fixed axes are checked here, before any work, not when the chart
     // is drawn after the sweep.
     let metrics = crate::columns::metrics_of_map(&map, plan.random_time.is_some());
-    if !metrics.contains(&z) {
-        let hint = crate::error::did_you_mean(&z, metrics.iter().map(|m| m.as_str()))
-            .map(|m| format!("did you mean {m:?}? "))
-            .unwrap_or_default();
-        return Err(key_err(
-            &t.key("z"),
-            format!(
-                "{z:?} is not a metric of the {map} map; {hint}its metrics are {}",
-                metrics.join(", ")
-            ),
-        ));
+    for (f, name) in [("z", Some(&z)), ("mark", t.c.mark.as_ref())] {
+        let Some(name) = name else { continue };
+        if !metrics.contains(name) {
+            let hint = crate::error::did_you_mean(name, metrics.iter().map(|m| m.as_str()))
+                .map(|m| format!("did you mean {m:?}? "))
+                .unwrap_or_default();
+            return Err(key_err(
+                &t.key(f),
+                format!(
+                    "{name:?} is not a metric of the {map} map; {hint}its metrics are {}",
+                    metrics.join(", ")
+                ),
+            ));
+        }
     }
     for key in t.c.wheres.keys() {
         let swept = plan.axes.iter().any(|a| a.key == *key);
@@ -225,6 +230,7 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
             z,
             wheres,
             best,
+            mark: t.c.mark.clone(),
         },
         stem,
     ))
@@ -238,6 +244,7 @@ fn frf_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
         ("z", t.c.z.is_some()),
         ("where", !t.c.wheres.is_empty()),
         ("best", t.c.best.is_some()),
+        ("mark", t.c.mark.is_some()),
         ("runs", !t.c.runs.is_empty()),
     ])?;
     if !plan.frequency.as_ref().is_some_and(|g| g.curves) {
@@ -291,6 +298,7 @@ fn history_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
         ("z", t.c.z.is_some()),
         ("where", !t.c.wheres.is_empty()),
         ("best", t.c.best.is_some()),
+        ("mark", t.c.mark.is_some()),
         ("output", t.c.output.is_some()),
         ("points", t.c.points.is_some()),
         ("map", t.c.map.is_some()),

@@ -12,6 +12,9 @@ use crate::error::{Error, Result};
 use crate::report::map_file::{cell, filter_rows, show_values, Cell, MapFile};
 use crate::report::parquet::{ColData, Column};
 
+/// Diagonals per hatched cell, plus one.
+const HATCH_LINES: usize = 6;
+
 /// One metric over two swept axes, every other swept axis fixed.
 pub struct Slice {
     pub title: String,
@@ -24,6 +27,8 @@ pub struct Slice {
     pub fixed: Vec<String>,
     /// The units of x, y and z (the map's).
     pub units: Units,
+    /// The hatched cells: a metric's name and, per cell, whether it is above zero there.
+    pub marked: Option<(String, Vec<bool>)>,
 }
 
 /// Takes the slice of `map` for the chart: z over x and y where every `wheres` holds. Any
@@ -34,10 +39,12 @@ pub fn slice(
     y: &str,
     z: &str,
     wheres: &[(String, String)],
+    mark: Option<&str>,
 ) -> Result<Slice> {
     let xc = map.column("--x", x)?;
     let yc = map.column("--y", y)?;
     let zc = map.column("--z", z)?;
+    let mc = mark.map(|m| map.column("--mark", m)).transpose()?;
     if !matches!(zc.data, ColData::F64(_) | ColData::I64(_) | ColData::U64(_)) {
         return Err(Error::input("--z", format!("{z} is not a numeric column")));
     }
@@ -110,11 +117,15 @@ pub fn slice(
     }
     let nx = ax.values.len();
     let mut zs = vec![None; nx * ay.values.len()];
+    let mut marked = vec![false; zs.len()];
     let status = map.data.columns.iter().find(|c| c.name == "status");
     for (k, &r) in keep.iter().enumerate() {
         let i = ax.values.partition_point(|v| *v < xs[k]);
         let j = ay.values.partition_point(|v| *v < ys[k]);
         let ok = !matches!(status, Some(s) if cell(s, r) != Cell::Text("ok".into()));
+        if let (true, Some(mc)) = (ok, mc) {
+            marked[j * nx + i] = matches!(cell(mc, r), Cell::Num(v) if v > 0.0);
+        }
         if let (true, Cell::Num(v)) = (ok, cell(zc, r)) {
             if !v.is_finite() {
                 return Err(Error::file(
@@ -133,6 +144,7 @@ pub fn slice(
         z: zs,
         fixed,
         units: map.units.clone(),
+        marked: mark.map(|m| (m.to_string(), marked)),
     })
 }
 
@@ -294,6 +306,43 @@ fn draw_map<DB: DrawingBackend>(
             )
             .map_err(err)?;
     }
+    let mut foot_text = vec![];
+    if let Some((name, marked)) = &s.marked {
+        // Hatching: diagonals across each marked cell, in the plot's own fractions.
+        let (sx, sy) = (s.x.scale(), s.y.scale());
+        let back = |sc: &Scale, t: f64| if sc.log { 10f64.powf(t) } else { t };
+        let mut lines = vec![];
+        for (k, _) in marked.iter().enumerate().filter(|(_, m)| **m) {
+            let (i, j) = (k % nx, k / nx);
+            let (x0, x1) = (sx.t(ex[i]), sx.t(ex[i + 1]));
+            let (y0, y1) = (sy.t(ey[j]), sy.t(ey[j + 1]));
+            for q in 1..HATCH_LINES {
+                let f = q as f64 / HATCH_LINES as f64;
+                // From the left or bottom edge to the top or right edge, at 45° in cell units.
+                let (a, b) = if f <= 0.5 {
+                    (
+                        (x0, y0 + 2.0 * f * (y1 - y0)),
+                        (x0 + 2.0 * f * (x1 - x0), y0),
+                    )
+                } else {
+                    let g = 2.0 * f - 1.0;
+                    ((x0 + g * (x1 - x0), y1), (x1, y0 + g * (y1 - y0)))
+                };
+                lines.push(vec![
+                    (back(&sx, a.0), back(&sy, a.1)),
+                    (back(&sx, b.0), back(&sy, b.1)),
+                ]);
+            }
+        }
+        chart
+            .draw_series(
+                lines
+                    .into_iter()
+                    .map(|l| PathElement::new(l, WHITE.mix(0.8).stroke_width(1))),
+            )
+            .map_err(err)?;
+        foot_text.push(format!("hatched: {name} > 0"));
+    }
     if let Some(max) = best_max {
         if let Some((i, j, _)) = best(s, max) {
             let p = (s.x.values[i], s.y.values[j]);
@@ -306,13 +355,12 @@ fn draw_map<DB: DrawingBackend>(
             chart
                 .draw_series([Cross::new(p, 5, RED.stroke_width(2))])
                 .map_err(err)?;
-            foot.draw(&Text::new(
-                format!("× {}", best_text(s, max).unwrap_or_default()),
-                (20, 8),
-                AXIS.into_font(),
-            ))
-            .map_err(err)?;
+            foot_text.insert(0, format!("× {}", best_text(s, max).unwrap_or_default()));
         }
+    }
+    if !foot_text.is_empty() {
+        foot.draw(&Text::new(foot_text.join("   "), (20, 8), AXIS.into_font()))
+            .map_err(err)?;
     }
     // Colour bar with the iso-line levels.
     let mut cb = ChartBuilder::on(&bar)

@@ -24,6 +24,7 @@ fn slice_of(f: impl Fn(f64, f64) -> f64, log_y: bool) -> Slice {
         z,
         fixed: vec![],
         units: Units::default(),
+        marked: None,
     }
 }
 

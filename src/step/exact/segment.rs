@@ -212,13 +212,37 @@ impl Seg {
         at_zero: bool,
         t0: f64,
     ) -> Option<f64> {
+        let d = slope_of(md, f);
+        if vb[f] * label <= 0.0 && at_zero && va[d] * label > 0.0 && vb[d] * label < 0.0 {
+            // It left zero in the label's direction and is back across it at τb: the root
+            // is past the turn between them (not the start, where it is zero too).
+            let turn = refine_root(
+                |tau| self.eval(md, d, tau),
+                tau_a,
+                tau_b,
+                label,
+                (va[d], vb[d]),
+                t0,
+            );
+            let f_turn = self.eval(md, f, turn).0;
+            if f_turn * label > 0.0 {
+                let x0 = turn + (tau_b - turn) * f_turn / (f_turn - vb[f]);
+                return Some(refine_root_from(
+                    |tau| self.eval(md, f, tau),
+                    turn,
+                    tau_b,
+                    label,
+                    x0,
+                    t0,
+                ));
+            }
+        }
         let (lo, hi, f_hi) = if vb[f] * label <= 0.0 {
             (tau_a, tau_b, vb[f])
         } else {
             // Same sign at both probes: the factor may still have dipped through
             // zero and back, which needs a turn toward zero inside; find the turn
             // and look at the factor there.
-            let d = slope_of(md, f);
             let (sa, sb) = (va[d] * label, vb[d] * label);
             if !(sa < 0.0 && sb > 0.0) || at_zero {
                 return None;

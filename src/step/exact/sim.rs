@@ -353,10 +353,11 @@ impl Sim {
                 Crossing::Leave(next) => return Ok(Some(next)),
                 Crossing::Stay(hit) => hit,
             };
-            if hit.is_empty() {
+            if self.only_strut(&hit) {
                 // The strut touched a plane and stayed in its region.
-                m.known = None;
-                m.zero = self.held(m.mode);
+                let mut zero = self.held(m.mode);
+                zero.extend(&hit);
+                m.zero = zero;
                 continue;
             }
             if self.at_rest(&m.x) {
@@ -375,14 +376,20 @@ impl Sim {
                     (nm, hit.clone())
                 }
                 Kind::Slide { factor, other } => {
+                    // The strut's planes touched at the same instant stay zero too.
+                    let with = |mut v: Vec<usize>| {
+                        v.extend(hit.iter().filter(|f| self.strut_events.contains(f)));
+                        v
+                    };
                     if hit.contains(&other) {
-                        let (nm, labels) = self.select(&m.x, mode, &[factor, other])?;
+                        let crossed = with(vec![factor, other]);
+                        let (nm, labels) = self.select(&m.x, mode, &crossed)?;
                         m.known = labels;
-                        (nm, vec![factor, other])
+                        (nm, crossed)
                     } else if hit.contains(&SA) {
-                        (0, vec![factor])
+                        (0, with(vec![factor]))
                     } else {
-                        (1, vec![factor])
+                        (1, with(vec![factor]))
                     }
                 }
             };
@@ -396,6 +403,7 @@ impl Sim {
 /// A segment's end for the strut: it stays in its region (with the law's events that
 /// ended the segment), or it leaves for another.
 pub(super) enum Crossing {
+    /// The events that ended the segment: the law's and the strut's planes it touched.
     Stay(Vec<usize>),
     Leave(Cfg),
 }
@@ -434,25 +442,37 @@ impl Sim {
     /// Splits a segment's events into the law's and the strut's. Where a strut plane was
     /// crossed into another region the march leaves this engine, with what is held or was
     /// crossed at the instant in `m.zero` for the next engine's choice of mode.
+    ///
+    /// The planes stay in the zero set of the instant (the whole `hit` where it stays, the
+    /// held factor and `hit` in `m.zero` where it leaves), so the next segment reads their
+    /// signs from their derivatives, not from the rounding of their values at the plane.
     pub(super) fn strut_crossing(&self, m: &mut March, hit: Vec<usize>) -> Crossing {
-        let (strut, law): (Vec<usize>, Vec<usize>) =
-            hit.into_iter().partition(|f| self.strut_events.contains(f));
+        let strut: Vec<usize> = hit
+            .iter()
+            .copied()
+            .filter(|f| self.strut_events.contains(f))
+            .collect();
         if strut.is_empty() {
-            return Crossing::Stay(law);
+            return Crossing::Stay(hit);
         }
         let next = self.region_after(m, &strut);
+        m.known = None;
         if next == self.cfg {
-            return Crossing::Stay(law);
+            return Crossing::Stay(hit);
         }
         let mut zero = self.held(m.mode);
-        for f in law {
+        for f in hit {
             if !zero.contains(&f) {
                 zero.push(f);
             }
         }
         m.zero = zero;
-        m.known = None;
         Crossing::Leave(next)
+    }
+
+    /// Whether every event in `hit` is a plane of the strut (the law has nothing to do).
+    pub(super) fn only_strut(&self, hit: &[usize]) -> bool {
+        hit.iter().all(|f| self.strut_events.contains(f))
     }
 }
 

@@ -25,6 +25,24 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
     }
 }
 
+/// A gap of a few rounding units that opens now (a factor just past its zero, moving
+/// away) closes again after the curvature turns it back, ≈ 2 |rate| / m2; the root in the
+/// cancelling form read it as never (the stride then skipped two turns of z_s' on a
+/// dead-band point).
+#[test]
+fn reach_time_of_a_tiny_opening_gap_is_finite() {
+    let (toward, m2) = (-0.025_537_510_667_707_67, 0.379_551_325_704_314_66);
+    for room in [1.084e-19, 1e-300, 1e-12] {
+        let t = reach_time(room, toward, 0.038_716, m2);
+        let turn_back = 2.0 * toward.abs() / m2;
+        assert!(t.is_finite() && t >= turn_back, "room {room}: {t}");
+        assert!(
+            t <= turn_back * (1.0 + 1e-6),
+            "room {room}: {t} vs {turn_back}"
+        );
+    }
+}
+
 /// `reach_time` is a lower bound: a damped two-mode signal whose rate and curvature stay
 /// under the bounds given never closes the gap before it (dense sampling), and the
 /// bound is not trivially small (at least a tenth of the true time here).
