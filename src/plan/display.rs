@@ -28,7 +28,19 @@ fn describe(plan: &Plan) -> String {
                 format!("sine amplitude {} m at {frequency} Hz", plan.height)
             }
         };
-        format!(", {road}, horizon {} s", plan.duration)
+        let v = &plan.base.values;
+        let mut strut = String::new();
+        if plan.struts.stops {
+            strut.push_str(&format!(
+                ", end stops at |z_s − z_u| > {} m ({} N/m)",
+                v[crate::model::Param::StopGap.index()],
+                v[crate::model::Param::KStop.index()]
+            ));
+        }
+        if plan.struts.lift_off {
+            strut.push_str(", the tyre can lift off");
+        }
+        format!(", {road}, horizon {} s{strut}", plan.duration)
     } else {
         String::new()
     };
