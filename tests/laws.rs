@@ -89,55 +89,77 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
         };
         (acc(&m0), acc(&m1))
     };
-    // The acceleration-driven laws' own blend (the consistent θ of their algebraic loop).
+    // An asymmetric damper: while it extends (v_d > 0) its band is rebound_ratio times.
+    let ratio = v[Param::ReboundRatio.index()];
+    let scale = |extending: bool| if extending { ratio } else { 1.0 };
+    let band_values = |extending: bool| {
+        let mut w = *v;
+        w[Param::CMin.index()] *= scale(extending);
+        w[Param::CMax.index()] *= scale(extending);
+        w
+    };
+    // The acceleration-driven laws' own blend (the consistent θ of their algebraic loop)
+    // over the side's band, whose ends' z_s'' follow from the affine A(c).
     let omega = v[Param::OmegaX.index()];
-    let blend = |x: &[f64], h: f64| {
-        let (a0, a1) = accs(x, h);
+    let blend = |x: &[f64], h: f64, extending: bool| {
+        let (a_min, a_max) = accs(x, h);
+        let at = |c: f64| a_min + (c - cmin) / (cmax - cmin) * (a_max - a_min);
+        let k = scale(extending);
+        let (a0, a1) = (at(k * cmin), at(k * cmax));
         let (vs, _, vd) = speeds(x, h);
         match j.law {
             Law::Add => respmap::control::add_blend(a0, a1, vd),
             _ => respmap::control::mixed_blend(a0, a1, vs, vd, omega),
         }
     };
-    let region = |x: &[f64], h: f64| {
+    let region = |x: &[f64], h: f64| -> (Region, bool) {
         let (vs, vu, vd) = speeds(x, h);
+        let extending = ratio != 1.0 && vd > 0.0;
         if matches!(j.law, Law::Add | Law::MixedShAdd) {
-            let theta = blend(x, h);
-            return match theta {
+            let theta = blend(x, h, extending);
+            let r = match theta {
                 0.0 => Region::Min,
                 1.0 => Region::Max,
                 _ => Region::Inside(false, false),
             };
+            return (r, extending);
         }
-        let c = continuous_damper(vs, vu, vd, alpha, v);
-        if c <= cmin {
+        let k = scale(extending);
+        let c = continuous_damper(vs, vu, vd, alpha, &band_values(extending));
+        let r = if c <= k * cmin {
             Region::Min
-        } else if c >= cmax {
+        } else if c >= k * cmax {
             Region::Max
         } else {
             Region::Inside(vs * vd > 0.0, -vu * vd > 0.0)
-        }
+        };
+        (r, extending)
     };
-    let field = |r: Region, x: &[f64], h: f64, out: &mut [f64]| {
+    let field = |(r, extending): (Region, bool), x: &[f64], h: f64, out: &mut [f64]| {
         let d =
             |m: &StateSpace, i: usize| (0..n).map(|k| m.a[(i, k)] * x[k]).sum::<f64>() + m.g[i] * h;
-        let theta = match r {
-            Region::Min => 0.0,
-            Region::Max => 1.0,
-            Region::Inside(..) if matches!(j.law, Law::Add | Law::MixedShAdd) => blend(x, h),
+        let k = scale(extending);
+        // The damper's value, then its place on the affine A(c) between c_min and c_max.
+        let c = match r {
+            Region::Min => k * cmin,
+            Region::Max => k * cmax,
+            Region::Inside(..) if matches!(j.law, Law::Add | Law::MixedShAdd) => {
+                k * (cmin + blend(x, h, extending) * (cmax - cmin))
+            }
             Region::Inside(s_on, g_on) => {
                 let (vs, vu, vd) = speeds(x, h);
                 let f = if s_on { alpha * sky * vs } else { 0.0 }
                     - if g_on { (1.0 - alpha) * gnd * vu } else { 0.0 };
-                (f / vd - cmin) / (cmax - cmin)
+                f / vd
             }
         };
+        let theta = (c - cmin) / (cmax - cmin);
         for i in 0..n {
             let (a, b) = (d(&m0, i), d(&m1, i));
             out[i] = a + theta * (b - a);
         }
     };
-    let step = |r: Region, x: &[f64], t: f64, dt: f64| -> Vec<f64> {
+    let step = |r: (Region, bool), x: &[f64], t: f64, dt: f64| -> Vec<f64> {
         let mut k = vec![vec![0.0; n]; 4];
         let mut y = vec![0.0; n];
         field(r, x, road(t), &mut k[0]);
@@ -170,10 +192,11 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
             Region::Inside(false, true),
             Region::Inside(true, true),
         ];
-        cands
+        [false, true]
             .into_iter()
+            .flat_map(|e| cands.into_iter().map(move |r| (r, e)))
             .find(|&r| region(&step(r, x, 0.0, 1e-9), road(1e-9)) == r)
-            .unwrap_or(Region::Min)
+            .unwrap_or((Region::Min, false))
     };
     let mut r = enter(&x);
     let mut out = vec![];
@@ -211,6 +234,96 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
         out.push(out_of(&x, road(t)));
     }
     out
+}
+
+/// The worst error of the exact states of the masses at `times` against the frozen-region
+/// RK4 (Richardson-extrapolated from two steps), relative to the road's height (velocities
+/// over the motion's time scale; near a resonance, of the motion's own size).
+fn frozen_error(j: &StepJob, times: &[f64]) -> f64 {
+    let hist = step_response(j).unwrap().history(0.05);
+    let col = |name: &str| &hist.columns.iter().find(|c| c.0 == name).unwrap().1;
+    let (coarse, fine) = (frozen_rk4(j, 4e-5, times), frozen_rk4(j, 2e-5, times));
+    let mut worst = 0.0f64;
+    for (k, &t) in times.iter().enumerate() {
+        let row = (t / 0.05).round() as usize;
+        let got = [
+            col("z_s")[row],
+            col("z_u")[row],
+            col("v_s")[row],
+            col("v_u")[row],
+        ];
+        for q in 0..4 {
+            let want = (16.0 * fine[k][q] - coarse[k][q]) / 15.0;
+            // Velocities against the height over the motion's time scale: the body's
+            // (0.1 s), or the sine's period over 2π where that is shorter.
+            let rate = match j.road {
+                respmap::step::RoadShape::Sine { frequency } => {
+                    (2.0 * std::f64::consts::PI * frequency).max(10.0)
+                }
+                _ => 10.0,
+            };
+            // Near a resonance a moving road's motion outgrows it: then its own size
+            // (the step keeps the step's scale).
+            let size = match j.road {
+                respmap::step::RoadShape::Step => 0.0,
+                _ => fine.iter().map(|o| o[q].abs()).fold(0.0, f64::max),
+            };
+            let scale = size.max(if q < 2 { j.height } else { j.height * rate });
+            worst = worst.max((got[q] - want).abs() / scale);
+        }
+    }
+    worst
+}
+
+/// The continuous laws with an asymmetric damper (the band rebound_ratio times while it
+/// extends) against the same independent integrator, which reads the side from v_d and
+/// takes the law on that side's band: 20 random points, ratios 0.4–3, step and bump.
+#[test]
+fn continuous_laws_with_an_asymmetric_damper_meet_the_independent_integrator() {
+    let mut u = uniform(20261216);
+    let times = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
+    let laws = [
+        Law::Skyhook,
+        Law::Groundhook,
+        Law::Hybrid,
+        Law::Add,
+        Law::MixedShAdd,
+    ];
+    let mut worst = 0.0f64;
+    for case in 0..20 {
+        let law = laws[case % 5];
+        let layout = ["shen-isd", "conventional", "series-inerter"][case % 3];
+        let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
+        let road = if case % 2 == 0 {
+            respmap::step::RoadShape::Step
+        } else {
+            respmap::step::RoadShape::Bump {
+                length: r(0.5, 4.0),
+                speed: r(4.0, 25.0),
+            }
+        };
+        let c_min = r(100.0, 1200.0);
+        let ratio = r(0.4, 3.0);
+        let set = [
+            (Param::B, r(50.0, 800.0)),
+            (Param::CMin, c_min),
+            (Param::CMax, c_min + r(300.0, 4000.0)),
+            (Param::CSky, r(500.0, 6000.0)),
+            (Param::CGnd, r(500.0, 6000.0)),
+            (Param::ReboundRatio, ratio),
+        ];
+        let mut j = with_law(layout, law, &set);
+        j.height = r(0.005, 0.05);
+        j.road = road;
+        j.duration = 3.0;
+        let err = frozen_error(&j, &times);
+        worst = worst.max(err);
+        assert!(
+            err <= 1e-9,
+            "{law:?} on {layout}, {road:?}, ratio {ratio}, case {case}: {err:.2e}"
+        );
+    }
+    eprintln!("asymmetric continuous laws against frozen-region RK4: worst {worst:.2e}");
 }
 
 /// The exact continuous laws against the frozen-region RK4 reference (Richardson-extrapolated
@@ -260,8 +373,6 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         j.height = r(0.005, 0.05);
         j.road = road;
         j.duration = 3.0;
-        let hist = step_response(&j).unwrap().history(0.05);
-        let col = |name: &str| &hist.columns.iter().find(|c| c.0 == name).unwrap().1;
         // Every law spends time inside its band (a target mode), not only at its ends.
         let fine_hist = step_response(&j).unwrap().history(1e-3);
         let c_active = &fine_hist
@@ -276,41 +387,12 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
             inside > 10,
             "{law:?} on {layout}, {road:?}: {inside} samples inside the band"
         );
-        let (coarse, fine) = (frozen_rk4(&j, 4e-5, &times), frozen_rk4(&j, 2e-5, &times));
-        for (k, &t) in times.iter().enumerate() {
-            let row = (t / 0.05).round() as usize;
-            let got = [
-                col("z_s")[row],
-                col("z_u")[row],
-                col("v_s")[row],
-                col("v_u")[row],
-            ];
-            for q in 0..4 {
-                let want = (16.0 * fine[k][q] - coarse[k][q]) / 15.0;
-                // Velocities against the height over the motion's time scale: the body's
-                // (0.1 s), or the sine's period over 2π where that is shorter.
-                let rate = match road {
-                    respmap::step::RoadShape::Sine { frequency } => {
-                        (2.0 * std::f64::consts::PI * frequency).max(10.0)
-                    }
-                    _ => 10.0,
-                };
-                // Near a resonance a moving road's motion outgrows it: then its own size
-                // (the step keeps the step's scale).
-                let size = match road {
-                    respmap::step::RoadShape::Step => 0.0,
-                    _ => fine.iter().map(|o| o[q].abs()).fold(0.0, f64::max),
-                };
-                let scale = size.max(if q < 2 { j.height } else { j.height * rate });
-                let err = (got[q] - want).abs() / scale;
-                worst = worst.max(err);
-                assert!(
-                    err <= 1e-9,
-                    "{law:?} on {layout}, {road:?}, case {case}, t = {t}, output {q}: {} against {want} ({err:.2e})",
-                    got[q]
-                );
-            }
-        }
+        let err = frozen_error(&j, &times);
+        worst = worst.max(err);
+        assert!(
+            err <= 1e-9,
+            "{law:?} on {layout}, {road:?}, case {case}: {err:.2e} of the motion's scale"
+        );
     }
     eprintln!(
         "exact continuous laws against frozen-region RK4: worst {worst:.2e} of the motion's scale"

@@ -401,3 +401,60 @@ fn strut_maps_have_no_holes() {
         }
     }
 }
+
+/// An asymmetric damper for every law: a ratio within 1e-9 of 1 gives the symmetric
+/// damper's metrics to 1e-7 (the regions meet continuously), twice the step gives twice
+/// every amplitude, and a map over ratio × law × layout × b has no holes.
+#[test]
+fn every_law_takes_an_asymmetric_damper() {
+    let laws = [
+        Law::Passive,
+        Law::OnOff,
+        Law::Skyhook,
+        Law::Groundhook,
+        Law::Hybrid,
+        Law::Add,
+        Law::MixedShAdd,
+    ];
+    for layout in ["shen-isd", "conventional"] {
+        for law in laws {
+            let base = step_response(&job(layout, law, &[])).unwrap().metrics;
+            let near = job(layout, law, &[(Param::ReboundRatio, 1.0 + 1e-9)]);
+            let m = step_response(&near).unwrap().metrics;
+            for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+                let (a, b) = (metric(&m, name), metric(&base, name));
+                assert!(
+                    (a - b).abs() <= 1e-7 * b.abs(),
+                    "{layout} {law:?} {name}: {a} vs {b}"
+                );
+            }
+            let mut one = job(layout, law, &[(Param::ReboundRatio, 2.5)]);
+            let m1 = step_response(&one).unwrap().metrics;
+            one.height *= 2.0;
+            let m2 = step_response(&one).unwrap().metrics;
+            for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
+                let (a, b) = (metric(&m2, name), 2.0 * metric(&m1, name));
+                assert!(
+                    (a - b).abs() <= 1e-10 * b.abs(),
+                    "{layout} {law:?} {name} ×2: {a} vs {b}"
+                );
+            }
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\nspeed = 10.0\n[time]\nduration = 2.0\n[sweep]\nrebound_ratio = [0.5, 2.5]\nlaw = [\"passive\", \"on-off\", \"skyhook\", \"groundhook\", \"hybrid\", \"add\", \"mixed-sh-add\"]\nlayout = [\"shen-isd\", \"conventional\"]\nb = [0.0, 500.0]\n",
+    );
+    run_args(&spec, dir.path(), &[]).success();
+    let t = respmap::report::parquet::read_parquet(&dir.path().join("r/time.parquet")).unwrap();
+    let status = match &t.columns.iter().find(|c| c.name == "status").unwrap().data {
+        respmap::report::parquet::ColData::Str(v) => v.clone(),
+        _ => unreachable!(),
+    };
+    assert!(
+        status.iter().all(|s| s.as_deref() == Some("ok")),
+        "{status:?}"
+    );
+}

@@ -477,9 +477,8 @@ fn check_delay(plan: &Plan, set: bool) -> Result<()> {
     Ok(())
 }
 
-/// An asymmetric damper (rebound_ratio ≠ 1) is built for the passive law on the time job's
-/// deterministic roads: the frequency and random-road jobs are linear in a symmetric damper,
-/// and the semi-active laws' tables do not take it yet.
+/// An asymmetric damper (rebound_ratio ≠ 1) belongs to the time job's deterministic roads
+/// (every law): the frequency and random-road jobs are linear in a symmetric damper.
 fn check_rebound(plan: &Plan) -> Result<()> {
     let base = plan.base.values[Param::ReboundRatio.index()];
     let swept = plan.axes.iter().find_map(|a| match &a.values {
@@ -498,19 +497,6 @@ fn check_rebound(plan: &Plan) -> Result<()> {
     } else {
         "model.rebound_ratio"
     };
-    let laws: Vec<Law> = match plan.axes.iter().find_map(|a| match &a.values {
-        AxisValues::Law(v) => Some(v.clone()),
-        _ => None,
-    }) {
-        Some(v) => v,
-        None => vec![plan.base.law],
-    };
-    if let Some(l) = laws.iter().find(|&&l| l != Law::Passive) {
-        return Err(key_err(
-            key,
-            format!("an asymmetric damper is exact for the passive law only so far; the {} law takes rebound_ratio = 1", l.name()),
-        ));
-    }
     if plan.frequency.is_some() || plan.rms.is_some() || plan.random_time.is_some() || !plan.time {
         return Err(key_err(
             key,

@@ -68,6 +68,13 @@ impl Struts {
     }
 }
 
+impl StepJob {
+    /// The damper differs between extension and compression (rebound_ratio ≠ 1).
+    pub fn asymmetric(&self) -> bool {
+        self.values[crate::model::Param::ReboundRatio.index()] != 1.0
+    }
+}
+
 /// One time-domain job.
 #[derive(Clone, Debug)]
 pub struct StepJob {

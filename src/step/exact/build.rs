@@ -60,12 +60,15 @@ fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
 impl Sim {
     pub(super) fn new(job: &StepJob, phase: &Phase, cfg: Cfg) -> Result<Sim, SimError> {
         let v = &job.values;
-        let rebound = v[Param::ReboundRatio.index()];
-        let asymmetric = job.law == Law::Passive && rebound != 1.0;
+        // An asymmetric damper extending: every value the law can take, times the ratio.
+        let side = if cfg.extend {
+            v[Param::ReboundRatio.index()]
+        } else {
+            1.0
+        };
         let dampers = match job.law {
-            Law::Passive if asymmetric => vec![v[Param::C.index()], rebound * v[Param::C.index()]],
-            Law::Passive => vec![v[Param::C.index()]],
-            _ => vec![v[Param::CMin.index()], v[Param::CMax.index()]],
+            Law::Passive => vec![side * v[Param::C.index()]],
+            _ => vec![side * v[Param::CMin.index()], side * v[Param::CMax.index()]],
         };
         let h = phase.h;
         let load = static_load(job);
@@ -164,14 +167,10 @@ impl Sim {
         }
         // A continuous law with a closed band is the passive damper at c_min, and so is one
         // whose damper carries no force to the masses (the seed's branch at b = 0).
+        let blind_branch = blind || (dampers.len() == 2 && masses_blind(&pm, h));
         let closed = dampers.len() == 2
-            && !asymmetric
-            && (dampers[1] <= dampers[0] || (job.law.continuous() && masses_blind(&pm, h)));
-        let pwl = if asymmetric {
-            Some(PwlLaw::rebound()).filter(|_| !blind && !masses_blind(&pm, h))
-        } else {
-            PwlLaw::of(job.law, v).filter(|_| !closed)
-        };
+            && (dampers[1] <= dampers[0] || (job.law.continuous() && blind_branch));
+        let pwl = PwlLaw::of(job.law, v).filter(|_| !closed);
         let law = if blind || (closed && job.law.continuous()) {
             Law::Passive
         } else {
@@ -193,11 +192,21 @@ impl Sim {
             _ => vec![ZS1, VREL],
         };
         let mut events = events;
+        // The asymmetric damper's plane: its own stroke rate (as each mode has it: on a
+        // node without inertia its sign does not depend on the damper's value).
+        let stroke_rate = match job.layout.controlled_damper() {
+            Some(e) if job.asymmetric() && !blind => Some(match stroke(e)? {
+                Rate::Of(disp) => (fdef(&disp, 0.0, 1), fdef(&disp, 0.0, 2)),
+                Rate::Row(row, cst) => (fdef(&row, cst, 0), fdef(&row, 0.0, 1)),
+            }),
+            _ => None,
+        };
         let (strut_fns, strut_events) = strut_functionals(
             job,
             law == Law::OnOff,
             (&travel, (pos_u[NODE_S] - pos_u[NODE_U]) * h),
             (&kt_zu, tyre * (pos_u[NODE_U] * h - h) - load),
+            stroke_rate,
             &mut fdefs,
         );
         events.extend(&strut_events);
@@ -243,9 +252,7 @@ impl Sim {
         }
         if let Some(t) = pwl {
             sim.slide = sim.slide_data(&job.layout);
-            if !t.rebound {
-                sim.target_modes(&t, &events)?;
-            }
+            sim.target_modes(&t, &events)?;
             sim.pwl = Some(t);
         }
         sim.delta = probe_step(&sim.modes, job.duration);
@@ -831,17 +838,19 @@ fn strut_state(job: &StepJob, cfg: Cfg, load: f64) -> StrutState {
 
 /// The strut's switching functionals, after the law's (the on-off law's placeholders
 /// first, so that its sliding modes find them at the same index): the stop planes
-/// d ∓ gap (their slope is the travel's rate) and the contact plane k_t (z_u − z_r) −
-/// load with its own rate. Returns their indices and the events.
+/// d ∓ gap (their slope is the travel's rate), the contact plane k_t (z_u − z_r) − load
+/// with its own rate, and an asymmetric damper's stroke rate with its slope. Returns their
+/// indices and the events.
 fn strut_functionals(
     job: &StepJob,
     on_off: bool,
     (travel, travel_c): (&[f64], f64),
     (tyre, tyre_c): (&[f64], f64),
+    stroke_rate: Option<(FDef, FDef)>,
     fdefs: &mut Vec<FDef>,
 ) -> (StrutFns, Vec<usize>) {
     let mut fns = StrutFns::default();
-    if !job.struts.any() {
+    if !job.struts.any() && stroke_rate.is_none() {
         return (fns, vec![]);
     }
     if on_off {
@@ -868,6 +877,14 @@ fn strut_functionals(
         fdefs.push(fd);
         fdefs.push(fdef(tyre, 0.0, 1));
         fns.contact = Some(at);
+        events.push(at);
+    }
+    if let Some((mut rate, slope)) = stroke_rate {
+        let at = fdefs.len();
+        rate.slope = Some(at + 1);
+        fdefs.push(rate);
+        fdefs.push(slope);
+        fns.side = Some(at);
         events.push(at);
     }
     (fns, events)

@@ -79,10 +79,6 @@ pub(super) struct PwlLaw {
     pub(super) add: bool,
     /// ω_x of mixed SH–ADD (0 for ADD), 1/s.
     pub(super) omega: f64,
-    /// The passive asymmetric damper: c in compression (mode 0), rebound_ratio × c while it
-    /// extends (mode 1), on the one plane v_d = 0. The force c v_d is zero there on both
-    /// sides, so the field is continuous.
-    pub(super) rebound: bool,
 }
 
 impl PwlLaw {
@@ -96,14 +92,12 @@ impl PwlLaw {
                 terms: false,
                 add: false,
                 omega: 0.0,
-                rebound: false,
             }),
             Law::Groundhook => Some(PwlLaw {
                 targets: vec![Target { ws: 0.0, wu: -gnd }],
                 terms: false,
                 add: false,
                 omega: 0.0,
-                rebound: false,
             }),
             Law::Add | Law::MixedShAdd => Some(PwlLaw {
                 targets: vec![],
@@ -113,7 +107,6 @@ impl PwlLaw {
                     Law::MixedShAdd => v[Param::OmegaX.index()],
                     _ => 0.0,
                 },
-                rebound: false,
             }),
             // At its ends hybrid is skyhook or groundhook, table and all.
             Law::Hybrid if v[Param::Alpha.index()] == 1.0 => PwlLaw::of(Law::Skyhook, v),
@@ -133,7 +126,6 @@ impl PwlLaw {
                     terms: true,
                     add: false,
                     omega: 0.0,
-                    rebound: false,
                 })
             }
             _ => None,
@@ -159,24 +151,10 @@ impl PwlLaw {
     }
 
     /// The law's piece for the signs of its functionals just after an instant.
-    /// The passive asymmetric damper's table (its one functional is v_d).
-    pub(super) fn rebound() -> PwlLaw {
-        PwlLaw {
-            targets: vec![],
-            terms: false,
-            add: false,
-            omega: 0.0,
-            rebound: true,
-        }
-    }
-
     pub(super) fn piece(&self, s: &[f64]) -> Piece {
         let sd = s[0];
         if sd == 0.0 {
             return Piece::Min;
-        }
-        if self.rebound {
-            return if sd > 0.0 { Piece::Max } else { Piece::Min };
         }
         if self.add {
             return if s[1] * sd <= 0.0 {

@@ -126,15 +126,19 @@ fn phases(job: &StepJob) -> Vec<Phase> {
 struct Cfg {
     stop: i8,
     air: bool,
+    /// An asymmetric damper extending (its values times rebound_ratio) or in compression.
+    extend: bool,
 }
 
 /// The strut's switching functionals in an engine's list: the stop planes d − gap (`hi`)
-/// and d + gap (`lo`), and the contact plane k_t (z_u − z_r) − load (`contact`).
+/// and d + gap (`lo`), the contact plane k_t (z_u − z_r) − load (`contact`), and the
+/// asymmetric damper's stroke rate (`side`).
 #[derive(Clone, Copy, Debug, Default)]
 struct StrutFns {
     hi: Option<usize>,
     lo: Option<usize>,
     contact: Option<usize>,
+    side: Option<usize>,
 }
 
 /// Runs a job's phases in turn, carrying the state (the network's part of it) and the
@@ -179,7 +183,7 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
                 }
                 // Just after t = 0 the road may already hold the strut in another region
                 // (a drop deeper than the tyre's static deflection lifts the wheel).
-                if m.t == 0.0 && job.struts.any() {
+                if m.t == 0.0 && (job.struts.any() || job.asymmetric()) {
                     let first = sim.region_after(m, &[]);
                     if first != cfg {
                         m.enter(cfg, first);
@@ -198,6 +202,10 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
             match next {
                 Some(c) => {
                     m.enter(cfg, c);
+                    // The passive damper's regimes are its two sides.
+                    if job.law == Law::Passive && c.extend != cfg.extend {
+                        m.metrics.switches += 1;
+                    }
                     cfg = c;
                 }
                 None => break,

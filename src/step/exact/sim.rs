@@ -24,37 +24,57 @@ impl Sim {
             .borrow_mut();
         let first = d.first;
         for k in first..=d.max_order() {
-            let (r, c, ra, ca) = d.order(k, &md.a, &md.g);
             if k == first && skip_value {
                 continue;
             }
-            let (y, tol) = if md.xss_valid {
-                // Around the equilibrium: r_k (x − xss) plus the value there (zero for a
-                // derivative), free of the cancellation of the absolute positions, so a
-                // decayed motion keeps its signs down to the state's resolution.
-                let at_eq = if k == 0 { c + dot(r, &md.xss) } else { 0.0 };
-                let (mut y, mut dev, mut abs) = (at_eq, at_eq.abs(), ca);
-                for j in 0..x.len() {
-                    let dj = x[j] - md.xss[j];
-                    y += r[j] * dj;
-                    dev += ra[j] * dj.abs();
-                    abs += ra[j] * x[j].abs();
-                }
-                (y, SIGN_TOLERANCE * dev + SIGN_ROUNDING * abs)
-            } else {
-                let mut y = c;
-                let mut scale = ca;
-                for j in 0..x.len() {
-                    y += r[j] * x[j];
-                    scale += ra[j] * x[j].abs();
-                }
-                (y, SIGN_TOLERANCE * scale)
-            };
+            let (y, tol) = Self::order_value(md, &mut d, k, x);
             if y.abs() > tol {
                 return sign(y);
             }
         }
         0.0
+    }
+
+    /// Whether functional `fi` is zero at x under mode `m` to its rounding (the tolerance
+    /// of [`Sim::sign_after`]): a plane the state is on although its root was not the one
+    /// that ended the segment (two planes that coincide, found a few ulps apart).
+    pub(super) fn on_plane(&self, fi: usize, m: usize, x: &[f64]) -> bool {
+        let md = self.mode(m);
+        let mut d = md.ders[fi]
+            .as_ref()
+            .expect("derivative rows exist for the events")
+            .borrow_mut();
+        let first = d.first;
+        let (y, tol) = Self::order_value(md, &mut d, first, x);
+        y.abs() <= tol
+    }
+
+    /// The k-th derivative of a functional at x and the tolerance below which it counts
+    /// as zero.
+    fn order_value(md: &Mode, d: &mut DerRows, k: usize, x: &[f64]) -> (f64, f64) {
+        let (r, c, ra, ca) = d.order(k, &md.a, &md.g);
+        if md.xss_valid {
+            // Around the equilibrium: r_k (x − xss) plus the value there (zero for a
+            // derivative), free of the cancellation of the absolute positions, so a
+            // decayed motion keeps its signs down to the state's resolution.
+            let at_eq = if k == 0 { c + dot(r, &md.xss) } else { 0.0 };
+            let (mut y, mut dev, mut abs) = (at_eq, at_eq.abs(), ca);
+            for j in 0..x.len() {
+                let dj = x[j] - md.xss[j];
+                y += r[j] * dj;
+                dev += ra[j] * dj.abs();
+                abs += ra[j] * x[j].abs();
+            }
+            (y, SIGN_TOLERANCE * dev + SIGN_ROUNDING * abs)
+        } else {
+            let mut y = c;
+            let mut scale = ca;
+            for j in 0..x.len() {
+                y += r[j] * x[j];
+                scale += ra[j] * x[j].abs();
+            }
+            (y, SIGN_TOLERANCE * scale)
+        }
     }
 
     /// The law's choice of mode at an instant where factors may be zero (`crossed`), with
@@ -436,6 +456,7 @@ impl Sim {
         Cfg {
             stop,
             air: sign(self.strut_fns.contact) > 0.0,
+            extend: sign(self.strut_fns.side) > 0.0,
         }
     }
 
@@ -446,7 +467,23 @@ impl Sim {
     /// The planes stay in the zero set of the instant (the whole `hit` where it stays, the
     /// held factor and `hit` in `m.zero` where it leaves), so the next segment reads their
     /// signs from their derivatives, not from the rounding of their values at the plane.
-    pub(super) fn strut_crossing(&self, m: &mut March, hit: Vec<usize>) -> Crossing {
+    ///
+    /// A plane of the other kind that the state is on at the instant (a law factor and the
+    /// asymmetric damper's stroke rate can be one surface) counts as crossed with them.
+    pub(super) fn strut_crossing(&self, m: &mut March, mut hit: Vec<usize>) -> Crossing {
+        if self.strut_events.is_empty() {
+            return Crossing::Stay(hit);
+        }
+        let strut_hit = hit.iter().any(|f| self.strut_events.contains(f));
+        let others: Vec<usize> = self
+            .mode(m.mode)
+            .events
+            .iter()
+            .copied()
+            .filter(|f| !hit.contains(f) && self.strut_events.contains(f) != strut_hit)
+            .filter(|&f| self.on_plane(f, m.mode, &m.x))
+            .collect();
+        hit.extend(others);
         let strut: Vec<usize> = hit
             .iter()
             .copied()
