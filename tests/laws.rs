@@ -159,21 +159,8 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
             out[i] = a + theta * (b - a);
         }
     };
-    let step = |r: (Region, bool), x: &[f64], t: f64, dt: f64| -> Vec<f64> {
-        let mut k = vec![vec![0.0; n]; 4];
-        let mut y = vec![0.0; n];
-        field(r, x, road(t), &mut k[0]);
-        for s in 1..4 {
-            let c = if s == 3 { dt } else { 0.5 * dt };
-            let (done, rest) = k.split_at_mut(s);
-            for i in 0..n {
-                y[i] = x[i] + c * done[s - 1][i];
-            }
-            field(r, &y, road(t + c), &mut rest[0]);
-        }
-        (0..n)
-            .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
-            .collect()
+    let step = |r: (Region, bool), x: &[f64], t: f64, dt: f64| {
+        rk4_step(x, t, dt, |y, s, out| field(r, y, road(s), out))
     };
     let out_of = |x: &[f64], h: f64| {
         let p = |i: usize| (0..n).map(|k| m0.pos[(i, k)] * x[k]).sum::<f64>() + m0.pos_u[i] * h;
@@ -182,8 +169,7 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
     };
     // Just after t = 0 the road has stepped and the state is at rest: the region comes from
     // a tiny step under each candidate (the one that stays in its own region).
-    let mut x = vec![0.0; n];
-    let mut t = 0.0;
+    let x = vec![0.0; n];
     let enter = |x: &[f64]| {
         let cands = [
             Region::Min,
@@ -198,43 +184,32 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
             .find(|&r| region(&step(r, x, 0.0, 1e-9), road(1e-9)) == r)
             .unwrap_or((Region::Min, false))
     };
-    let mut r = enter(&x);
-    let mut out = vec![];
-    // No step straddles the end of a bump, where the road's curvature jumps.
-    let kink = match j.road {
-        respmap::step::RoadShape::Bump { length, speed } => length / speed,
-        _ => f64::INFINITY,
-    };
-    for &stop in times {
-        while t < stop {
-            let mut len = dt.min(stop - t);
-            if t < kink && t + len > kink {
-                len = kink - t;
-            }
-            let next = step(r, &x, t, len);
-            if region(&next, road(t + len)) != r {
-                let (mut lo, mut hi) = (0.0, len);
-                for _ in 0..80 {
-                    let mid = 0.5 * (lo + hi);
-                    if region(&step(r, &x, t, mid), road(t + mid)) == r {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                // Just past the change, in the region the motion entered.
-                x = step(r, &x, t, hi);
-                t += hi;
-                r = region(&x, road(t));
-                continue;
-            }
-            x = next;
-            t += len;
-        }
-        out.push(out_of(&x, road(t)));
-    }
-    out
+    let r = enter(&x);
+    frozen_march(
+        x,
+        r,
+        dt,
+        kink_of(j.road),
+        times,
+        step,
+        |x, t| region(x, road(t)),
+        |_, _, _| {},
+    )
+    .iter()
+    .zip(times)
+    .map(|(x, &t)| out_of(x, road(t)))
+    .collect()
 }
+
+/// The continuous laws, and the instants where their states are compared.
+const CONTINUOUS: [Law; 5] = [
+    Law::Skyhook,
+    Law::Groundhook,
+    Law::Hybrid,
+    Law::Add,
+    Law::MixedShAdd,
+];
+const SAMPLE_TIMES: [f64; 7] = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
 
 /// The worst error of the exact states of the masses at `times` against the frozen-region
 /// RK4 (Richardson-extrapolated from two steps), relative to the road's height (velocities
@@ -281,14 +256,7 @@ fn frozen_error(j: &StepJob, times: &[f64]) -> f64 {
 #[test]
 fn continuous_laws_with_an_asymmetric_damper_meet_the_independent_integrator() {
     let mut u = uniform(20261216);
-    let times = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
-    let laws = [
-        Law::Skyhook,
-        Law::Groundhook,
-        Law::Hybrid,
-        Law::Add,
-        Law::MixedShAdd,
-    ];
+    let (times, laws) = (SAMPLE_TIMES, CONTINUOUS);
     let mut worst = 0.0f64;
     for case in 0..20 {
         let law = laws[case % 5];
@@ -334,15 +302,8 @@ fn continuous_laws_with_an_asymmetric_damper_meet_the_independent_integrator() {
 #[test]
 fn continuous_laws_meet_an_independent_integrator_at_random_points() {
     let mut u = uniform(20261215);
-    let times = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
+    let (times, laws) = (SAMPLE_TIMES, CONTINUOUS);
     let mut worst = 0.0f64;
-    let laws = [
-        Law::Skyhook,
-        Law::Groundhook,
-        Law::Hybrid,
-        Law::Add,
-        Law::MixedShAdd,
-    ];
     // The step, and the roads that move: a bump (its end inside the horizon) and a sine.
     for case in 0..90 {
         let law = laws[case % 5];
@@ -630,14 +591,5 @@ fn switching_maps_have_no_holes() {
                 .unwrap();
             assert!((zs[k].unwrap() - 0.020881).abs() < 5e-7, "{:?}", zs[k]);
         }
-    }
-}
-
-fn str_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<String> {
-    match &t.columns.iter().find(|c| c.name == name).unwrap().data {
-        respmap::report::parquet::ColData::Str(v) => {
-            v.iter().map(|s| s.clone().unwrap_or_default()).collect()
-        }
-        other => panic!("{name} is not text: {other:?}"),
     }
 }

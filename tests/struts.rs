@@ -90,82 +90,49 @@ fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
                 + e_u[i] * tyre;
         }
     };
-    let step = |r: Region, x: &[f64], t: f64, dt: f64| -> Vec<f64> {
-        let mut k = vec![vec![0.0; n]; 4];
-        let mut y = vec![0.0; n];
-        field(r, x, road(t), &mut k[0]);
-        for s in 1..4 {
-            let c = if s == 3 { dt } else { 0.5 * dt };
-            let (done, rest) = k.split_at_mut(s);
-            for i in 0..n {
-                y[i] = x[i] + c * done[s - 1][i];
-            }
-            field(r, &y, road(t + c), &mut rest[0]);
-        }
-        (0..n)
-            .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
-            .collect()
+    let step = |r: Region, x: &[f64], t: f64, dt: f64| {
+        rk4_step(x, t, dt, |y, s, out| field(r, y, road(s), out))
     };
-    let kink = match j.road {
-        RoadShape::Bump { length, speed } => length / speed,
-        _ => f64::INFINITY,
-    };
-    let mut x = vec![0.0; n];
-    let mut t = 0.0;
+    let x = vec![0.0; n];
     // Just after t = 0: the region a tiny step stays in.
-    let mut r = region(&step((0, false), &x, 0.0, 1e-9), road(1e-9));
-    let mut r_ref = Reference {
-        samples: vec![],
-        air_time: 0.0,
-        lift_offs: u64::from(r.1),
-        stop_hits: u64::from(r.0 != 0),
-    };
-    let entered = |from: Region, to: Region, rr: &mut Reference| {
-        rr.lift_offs += u64::from(to.1 && !from.1);
-        rr.stop_hits += u64::from(to.0 != 0 && from.0 == 0);
-    };
-    for &stop in times {
-        while t < stop {
-            let mut len = dt.min(stop - t);
-            if t < kink && t + len > kink {
-                len = kink - t;
+    let r = region(&step((0, false), &x, 0.0, 1e-9), road(1e-9));
+    let mut air_time = 0.0;
+    let (mut lift_offs, mut stop_hits) = (u64::from(r.1), u64::from(r.0 != 0));
+    let states = frozen_march(
+        x,
+        r,
+        dt,
+        kink_of(j.road),
+        times,
+        step,
+        |x, t| region(x, road(t)),
+        |from: Region, to: Region, len| {
+            if from.1 {
+                air_time += len;
             }
-            let next = step(r, &x, t, len);
-            if region(&next, road(t + len)) != r {
-                let (mut lo, mut hi) = (0.0, len);
-                for _ in 0..80 {
-                    let mid = 0.5 * (lo + hi);
-                    if region(&step(r, &x, t, mid), road(t + mid)) == r {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                x = step(r, &x, t, hi);
-                if r.1 {
-                    r_ref.air_time += hi;
-                }
-                t += hi;
-                let to = region(&x, road(t));
-                entered(r, to, &mut r_ref);
-                r = to;
-                continue;
-            }
-            if r.1 {
-                r_ref.air_time += len;
-            }
-            x = next;
-            t += len;
-        }
-        let h = road(t);
-        r_ref.samples.push([
-            pos(NODE_S, &x, h),
-            pos(NODE_U, &x, h),
-            vel(NODE_S, &x, h),
-            vel(NODE_U, &x, h),
-        ]);
+            lift_offs += u64::from(to.1 && !from.1);
+            stop_hits += u64::from(to.0 != 0 && from.0 == 0);
+        },
+    );
+    let samples = states
+        .iter()
+        .zip(times)
+        .map(|(x, &t)| {
+            let h = road(t);
+            [
+                pos(NODE_S, x, h),
+                pos(NODE_U, x, h),
+                vel(NODE_S, x, h),
+                vel(NODE_U, x, h),
+            ]
+        })
+        .collect();
+    Reference {
+        samples,
+        air_time,
+        lift_offs,
+        stop_hits,
     }
-    r_ref
 }
 
 /// The exact engine's (z_s, z_u, z_s', z_u') at multiples of `dt` from its history.
@@ -380,16 +347,7 @@ fn strut_maps_have_no_holes() {
         "s.toml",
         "name = \"s\"\n[model]\nstop_gap = 0.03\nk_stop = 5e5\ntyre_lift_off = true\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\n[time]\nduration = 2.0\n[sweep]\nlaw = [\"passive\", \"on-off\", \"skyhook\", \"groundhook\", \"hybrid\", \"add\", \"mixed-sh-add\"]\nlayout = [\"shen-isd\", \"conventional\"]\nbump_speed = [2.0, 30.0]\nb = [0.0, 500.0]\n",
     );
-    run_args(&spec, dir.path(), &[]).success();
-    let t = respmap::report::parquet::read_parquet(&dir.path().join("s/time.parquet")).unwrap();
-    let status = match &t.columns.iter().find(|c| c.name == "status").unwrap().data {
-        respmap::report::parquet::ColData::Str(v) => v.clone(),
-        _ => unreachable!(),
-    };
-    assert!(
-        status.iter().all(|s| s.as_deref() == Some("ok")),
-        "{status:?}"
-    );
+    let t = every_row_ok(&spec, dir.path(), "s");
     let speed = f64_col(&t, "bump_speed");
     let air = f64_col(&t, "contact_loss_time");
     for (s, a) in speed.iter().zip(&air) {
@@ -447,14 +405,15 @@ fn every_law_takes_an_asymmetric_damper() {
         "r.toml",
         "name = \"r\"\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\nspeed = 10.0\n[time]\nduration = 2.0\n[sweep]\nrebound_ratio = [0.5, 2.5]\nlaw = [\"passive\", \"on-off\", \"skyhook\", \"groundhook\", \"hybrid\", \"add\", \"mixed-sh-add\"]\nlayout = [\"shen-isd\", \"conventional\"]\nb = [0.0, 500.0]\n",
     );
-    run_args(&spec, dir.path(), &[]).success();
-    let t = respmap::report::parquet::read_parquet(&dir.path().join("r/time.parquet")).unwrap();
-    let status = match &t.columns.iter().find(|c| c.name == "status").unwrap().data {
-        respmap::report::parquet::ColData::Str(v) => v.clone(),
-        _ => unreachable!(),
-    };
-    assert!(
-        status.iter().all(|s| s.as_deref() == Some("ok")),
-        "{status:?}"
-    );
+    every_row_ok(&spec, dir.path(), "r");
+}
+
+/// Runs `spec` (named `name`) into `out` and checks that every row of its time map is `ok`.
+fn every_row_ok(spec: &Path, out: &Path, name: &str) -> respmap::report::parquet::ParquetIn {
+    run_args(spec, out, &[]).success();
+    let t =
+        respmap::report::parquet::read_parquet(&out.join(format!("{name}/time.parquet"))).unwrap();
+    let status = str_col(&t, "status");
+    assert!(status.iter().all(|s| s == "ok"), "{status:?}");
+    t
 }

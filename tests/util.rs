@@ -145,3 +145,93 @@ pub fn spec_files() -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// The march of the tests' region-frozen integrators: steps of `dt` under the region of
+/// the step's start (none straddles `kink`, where the road's curvature jumps), each region
+/// change located by bisection on the step's length and the march continued just past it.
+/// `on(from, to, len)` sees every step taken (to = from) and every change. Returns the
+/// state at each of `times`.
+#[allow(clippy::too_many_arguments)]
+pub fn frozen_march<R: Copy + PartialEq>(
+    mut x: Vec<f64>,
+    mut r: R,
+    dt: f64,
+    kink: f64,
+    times: &[f64],
+    step: impl Fn(R, &[f64], f64, f64) -> Vec<f64>,
+    region: impl Fn(&[f64], f64) -> R,
+    mut on: impl FnMut(R, R, f64),
+) -> Vec<Vec<f64>> {
+    let mut t = 0.0;
+    let mut out = vec![];
+    for &stop in times {
+        while t < stop {
+            let mut len = dt.min(stop - t);
+            if t < kink && t + len > kink {
+                len = kink - t;
+            }
+            let next = step(r, &x, t, len);
+            if region(&next, t + len) != r {
+                let (mut lo, mut hi) = (0.0, len);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if region(&step(r, &x, t, mid), t + mid) == r {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                // Just past the change, in the region the motion entered.
+                x = step(r, &x, t, hi);
+                t += hi;
+                let to = region(&x, t);
+                on(r, r, hi);
+                on(r, to, 0.0);
+                r = to;
+                continue;
+            }
+            on(r, r, len);
+            x = next;
+            t += len;
+        }
+        out.push(x.clone());
+    }
+    out
+}
+
+/// A map's text column (nulls as empty strings).
+pub fn str_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<String> {
+    match &t.columns.iter().find(|c| c.name == name).unwrap().data {
+        respmap::report::parquet::ColData::Str(v) => {
+            v.iter().map(|s| s.clone().unwrap_or_default()).collect()
+        }
+        other => panic!("{name} is not text: {other:?}"),
+    }
+}
+
+/// The bump road over `length` m at `speed` m/s, and the instant its curvature jumps.
+pub fn kink_of(road: respmap::step::RoadShape) -> f64 {
+    match road {
+        respmap::step::RoadShape::Bump { length, speed } => length / speed,
+        _ => f64::INFINITY,
+    }
+}
+
+/// One classical RK4 step of `x' = f(x, t)` (f writes x' into its last argument).
+pub fn rk4_step(x: &[f64], t: f64, dt: f64, f: impl Fn(&[f64], f64, &mut [f64])) -> Vec<f64> {
+    let n = x.len();
+    let mut k = vec![vec![0.0; n]; 4];
+    let mut y = vec![0.0; n];
+    f(x, t, &mut k[0]);
+    for s in 1..4 {
+        let c = if s == 3 { dt } else { 0.5 * dt };
+        let (done, rest) = k.split_at_mut(s);
+        for i in 0..n {
+            y[i] = x[i] + c * done[s - 1][i];
+        }
+        f(&y, t + c, &mut rest[0]);
+    }
+    (0..n)
+        .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
+        .collect()
+}
