@@ -297,7 +297,8 @@ fn an_undamped_strut_conserves_energy_through_stops_and_flight() {
 }
 
 /// A strut that never leaves its free region changes nothing: stops beyond the travel and
-/// a tyre that stays down give every law's metrics as without them, with zero counts.
+/// a tyre that stays down give every law's metrics as without them (the delayed on-off
+/// damper too), with zero counts.
 #[test]
 fn a_strut_that_stays_free_changes_nothing() {
     for layout in ["shen-isd", "conventional"] {
@@ -336,16 +337,18 @@ fn a_strut_that_stays_free_changes_nothing() {
     }
 }
 
-/// Every law runs through stops and flight (on-off slides inside a stop's region): a
-/// map of bump speed × b × law with both, from a spec, has no holes, and the counts are
-/// where the physics puts them (no lift-off at walking pace, lift-offs at 30 m/s).
+/// Every law runs through stops and flight (on-off slides inside a stop's region), with
+/// a symmetric and an asymmetric damper: a map of bump speed × b × law × rebound_ratio with
+/// both, from a spec, has no holes, and the counts are where the physics puts them (no
+/// lift-off at walking pace, lift-offs at 30 m/s). So has the delayed on-off damper at
+/// wheel hop on a sine.
 #[test]
 fn strut_maps_have_no_holes() {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(
         dir.path(),
         "s.toml",
-        "name = \"s\"\n[model]\nstop_gap = 0.03\nk_stop = 5e5\ntyre_lift_off = true\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\n[time]\nduration = 2.0\n[sweep]\nlaw = [\"passive\", \"on-off\", \"skyhook\", \"groundhook\", \"hybrid\", \"add\", \"mixed-sh-add\"]\nlayout = [\"shen-isd\", \"conventional\"]\nbump_speed = [2.0, 30.0]\nb = [0.0, 500.0]\n",
+        "name = \"s\"\n[model]\nstop_gap = 0.03\nk_stop = 5e5\ntyre_lift_off = true\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\n[time]\nduration = 2.0\n[sweep]\nlaw = [\"passive\", \"on-off\", \"skyhook\", \"groundhook\", \"hybrid\", \"add\", \"mixed-sh-add\"]\nlayout = [\"shen-isd\", \"conventional\"]\nbump_speed = [2.0, 30.0]\nb = [0.0, 500.0]\nrebound_ratio = [1.0, 2.0]\n",
     );
     let t = every_row_ok(&spec, dir.path(), "s");
     let speed = f64_col(&t, "bump_speed");
@@ -358,6 +361,23 @@ fn strut_maps_have_no_holes() {
             assert!(a > 0.0, "30 m/s over a 5 cm bump lifts the wheel");
         }
     }
+    let delayed = write(
+        dir.path(),
+        "d.toml",
+        "name = \"d\"\n[model]\nstop_gap = 0.02\nk_stop = 5e5\ntyre_lift_off = true\n[control]\nlaw = \"on-off\"\ndelay = 0.015\n[road]\nkind = \"sine\"\namplitude = 0.03\nfrequency = 11.0\n[time]\nduration = 2.0\n[sweep]\nlayout = [\"shen-isd\", \"conventional\"]\nb = [0.0, 220.0, 500.0]\n",
+    );
+    let t = every_row_ok(&delayed, dir.path(), "d");
+    let ups = match &t
+        .columns
+        .iter()
+        .find(|c| c.name == "lift_offs")
+        .unwrap()
+        .data
+    {
+        respmap::report::parquet::ColData::I64(v) => v.clone(),
+        _ => unreachable!(),
+    };
+    assert!(ups.iter().all(|n| n.unwrap() > 0), "{ups:?}");
 }
 
 /// An asymmetric damper for every law: a ratio within 1e-9 of 1 gives the symmetric
