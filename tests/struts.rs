@@ -21,27 +21,39 @@ fn strut_job(layout: &str, law: Law, road: RoadShape, height: f64, gap: f64) -> 
 }
 
 /// What the reference integrator reports: (z_s, z_u, z_s', z_u') at the sample times, the
-/// time off the road, the lift-offs and the stop entries.
+/// time off the road, the lift-offs, the stop entries and the changes of the applied damper.
 struct Reference {
     samples: Vec<[f64; 4]>,
     air_time: f64,
     lift_offs: u64,
     stop_hits: u64,
+    switches: u64,
 }
 
-/// The strut's region: the stop's side (1 extended past the gap, −1 compressed past it)
-/// and whether the tyre is off the road.
-type Region = (i8, bool);
+/// The strut's region: the stop's side (1 extended past the gap, −1 compressed past it),
+/// whether the tyre is off the road, and the on-off law's demand (c_max where
+/// z_s' (z_s' − z_u') > 0).
+type Region = (i8, bool, bool);
 
-/// An independent reference for a passive strut: classical RK4 on the linear network at
-/// damper value c, plus the strut's forces as the issue states them — the stop force
-/// k_stop (|d| − gap) against d = z_s − z_u while |d| > gap, and the tyre's contact force
-/// max(0, (m_s + m_u) g + k_t (z_r − z_u)) in place of the linear tyre — each region
-/// frozen over a step (the field is then affine, so RK4 keeps its fourth order) and each
-/// region change located by bisection on the step's length.
+/// An independent reference for a passive strut, or an on-off one whose damper takes the
+/// demand `delay` late (no sliding): classical RK4 on the linear network (at c, or the
+/// applied one of c_min and c_max), plus the strut's forces as the issue states them — the
+/// stop force k_stop (|d| − gap) against d = z_s − z_u while |d| > gap, and the tyre's
+/// contact force max(0, (m_s + m_u) g + k_t (z_r − z_u)) in place of the linear tyre — each
+/// region frozen over a step (the field is then affine, so RK4 keeps its fourth order), each
+/// region change located by bisection on the step's length, each demand change applied
+/// `delay` later at its own instant.
 fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
     let v = &j.values;
-    let ss = StateSpace::of_point(&j.layout, v, v[Param::C.index()]).unwrap();
+    let on_off = j.law == Law::OnOff;
+    let delay = v[Param::Delay.index()];
+    let (c0, c1) = if on_off {
+        (v[Param::CMin.index()], v[Param::CMax.index()])
+    } else {
+        (v[Param::C.index()], v[Param::C.index()])
+    };
+    let ss = StateSpace::of_point(&j.layout, v, c0).unwrap();
+    let ss1 = StateSpace::of_point(&j.layout, v, c1).unwrap();
     let n = ss.a.nrows();
     let kt = v[Param::Kt.index()];
     let (gap, ks) = (v[Param::StopGap.index()], v[Param::KStop.index()]);
@@ -68,9 +80,13 @@ fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
         } else {
             0
         };
-        (side, kt * (pos(NODE_U, x, h) - h) > load)
+        let vs = vel(NODE_S, x, h);
+        let demand = on_off && vs * (vs - vel(NODE_U, x, h)) > 0.0;
+        (side, kt * (pos(NODE_U, x, h) - h) > load, demand)
     };
-    let field = |r: Region, x: &[f64], h: f64, out: &mut [f64]| {
+    // `max`: the applied damper is c_max (the c_max network's rows).
+    let field = |r: Region, max: bool, x: &[f64], h: f64, out: &mut [f64]| {
+        let net = if max { &ss1 } else { &ss };
         let d = pos(NODE_S, x, h) - pos(NODE_U, x, h);
         let stop = match r.0 {
             1 => -ks * (d - gap),
@@ -84,55 +100,94 @@ fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
             0.0
         };
         for i in 0..n {
-            out[i] = (0..n).map(|k| ss.a[(i, k)] * x[k]).sum::<f64>()
-                + ss.g[i] * h
+            out[i] = (0..n).map(|k| net.a[(i, k)] * x[k]).sum::<f64>()
+                + net.g[i] * h
                 + (e_s[i] - e_u[i]) * stop
                 + e_u[i] * tyre;
         }
     };
-    let step = |r: Region, x: &[f64], t: f64, dt: f64| {
-        rk4_step(x, t, dt, |y, s, out| field(r, y, road(s), out))
+    let step = |r: Region, max: bool, x: &[f64], t: f64, dt: f64| {
+        rk4_step(x, t, dt, |y, s, out| field(r, max, y, road(s), out))
     };
-    let x = vec![0.0; n];
-    // Just after t = 0: the region a tiny step stays in.
-    let r = region(&step((0, false), &x, 0.0, 1e-9), road(1e-9));
-    let mut air_time = 0.0;
-    let (mut lift_offs, mut stop_hits) = (u64::from(r.1), u64::from(r.0 != 0));
-    let states = frozen_march(
-        x,
-        r,
-        dt,
-        kink_of(j.road),
-        times,
-        step,
-        |x, t| region(x, road(t)),
-        |from: Region, to: Region, len| {
-            if from.1 {
-                air_time += len;
-            }
-            lift_offs += u64::from(to.1 && !from.1);
-            stop_hits += u64::from(to.0 != 0 && from.0 == 0);
-        },
-    );
-    let samples = states
-        .iter()
-        .zip(times)
-        .map(|(x, &t)| {
-            let h = road(t);
-            [
-                pos(NODE_S, x, h),
-                pos(NODE_U, x, h),
-                vel(NODE_S, x, h),
-                vel(NODE_U, x, h),
-            ]
-        })
-        .collect();
-    Reference {
-        samples,
-        air_time,
-        lift_offs,
-        stop_hits,
+    let kink = kink_of(j.road);
+    let mut x = vec![0.0; n];
+    // Just after t = 0: the region a tiny step stays in; before it the car is at rest, so
+    // the damper starts at c_min.
+    let mut r = region(&step((0, false, false), false, &x, 0.0, 1e-9), road(1e-9));
+    let mut max = false;
+    let mut queue: std::collections::VecDeque<(f64, bool)> = Default::default();
+    if r.2 {
+        queue.push_back((delay, true));
     }
+    let mut out = Reference {
+        samples: vec![],
+        air_time: 0.0,
+        lift_offs: u64::from(r.1),
+        stop_hits: u64::from(r.0 != 0),
+        switches: 0,
+    };
+    let mut t = 0.0;
+    for &sample in times {
+        while t < sample {
+            let due = queue.front().map_or(f64::INFINITY, |q| q.0);
+            let mut len = dt.min(sample - t).min(due - t);
+            if t < kink && t + len > kink {
+                len = kink - t;
+            }
+            let next = step(r, max, &x, t, len);
+            let mut taken = len;
+            let scheduled = t + len == due || len == due - t;
+            if region(&next, road(t + len)) != r {
+                let (mut lo, mut hi) = (0.0, len);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if region(&step(r, max, &x, t, mid), road(t + mid)) == r {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                taken = hi;
+                x = step(r, max, &x, t, hi);
+            } else {
+                x = next;
+            }
+            if r.1 {
+                out.air_time += taken;
+            }
+            t += taken;
+            if scheduled && taken == len {
+                // Land on the scheduled instant itself, not an ulp short of it.
+                t = due;
+            }
+            let to = region(&x, road(t));
+            out.lift_offs += u64::from(to.1 && !r.1);
+            out.stop_hits += u64::from(to.0 != 0 && r.0 == 0);
+            if to.2 != r.2 {
+                queue.push_back((t + delay, to.2));
+            }
+            r = to;
+            // The demand changes due now take effect.
+            while let Some(&(at, want)) = queue.front() {
+                if at > t {
+                    break;
+                }
+                queue.pop_front();
+                if want != max {
+                    out.switches += 1;
+                    max = want;
+                }
+            }
+        }
+        let h = road(t);
+        out.samples.push([
+            pos(NODE_S, &x, h),
+            pos(NODE_U, &x, h),
+            vel(NODE_S, &x, h),
+            vel(NODE_U, &x, h),
+        ]);
+    }
+    out
 }
 
 /// The exact engine's (z_s, z_u, z_s', z_u') at multiples of `dt` from its history.
@@ -144,9 +199,10 @@ fn exact_samples(j: &StepJob, dt: f64, count: usize) -> Vec<[f64; 4]> {
 }
 
 /// Bumps fast enough to lift the wheel and hit both stops, a drop that starts in the air,
-/// and a sine at wheel hop, on both layouts, and the undamped wheel of the ISD at b = 0
-/// with hops shorter than a probe step: the exact trajectory, the time off the road and
-/// the counts against the region-frozen RK4 (Richardson-extrapolated from two steps).
+/// and a sine at wheel hop, on both layouts, passive and on-off with a 15 ms delay, and
+/// the undamped wheel of the ISD at b = 0 with hops shorter than a probe step: the exact
+/// trajectory, the time off the road and the counts (the delayed damper's switches too)
+/// against the region-frozen RK4 (Richardson-extrapolated from two steps).
 #[test]
 fn end_stops_and_lift_off_meet_an_independent_integrator() {
     let bump = |length: f64, speed: f64| RoadShape::Bump { length, speed };
@@ -156,20 +212,34 @@ fn end_stops_and_lift_off_meet_an_independent_integrator() {
         (RoadShape::Step, -0.04, 0.015),
         (RoadShape::Sine { frequency: 11.0 }, 0.025, 0.02),
     ];
-    // (layout, road, height, gap, b, horizon)
+    // (layout, law, delay, road, height, gap, b, horizon)
     let mut all = vec![];
     for layout in ["shen-isd", "conventional"] {
-        for &(road, height, gap) in &cases {
-            all.push((layout, road, height, gap, 220.0, 2.0));
+        for (law, delay) in [(Law::Passive, 0.0), (Law::OnOff, 0.015)] {
+            for &(road, height, gap) in &cases {
+                all.push((layout, law, delay, road, height, gap, 220.0, 2.0));
+            }
         }
     }
-    all.push(("shen-isd", bump(2.0, 3.243742), 0.05, 0.06, 0.0, 3.0));
+    all.push((
+        "shen-isd",
+        Law::Passive,
+        0.0,
+        bump(2.0, 3.243742),
+        0.05,
+        0.06,
+        0.0,
+        3.0,
+    ));
     let mut worst: f64 = 0.0;
     let mut worst_air: f64 = 0.0;
+    // Lift-offs and stop hits over the passive and the on-off cases.
+    let mut used = [(0, 0); 2];
     {
-        for &(layout, road, height, gap, b, duration) in &all {
-            let mut j = strut_job(layout, Law::Passive, road, height, gap);
+        for &(layout, law, delay, road, height, gap, b, duration) in &all {
+            let mut j = strut_job(layout, law, road, height, gap);
             j.values[Param::B.index()] = b;
+            j.values[Param::Delay.index()] = delay;
             j.duration = duration;
             let m = step_response(&j).unwrap().metrics;
             let every = 0.01;
@@ -177,23 +247,28 @@ fn end_stops_and_lift_off_meet_an_independent_integrator() {
             let times: Vec<f64> = (1..=count).map(|k| k as f64 * every).collect();
             let (coarse, fine) = (strut_rk4(&j, 2e-5, &times), strut_rk4(&j, 1e-5, &times));
             let exact = exact_samples(&j, every, count);
-            let what = format!("{layout} {road:?} h {height} b {b}");
+            let what = format!("{layout} {law:?} delay {delay} {road:?} h {height} b {b}");
             assert_eq!(m.lift_offs, Some(fine.lift_offs), "{what}: lift-offs");
+            if law == Law::OnOff {
+                assert_eq!(m.switches, fine.switches, "{what}: switches");
+            }
             assert_eq!(m.stop_hits, Some(fine.stop_hits), "{what}: stop hits");
             assert_eq!(
                 coarse.lift_offs, fine.lift_offs,
                 "{what}: the reference agrees"
             );
             assert!(
-                fine.lift_offs > 0 && fine.stop_hits > 0,
-                "{what}: a case that uses both"
+                fine.lift_offs + fine.stop_hits > 0,
+                "{what}: a case that uses the strut"
             );
+            used[usize::from(law == Law::OnOff)].0 += fine.lift_offs;
+            used[usize::from(law == Law::OnOff)].1 += fine.stop_hits;
             let air = m.contact_loss_time.unwrap();
             let err_air = (air - fine.air_time).abs();
             worst_air = worst_air.max(err_air);
             eprintln!(
-                "{what}: contact_loss_time {air:.9} s vs {:.9} s ({err_air:.1e} s), {} lift-offs, {} stop hits",
-                fine.air_time, fine.lift_offs, fine.stop_hits
+                "{what}: contact_loss_time {air:.9} s vs {:.9} s ({err_air:.1e} s), {} lift-offs, {} stop hits, {} switches",
+                fine.air_time, fine.lift_offs, fine.stop_hits, fine.switches
             );
             assert!(
                 err_air <= 1e-6,
@@ -224,6 +299,10 @@ fn end_stops_and_lift_off_meet_an_independent_integrator() {
     }
     eprintln!(
         "worst trajectory error {worst:.2e} of the scale, contact_loss_time {worst_air:.1e} s"
+    );
+    assert!(
+        used.iter().all(|&(l, h)| l > 0 && h > 0),
+        "both laws lift the wheel and hit a stop somewhere: {used:?}"
     );
 }
 
