@@ -158,6 +158,12 @@ impl Layout {
         self.tyre_element().map(|e| v[e.value]).unwrap_or(0.0)
     }
 
+    /// The static tyre load, N: the weight of the layout's masses, (m_s + m_u) g for the
+    /// presets (an inerter adds inertia, not weight).
+    pub fn static_load(&self, v: &Values) -> f64 {
+        self.masses.iter().map(|&(_, p)| v[p.index()]).sum::<f64>() * super::GRAVITY
+    }
+
     pub fn node_index(&self, name: &str) -> Option<usize> {
         self.nodes.iter().position(|n| n == name)
     }

@@ -4,13 +4,9 @@
 
 use faer::c64;
 
-use crate::model::{Layout, Values};
-
 pub mod rms;
 pub mod simulated;
 
-/// Standard gravity for the static tyre load, m/s².
-pub const G: f64 = 9.81;
 /// ISO 8608 reference spatial frequency, cycles/m.
 pub const N0: f64 = 0.1;
 
@@ -38,17 +34,6 @@ impl RandomRoad {
     pub fn intensity(&self) -> f64 {
         2.0 * std::f64::consts::PI.powi(2) * self.gd_n0 * N0 * N0 * self.speed
     }
-}
-
-/// The static tyre load of a point: the sum of the layout's masses × g, N (an inerter adds
-/// inertia, not weight).
-pub fn static_load(layout: &Layout, values: &Values) -> f64 {
-    layout
-        .masses
-        .iter()
-        .map(|(_, p)| values[p.index()])
-        .sum::<f64>()
-        * G
 }
 
 /// One second-order factor (n0 + n1 s + n2 s²) / (d0 + d1 s + s²) of the Wk filter.

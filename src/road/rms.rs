@@ -12,7 +12,7 @@
 
 use faer::c64;
 
-use super::{static_load, RandomRoad, Wk};
+use super::{RandomRoad, Wk};
 use crate::frequency::{point_poles, FreqError};
 use crate::model::{Layout, Param, Values};
 /// The RMS metrics of one grid point (README: "Random road").
@@ -103,7 +103,7 @@ pub fn rms_response(
     weighted.extend(wk.poles.iter().map(|(mu, rho)| (*mu, rho * g_acc(*mu))));
     let w = road.intensity();
     let rms = |terms: &[(c64, c64)]| (w * h2(terms)).max(0.0).sqrt();
-    let load = static_load(layout, values);
+    let load = layout.static_load(values);
     let tyre_force_rms = rms(&tyre);
     Ok(RmsMetrics {
         acc_rms: rms(&acc),

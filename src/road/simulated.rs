@@ -20,7 +20,7 @@ use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NO
 use crate::numerics::dense::{dot, row_major};
 use crate::numerics::rk4::{Rk4, Stage};
 use crate::road::rms::RmsMetrics;
-use crate::road::{static_load, RandomRoad, Wk};
+use crate::road::{RandomRoad, Wk};
 
 /// Cosines per realisation.
 pub const COSINES: usize = 200;
@@ -331,7 +331,7 @@ pub fn random_response(
     }
     let ctl = Control { values };
     let kt = layout.tyre_stiffness(values);
-    let load = static_load(layout, values);
+    let load = layout.static_load(values);
     let runs: Vec<[f64; 5]> = profiles
         .iter()
         .map(|p| {

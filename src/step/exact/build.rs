@@ -6,16 +6,14 @@ use faer::Mat;
 
 use super::law::{Piece, PwlLaw};
 use super::mode::*;
+use super::network::{affine, equilibrium, masses_blind, phase_model};
+use super::strut::{airborne_tyre, strut_functionals};
 use super::{
-    Cfg, Phase, Sim, SlideData, StrutFns, BLIND_TOLERANCE, PROBES_PER_HALF_PERIOD,
-    PROBES_PER_HORIZON, SLIDES, SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE,
-    UNSTABLE_GROWTH,
+    Cfg, Phase, Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
+    SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
 };
 use crate::control::{Law, Sensor};
-use crate::model::{
-    Layout, Param, PhysicsError, PointModel, StateSpace, StrutState, Terminal, GRAVITY, NODE_S,
-    NODE_U,
-};
+use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::dense::{dot, row_times};
 use crate::step::{SimError, StepJob};
@@ -37,50 +35,12 @@ fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<
     r(from).iter().zip(r(to)).map(|(a, b)| a - b).collect()
 }
 
-fn equilibrium(a: &Mat<f64>, g: &[f64]) -> Result<Vec<f64>, SimError> {
-    // A tiny mass scales its rows of A by 1/m (k_t/m_u = 2e11 at m_u = 1e-6): where the
-    // plain solve cannot vouch for its answer, the rows scaled to unit size can.
-    let x = checked_solve(a, g)
-        .or_else(|| {
-            let n = a.nrows();
-            let scale: Vec<f64> = (0..n)
-                .map(|i| (0..n).map(|j| a[(i, j)].abs()).fold(0.0, f64::max))
-                .collect();
-            if scale.contains(&0.0) {
-                return None;
-            }
-            let scaled = Mat::from_fn(n, n, |i, j| a[(i, j)] / scale[i]);
-            let rhs: Vec<f64> = (0..n).map(|i| g[i] / scale[i]).collect();
-            checked_solve(&scaled, &rhs)
-        })
-        .ok_or(PhysicsError::NoEquilibrium)?;
-    Ok(x.into_iter().map(|v| -v).collect())
-}
-
 impl Sim {
     pub(super) fn new(job: &StepJob, phase: &Phase, cfg: Cfg) -> Result<Sim, SimError> {
         let v = &job.values;
-        // An asymmetric damper extending: every value the law can take, times the ratio.
-        let side = if cfg.extend {
-            v[Param::ReboundRatio.index()]
-        } else {
-            1.0
-        };
-        let dampers = match job.law {
-            Law::Passive => vec![side * v[Param::C.index()]],
-            _ => vec![side * v[Param::CMin.index()], side * v[Param::CMax.index()]],
-        };
         let h = phase.h;
-        let load = static_load(job);
-        let (mut pm, dampers, blind) = point_model(job, dampers, &strut_state(job, cfg, load))?;
-        if let Some(omega) = phase.omega {
-            for ss in &mut pm.modes {
-                *ss = with_exosystem(ss, omega);
-            }
-            for f in &mut pm.forced {
-                f.extend([0.0, 0.0]);
-            }
-        }
+        let load = job.layout.static_load(v);
+        let (pm, dampers, blind) = phase_model(job, phase, cfg, load)?;
         let nx = pm.modes[0].a.nrows();
         // z_r = h + zr_row · x: the exosystem's w₁ where the road is harmonic.
         let mut zr_row = vec![0.0; nx];
@@ -129,27 +89,14 @@ impl Sim {
             .zip(&zr_row)
             .map(|(x, r)| (x - r) * tyre)
             .collect();
-        let f = fdef;
-        let mut fdefs = vec![
-            f(&zs, pos_u[NODE_S] * h, 0),
-            f(&zs, 0.0, 1),
-            f(&zs, 0.0, 2),
-            f(&zs, 0.0, 3),
-            f(&travel, (pos_u[NODE_S] - pos_u[NODE_U]) * h, 0),
-            f(&travel, 0.0, 1),
-            f(&kt_zu, tyre * (pos_u[NODE_U] * h - h), 0),
-            f(&kt_zu, 0.0, 1),
-        ];
-        match &vrel {
-            Rate::Of(row) => {
-                fdefs.push(f(row, 0.0, 1));
-                fdefs.push(f(row, 0.0, 2));
-            }
-            Rate::Row(row, cst) => {
-                fdefs.push(f(row, *cst, 0));
-                fdefs.push(f(row, 0.0, 1));
-            }
-        }
+        let travel_c = (pos_u[NODE_S] - pos_u[NODE_U]) * h;
+        let tyre_c = tyre * (pos_u[NODE_U] * h - h);
+        let mut fdefs = base_functionals(
+            (&zs, pos_u[NODE_S] * h),
+            (&travel, travel_c),
+            (&kt_zu, tyre_c),
+            &vrel,
+        );
         let dead_band = match job.law {
             Law::OnOff => v[Param::DeadBand.index()],
             _ => 0.0,
@@ -159,24 +106,10 @@ impl Sim {
         }
         link_slopes(&mut fdefs, &ON_OFF_SLOPES);
         if cfg.air {
-            // Off the road the tyre carries nothing: its dynamic force (contact force less
-            // the static load) is −load, so k_t (z_u − z_r) reads as the load itself.
-            let zero = vec![0.0; nx];
-            fdefs[TY] = f(&zero, load, 0);
-            fdefs[TY1] = f(&zero, 0.0, 1);
+            airborne_tyre(&mut fdefs, load);
         }
-        // A continuous law with a closed band is the passive damper at c_min, and so is one
-        // whose damper carries no force to the masses (the seed's branch at b = 0).
-        let blind_branch = blind || (dampers.len() == 2 && masses_blind(&pm, h));
-        let closed = dampers.len() == 2
-            && (dampers[1] <= dampers[0] || (job.law.continuous() && blind_branch));
-        let pwl = PwlLaw::of(job.law, v).filter(|_| !closed);
-        let law = if blind || (closed && job.law.continuous()) {
-            Law::Passive
-        } else {
-            job.law
-        };
-        let events = match (law, &pwl) {
+        let (law, pwl) = law_table(job, &pm, &dampers, blind, h);
+        let mut events = match (law, &pwl) {
             (Law::Passive, None) => vec![],
             (_, Some(t)) => {
                 let e = job.layout.controlled_damper().ok_or_else(|| {
@@ -191,21 +124,17 @@ impl Sim {
             _ if dead_band > 0.0 => vec![ZS1, VP, VM],
             _ => vec![ZS1, VREL],
         };
-        let mut events = events;
         // The asymmetric damper's plane: its own stroke rate (as each mode has it: on a
         // node without inertia its sign does not depend on the damper's value).
         let stroke_rate = match job.layout.controlled_damper() {
-            Some(e) if job.asymmetric() && !blind => Some(match stroke(e)? {
-                Rate::Of(disp) => (fdef(&disp, 0.0, 1), fdef(&disp, 0.0, 2)),
-                Rate::Row(row, cst) => (fdef(&row, cst, 0), fdef(&row, 0.0, 1)),
-            }),
+            Some(e) if job.asymmetric() && !blind => Some(rate_functionals(&stroke(e)?)),
             _ => None,
         };
         let (strut_fns, strut_events) = strut_functionals(
             job,
             law == Law::OnOff,
-            (&travel, (pos_u[NODE_S] - pos_u[NODE_U]) * h),
-            (&kt_zu, tyre * (pos_u[NODE_U] * h - h) - load),
+            (&travel, travel_c),
+            (&kt_zu, tyre_c - load),
             stroke_rate,
             &mut fdefs,
         );
@@ -511,101 +440,58 @@ impl Sim {
     }
 }
 
-/// One mode's state space with the harmonic exosystem of angular frequency ω appended (the
-/// road meets the network through springs only, `Layout::check`, so z_r is its whole input):
-/// `x' = A x + g (h + w₁)`, `w' = ω [[0, 1], [−1, 0]] w`. Node positions and velocities read
-/// w₁ as they read the road (pos_u, vel_u); g stays the input of the constant level h.
-fn with_exosystem(ss: &StateSpace, omega: f64) -> StateSpace {
-    let n = ss.a.nrows();
-    let m = n + 2;
-    let a = Mat::from_fn(m, m, |i, j| match (i, j) {
-        _ if i < n && j < n => ss.a[(i, j)],
-        _ if i < n && j == n => ss.g[i],
-        _ if i == n && j == n + 1 => omega,
-        _ if i == n + 1 && j == n => -omega,
-        _ => 0.0,
-    });
-    let mut g = ss.g.clone();
-    g.extend([0.0, 0.0]);
-    let nodes = ss.pos.nrows();
-    let widen = |p: &Mat<f64>, u: &[f64]| {
-        Mat::from_fn(nodes, m, |i, j| match j {
-            _ if j < n => p[(i, j)],
-            _ if j == n => u[i],
-            _ => 0.0,
-        })
-    };
-    StateSpace {
-        a,
-        g,
-        pos: widen(&ss.pos, &ss.pos_u),
-        pos_u: ss.pos_u.clone(),
-        vel: widen(&ss.vel, &ss.vel_u),
-        vel_u: ss.vel_u.clone(),
-        has_pos: ss.has_pos.clone(),
-    }
-}
-
-/// The point's modes at its damper values. c_min = 0 takes the only damping off a node
-/// damped by c alone (the seed's inerter node at b = 0), so the state has another shape
-/// there. If the masses do not see the damper at any positive value, the motion does not
-/// depend on it at all: the point is the passive suspension (at c_max; any value gives it),
-/// flagged by the returned `true`.
-fn point_model(
+/// The law the point runs and its table: a continuous law with a closed band is the
+/// passive damper at c_min, and so is one whose damper carries no force to the masses (the
+/// seed's branch at b = 0); so is every law on a blind point.
+fn law_table(
     job: &StepJob,
-    dampers: Vec<f64>,
-    st: &StrutState,
-) -> Result<(PointModel, Vec<f64>, bool), SimError> {
-    let v = &job.values;
-    match PointModel::with_struts(&job.layout, v, &dampers, st) {
-        Err(PhysicsError::Singular("damping", nodes))
-            if dampers.len() == 2 && dampers[0] == 0.0 && dampers[1] > 0.0 =>
-        {
-            let alt = vec![dampers[1], 2.0 * dampers[1]];
-            let pm = PointModel::with_struts(&job.layout, v, &alt, st)?;
-            if !masses_blind(&pm, job.height) {
-                return Err(PhysicsError::Singular("damping", nodes).into());
-            }
-            Ok((pm, alt, true))
-        }
-        r => Ok((r?, dampers, false)),
-    }
+    pm: &PointModel,
+    dampers: &[f64],
+    blind: bool,
+    h: f64,
+) -> (Law, Option<PwlLaw>) {
+    let blind_branch = blind || (dampers.len() == 2 && masses_blind(pm, h));
+    let closed =
+        dampers.len() == 2 && (dampers[1] <= dampers[0] || (job.law.continuous() && blind_branch));
+    let pwl = PwlLaw::of(job.law, &job.values).filter(|_| !closed);
+    let law = if blind || (closed && job.law.continuous()) {
+        Law::Passive
+    } else {
+        job.law
+    };
+    (law, pwl)
 }
 
-/// Whether the motion of the masses is the same under every damper value: the rows
-/// z·A^k (and their road terms) of z_s and z_u agree between the modes up to order n, so
-/// the damper's branch carries no force to them (the inerter node of the seed's ISD at
-/// b = 0, held by k2 and c alone).
-fn masses_blind(pm: &PointModel, h: f64) -> bool {
-    let nx = pm.modes[0].a.nrows();
-    let (m0, m1) = (&pm.modes[0], &pm.modes[1]);
-    let entries = |m: &crate::model::StateSpace| {
-        (0..nx * nx)
-            .map(|k| m.a[(k / nx, k % nx)].abs())
-            .fold(0.0, f64::max)
-    };
-    let scale = entries(m0).max(entries(m1)).max(1.0);
-    let (g0, g1) = (affine(pm, 0, h), affine(pm, 1, h));
-    let g_scale = g0.iter().map(|v| v.abs()).fold(0.0, f64::max);
-    [NODE_S, NODE_U].into_iter().all(|node| {
-        let mut r0: Vec<f64> = (0..nx).map(|j| m0.pos[(node, j)]).collect();
-        let mut r1 = r0.clone();
-        let mut norm = 1.0;
-        for _ in 0..=nx {
-            let (c0, c1) = (dot(&r0, &g0), dot(&r1, &g1));
-            let rows_agree = r0
-                .iter()
-                .zip(&r1)
-                .all(|(a, b)| (a - b).abs() <= BLIND_TOLERANCE * norm);
-            if !rows_agree || (c0 - c1).abs() > BLIND_TOLERANCE * norm * g_scale {
-                return false;
-            }
-            r0 = row_times(&r0, &m0.a);
-            r1 = row_times(&r1, &m1.a);
-            norm *= scale;
-        }
-        true
-    })
+/// The functionals every mode tracks, in the order of [`ZS`]..[`VREL1`]: z_s and its first
+/// three rates, the travel and the tyre deflection force with theirs, and the switching
+/// velocity with its slope; each position row comes with its constant.
+fn base_functionals(
+    (zs, zs_c): (&[f64], f64),
+    (travel, travel_c): (&[f64], f64),
+    (tyre, tyre_c): (&[f64], f64),
+    vrel: &Rate,
+) -> Vec<FDef> {
+    let mut fdefs = vec![
+        fdef(zs, zs_c, 0),
+        fdef(zs, 0.0, 1),
+        fdef(zs, 0.0, 2),
+        fdef(zs, 0.0, 3),
+        fdef(travel, travel_c, 0),
+        fdef(travel, 0.0, 1),
+        fdef(tyre, tyre_c, 0),
+        fdef(tyre, 0.0, 1),
+    ];
+    fdefs.extend(rate_functionals(vrel));
+    fdefs
+}
+
+/// A velocity as an event factor and its slope: the rate of a position row (orders 1 and
+/// 2), or a velocity row with its offset (orders 0 and 1).
+fn rate_functionals(rate: &Rate) -> [FDef; 2] {
+    match rate {
+        Rate::Of(row) => [fdef(row, 0.0, 1), fdef(row, 0.0, 2)],
+        Rate::Row(row, cst) => [fdef(row, *cst, 0), fdef(row, 0.0, 1)],
+    }
 }
 
 /// Points each listed event factor at its slope functional, where both exist.
@@ -700,7 +586,7 @@ fn pwl_functionals(
 }
 
 /// A functional `row · x^(order) (+ cst when order = 0)`.
-fn fdef(row: &[f64], cst: f64, order: u32) -> FDef {
+pub(super) fn fdef(row: &[f64], cst: f64, order: u32) -> FDef {
     FDef {
         row: row.into(),
         cst,
@@ -800,92 +686,4 @@ fn probe_step(modes: &[Option<Mode>], duration: f64) -> f64 {
         delta = delta.min(std::f64::consts::PI / (PROBES_PER_HALF_PERIOD * omega));
     }
     delta
-}
-
-/// Mode k's constant term: the road level's input plus the strut's constant forces.
-fn affine(pm: &PointModel, k: usize, h: f64) -> Vec<f64> {
-    pm.modes[k]
-        .g
-        .iter()
-        .zip(&pm.forced[k])
-        .map(|(g, f)| g * h + f)
-        .collect()
-}
-
-/// The static tyre load, N: the weight of the layout's masses, (m_s + m_u) g for the
-/// presets.
-fn static_load(job: &StepJob) -> f64 {
-    let v = &job.values;
-    GRAVITY
-        * job
-            .layout
-            .masses
-            .iter()
-            .map(|&(_, p)| v[p.index()])
-            .sum::<f64>()
-}
-
-/// What region `cfg` of the strut adds to the network.
-fn strut_state(job: &StepJob, cfg: Cfg, load: f64) -> StrutState {
-    let v = &job.values;
-    let (k, gap) = (v[Param::KStop.index()], v[Param::StopGap.index()]);
-    StrutState {
-        stop_k: if cfg.stop != 0 { k } else { 0.0 },
-        stop_preload: f64::from(cfg.stop) * k * gap,
-        airborne_load: cfg.air.then_some(load),
-    }
-}
-
-/// The strut's switching functionals, after the law's (the on-off law's placeholders
-/// first, so that its sliding modes find them at the same index): the stop planes
-/// d ∓ gap (their slope is the travel's rate), the contact plane k_t (z_u − z_r) − load
-/// with its own rate, and an asymmetric damper's stroke rate with its slope. Returns their
-/// indices and the events.
-fn strut_functionals(
-    job: &StepJob,
-    on_off: bool,
-    (travel, travel_c): (&[f64], f64),
-    (tyre, tyre_c): (&[f64], f64),
-    stroke_rate: Option<(FDef, FDef)>,
-    fdefs: &mut Vec<FDef>,
-) -> (StrutFns, Vec<usize>) {
-    let mut fns = StrutFns::default();
-    if !job.struts.any() && stroke_rate.is_none() {
-        return (fns, vec![]);
-    }
-    if on_off {
-        let zero = vec![0.0; travel.len()];
-        while fdefs.len() < VM1 + 1 {
-            fdefs.push(fdef(&zero, 0.0, 0));
-        }
-    }
-    let mut events = vec![];
-    if job.struts.stops {
-        let gap = job.values[Param::StopGap.index()];
-        for (slot, side) in [(&mut fns.hi, -1.0), (&mut fns.lo, 1.0)] {
-            let mut fd = fdef(travel, travel_c + side * gap, 0);
-            fd.slope = Some(TR1);
-            *slot = Some(fdefs.len());
-            events.push(fdefs.len());
-            fdefs.push(fd);
-        }
-    }
-    if job.struts.lift_off {
-        let at = fdefs.len();
-        let mut fd = fdef(tyre, tyre_c, 0);
-        fd.slope = Some(at + 1);
-        fdefs.push(fd);
-        fdefs.push(fdef(tyre, 0.0, 1));
-        fns.contact = Some(at);
-        events.push(at);
-    }
-    if let Some((mut rate, slope)) = stroke_rate {
-        let at = fdefs.len();
-        rate.slope = Some(at + 1);
-        fdefs.push(rate);
-        fdefs.push(slope);
-        fns.side = Some(at);
-        events.push(at);
-    }
-    (fns, events)
 }

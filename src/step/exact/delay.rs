@@ -6,7 +6,8 @@
 //! exactly.
 
 use super::mode::{VM, VP, VREL, ZS1};
-use super::sim::{Crossing, March};
+use super::sim::March;
+use super::strut::Crossing;
 use super::{Cfg, Sim};
 use crate::step::SimError;
 

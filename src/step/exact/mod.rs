@@ -39,15 +39,18 @@ mod delay;
 mod history;
 mod law;
 mod mode;
+mod network;
 mod probe;
 mod segment;
 mod sim;
+mod strut;
 #[cfg(test)]
 mod tests;
 mod tracker;
 
 use mode::{FDef, Mode, VM, VP, VREL, ZS1};
 use sim::March;
+use strut::{Cfg, StrutFns};
 use tracker::Tracker;
 
 /// One piece of the solution, kept for time histories.
@@ -117,28 +120,6 @@ fn phases(job: &StepJob) -> Vec<Phase> {
             v
         }
     }
-}
-
-/// Where a strut's nonlinear elements are: the end stop engaged in extension (`stop` 1,
-/// travel above the gap), free (0) or engaged in compression (−1); the tyre on the road or
-/// off it. Each region is one linear network, so one engine ([`Sim`]) per region and phase.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-struct Cfg {
-    stop: i8,
-    air: bool,
-    /// An asymmetric damper extending (its values times rebound_ratio) or in compression.
-    extend: bool,
-}
-
-/// The strut's switching functionals in an engine's list: the stop planes d − gap (`hi`)
-/// and d + gap (`lo`), the contact plane k_t (z_u − z_r) − load (`contact`), and the
-/// asymmetric damper's stroke rate (`side`).
-#[derive(Clone, Copy, Debug, Default)]
-struct StrutFns {
-    hi: Option<usize>,
-    lo: Option<usize>,
-    contact: Option<usize>,
-    side: Option<usize>,
 }
 
 /// Runs a job's phases in turn, carrying the state (the network's part of it) and the
