@@ -14,7 +14,8 @@ use crate::step::StepJob;
 
 /// Where a strut's nonlinear elements are: the end stop engaged in extension (`stop` 1,
 /// travel above the gap), free (0) or engaged in compression (−1); the tyre on the road or
-/// off it. Each region is one linear network, so one engine ([`Sim`]) per region and phase.
+/// off it; an asymmetric damper extending or compressing. Each region is one linear network,
+/// so one engine ([`Sim`]) per region and phase.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct Cfg {
     pub(super) stop: i8,
