@@ -516,3 +516,27 @@ fn every_row_ok(spec: &Path, out: &Path, name: &str) -> respmap::report::parquet
     assert!(status.iter().all(|s| s == "ok"), "{status:?}");
     t
 }
+
+/// `tyre_lift_off` is a sweep axis (false and true, a 0/1 column): the rows without it have
+/// no lift-off metrics, the rows with it do, and where the wheel stays down the two agree.
+#[test]
+fn lift_off_is_a_sweep_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "l.toml",
+        "name = \"l\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\n[time]\nduration = 2.0\n[sweep]\ntyre_lift_off = [false, true]\nbump_speed = [5.0, 25.0]\n",
+    );
+    let t = every_row_ok(&spec, dir.path(), "l");
+    let (lift, air) = (
+        f64_col(&t, "tyre_lift_off"),
+        f64_col(&t, "contact_loss_time"),
+    );
+    let zs = f64_col(&t, "zs_peak");
+    assert_eq!(lift, [Some(0.0), Some(0.0), Some(1.0), Some(1.0)]);
+    assert_eq!((air[0], air[1]), (None, None));
+    assert_eq!(air[2], Some(0.0), "5 m/s keeps the wheel down");
+    assert!(air[3].unwrap() > 0.0, "25 m/s lifts it");
+    assert_eq!(zs[0], zs[2]);
+    assert_ne!(zs[1], zs[3]);
+}

@@ -59,6 +59,8 @@ pub enum Param {
     StopGap,
     /// The end stops' stiffness, N/m: the force k_stop (|d| − gap) against d.
     KStop,
+    /// 1 where the tyre can leave the road (`[model] tyre_lift_off = true`), else 0.
+    LiftOff,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -84,6 +86,8 @@ pub enum Quantity {
     Length,
     /// A clearance, m (zero or more).
     Clearance,
+    /// A switch: 0 (off, false) or 1 (on, true).
+    Switch,
 }
 
 impl Quantity {
@@ -96,7 +100,7 @@ impl Quantity {
             Quantity::Frequency => "rad/s",
             Quantity::Velocity => "m/s",
             Quantity::Time => "s",
-            Quantity::Factor => "1",
+            Quantity::Factor | Quantity::Switch => "1",
             Quantity::Speed => "m/s",
             Quantity::Length | Quantity::Clearance => "m",
         }
@@ -104,7 +108,7 @@ impl Quantity {
 }
 
 impl Param {
-    pub const ALL: [Param; 20] = [
+    pub const ALL: [Param; 21] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -125,6 +129,7 @@ impl Param {
         Param::Length,
         Param::StopGap,
         Param::KStop,
+        Param::LiftOff,
     ];
 
     pub fn name(self) -> &'static str {
@@ -149,6 +154,7 @@ impl Param {
             Param::Length => "bump_length",
             Param::StopGap => "stop_gap",
             Param::KStop => "k_stop",
+            Param::LiftOff => "tyre_lift_off",
         }
     }
 
@@ -186,6 +192,8 @@ impl Param {
             // Placeholders: a spec with stops sets both (they are null elsewhere).
             Param::StopGap => 0.05,
             Param::KStop => 1e6,
+            // The tyre holds on: the seed's model.
+            Param::LiftOff => 0.0,
         }
     }
 
@@ -219,6 +227,7 @@ impl Param {
             Param::Length => Quantity::Length,
             Param::StopGap => Quantity::Clearance,
             Param::KStop => Quantity::Stiffness,
+            Param::LiftOff => Quantity::Switch,
             Param::B => Quantity::Inertance,
         }
     }

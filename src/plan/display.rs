@@ -37,7 +37,7 @@ fn describe(plan: &Plan) -> String {
                 v[crate::model::Param::KStop.index()]
             ));
         }
-        if plan.struts.lift_off {
+        if v[crate::model::Param::LiftOff.index()] != 0.0 {
             strut.push_str(", the tyre can lift off");
         }
         format!(", {road}, horizon {} s{strut}", plan.duration)

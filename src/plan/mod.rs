@@ -112,6 +112,9 @@ impl Plan {
             values[Param::Speed.index()] = speed;
             values[Param::Length.index()] = length;
         }
+        if spec.model.tyre_lift_off == Some(true) {
+            values[Param::LiftOff.index()] = 1.0;
+        }
         if let Some(d) = spec.control.delay {
             check_value("control.delay", Param::Delay, d)?;
             values[Param::Delay.index()] = d;
@@ -258,7 +261,10 @@ impl Plan {
             height: self.height,
             road,
             duration: self.duration,
-            struts: self.struts,
+            struts: crate::step::Struts {
+                stops: self.struts.stops,
+                lift_off: p.values[Param::LiftOff.index()] != 0.0,
+            },
             dt: self.dt,
         }
     }
@@ -276,6 +282,9 @@ impl Plan {
         }
         if matches!(p, Param::StopGap | Param::KStop) {
             return self.time && self.struts.stops;
+        }
+        if p == Param::LiftOff {
+            return self.time;
         }
         if p == Param::ReboundRatio {
             // A property of the controlled damper, whatever drives it.
@@ -321,9 +330,16 @@ impl Plan {
                 }
             }
             other => {
-                let v: f64 = value
-                    .parse()
-                    .map_err(|_| key_err(&flag, format!("{value:?} is not a number")))?;
+                // A switch (tyre_lift_off) also takes true and false.
+                let switch = Param::from_name(other)
+                    .is_some_and(|p| p.quantity() == crate::model::Quantity::Switch);
+                let v: f64 = match value {
+                    "true" if switch => 1.0,
+                    "false" if switch => 0.0,
+                    _ => value
+                        .parse()
+                        .map_err(|_| key_err(&flag, format!("{value:?} is not a number")))?,
+                };
                 if let Some(k) = self.own.iter().position(|o| o.name == other) {
                     check_quantity(&flag, self.own[k].quantity, v)?;
                     self.base.values[crate::model::OWN_BASE + k] = v;
@@ -533,9 +549,17 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<crate::st
         }
         _ => {}
     }
+    // Lift-off where the base point or any value of its axis has it.
+    let lift_key = given(Param::LiftOff)
+        .or_else(|| (model.tyre_lift_off == Some(true)).then(|| "model.tyre_lift_off".to_string()));
+    let lifts = plan.base.values[Param::LiftOff.index()] != 0.0
+        || plan
+            .axes
+            .iter()
+            .any(|a| matches!(&a.values, AxisValues::Param(Param::LiftOff, v) if v.contains(&1.0)));
     let struts = crate::step::Struts {
         stops: gap.is_some(),
-        lift_off: model.tyre_lift_off == Some(true),
+        lift_off: lifts,
     };
     if struts.any()
         && (plan.frequency.is_some()
@@ -543,7 +567,9 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<crate::st
             || plan.random_time.is_some()
             || !plan.time)
     {
-        let key = gap.unwrap_or_else(|| "model.tyre_lift_off".into());
+        let key = gap
+            .or(lift_key)
+            .unwrap_or_else(|| "model.tyre_lift_off".into());
         return Err(key_err(
             &key,
             "applies to the time job on the step, bump or sine road; the frequency and random-road jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",

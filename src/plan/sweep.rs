@@ -249,7 +249,13 @@ pub(super) fn axes(
                         }
                         (
                             a.iter()
-                                .map(|x| number(&key, x))
+                                .map(|x| match x {
+                                    // A switch's list may name its states.
+                                    toml::Value::Boolean(b) if p.quantity() == Quantity::Switch => {
+                                        Ok(f64::from(u8::from(*b)))
+                                    }
+                                    x => number(&key, x),
+                                })
                                 .collect::<Result<Vec<_>>>()?,
                             "list",
                         )

@@ -29,6 +29,10 @@ pub fn check_quantity(key: &str, q: Quantity, v: f64) -> Result<()> {
         Quantity::Factor if v <= 0.0 => {
             Err(key_err(key, format!("must be a positive factor, got {v}")))
         }
+        Quantity::Switch if v != 0.0 && v != 1.0 => Err(key_err(
+            key,
+            format!("is a switch: true or false (1 or 0), got {v}"),
+        )),
         Quantity::Speed | Quantity::Length if v <= 0.0 => Err(key_err(
             key,
             format!("must be positive ({}), got {v}", q.unit()),
