@@ -5,14 +5,6 @@ use crate::util::*;
 use respmap::frequency::Frf;
 use respmap::step::RoadShape;
 
-fn road_job(layout: &str, law: Law, road: RoadShape, height: f64, duration: f64) -> StepJob {
-    let mut j = job(layout, law, &[]);
-    j.road = road;
-    j.height = height;
-    j.duration = duration;
-    j
-}
-
 /// The four target metrics of a `roads.json` case within 1e-7 relative (each printed).
 fn meets(case: &serde_json::Value, m: &StepMetrics, what: &str) {
     for name in ["zs_peak", "travel_peak", "acc_rms", "tyre_force_rms"] {
@@ -269,7 +261,7 @@ fn asymmetric_damper_meets_the_shared_reference_and_its_limits() {
     let m = step_response(&j).unwrap().metrics;
     assert!(m.switches > 0 && m.sliding == 0);
     meets(&case, &m, "rebound");
-    // Near 1 the asymmetric table meets the symmetric damper (continuity in the ratio).
+    // Near 1 the asymmetric damper meets the symmetric one (continuity in the ratio).
     for layout in ["shen-isd", "conventional"] {
         let sym = step_response(&road_job(layout, Law::Passive, RoadShape::Step, 0.02, 3.0))
             .unwrap()
@@ -277,13 +269,7 @@ fn asymmetric_damper_meets_the_shared_reference_and_its_limits() {
         let mut near = road_job(layout, Law::Passive, RoadShape::Step, 0.02, 3.0);
         near.values[Param::ReboundRatio.index()] = 1.0 + 1e-9;
         let n = step_response(&near).unwrap().metrics;
-        for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
-            let (a, b) = (metric(&sym, name), metric(&n, name));
-            assert!(
-                (a - b).abs() <= 1e-8 * a.abs(),
-                "{layout} {name}: {a} vs {b}"
-            );
-        }
+        assert_targets_near(&n, &sym, 1.0, 1e-8, layout);
     }
 }
 

@@ -12,10 +12,9 @@ const BOTH: Struts = Struts {
 };
 
 fn strut_job(layout: &str, law: Law, road: RoadShape, height: f64, gap: f64) -> StepJob {
-    let mut j = job(layout, law, &[(Param::StopGap, gap), (Param::KStop, 5e5)]);
-    j.road = road;
-    j.height = height;
-    j.duration = 2.0;
+    let mut j = road_job(layout, law, road, height, 2.0);
+    j.values[Param::StopGap.index()] = gap;
+    j.values[Param::KStop.index()] = 5e5;
     j.struts = BOTH;
     j
 }
@@ -464,38 +463,17 @@ fn strut_maps_have_no_holes() {
 /// every amplitude, and a map over ratio × law × layout × b has no holes.
 #[test]
 fn every_law_takes_an_asymmetric_damper() {
-    let laws = [
-        Law::Passive,
-        Law::OnOff,
-        Law::Skyhook,
-        Law::Groundhook,
-        Law::Hybrid,
-        Law::Add,
-        Law::MixedShAdd,
-    ];
     for layout in ["shen-isd", "conventional"] {
-        for law in laws {
+        for law in Law::ALL {
             let base = step_response(&job(layout, law, &[])).unwrap().metrics;
             let near = job(layout, law, &[(Param::ReboundRatio, 1.0 + 1e-9)]);
             let m = step_response(&near).unwrap().metrics;
-            for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
-                let (a, b) = (metric(&m, name), metric(&base, name));
-                assert!(
-                    (a - b).abs() <= 1e-7 * b.abs(),
-                    "{layout} {law:?} {name}: {a} vs {b}"
-                );
-            }
+            assert_targets_near(&m, &base, 1.0, 1e-7, &format!("{layout} {law:?}"));
             let mut one = job(layout, law, &[(Param::ReboundRatio, 2.5)]);
             let m1 = step_response(&one).unwrap().metrics;
             one.height *= 2.0;
             let m2 = step_response(&one).unwrap().metrics;
-            for name in ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"] {
-                let (a, b) = (metric(&m2, name), 2.0 * metric(&m1, name));
-                assert!(
-                    (a - b).abs() <= 1e-10 * b.abs(),
-                    "{layout} {law:?} {name} ×2: {a} vs {b}"
-                );
-            }
+            assert_targets_near(&m2, &m1, 2.0, 1e-10, &format!("{layout} {law:?} ×2"));
         }
     }
     let dir = tempfile::tempdir().unwrap();

@@ -35,6 +35,21 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
     }
 }
 
+/// `job` on `road` of `height` (m) over `duration` (s).
+pub fn road_job(
+    layout: &str,
+    law: Law,
+    road: respmap::step::RoadShape,
+    height: f64,
+    duration: f64,
+) -> StepJob {
+    let mut j = job(layout, law, &[]);
+    j.road = road;
+    j.height = height;
+    j.duration = duration;
+    j
+}
+
 pub fn metric(m: &StepMetrics, name: &str) -> f64 {
     match name {
         "zs_peak" => m.zs_peak,
@@ -47,6 +62,23 @@ pub fn metric(m: &StepMetrics, name: &str) -> f64 {
         "tyre_force_peak" => m.tyre_force_peak,
         "tyre_force_rms" => m.tyre_force_rms,
         other => panic!("unknown metric {other}"),
+    }
+}
+
+/// The four target metrics of the time job.
+pub const TARGETS: [&str; 4] = ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"];
+
+/// Each target metric of `got` within `tol` relative of `scale` times `want`'s.
+pub fn assert_targets_near(
+    got: &StepMetrics,
+    want: &StepMetrics,
+    scale: f64,
+    tol: f64,
+    what: &str,
+) {
+    for name in TARGETS {
+        let (a, b) = (metric(got, name), scale * metric(want, name));
+        assert!((a - b).abs() <= tol * b.abs(), "{what} {name}: {a} vs {b}");
     }
 }
 

@@ -30,7 +30,7 @@ fn describe(plan: &Plan) -> String {
         };
         let v = &plan.base.values;
         let mut strut = String::new();
-        if plan.struts.stops {
+        if plan.stops {
             strut.push_str(&format!(
                 ", end stops at |z_s − z_u| > {} m ({} N/m)",
                 v[crate::model::Param::StopGap.index()],

@@ -58,8 +58,9 @@ pub struct Plan {
     pub dt: f64,
     /// Whether the spec asks for the time job (`[time]`) and the frequency job.
     pub time: bool,
-    /// The strut's nonlinear elements of the time job: end stops, tyre lift-off.
-    pub struts: crate::step::Struts,
+    /// The time job has end stops (`stop_gap` set or swept); lift-off is a value of each
+    /// point (`tyre_lift_off`).
+    pub stops: bool,
     pub frequency: Option<FreqGrid>,
     /// The analytic random-road job (`[rms]`) and its road.
     pub rms: Option<RandomRoad>,
@@ -178,7 +179,7 @@ impl Plan {
             road,
             duration,
             time: spec.time.is_some() && random_time.is_none(),
-            struts: Default::default(),
+            stops: false,
             frequency,
             rms,
             random_time,
@@ -189,7 +190,7 @@ impl Plan {
         };
         check_delay(&plan, spec.control.delay.is_some())?;
         check_rebound(&plan)?;
-        plan.struts = check_struts(&plan, &spec.model)?;
+        plan.stops = check_struts(&plan, &spec.model)?;
         for key in ["bump_speed", "bump_length"] {
             let bump = plan.time && matches!(plan.road, crate::step::RoadShape::Bump { .. });
             if plan.axes.iter().any(|a| a.key == key) && !bump {
@@ -262,7 +263,7 @@ impl Plan {
             road,
             duration: self.duration,
             struts: crate::step::Struts {
-                stops: self.struts.stops,
+                stops: self.stops,
                 lift_off: p.values[Param::LiftOff.index()] != 0.0,
             },
             dt: self.dt,
@@ -281,7 +282,7 @@ impl Plan {
             return self.time && matches!(self.road, crate::step::RoadShape::Bump { .. });
         }
         if matches!(p, Param::StopGap | Param::KStop) {
-            return self.time && self.struts.stops;
+            return self.time && self.stops;
         }
         if p == Param::LiftOff {
             return self.time;
@@ -525,7 +526,8 @@ fn check_rebound(plan: &Plan) -> Result<()> {
 /// The strut's nonlinear elements: end stops where `stop_gap` is set or swept (with
 /// `k_stop`, or they have no stiffness), the tyre's lift-off where asked. Both belong to the
 /// time job on the deterministic roads; the frequency and random-road jobs are linear.
-fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<crate::step::Struts> {
+/// Returns whether the plan has stops.
+fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<bool> {
     let given = |p: Param| -> Option<String> {
         if plan.axes.iter().any(|a| a.key == p.name()) {
             Some(format!("sweep.{}", p.name()))
@@ -557,11 +559,8 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<crate::st
             .axes
             .iter()
             .any(|a| matches!(&a.values, AxisValues::Param(Param::LiftOff, v) if v.contains(&1.0)));
-    let struts = crate::step::Struts {
-        stops: gap.is_some(),
-        lift_off: lifts,
-    };
-    if struts.any()
+    let stops = gap.is_some();
+    if (stops || lifts)
         && (plan.frequency.is_some()
             || plan.rms.is_some()
             || plan.random_time.is_some()
@@ -575,7 +574,7 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<crate::st
             "applies to the time job on the step, bump or sine road; the frequency and random-road jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
         ));
     }
-    Ok(struts)
+    Ok(stops)
 }
 
 /// The jobs of a spec and their time and road settings, checked.

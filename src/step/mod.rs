@@ -73,6 +73,11 @@ impl StepJob {
     pub fn asymmetric(&self) -> bool {
         self.values[crate::model::Param::ReboundRatio.index()] != 1.0
     }
+
+    /// The strut has more than one region (stops, lift-off, or an asymmetric damper).
+    pub fn has_regions(&self) -> bool {
+        self.struts.any() || self.asymmetric()
+    }
 }
 
 /// One time-domain job.

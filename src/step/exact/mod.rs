@@ -164,7 +164,7 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
                 }
                 // Just after t = 0 the road may already hold the strut in another region
                 // (a drop deeper than the tyre's static deflection lifts the wheel).
-                if m.t == 0.0 && (job.struts.any() || job.asymmetric()) {
+                if m.t == 0.0 && job.has_regions() {
                     let first = sim.region_after(m, &[]);
                     if first != cfg {
                         m.enter(cfg, first);
