@@ -144,8 +144,10 @@ pub struct ControlSpec {
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RoadSpec {
-    /// "step" | "bump" | "sine" | "iso8608".
+    /// "step" | "bump" | "sine" | "profile" | "iso8608".
     pub kind: Option<String>,
+    /// A profile's file (CSV `x,z` or Parquet x, z; m), relative to the spec's folder.
+    pub file: Option<String>,
     /// Step or bump height, m.
     pub height: Option<f64>,
     /// Bump length along the road, m.

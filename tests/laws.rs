@@ -189,7 +189,7 @@ fn frozen_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Vec<[f64; 4]> {
         x,
         r,
         dt,
-        kink_of(j.road),
+        &kinks_of(&j.road),
         times,
         step,
         |x, t| region(x, road(t)),
@@ -214,7 +214,7 @@ const SAMPLE_TIMES: [f64; 7] = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0];
 /// The worst error of the exact states of the masses at `times` against the frozen-region
 /// RK4 (Richardson-extrapolated from two steps), relative to the road's height (velocities
 /// over the motion's time scale; near a resonance, of the motion's own size).
-fn frozen_error(j: &StepJob, times: &[f64]) -> f64 {
+pub(crate) fn frozen_error(j: &StepJob, times: &[f64]) -> f64 {
     let hist = step_response(j).unwrap().history(0.05);
     let col = |name: &str| &hist.columns.iter().find(|c| c.0 == name).unwrap().1;
     let (coarse, fine) = (frozen_rk4(j, 4e-5, times), frozen_rk4(j, 2e-5, times));
@@ -282,7 +282,7 @@ fn continuous_laws_with_an_asymmetric_damper_meet_the_independent_integrator() {
         ];
         let mut j = with_law(layout, law, &set);
         j.height = r(0.005, 0.05);
-        j.road = road;
+        j.road = road.clone();
         j.duration = 3.0;
         let err = frozen_error(&j, &times);
         worst = worst.max(err);
@@ -332,7 +332,7 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         ];
         let mut j = with_law(layout, law, &set);
         j.height = r(0.005, 0.05);
-        j.road = road;
+        j.road = road.clone();
         j.duration = 3.0;
         // Every law spends time inside its band (a target mode), not only at its ends.
         let fine_hist = step_response(&j).unwrap().history(1e-3);

@@ -147,9 +147,9 @@ fn bump_and_sine_responses_are_homogeneous_in_the_height() {
     ];
     for layout in ["shen-isd", "conventional"] {
         for law in Law::ALL {
-            for road in roads {
-                let one = step_response(&road_job(layout, law, road, 0.03, 3.0)).unwrap();
-                let two = step_response(&road_job(layout, law, road, 0.06, 3.0)).unwrap();
+            for road in &roads {
+                let one = step_response(&road_job(layout, law, road.clone(), 0.03, 3.0)).unwrap();
+                let two = step_response(&road_job(layout, law, road.clone(), 0.06, 3.0)).unwrap();
                 let (a, b) = (&one.metrics, &two.metrics);
                 assert_eq!(
                     (a.switches, a.sliding),
@@ -209,7 +209,7 @@ fn the_delayed_damper_follows_the_demand_of_delay_earlier() {
                 speed: 10.0,
             },
         ] {
-            let mut j = road_job(layout, Law::OnOff, road, 0.03, 3.0);
+            let mut j = road_job(layout, Law::OnOff, road.clone(), 0.03, 3.0);
             j.values[Param::Delay.index()] = d;
             let resp = step_response(&j).unwrap();
             assert_eq!(resp.metrics.sliding, 0);

@@ -108,7 +108,7 @@ fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
     let step = |r: Region, max: bool, x: &[f64], t: f64, dt: f64| {
         rk4_step(x, t, dt, |y, s, out| field(r, max, y, road(s), out))
     };
-    let kink = kink_of(j.road);
+    let kinks = kinks_of(&j.road);
     let mut x = vec![0.0; n];
     // Just after t = 0: the region a tiny step stays in; before it the car is at rest, so
     // the damper starts at c_min.
@@ -129,10 +129,7 @@ fn strut_rk4(j: &StepJob, dt: f64, times: &[f64]) -> Reference {
     for &sample in times {
         while t < sample {
             let due = queue.front().map_or(f64::INFINITY, |q| q.0);
-            let mut len = dt.min(sample - t).min(due - t);
-            if t < kink && t + len > kink {
-                len = kink - t;
-            }
+            let len = to_kink(&kinks, t, dt.min(sample - t).min(due - t));
             let next = step(r, max, &x, t, len);
             let mut taken = len;
             let scheduled = t + len == due || len == due - t;
@@ -198,7 +195,7 @@ fn exact_samples(j: &StepJob, dt: f64, count: usize) -> Vec<[f64; 4]> {
 }
 
 /// Bumps fast enough to lift the wheel and hit both stops, a drop that starts in the air,
-/// and a sine at wheel hop, on both layouts, passive and on-off with a 15 ms delay, and
+/// a sine at wheel hop, and a kerb-and-pothole profile, on both layouts, passive and on-off with a 15 ms delay, and
 /// the undamped wheel of the ISD at b = 0 with hops shorter than a probe step: the exact
 /// trajectory, the time off the road and the counts (the delayed damper's switches too)
 /// against the region-frozen RK4 (Richardson-extrapolated from two steps).
@@ -210,13 +207,14 @@ fn end_stops_and_lift_off_meet_an_independent_integrator() {
         (bump(0.5, 12.0), 0.04, 0.01),
         (RoadShape::Step, -0.04, 0.015),
         (RoadShape::Sine { frequency: 11.0 }, 0.025, 0.02),
+        (kerb_profile(12.0), 0.06, 0.02),
     ];
     // (layout, law, delay, road, height, gap, b, horizon)
     let mut all = vec![];
     for layout in ["shen-isd", "conventional"] {
         for (law, delay) in [(Law::Passive, 0.0), (Law::OnOff, 0.015)] {
-            for &(road, height, gap) in &cases {
-                all.push((layout, law, delay, road, height, gap, 220.0, 2.0));
+            for (road, height, gap) in &cases {
+                all.push((layout, law, delay, road.clone(), *height, *gap, 220.0, 2.0));
             }
         }
     }
@@ -235,8 +233,8 @@ fn end_stops_and_lift_off_meet_an_independent_integrator() {
     // Lift-offs and stop hits over the passive and the on-off cases.
     let mut used = [(0, 0); 2];
     {
-        for &(layout, law, delay, road, height, gap, b, duration) in &all {
-            let mut j = strut_job(layout, law, road, height, gap);
+        for (layout, law, delay, road, height, gap, b, duration) in all.iter().cloned() {
+            let mut j = strut_job(layout, law, road.clone(), height, gap);
             j.values[Param::B.index()] = b;
             j.values[Param::Delay.index()] = delay;
             j.duration = duration;

@@ -16,6 +16,7 @@ mod laws;
 mod layouts;
 mod newcomer;
 mod physics;
+mod profiles;
 mod road;
 mod roads_exact;
 mod struts;

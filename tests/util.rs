@@ -179,7 +179,8 @@ pub fn spec_files() -> Vec<PathBuf> {
 }
 
 /// The march of the tests' region-frozen integrators: steps of `dt` under the region of
-/// the step's start (none straddles `kink`, where the road's curvature jumps), each region
+/// the step's start (none straddles one of `kinks`, where the road's slope or curvature
+/// jumps), each region
 /// change located by bisection on the step's length and the march continued just past it.
 /// `on(from, to, len)` sees every step taken (to = from) and every change. Returns the
 /// state at each of `times`.
@@ -188,7 +189,7 @@ pub fn frozen_march<R: Copy + PartialEq>(
     mut x: Vec<f64>,
     mut r: R,
     dt: f64,
-    kink: f64,
+    kinks: &[f64],
     times: &[f64],
     step: impl Fn(R, &[f64], f64, f64) -> Vec<f64>,
     region: impl Fn(&[f64], f64) -> R,
@@ -198,10 +199,7 @@ pub fn frozen_march<R: Copy + PartialEq>(
     let mut out = vec![];
     for &stop in times {
         while t < stop {
-            let mut len = dt.min(stop - t);
-            if t < kink && t + len > kink {
-                len = kink - t;
-            }
+            let len = to_kink(kinks, t, dt.min(stop - t));
             let next = step(r, &x, t, len);
             if region(&next, t + len) != r {
                 let (mut lo, mut hi) = (0.0, len);
@@ -241,11 +239,22 @@ pub fn str_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Strin
     }
 }
 
-/// The bump road over `length` m at `speed` m/s, and the instant its curvature jumps.
-pub fn kink_of(road: respmap::step::RoadShape) -> f64 {
+/// The instants where a road's slope or curvature jumps, in order: a bump's end, a
+/// profile's stations.
+pub fn kinks_of(road: &respmap::step::RoadShape) -> Vec<f64> {
     match road {
-        respmap::step::RoadShape::Bump { length, speed } => length / speed,
-        _ => f64::INFINITY,
+        respmap::step::RoadShape::Bump { length, speed } => vec![length / speed],
+        respmap::step::RoadShape::Profile(p) => (1..p.len()).map(|k| p.time(k)).collect(),
+        _ => vec![],
+    }
+}
+
+/// A step of `len` from t, shortened to end on the next kink it would straddle.
+pub fn to_kink(kinks: &[f64], t: f64, len: f64) -> f64 {
+    let k = kinks.partition_point(|&k| k <= t);
+    match kinks.get(k) {
+        Some(&kink) if t + len > kink => kink - t,
+        _ => len,
     }
 }
 
@@ -266,4 +275,27 @@ pub fn rk4_step(x: &[f64], t: f64, dt: f64, f: impl Fn(&[f64], f64, &mut [f64]))
     (0..n)
         .map(|i| x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
         .collect()
+}
+
+/// A measured-style test road: 1 m flat, a 6 cm kerb up over 15 cm, 1.5 m on top with a
+/// few millimetres of roughness, down again, and a 4 cm pothole with sloped edges; then
+/// flat. Stations in m, heights in m, driven at `speed` m/s.
+pub fn kerb_profile(speed: f64) -> respmap::step::RoadShape {
+    let mut pts: Vec<(f64, f64)> = vec![(0.0, 0.0), (1.0, 0.0), (1.15, 0.06)];
+    for k in 1..10 {
+        let x = 1.15 + 0.15 * k as f64;
+        pts.push((x, 0.06 + 0.003 * ((k * 7 % 5) as f64 - 2.0)));
+    }
+    pts.extend([
+        (2.8, 0.06),
+        (2.95, 0.0),
+        (3.5, 0.0),
+        (3.6, -0.04),
+        (4.0, -0.04),
+        (4.1, 0.0),
+        (6.0, 0.0),
+    ]);
+    let (x, z) = pts.into_iter().unzip();
+    let p = respmap::road::profile::ProfileRoad::new(x, z, speed).expect("a profile");
+    respmap::step::RoadShape::Profile(std::sync::Arc::new(p))
 }

@@ -18,8 +18,25 @@ pub const CHUNK: u64 = 1024;
 pub const ROW_GROUP: u64 = 65_536;
 
 pub fn spec_sha256(text: &str) -> String {
-    let d = Sha256::digest(text.as_bytes());
+    spec_sha256_bytes(text.as_bytes())
+}
+
+/// SHA-256 of bytes, as hex.
+pub fn spec_sha256_bytes(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
     d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The plan's identity: the SHA-256 of its spec text, and of a profile road's file with it
+/// (so a changed road file is another spec to `nightly`, `best` and the chunk checks).
+pub fn plan_sha256(plan: &Plan) -> String {
+    match &plan.road_file {
+        None => spec_sha256(&plan.spec_text),
+        Some(f) => spec_sha256(&format!(
+            "{}\n# road.file {} sha256 {}\n",
+            plan.spec_text, f.name, f.sha256
+        )),
+    }
 }
 
 /// The files a plan writes, by stem: `time`, `frequency`, `frequency_curves`, `rms`.
@@ -65,7 +82,7 @@ pub fn base_meta(plan: &Plan) -> Vec<(&'static str, String)> {
     vec![
         ("respmap.spec", plan.spec_text.clone()),
         ("respmap.version", env!("CARGO_PKG_VERSION").to_string()),
-        ("respmap.spec_sha256", spec_sha256(&plan.spec_text)),
+        ("respmap.spec_sha256", plan_sha256(plan)),
     ]
 }
 

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::jobs::run::{run_plan, simulate, spec_sha256, stems};
+use crate::jobs::run::{plan_sha256, run_plan, simulate, stems};
 use crate::plan::{ChartKind, Plan, DEFAULT_MAX_POINTS};
 use crate::report::chart;
 use crate::report::map_file::MapFile;
@@ -121,7 +121,7 @@ pub fn today() -> String {
 /// Whether the spec's last run is current: same spec text and engine version, every map and
 /// chart in place.
 fn up_to_date(plan: &Plan, dir: &Path) -> bool {
-    let sha = spec_sha256(&plan.spec_text);
+    let sha = plan_sha256(plan);
     let version = env!("CARGO_PKG_VERSION");
     let Some(rec) = Record::read(&dir.join(RECORD)) else {
         return false;
@@ -230,7 +230,7 @@ fn regenerate(sf: &SpecFile, plan: &Plan, out: &Path) -> Result<Record> {
             .file_name()
             .map_or(sf.path.clone(), |f| f.to_string_lossy().into_owned()),
         description: plan.description.clone(),
-        spec_sha256: spec_sha256(&plan.spec_text),
+        spec_sha256: plan_sha256(plan),
         version: env!("CARGO_PKG_VERSION").to_string(),
         date: today(),
         points: plan.total,

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use super::files::{base_meta, check_out, open_map, remove_dead_temporaries, CHUNK, ROW_GROUP};
-pub use super::files::{group_rows, jobs, rows_for, spec_sha256, stems};
+pub use super::files::{
+    group_rows, jobs, plan_sha256, rows_for, spec_sha256, spec_sha256_bytes, stems,
+};
 use super::point::{
     run_frequency, run_point, run_random, run_rms, FreqResult, PointResult, RandomResult, RmsResult,
 };

@@ -21,12 +21,20 @@ fn describe(plan: &Plan) -> String {
     }
     s.push('\n');
     let step = if plan.time {
-        let road = match plan.road {
+        let road = match &plan.road {
             crate::step::RoadShape::Step => format!("step height {} m", plan.height),
             crate::step::RoadShape::Bump { .. } => format!("bump height {} m", plan.height),
             crate::step::RoadShape::Sine { frequency } => {
                 format!("sine amplitude {} m at {frequency} Hz", plan.height)
             }
+            crate::step::RoadShape::Profile(p) => format!(
+                "profile {} ({} samples over {} m at {} m/s, largest height {} m)",
+                plan.road_file.as_ref().map_or("", |f| f.name.as_str()),
+                p.len(),
+                p.length(),
+                p.speed(),
+                plan.height
+            ),
         };
         let v = &plan.base.values;
         let mut strut = String::new();

@@ -16,6 +16,7 @@ pub mod cost;
 pub mod defaults;
 mod display;
 mod network;
+pub mod profile;
 mod reads;
 mod road;
 mod sweep;
@@ -61,6 +62,8 @@ pub struct Plan {
     /// The time job has end stops (`stop_gap` set or swept); lift-off is a value of each
     /// point (`tyre_lift_off`).
     pub stops: bool,
+    /// A profile road's file (its name and digest are part of the plan's identity).
+    pub road_file: Option<profile::RoadFile>,
     pub frequency: Option<FreqGrid>,
     /// The analytic random-road job (`[rms]`) and its road.
     pub rms: Option<RandomRoad>,
@@ -94,14 +97,18 @@ impl Plan {
                 "the spec asks for no job: add a [time] table (e.g. duration = 5.0), a [frequency] table or an [rms] table",
             ));
         }
+        let dir = std::path::Path::new(&sf.path)
+            .parent()
+            .unwrap_or(std::path::Path::new(""));
         let Jobs {
             frequency,
             duration,
             height,
             road,
+            road_file,
             random_time,
             rms,
-        } = check_jobs(spec)?;
+        } = check_jobs(spec, dir)?;
         let mut values = default_values();
         for p in Param::ALL {
             if let Some(v) = spec.model.get(p.name()) {
@@ -180,6 +187,7 @@ impl Plan {
             duration,
             time: spec.time.is_some() && random_time.is_none(),
             stops: false,
+            road_file,
             frequency,
             rms,
             random_time,
@@ -247,12 +255,12 @@ impl Plan {
 
     pub fn job(&self, p: &Point) -> StepJob {
         // A bump's speed and length are the point's own (sweep axes).
-        let road = match self.road {
+        let road = match &self.road {
             crate::step::RoadShape::Bump { .. } => crate::step::RoadShape::Bump {
                 length: p.values[Param::Length.index()],
                 speed: p.values[Param::Speed.index()],
             },
-            other => other,
+            other => other.clone(),
         };
         StepJob {
             layout: self.layout(&p.layout).clone(),
@@ -488,7 +496,7 @@ fn check_delay(plan: &Plan, set: bool) -> Result<()> {
     if !plan.time {
         return Err(key_err(
             key,
-            "applies to the time job on the step, bump or sine road (the frequency and random-road jobs take the ideal damper); add a [time] table or remove it",
+            "applies to the time job on the step, bump, sine or profile road (the frequency and random-road jobs take the ideal damper); add a [time] table or remove it",
         ));
     }
     Ok(())
@@ -517,7 +525,7 @@ fn check_rebound(plan: &Plan) -> Result<()> {
     if plan.frequency.is_some() || plan.rms.is_some() || plan.random_time.is_some() || !plan.time {
         return Err(key_err(
             key,
-            "applies to the time job on the step, bump or sine road; the frequency and random-road jobs are linear in a symmetric damper, so set 1 or drop those jobs",
+            "applies to the time job on the step, bump, sine or profile road; the frequency and random-road jobs are linear in a symmetric damper, so set 1 or drop those jobs",
         ));
     }
     Ok(())
@@ -571,7 +579,7 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<bool> {
             .unwrap_or_else(|| "model.tyre_lift_off".into());
         return Err(key_err(
             &key,
-            "applies to the time job on the step, bump or sine road; the frequency and random-road jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
+            "applies to the time job on the step, bump, sine or profile road; the frequency and random-road jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
         ));
     }
     Ok(stops)
@@ -583,21 +591,29 @@ struct Jobs {
     duration: f64,
     height: f64,
     road: crate::step::RoadShape,
+    road_file: Option<profile::RoadFile>,
     random_time: Option<RandomTime>,
     rms: Option<RandomRoad>,
 }
 
-fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
+fn check_jobs(spec: &crate::spec::Spec, dir: &std::path::Path) -> Result<Jobs> {
     let frequency = spec.frequency.as_ref().map(check_frequency).transpose()?;
     let random_road = spec.road.kind.as_deref() == Some("iso8608");
+    let road::Road {
+        height,
+        shape: road,
+        random,
+        file: road_file,
+    } = check_road(&spec.road, &spec.sweep, dir)?;
+    // A profile is driven to its end unless the spec says otherwise.
     let duration = spec
         .time
         .as_ref()
         .and_then(|t| t.duration)
-        .unwrap_or(if random_road {
-            defaults::RANDOM_DURATION
-        } else {
-            defaults::STEP_DURATION
+        .unwrap_or(match &road_file {
+            Some(f) => f.road.duration(),
+            None if random_road => defaults::RANDOM_DURATION,
+            None => defaults::STEP_DURATION,
         });
     if !(duration.is_finite() && duration > 0.0) {
         return Err(key_err(
@@ -605,7 +621,6 @@ fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
             format!("must be a positive number of seconds, got {duration}"),
         ));
     }
-    let (height, road, random) = check_road(&spec.road, &spec.sweep)?;
     for (key, set) in [
         ("road.seed", spec.road.seed.is_some()),
         ("road.realisations", spec.road.realisations.is_some()),
@@ -676,6 +691,7 @@ fn check_jobs(spec: &crate::spec::Spec) -> Result<Jobs> {
         duration,
         height,
         road,
+        road_file,
         random_time,
         rms,
     })

@@ -7,6 +7,11 @@ use crate::frequency::FreqGrid;
 use crate::road::{class_gd, RandomRoad};
 use crate::step::RoadShape;
 
+use super::profile::{read_profile, RoadFile};
+
+/// The road kinds of `[road] kind`.
+const KINDS: [&str; 5] = ["step", "bump", "sine", "profile", "iso8608"];
+
 /// The time-domain random road of a plan: the road, its realisations and the record length.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RandomTime {
@@ -70,24 +75,49 @@ pub(super) fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid
     ))
 }
 
-/// Checks `[road]`: the deterministic road's height and shape, and the ISO 8608 road if
-/// `kind = "iso8608"`.
+/// The `[road]` table, checked: the deterministic road's height and shape, the ISO 8608
+/// road if `kind = "iso8608"`, and a profile's file.
+pub(super) struct Road {
+    pub height: f64,
+    pub shape: RoadShape,
+    pub random: Option<RandomRoad>,
+    pub file: Option<RoadFile>,
+}
+
+impl Road {
+    fn of(height: f64, shape: RoadShape) -> Road {
+        Road {
+            height,
+            shape,
+            random: None,
+            file: None,
+        }
+    }
+}
+
+/// Checks `[road]` (a profile's file relative to `dir`, the spec's folder).
 pub(super) fn check_road(
     r: &crate::spec::RoadSpec,
     sweep: &toml::Table,
-) -> Result<(f64, RoadShape, Option<RandomRoad>)> {
+    dir: &std::path::Path,
+) -> Result<Road> {
     let kind = r.kind.as_deref().unwrap_or("step");
     // Each key belongs to some kinds; set elsewhere it is an error naming the kinds.
-    let owners: [(&str, bool, &[&str]); 7] = [
+    let owners: [(&str, bool, &[&str]); 8] = [
         ("road.height", r.height.is_some(), &["step", "bump"]),
         ("road.length", r.length.is_some(), &["bump"]),
-        ("road.speed", r.speed.is_some(), &["bump", "iso8608"]),
+        (
+            "road.speed",
+            r.speed.is_some(),
+            &["bump", "profile", "iso8608"],
+        ),
+        ("road.file", r.file.is_some(), &["profile"]),
         ("road.amplitude", r.amplitude.is_some(), &["sine"]),
         ("road.frequency", r.frequency.is_some(), &["sine"]),
         ("road.class", r.class.is_some(), &["iso8608"]),
         ("road.gd_n0", r.gd_n0.is_some(), &["iso8608"]),
     ];
-    if ["step", "bump", "sine", "iso8608"].contains(&kind) {
+    if KINDS.contains(&kind) {
         for (key, set, kinds) in owners {
             if set && !kinds.contains(&kind) {
                 let list: Vec<String> = kinds.iter().map(|k| format!("kind = \"{k}\"")).collect();
@@ -121,7 +151,7 @@ pub(super) fn check_road(
                     format!("must be a non-zero finite height in m, got {height}"),
                 ));
             }
-            Ok((height, RoadShape::Step, None))
+            Ok(Road::of(height, RoadShape::Step))
         }
         "bump" => {
             let height = r.height.ok_or_else(|| {
@@ -152,12 +182,28 @@ pub(super) fn check_road(
                 "speed",
                 "m/s",
             )?;
-            Ok((height, RoadShape::Bump { length, speed }, None))
+            Ok(Road::of(height, RoadShape::Bump { length, speed }))
         }
         "sine" => {
             let amplitude = positive("road.amplitude", r.amplitude, "amplitude", "m")?;
             let frequency = positive("road.frequency", r.frequency, "frequency", "Hz")?;
-            Ok((amplitude, RoadShape::Sine { frequency }, None))
+            Ok(Road::of(amplitude, RoadShape::Sine { frequency }))
+        }
+        "profile" => {
+            let name = r.file.as_deref().ok_or_else(|| {
+                key_err(
+                    "road.file",
+                    "a profile road needs its file: a CSV with the header x,z or a Parquet file with columns x, z (metres), relative to the spec's folder",
+                )
+            })?;
+            let speed = positive("road.speed", r.speed, "speed", "m/s")?;
+            let file = read_profile(dir, name, speed)?;
+            Ok(Road {
+                height: file.road.scale(),
+                shape: RoadShape::Profile(file.road.clone()),
+                random: None,
+                file: Some(file),
+            })
         }
         "iso8608" => {
             let gd_n0 = match (&r.class, r.gd_n0) {
@@ -201,16 +247,15 @@ pub(super) fn check_road(
                     format!("must be a positive finite speed in m/s, got {speed}"),
                 ));
             }
-            Ok((
-                defaults::STEP_HEIGHT,
-                RoadShape::Step,
-                Some(RandomRoad { gd_n0, speed }),
-            ))
+            Ok(Road {
+                random: Some(RandomRoad { gd_n0, speed }),
+                ..Road::of(defaults::STEP_HEIGHT, RoadShape::Step)
+            })
         }
         k => Err(key_err(
             "road.kind",
             format!(
-                "unknown road kind {k:?}; expected \"step\", \"bump\", \"sine\" or \"iso8608\""
+                "unknown road kind {k:?}; expected \"step\", \"bump\", \"sine\", \"profile\" or \"iso8608\""
             ),
         )),
     }

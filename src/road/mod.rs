@@ -1,9 +1,10 @@
-//! Roads other than the step: ISO 8608 random roads, their analytic RMS response of the
-//! linear system ([`rms`]) and their simulated response under any law ([`simulated`]), with
-//! the ISO 2631-1 Wk comfort filter ([`Wk`]).
+//! Roads other than the step: measured profiles ([`profile`]), ISO 8608 random roads, their
+//! analytic RMS response of the linear system ([`rms`]) and their simulated response under
+//! any law ([`simulated`]), with the ISO 2631-1 Wk comfort filter ([`Wk`]).
 
 use faer::c64;
 
+pub mod profile;
 pub mod rms;
 pub mod simulated;
 

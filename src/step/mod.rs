@@ -17,8 +17,8 @@ pub use exact::{exact_metrics, step_response, Segment, StepResponse};
 pub const SETTLING_BAND: f64 = 0.02;
 
 /// The road of a time job: its shape, with `StepJob::height` its height (the step's, the
-/// bump's, or the sine's amplitude), m.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// bump's, the sine's amplitude, or a profile's largest excursion from its start), m.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub enum RoadShape {
     /// z_r = height for t > 0.
     #[default]
@@ -27,6 +27,9 @@ pub enum RoadShape {
     Bump { length: f64, speed: f64 },
     /// z_r = height sin(2π frequency t) for t ≥ 0.
     Sine { frequency: f64 },
+    /// z_r = height (z(x₀ + v t) − z(x₀)) / max |z − z(x₀)|, linear between samples, then
+    /// the last height (the plan takes the height as that scale: the file's own metres).
+    Profile(std::sync::Arc<crate::road::profile::ProfileRoad>),
 }
 
 impl RoadShape {
@@ -35,14 +38,15 @@ impl RoadShape {
         match self {
             RoadShape::Step => 1.0,
             RoadShape::Bump { .. } | RoadShape::Sine { .. } => 0.0,
+            RoadShape::Profile(p) => p.final_height() / p.scale(),
         }
     }
 
     /// z_r(t) per unit height.
     pub fn at(&self, t: f64) -> f64 {
-        match *self {
+        match self {
             RoadShape::Step => 1.0,
-            RoadShape::Bump { length, speed } => {
+            &RoadShape::Bump { length, speed } => {
                 if t <= length / speed {
                     0.5 * (1.0 - (2.0 * std::f64::consts::PI * speed * t / length).cos())
                 } else {
@@ -50,6 +54,7 @@ impl RoadShape {
                 }
             }
             RoadShape::Sine { frequency } => (2.0 * std::f64::consts::PI * frequency * t).sin(),
+            RoadShape::Profile(p) => p.at(t) / p.scale(),
         }
     }
 }

@@ -9,7 +9,7 @@ use super::mode::*;
 use super::network::{affine, equilibrium, masses_blind, phase_model};
 use super::strut::{airborne_tyre, strut_functionals};
 use super::{
-    Cfg, Phase, Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
+    Cfg, Exo, Phase, Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
     SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
 };
 use crate::control::{Law, Sensor};
@@ -42,9 +42,9 @@ impl Sim {
         let load = job.layout.static_load(v);
         let (pm, dampers, blind) = phase_model(job, phase, cfg, load)?;
         let nx = pm.modes[0].a.nrows();
-        // z_r = h + zr_row · x: the exosystem's w₁ where the road is harmonic.
+        // z_r = h + zr_row · x: the exosystem's w₁ where the road moves.
         let mut zr_row = vec![0.0; nx];
-        if phase.omega.is_some() {
+        if phase.exo.states() > 0 {
             zr_row[nx - 2] = 1.0;
         }
         let pos = pm.modes[0].pos.clone();
@@ -139,7 +139,12 @@ impl Sim {
             &mut fdefs,
         );
         events.extend(&strut_events);
-        let modes = fixed_modes(&pm, &dampers, &fdefs, &events, h, cfg.air)?;
+        let rest = match phase.exo {
+            Exo::Ramp => Rest::Moving,
+            _ if cfg.air => Rest::Free,
+            _ => Rest::Static,
+        };
+        let modes = fixed_modes(&pm, &dampers, &fdefs, &events, h, rest)?;
         let node_b = job.layout.node_index("b");
         let mut sim = Sim {
             nx,
@@ -642,16 +647,17 @@ fn fixed_modes(
     fdefs: &[FDef],
     events: &[usize],
     h: f64,
-    free: bool,
+    rest: Rest,
 ) -> Result<Vec<Option<Mode>>, SimError> {
     let mut modes = vec![];
     for (k, (ss, &c)) in pm.modes.iter().zip(dampers).enumerate() {
         let gh = affine(pm, k, h);
-        // Off the road the masses are free (no equilibrium): such a mode takes the Taylor
-        // form, which needs none.
-        let xss = match equilibrium(&ss.a, &gh) {
-            Err(_) if free => vec![0.0; gh.len()],
-            r => r?,
+        // Without an equilibrium a mode takes the Taylor form, which needs none (NaN marks
+        // it so for every mode built from this one).
+        let xss = match rest {
+            Rest::Moving => vec![f64::NAN; gh.len()],
+            Rest::Free => equilibrium(&ss.a, &gh).unwrap_or_else(|_| vec![f64::NAN; gh.len()]),
+            Rest::Static => equilibrium(&ss.a, &gh)?,
         };
         let mode = Mode::new(
             ss.a.clone(),
@@ -672,6 +678,17 @@ fn fixed_modes(
         modes.push(Some(mode));
     }
     Ok(modes)
+}
+
+/// Whether a phase's fixed modes have an equilibrium to rest at.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Rest {
+    /// The network on the road at a fixed level: it has one.
+    Static,
+    /// The masses off the road: free, so none (the search may still find one, at a stop).
+    Free,
+    /// A linear piece of the road (the ramp exosystem): none, its level moves.
+    Moving,
 }
 
 /// The probe step of a point: π/(8 ω_max) over its fixed modes, at most T/500.

@@ -73,51 +73,102 @@ pub struct StepResponse {
 }
 
 /// A stretch of the horizon with one form of the road: z_r = h + w₁, where w₁ is the first
-/// of two exosystem states `w' = ω [[0, 1], [−1, 0]] w` after the network's (a harmonic road;
-/// none where `omega` is unset), starting from `exo` (or carrying on where they were).
+/// of two exosystem states `w' = W w` after the network's (none on a flat stretch),
+/// starting from `w0` (a later phase of the same exosystem resets them there).
 #[derive(Clone, Copy, Debug)]
 struct Phase {
     h: f64,
-    omega: Option<f64>,
-    exo: [f64; 2],
+    exo: Exo,
+    w0: [f64; 2],
     until: f64,
+    /// Phases with the same key share their engines (same level and exosystem): a
+    /// profile's pieces differ only in where their exosystem starts.
+    key: usize,
 }
 
-/// The phases of a job's road: one for a step or a sine; a bump's harmonic stretch, then
-/// the flat road after it (the exosystem dropped: z_r is 0 and stays 0).
-fn phases(job: &StepJob) -> Vec<Phase> {
+/// The road's exosystem over a phase.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Exo {
+    /// A flat road: z_r = h.
+    None,
+    /// A harmonic road, `W = ω [[0, 1], [−1, 0]]` (a sine, a 1 − cos bump).
+    Harmonic(f64),
+    /// A linear piece, `W = [[0, 1], [0, 0]]`: w₁ the height, w₂ its rate (m/s). Its Jordan
+    /// block leaves the modes no equilibrium, so they take the Taylor form.
+    Ramp,
+}
+
+impl Exo {
+    /// W, where the phase has an exosystem.
+    fn matrix(self) -> Option<[[f64; 2]; 2]> {
+        match self {
+            Exo::None => None,
+            Exo::Harmonic(w) => Some([[0.0, w], [-w, 0.0]]),
+            Exo::Ramp => Some([[0.0, 1.0], [0.0, 0.0]]),
+        }
+    }
+
+    fn states(self) -> usize {
+        if self == Exo::None {
+            0
+        } else {
+            2
+        }
+    }
+}
+
+/// Phase k of a job's road, or None past the last: one for a step or a sine; a bump's
+/// harmonic stretch, then the flat road after it (the exosystem dropped: z_r is 0 and stays
+/// 0); a profile's linear pieces up to the horizon, then its last height.
+fn phase(job: &StepJob, k: usize) -> Option<Phase> {
     let (hgt, t_end) = (job.height, job.duration);
     let tau = 2.0 * std::f64::consts::PI;
-    match job.road {
-        RoadShape::Step => vec![Phase {
-            h: hgt,
-            omega: None,
-            exo: [0.0; 2],
-            until: t_end,
-        }],
-        RoadShape::Sine { frequency } => vec![Phase {
+    let flat = |h: f64, key: usize| Phase {
+        h,
+        exo: Exo::None,
+        w0: [0.0; 2],
+        until: t_end,
+        key,
+    };
+    match &job.road {
+        RoadShape::Step => (k == 0).then(|| flat(hgt, 0)),
+        &RoadShape::Sine { frequency } => (k == 0).then_some(Phase {
             h: 0.0,
-            omega: Some(tau * frequency),
-            exo: [0.0, hgt],
+            exo: Exo::Harmonic(tau * frequency),
+            w0: [0.0, hgt],
             until: t_end,
-        }],
-        RoadShape::Bump { length, speed } => {
+            key: 0,
+        }),
+        &RoadShape::Bump { length, speed } => {
             let over = length / speed;
-            let mut v = vec![Phase {
-                h: hgt / 2.0,
-                omega: Some(tau * speed / length),
-                exo: [-hgt / 2.0, 0.0],
-                until: over.min(t_end),
-            }];
-            if over < t_end {
-                v.push(Phase {
-                    h: 0.0,
-                    omega: None,
-                    exo: [0.0; 2],
-                    until: t_end,
-                });
+            match k {
+                0 => Some(Phase {
+                    h: hgt / 2.0,
+                    exo: Exo::Harmonic(tau * speed / length),
+                    w0: [-hgt / 2.0, 0.0],
+                    until: over.min(t_end),
+                    key: 0,
+                }),
+                1 if over < t_end => Some(flat(0.0, 1)),
+                _ => None,
             }
-            v
+        }
+        RoadShape::Profile(p) => {
+            // The profile's heights per unit of its scale, times the job's height.
+            let unit = hgt / p.scale();
+            let pieces = p.len() - 1;
+            if k < pieces {
+                let (t0, z0, slope) = p.piece(k);
+                (k == 0 || t0 < t_end).then(|| Phase {
+                    h: 0.0,
+                    exo: Exo::Ramp,
+                    w0: [z0 * unit, slope * unit],
+                    until: p.time(k + 1).min(t_end),
+                    key: 0,
+                })
+            } else {
+                (k == pieces && p.time(pieces) < t_end).then(|| flat(p.final_height() * unit, 1))
+            }
         }
     }
 }
@@ -126,41 +177,36 @@ fn phases(job: &StepJob) -> Vec<Phase> {
 /// metric tracker across; within a phase, the strut's regions in turn, each on its own
 /// engine (built on first entry). `keep` keeps the segments for a time history.
 fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
-    let list = phases(job);
     let level = job.road.final_level() * job.height;
     let mut sims: Vec<Sim> = vec![];
     let mut keys: Vec<(usize, Cfg)> = vec![];
     let mut march: Option<March> = None;
     let mut cfg = Cfg::default();
-    for (k, ph) in list.iter().enumerate() {
+    let mut k = 0;
+    while let Some(ph) = phase(job, k) {
+        k += 1;
         let mut entering = true;
         loop {
-            let si = match keys.iter().position(|&key| key == (k, cfg)) {
+            let si = match keys.iter().position(|&key| key == (ph.key, cfg)) {
                 Some(i) => i,
                 None => {
-                    sims.push(Sim::new(job, ph, cfg)?);
-                    keys.push((k, cfg));
+                    sims.push(Sim::new(job, &ph, cfg)?);
+                    keys.push((ph.key, cfg));
                     sims.len() - 1
                 }
             };
             let sim = &mut sims[si];
             let m = march.get_or_insert_with(|| {
-                let mut x = vec![0.0; sim.nx];
-                if ph.omega.is_some() {
-                    x[sim.nx - 2..].copy_from_slice(&ph.exo);
-                }
-                March::new(x, Tracker::new(level, job.height), keep)
+                March::new(vec![0.0; sim.nx], Tracker::new(level, job.height), keep)
             });
             if entering {
                 entering = false;
-                // A later phase takes the network's states; its exosystem starts from `exo`.
-                if m.x.len() != sim.nx {
-                    let base = sim.nx - if ph.omega.is_some() { 2 } else { 0 };
-                    m.x.truncate(base.min(m.x.len()));
-                    m.x.resize(sim.nx, 0.0);
-                    if ph.omega.is_some() {
-                        m.x[base..].copy_from_slice(&ph.exo);
-                    }
+                // Each phase takes the network's states; its exosystem starts from `w0`.
+                let base = sim.nx - ph.exo.states();
+                m.x.truncate(base.min(m.x.len()));
+                m.x.resize(sim.nx, 0.0);
+                if ph.exo != Exo::None {
+                    m.x[base..].copy_from_slice(&ph.w0);
                 }
                 // Just after t = 0 the road may already hold the strut in another region
                 // (a drop deeper than the tyre's static deflection lifts the wheel).

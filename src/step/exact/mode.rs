@@ -225,7 +225,7 @@ impl Mode {
         // the eigenvector attempt. So does a mode without an equilibrium (the free masses
         // of a tyre off the road), whose motion has a secular part.
         let clustered = match kind {
-            Kind::Fixed | Kind::Target(_) if !xss_valid => Some(spectrum().unwrap_or_default()),
+            _ if !xss_valid => Some(spectrum().unwrap_or_default()),
             Kind::Fixed | Kind::Target(_) => None,
             Kind::Slide { .. } => spectrum().filter(|lam| {
                 // Held at a dead band's edge the stroke runs at ±v₀, so the travel grows

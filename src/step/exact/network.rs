@@ -6,10 +6,11 @@
 use faer::Mat;
 
 use super::strut::strut_state;
-use super::{Cfg, Phase, BLIND_TOLERANCE};
+use super::{Cfg, Exo, Phase, BLIND_TOLERANCE, UNSTABLE_GROWTH};
 use crate::control::Law;
 use crate::model::{Param, PhysicsError, PointModel, StateSpace, StrutState, NODE_S, NODE_U};
-use crate::numerics::dense::{checked_solve, dot, row_times};
+use crate::numerics::dense::{checked_solve, dot, row_major, row_times};
+use crate::numerics::eigen::small_eigenvalues;
 use crate::step::{SimError, StepJob};
 
 /// The network of one phase and strut region: its damper values (an asymmetric damper's
@@ -32,15 +33,37 @@ pub(super) fn phase_model(
         _ => vec![side * v[Param::CMin.index()], side * v[Param::CMax.index()]],
     };
     let (mut pm, dampers, blind) = point_model(job, dampers, &strut_state(job, cfg, load))?;
-    if let Some(omega) = phase.omega {
+    if phase.exo == Exo::Ramp && !cfg.air {
+        // The ramp's modes take the Taylor form, which has no growth check of its own:
+        // the network's modes on the road are checked here.
+        for ss in &pm.modes {
+            stable(&ss.a)?;
+        }
+    }
+    if let Some(w) = phase.exo.matrix() {
         for ss in &mut pm.modes {
-            *ss = with_exosystem(ss, omega);
+            *ss = with_exosystem(ss, w);
         }
         for f in &mut pm.forced {
             f.extend([0.0, 0.0]);
         }
     }
     Ok((pm, dampers, blind))
+}
+
+/// Fails a network whose free motion grows (max Re λ above `UNSTABLE_GROWTH` of the
+/// largest |λ|, as the modal form's check).
+fn stable(a: &Mat<f64>) -> Result<(), SimError> {
+    let n = a.nrows();
+    let lam = small_eigenvalues(&row_major(a.as_ref()), n)
+        .or_else(|| a.eigenvalues().ok())
+        .ok_or(crate::numerics::ModalError::Eigen)?;
+    let grow = lam.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+    let scale = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+    if grow > UNSTABLE_GROWTH * scale.max(1.0) {
+        return Err(SimError::Unstable(grow));
+    }
+    Ok(())
 }
 
 /// The point's modes at its damper values. c_min = 0 takes the only damping off a node
@@ -105,18 +128,17 @@ pub(super) fn masses_blind(pm: &PointModel, h: f64) -> bool {
     })
 }
 
-/// One mode's state space with the harmonic exosystem of angular frequency ω appended (the
-/// road meets the network through springs only, `Layout::check`, so z_r is its whole input):
-/// `x' = A x + g (h + w₁)`, `w' = ω [[0, 1], [−1, 0]] w`. Node positions and velocities read
-/// w₁ as they read the road (pos_u, vel_u); g stays the input of the constant level h.
-pub(super) fn with_exosystem(ss: &StateSpace, omega: f64) -> StateSpace {
+/// One mode's state space with the road's exosystem `w' = W w` appended (the road meets the
+/// network through springs only, `Layout::check`, so z_r is its whole input):
+/// `x' = A x + g (h + w₁)`. Node positions and velocities read w₁ as they read the road
+/// (pos_u, vel_u); g stays the input of the constant level h.
+pub(super) fn with_exosystem(ss: &StateSpace, w: [[f64; 2]; 2]) -> StateSpace {
     let n = ss.a.nrows();
     let m = n + 2;
     let a = Mat::from_fn(m, m, |i, j| match (i, j) {
         _ if i < n && j < n => ss.a[(i, j)],
         _ if i < n && j == n => ss.g[i],
-        _ if i == n && j == n + 1 => omega,
-        _ if i == n + 1 && j == n => -omega,
+        _ if i >= n && j >= n => w[i - n][j - n],
         _ => 0.0,
     });
     let mut g = ss.g.clone();

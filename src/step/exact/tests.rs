@@ -232,7 +232,7 @@ fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
 }
 
 fn with_probe_scale(job: &StepJob, scale: f64) -> StepMetrics {
-    let ph = phases(job)[0];
+    let ph = phase(job, 0).expect("a job has a phase");
     let mut sim = Sim::new(job, &ph, Default::default()).expect("builds");
     sim.delta *= scale;
     let mut m = March::new(
