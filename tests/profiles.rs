@@ -285,3 +285,63 @@ fn a_changed_road_file_is_another_spec() {
     let (meta, _) = respmap::report::parquet::read_footer(&out.join("kerb/time.parquet")).unwrap();
     assert_eq!(meta["respmap.spec_sha256"], sha());
 }
+
+/// The measured-style road of `sweeps/measured-road.csv` at `speed` m/s.
+fn measured_road(speed: f64) -> RoadShape {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/measured-road.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    let (x, z): (Vec<f64>, Vec<f64>) = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let mut c = l.split(',').map(|v| v.parse::<f64>().unwrap());
+            (c.next().unwrap(), c.next().unwrap())
+        })
+        .unzip();
+    RoadShape::Profile(std::sync::Arc::new(ProfileRoad::new(x, z, speed).unwrap()))
+}
+
+/// Every law on both layouts over the measured-style road, with stops and lift-off and an
+/// asymmetric damper on half the points: no status row. Among them the point of the
+/// benchmark map whose slide on z_s' = 0 ends at c_min at a pothole's edge, where z_s'
+/// leaves zero through its third derivative (its value and slope are below the state's
+/// rounding there, and the search for its next zero used to stall at the start).
+#[test]
+fn the_measured_road_has_no_holes() {
+    let road = measured_road(15.0);
+    let mut j = road_job("shen-isd", Law::OnOff, road.clone(), 0.0, 5.0);
+    j.height = match &road {
+        RoadShape::Profile(p) => p.scale(),
+        _ => unreachable!(),
+    };
+    j.values[Param::B.index()] = 220.0 + 46.0 * 780.0 / 63.0;
+    j.values[Param::K2.index()] = 16681.005372000593;
+    let m = step_response(&j).expect("the pothole's slide exit");
+    assert!(
+        m.metrics.sliding > 0 && m.metrics.switches > 100,
+        "{:?}",
+        m.metrics
+    );
+    let height = j.height;
+    let mut rows = 0;
+    for layout in ["shen-isd", "conventional"] {
+        for law in Law::ALL {
+            for (b, ratio) in [(0.0, 1.0), (500.0, 1.6)] {
+                let mut j = road_job(layout, law, road.clone(), height, 4.0);
+                j.values[Param::B.index()] = b;
+                j.values[Param::ReboundRatio.index()] = ratio;
+                j.values[Param::StopGap.index()] = 0.03;
+                j.values[Param::KStop.index()] = 5e5;
+                j.struts = respmap::step::Struts {
+                    stops: true,
+                    lift_off: true,
+                };
+                if let Err(e) = step_response(&j) {
+                    panic!("{layout} {law:?} b {b} ratio {ratio}: {e}");
+                }
+                rows += 1;
+            }
+        }
+    }
+    assert_eq!(rows, 2 * Law::ALL.len() * 2);
+}

@@ -14,6 +14,10 @@ use crate::numerics::roots::{
 };
 use crate::numerics::taylor::TaylorTrack;
 
+/// Halvings from a probe interval's end toward a factor that leaves zero through a higher
+/// derivative, looking for where it has left the rounding (down to 1e-18 of the interval).
+const ZERO_EXIT_HALVINGS: usize = 60;
+
 /// One segment's closed form: functional f at τ is `yss[f] + Σ_k Re(wh[f,k] e^{λ_k τ})` over
 /// the half spectrum (conjugate pairs once, doubled) in the modal form, or a polynomial in
 /// the offset into a Taylor cell otherwise.
@@ -213,28 +217,28 @@ impl Seg {
         t0: f64,
     ) -> Option<f64> {
         let d = slope_of(md, f);
-        if vb[f] * label <= 0.0 && at_zero && va[d] * label > 0.0 && vb[d] * label < 0.0 {
-            // It left zero in the label's direction and is back across it at τb: the root
-            // is past the turn between them (not the start, where it is zero too).
-            let turn = refine_root(
-                |tau| self.eval(md, d, tau),
-                tau_a,
-                tau_b,
-                label,
-                (va[d], vb[d]),
-                t0,
-            );
-            let f_turn = self.eval(md, f, turn).0;
-            if f_turn * label > 0.0 {
-                let x0 = turn + (tau_b - turn) * f_turn / (f_turn - vb[f]);
-                return Some(refine_root_from(
-                    |tau| self.eval(md, f, tau),
-                    turn,
-                    tau_b,
-                    label,
-                    x0,
-                    t0,
-                ));
+        if at_zero && vb[f] * label <= 0.0 {
+            // It left zero in the label's direction and is back across it at τb. Near τa its
+            // value (and, when it leaves through a higher derivative, its slope) is below
+            // the rounding of the state, so no search may start there: halve back from τb
+            // to where it has moved to the label's side; the crossing is between that point
+            // and the previous one (one turn toward zero between probes), not at the start.
+            let mut prev = (tau_b, vb[f]);
+            for _ in 0..ZERO_EXIT_HALVINGS {
+                let tau = tau_a + 0.5 * (prev.0 - tau_a);
+                let (v, _) = self.eval(md, f, tau);
+                if v * label > 0.0 {
+                    let x0 = tau + (prev.0 - tau) * v / (v - prev.1);
+                    return Some(refine_root_from(
+                        |tau| self.eval(md, f, tau),
+                        tau,
+                        prev.0,
+                        label,
+                        x0,
+                        t0,
+                    ));
+                }
+                prev = (tau, v);
             }
         }
         let (lo, hi, f_hi) = if vb[f] * label <= 0.0 {
