@@ -38,17 +38,18 @@ pub fn read_profile(dir: &Path, name: &str, speed: f64) -> Result<RoadFile> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let (x, z, line_of) =
-        match ext.as_deref() {
-            Some("csv") => csv(&bytes)?,
-            Some("parquet") => parquet(&path)?,
-            _ => return Err(key_err(
+    let (x, z, line_of) = match ext.as_deref() {
+        Some("csv") => csv(&bytes)?,
+        Some("parquet") => parquet(&path)?,
+        _ => {
+            return Err(key_err(
                 KEY,
                 format!(
                     "{name}: expected a .csv file (header x,z) or a .parquet file (columns x, z)"
                 ),
-            )),
-        };
+            ))
+        }
+    };
     let road = ProfileRoad::new(x, z, speed).map_err(|e| {
         let at = match &e {
             ProfileError::NonFinite { row, .. } | ProfileError::NotIncreasing { row, .. } => {
