@@ -327,7 +327,7 @@ fn rd(path: &Path, e: impl Into<Source>) -> Error {
     if e.to_string().contains("Disabled feature at compile time") {
         return Error::file_because(
             path,
-            "is compressed with a codec respmap does not write (respmap's files are ZSTD), so it is not a respmap file",
+            "is compressed with a codec respmap does not read (it reads ZSTD, which it writes, and Snappy, the default of pandas and Polars); rewrite it with one of those",
             e,
         );
     }

@@ -200,8 +200,8 @@ def test_counts_stay_integers_with_the_nullable_read(tmp_path):
 
 
 def test_plot_refuses_empty_and_damaged_maps_without_a_panic(tmp_path):
-    """A map with no rows, or with NaN in a row whose status is ok, is an exit-2 error naming
-    the file, not a panic (exit 101)."""
+    """A map with no rows, with NaN in a row whose status is ok, or in a codec respmap does not
+    read, is an exit-2 error naming the file, not a panic (exit 101)."""
     spec = tmp_path / "bk.toml"
     spec.write_text('name = "bk"\n[time]\nduration = 1.0\n[sweep]\nb = [220.0, 500.0]\nk2 = [1e4, 2e4]\n')
     subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(tmp_path / "o")], check=True)
@@ -215,12 +215,44 @@ def test_plot_refuses_empty_and_damaged_maps_without_a_panic(tmp_path):
     damaged_table = table.set_column(col, table.schema.field(col), pa.array(values, pa.float64()))
     damaged = tmp_path / "damaged.parquet"
     pq.write_table(damaged_table, damaged, compression="zstd")
-    snappy = tmp_path / "snappy.parquet"
-    pq.write_table(table, snappy)
+    gzip = tmp_path / "gzip.parquet"
+    pq.write_table(table, gzip, compression="gzip")
     for f, needle in [(empty, "the map has no rows"), (damaged, "zs_peak is NaN in row 0"),
-                      (snappy, "so it is not a respmap file")]:
+                      (gzip, "is compressed with a codec respmap does not read")]:
         res = subprocess.run([BIN, "plot", "map", str(f), "--x", "b", "--y", "k2", "--z", "zs_peak",
                               "--out", str(tmp_path / "x.png")],
                              capture_output=True, text=True)
         assert res.returncode == 2, (f, res.returncode, res.stderr)
         assert needle in res.stderr, res.stderr
+    # The same map rewritten by pyarrow with its default codec (Snappy) still plots.
+    snappy = tmp_path / "snappy.parquet"
+    pq.write_table(table, snappy)
+    res = subprocess.run([BIN, "plot", "map", str(snappy), "--x", "b", "--y", "k2", "--z", "zs_peak",
+                          "--out", str(tmp_path / "s.png")], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+
+
+def test_a_profile_written_by_pandas_and_polars_runs(tmp_path):
+    """A road profile as the engineer's own tools write it: Parquet from pandas (Snappy, its
+    default) and from Polars (ZSTD), and a CSV from pandas, all give the same map as the
+    shipped CSV they were read from."""
+    road = pd.read_csv(ROOT / "sweeps/measured-road.csv", float_precision="round_trip")
+    road.to_parquet(tmp_path / "road-pandas.parquet")
+    assert pq.ParquetFile(tmp_path / "road-pandas.parquet").metadata.row_group(0).column(0).compression == "SNAPPY"
+    pl.from_pandas(road).write_parquet(tmp_path / "road-polars.parquet")
+    road.to_csv(tmp_path / "road-pandas.csv", index=False)
+    maps = {}
+    for name in ["road-pandas.parquet", "road-polars.parquet", "road-pandas.csv", str(ROOT / "sweeps/measured-road.csv")]:
+        spec = tmp_path / "p.toml"
+        spec.write_text(
+            'name = "p"\n[control]\nlaw = "on-off"\n[road]\nkind = "profile"\n'
+            f'file = "{name}"\nspeed = 15.0\n[time]\nduration = 3.0\n[sweep]\nb = [0.0, 500.0]\n'
+        )
+        out = tmp_path / ("out-" + pathlib.Path(name).name)
+        subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(out)], check=True)
+        df = pd.read_parquet(out / "p" / "time.parquet")
+        assert (df["status"] == "ok").all()
+        maps[name] = df[["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms", "switches"]]
+    first = next(iter(maps.values()))
+    for name, df in maps.items():
+        pd.testing.assert_frame_equal(df, first, check_exact=True, obj=name)
