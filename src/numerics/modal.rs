@@ -95,6 +95,42 @@ impl Modal {
         }
     }
 
+    /// `V e^{Λτ} α` alone (the deviation from the particular solution) from `e_k = e^{λ_k τ}`
+    /// over the half spectrum.
+    pub fn deviation_from_half(&self, alpha: &[c64], e: &[c64], out: &mut [f64]) {
+        let n = self.n;
+        for (r, o) in out.iter_mut().enumerate().take(n) {
+            let mut s = 0.0;
+            for (k, (&i, &m)) in self.half.iter().zip(&self.mult).enumerate() {
+                s += m * (self.v[r * n + i] * alpha[i] * e[k]).re;
+            }
+            *o = s;
+        }
+    }
+
+    /// `V e^{Λτ} α` alone at τ.
+    pub fn deviation(&self, alpha: &[c64], tau: f64, out: &mut [f64]) {
+        let n = self.n;
+        let e: Vec<c64> = (0..n).map(|i| alpha[i] * cexp(self.lam[i] * tau)).collect();
+        for i in 0..n {
+            out[i] = (0..n).map(|j| (self.v[i * n + j] * e[j]).re).sum();
+        }
+    }
+
+    /// Modal coordinates about a particular solution's value `base`: α = V⁻¹ (x − base).
+    pub fn coords_about(&self, x: &[f64], base: &[f64]) -> Vec<c64> {
+        let n = self.n;
+        (0..n)
+            .map(|i| {
+                let mut s = c64::new(0.0, 0.0);
+                for j in 0..n {
+                    s += self.vinv[i * n + j] * (x[j] - base[j]);
+                }
+                s
+            })
+            .collect()
+    }
+
     /// `e^{λ_i τ}` over the full spectrum from the half-spectrum values.
     pub fn full_from_half(&self, e: &[c64]) -> Vec<c64> {
         self.from_half
@@ -155,6 +191,20 @@ impl Modal {
             .iter()
             .map(|l| l.re)
             .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// ∫₀ᴸ τ e^{μτ} dτ = (e^{μL} (μL − 1) + 1)/μ², with `emul` = e^{μL}; its series near μL = 0.
+#[inline]
+pub fn int_tau_exp(mu: c64, l: f64, emul: c64) -> c64 {
+    let z = mu * l;
+    if z.re * z.re + z.im * z.im < 1e-6 {
+        // L² Σ z^k / (k! (k + 2)): truncation below 1e-17 relative.
+        let one = c64::new(0.5, 0.0);
+        (one + z * (1.0 / 3.0 + z * (1.0 / 8.0 + z * (1.0 / 30.0 + z * (1.0 / 144.0 + z / 840.0)))))
+            * (l * l)
+    } else {
+        (emul * (z - 1.0) + 1.0) / (mu * mu)
     }
 }
 

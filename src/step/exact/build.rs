@@ -179,6 +179,7 @@ impl Sim {
             cfg,
             strut_fns,
             strut_events,
+            ramp: rest == Rest::Moving,
         };
         if law == Law::OnOff {
             sim.modes.resize_with(2 + SLIDES.len(), || None);
@@ -257,8 +258,14 @@ impl Sim {
             let g: Vec<f64> = (0..n).map(|i| m0.g[i] + sd.e[i] * pc).collect();
             // At rest the velocities vanish, so φ = 0: the c_min mode's equilibrium, unless
             // the target's own system says otherwise.
-            let xss = equilibrium(&a, &g).unwrap_or_else(|_| m0.xss.clone());
-            out.push(Mode::new(
+            // On a ramp there is none (the road moves): the modal form of the network block
+            // takes the moving particular solution instead.
+            let xss = if self.ramp {
+                vec![f64::NAN; n]
+            } else {
+                equilibrium(&a, &g).unwrap_or_else(|_| m0.xss.clone())
+            };
+            out.push(Mode::on_road(
                 a,
                 g,
                 xss,
@@ -266,6 +273,7 @@ impl Sim {
                 self.fdefs.clone(),
                 self.c_min,
                 events.to_vec(),
+                self.ramp,
             ));
         }
         debug_assert_eq!(Piece::Target(0).mode(), self.modes.len());
@@ -428,7 +436,7 @@ impl Sim {
         }
         link_slopes(&mut fdefs, &ON_OFF_SLOPES);
         let c_min = self.c_min;
-        let mode = Mode::new(
+        let mode = Mode::on_road(
             a_sl,
             g_sl,
             xss,
@@ -439,6 +447,7 @@ impl Sim {
                 .into_iter()
                 .chain(self.strut_events.iter().copied())
                 .collect(),
+            self.ramp,
         );
         self.modes[idx] = Some(mode);
         Ok(idx)
@@ -659,7 +668,7 @@ fn fixed_modes(
             Rest::Free => equilibrium(&ss.a, &gh).unwrap_or_else(|_| vec![f64::NAN; gh.len()]),
             Rest::Static => equilibrium(&ss.a, &gh)?,
         };
-        let mode = Mode::new(
+        let mode = Mode::on_road(
             ss.a.clone(),
             gh,
             xss,
@@ -667,6 +676,7 @@ fn fixed_modes(
             fdefs.to_vec(),
             c,
             events.to_vec(),
+            rest == Rest::Moving,
         );
         if let Repr::Modal { modal, .. } = &mode.repr {
             let grow = modal.max_growth();

@@ -45,6 +45,8 @@ impl Sim {
             m.zero = self.zero_at_rest();
             let zero = m.zero.clone();
             self.schedule(m, &zero);
+        } else {
+            self.zero_on_planes(m);
         }
     }
 

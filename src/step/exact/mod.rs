@@ -304,6 +304,8 @@ struct Sim {
     cfg: Cfg,
     strut_fns: StrutFns,
     strut_events: Vec<usize>,
+    /// The phase is a linear piece of a profile (the ramp exosystem's two last states).
+    ramp: bool,
 }
 
 /// A fixed mode fails the point as unstable when max Re λ exceeds this fraction of its

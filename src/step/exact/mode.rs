@@ -7,6 +7,7 @@ use std::cell::{OnceCell, RefCell};
 use faer::{c64, Mat};
 
 use super::{CLUSTER_TOLERANCE, EQUILIBRIUM_RESIDUAL};
+use crate::numerics::dense::checked_solve;
 use crate::numerics::eigen::small_eigenvalues;
 use crate::numerics::taylor::{augmented, taylor_cell};
 use crate::numerics::{dot, row_major, Modal, ModalError};
@@ -32,6 +33,10 @@ pub(super) const VP: usize = 14;
 pub(super) const VM: usize = 15;
 pub(super) const VP1: usize = 16;
 pub(super) const VM1: usize = 17;
+/// A mode on a linear piece takes the modal form only if its slowest rate is at least this
+/// fraction of its fastest (the particular solution's cancellation then costs at most
+/// ~1e4 rounding units of the motion over a probe step).
+const RAMP_SPECTRAL_SPREAD: f64 = 1e-4;
 /// Functionals every mode has before the sliding modes' own.
 pub(super) const BASE: usize = 10;
 
@@ -178,6 +183,9 @@ pub(super) enum Repr {
         lam_abs: Vec<f64>,
         /// e^{λ_k δ} and e^{Re λ_k δ} over the half spectrum for the run's probe step δ.
         steps: OnceCell<(Vec<c64>, Vec<f64>)>,
+        /// On a linear piece of the road: the moving particular solution (the modal form
+        /// is then of the network block, the ramp's two states after it).
+        ramp: Option<Box<RampForm>>,
     },
     Taylor {
         /// Ã = [[A, g], [0, 0]] row-major, m = n + 1.
@@ -192,7 +200,140 @@ pub(super) enum Repr {
     },
 }
 
+/// A mode on a linear piece of the road, whose last two states are the ramp exosystem
+/// `w' = [[0, 1], [0, 0]] w` (w₁ the road's height, w₂ its rate): the network block
+/// `x' = A x + B w + g` is solved in modal form around its moving particular solution
+/// `x_p(τ) = p0 + p1 τ`, `p1 = w₂ e0`, `p0 = x0 + w₁ e0 + w₂ e1` with `x0 = −A⁻¹ g`,
+/// `e0 = −A⁻¹ B₀` (the static deflection per metre of road) and `e1 = A⁻¹ (e0 − B₁)`.
+/// A functional is then `c0 + c1 τ` plus exponentials.
+pub(super) struct RampForm {
+    pub(super) x0: Vec<f64>,
+    pub(super) e0: Vec<f64>,
+    pub(super) e1: Vec<f64>,
+    /// Per functional (a, b, c): order 0 has c0 = a + w₁ b + w₂ c and c1 = w₂ b; order 1
+    /// has c0 = w₂ b; higher orders have neither.
+    pub(super) coef: Vec<[f64; 3]>,
+}
+
+impl RampForm {
+    /// The network block (A, g) and the ramp's particular solution, where the block's A
+    /// is invertible and the last two states are the ramp (else None: the Taylor form).
+    fn new(a: &Mat<f64>, g: &[f64], fdefs: &[FDef]) -> Option<(Mat<f64>, Vec<f64>, RampForm)> {
+        let full = a.nrows();
+        let n = full.checked_sub(2)?;
+        let is_ramp = (0..full).all(|j| {
+            let (w1, w2) = (a[(n, j)], a[(n + 1, j)]);
+            w1 == if j == n + 1 { 1.0 } else { 0.0 } && w2 == 0.0
+        }) && g[n] == 0.0
+            && g[n + 1] == 0.0;
+        if !is_ramp {
+            return None;
+        }
+        let an = Mat::from_fn(n, n, |i, j| a[(i, j)]);
+        let gn = g[..n].to_vec();
+        let col = |j: usize| -> Vec<f64> { (0..n).map(|i| a[(i, j)]).collect() };
+        let neg = |v: Vec<f64>| -> Vec<f64> { v.into_iter().map(|x| -x).collect() };
+        let x0 = neg(checked_solve(&an, &gn)?);
+        let e0 = neg(checked_solve(&an, &col(n))?);
+        let rhs: Vec<f64> = e0.iter().zip(col(n + 1)).map(|(e, b)| e - b).collect();
+        let e1 = checked_solve(&an, &rhs)?;
+        let coef = fdefs
+            .iter()
+            .map(|f| {
+                let (rn, rw) = (&f.row[..n], &f.row[n..]);
+                let cst = if f.order == 0 { f.cst } else { 0.0 };
+                [
+                    dot(rn, &x0) + cst,
+                    dot(rn, &e0) + rw[0],
+                    dot(rn, &e1) + rw[1],
+                ]
+            })
+            .collect();
+        Some((an, gn, RampForm { x0, e0, e1, coef }))
+    }
+
+    /// The particular solution's (c0, c1) of functional k from the ramp's state (w₁, w₂).
+    pub(super) fn line(&self, f: &FDef, k: usize, w: [f64; 2]) -> (f64, f64) {
+        let [a, b, c] = self.coef[k];
+        match f.order {
+            0 => (a + w[0] * b + w[1] * c, w[1] * b),
+            1 => (w[1] * b, 0.0),
+            _ => (0.0, 0.0),
+        }
+    }
+}
+
 impl Mode {
+    /// A mode whose last two states are a profile's ramp exosystem when `ramp` (its network
+    /// block is then modal around the moving particular solution where it can be).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn on_road(
+        a: Mat<f64>,
+        g: Vec<f64>,
+        xss: Vec<f64>,
+        kind: Kind,
+        fdefs: Vec<FDef>,
+        c_fixed: f64,
+        events: Vec<usize>,
+        ramp: bool,
+    ) -> Mode {
+        let mut md = Mode::new(a, g, xss, kind, fdefs, c_fixed, events);
+        if ramp {
+            md.ramp_modal();
+        }
+        md
+    }
+
+    /// Replaces a Taylor form by the modal form of the network block around the ramp's
+    /// particular solution, where the block is invertible and diagonalisable (a slide held
+    /// on a dead band's edge, or free masses, keep the Taylor form).
+    fn ramp_modal(&mut self) {
+        let secular =
+            matches!(self.kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
+        if secular || !matches!(self.repr, Repr::Taylor { .. }) {
+            return;
+        }
+        let Some((an, gn, rf)) = RampForm::new(&self.a, &self.g, &self.fdefs) else {
+            return;
+        };
+        if matches!(self.kind, Kind::Slide { .. }) {
+            // A structurally defective slide keeps the Taylor form without the attempt.
+            let flat: Vec<f64> = row_major(an.as_ref());
+            let Some(lam) = small_eigenvalues(&flat, an.nrows()) else {
+                return;
+            };
+            let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
+            let clustered = (0..lam.len()).any(|i| {
+                (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= CLUSTER_TOLERANCE * scale)
+            });
+            if clustered {
+                return;
+            }
+        }
+        let x0 = rf.x0.clone();
+        let Ok(modal) = Modal::new(an, gn, x0) else {
+            return;
+        };
+        // The particular solution grows as 1/|λ|² of the slowest mode, and the exponentials
+        // cancel it at the segment's start: past this spread of the spectrum the difference
+        // would lose the motion to rounding (the Taylor form has no such cancellation).
+        let (lo, hi) = modal
+            .lam
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), l| {
+                (lo.min(l.norm()), hi.max(l.norm()))
+            });
+        // (A NaN spectrum fails too.)
+        if lo.is_nan() || lo < RAMP_SPECTRAL_SPREAD * hi {
+            return;
+        }
+        let mut repr = modal_repr(modal, &self.fdefs);
+        if let Repr::Modal { ramp, .. } = &mut repr {
+            *ramp = Some(Box::new(rf));
+        }
+        self.repr = repr;
+    }
+
     #[allow(clippy::too_many_arguments)]
     pub(super) fn new(
         a: Mat<f64>,
@@ -249,30 +390,7 @@ impl Mode {
             None => Modal::new(a.clone(), g.clone(), xss.clone()),
         };
         let repr = match modal {
-            Ok(modal) => {
-                let n = modal.n;
-                let mut cv = Vec::with_capacity(nf * n);
-                let mut yss = Vec::with_capacity(nf);
-                for f in &fdefs {
-                    let proj = modal.project_row(&f.row);
-                    for (i, p) in proj.iter().enumerate() {
-                        cv.push(*p * modal.lam[i].powu(f.order));
-                    }
-                    yss.push(if f.order == 0 {
-                        dot(&f.row, &modal.xss) + f.cst
-                    } else {
-                        0.0
-                    });
-                }
-                let lam_abs: Vec<f64> = modal.half.iter().map(|&i| modal.lam[i].norm()).collect();
-                Repr::Modal {
-                    lam_abs,
-                    modal: Box::new(modal),
-                    cv,
-                    yss,
-                    steps: OnceCell::new(),
-                }
-            }
+            Ok(modal) => modal_repr(modal, &fdefs),
             Err(err) => {
                 let n = a.nrows();
                 let m = n + 1;
@@ -350,5 +468,34 @@ impl Mode {
             Repr::Modal { .. } => delta,
             Repr::Taylor { rho, .. } => taylor_cell(delta, *rho),
         }
+    }
+}
+
+/// The modal form of a mode: each functional's row projected on the eigenvectors (times
+/// λ^order) and its value at the equilibrium (rows may be longer than the modal block: a
+/// ramp's states after it are not projected).
+fn modal_repr(modal: Modal, fdefs: &[FDef]) -> Repr {
+    let n = modal.n;
+    let mut cv = Vec::with_capacity(fdefs.len() * n);
+    let mut yss = Vec::with_capacity(fdefs.len());
+    for f in fdefs {
+        let proj = modal.project_row(&f.row);
+        for (i, p) in proj.iter().enumerate() {
+            cv.push(*p * modal.lam[i].powu(f.order));
+        }
+        yss.push(if f.order == 0 {
+            dot(&f.row[..n], &modal.xss) + f.cst
+        } else {
+            0.0
+        });
+    }
+    let lam_abs: Vec<f64> = modal.half.iter().map(|&i| modal.lam[i].norm()).collect();
+    Repr::Modal {
+        lam_abs,
+        modal: Box::new(modal),
+        cv,
+        yss,
+        steps: OnceCell::new(),
+        ramp: None,
     }
 }

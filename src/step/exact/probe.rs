@@ -14,6 +14,9 @@ pub(super) enum Probe<'a> {
     Modal {
         e: Vec<c64>,
         step: &'a [c64],
+        /// The probe's instant and step (a ramp segment's functionals have a term in τ).
+        tau: f64,
+        delta: f64,
         /// e^{Re λ τ} and its step factor, for the tail bounds.
         r: Vec<f64>,
         rstep: &'a [f64],
@@ -42,6 +45,8 @@ impl<'a> Probe<'a> {
                 Probe::Modal {
                     e: vec![c64::new(1.0, 0.0); step.len()],
                     step,
+                    tau: 0.0,
+                    delta,
                     r: vec![1.0; step.len()],
                     rstep,
                 }
@@ -61,7 +66,15 @@ impl<'a> Probe<'a> {
     /// Advances by `count` probe steps (powers of the step factors by squaring).
     pub(super) fn steps(&mut self, count: u32) {
         match self {
-            Probe::Modal { e, step, r, rstep } => {
+            Probe::Modal {
+                e,
+                step,
+                r,
+                rstep,
+                tau,
+                delta,
+            } => {
+                *tau += count as f64 * *delta;
                 for k in 0..e.len() {
                     let (mut base, mut rbase) = (step[k], rstep[k]);
                     let mut c = count;
@@ -89,7 +102,8 @@ impl<'a> Probe<'a> {
 
     pub(super) fn jump(&mut self, md: &Mode, to: f64) {
         match self {
-            Probe::Modal { e, r, .. } => {
+            Probe::Modal { e, r, tau, .. } => {
+                *tau = to;
                 if let Repr::Modal { modal, .. } = &md.repr {
                     for (k, &i) in modal.half.iter().enumerate() {
                         let l = modal.lam[i];
@@ -124,16 +138,23 @@ impl<'a> Probe<'a> {
     /// Values of the functionals marked in `need` (the others are left as they were).
     pub(super) fn values(&mut self, seg: &Seg, md: &Mode, need: &[bool], out: &mut [f64]) {
         match (self, seg, &md.repr) {
-            (Probe::Modal { e, .. }, Seg::Modal { wh, nh, .. }, Repr::Modal { yss, .. }) => {
-                let rows = wh.chunks_exact(*nh).zip(yss).zip(need);
-                for (o, ((w, y), &wanted)) in out.iter_mut().zip(rows) {
+            (
+                Probe::Modal { e, tau, .. },
+                Seg::Modal { wh, nh, y0, y1, .. },
+                Repr::Modal { .. },
+            ) => {
+                let rows = wh.chunks_exact(*nh).zip(y0).zip(need);
+                for (f, (o, ((w, y), &wanted))) in out.iter_mut().zip(rows).enumerate() {
                     if wanted {
                         let s: f64 = w
                             .iter()
                             .zip(e.iter())
                             .map(|(w, e)| w.re * e.re - w.im * e.im)
                             .sum();
-                        *o = y + s;
+                        *o = match y1.get(f) {
+                            Some(rate) => y + rate * *tau + s,
+                            None => y + s,
+                        };
                     }
                 }
             }

@@ -17,12 +17,23 @@ use crate::numerics::taylor::TaylorTrack;
 /// Halvings from a probe interval's end toward a factor that leaves zero through a higher
 /// derivative, looking for where it has left the rounding (down to 1e-18 of the interval).
 const ZERO_EXIT_HALVINGS: usize = 60;
+/// Rounding units of a ramp segment's value (its particular part plus its exponentials'
+/// bound) below which the value cannot tell a side of zero.
+const RAMP_NOISE_ULPS: f64 = 16.0;
 
-/// One segment's closed form: functional f at τ is `yss[f] + Σ_k Re(wh[f,k] e^{λ_k τ})` over
-/// the half spectrum (conjugate pairs once, doubled) in the modal form, or a polynomial in
-/// the offset into a Taylor cell otherwise.
+/// One segment's closed form: functional f at τ is `y0[f] + y1[f] τ + Σ_k Re(wh[f,k]
+/// e^{λ_k τ})` over the half spectrum (conjugate pairs once, doubled) in the modal form (y1
+/// only on a linear piece of road), or a polynomial in the offset into a Taylor cell
+/// otherwise.
 pub(super) enum Seg {
     Modal {
+        /// Each functional's value at the particular solution, and its rate (empty off a
+        /// ramp: the particular solution is then the equilibrium).
+        y0: Vec<f64>,
+        y1: Vec<f64>,
+        /// On a ramp: the particular solution p0 + p1 τ of the network block and the ramp's
+        /// state (w₁, w₂).
+        line: Option<Line>,
         /// Full-spectrum weights of ACC and TY, 2 × n (the exact integrals of squares pair
         /// every i, j).
         w: Vec<c64>,
@@ -40,16 +51,58 @@ pub(super) enum Seg {
     },
 }
 
+/// A ramp segment's particular solution: the network block's p0 + p1 τ, and the ramp's
+/// (w₁, w₂), so w₁ + w₂ τ.
+pub(super) struct Line {
+    p0: Vec<f64>,
+    p1: Vec<f64>,
+    w: [f64; 2],
+}
+
+impl Line {
+    /// The full state at τ from the network block's deviation `dev` (written over it).
+    fn state(&self, tau: f64, dev: &[f64], out: &mut [f64]) {
+        let n = self.p0.len();
+        for i in 0..n {
+            out[i] = self.p0[i] + self.p1[i] * tau + dev[i];
+        }
+        out[n] = self.w[0] + self.w[1] * tau;
+        out[n + 1] = self.w[1];
+    }
+}
+
 impl Seg {
     /// The segment from state x under mode `md`; `delta` is the run's probe step.
     pub(super) fn new(md: &Mode, x: &[f64], delta: f64) -> Seg {
         match &md.repr {
             Repr::Modal {
-                modal, cv, lam_abs, ..
+                modal,
+                cv,
+                lam_abs,
+                yss,
+                ramp,
+                ..
             } => {
                 let n = modal.n;
                 let nh = modal.half.len();
-                let alpha = modal.coords(x);
+                let (alpha, y0, y1, line) = match ramp {
+                    None => (modal.coords(x), yss.clone(), vec![], None),
+                    Some(rf) => {
+                        let w = [x[n], x[n + 1]];
+                        let p0: Vec<f64> = (0..n)
+                            .map(|i| rf.x0[i] + w[0] * rf.e0[i] + w[1] * rf.e1[i])
+                            .collect();
+                        let p1: Vec<f64> = rf.e0.iter().map(|e| w[1] * e).collect();
+                        let (y0, y1) = md
+                            .fdefs
+                            .iter()
+                            .enumerate()
+                            .map(|(k, f)| rf.line(f, k, w))
+                            .unzip();
+                        let alpha = modal.coords_about(&x[..n], &p0);
+                        (alpha, y0, y1, Some(Line { p0, p1, w }))
+                    }
+                };
                 // Full-spectrum weights only for the two integrated outputs.
                 let mut w = vec![c64::new(0.0, 0.0); 2 * n];
                 for (row, f) in w.chunks_exact_mut(n).zip([ACC, TY]) {
@@ -80,6 +133,9 @@ impl Seg {
                     }
                 }
                 Seg::Modal {
+                    y0,
+                    y1,
+                    line,
                     w,
                     alpha,
                     n,
@@ -98,14 +154,64 @@ impl Seg {
         }
     }
 
+    /// The rounding of functional f's value at τ on a ramp segment, where it is the
+    /// difference of the particular solution's value and the exponentials' (a velocity at
+    /// rest on a slope: the road's rate less itself); 0 elsewhere.
+    pub(super) fn noise(&self, f: usize, tau: f64) -> f64 {
+        match self {
+            Seg::Modal {
+                y0,
+                y1,
+                bnd,
+                nh,
+                line: Some(_),
+                ..
+            } => {
+                let b: f64 = bnd[f * nh..(f + 1) * nh].iter().map(|q| q[0]).sum();
+                RAMP_NOISE_ULPS * f64::EPSILON * (y0[f].abs() + (y1[f] * tau).abs() + b)
+            }
+            _ => 0.0,
+        }
+    }
+
     /// A segment from its mode's equilibrium: every functional is constant.
     pub(super) fn is_constant(&self) -> bool {
-        matches!(self, Seg::Modal { alpha, .. } if alpha.iter().all(|a| a.re == 0.0 && a.im == 0.0))
+        matches!(self, Seg::Modal { alpha, y1, .. }
+            if alpha.iter().all(|a| a.re == 0.0 && a.im == 0.0) && y1.iter().all(|v| *v == 0.0))
+    }
+
+    /// The segment moves along a ramp's particular solution (a secular term: its bounds do
+    /// not only shrink with τ).
+    pub(super) fn secular(&self) -> bool {
+        matches!(self, Seg::Modal { line: Some(_), .. })
+    }
+
+    /// The state at the segment's end `len`, from the probe's exponentials there where it
+    /// has them.
+    pub(super) fn end_state(&self, md: &Mode, len: f64, e: Option<&[c64]>, out: &mut [f64]) {
+        match (self, &md.repr, e) {
+            (Seg::Modal { alpha, line, .. }, Repr::Modal { modal, .. }, Some(e)) => match line {
+                None => modal.state_from_half(alpha, e, out),
+                Some(l) => {
+                    let mut dev = vec![0.0; modal.n];
+                    modal.deviation_from_half(alpha, e, &mut dev);
+                    l.state(len, &dev, out);
+                }
+            },
+            _ => self.state(md, len, out),
+        }
     }
 
     pub(super) fn state(&self, md: &Mode, tau: f64, out: &mut [f64]) {
         match (self, &md.repr) {
-            (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }) => modal.state(alpha, tau, out),
+            (Seg::Modal { alpha, line, .. }, Repr::Modal { modal, .. }) => match line {
+                None => modal.state(alpha, tau, out),
+                Some(l) => {
+                    let mut dev = vec![0.0; modal.n];
+                    modal.deviation(alpha, tau, &mut dev);
+                    l.state(tau, &dev, out);
+                }
+            },
             (Seg::Taylor { track }, Repr::Taylor { m, .. }) => {
                 let mut xa = vec![0.0; *m];
                 track.borrow_mut().state(tau, &mut xa);
@@ -118,9 +224,10 @@ impl Seg {
     /// Value and time derivative of functional f at τ.
     pub(super) fn eval(&self, md: &Mode, f: usize, tau: f64) -> (f64, f64) {
         match (self, &md.repr) {
-            (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
-                let mut val = yss[f];
-                let mut der = 0.0;
+            (Seg::Modal { wh, nh, y0, y1, .. }, Repr::Modal { modal, .. }) => {
+                let rate = y1.get(f).copied().unwrap_or(0.0);
+                let mut val = y0[f] + rate * tau;
+                let mut der = rate;
                 for (k, &i) in modal.half.iter().enumerate() {
                     let lam = modal.lam[i];
                     let we = wh[f * nh + k] * cexp(lam * tau);
@@ -142,16 +249,19 @@ impl Seg {
     /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
     pub(super) fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
-            (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, .. }) => modal
-                .half
-                .iter()
-                .enumerate()
-                .map(|(k, &i)| {
-                    let re = modal.lam[i].re;
-                    let t = if re > 0.0 { tb } else { ta };
-                    bnd[f * nh + k][1] * (re * t).exp()
-                })
-                .sum(),
+            (Seg::Modal { bnd, nh, y1, .. }, Repr::Modal { modal, .. }) => {
+                let rate = y1.get(f).map_or(0.0, |v| v.abs());
+                rate + modal
+                    .half
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &i)| {
+                        let re = modal.lam[i].re;
+                        let t = if re > 0.0 { tb } else { ta };
+                        bnd[f * nh + k][1] * (re * t).exp()
+                    })
+                    .sum::<f64>()
+            }
             (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
                 track
                     .borrow_mut()
@@ -173,13 +283,13 @@ impl Seg {
     /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
     pub(super) fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
         match (self, &md.repr) {
-            (Seg::Modal { bnd, nh, .. }, Repr::Modal { yss, .. }) => {
+            (Seg::Modal { bnd, nh, y0, .. }, Repr::Modal { .. }) if !self.secular() => {
                 let (mut b, mut br) = (0.0, 0.0);
                 for (q, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
                     b += q[0] * rk;
                     br += q[1] * rk;
                 }
-                Some((yss[f], b, br))
+                Some((y0[f], b, br))
             }
             _ => None,
         }
@@ -227,7 +337,7 @@ impl Seg {
             for _ in 0..ZERO_EXIT_HALVINGS {
                 let tau = tau_a + 0.5 * (prev.0 - tau_a);
                 let (v, _) = self.eval(md, f, tau);
-                if v * label > 0.0 {
+                if v * label > self.noise(f, tau) {
                     let x0 = tau + (prev.0 - tau) * v / (v - prev.1);
                     return Some(refine_root_from(
                         |tau| self.eval(md, f, tau),
@@ -358,7 +468,7 @@ impl Seg {
         };
         // Strides need bounds that only shrink with τ.
         let stable = match &md.repr {
-            Repr::Modal { modal, .. } => modal.max_growth() <= 0.0,
+            Repr::Modal { modal, .. } => modal.max_growth() <= 0.0 && !self.secular(),
             Repr::Taylor { .. } => false,
         };
         let mut labels = labels.to_vec();

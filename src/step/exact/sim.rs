@@ -208,6 +208,8 @@ impl Sim {
     pub(super) fn start(&mut self, m: &mut March) -> Result<(), SimError> {
         if m.t == 0.0 {
             m.zero = self.zero_at_rest();
+        } else {
+            self.zero_on_planes(m);
         }
         if self.law == Law::Passive && self.pwl.is_none() {
             m.mode = 0;
@@ -225,6 +227,17 @@ impl Sim {
         }
         m.mode = next;
         Ok(())
+    }
+
+    /// At a phase boundary, the factors the state sits on to its rounding are zero there
+    /// (a car still at rest when a profile's first slope begins): their signs come from
+    /// their derivatives, and the search for their next zero does not start on them.
+    pub(super) fn zero_on_planes(&self, m: &mut March) {
+        for &f in &self.mode(0).events {
+            if !m.zero.contains(&f) && self.on_plane(f, 0, &m.x) {
+                m.zero.push(f);
+            }
+        }
     }
 
     /// The factors that are zero with the car at rest: both of on-off's (with a dead band,
@@ -308,12 +321,10 @@ impl Sim {
             });
         }
         let mut xn = vec![0.0; n];
-        match (&seg, &md.repr, &e_end) {
-            _ if seg.is_constant() => xn.copy_from_slice(&m.x),
-            (Seg::Modal { alpha, .. }, Repr::Modal { modal, .. }, Some(e)) => {
-                modal.state_from_half(alpha, e, &mut xn)
-            }
-            _ => seg.state(md, len, &mut xn),
+        if seg.is_constant() {
+            xn.copy_from_slice(&m.x);
+        } else {
+            seg.end_state(md, len, e_end.as_deref(), &mut xn);
         }
         if !xn.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite(m.t + len));

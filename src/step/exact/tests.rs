@@ -280,3 +280,85 @@ fn switching_does_not_depend_on_the_probe_grid() {
         }
     }
 }
+
+/// A mode on a linear piece of road in the modal form (the network block around the ramp's
+/// moving particular solution) against the same mode in the Taylor form of the augmented
+/// system: two closed forms that share nothing but the matrices. Every functional's value
+/// and rate, the state, and the integrals of squares agree (the seed ISD, c_min and c_max,
+/// from a state in motion on a sloped piece).
+#[test]
+fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
+    let p =
+        crate::road::profile::ProfileRoad::new(vec![0.0, 1.0, 3.0], vec![0.0, 0.05, -0.02], 10.0)
+            .expect("a profile");
+    let mut job = seed_on_off(220.0, 1e4);
+    job.height = p.scale();
+    job.road = crate::step::RoadShape::Profile(std::sync::Arc::new(p));
+    job.duration = 1.0;
+    let ph = phase(&job, 1).expect("the second piece");
+    let sim = Sim::new(&job, &ph, Default::default()).expect("builds");
+    let n = sim.nx;
+    // A state in motion (m, m/s) with the road at 3 cm rising at 0.5 m/s... falling here.
+    let mut x: Vec<f64> = (0..n).map(|i| 0.004 * ((i * 7 % 5) as f64 - 2.0)).collect();
+    x[n - 2] = 0.03;
+    x[n - 1] = -0.35;
+    for m in 0..2 {
+        let md = sim.mode(m);
+        assert!(
+            matches!(md.repr, mode::Repr::Modal { ramp: Some(_), .. }),
+            "mode {m} is modal on the ramp"
+        );
+        let taylor = mode::Mode::new(
+            md.a.clone(),
+            md.g.clone(),
+            vec![f64::NAN; n],
+            Kind::Fixed,
+            md.fdefs.clone(),
+            md.c_fixed,
+            md.events.clone(),
+        );
+        assert!(matches!(taylor.repr, mode::Repr::Taylor { .. }));
+        let (a, b) = (
+            Seg::new(md, &x, sim.delta),
+            Seg::new(&taylor, &x, sim.delta),
+        );
+        let taus = [0.0, 1e-4, 3e-3, 0.02, 0.1, 0.3];
+        for f in 0..md.nf {
+            let scale = taus
+                .iter()
+                .map(|&t| b.eval(&taylor, f, t).0.abs())
+                .fold(1e-300, f64::max);
+            let rate_scale = taus
+                .iter()
+                .map(|&t| b.eval(&taylor, f, t).1.abs())
+                .fold(1e-300, f64::max);
+            for &t in &taus {
+                let (va, ra) = a.eval(md, f, t);
+                let (vb, rb) = b.eval(&taylor, f, t);
+                assert!(
+                    (va - vb).abs() <= 1e-11 * scale,
+                    "mode {m} f {f} τ {t}: {va} vs {vb}"
+                );
+                assert!(
+                    (ra - rb).abs() <= 1e-10 * rate_scale,
+                    "mode {m} f {f}' τ {t}: {ra} vs {rb}"
+                );
+            }
+        }
+        let (mut xa, mut xb) = (vec![0.0; n], vec![0.0; n]);
+        a.state(md, 0.1, &mut xa);
+        b.state(&taylor, 0.1, &mut xb);
+        for i in 0..n {
+            assert!(
+                (xa[i] - xb[i]).abs() <= 1e-12 * (1.0 + xb[i].abs()),
+                "state {i}"
+            );
+        }
+        let (mut ta, mut tb) = (Tracker::new(0.0, 0.05), Tracker::new(0.0, 0.05));
+        ta.integrate(md, &a, 0.3, None);
+        tb.integrate(&taylor, &b, 0.3, None);
+        for (p, q) in [(ta.int_acc2, tb.int_acc2), (ta.int_tyre2, tb.int_tyre2)] {
+            assert!((p - q).abs() <= 1e-11 * q.abs(), "∫y²: {p} vs {q}");
+        }
+    }
+}

@@ -6,7 +6,7 @@ use faer::c64;
 use super::mode::*;
 use super::segment::Seg;
 use super::{sign, RETIRE_MARGIN};
-use crate::numerics::modal::{cexp, int_exp};
+use crate::numerics::modal::{cexp, int_exp, int_tau_exp};
 use crate::numerics::roots::{hermite_guess, hermite_range, refine_root, refine_root_from};
 use crate::step::{StepMetrics, SETTLING_BAND};
 
@@ -307,13 +307,13 @@ impl Tracker {
     pub(super) fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
         let mut out = [0.0; 2];
         match (seg, &md.repr) {
-            (Seg::Modal { .. }, Repr::Modal { yss, .. }) if seg.is_constant() => {
+            (Seg::Modal { y0, .. }, Repr::Modal { .. }) if seg.is_constant() => {
                 // A motion at rest: y = y0 all along (no exponentials, whatever the length).
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
-                    out[k] = yss[f] * yss[f] * len;
+                    out[k] = y0[f] * y0[f] * len;
                 }
             }
-            (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
+            (Seg::Modal { w, n, y0, y1, .. }, Repr::Modal { modal, .. }) => {
                 // y = y0 + Re Σ_i w_i e^{λ_i τ}: ∫y² = y0² L + 2 y0 Re Σ w_i I(λ_i)
                 // + Re Σ_ij w_i w_j I(λ_i + λ_j), I(μ) = ∫₀ᴸ e^{μτ}. Conjugate i give
                 // conjugate rows, so i runs over the half spectrum with its multiplicity;
@@ -341,8 +341,25 @@ impl Tracker {
                     quad[1] += wt[i] * qt * mult;
                 }
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
-                    let y0 = yss[f];
-                    out[k] = y0 * y0 * len + 2.0 * y0 * lin[k].re + quad[k].re;
+                    let c0 = y0[f];
+                    out[k] = c0 * c0 * len + 2.0 * c0 * lin[k].re + quad[k].re;
+                }
+                // On a ramp, y = c0 + c1 τ + …: the terms of c1 (∫ τ e^{λτ} for the cross term).
+                if !y1.is_empty() {
+                    for (k, f) in [ACC, TY].into_iter().enumerate() {
+                        let (c0, c1) = (y0[f], y1[f]);
+                        if c1 == 0.0 {
+                            continue;
+                        }
+                        let wk = &w[k * n..(k + 1) * n];
+                        let mut cross = zero;
+                        for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
+                            cross += wk[i] * int_tau_exp(lam[i], len, el[i]) * mult;
+                        }
+                        out[k] += c0 * c1 * len * len
+                            + c1 * c1 * len * len * len / 3.0
+                            + 2.0 * c1 * cross.re;
+                    }
                 }
             }
             (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
