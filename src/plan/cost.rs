@@ -12,11 +12,11 @@ const EXACT_PASSIVE_PER_SECOND: f64 = 8e-6;
 const EXACT_ON_OFF_PER_SECOND: f64 = 2e-5;
 const EXACT_BAND_PER_SECOND: f64 = 4e-5;
 const EXACT_MANY_PLANES_PER_SECOND: f64 = 1.1e-4;
-/// A profile road runs its modes in the Taylor form: core-seconds per simulated second, and
-/// per linear piece (a segment restart), measured on `sweeps/measured-road-b-k2.toml` on
-/// one thread (8 s over 2 400 pieces: 8.7 ms a point; 240 pieces: 4.7 ms).
-const EXACT_PROFILE_PER_SECOND: f64 = 5.3e-4;
-const EXACT_PROFILE_PER_PIECE: f64 = 1.9e-6;
+/// A profile road: core-seconds per simulated second, and per linear piece (a segment
+/// restart), measured on `sweeps/measured-road-b-k2.toml` on one thread (8 s over 2 400
+/// pieces: 3.0 ms a point; the same road at every tenth station, 240 pieces: 0.83 ms).
+const EXACT_PROFILE_PER_SECOND: f64 = 7.4e-5;
+const EXACT_PROFILE_PER_PIECE: f64 = 1.0e-6;
 /// Core-seconds per RK4 step (the simulated road).
 const RK4_STEP: f64 = 3e-7;
 /// Core-seconds per point of the frequency job, and per frequency.
