@@ -98,6 +98,7 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
         ("name = \"x\"\n[time]\n[sweep]\ntyre_lift_off = [0, 2]\n", "sweep.tyre_lift_off: is a switch: true or false (1 or 0), got 2"),
         ("name = \"x\"\n[time]\n[frequency]\n[sweep]\ntyre_lift_off = [false, true]\n", "sweep.tyre_lift_off: applies to the time job"),
         ("name = \"x\"\n[time]\n[sweep]\nbump_speed = [5.0, 10.0]\n", "sweep.bump_speed: is a sweep axis of the time job's bump road only"),
+        ("name = \"x\"\n[time]\n[sweep]\nprofile_speed = [5.0, 10.0]\n", "sweep.profile_speed: is a sweep axis of the time job's profile road only"),
         ("name = \"x\"\n[road]\nkind = \"bump\"\nheight = 0.05\nspeed = 10.0\n[time]\n[sweep]\nbump_length = [0.0, 2.0]\n", "sweep.bump_length: must be positive (m), got 0"),
         ("name = \"x\"\n[model]\nrebound_ratio = 2.0\n[time]\n[frequency]\n", "model.rebound_ratio: applies to the time job on the step, bump, sine or profile road"),
         ("name = \"../up\"\n[time]\n", "name"),

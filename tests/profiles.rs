@@ -144,7 +144,8 @@ fn a_csv_or_parquet_profile_runs_from_its_start() {
     );
     assert!(
         plan.contains("profile kerb.csv (6 samples over 6 m at 12 m/s, largest height 0.06")
-            && plan.contains("horizon 0.5 s"),
+            && plan
+                .contains("horizon the profile's length over each point's speed (0.5 s at 12 m/s)"),
         "{plan}"
     );
     let out = dir.path().join("out");
@@ -164,14 +165,7 @@ fn a_csv_or_parquet_profile_runs_from_its_start() {
     );
 
     // The same samples as Parquet.
-    let (x, z): (Vec<f64>, Vec<f64>) = KERB_CSV
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let mut c = l.split(',').map(|v| v.parse::<f64>().unwrap());
-            (c.next().unwrap(), c.next().unwrap())
-        })
-        .unzip();
+    let (x, z) = csv_samples(KERB_CSV);
     use respmap::report::parquet::{ColData, Column, ParquetOut};
     let cols = vec![
         Column::new("x", false, ColData::F64(x.into_iter().map(Some).collect())),
@@ -286,18 +280,22 @@ fn a_changed_road_file_is_another_spec() {
     assert_eq!(meta["respmap.spec_sha256"], sha());
 }
 
-/// The measured-style road of `sweeps/measured-road.csv` at `speed` m/s.
-fn measured_road(speed: f64) -> RoadShape {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/measured-road.csv");
-    let text = std::fs::read_to_string(path).unwrap();
-    let (x, z): (Vec<f64>, Vec<f64>) = text
-        .lines()
+/// The stations and heights of a CSV profile with the header `x,z` (the tests' own reading,
+/// not the plan's).
+fn csv_samples(text: &str) -> (Vec<f64>, Vec<f64>) {
+    text.lines()
         .skip(1)
         .map(|l| {
             let mut c = l.split(',').map(|v| v.parse::<f64>().unwrap());
             (c.next().unwrap(), c.next().unwrap())
         })
-        .unzip();
+        .unzip()
+}
+
+/// The measured-style road of `sweeps/measured-road.csv` at `speed` m/s.
+fn measured_road(speed: f64) -> RoadShape {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/measured-road.csv");
+    let (x, z) = csv_samples(&std::fs::read_to_string(path).unwrap());
     RoadShape::Profile(std::sync::Arc::new(ProfileRoad::new(x, z, speed).unwrap()))
 }
 
@@ -344,4 +342,57 @@ fn the_measured_road_has_no_holes() {
         }
     }
     assert_eq!(rows, 2 * Law::ALL.len() * 2);
+}
+
+/// The profile's speed is a sweep axis (`profile_speed`, a column null on other roads): each
+/// point drives the same samples at its own speed, to the profile's end unless the spec
+/// sets a horizon, and equals the spec run at that one speed.
+#[test]
+fn the_profile_speed_is_a_sweep_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "kerb.csv", KERB_CSV);
+    let swept = write(
+        dir.path(),
+        "swept.toml",
+        "name = \"swept\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"profile\"\nfile = \"kerb.csv\"\n[time]\n[sweep]\nprofile_speed = [6.0, 12.0, 24.0]\n",
+    );
+    run_args(&swept, &dir.path().join("out"), &[]).success();
+    let t =
+        respmap::report::parquet::read_parquet(&dir.path().join("out/swept/time.parquet")).unwrap();
+    let durations: Vec<f64> = f64_col(&t, "duration")
+        .into_iter()
+        .map(Option::unwrap)
+        .collect();
+    assert_eq!(durations, vec![1.0, 0.5, 0.25]);
+    assert_eq!(
+        f64_col(&t, "profile_speed"),
+        vec![Some(6.0), Some(12.0), Some(24.0)]
+    );
+    for (k, speed) in [6.0, 12.0, 24.0].into_iter().enumerate() {
+        let one = write(
+            dir.path(),
+            "one.toml",
+            &format!("name = \"one\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"profile\"\nfile = \"kerb.csv\"\nspeed = {speed:?}\n[time]\n"),
+        );
+        let out = dir.path().join(format!("one{k}"));
+        run_args(&one, &out, &[]).success();
+        let u = respmap::report::parquet::read_parquet(&out.join("one/time.parquet")).unwrap();
+        for name in ["zs_peak", "acc_rms", "tyre_force_rms", "duration"] {
+            assert_eq!(
+                f64_col(&u, name)[0],
+                f64_col(&t, name)[k],
+                "{name} at {speed} m/s"
+            );
+        }
+    }
+    // Another road's map has the column, null.
+    let bump = write(
+        dir.path(),
+        "bump.toml",
+        "name = \"bump\"\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\nspeed = 10.0\n[time]\nduration = 1.0\n",
+    );
+    run_args(&bump, &dir.path().join("outb"), &[]).success();
+    let b =
+        respmap::report::parquet::read_parquet(&dir.path().join("outb/bump/time.parquet")).unwrap();
+    assert_eq!(f64_col(&b, "profile_speed"), vec![None]);
 }

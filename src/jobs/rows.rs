@@ -125,7 +125,7 @@ impl StepRows {
     pub(crate) fn push(&mut self, plan: &Plan, p: &Point, r: &PointResult) {
         self.pts.push(plan, p, |q| plan.uses(p, q));
         self.height.push(Some(plan.height));
-        self.duration.push(Some(plan.duration));
+        self.duration.push(Some(plan.duration_of(p)));
         match r {
             Ok(m) => {
                 for (k, v) in metric_values(m).iter().enumerate() {

@@ -54,6 +54,9 @@ pub enum Param {
     Speed,
     /// A bump's length along the road, m (`[road] length`; the column and axis `bump_length`).
     Length,
+    /// A profile road's driving speed, m/s (`[road] speed`; the column and axis
+    /// `profile_speed`).
+    ProfileSpeed,
     /// The end stops' clearance on the suspension travel d = z_s − z_u, m: a stop acts
     /// while |d| exceeds it (`[model] stop_gap`; set with `k_stop`, or no stops).
     StopGap,
@@ -108,7 +111,7 @@ impl Quantity {
 }
 
 impl Param {
-    pub const ALL: [Param; 21] = [
+    pub const ALL: [Param; 22] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -127,6 +130,7 @@ impl Param {
         Param::ReboundRatio,
         Param::Speed,
         Param::Length,
+        Param::ProfileSpeed,
         Param::StopGap,
         Param::KStop,
         Param::LiftOff,
@@ -152,6 +156,7 @@ impl Param {
             Param::ReboundRatio => "rebound_ratio",
             Param::Speed => "bump_speed",
             Param::Length => "bump_length",
+            Param::ProfileSpeed => "profile_speed",
             Param::StopGap => "stop_gap",
             Param::KStop => "k_stop",
             Param::LiftOff => "tyre_lift_off",
@@ -189,6 +194,8 @@ impl Param {
             // Placeholders: a bump road sets both (they are null elsewhere).
             Param::Speed => 10.0,
             Param::Length => 2.0,
+            // A placeholder: a profile road sets it (null elsewhere).
+            Param::ProfileSpeed => 10.0,
             // Placeholders: a spec with stops sets both (they are null elsewhere).
             Param::StopGap => 0.05,
             Param::KStop => 1e6,
@@ -223,7 +230,7 @@ impl Param {
             Param::DeadBand => Quantity::Velocity,
             Param::Delay => Quantity::Time,
             Param::ReboundRatio => Quantity::Factor,
-            Param::Speed => Quantity::Speed,
+            Param::Speed | Param::ProfileSpeed => Quantity::Speed,
             Param::Length => Quantity::Length,
             Param::StopGap => Quantity::Clearance,
             Param::KStop => Quantity::Stiffness,

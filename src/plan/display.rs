@@ -48,7 +48,15 @@ fn describe(plan: &Plan) -> String {
         if v[crate::model::Param::LiftOff.index()] != 0.0 {
             strut.push_str(", the tyre can lift off");
         }
-        format!(", {road}, horizon {} s{strut}", plan.duration)
+        let horizon = match &plan.road {
+            crate::step::RoadShape::Profile(p) if !plan.duration_set => format!(
+                "horizon the profile's length over each point's speed ({} s at {} m/s)",
+                plan.duration,
+                p.speed()
+            ),
+            _ => format!("horizon {} s", plan.duration),
+        };
+        format!(", {road}, {horizon}{strut}")
     } else {
         String::new()
     };

@@ -55,6 +55,8 @@ pub struct Plan {
     /// The deterministic road's shape (`height` is its height or amplitude).
     pub road: crate::step::RoadShape,
     pub duration: f64,
+    /// Whether `[time] duration` is set (else a profile's horizon follows each point's speed).
+    pub duration_set: bool,
     /// The RK4 step of the continuous laws on the step road, s.
     pub dt: f64,
     /// Whether the spec asks for the time job (`[time]`) and the frequency job.
@@ -116,9 +118,13 @@ impl Plan {
                 values[p.index()] = v;
             }
         }
-        if let crate::step::RoadShape::Bump { length, speed } = road {
-            values[Param::Speed.index()] = speed;
-            values[Param::Length.index()] = length;
+        match &road {
+            &crate::step::RoadShape::Bump { length, speed } => {
+                values[Param::Speed.index()] = speed;
+                values[Param::Length.index()] = length;
+            }
+            crate::step::RoadShape::Profile(p) => values[Param::ProfileSpeed.index()] = p.speed(),
+            _ => {}
         }
         if spec.model.tyre_lift_off == Some(true) {
             values[Param::LiftOff.index()] = 1.0;
@@ -185,6 +191,7 @@ impl Plan {
             height,
             road,
             duration,
+            duration_set: spec.time.as_ref().and_then(|t| t.duration).is_some(),
             time: spec.time.is_some() && random_time.is_none(),
             stops: false,
             road_file,
@@ -199,12 +206,21 @@ impl Plan {
         check_delay(&plan, spec.control.delay.is_some())?;
         check_rebound(&plan)?;
         plan.stops = check_struts(&plan, &spec.model)?;
-        for key in ["bump_speed", "bump_length"] {
-            let bump = plan.time && matches!(plan.road, crate::step::RoadShape::Bump { .. });
-            if plan.axes.iter().any(|a| a.key == key) && !bump {
+        for key in ["bump_speed", "bump_length", "profile_speed"] {
+            let (kind, ok) = match key {
+                "profile_speed" => (
+                    "profile",
+                    matches!(plan.road, crate::step::RoadShape::Profile(_)),
+                ),
+                _ => (
+                    "bump",
+                    matches!(plan.road, crate::step::RoadShape::Bump { .. }),
+                ),
+            };
+            if plan.axes.iter().any(|a| a.key == key) && !(plan.time && ok) {
                 return Err(key_err(
                     &format!("sweep.{key}"),
-                    "is a sweep axis of the time job's bump road only ([road] kind = \"bump\" with a [time] table)",
+                    format!("is a sweep axis of the time job's {kind} road only ([road] kind = \"{kind}\" with a [time] table)"),
                 ));
             }
         }
@@ -260,6 +276,14 @@ impl Plan {
                 length: p.values[Param::Length.index()],
                 speed: p.values[Param::Speed.index()],
             },
+            crate::step::RoadShape::Profile(r) => {
+                let v = p.values[Param::ProfileSpeed.index()];
+                if v == r.speed() {
+                    self.road.clone()
+                } else {
+                    crate::step::RoadShape::Profile(std::sync::Arc::new(r.with_speed(v)))
+                }
+            }
             other => other.clone(),
         };
         StepJob {
@@ -269,12 +293,23 @@ impl Plan {
             sensor: p.sensor,
             height: self.height,
             road,
-            duration: self.duration,
+            duration: self.duration_of(p),
             struts: crate::step::Struts {
                 stops: self.stops,
                 lift_off: p.values[Param::LiftOff.index()] != 0.0,
             },
             dt: self.dt,
+        }
+    }
+
+    /// Point p's horizon, s: the spec's, or a profile driven to its end at the point's
+    /// speed when the spec sets none.
+    pub fn duration_of(&self, p: &Point) -> f64 {
+        match (&self.road, self.duration_set) {
+            (crate::step::RoadShape::Profile(r), false) => {
+                r.length() / p.values[Param::ProfileSpeed.index()]
+            }
+            _ => self.duration,
         }
     }
 
@@ -288,6 +323,9 @@ impl Plan {
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         if matches!(p, Param::Speed | Param::Length) {
             return self.time && matches!(self.road, crate::step::RoadShape::Bump { .. });
+        }
+        if p == Param::ProfileSpeed {
+            return self.time && matches!(self.road, crate::step::RoadShape::Profile(_));
         }
         if matches!(p, Param::StopGap | Param::KStop) {
             return self.time && self.stops;

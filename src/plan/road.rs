@@ -196,7 +196,16 @@ pub(super) fn check_road(
                     "a profile road needs its file: a CSV with the header x,z or a Parquet file with columns x, z (metres), relative to the spec's folder",
                 )
             })?;
-            let speed = positive("road.speed", r.speed, "speed", "m/s")?;
+            let speed = positive(
+                "road.speed",
+                r.speed.or_else(|| {
+                    sweep
+                        .contains_key("profile_speed")
+                        .then(|| crate::model::Param::ProfileSpeed.default_value())
+                }),
+                "speed",
+                "m/s",
+            )?;
             let file = read_profile(dir, name, speed)?;
             Ok(Road {
                 height: file.road.scale(),

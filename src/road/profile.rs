@@ -8,9 +8,10 @@
 /// station the road holds its last height.
 #[derive(Clone, PartialEq)]
 pub struct ProfileRoad {
-    /// Stations, m, strictly increasing, and heights z(x) − z(x₀), m.
-    x: Vec<f64>,
-    z: Vec<f64>,
+    /// Stations, m, strictly increasing, and heights z(x) − z(x₀), m (shared between the
+    /// speeds of a sweep).
+    x: std::sync::Arc<[f64]>,
+    z: std::sync::Arc<[f64]>,
     /// Driving speed, m/s.
     speed: f64,
     /// The largest |z − z(x₀)|, m: the profile's height scale.
@@ -78,7 +79,20 @@ impl ProfileRoad {
         if scale == 0.0 {
             return Err(ProfileError::Flat(z0));
         }
-        Ok(ProfileRoad { x, z, speed, scale })
+        Ok(ProfileRoad {
+            x: x.into(),
+            z: z.into(),
+            speed,
+            scale,
+        })
+    }
+
+    /// The same road driven at `speed` m/s (the samples are shared).
+    pub fn with_speed(&self, speed: f64) -> ProfileRoad {
+        ProfileRoad {
+            speed,
+            ..self.clone()
+        }
     }
 
     pub fn speed(&self) -> f64 {

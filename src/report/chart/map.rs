@@ -55,16 +55,22 @@ pub fn slice(
         ));
     }
     let keep = filter_rows(map, (0..map.rows()).collect(), wheres)?;
-    // Every design column other than x and y must now hold one value.
+    // Every design column other than x and y must now hold one value in each cell (a column
+    // that follows the axes, as a profile's horizon follows its speed, is no other dimension).
     let fixed: Vec<String> = wheres.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    let at = |r: usize| (cell(xc, r).show(), cell(yc, r).show());
     for c in map.design_columns() {
         let name = c.name.as_str();
         if name == x || name == y {
             continue;
         }
+        let mut seen: std::collections::HashMap<(String, String), String> = Default::default();
+        let follows = keep
+            .iter()
+            .all(|&r| seen.entry(at(r)).or_insert_with(|| cell(c, r).show()) == &cell(c, r).show());
         let vals: Vec<Cell> = keep.iter().map(|&r| cell(c, r)).collect();
         let distinct = show_values(&vals);
-        if distinct.len() > 1 {
+        if distinct.len() > 1 && !follows {
             return Err(Error::input(
                 "--where",
                 format!(
