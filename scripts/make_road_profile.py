@@ -9,13 +9,18 @@ drive meets: a 3.5 cm pothole 0.6 m long with broken edges at 40 m, a 1.5 cm exp
 step at 80 m, and a 2 cm depression 4 m long at 100 m. Standard library only.
 
     python3 scripts/make_road_profile.py   # rewrites sweeps/measured-road.csv
+    python3 scripts/make_road_profile.py --class C --length 1200 --no-features --out road.csv
+        # a plain class C realisation of 1.2 km (60 s at 20 m/s), as scripts/bench_iso8608 uses
 """
+import argparse
 import math
 import pathlib
 
 LENGTH, SPACING = 120.0, 0.05
-GD_N0, N0 = 64e-6, 0.1
+N0 = 0.1
 COSINES, N_LO, N_HI = 400, 0.02, 10.0
+# Gd(n0) of each ISO 8608 class, m^3: the class's geometric mean (respmap's class_gd).
+CLASSES = {c: 16e-6 * 4**k for k, c in enumerate("ABCDEFGH")}
 
 
 def phases(count, seed=20261215):
@@ -25,13 +30,13 @@ def phases(count, seed=20261215):
         yield 2.0 * math.pi * (state >> 11) / 2**53
 
 
-def surface(xs):
+def surface(xs, gd_n0):
     ratio = (N_HI / N_LO) ** (1.0 / COSINES)
     z = [0.0] * len(xs)
     for k, phi in enumerate(phases(COSINES)):
         lo, hi = N_LO * ratio**k, N_LO * ratio ** (k + 1)
         n = math.sqrt(lo * hi)
-        a = math.sqrt(2.0 * GD_N0 * (n / N0) ** -2 * (hi - lo))
+        a = math.sqrt(2.0 * gd_n0 * (n / N0) ** -2 * (hi - lo))
         w = 2.0 * math.pi * n
         for i, x in enumerate(xs):
             z[i] += a * math.cos(w * x + phi)
@@ -51,15 +56,24 @@ def features(x):
 
 
 def main():
-    count = int(round(LENGTH / SPACING)) + 1
-    xs = [round(i * SPACING, 6) for i in range(count)]
-    zs = surface(xs)
-    out = pathlib.Path(__file__).resolve().parent.parent / "sweeps" / "measured-road.csv"
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--class", dest="cls", default="B", choices=sorted(CLASSES))
+    ap.add_argument("--length", type=float, default=LENGTH, help="m")
+    ap.add_argument("--spacing", type=float, default=SPACING, help="m between stations")
+    ap.add_argument("--no-features", action="store_true", help="the roughness alone")
+    ap.add_argument("--out", default=None, help="default: sweeps/measured-road.csv")
+    args = ap.parse_args()
+    count = int(round(args.length / args.spacing)) + 1
+    xs = [round(i * args.spacing, 6) for i in range(count)]
+    zs = surface(xs, CLASSES[args.cls])
+    root = pathlib.Path(__file__).resolve().parent.parent
+    out = pathlib.Path(args.out) if args.out else root / "sweeps" / "measured-road.csv"
     with out.open("w") as f:
         f.write("x,z\n")
         for x, z in zip(xs, zs):
-            f.write(f"{x:.2f},{z + features(x):.6f}\n")
-    print(f"{out}: {count} stations over {LENGTH} m")
+            d = 0.0 if args.no_features else features(x)
+            f.write(f"{x:.2f},{z + d:.6f}\n")
+    print(f"{out}: {count} stations over {args.length} m")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@ classical RK4 at a fixed step, vectorised with numpy across all grid points at o
 
 Usage: rk4_baseline.py B_MIN B_MAX NB K2_MIN K2_MAX NK2 DURATION DT [ROAD]
 ROAD: "step" (default, 0.02 m), "bump" (0.05 m high, 2 m long, at 10 m/s: z_r = h/2 (1 − cos)),
-or "profile" (sweeps/measured-road.csv at 15 m/s, linear between stations, from its first height).
+or "profile" (sweeps/measured-road.csv at 15 m/s, linear between stations, from its first height;
+the environment's ROAD_FILE and ROAD_SPEED name another profile and speed).
 Prints one JSON line: points, seconds, and the seed point's metrics if it is on the grid.
 """
 import json
@@ -25,15 +26,18 @@ def main():
     kind = sys.argv[9] if len(sys.argv) > 9 else "step"
     bump = kind == "bump"
     if kind == "profile":
+        import os
         import pathlib
 
-        csv = pathlib.Path(__file__).resolve().parent.parent / "sweeps" / "measured-road.csv"
+        default = pathlib.Path(__file__).resolve().parent.parent / "sweeps" / "measured-road.csv"
+        csv = os.environ.get("ROAD_FILE", default)
+        road_speed = float(os.environ.get("ROAD_SPEED", "15.0"))
         xs, zs_road = np.loadtxt(csv, delimiter=",", skiprows=1, unpack=True)
         zs_road = zs_road - zs_road[0]
 
     def road(t):
         if kind == "profile":
-            return np.interp(xs[0] + 15.0 * t, xs, zs_road)
+            return np.interp(xs[0] + road_speed * t, xs, zs_road)
         if not bump:
             return 0.02
         height, length, speed = 0.05, 2.0, 10.0

@@ -396,3 +396,35 @@ fn the_profile_speed_is_a_sweep_axis() {
         respmap::report::parquet::read_parquet(&dir.path().join("outb/bump/time.parquet")).unwrap();
     assert_eq!(f64_col(&b, "profile_speed"), vec![None]);
 }
+
+/// The point of the 60 s ISO 8608 benchmark map (scripts/bench_iso8608: class C, 1.2 km at
+/// 20 m/s) where z_s' left zero 17 ns before a station: the piece ended with the factor
+/// still inside the rounding of its particular part, which used to read as a crossing at the
+/// start, again and again (Zeno). The road is the benchmark's, written by the same script.
+#[test]
+fn a_factor_inside_its_rounding_at_a_station_is_no_crossing() {
+    let dir = tempfile::tempdir().unwrap();
+    let road = dir.path().join("road.csv");
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/make_road_profile.py");
+    let ok = std::process::Command::new("python3")
+        .arg(script)
+        .args(["--class", "C", "--length", "1200", "--no-features", "--out"])
+        .arg(&road)
+        .status()
+        .expect("python3 runs the road script");
+    assert!(ok.success());
+    let (x, z) = csv_samples(&std::fs::read_to_string(&road).unwrap());
+    let p = ProfileRoad::new(x, z, 20.0).unwrap();
+    let mut j = road_job(
+        "shen-isd",
+        Law::OnOff,
+        RoadShape::Profile(p.clone().into()),
+        p.scale(),
+        60.0,
+    );
+    j.values[Param::B.index()] = 678.0952380952381;
+    j.values[Param::K2.index()] = 20025.681360431186;
+    let m = step_response(&j).expect("no Zeno at 54.68 s").metrics;
+    assert!(m.switches > 1000, "{m:?}");
+}

@@ -327,6 +327,12 @@ impl Seg {
         t0: f64,
     ) -> Option<f64> {
         let d = slope_of(md, f);
+        if at_zero && vb[f].abs() <= self.noise(f, tau_b) {
+            // Still within the rounding of zero at τb (a ramp segment cut short by a
+            // station): no side of zero can be told, so no crossing; the next segment
+            // takes the factor as zero again.
+            return None;
+        }
         if at_zero && vb[f] * label <= 0.0 {
             // It left zero in the label's direction and is back across it at τb. Near τa its
             // value (and, when it leaves through a higher derivative, its slope) is below
