@@ -214,53 +214,7 @@ pub(super) fn check_road(
                 file: Some(file),
             })
         }
-        "iso8608" => {
-            let gd_n0 = match (&r.class, r.gd_n0) {
-                (Some(_), Some(_)) => {
-                    return Err(key_err(
-                        "road.gd_n0",
-                        "give either class or gd_n0, not both",
-                    ))
-                }
-                (Some(c), None) => class_gd(c).ok_or_else(|| {
-                    key_err(
-                        "road.class",
-                        format!("unknown ISO 8608 class {c:?}; expected \"A\" … \"H\""),
-                    )
-                })?,
-                (None, Some(g)) => {
-                    if !(g.is_finite() && g > 0.0) {
-                        return Err(key_err(
-                            "road.gd_n0",
-                            format!("must be a positive finite PSD in m³, got {g}"),
-                        ));
-                    }
-                    g
-                }
-                (None, None) => {
-                    return Err(key_err(
-                        "road.class",
-                        "an iso8608 road needs class (\"A\" … \"H\") or gd_n0 (m³)",
-                    ))
-                }
-            };
-            let speed = r.speed.ok_or_else(|| {
-                key_err(
-                    "road.speed",
-                    "an iso8608 road needs the driving speed in m/s",
-                )
-            })?;
-            if !(speed.is_finite() && speed > 0.0) {
-                return Err(key_err(
-                    "road.speed",
-                    format!("must be a positive finite speed in m/s, got {speed}"),
-                ));
-            }
-            Ok(Road {
-                random: Some(RandomRoad { gd_n0, speed }),
-                ..Road::of(defaults::STEP_HEIGHT, RoadShape::Step)
-            })
-        }
+        "iso8608" => iso8608_road(r),
         k => Err(key_err(
             "road.kind",
             format!(
@@ -268,4 +222,53 @@ pub(super) fn check_road(
             ),
         )),
     }
+}
+
+/// The ISO 8608 road of `kind = "iso8608"`: its Gd(n0) from the class or given, and speed.
+fn iso8608_road(r: &crate::spec::RoadSpec) -> Result<Road> {
+    let gd_n0 = match (&r.class, r.gd_n0) {
+        (Some(_), Some(_)) => {
+            return Err(key_err(
+                "road.gd_n0",
+                "give either class or gd_n0, not both",
+            ))
+        }
+        (Some(c), None) => class_gd(c).ok_or_else(|| {
+            key_err(
+                "road.class",
+                format!("unknown ISO 8608 class {c:?}; expected \"A\" … \"H\""),
+            )
+        })?,
+        (None, Some(g)) => {
+            if !(g.is_finite() && g > 0.0) {
+                return Err(key_err(
+                    "road.gd_n0",
+                    format!("must be a positive finite PSD in m³, got {g}"),
+                ));
+            }
+            g
+        }
+        (None, None) => {
+            return Err(key_err(
+                "road.class",
+                "an iso8608 road needs class (\"A\" … \"H\") or gd_n0 (m³)",
+            ))
+        }
+    };
+    let speed = r.speed.ok_or_else(|| {
+        key_err(
+            "road.speed",
+            "an iso8608 road needs the driving speed in m/s",
+        )
+    })?;
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(key_err(
+            "road.speed",
+            format!("must be a positive finite speed in m/s, got {speed}"),
+        ));
+    }
+    Ok(Road {
+        random: Some(RandomRoad { gd_n0, speed }),
+        ..Road::of(defaults::STEP_HEIGHT, RoadShape::Step)
+    })
 }
