@@ -85,13 +85,9 @@ impl Modal {
     /// The state from modal coordinates α and `e_k = e^{λ_k τ}` over the half spectrum
     /// (exponentials the caller already has).
     pub fn state_from_half(&self, alpha: &[c64], e: &[c64], out: &mut [f64]) {
-        let n = self.n;
-        for (r, o) in out.iter_mut().enumerate().take(n) {
-            let mut s = 0.0;
-            for (k, (&i, &m)) in self.half.iter().zip(&self.mult).enumerate() {
-                s += m * (self.v[r * n + i] * alpha[i] * e[k]).re;
-            }
-            *o = self.xss[r] + s;
+        self.deviation_from_half(alpha, e, out);
+        for (o, x) in out.iter_mut().zip(&self.xss) {
+            *o = x + *o;
         }
     }
 
@@ -141,16 +137,7 @@ impl Modal {
 
     /// Modal coordinates of a state: α = V⁻¹ (x − x_ss).
     pub fn coords(&self, x: &[f64]) -> Vec<c64> {
-        let n = self.n;
-        (0..n)
-            .map(|i| {
-                let mut s = c64::new(0.0, 0.0);
-                for j in 0..n {
-                    s += self.vinv[i * n + j] * (x[j] - self.xss[j]);
-                }
-                s
-            })
-            .collect()
+        self.coords_about(x, &self.xss)
     }
 
     /// The state at τ from modal coordinates α.
