@@ -87,7 +87,7 @@ impl Modal {
     pub fn state_from_half(&self, alpha: &[c64], e: &[c64], out: &mut [f64]) {
         self.deviation_from_half(alpha, e, out);
         for (o, x) in out.iter_mut().zip(&self.xss) {
-            *o = x + *o;
+            *o += x;
         }
     }
 
