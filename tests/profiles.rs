@@ -22,8 +22,6 @@ fn sampled_bump(height: f64, length: f64, pieces: usize, speed: f64) -> RoadShap
     RoadShape::Profile(std::sync::Arc::new(ProfileRoad::new(x, z, speed).unwrap()))
 }
 
-const TARGETS4: [&str; 4] = ["zs_peak", "acc_rms", "travel_peak", "tyre_force_rms"];
-
 /// The exact response to the piecewise-linear interpolant differs from the bump's by
 /// O(spacing²): doubling the samples divides the gap by about four, on both layouts, for
 /// the passive law and two switching ones (sliding included), and at 1 600 pieces over 2 m
@@ -45,7 +43,7 @@ fn a_sampled_bump_converges_on_the_bump_road_at_second_order() {
                     .metrics;
                 assert_eq!(m.switches, exact.switches, "{layout} {law:?} {pieces}");
                 assert_eq!(m.sliding, exact.sliding, "{layout} {law:?} {pieces}");
-                TARGETS4
+                TARGETS
                     .iter()
                     .map(|k| ((metric(&m, k) - metric(&exact, k)) / metric(&exact, k)).abs())
                     .fold(0.0, f64::max)
@@ -105,7 +103,7 @@ fn a_profile_response_is_homogeneous_in_its_height() {
                 .unwrap()
                 .metrics;
             assert_eq!(one.switches, two.switches, "{layout} {law:?}");
-            for k in TARGETS4 {
+            for k in TARGETS {
                 let (a, b) = (metric(&one, k), metric(&two, k));
                 assert!(
                     (b - 2.0 * a).abs() <= 1e-10 * b.abs(),

@@ -265,7 +265,7 @@ impl Sim {
             } else {
                 equilibrium(&a, &g).unwrap_or_else(|_| m0.xss.clone())
             };
-            out.push(Mode::on_road(
+            out.push(Mode::new(
                 a,
                 g,
                 xss,
@@ -436,7 +436,7 @@ impl Sim {
         }
         link_slopes(&mut fdefs, &ON_OFF_SLOPES);
         let c_min = self.c_min;
-        let mode = Mode::on_road(
+        let mode = Mode::new(
             a_sl,
             g_sl,
             xss,
@@ -668,7 +668,7 @@ fn fixed_modes(
             Rest::Free => equilibrium(&ss.a, &gh).unwrap_or_else(|_| vec![f64::NAN; gh.len()]),
             Rest::Static => equilibrium(&ss.a, &gh)?,
         };
-        let mode = Mode::on_road(
+        let mode = Mode::new(
             ss.a.clone(),
             gh,
             xss,

@@ -264,76 +264,9 @@ impl RampForm {
 }
 
 impl Mode {
-    /// A mode whose last two states are a profile's ramp exosystem when `ramp` (its network
-    /// block is then modal around the moving particular solution where it can be).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn on_road(
-        a: Mat<f64>,
-        g: Vec<f64>,
-        xss: Vec<f64>,
-        kind: Kind,
-        fdefs: Vec<FDef>,
-        c_fixed: f64,
-        events: Vec<usize>,
-        ramp: bool,
-    ) -> Mode {
-        let mut md = Mode::new(a, g, xss, kind, fdefs, c_fixed, events);
-        if ramp {
-            md.ramp_modal();
-        }
-        md
-    }
-
-    /// Replaces a Taylor form by the modal form of the network block around the ramp's
-    /// particular solution, where the block is invertible and diagonalisable (a slide held
-    /// on a dead band's edge, or free masses, keep the Taylor form).
-    fn ramp_modal(&mut self) {
-        let secular =
-            matches!(self.kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
-        if secular || !matches!(self.repr, Repr::Taylor { .. }) {
-            return;
-        }
-        let Some((an, gn, rf)) = RampForm::new(&self.a, &self.g, &self.fdefs) else {
-            return;
-        };
-        if matches!(self.kind, Kind::Slide { .. }) {
-            // A structurally defective slide keeps the Taylor form without the attempt.
-            let flat: Vec<f64> = row_major(an.as_ref());
-            let Some(lam) = small_eigenvalues(&flat, an.nrows()) else {
-                return;
-            };
-            let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
-            let clustered = (0..lam.len()).any(|i| {
-                (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= CLUSTER_TOLERANCE * scale)
-            });
-            if clustered {
-                return;
-            }
-        }
-        let x0 = rf.x0.clone();
-        let Ok(modal) = Modal::new(an, gn, x0) else {
-            return;
-        };
-        // The particular solution grows as 1/|λ|² of the slowest mode, and the exponentials
-        // cancel it at the segment's start: past this spread of the spectrum the difference
-        // would lose the motion to rounding (the Taylor form has no such cancellation).
-        let (lo, hi) = modal
-            .lam
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(lo, hi), l| {
-                (lo.min(l.norm()), hi.max(l.norm()))
-            });
-        // (A NaN spectrum fails too.)
-        if lo.is_nan() || lo < RAMP_SPECTRAL_SPREAD * hi {
-            return;
-        }
-        let mut repr = modal_repr(modal, &self.fdefs);
-        if let Repr::Modal { ramp, .. } = &mut repr {
-            *ramp = Some(Box::new(rf));
-        }
-        self.repr = repr;
-    }
-
+    /// The mode `x' = A x + g` with its functionals; `ramp`: its last two states are a
+    /// profile's ramp exosystem (the network block is then modal around the moving
+    /// particular solution where it can be, [`ramp_repr`]).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn new(
         a: Mat<f64>,
@@ -343,6 +276,7 @@ impl Mode {
         fdefs: Vec<FDef>,
         c_fixed: f64,
         events: Vec<usize>,
+        ramp: bool,
     ) -> Mode {
         let nf = fdefs.len();
         let xss_valid = {
@@ -356,73 +290,9 @@ impl Mode {
                 r.abs() <= EQUILIBRIUM_RESIDUAL * scale
             })
         };
-        let spectrum = || {
-            let n = a.nrows();
-            let flat: Vec<f64> = row_major(a.as_ref());
-            small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
-        };
-        // Sliding modes are often structurally defective (the inerter node becomes a
-        // double integrator): a repeated eigenvalue sends them to the Taylor form without
-        // the eigenvector attempt. So does a mode without an equilibrium (the free masses
-        // of a tyre off the road), whose motion has a secular part.
-        let clustered = match kind {
-            _ if !xss_valid => Some(spectrum().unwrap_or_default()),
-            Kind::Fixed | Kind::Target(_) => None,
-            Kind::Slide { .. } => spectrum().filter(|lam| {
-                // Held at a dead band's edge the stroke runs at ±v₀, so the travel grows
-                // linearly: no equilibrium on the surface, a secular term the modal form
-                // (equilibrium plus exponentials) cannot hold.
-                let secular =
-                    matches!(kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
-                let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
-                secular
-                    || (0..lam.len()).any(|i| {
-                        (i + 1..lam.len())
-                            .any(|j| (lam[i] - lam[j]).norm() <= CLUSTER_TOLERANCE * scale)
-                    })
-            }),
-        };
-        let modal = match clustered {
-            Some(lam) => Err(ModalError::Defective {
-                cond: f64::INFINITY,
-                lam,
-            }),
-            None => Modal::new(a.clone(), g.clone(), xss.clone()),
-        };
-        let repr = match modal {
-            Ok(modal) => modal_repr(modal, &fdefs),
-            Err(err) => {
-                let n = a.nrows();
-                let m = n + 1;
-                let aug = augmented(&a, &g);
-                let lam = match err {
-                    ModalError::Defective { lam, .. } => lam,
-                    ModalError::Eigen => vec![],
-                };
-                let mut rho = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
-                if !rho.is_finite() || lam.len() != n {
-                    // No spectrum: the 1-norm bounds it.
-                    rho = (0..n)
-                        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
-                        .fold(0.0, f64::max);
-                }
-                let omega = lam.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
-                let arows = fdefs
-                    .iter()
-                    .map(|f| {
-                        let mut r = f.row.to_vec();
-                        r.push(if f.order == 0 { f.cst } else { 0.0 });
-                        r
-                    })
-                    .collect();
-                Repr::Taylor {
-                    aug: row_major(aug.as_ref()),
-                    m,
-                    rho,
-                    omega,
-                    arows,
-                }
-            }
+        let repr = match ramp.then(|| ramp_repr(&a, &g, kind, &fdefs)).flatten() {
+            Some(r) => r,
+            None => affine_repr(&a, &g, &xss, xss_valid, kind, &fdefs),
         };
         let ders = (0..nf)
             .map(|f| {
@@ -498,4 +368,126 @@ fn modal_repr(modal: Modal, fdefs: &[FDef]) -> Repr {
         steps: OnceCell::new(),
         ramp: None,
     }
+}
+
+/// The modal form of a ramp mode's network block around the ramp's particular solution,
+/// where the block is invertible and diagonalisable (a slide held on a dead band's edge,
+/// or free masses, keep the Taylor form: None).
+fn ramp_repr(a: &Mat<f64>, g: &[f64], kind: Kind, fdefs: &[FDef]) -> Option<Repr> {
+    let secular = matches!(kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
+    if secular {
+        return None;
+    }
+    let (an, gn, rf) = RampForm::new(a, g, fdefs)?;
+    if matches!(kind, Kind::Slide { .. }) {
+        // A structurally defective slide keeps the Taylor form without the attempt.
+        let flat: Vec<f64> = row_major(an.as_ref());
+        if clustered(&small_eigenvalues(&flat, an.nrows())?) {
+            return None;
+        }
+    }
+    let x0 = rf.x0.clone();
+    let modal = Modal::new(an, gn, x0).ok()?;
+    // The particular solution grows as 1/|λ|² of the slowest mode, and the exponentials
+    // cancel it at the segment's start: past this spread of the spectrum the difference
+    // would lose the motion to rounding (the Taylor form has no such cancellation).
+    let (lo, hi) = modal
+        .lam
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), l| {
+            (lo.min(l.norm()), hi.max(l.norm()))
+        });
+    // (A NaN spectrum fails too.)
+    if lo.is_nan() || lo < RAMP_SPECTRAL_SPREAD * hi {
+        return None;
+    }
+    let mut repr = modal_repr(modal, fdefs);
+    if let Repr::Modal { ramp, .. } = &mut repr {
+        *ramp = Some(Box::new(rf));
+    }
+    Some(repr)
+}
+
+/// The form of a mode on a fixed road level: modal around its equilibrium, or the Taylor
+/// form of the augmented system where the eigenvectors do not form a basis or there is no
+/// equilibrium.
+fn affine_repr(
+    a: &Mat<f64>,
+    g: &[f64],
+    xss: &[f64],
+    xss_valid: bool,
+    kind: Kind,
+    fdefs: &[FDef],
+) -> Repr {
+    let spectrum = || {
+        let n = a.nrows();
+        let flat: Vec<f64> = row_major(a.as_ref());
+        small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
+    };
+    // Sliding modes are often structurally defective (the inerter node becomes a
+    // double integrator): a repeated eigenvalue sends them to the Taylor form without
+    // the eigenvector attempt. So does a mode without an equilibrium (the free masses
+    // of a tyre off the road), whose motion has a secular part.
+    let defective = match kind {
+        _ if !xss_valid => Some(spectrum().unwrap_or_default()),
+        Kind::Fixed | Kind::Target(_) => None,
+        Kind::Slide { .. } => spectrum().filter(|lam| {
+            // Held at a dead band's edge the stroke runs at ±v₀, so the travel grows
+            // linearly: no equilibrium on the surface, a secular term the modal form
+            // (equilibrium plus exponentials) cannot hold.
+            let secular =
+                matches!(kind, Kind::Slide { factor, .. } if factor == VP || factor == VM);
+            secular || clustered(lam)
+        }),
+    };
+    let modal = match defective {
+        Some(lam) => Err(ModalError::Defective {
+            cond: f64::INFINITY,
+            lam,
+        }),
+        None => Modal::new(a.clone(), g.to_vec(), xss.to_vec()),
+    };
+    match modal {
+        Ok(modal) => modal_repr(modal, fdefs),
+        Err(err) => {
+            let n = a.nrows();
+            let m = n + 1;
+            let aug = augmented(a, g);
+            let lam = match err {
+                ModalError::Defective { lam, .. } => lam,
+                ModalError::Eigen => vec![],
+            };
+            let mut rho = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+            if !rho.is_finite() || lam.len() != n {
+                // No spectrum: the 1-norm bounds it.
+                rho = (0..n)
+                    .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+            }
+            let omega = lam.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
+            let arows = fdefs
+                .iter()
+                .map(|f| {
+                    let mut r = f.row.to_vec();
+                    r.push(if f.order == 0 { f.cst } else { 0.0 });
+                    r
+                })
+                .collect();
+            Repr::Taylor {
+                aug: row_major(aug.as_ref()),
+                m,
+                rho,
+                omega,
+                arows,
+            }
+        }
+    }
+}
+
+/// Whether two eigenvalues lie within `CLUSTER_TOLERANCE` of the spectral radius: a mode
+/// that is then treated as defective (the Taylor form, without the eigenvector attempt).
+fn clustered(lam: &[c64]) -> bool {
+    let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
+    (0..lam.len())
+        .any(|i| (i + 1..lam.len()).any(|j| (lam[i] - lam[j]).norm() <= CLUSTER_TOLERANCE * scale))
 }

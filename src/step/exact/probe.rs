@@ -140,10 +140,10 @@ impl<'a> Probe<'a> {
         match (self, seg, &md.repr) {
             (
                 Probe::Modal { e, tau, .. },
-                Seg::Modal { wh, nh, y0, y1, .. },
-                Repr::Modal { .. },
+                Seg::Modal { wh, nh, line, .. },
+                Repr::Modal { yss, .. },
             ) => {
-                let rows = wh.chunks_exact(*nh).zip(y0).zip(need);
+                let rows = wh.chunks_exact(*nh).zip(yss).zip(need);
                 for (f, (o, ((w, y), &wanted))) in out.iter_mut().zip(rows).enumerate() {
                     if wanted {
                         let s: f64 = w
@@ -151,8 +151,8 @@ impl<'a> Probe<'a> {
                             .zip(e.iter())
                             .map(|(w, e)| w.re * e.re - w.im * e.im)
                             .sum();
-                        *o = match y1.get(f) {
-                            Some(rate) => y + rate * *tau + s,
+                        *o = match line {
+                            Some(l) => l.c0[f] + l.c1[f] * *tau + s,
                             None => y + s,
                         };
                     }

@@ -21,18 +21,13 @@ const ZERO_EXIT_HALVINGS: usize = 60;
 /// bound) below which the value cannot tell a side of zero.
 const RAMP_NOISE_ULPS: f64 = 16.0;
 
-/// One segment's closed form: functional f at τ is `y0[f] + y1[f] τ + Σ_k Re(wh[f,k]
-/// e^{λ_k τ})` over the half spectrum (conjugate pairs once, doubled) in the modal form (y1
-/// only on a linear piece of road), or a polynomial in the offset into a Taylor cell
-/// otherwise.
+/// One segment's closed form: functional f at τ is `c0[f] + c1[f] τ + Σ_k Re(wh[f,k]
+/// e^{λ_k τ})` over the half spectrum (conjugate pairs once, doubled) in the modal form —
+/// c0 the mode's `yss` and c1 = 0 off a ramp, the [`Line`]'s on one — or a polynomial in the
+/// offset into a Taylor cell otherwise.
 pub(super) enum Seg {
     Modal {
-        /// Each functional's value at the particular solution, and its rate (empty off a
-        /// ramp: the particular solution is then the equilibrium).
-        y0: Vec<f64>,
-        y1: Vec<f64>,
-        /// On a ramp: the particular solution p0 + p1 τ of the network block and the ramp's
-        /// state (w₁, w₂).
+        /// On a ramp: the moving particular solution (none: the mode's equilibrium).
         line: Option<Line>,
         /// Full-spectrum weights of ACC and TY, 2 × n (the exact integrals of squares pair
         /// every i, j).
@@ -51,20 +46,22 @@ pub(super) enum Seg {
     },
 }
 
-/// A ramp segment's particular solution: the network block's p0 + p1 τ, and the ramp's
-/// (w₁, w₂), so w₁ + w₂ τ.
+/// A ramp segment's particular solution: the network block's p0 + p1 τ, the ramp's
+/// (w₁, w₂), so w₁ + w₂ τ, and each functional's c0 + c1 τ along it.
 pub(super) struct Line {
     p0: Vec<f64>,
     p1: Vec<f64>,
     w: [f64; 2],
+    pub(super) c0: Vec<f64>,
+    pub(super) c1: Vec<f64>,
 }
 
 impl Line {
-    /// The full state at τ from the network block's deviation `dev` (written over it).
-    fn state(&self, tau: f64, dev: &[f64], out: &mut [f64]) {
+    /// The full state at τ, `out[..n]` holding the network block's deviation on entry.
+    fn add_to(&self, tau: f64, out: &mut [f64]) {
         let n = self.p0.len();
         for i in 0..n {
-            out[i] = self.p0[i] + self.p1[i] * tau + dev[i];
+            out[i] += self.p0[i] + self.p1[i] * tau;
         }
         out[n] = self.w[0] + self.w[1] * tau;
         out[n + 1] = self.w[1];
@@ -79,28 +76,27 @@ impl Seg {
                 modal,
                 cv,
                 lam_abs,
-                yss,
                 ramp,
                 ..
             } => {
                 let n = modal.n;
                 let nh = modal.half.len();
-                let (alpha, y0, y1, line) = match ramp {
-                    None => (modal.coords(x), yss.clone(), vec![], None),
+                let (alpha, line) = match ramp {
+                    None => (modal.coords(x), None),
                     Some(rf) => {
                         let w = [x[n], x[n + 1]];
                         let p0: Vec<f64> = (0..n)
                             .map(|i| rf.x0[i] + w[0] * rf.e0[i] + w[1] * rf.e1[i])
                             .collect();
                         let p1: Vec<f64> = rf.e0.iter().map(|e| w[1] * e).collect();
-                        let (y0, y1) = md
+                        let (c0, c1) = md
                             .fdefs
                             .iter()
                             .enumerate()
                             .map(|(k, f)| rf.line(f, k, w))
                             .unzip();
                         let alpha = modal.coords_about(&x[..n], &p0);
-                        (alpha, y0, y1, Some(Line { p0, p1, w }))
+                        (alpha, Some(Line { p0, p1, w, c0, c1 }))
                     }
                 };
                 // Full-spectrum weights only for the two integrated outputs.
@@ -133,8 +129,6 @@ impl Seg {
                     }
                 }
                 Seg::Modal {
-                    y0,
-                    y1,
                     line,
                     w,
                     alpha,
@@ -160,15 +154,13 @@ impl Seg {
     pub(super) fn noise(&self, f: usize, tau: f64) -> f64 {
         match self {
             Seg::Modal {
-                y0,
-                y1,
                 bnd,
                 nh,
-                line: Some(_),
+                line: Some(l),
                 ..
             } => {
                 let b: f64 = bnd[f * nh..(f + 1) * nh].iter().map(|q| q[0]).sum();
-                RAMP_NOISE_ULPS * f64::EPSILON * (y0[f].abs() + (y1[f] * tau).abs() + b)
+                RAMP_NOISE_ULPS * f64::EPSILON * (l.c0[f].abs() + (l.c1[f] * tau).abs() + b)
             }
             _ => 0.0,
         }
@@ -176,8 +168,17 @@ impl Seg {
 
     /// A segment from its mode's equilibrium: every functional is constant.
     pub(super) fn is_constant(&self) -> bool {
-        matches!(self, Seg::Modal { alpha, y1, .. }
-            if alpha.iter().all(|a| a.re == 0.0 && a.im == 0.0) && y1.iter().all(|v| *v == 0.0))
+        matches!(self, Seg::Modal { alpha, line, .. }
+            if alpha.iter().all(|a| a.re == 0.0 && a.im == 0.0)
+                && line.as_ref().map_or(true, |l| l.c1.iter().all(|v| *v == 0.0)))
+    }
+
+    /// Functional f's particular part (c0, c1): the mode's `yss` off a ramp.
+    pub(super) fn particular(&self, yss: &[f64], f: usize) -> (f64, f64) {
+        match self {
+            Seg::Modal { line: Some(l), .. } => (l.c0[f], l.c1[f]),
+            _ => (yss[f], 0.0),
+        }
     }
 
     /// The segment moves along a ramp's particular solution (a secular term: its bounds do
@@ -193,9 +194,8 @@ impl Seg {
             (Seg::Modal { alpha, line, .. }, Repr::Modal { modal, .. }, Some(e)) => match line {
                 None => modal.state_from_half(alpha, e, out),
                 Some(l) => {
-                    let mut dev = vec![0.0; modal.n];
-                    modal.deviation_from_half(alpha, e, &mut dev);
-                    l.state(len, &dev, out);
+                    modal.deviation_from_half(alpha, e, &mut out[..modal.n]);
+                    l.add_to(len, out);
                 }
             },
             _ => self.state(md, len, out),
@@ -207,9 +207,8 @@ impl Seg {
             (Seg::Modal { alpha, line, .. }, Repr::Modal { modal, .. }) => match line {
                 None => modal.state(alpha, tau, out),
                 Some(l) => {
-                    let mut dev = vec![0.0; modal.n];
-                    modal.deviation(alpha, tau, &mut dev);
-                    l.state(tau, &dev, out);
+                    modal.deviation(alpha, tau, &mut out[..modal.n]);
+                    l.add_to(tau, out);
                 }
             },
             (Seg::Taylor { track }, Repr::Taylor { m, .. }) => {
@@ -224,9 +223,9 @@ impl Seg {
     /// Value and time derivative of functional f at τ.
     pub(super) fn eval(&self, md: &Mode, f: usize, tau: f64) -> (f64, f64) {
         match (self, &md.repr) {
-            (Seg::Modal { wh, nh, y0, y1, .. }, Repr::Modal { modal, .. }) => {
-                let rate = y1.get(f).copied().unwrap_or(0.0);
-                let mut val = y0[f] + rate * tau;
+            (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
+                let (c0, rate) = self.particular(yss, f);
+                let mut val = c0 + rate * tau;
                 let mut der = rate;
                 for (k, &i) in modal.half.iter().enumerate() {
                     let lam = modal.lam[i];
@@ -249,8 +248,8 @@ impl Seg {
     /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
     pub(super) fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
-            (Seg::Modal { bnd, nh, y1, .. }, Repr::Modal { modal, .. }) => {
-                let rate = y1.get(f).map_or(0.0, |v| v.abs());
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, yss, .. }) => {
+                let rate = self.particular(yss, f).1.abs();
                 rate + modal
                     .half
                     .iter()
@@ -283,13 +282,13 @@ impl Seg {
     /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
     pub(super) fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
         match (self, &md.repr) {
-            (Seg::Modal { bnd, nh, y0, .. }, Repr::Modal { .. }) if !self.secular() => {
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { yss, .. }) if !self.secular() => {
                 let (mut b, mut br) = (0.0, 0.0);
                 for (q, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
                     b += q[0] * rk;
                     br += q[1] * rk;
                 }
-                Some((y0[f], b, br))
+                Some((yss[f], b, br))
             }
             _ => None,
         }

@@ -316,6 +316,7 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
             md.fdefs.clone(),
             md.c_fixed,
             md.events.clone(),
+            false,
         );
         assert!(matches!(taylor.repr, mode::Repr::Taylor { .. }));
         let (a, b) = (

@@ -307,13 +307,14 @@ impl Tracker {
     pub(super) fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
         let mut out = [0.0; 2];
         match (seg, &md.repr) {
-            (Seg::Modal { y0, .. }, Repr::Modal { .. }) if seg.is_constant() => {
+            (Seg::Modal { .. }, Repr::Modal { yss, .. }) if seg.is_constant() => {
                 // A motion at rest: y = y0 all along (no exponentials, whatever the length).
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
-                    out[k] = y0[f] * y0[f] * len;
+                    let y0 = seg.particular(yss, f).0;
+                    out[k] = y0 * y0 * len;
                 }
             }
-            (Seg::Modal { w, n, y0, y1, .. }, Repr::Modal { modal, .. }) => {
+            (Seg::Modal { w, n, .. }, Repr::Modal { modal, yss, .. }) => {
                 // y = y0 + Re Σ_i w_i e^{λ_i τ}: ∫y² = y0² L + 2 y0 Re Σ w_i I(λ_i)
                 // + Re Σ_ij w_i w_j I(λ_i + λ_j), I(μ) = ∫₀ᴸ e^{μτ}. Conjugate i give
                 // conjugate rows, so i runs over the half spectrum with its multiplicity;
@@ -341,13 +342,13 @@ impl Tracker {
                     quad[1] += wt[i] * qt * mult;
                 }
                 for (k, f) in [ACC, TY].into_iter().enumerate() {
-                    let c0 = y0[f];
+                    let c0 = seg.particular(yss, f).0;
                     out[k] = c0 * c0 * len + 2.0 * c0 * lin[k].re + quad[k].re;
                 }
                 // On a ramp, y = c0 + c1 τ + …: the terms of c1 (∫ τ e^{λτ} for the cross term).
-                if !y1.is_empty() {
+                if seg.secular() {
                     for (k, f) in [ACC, TY].into_iter().enumerate() {
-                        let (c0, c1) = (y0[f], y1[f]);
+                        let (c0, c1) = seg.particular(yss, f);
                         if c1 == 0.0 {
                             continue;
                         }
