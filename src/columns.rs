@@ -66,6 +66,10 @@ pub const STRUT_METRICS: [&str; 4] = [
     "lift_offs",
 ];
 
+/// The ISO 2631-1 comfort metrics, after the strut's (null where the job does not run the
+/// Wk filter: `[time] comfort = false`).
+pub const COMFORT_METRICS: [&str; 1] = ["acc_wk_rms"];
+
 /// The random-road metrics (`rms.parquet`, and the simulated road's `time.parquet`, which
 /// adds each one's `_spread` over the realisations), in column order.
 pub const RMS_METRICS: [&str; 5] = [
@@ -142,6 +146,7 @@ pub fn metrics_of_map(map: &str, random: bool) -> Vec<String> {
             .into_iter()
             .chain(own(&STEP_COUNTS))
             .chain(own(&STRUT_METRICS))
+            .chain(own(&COMFORT_METRICS))
             .collect(),
         "frequency" => FREQUENCY_OUTPUTS
             .iter()
@@ -157,6 +162,7 @@ pub fn is_metric(name: &str) -> bool {
     if STEP_METRICS.contains(&name)
         || STEP_COUNTS.contains(&name)
         || STRUT_METRICS.contains(&name)
+        || COMFORT_METRICS.contains(&name)
         || RMS_METRICS.contains(&name)
     {
         return true;

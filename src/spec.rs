@@ -176,6 +176,8 @@ pub struct TimeSpec {
     pub duration: Option<f64>,
     /// The RK4 step of the continuous laws, s.
     pub dt: Option<f64>,
+    /// Run the ISO 2631-1 Wk filter and write the comfort metrics (default false).
+    pub comfort: Option<bool>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]

@@ -198,7 +198,8 @@ fn exact_samples(j: &StepJob, dt: f64, count: usize) -> Vec<[f64; 4]> {
 /// a sine at wheel hop, and a kerb-and-pothole profile, on both layouts, passive and on-off with a 15 ms delay, and
 /// the undamped wheel of the ISD at b = 0 with hops shorter than a probe step: the exact
 /// trajectory, the time off the road and the counts (the delayed damper's switches too)
-/// against the region-frozen RK4 (Richardson-extrapolated from two steps).
+/// against the region-frozen RK4 (Richardson-extrapolated from two steps); each case also
+/// with the Wk filter's states, which must change none of it.
 #[test]
 fn end_stops_and_lift_off_meet_an_independent_integrator() {
     let bump = |length: f64, speed: f64| RoadShape::Bump { length, speed };
@@ -238,58 +239,64 @@ fn end_stops_and_lift_off_meet_an_independent_integrator() {
             j.values[Param::B.index()] = b;
             j.values[Param::Delay.index()] = delay;
             j.duration = duration;
-            let m = step_response(&j).unwrap().metrics;
             let every = 0.01;
             let count = (duration / every).round() as usize;
             let times: Vec<f64> = (1..=count).map(|k| k as f64 * every).collect();
             let (coarse, fine) = (strut_rk4(&j, 2e-5, &times), strut_rk4(&j, 1e-5, &times));
-            let exact = exact_samples(&j, every, count);
-            let what = format!("{layout} {law:?} delay {delay} {road:?} h {height} b {b}");
-            assert_eq!(m.lift_offs, Some(fine.lift_offs), "{what}: lift-offs");
-            if law == Law::OnOff {
-                assert_eq!(m.switches, fine.switches, "{what}: switches");
-            }
-            assert_eq!(m.stop_hits, Some(fine.stop_hits), "{what}: stop hits");
-            assert_eq!(
-                coarse.lift_offs, fine.lift_offs,
-                "{what}: the reference agrees"
-            );
-            assert!(
-                fine.lift_offs + fine.stop_hits > 0,
-                "{what}: a case that uses the strut"
-            );
-            used[usize::from(law == Law::OnOff)].0 += fine.lift_offs;
-            used[usize::from(law == Law::OnOff)].1 += fine.stop_hits;
-            let air = m.contact_loss_time.unwrap();
-            let err_air = (air - fine.air_time).abs();
-            worst_air = worst_air.max(err_air);
-            eprintln!(
+            // The same with the Wk filter's states, which must leave the motion as it was.
+            for comfort in [false, true] {
+                j.comfort = comfort;
+                let m = step_response(&j).unwrap().metrics;
+                let exact = exact_samples(&j, every, count);
+                let what = format!(
+                    "{layout} {law:?} delay {delay} {road:?} h {height} b {b} comfort {comfort}"
+                );
+                assert_eq!(m.lift_offs, Some(fine.lift_offs), "{what}: lift-offs");
+                if law == Law::OnOff {
+                    assert_eq!(m.switches, fine.switches, "{what}: switches");
+                }
+                assert_eq!(m.stop_hits, Some(fine.stop_hits), "{what}: stop hits");
+                assert_eq!(
+                    coarse.lift_offs, fine.lift_offs,
+                    "{what}: the reference agrees"
+                );
+                assert!(
+                    fine.lift_offs + fine.stop_hits > 0,
+                    "{what}: a case that uses the strut"
+                );
+                used[usize::from(law == Law::OnOff)].0 += fine.lift_offs;
+                used[usize::from(law == Law::OnOff)].1 += fine.stop_hits;
+                let air = m.contact_loss_time.unwrap();
+                let err_air = (air - fine.air_time).abs();
+                worst_air = worst_air.max(err_air);
+                eprintln!(
                 "{what}: contact_loss_time {air:.9} s vs {:.9} s ({err_air:.1e} s), {} lift-offs, {} stop hits, {} switches",
                 fine.air_time, fine.lift_offs, fine.stop_hits, fine.switches
             );
-            assert!(
-                err_air <= 1e-6,
-                "{what}: contact_loss_time {air} vs {}",
-                fine.air_time
-            );
-            // Positions against the height, velocities against it over the motion's 0.1 s.
-            let scale = [
-                height.abs(),
-                height.abs(),
-                height.abs() / 0.1,
-                height.abs() / 0.1,
-            ];
-            for k in 0..count {
-                for q in 0..4 {
-                    let rich = (16.0 * fine.samples[k][q] - coarse.samples[k][q]) / 15.0;
-                    let err = (exact[k][q] - rich).abs() / scale[q];
-                    worst = worst.max(err);
-                    assert!(
-                        err <= 1e-7,
-                        "{what} t = {}: {q} {} vs {rich}",
-                        times[k],
-                        exact[k][q]
-                    );
+                assert!(
+                    err_air <= 1e-6,
+                    "{what}: contact_loss_time {air} vs {}",
+                    fine.air_time
+                );
+                // Positions against the height, velocities against it over the motion's 0.1 s.
+                let scale = [
+                    height.abs(),
+                    height.abs(),
+                    height.abs() / 0.1,
+                    height.abs() / 0.1,
+                ];
+                for k in 0..count {
+                    for q in 0..4 {
+                        let rich = (16.0 * fine.samples[k][q] - coarse.samples[k][q]) / 15.0;
+                        let err = (exact[k][q] - rich).abs() / scale[q];
+                        worst = worst.max(err);
+                        assert!(
+                            err <= 1e-7,
+                            "{what} t = {}: {q} {} vs {rich}",
+                            times[k],
+                            exact[k][q]
+                        );
+                    }
                 }
             }
         }

@@ -10,6 +10,7 @@ mod util;
 mod charts;
 mod chunks;
 mod cli;
+mod comfort;
 mod frequency;
 mod fuzz;
 mod laws;

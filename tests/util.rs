@@ -31,6 +31,7 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         road: respmap::step::RoadShape::Step,
         duration: 5.0,
         struts: Default::default(),
+        comfort: false,
         dt: respmap::step::rk4::DT,
     }
 }

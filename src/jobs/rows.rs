@@ -102,6 +102,7 @@ pub(crate) struct StepRows {
     stop_force_peak: Vec<Option<f64>>,
     contact_loss_time: Vec<Option<f64>>,
     lift_offs: Vec<Option<i64>>,
+    acc_wk_rms: Vec<Option<f64>>,
     status: Vec<Option<String>>,
 }
 
@@ -118,6 +119,7 @@ impl StepRows {
             stop_force_peak: vec![],
             contact_loss_time: vec![],
             lift_offs: vec![],
+            acc_wk_rms: vec![],
             status: vec![],
         }
     }
@@ -137,6 +139,7 @@ impl StepRows {
                 self.stop_force_peak.push(m.stop_force_peak);
                 self.contact_loss_time.push(m.contact_loss_time);
                 self.lift_offs.push(m.lift_offs.map(|n| n as i64));
+                self.acc_wk_rms.push(m.acc_wk_rms);
                 self.status.push(Some("ok".into()));
             }
             Err(why) => {
@@ -149,6 +152,7 @@ impl StepRows {
                 self.stop_force_peak.push(None);
                 self.contact_loss_time.push(None);
                 self.lift_offs.push(None);
+                self.acc_wk_rms.push(None);
                 self.status.push(Some(why.to_string()));
             }
         }
@@ -183,6 +187,7 @@ impl MapRows for StepRows {
             ColData::F64(r.contact_loss_time),
         ));
         cols.push(Column::new("lift_offs", true, ColData::I64(r.lift_offs)));
+        cols.push(Column::new("acc_wk_rms", true, ColData::F64(r.acc_wk_rms)));
         cols.push(Column::new("status", false, ColData::Str(r.status)));
         cols
     }

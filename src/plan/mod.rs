@@ -61,6 +61,8 @@ pub struct Plan {
     pub dt: f64,
     /// Whether the spec asks for the time job (`[time]`) and the frequency job.
     pub time: bool,
+    /// The time job runs the Wk filter and writes the comfort metrics (`[time] comfort`).
+    pub comfort: bool,
     /// The time job has end stops (`stop_gap` set or swept); lift-off is a value of each
     /// point (`tyre_lift_off`).
     pub stops: bool,
@@ -193,6 +195,11 @@ impl Plan {
             duration,
             duration_set: spec.time.as_ref().and_then(|t| t.duration).is_some(),
             time: spec.time.is_some() && random_time.is_none(),
+            comfort: spec
+                .time
+                .as_ref()
+                .and_then(|t| t.comfort)
+                .unwrap_or(defaults::COMFORT),
             stops: false,
             road_file,
             frequency,
@@ -298,6 +305,7 @@ impl Plan {
                 stops: self.stops,
                 lift_off: p.values[Param::LiftOff.index()] != 0.0,
             },
+            comfort: self.comfort,
             dt: self.dt,
         }
     }

@@ -141,9 +141,98 @@ impl Wk {
             .product()
     }
 
+    /// The poles of Wk (two per factor), 1/s.
+    pub fn poles(&self) -> Vec<c64> {
+        self.poles.iter().map(|p| p.0).collect()
+    }
+
     /// |Wk(i 2π f)|.
     pub fn gain(&self, hz: f64) -> f64 {
         self.at(c64::new(0.0, 2.0 * std::f64::consts::PI * hz))
             .norm()
+    }
+}
+
+/// A state-space realisation of Wk(s) s² driven by z_s: the Wk-weighted body acceleration
+/// `a_w = c · x_w` with `x_w' = A x_w + b z_s` (no feedthrough: Wk s² has relative degree
+/// one). Eight states, two per factor, each pair scaled to unit static gain
+/// (`x₁' = ω x₂`, `x₂' = −ω x₁ − d₁ x₂ + ω u`, ω = √d₀), the two differentiations taken
+/// by the low pass and the transition factor (Ha s, Ht s), which stay proper.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WkStates {
+    /// Row-major 8 × 8.
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+    pub c: Vec<f64>,
+}
+
+/// States of [`WkStates`].
+pub const WK_STATES: usize = 8;
+
+impl Wk {
+    /// The realisation of Wk(s) s² over z_s ([`WkStates`]).
+    pub fn states(&self) -> WkStates {
+        let n = WK_STATES;
+        let mut a = vec![0.0; n * n];
+        let mut b = vec![0.0; n];
+        // The current factor's input as (row over the states, coefficient of z_s).
+        let (mut u_row, mut u_e) = (vec![0.0; n], 1.0);
+        for (q, quad) in self.quads.iter().enumerate() {
+            let mut num = quad.num;
+            if q == 1 || q == 2 {
+                // Times s: the factor's numerator moves up one power (its s² term is 0).
+                debug_assert_eq!(num[2], 0.0);
+                num = [0.0, num[0], num[1]];
+            }
+            let (d0, d1) = (quad.den[0], quad.den[1]);
+            let w = d0.sqrt();
+            let (i1, i2) = (2 * q, 2 * q + 1);
+            a[i1 * n + i2] = w;
+            a[i2 * n + i1] -= w;
+            a[i2 * n + i2] -= d1;
+            for j in 0..n {
+                a[i2 * n + j] += w * u_row[j];
+            }
+            b[i2] += w * u_e;
+            // y = n2 u + (n0 − n2 d0)/d0 x₁ + (n1 − n2 d1)/ω x₂.
+            let mut y_row: Vec<f64> = u_row.iter().map(|v| num[2] * v).collect();
+            y_row[i1] += (num[0] - num[2] * d0) / d0;
+            y_row[i2] += (num[1] - num[2] * d1) / w;
+            u_e *= num[2];
+            u_row = y_row;
+        }
+        debug_assert_eq!(u_e, 0.0, "Wk s² is strictly proper");
+        WkStates { a, b, c: u_row }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::Solve;
+    use faer::Mat;
+
+    /// The eight states reproduce Wk(s) s² (faer's LU of sI − A against the factors'
+    /// product) over the band and beyond it, and the standard's table to its rounding.
+    #[test]
+    fn wk_states_realise_wk_times_s_squared() {
+        let wk = Wk::new();
+        let st = wk.states();
+        let n = WK_STATES;
+        for hz in [0.05, 0.4, 1.0, 2.37, 5.0, 12.5, 40.0, 100.0, 400.0] {
+            let s = c64::new(0.0, 2.0 * std::f64::consts::PI * hz);
+            let m = Mat::<c64>::from_fn(n, n, |i, j| {
+                let d = if i == j { s } else { c64::new(0.0, 0.0) };
+                d - c64::new(st.a[i * n + j], 0.0)
+            });
+            let rhs = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(st.b[i], 0.0));
+            let x = m.partial_piv_lu().solve(&rhs);
+            let got: c64 = (0..n).map(|i| x[(i, 0)] * st.c[i]).sum();
+            let want = wk.at(s) * s * s;
+            assert!(
+                (got - want).norm() <= 1e-12 * want.norm(),
+                "{hz} Hz: {got} against {want}"
+            );
+        }
     }
 }

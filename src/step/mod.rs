@@ -96,6 +96,9 @@ pub struct StepJob {
     pub road: RoadShape,
     pub duration: f64,
     pub struts: Struts,
+    /// Run the ISO 2631-1 Wk filter as eight more states and report the comfort metrics
+    /// (`acc_wk_rms`).
+    pub comfort: bool,
     /// The RK4 step of the continuous laws, s (the exact path does not read it).
     pub dt: f64,
 }
@@ -112,6 +115,8 @@ pub struct StepMetrics {
     pub travel_peak: f64,
     pub tyre_force_peak: f64,
     pub tyre_force_rms: f64,
+    /// RMS of the Wk-weighted body acceleration, m/s² (null without `comfort`).
+    pub acc_wk_rms: Option<f64>,
     pub switches: u64,
     pub sliding: u64,
     /// Entries into an end stop's region (null without stops).

@@ -382,6 +382,7 @@ mod tests {
             road: crate::step::RoadShape::Step,
             duration: 2.0,
             struts: Default::default(),
+            comfort: false,
             dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();
@@ -436,6 +437,7 @@ mod tests {
             road: crate::step::RoadShape::Step,
             duration: 2.0,
             struts: Default::default(),
+            comfort: false,
             dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();

@@ -2,7 +2,7 @@
 //! probe step, and the sliding modes (built on first use) from the affine structure of the
 //! state matrix in the damper value.
 
-use faer::Mat;
+use faer::{c64, Mat};
 
 use super::law::{Piece, PwlLaw};
 use super::mode::*;
@@ -16,6 +16,7 @@ use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::dense::{dot, row_times};
+use crate::road::WK_STATES;
 use crate::step::{SimError, StepJob};
 
 /// A relative velocity: the rate of a position row (`Of`), or a velocity row of the state
@@ -139,6 +140,9 @@ impl Sim {
             &mut fdefs,
         );
         events.extend(&strut_events);
+        let aw = job
+            .comfort
+            .then(|| comfort_functionals(nx - phase.exo.states(), law == Law::OnOff, &mut fdefs));
         let rest = match phase.exo {
             Exo::Ramp => Rest::Moving,
             _ if cfg.air => Rest::Free,
@@ -180,6 +184,7 @@ impl Sim {
             strut_fns,
             strut_events,
             ramp: rest == Rest::Moving,
+            squares: [ACC, TY].into_iter().chain(aw).collect(),
         };
         if law == Law::OnOff {
             sim.modes.resize_with(2 + SLIDES.len(), || None);
@@ -190,7 +195,11 @@ impl Sim {
             sim.target_modes(&t, &events)?;
             sim.pwl = Some(t);
         }
-        sim.delta = probe_step(&sim.modes, job.duration);
+        let skip: Vec<c64> = match job.comfort {
+            true => crate::road::Wk::new().poles(),
+            false => vec![],
+        };
+        sim.delta = probe_step(&sim.modes, job.duration, &skip);
         Ok(sim)
     }
 
@@ -648,6 +657,28 @@ fn dead_band_functionals(
     Ok(())
 }
 
+/// The Wk-weighted body acceleration `a_w = c · x_w` over the filter's states (the last
+/// before the exosystem's, which end at `end`) and its rate, after every other functional
+/// (the on-off law's placeholders first, as for the strut's). Returns a_w's index.
+fn comfort_functionals(end: usize, on_off: bool, fdefs: &mut Vec<FDef>) -> usize {
+    let nx = fdefs[ZS].row.len();
+    if on_off {
+        let zero = vec![0.0; nx];
+        while fdefs.len() < VM1 + 1 {
+            fdefs.push(fdef(&zero, 0.0, 0));
+        }
+    }
+    let c = crate::road::Wk::new().states().c;
+    let mut row = vec![0.0; nx];
+    row[end - WK_STATES..end].copy_from_slice(&c);
+    let at = fdefs.len();
+    let mut aw = fdef(&row, 0.0, 0);
+    aw.slope = Some(at + 1);
+    fdefs.push(aw);
+    fdefs.push(fdef(&row, 0.0, 1));
+    at
+}
+
 /// The fixed modes of a point, one per damper value, each with the point's functionals;
 /// an unstable one (a mode that grows) fails the point.
 fn fixed_modes(
@@ -701,12 +732,14 @@ enum Rest {
     Moving,
 }
 
-/// The probe step of a point: π/(8 ω_max) over its fixed modes, at most T/500.
-fn probe_step(modes: &[Option<Mode>], duration: f64) -> f64 {
+/// The probe step of a point: π/(8 ω_max) over its fixed modes, at most T/500. The poles
+/// in `skip` (the Wk filter's, whose states only the closed-form integrals read) do not
+/// count: no probed functional has weight on them.
+fn probe_step(modes: &[Option<Mode>], duration: f64, skip: &[c64]) -> f64 {
     let omega = modes
         .iter()
         .flatten()
-        .map(|m| m.omega_max())
+        .map(|m| m.omega_max(skip))
         .fold(0.0, f64::max);
     let mut delta = duration / PROBES_PER_HORIZON;
     if omega > 0.0 {

@@ -42,7 +42,7 @@ impl StepResponse {
             let mut x = vec![0.0; n];
             let md = sim.mode(seg.mode);
             if cur.as_ref().map(|c| c.0) != Some(si) {
-                cur = Some((si, Seg::new(md, &seg.x0, sim.delta)));
+                cur = Some((si, Seg::new(md, &seg.x0, sim.delta, &[])));
             }
             let (_, closed) = cur.as_ref().expect("set above");
             closed.state(md, (t - seg.t0).max(0.0), &mut x);

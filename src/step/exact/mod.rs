@@ -306,6 +306,8 @@ struct Sim {
     strut_events: Vec<usize>,
     /// The phase is a linear piece of a profile (the ramp exosystem's two last states).
     ramp: bool,
+    /// The functionals whose squares are integrated: a, F_t, then a_w with the filter.
+    squares: Vec<usize>,
 }
 
 /// A fixed mode fails the point as unstable when max Re λ exceeds this fraction of its

@@ -195,6 +195,8 @@ pub(super) enum Repr {
         /// its eigenvectors do not form a basis).
         rho: f64,
         omega: f64,
+        /// The eigenvalues of A (empty where they could not be found).
+        lam: Vec<c64>,
         /// Functional f over the augmented state: [row, cst].
         arows: Vec<Vec<f64>>,
     },
@@ -315,11 +317,25 @@ impl Mode {
         }
     }
 
-    /// The fastest oscillation, rad/s.
-    pub(super) fn omega_max(&self) -> f64 {
+    /// The fastest oscillation, rad/s, of the eigenvalues that are not within
+    /// `CLUSTER_TOLERANCE` of one in `skip` (a filter's poles, which no probe reads).
+    pub(super) fn omega_max(&self, skip: &[c64]) -> f64 {
+        let own = |l: &c64| {
+            !skip
+                .iter()
+                .any(|s| (l - s).norm() <= CLUSTER_TOLERANCE * s.norm())
+        };
+        let fastest = |lam: &[c64]| {
+            lam.iter()
+                .filter(|l| own(l))
+                .map(|l| l.im.abs())
+                .fold(0.0, f64::max)
+        };
         match &self.repr {
-            Repr::Modal { modal, .. } => modal.omega_max(),
-            Repr::Taylor { omega, .. } => *omega,
+            Repr::Modal { modal, .. } if skip.is_empty() => modal.omega_max(),
+            Repr::Modal { modal, .. } => fastest(&modal.lam),
+            Repr::Taylor { omega, lam, .. } if skip.is_empty() || lam.is_empty() => *omega,
+            Repr::Taylor { lam, .. } => fastest(lam),
         }
     }
 
@@ -478,6 +494,7 @@ fn affine_repr(
                 m,
                 rho,
                 omega,
+                lam,
                 arows,
             }
         }

@@ -11,6 +11,7 @@ use crate::control::Law;
 use crate::model::{Param, PhysicsError, PointModel, StateSpace, StrutState, NODE_S, NODE_U};
 use crate::numerics::dense::{checked_solve, dot, row_major, row_times};
 use crate::numerics::eigen::small_eigenvalues;
+use crate::road::{WkStates, WK_STATES};
 use crate::step::{SimError, StepJob};
 
 /// The network of one phase and strut region: its damper values (an asymmetric damper's
@@ -38,6 +39,15 @@ pub(super) fn phase_model(
         // the network's modes on the road are checked here.
         for ss in &pm.modes {
             stable(&ss.a)?;
+        }
+    }
+    if job.comfort {
+        let wk = crate::road::Wk::new().states();
+        for ss in &mut pm.modes {
+            *ss = with_comfort(ss, &wk);
+        }
+        for f in &mut pm.forced {
+            f.extend([0.0; WK_STATES]);
         }
     }
     if let Some(w) = phase.exo.matrix() {
@@ -157,6 +167,34 @@ pub(super) fn with_exosystem(ss: &StateSpace, w: [[f64; 2]; 2]) -> StateSpace {
         pos: widen(&ss.pos, &ss.pos_u),
         pos_u: ss.pos_u.clone(),
         vel: widen(&ss.vel, &ss.vel_u),
+        vel_u: ss.vel_u.clone(),
+        has_pos: ss.has_pos.clone(),
+    }
+}
+
+/// One mode's state space with the Wk filter's states appended, driven by the body's
+/// position `z_s = pos_s · x + pos_u,s z_r` ([`crate::road::WkStates`]). Nothing reads them
+/// back: the block is lower triangular, so the modes' spectra gain the filter's poles and
+/// the masses move as before.
+pub(super) fn with_comfort(ss: &StateSpace, wk: &WkStates) -> StateSpace {
+    let n = ss.a.nrows();
+    let m = n + WK_STATES;
+    let a = Mat::from_fn(m, m, |i, j| match (i, j) {
+        _ if i < n && j < n => ss.a[(i, j)],
+        _ if i < n => 0.0,
+        _ if j < n => wk.b[i - n] * ss.pos[(NODE_S, j)],
+        _ => wk.a[(i - n) * WK_STATES + (j - n)],
+    });
+    let mut g = ss.g.clone();
+    g.extend(wk.b.iter().map(|b| b * ss.pos_u[NODE_S]));
+    let nodes = ss.pos.nrows();
+    let widen = |p: &Mat<f64>| Mat::from_fn(nodes, m, |i, j| if j < n { p[(i, j)] } else { 0.0 });
+    StateSpace {
+        a,
+        g,
+        pos: widen(&ss.pos),
+        pos_u: ss.pos_u.clone(),
+        vel: widen(&ss.vel),
         vel_u: ss.vel_u.clone(),
         has_pos: ss.has_pos.clone(),
     }

@@ -29,8 +29,8 @@ pub(super) enum Seg {
     Modal {
         /// On a ramp: the moving particular solution (none: the mode's equilibrium).
         line: Option<Line>,
-        /// Full-spectrum weights of ACC and TY, 2 × n (the exact integrals of squares pair
-        /// every i, j).
+        /// Full-spectrum weights of the integrated functionals (`Sim::squares`), each n long
+        /// (the exact integrals of squares pair every i, j).
         w: Vec<c64>,
         alpha: Vec<c64>,
         n: usize,
@@ -69,8 +69,9 @@ impl Line {
 }
 
 impl Seg {
-    /// The segment from state x under mode `md`; `delta` is the run's probe step.
-    pub(super) fn new(md: &Mode, x: &[f64], delta: f64) -> Seg {
+    /// The segment from state x under mode `md`; `delta` is the run's probe step, `sq` the
+    /// functionals whose squares are integrated (their full-spectrum weights are kept).
+    pub(super) fn new(md: &Mode, x: &[f64], delta: f64, sq: &[usize]) -> Seg {
         match &md.repr {
             Repr::Modal {
                 modal,
@@ -99,9 +100,9 @@ impl Seg {
                         (alpha, Some(Line { p0, p1, w, c0, c1 }))
                     }
                 };
-                // Full-spectrum weights only for the two integrated outputs.
-                let mut w = vec![c64::new(0.0, 0.0); 2 * n];
-                for (row, f) in w.chunks_exact_mut(n).zip([ACC, TY]) {
+                // Full-spectrum weights only for the integrated outputs.
+                let mut w = vec![c64::new(0.0, 0.0); sq.len() * n];
+                for (row, &f) in w.chunks_exact_mut(n).zip(sq) {
                     for ((o, c), a) in row.iter_mut().zip(&cv[f * n..(f + 1) * n]).zip(&alpha) {
                         *o = c * a;
                     }

@@ -282,7 +282,7 @@ impl Sim {
         let delta = self.delta;
         let mode = m.mode;
         let md = self.mode(mode);
-        let seg = Seg::new(md, &m.x, delta);
+        let seg = Seg::new(md, &m.x, delta, &self.squares);
         let len_max = t_stop - m.t;
         // Initial labels of the event functionals, where `select` found them with the
         // same zero set.
@@ -306,7 +306,7 @@ impl Sim {
             });
         }
         m.first = false;
-        m.tr.integrate(md, &seg, len, e_end.as_deref());
+        m.tr.integrate(md, &seg, len, e_end.as_deref(), &self.squares);
         m.count += 1;
         if self.cfg.air {
             m.air_time += len;

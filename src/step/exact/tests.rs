@@ -21,6 +21,7 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
         road: crate::step::RoadShape::Step,
         duration: 5.0,
         struts: Default::default(),
+        comfort: false,
         dt: crate::step::rk4::DT,
     }
 }
@@ -214,7 +215,7 @@ fn dead_band_edges_slide_and_do_not_depend_on_the_probe_grid() {
     }) {
         edge += 1;
         let md = sim.mode(seg.mode);
-        let closed = Seg::new(md, &seg.x0, sim.delta);
+        let closed = Seg::new(md, &seg.x0, sim.delta, &[super::mode::ACC, super::mode::TY]);
         let mut x = vec![0.0; sim.nx];
         for k in 0..=8 {
             closed.state(md, seg.len * k as f64 / 8.0, &mut x);
@@ -320,8 +321,8 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
         );
         assert!(matches!(taylor.repr, mode::Repr::Taylor { .. }));
         let (a, b) = (
-            Seg::new(md, &x, sim.delta),
-            Seg::new(&taylor, &x, sim.delta),
+            Seg::new(md, &x, sim.delta, &[super::mode::ACC, super::mode::TY]),
+            Seg::new(&taylor, &x, sim.delta, &[super::mode::ACC, super::mode::TY]),
         );
         let taus = [0.0, 1e-4, 3e-3, 0.02, 0.1, 0.3];
         for f in 0..md.nf {
@@ -356,9 +357,9 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
             );
         }
         let (mut ta, mut tb) = (Tracker::new(0.0, 0.05), Tracker::new(0.0, 0.05));
-        ta.integrate(md, &a, 0.3, None);
-        tb.integrate(&taylor, &b, 0.3, None);
-        for (p, q) in [(ta.int_acc2, tb.int_acc2), (ta.int_tyre2, tb.int_tyre2)] {
+        ta.integrate(md, &a, 0.3, None, &[super::mode::ACC, super::mode::TY]);
+        tb.integrate(&taylor, &b, 0.3, None, &[super::mode::ACC, super::mode::TY]);
+        for (p, q) in ta.ints.iter().zip(&tb.ints) {
             assert!((p - q).abs() <= 1e-11 * q.abs(), "∫y²: {p} vs {q}");
         }
     }

@@ -67,8 +67,9 @@ pub(super) struct Tracker {
     pub(super) acc_peak: f64,
     pub(super) travel_peak: f64,
     pub(super) tyre_peak: f64,
-    pub(super) int_acc2: f64,
-    pub(super) int_tyre2: f64,
+    /// ∫ y² so far of the functionals the engine integrates (`Sim::squares`): a², F_t², and
+    /// a_w² where the job runs the Wk filter.
+    pub(super) ints: Vec<f64>,
     pub(super) settle: f64,
     pub(super) outside: bool,
     pub(super) scratch: Scratch,
@@ -96,8 +97,7 @@ impl Tracker {
             acc_peak: 0.0,
             travel_peak: 0.0,
             tyre_peak: 0.0,
-            int_acc2: 0.0,
-            int_tyre2: 0.0,
+            ints: vec![0.0; 2],
             settle: 0.0,
             outside: false,
             scratch: Scratch::default(),
@@ -302,14 +302,23 @@ impl Tracker {
         self.outside = out_b;
     }
 
-    /// Exact ∫ a² and ∫ F_t² over the segment.
+    /// Exact ∫ y² over the segment of each functional in `sq` (a², F_t², and a_w² where the
+    /// job runs the Wk filter), added to `ints` in that order.
     /// `e_end`: e^{λ_k len} over the half spectrum (modal form), from the probe.
-    pub(super) fn integrate(&mut self, md: &Mode, seg: &Seg, len: f64, e_end: Option<&[c64]>) {
-        let mut out = [0.0; 2];
+    pub(super) fn integrate(
+        &mut self,
+        md: &Mode,
+        seg: &Seg,
+        len: f64,
+        e_end: Option<&[c64]>,
+        sq: &[usize],
+    ) {
+        let k_out = sq.len();
+        let mut out = vec![0.0; k_out];
         match (seg, &md.repr) {
             (Seg::Modal { .. }, Repr::Modal { yss, .. }) if seg.is_constant() => {
                 // A motion at rest: y = y0 all along (no exponentials, whatever the length).
-                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                for (k, &f) in sq.iter().enumerate() {
                     let y0 = seg.particular(yss, f).0;
                     out[k] = y0 * y0 * len;
                 }
@@ -318,7 +327,7 @@ impl Tracker {
                 // y = y0 + Re Σ_i w_i e^{λ_i τ}: ∫y² = y0² L + 2 y0 Re Σ w_i I(λ_i)
                 // + Re Σ_ij w_i w_j I(λ_i + λ_j), I(μ) = ∫₀ᴸ e^{μτ}. Conjugate i give
                 // conjugate rows, so i runs over the half spectrum with its multiplicity;
-                // both outputs share the integrals.
+                // the outputs share the integrals.
                 let n = *n;
                 let lam = &modal.lam;
                 let el: Vec<c64> = match e_end {
@@ -326,28 +335,29 @@ impl Tracker {
                     None => lam.iter().map(|&l| cexp(l * len)).collect(),
                 };
                 let zero = c64::new(0.0, 0.0);
-                let (wa, wt) = (&w[..n], &w[n..2 * n]);
-                let (mut lin, mut quad) = ([zero; 2], [zero; 2]);
+                let (mut lin, mut quad) = (vec![zero; k_out], vec![zero; k_out]);
+                let mut q = vec![zero; k_out];
                 for (&i, &mult) in modal.half.iter().zip(&modal.mult) {
                     let ii = int_exp(lam[i], len, el[i]) * mult;
-                    lin[0] += wa[i] * ii;
-                    lin[1] += wt[i] * ii;
-                    let (mut qa, mut qt) = (zero, zero);
+                    q.iter_mut().for_each(|v| *v = zero);
                     for j in 0..n {
                         let ij = int_exp(lam[i] + lam[j], len, el[i] * el[j]);
-                        qa += wa[j] * ij;
-                        qt += wt[j] * ij;
+                        for (qk, wk) in q.iter_mut().zip(w.chunks_exact(n)) {
+                            *qk += wk[j] * ij;
+                        }
                     }
-                    quad[0] += wa[i] * qa * mult;
-                    quad[1] += wt[i] * qt * mult;
+                    for (k, wk) in w.chunks_exact(n).enumerate() {
+                        lin[k] += wk[i] * ii;
+                        quad[k] += wk[i] * q[k] * mult;
+                    }
                 }
-                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                for (k, &f) in sq.iter().enumerate() {
                     let c0 = seg.particular(yss, f).0;
                     out[k] = c0 * c0 * len + 2.0 * c0 * lin[k].re + quad[k].re;
                 }
                 // On a ramp, y = c0 + c1 τ + …: the terms of c1 (∫ τ e^{λτ} for the cross term).
                 if seg.secular() {
-                    for (k, f) in [ACC, TY].into_iter().enumerate() {
+                    for (k, &f) in sq.iter().enumerate() {
                         let (c0, c1) = seg.particular(yss, f);
                         if c1 == 0.0 {
                             continue;
@@ -365,14 +375,18 @@ impl Tracker {
             }
             (Seg::Taylor { track }, Repr::Taylor { arows, .. }) => {
                 let mut tr = track.borrow_mut();
-                for (k, f) in [ACC, TY].into_iter().enumerate() {
+                for (k, &f) in sq.iter().enumerate() {
                     out[k] = tr.square_integral(&arows[f], md.fdefs[f].order as usize, len);
                 }
             }
             _ => unreachable!("segment and mode forms agree"),
         }
-        self.int_acc2 += out[0];
-        self.int_tyre2 += out[1];
+        if self.ints.len() < k_out {
+            self.ints.resize(k_out, 0.0);
+        }
+        for (i, v) in self.ints.iter_mut().zip(out) {
+            *i += v;
+        }
     }
 
     pub(super) fn finish(&self, t_end: f64, m: &mut StepMetrics) {
@@ -381,9 +395,11 @@ impl Tracker {
         m.zs_overshoot = (self.zs_peak - self.height) / self.height;
         m.settling_time = if self.outside { t_end } else { self.settle };
         m.acc_peak = self.acc_peak;
-        m.acc_rms = (self.int_acc2.max(0.0) / t_end).sqrt();
+        let rms = |k: usize| (self.ints[k].max(0.0) / t_end).sqrt();
+        m.acc_rms = rms(0);
         m.travel_peak = self.travel_peak;
         m.tyre_force_peak = self.tyre_peak;
-        m.tyre_force_rms = (self.int_tyre2.max(0.0) / t_end).sqrt();
+        m.tyre_force_rms = rms(1);
+        m.acc_wk_rms = (self.ints.len() > 2).then(|| rms(2));
     }
 }
