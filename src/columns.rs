@@ -43,7 +43,7 @@ impl JobKind {
 }
 
 /// The step-road time job's metrics (`time.parquet`), in column order.
-pub const STEP_METRICS: [&str; 9] = [
+pub const STEP_METRICS: [&str; 10] = [
     "zs_peak",
     "zs_peak_time",
     "zs_overshoot",
@@ -51,6 +51,7 @@ pub const STEP_METRICS: [&str; 9] = [
     "acc_peak",
     "acc_rms",
     "travel_peak",
+    "travel_rms",
     "tyre_force_peak",
     "tyre_force_rms",
 ];

@@ -163,6 +163,8 @@ pub struct RoadSpec {
     /// Time-domain random road: seed of the realisations and how many (metrics averaged).
     pub seed: Option<i64>,
     pub realisations: Option<i64>,
+    /// Time-domain random road: station spacing of the realisations, m.
+    pub spacing: Option<f64>,
 }
 
 /// `[rms]`: no keys yet; its presence asks for the job.

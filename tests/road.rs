@@ -109,19 +109,27 @@ fn run_writes_the_rms_map() {
     );
 }
 
+/// The random road's time job runs each realisation exactly as a profile (stations every
+/// 2 cm, the Wk filter as states, the record after the warm-up). Passive ISD on class C at
+/// 20 m/s over two 100 s records: the exact RMS values against the expectation of the
+/// realisations' own cosines (Σ a_k²/2 |G(iω_k)|², the direct-solve FRF) and against H2,
+/// and against the RK4 of the sum of cosines (the smooth road the stations sample).
 #[test]
-fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
-    use respmap::road::simulated::{cosines, random_response, step_for, Profile};
-    // Passive ISD on class C at 20 m/s: the simulated RMS against the exact expectation of
-    // the realisation (Σ a_k²/2 |G(iω_k)|², the direct-solve FRF) and against H2.
+fn random_road_time_job_matches_the_exact_cosine_sum_and_h2() {
+    use respmap::road::random::{cosines, realisation, WARM_UP};
+    use respmap::road::simulated::{random_response, step_for, Profile};
     let layout = Layout::preset("shen-isd").unwrap();
     let v = default_values();
     let road = class_c();
     let wk = Wk::new();
     let record = 100.0;
-    let dt = step_for(&road, 5000.0);
     let mut expect = [0.0f64; 4];
+    let mut exact = [0.0f64; 4];
     let mut profiles = vec![];
+    let mut j = job("shen-isd", Law::Passive, &[]);
+    j.comfort = true;
+    j.duration = record + WARM_UP;
+    j.record_from = WARM_UP;
     for r in 0..2 {
         let cos = cosines(&road, 7, r);
         for &(a, w, _) in &cos {
@@ -131,44 +139,67 @@ fn random_road_simulation_matches_the_exact_cosine_sum_and_h2() {
                 *e += 0.5 * a * a * gain * gain / 2.0;
             }
         }
+        let length = road.speed * (record + WARM_UP);
+        let p = realisation(&road, 7, r, length, 0.02, road.speed * WARM_UP);
+        j.height = p.scale();
+        j.road = respmap::step::RoadShape::Profile(std::sync::Arc::new(p));
+        let m = step_response(&j).unwrap().metrics;
+        let got = [
+            m.acc_rms,
+            m.acc_wk_rms.unwrap(),
+            m.travel_rms,
+            m.tyre_force_rms,
+        ];
+        for (e, g) in exact.iter_mut().zip(got) {
+            *e += g / 2.0;
+        }
         profiles.push(Profile::new(
             &cos,
-            record + respmap::road::simulated::WARM_UP,
-            dt,
+            record + WARM_UP,
+            step_for(&road, 5000.0),
         ));
     }
-    let sim = random_response(&layout, &v, Law::Passive, &profiles, record, &wk).unwrap();
-    let h2 = rms_response(&layout, &v, &road, &wk).unwrap();
-    let got = [
-        sim.mean.acc_rms,
-        sim.mean.acc_wk_rms,
-        sim.mean.travel_rms,
-        sim.mean.tyre_force_rms,
+    let rk4 = random_response(&layout, &v, Law::Passive, &profiles, record, &wk).unwrap();
+    let rk4 = [
+        rk4.mean.acc_rms,
+        rk4.mean.acc_wk_rms,
+        rk4.mean.travel_rms,
+        rk4.mean.tyre_force_rms,
     ];
+    let h2 = rms_response(&layout, &v, &road, &wk).unwrap();
     let want_h2 = [h2.acc_rms, h2.acc_wk_rms, h2.travel_rms, h2.tyre_force_rms];
     for i in 0..4 {
         let want = expect[i].sqrt();
         eprintln!(
-            "metric {i}: simulated {} expected {want} H2 {}",
-            got[i], want_h2[i]
+            "metric {i}: exact {} RK4 {} expected {want} H2 {}",
+            exact[i], rk4[i], want_h2[i]
         );
         // A 100 s record of 200 cosines: finite-record cross terms of a few 1e-3 (measured
         // 4e-3 at most); the band 0.01-10 cycles/m misses ~1% of the tyre force's H2 variance.
         assert!(
-            (got[i] - want).abs() <= 0.02 * want,
+            (exact[i] - want).abs() <= 0.02 * want,
             "metric {i}: {} vs {want}",
-            got[i]
+            exact[i]
         );
         assert!(
             (want - want_h2[i]).abs() <= 0.01 * want_h2[i],
             "metric {i}: {want} vs H2 {}",
             want_h2[i]
         );
+        // The stations lower the band's top by about sinc²(n Δ) (0.13 % of the tyre force
+        // at 2 cm): the two integrations of the same realisations agree to 0.5 %.
+        assert!(
+            (exact[i] - rk4[i]).abs() <= 0.005 * rk4[i],
+            "metric {i}: exact {} vs RK4 {}",
+            exact[i],
+            rk4[i]
+        );
     }
 }
 
-/// On the simulated random road, an on-off dead band wider than any relative velocity is the
-/// passive damper at c_min to the bit, and a moderate one differs from both.
+/// On the random road's time job, an on-off dead band wider than any relative velocity is the
+/// passive damper at c_min (to rounding: its edges are events the passive damper does not
+/// have), and a moderate one differs from both.
 #[test]
 fn random_road_dead_band_reaches_the_passive_limit() {
     let dir = tempfile::tempdir().unwrap();
@@ -187,7 +218,13 @@ fn random_road_dead_band_reaches_the_passive_limit() {
     // Rows: passive (twice: the band is not read), on-off with v0 = 10, on-off with v0 = 0.
     for m in ["acc_rms", "acc_wk_rms", "travel_rms", "tyre_force_rms"] {
         let v = col(m);
-        assert_eq!(v[0], v[2], "{m}: wide band vs passive at c_min");
+        let (passive, wide) = (v[0].unwrap(), v[2].unwrap());
+        let gap = (passive - wide).abs() / passive;
+        eprintln!("{m}: wide band against passive at c_min {gap:.1e}");
+        assert!(
+            gap <= 1e-12,
+            "{m}: wide band {wide} vs passive at c_min {passive}"
+        );
         assert_ne!(v[2], v[3], "{m}: the band changes the on-off law");
     }
 }

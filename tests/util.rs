@@ -32,6 +32,7 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         duration: 5.0,
         struts: Default::default(),
         comfort: false,
+        record_from: 0.0,
         dt: respmap::step::rk4::DT,
     }
 }

@@ -5,9 +5,13 @@ use crate::frequency::{frequency_response, Curves, FreqError, FreqMetrics, FreqS
 use crate::model::PhysicsError;
 use crate::plan::{Plan, Point};
 use crate::road::rms::{rms_response, RmsError, RmsMetrics};
-use crate::road::simulated::{random_response, Profile, RandomMetrics};
+use std::sync::Arc;
+
+use crate::road::profile::ProfileRoad;
+use crate::road::random::WARM_UP;
+use crate::road::simulated::RandomMetrics;
 use crate::road::Wk;
-use crate::step::{SimError, StepMetrics};
+use crate::step::{RoadShape, SimError, StepMetrics};
 
 /// Why a grid point's job has no numbers: its row's `status` is this error's text. The
 /// physics' own errors are kept as sources.
@@ -24,12 +28,9 @@ pub enum PointError {
     /// A metric came out NaN or infinite although the physics reported no failure.
     #[error("non-finite metric")]
     NonFinite,
-    /// The same on the simulated random road, whose fixed step may not resolve the modes.
-    #[error("non-finite metric (the fixed step may be too coarse for this point's modes)")]
-    NonFiniteSimulated,
 }
 
-pub(crate) fn metric_values(m: &StepMetrics) -> [f64; 9] {
+pub(crate) fn metric_values(m: &StepMetrics) -> [f64; 10] {
     [
         m.zs_peak,
         m.zs_peak_time,
@@ -38,6 +39,7 @@ pub(crate) fn metric_values(m: &StepMetrics) -> [f64; 9] {
         m.acc_peak,
         m.acc_rms,
         m.travel_peak,
+        m.travel_rms,
         m.tyre_force_peak,
         m.tyre_force_rms,
     ]
@@ -101,23 +103,47 @@ pub fn run_rms(plan: &Plan, p: &Point, wk: &Wk) -> Option<RmsResult> {
 /// The time-domain random road's outcome at one point.
 pub type RandomResult = std::result::Result<RandomMetrics, PointError>;
 
-/// Runs the time-domain random-road job of one point on the plan's realisations.
-pub fn run_random(plan: &Plan, p: &Point, profiles: &[Profile], wk: &Wk) -> Option<RandomResult> {
+/// Runs the time-domain random-road job of one point on the plan's realisations: each one
+/// exactly, as a profile road with the Wk filter, the RMS values over the record after the
+/// warm-up; their mean and sample spread.
+pub fn run_random(plan: &Plan, p: &Point, roads: &[Arc<ProfileRoad>]) -> Option<RandomResult> {
     let rt = plan.random_time.as_ref()?;
-    let layout = plan.layout(&p.layout);
-    let r = random_response(layout, &p.values, p.law, profiles, rt.record, wk)
-        .map_err(PointError::from);
-    Some(r.and_then(|m| {
-        let finite = m
-            .mean
-            .values()
-            .iter()
-            .chain(&m.spread.values())
-            .all(|v| v.is_finite());
-        if finite {
-            Ok(m)
-        } else {
-            Err(PointError::NonFiniteSimulated)
+    let mut job = plan.job(p);
+    job.comfort = true;
+    job.duration = rt.record + WARM_UP;
+    job.record_from = WARM_UP;
+    let load = job.layout.static_load(&job.values);
+    let mut runs: Vec<[f64; 5]> = Vec::with_capacity(roads.len());
+    for road in roads {
+        job.height = road.scale();
+        job.road = RoadShape::Profile(road.clone());
+        let m = match crate::step::step_metrics(&job) {
+            Ok(m) => m,
+            Err(e) => return Some(Err(e.into())),
+        };
+        let wk = m.acc_wk_rms.unwrap_or(f64::NAN);
+        runs.push([
+            m.acc_rms,
+            wk,
+            m.travel_rms,
+            m.tyre_force_rms,
+            m.tyre_force_rms / load,
+        ]);
+    }
+    let k = runs.len() as f64;
+    let mean: [f64; 5] = std::array::from_fn(|i| runs.iter().map(|r| r[i]).sum::<f64>() / k);
+    let spread: [f64; 5] = std::array::from_fn(|i| {
+        if runs.len() < 2 {
+            return 0.0;
         }
-    }))
+        (runs.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (k - 1.0)).sqrt()
+    });
+    if mean.iter().chain(&spread).all(|v| v.is_finite()) {
+        Some(Ok(RandomMetrics {
+            mean: RmsMetrics::from_values(mean),
+            spread: RmsMetrics::from_values(spread),
+        }))
+    } else {
+        Some(Err(PointError::NonFinite))
+    }
 }

@@ -17,9 +17,10 @@ use crate::error::{Error, Result};
 use crate::frequency::FreqScratch;
 use crate::plan::{Plan, Point};
 use crate::report::parquet::ParquetOut;
-use crate::road::simulated::{cosines, step_for, Profile, WARM_UP};
+use crate::road::profile::ProfileRoad;
 use crate::road::Wk;
 use crate::step::step_response;
+use std::sync::Arc;
 
 /// What a run produced.
 pub struct RunSummary {
@@ -186,24 +187,21 @@ pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::step::History> {
 /// per run (the road does not depend on the point).
 pub struct Shared {
     wk: Wk,
-    profiles: Vec<Profile>,
+    roads: Vec<Arc<ProfileRoad>>,
 }
 
 impl Shared {
     pub fn new(plan: &Plan) -> Shared {
-        let profiles = match &plan.random_time {
-            Some(rt) => {
-                let dt = step_for(&rt.road, 0.0);
-                (0..rt.realisations)
-                    .into_par_iter()
-                    .map(|r| Profile::new(&cosines(&rt.road, rt.seed, r), rt.record + WARM_UP, dt))
-                    .collect()
-            }
+        let roads = match &plan.random_time {
+            Some(rt) => (0..rt.realisations)
+                .into_par_iter()
+                .map(|r| Arc::new(rt.realisation(r)))
+                .collect(),
             None => vec![],
         };
         Shared {
             wk: Wk::new(),
-            profiles,
+            roads,
         }
     }
 }
@@ -259,7 +257,7 @@ pub fn run_range(
     let mut freq_w = open("frequency")?;
     let mut curve_w = open("frequency_curves")?;
     let mut rms_w = open("rms")?;
-    let Shared { wk, profiles } = shared;
+    let Shared { wk, roads } = shared;
     let mut sink = Sink {
         step: StepRows::new(&own_names(plan)),
         freq: FreqRows::new(&own_names(plan)),
@@ -287,7 +285,7 @@ pub fn run_range(
                     let t = plan.time.then(|| run_point(plan, &p));
                     let f = run_frequency(plan, &p, scratch);
                     let q = run_rms(plan, &p, wk);
-                    let x = run_random(plan, &p, profiles, wk);
+                    let x = run_random(plan, &p, roads);
                     Outcome {
                         point: p,
                         step: t,

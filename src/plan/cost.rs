@@ -17,8 +17,9 @@ const EXACT_MANY_PLANES_PER_SECOND: f64 = 1.1e-4;
 /// pieces: 3.0 ms a point; the same road at every tenth station, 240 pieces: 0.83 ms).
 const EXACT_PROFILE_PER_SECOND: f64 = 7.4e-5;
 const EXACT_PROFILE_PER_PIECE: f64 = 1.0e-6;
-/// Core-seconds per RK4 step (the simulated road).
-const RK4_STEP: f64 = 3e-7;
+/// The Wk filter's states multiply a profile's cost by about this (measured on
+/// `sweeps/measured-road-speed-b`: 433 → 201 points/s).
+const COMFORT_COST: f64 = 2.2;
 /// Core-seconds per point of the frequency job, and per frequency.
 const FREQUENCY_POINT: f64 = 1.1e-5;
 const FREQUENCY_PER_FREQUENCY: f64 = 1e-8;
@@ -87,10 +88,10 @@ impl Plan {
             bytes += n * TIME_ROW_BYTES;
         }
         if let Some(rt) = &self.random_time {
-            let dt = crate::road::simulated::step_for(&rt.road, 0.0);
-            let steps =
-                f64::from(rt.realisations) * (rt.record + crate::road::simulated::WARM_UP) / dt;
-            secs += n * RK4_STEP * steps;
+            // Exact on each realisation's pieces, with the Wk filter's states.
+            let one = (rt.record + crate::road::random::WARM_UP) * EXACT_PROFILE_PER_SECOND
+                + rt.pieces() as f64 * EXACT_PROFILE_PER_PIECE;
+            secs += n * f64::from(rt.realisations) * one * COMFORT_COST;
             bytes += n * RANDOM_ROW_BYTES;
         }
         if let Some(g) = &self.frequency {

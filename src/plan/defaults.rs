@@ -18,6 +18,15 @@ pub const SEED: i64 = 1;
 pub const REALISATIONS: i64 = 4;
 /// The largest `[road] realisations`.
 pub const MAX_REALISATIONS: i64 = 1000;
+/// `[road] spacing` of the random road's realisations, m. Linear interpolation between
+/// stations lowers a wave's amplitude by about sinc²(n Δ): against 1.25 cm stations, a 65 s
+/// class C realisation at 20 m/s had tyre_force_rms 0.73–0.87 % low at 5 cm and 0.16–0.21 %
+/// at 2.5 cm, acc_rms 0.05–0.09 % and 0.02 % (second order in the spacing). At 2 cm the
+/// bias is about 0.13 % of the tyre force and 0.015 % of the acceleration, below the spread
+/// of four 60 s records (0.2 % and 0.5 %).
+pub const SPACING: f64 = 0.02;
+/// The widest spacing: half the band's shortest wavelength (10 cycles/m).
+pub const MAX_SPACING: f64 = 0.05;
 /// `[frequency] f_min` and `f_max`, Hz.
 pub const F_MIN: f64 = 0.1;
 pub const F_MAX: f64 = 30.0;

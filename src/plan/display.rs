@@ -119,15 +119,16 @@ fn describe(plan: &Plan) -> String {
     }
     if let Some(rt) = &plan.random_time {
         s.push_str(&format!(
-            "work: {} random-road simulations, {} realisations (seed {}) of {} s after {} s warm-up, Gd(n0) = {:e} m³ at {} m/s (RK4, dt = {:.3e} s)\n",
+            "work: {} random-road simulations, {} realisations (seed {}) of {} s after {} s warm-up, Gd(n0) = {:e} m³ at {} m/s (exact, stations every {} m: {} pieces each)\n",
             plan.total,
             rt.realisations,
             rt.seed,
             rt.record,
-            crate::road::simulated::WARM_UP,
+            crate::road::random::WARM_UP,
             rt.road.gd_n0,
             rt.road.speed,
-            crate::road::simulated::step_for(&rt.road, 0.0)
+            rt.spacing,
+            rt.pieces()
         ));
         files.push("time.parquet");
     }

@@ -167,14 +167,14 @@ impl Plan {
         check_band(&base, &axes)?;
         let total = grid_size(&axes, max_points)?;
         let layouts = layouts(custom, &base, &axes)?;
-        check_job_laws(&base, &axes, random_time.is_some(), rms.is_some())?;
+        check_job_laws(&base, &axes, rms.is_some())?;
         let set_dt = spec.time.as_ref().and_then(|t| t.dt);
         // Unset, the step follows a short horizon down (only a set value can be wrong).
         let dt = set_dt.unwrap_or(defaults::DT.min(duration / 10.0));
         if random_time.is_some() && set_dt.is_some() {
             return Err(key_err(
                 "time.dt",
-                "sets the step road's RK4 step (only where the exact path cannot go); the random road's step follows from its speed and wavelengths",
+                "sets the RK4 step of a law the exact path cannot take, on the step road only; the random road runs on the exact engine",
             ));
         }
         if !(dt.is_finite() && dt > 0.0 && dt <= duration / 10.0) {
@@ -306,6 +306,7 @@ impl Plan {
                 lift_off: p.values[Param::LiftOff.index()] != 0.0,
             },
             comfort: self.comfort,
+            record_from: 0.0,
             dt: self.dt,
         }
     }
@@ -482,20 +483,9 @@ fn layouts(custom: Option<Layout>, base: &Point, axes: &[Axis]) -> Result<Vec<La
     Ok(layouts)
 }
 
-/// The laws and sensors the random-road jobs can compute.
-fn check_job_laws(base: &Point, axes: &[Axis], random_time: bool, rms: bool) -> Result<()> {
-    if random_time {
-        let damper_sensor = base.sensor == Sensor::Damper
-            || axes
-                .iter()
-                .any(|a| matches!(&a.values, AxisValues::Sensor(v) if v.contains(&Sensor::Damper)));
-        if damper_sensor {
-            return Err(key_err(
-                "control.sensor",
-                "the time-domain random road simulates the on-off law with the suspension sensor only; set sensor = \"suspension\"",
-            ));
-        }
-    }
+/// The laws the analytic random-road job can compute (the time-domain one runs every law
+/// and sensor on the exact engine).
+fn check_job_laws(base: &Point, axes: &[Axis], rms: bool) -> Result<()> {
     if rms {
         let on_sweep = axes.iter().any(
             |a| matches!(&a.values, AxisValues::Law(v) if v.iter().any(|l| *l != Law::Passive)),
@@ -539,10 +529,10 @@ fn check_delay(plan: &Plan, set: bool) -> Result<()> {
             ),
         ));
     }
-    if !plan.time {
+    if !(plan.time || plan.random_time.is_some()) {
         return Err(key_err(
             key,
-            "applies to the time job on the step, bump, sine or profile road (the frequency and random-road jobs take the ideal damper); add a [time] table or remove it",
+            "applies to the time job (the frequency and [rms] jobs take the ideal damper); add a [time] table or remove it",
         ));
     }
     Ok(())
@@ -568,10 +558,11 @@ fn check_rebound(plan: &Plan) -> Result<()> {
     } else {
         "model.rebound_ratio"
     };
-    if plan.frequency.is_some() || plan.rms.is_some() || plan.random_time.is_some() || !plan.time {
+    let time = plan.time || plan.random_time.is_some();
+    if plan.frequency.is_some() || plan.rms.is_some() || !time {
         return Err(key_err(
             key,
-            "applies to the time job on the step, bump, sine or profile road; the frequency and random-road jobs are linear in a symmetric damper, so set 1 or drop those jobs",
+            "applies to the time job; the frequency and [rms] jobs are linear in a symmetric damper, so set 1 or drop those jobs",
         ));
     }
     Ok(())
@@ -614,18 +605,14 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<bool> {
             .iter()
             .any(|a| matches!(&a.values, AxisValues::Param(Param::LiftOff, v) if v.contains(&1.0)));
     let stops = gap.is_some();
-    if (stops || lifts)
-        && (plan.frequency.is_some()
-            || plan.rms.is_some()
-            || plan.random_time.is_some()
-            || !plan.time)
-    {
+    let time = plan.time || plan.random_time.is_some();
+    if (stops || lifts) && (plan.frequency.is_some() || plan.rms.is_some() || !time) {
         let key = gap
             .or(lift_key)
             .unwrap_or_else(|| "model.tyre_lift_off".into());
         return Err(key_err(
             &key,
-            "applies to the time job on the step, bump, sine or profile road; the frequency and random-road jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
+            "applies to the time job; the frequency and [rms] jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
         ));
     }
     Ok(stops)
@@ -670,6 +657,7 @@ fn check_jobs(spec: &crate::spec::Spec, dir: &std::path::Path) -> Result<Jobs> {
     for (key, set) in [
         ("road.seed", spec.road.seed.is_some()),
         ("road.realisations", spec.road.realisations.is_some()),
+        ("road.spacing", spec.road.spacing.is_some()),
     ] {
         if set && !(random.is_some() && spec.time.is_some()) {
             return Err(key_err(
@@ -694,19 +682,28 @@ fn check_jobs(spec: &crate::spec::Spec, dir: &std::path::Path) -> Result<Jobs> {
                     format!("must be between 1 and 1000, got {realisations}"),
                 ));
             }
-            // The realisations are sampled once per run (two arrays at half the step) and
+            let spacing = spec.road.spacing.unwrap_or(defaults::SPACING);
+            if !(spacing.is_finite() && spacing > 0.0 && spacing <= defaults::MAX_SPACING) {
+                return Err(key_err(
+                    "road.spacing",
+                    format!(
+                        "must be a station spacing in (0, {}] m (half the band's shortest wavelength, 1/(2 × {} cycles/m); coarser aliases the road), got {spacing}",
+                        defaults::MAX_SPACING,
+                        crate::road::random::N_HI
+                    ),
+                ));
+            }
+            // The realisations are sampled once per run (x and z at every station) and
             // shared by every point: their size is known before anything is allocated.
-            let dt = crate::road::simulated::step_for(road, 0.0);
-            let per_second = 2.0 * 8.0 * 2.0 / dt * realisations as f64;
-            let bytes = per_second * (duration + crate::road::simulated::WARM_UP);
+            let per_second = 2.0 * 8.0 * road.speed / spacing * realisations as f64;
+            let bytes = per_second * (duration + crate::road::random::WARM_UP);
             if bytes.is_nan() || bytes > defaults::MAX_PROFILE_BYTES {
-                let most =
-                    defaults::MAX_PROFILE_BYTES / per_second - crate::road::simulated::WARM_UP;
+                let most = defaults::MAX_PROFILE_BYTES / per_second - crate::road::random::WARM_UP;
                 return Err(key_err(
                     "time.duration",
                     format!(
-                        "the road's {realisations} realisation(s) of {duration} s (plus {} s warm-up) at a {dt:.1e} s step take {:.1} GB; at most {:.1} GB: use at most {:.0} s here, or fewer road.realisations",
-                        crate::road::simulated::WARM_UP,
+                        "the road's {realisations} realisation(s) of {duration} s (plus {} s warm-up) at {spacing} m stations take {:.1} GB; at most {:.1} GB: use at most {:.0} s here, fewer road.realisations or a wider road.spacing",
+                        crate::road::random::WARM_UP,
                         bytes / 1e9,
                         defaults::MAX_PROFILE_BYTES / 1e9,
                         most.max(0.0)
@@ -718,6 +715,7 @@ fn check_jobs(spec: &crate::spec::Spec, dir: &std::path::Path) -> Result<Jobs> {
                 seed: seed as u64,
                 realisations: realisations as u32,
                 record: duration,
+                spacing,
             })
         }
         _ => None,

@@ -20,6 +20,33 @@ pub struct RandomTime {
     pub realisations: u32,
     /// Record over which the RMS values are taken, after the warm-up, s.
     pub record: f64,
+    /// Station spacing of the realisations, m.
+    pub spacing: f64,
+}
+
+impl RandomTime {
+    /// The road's length over warm-up and record, m.
+    pub fn length(&self) -> f64 {
+        self.road.speed * (crate::road::random::WARM_UP + self.record)
+    }
+
+    /// Linear pieces per realisation (the record's own station may add one).
+    pub fn pieces(&self) -> usize {
+        (self.length() / self.spacing).ceil() as usize
+    }
+
+    /// Realisation r as a profile road, with a station where the record starts.
+    pub fn realisation(&self, r: u32) -> crate::road::profile::ProfileRoad {
+        let split = self.road.speed * crate::road::random::WARM_UP;
+        crate::road::random::realisation(
+            &self.road,
+            self.seed,
+            r,
+            self.length(),
+            self.spacing,
+            split,
+        )
+    }
 }
 
 /// Checks the `[frequency]` table and expands its grid.

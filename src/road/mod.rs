@@ -5,6 +5,7 @@
 use faer::c64;
 
 pub mod profile;
+pub mod random;
 pub mod rms;
 pub mod simulated;
 

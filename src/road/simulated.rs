@@ -22,42 +22,7 @@ use crate::numerics::rk4::{Rk4, Stage};
 use crate::road::rms::RmsMetrics;
 use crate::road::{RandomRoad, Wk};
 
-/// Cosines per realisation.
-pub const COSINES: usize = 200;
-/// Spatial band of the realisations, cycles/m.
-pub const N_LO: f64 = 0.01;
-pub const N_HI: f64 = 10.0;
-/// Simulated time before the record starts, s (the start transient dies out).
-pub const WARM_UP: f64 = 5.0;
-
-/// SplitMix64: a small, fixed, documented generator (no platform dependence).
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The cosines of one realisation: (a_k in m, ω_k in rad/s, φ_k in rad).
-pub fn cosines(road: &RandomRoad, seed: u64, realisation: u32) -> Vec<(f64, f64, f64)> {
-    let mut state = seed ^ (u64::from(realisation) << 32) ^ 0x5EED;
-    let ratio = (N_HI / N_LO).powf(1.0 / COSINES as f64);
-    (0..COSINES)
-        .map(|k| {
-            let (lo, hi) = (N_LO * ratio.powi(k as i32), N_LO * ratio.powi(k as i32 + 1));
-            let n = (lo * hi).sqrt();
-            let gd = road.gd_n0 * (n / crate::road::N0).powi(-2);
-            let a = (2.0 * gd * (hi - lo)).sqrt();
-            let u = (splitmix(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
-            (
-                a,
-                2.0 * std::f64::consts::PI * n * road.speed,
-                2.0 * std::f64::consts::PI * u,
-            )
-        })
-        .collect()
-}
+pub use super::random::{cosines, COSINES, N_HI, N_LO, WARM_UP};
 
 /// A realisation sampled every dt/2: z_r and z_r' at t = j dt/2.
 pub struct Profile {

@@ -99,6 +99,10 @@ pub struct StepJob {
     /// Run the ISO 2631-1 Wk filter as eight more states and report the comfort metrics
     /// (`acc_wk_rms`).
     pub comfort: bool,
+    /// The RMS metrics are taken over [record_from, duration] (a random road's record after
+    /// its warm-up; 0 elsewhere). The road must have a phase boundary there (a profile's
+    /// station), s.
+    pub record_from: f64,
     /// The RK4 step of the continuous laws, s (the exact path does not read it).
     pub dt: f64,
 }
@@ -113,6 +117,8 @@ pub struct StepMetrics {
     pub acc_peak: f64,
     pub acc_rms: f64,
     pub travel_peak: f64,
+    /// RMS of the travel z_s − z_u, m.
+    pub travel_rms: f64,
     pub tyre_force_peak: f64,
     pub tyre_force_rms: f64,
     /// RMS of the Wk-weighted body acceleration, m/s² (null without `comfort`).

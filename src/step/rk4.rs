@@ -316,6 +316,7 @@ pub fn metrics(tr: &Trajectory) -> StepMetrics {
         acc_peak,
         acc_rms: rms(tr, |p| p.a_s),
         travel_peak: travel_hi.max(travel_lo),
+        travel_rms: rms(tr, |p| p.zs - p.zu),
         tyre_force_peak: tyre_hi.max(tyre_lo),
         tyre_force_rms: rms(tr, |p| kt * (p.zu - h)),
         switches,
@@ -383,6 +384,7 @@ mod tests {
             duration: 2.0,
             struts: Default::default(),
             comfort: false,
+            record_from: 0.0,
             dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();
@@ -438,6 +440,7 @@ mod tests {
             duration: 2.0,
             struts: Default::default(),
             comfort: false,
+            record_from: 0.0,
             dt: DT,
         };
         let tr = integrate(&j, DT).unwrap();

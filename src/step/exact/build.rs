@@ -184,7 +184,7 @@ impl Sim {
             strut_fns,
             strut_events,
             ramp: rest == Rest::Moving,
-            squares: [ACC, TY].into_iter().chain(aw).collect(),
+            squares: [ACC, TY, TR].into_iter().chain(aw).collect(),
         };
         if law == Law::OnOff {
             sim.modes.resize_with(2 + SLIDES.len(), || None);

@@ -201,6 +201,10 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
             });
             if entering {
                 entering = false;
+                // The record starts at a phase boundary (a random road's station).
+                if m.tr.record.is_none() && m.t >= job.record_from * (1.0 - RECORD_START_ULPS) {
+                    m.tr.record = Some((m.t, m.tr.ints.clone()));
+                }
                 // Each phase takes the network's states; its exosystem starts from `w0`.
                 let base = sim.nx - ph.exo.states();
                 m.x.truncate(base.min(m.x.len()));
@@ -306,10 +310,13 @@ struct Sim {
     strut_events: Vec<usize>,
     /// The phase is a linear piece of a profile (the ramp exosystem's two last states).
     ramp: bool,
-    /// The functionals whose squares are integrated: a, F_t, then a_w with the filter.
+    /// The functionals whose squares are integrated: a, F_t, d, then a_w with the filter.
     squares: Vec<usize>,
 }
 
+/// A phase that starts this fraction short of `StepJob::record_from` starts the record (its
+/// station's time, x / v, may round a unit below it).
+const RECORD_START_ULPS: f64 = 1e-12;
 /// A fixed mode fails the point as unstable when max Re λ exceeds this fraction of its
 /// largest |λ| (at least 1/s): rounding cannot push a stable mode that far.
 const UNSTABLE_GROWTH: f64 = 1e-9;

@@ -22,6 +22,7 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
         duration: 5.0,
         struts: Default::default(),
         comfort: false,
+        record_from: 0.0,
         dt: crate::step::rk4::DT,
     }
 }

@@ -67,9 +67,11 @@ pub(super) struct Tracker {
     pub(super) acc_peak: f64,
     pub(super) travel_peak: f64,
     pub(super) tyre_peak: f64,
-    /// ∫ y² so far of the functionals the engine integrates (`Sim::squares`): a², F_t², and
-    /// a_w² where the job runs the Wk filter.
+    /// ∫ y² so far of the functionals the engine integrates (`Sim::squares`): a², F_t², the
+    /// travel's d², and a_w² where the job runs the Wk filter.
     pub(super) ints: Vec<f64>,
+    /// Where the record starts (s) and `ints` there: the RMS values are over the rest.
+    pub(super) record: Option<(f64, Vec<f64>)>,
     pub(super) settle: f64,
     pub(super) outside: bool,
     pub(super) scratch: Scratch,
@@ -97,7 +99,8 @@ impl Tracker {
             acc_peak: 0.0,
             travel_peak: 0.0,
             tyre_peak: 0.0,
-            ints: vec![0.0; 2],
+            ints: vec![0.0; 3],
+            record: None,
             settle: 0.0,
             outside: false,
             scratch: Scratch::default(),
@@ -302,8 +305,8 @@ impl Tracker {
         self.outside = out_b;
     }
 
-    /// Exact ∫ y² over the segment of each functional in `sq` (a², F_t², and a_w² where the
-    /// job runs the Wk filter), added to `ints` in that order.
+    /// Exact ∫ y² over the segment of each functional in `sq` (a², F_t², d², and a_w² where
+    /// the job runs the Wk filter), added to `ints` in that order.
     /// `e_end`: e^{λ_k len} over the half spectrum (modal form), from the probe.
     pub(super) fn integrate(
         &mut self,
@@ -395,11 +398,16 @@ impl Tracker {
         m.zs_overshoot = (self.zs_peak - self.height) / self.height;
         m.settling_time = if self.outside { t_end } else { self.settle };
         m.acc_peak = self.acc_peak;
-        let rms = |k: usize| (self.ints[k].max(0.0) / t_end).sqrt();
+        let (t0, base) = self.record.clone().unwrap_or((0.0, vec![]));
+        let rms = |k: usize| {
+            let e = self.ints[k] - base.get(k).copied().unwrap_or(0.0);
+            (e.max(0.0) / (t_end - t0)).sqrt()
+        };
         m.acc_rms = rms(0);
         m.travel_peak = self.travel_peak;
         m.tyre_force_peak = self.tyre_peak;
         m.tyre_force_rms = rms(1);
-        m.acc_wk_rms = (self.ints.len() > 2).then(|| rms(2));
+        m.travel_rms = rms(2);
+        m.acc_wk_rms = (self.ints.len() > 3).then(|| rms(3));
     }
 }
