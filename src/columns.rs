@@ -69,7 +69,7 @@ pub const STRUT_METRICS: [&str; 4] = [
 
 /// The ISO 2631-1 comfort metrics, after the strut's (null where the job does not run the
 /// Wk filter: `[time] comfort = false`).
-pub const COMFORT_METRICS: [&str; 1] = ["acc_wk_rms"];
+pub const COMFORT_METRICS: [&str; 3] = ["acc_wk_rms", "vdv", "crest_factor"];
 
 /// The random-road metrics (`rms.parquet`, and the simulated road's `time.parquet`, which
 /// adds each one's `_spread` over the realisations), in column order.
@@ -111,7 +111,8 @@ pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
         "tyre_force_peak" | "tyre_force_rms" | "stop_force_peak" => "N",
         "contact_loss_time" => "s",
         "stop_hits" | "lift_offs" => "count",
-        "zs_overshoot" | "tyre_load_ratio" | "modal_damping" => "1",
+        "zs_overshoot" | "tyre_load_ratio" | "modal_damping" | "crest_factor" => "1",
+        "vdv" => "m/s^1.75",
         "switches" | "sliding" | "seed" | "realisations" => "count",
         "gd_n0" => "m³",
         "speed" => "m/s",

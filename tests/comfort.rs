@@ -3,7 +3,8 @@
 //! response is the H2 norm of the random-road job (a closed form that shares nothing with
 //! the filter's states but Wk's factors); the filter leaves the motion as it was, on every
 //! road and strut; the weighted RMS is homogeneous in the height; on a sampled bump it
-//! converges on the bump road's at second order.
+//! converges on the bump road's at second order; the dose value and the peak of a passive
+//! step meet the closed form of the weighted acceleration.
 
 use crate::util::*;
 use respmap::road::profile::ProfileRoad;
@@ -95,9 +96,7 @@ fn comfort_leaves_the_motion_as_it_was() {
                     let (x, y) = (metric(&a, k), metric(&b, k));
                     let err = (x - y).abs() / x.abs();
                     worst = worst.max(err);
-                    if err > 1e-11 {
-                        eprintln!("{what} {k}: {err:.1e}");
-                    }
+                    assert!(err <= 1e-9, "{what} {k}: {y} against {x}");
                 }
                 let (x, y) = (a.contact_loss_time.unwrap(), b.contact_loss_time.unwrap());
                 assert!((x - y).abs() <= 1e-10, "{what}: {y} against {x}");
@@ -107,24 +106,32 @@ fn comfort_leaves_the_motion_as_it_was() {
     eprintln!("metrics with the Wk filter against without: worst {worst:.2e}");
 }
 
-/// Laws without a dead band scale with the road: twice the step gives twice acc_wk_rms.
+/// Laws without a dead band scale with the road: twice the step gives twice acc_wk_rms and
+/// vdv, and the same crest factor (1e-10).
 #[test]
-fn the_weighted_rms_is_homogeneous_in_the_height() {
+fn the_comfort_metrics_are_homogeneous_in_the_height() {
     for law in [Law::OnOff, Law::Skyhook, Law::Groundhook] {
         let mut j = comfortable(job("shen-isd", law, &[]));
-        let one = step_response(&j).unwrap().metrics.acc_wk_rms.unwrap();
+        let one = step_response(&j).unwrap().metrics;
         j.height *= 2.0;
-        let two = step_response(&j).unwrap().metrics.acc_wk_rms.unwrap();
-        assert!(
-            (two / one - 2.0).abs() <= 1e-10,
-            "{law:?}: {two} against 2 × {one}"
-        );
+        let two = step_response(&j).unwrap().metrics;
+        for (what, a, b, ratio) in [
+            ("acc_wk_rms", one.acc_wk_rms, two.acc_wk_rms, 2.0),
+            ("vdv", one.vdv, two.vdv, 2.0),
+            ("crest_factor", one.crest_factor, two.crest_factor, 1.0),
+        ] {
+            let (a, b) = (a.unwrap(), b.unwrap());
+            assert!(
+                (b / a - ratio).abs() <= 1e-10 * ratio,
+                "{law:?} {what}: {b} against {ratio} × {a}"
+            );
+        }
     }
 }
 
 /// The filter on a profile's ramps (their moving particular solution includes its states):
-/// a 1 − cos bump sampled at 800 and 1 600 pieces meets the bump road's acc_wk_rms at
-/// second order in the spacing.
+/// a 1 − cos bump sampled at 800 and 1 600 pieces meets the bump road's acc_wk_rms, vdv and
+/// crest factor at second order in the spacing.
 #[test]
 fn the_weighted_rms_of_a_sampled_bump_converges_at_second_order() {
     let (h, length, speed) = (0.05, 2.0, 10.0);
@@ -143,16 +150,95 @@ fn the_weighted_rms_of_a_sampled_bump_converges_at_second_order() {
     for law in [Law::Passive, Law::OnOff] {
         let run = |road: RoadShape| {
             let j = comfortable(road_job("shen-isd", law, road, h, 3.0));
-            step_response(&j).unwrap().metrics.acc_wk_rms.unwrap()
+            let m = step_response(&j).unwrap().metrics;
+            [
+                m.acc_wk_rms.unwrap(),
+                m.vdv.unwrap(),
+                m.crest_factor.unwrap(),
+            ]
         };
         let exact = run(RoadShape::Bump { length, speed });
         let (coarse, fine) = (run(sampled(800)), run(sampled(1600)));
-        let (gc, gf) = ((coarse / exact - 1.0).abs(), (fine / exact - 1.0).abs());
-        eprintln!("{law:?}: acc_wk_rms gap {gc:.2e} at 800 pieces, {gf:.2e} at 1600");
-        assert!(
-            gf < gc / 3.0 && gf > gc / 5.0,
-            "{law:?}: {gc:.2e} → {gf:.2e}"
-        );
-        assert!(gf <= 5e-6, "{law:?}: {gf:.2e}");
+        for (k, what) in ["acc_wk_rms", "vdv", "crest_factor"].iter().enumerate() {
+            let gc = (coarse[k] / exact[k] - 1.0).abs();
+            let gf = (fine[k] / exact[k] - 1.0).abs();
+            eprintln!("{law:?}: {what} gap {gc:.2e} at 800 pieces, {gf:.2e} at 1600");
+            assert!(
+                gf < gc / 3.0 && gf > gc / 5.0,
+                "{law:?} {what}: {gc:.2e} → {gf:.2e}"
+            );
+            assert!(gf <= 5e-6, "{law:?} {what}: {gf:.2e}");
+        }
     }
+}
+
+/// The passive step's a_w(t) = h Re Σ R e^{p t} in closed form (the pole–residue form of
+/// Wk(s) s H_zs(s), which shares only Wk's factors with the filter's states): its ∫ a_w⁴
+/// by 50 000 Gauss panels and its peak |a_w| (sampled every 0.1 ms, then Newton on a_w')
+/// against the engine's vdv and crest_factor × acc_wk_rms, to 1e-9.
+#[test]
+fn a_step_s_dose_and_peak_meet_the_closed_form() {
+    use respmap::road::rms::weighted_step_response;
+    let wk = Wk::new();
+    let gauss = [
+        (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+        (-0.796_666_477_413_626_7, 0.222_381_034_453_374_48),
+        (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+        (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+        (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+        (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+        (0.796_666_477_413_626_7, 0.222_381_034_453_374_48),
+        (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    ];
+    let mut worst: f64 = 0.0;
+    for layout in ["shen-isd", "conventional", "series-inerter"] {
+        let mut j = comfortable(job(layout, Law::Passive, &[]));
+        j.duration = 20.0;
+        let m = step_response(&j).unwrap().metrics;
+        let pr = weighted_step_response(&j.layout, &j.values, &wk).unwrap();
+        let h = j.height;
+        let at = |t: f64| -> (f64, f64, f64) {
+            let (mut v, mut d, mut dd) = (0.0, 0.0, 0.0);
+            for &(p, r) in &pr {
+                let e = r * (p * t).exp();
+                v += e.re;
+                d += (e * p).re;
+                dd += (e * p * p).re;
+            }
+            (h * v, h * d, h * dd)
+        };
+        let panels = 50_000;
+        let w = j.duration / panels as f64;
+        let mut int4 = 0.0;
+        for k in 0..panels {
+            let mid = (k as f64 + 0.5) * w;
+            for (x, g) in gauss {
+                let a = at(mid + 0.5 * w * x).0;
+                int4 += 0.5 * w * g * a.powi(4);
+            }
+        }
+        let vdv = int4.powf(0.25);
+        let (mut best, mut t_best) = (0.0f64, 0.0);
+        for k in 0..=200_000 {
+            let t = k as f64 * 1e-4;
+            let a = at(t).0.abs();
+            if a > best {
+                (best, t_best) = (a, t);
+            }
+        }
+        let mut t = t_best;
+        for _ in 0..20 {
+            let (_, d, dd) = at(t);
+            t -= d / dd;
+        }
+        let peak = at(t).0.abs().max(best);
+        let got_peak = m.crest_factor.unwrap() * m.acc_wk_rms.unwrap();
+        for (what, got, want) in [("vdv", m.vdv.unwrap(), vdv), ("peak", got_peak, peak)] {
+            let err = (got / want - 1.0).abs();
+            worst = worst.max(err);
+            eprintln!("{layout} {what}: {got} against {want} ({err:.1e})");
+            assert!(err <= 1e-9, "{layout} {what}: {got} against {want}");
+        }
+    }
+    eprintln!("vdv and peak |a_w| against the closed form: worst {worst:.2e}");
 }

@@ -103,6 +103,8 @@ pub(crate) struct StepRows {
     contact_loss_time: Vec<Option<f64>>,
     lift_offs: Vec<Option<i64>>,
     acc_wk_rms: Vec<Option<f64>>,
+    vdv: Vec<Option<f64>>,
+    crest_factor: Vec<Option<f64>>,
     status: Vec<Option<String>>,
 }
 
@@ -120,6 +122,8 @@ impl StepRows {
             contact_loss_time: vec![],
             lift_offs: vec![],
             acc_wk_rms: vec![],
+            vdv: vec![],
+            crest_factor: vec![],
             status: vec![],
         }
     }
@@ -140,6 +144,8 @@ impl StepRows {
                 self.contact_loss_time.push(m.contact_loss_time);
                 self.lift_offs.push(m.lift_offs.map(|n| n as i64));
                 self.acc_wk_rms.push(m.acc_wk_rms);
+                self.vdv.push(m.vdv);
+                self.crest_factor.push(m.crest_factor);
                 self.status.push(Some("ok".into()));
             }
             Err(why) => {
@@ -153,6 +159,8 @@ impl StepRows {
                 self.contact_loss_time.push(None);
                 self.lift_offs.push(None);
                 self.acc_wk_rms.push(None);
+                self.vdv.push(None);
+                self.crest_factor.push(None);
                 self.status.push(Some(why.to_string()));
             }
         }
@@ -188,6 +196,12 @@ impl MapRows for StepRows {
         ));
         cols.push(Column::new("lift_offs", true, ColData::I64(r.lift_offs)));
         cols.push(Column::new("acc_wk_rms", true, ColData::F64(r.acc_wk_rms)));
+        cols.push(Column::new("vdv", true, ColData::F64(r.vdv)));
+        cols.push(Column::new(
+            "crest_factor",
+            true,
+            ColData::F64(r.crest_factor),
+        ));
         cols.push(Column::new("status", false, ColData::Str(r.status)));
         cols
     }

@@ -97,10 +97,7 @@ pub fn rms_response(
     let by_velocity =
         |row: usize| -> Vec<(c64, c64)> { full.iter().map(|(l, r)| (*l, r[row] / l)).collect() };
     let (travel, tyre) = (by_velocity(1), by_velocity(2));
-    // Wk(s)·G_acc(s): residues Wk(λ) R at the body poles and ρ G_acc(μ) at the filter's.
-    let g_acc = |s: c64| -> c64 { acc.iter().map(|(p, r)| r / (s - p)).sum() };
-    let mut weighted: Vec<(c64, c64)> = acc.iter().map(|(p, r)| (*p, wk.at(*p) * r)).collect();
-    weighted.extend(wk.poles.iter().map(|(mu, rho)| (*mu, rho * g_acc(*mu))));
+    let weighted = weighted_poles(&acc, wk);
     let w = road.intensity();
     let rms = |terms: &[(c64, c64)]| (w * h2(terms)).max(0.0).sqrt();
     let load = layout.static_load(values);
@@ -112,6 +109,30 @@ pub fn rms_response(
         tyre_force_rms,
         tyre_load_ratio: tyre_force_rms / load,
     })
+}
+
+/// Wk(s)·G_acc(s) as poles and residues: Wk(λ) R at the body poles and ρ G_acc(μ) at the
+/// filter's (`acc`: G_acc's own, from road velocity to z_s'').
+fn weighted_poles(acc: &[(c64, c64)], wk: &Wk) -> Vec<(c64, c64)> {
+    let g_acc = |s: c64| -> c64 { acc.iter().map(|(p, r)| r / (s - p)).sum() };
+    let mut weighted: Vec<(c64, c64)> = acc.iter().map(|(p, r)| (*p, wk.at(*p) * r)).collect();
+    weighted.extend(wk.poles.iter().map(|(mu, rho)| (*mu, rho * g_acc(*mu))));
+    weighted
+}
+
+/// The Wk-weighted body acceleration's response to a unit step of the road, a_w(t) =
+/// Σ R e^{p t} (the impulse response of Wk(s) s H_zs(s)), as poles and residues over the
+/// full spectrum: a closed form that shares only Wk's factors with the filter's states.
+pub fn weighted_step_response(
+    layout: &Layout,
+    values: &Values,
+    wk: &Wk,
+) -> Result<Vec<(c64, c64)>, RmsError> {
+    let c = values[Param::C.index()];
+    let (_, poles) = point_poles(layout, values, c)?;
+    let full = poles.ok_or(RmsError::Defective)?.full_poles();
+    let acc: Vec<(c64, c64)> = full.iter().map(|(l, r)| (*l, r[0] * l)).collect();
+    Ok(weighted_poles(&acc, wk))
 }
 
 #[cfg(test)]

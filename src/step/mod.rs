@@ -101,7 +101,7 @@ pub struct StepJob {
     pub comfort: bool,
     /// The RMS metrics are taken over [record_from, duration] (a random road's record after
     /// its warm-up; 0 elsewhere). The road must have a phase boundary there (a profile's
-    /// station), s.
+    /// station), s. A job with a record has no vdv or crest factor.
     pub record_from: f64,
     /// The RK4 step of the continuous laws, s (the exact path does not read it).
     pub dt: f64,
@@ -123,6 +123,10 @@ pub struct StepMetrics {
     pub tyre_force_rms: f64,
     /// RMS of the Wk-weighted body acceleration, m/s² (null without `comfort`).
     pub acc_wk_rms: Option<f64>,
+    /// Peak over RMS of the Wk-weighted body acceleration, 1 (null without `comfort`).
+    pub crest_factor: Option<f64>,
+    /// Vibration dose value (∫ a_w⁴ dt)^¼, m/s^1.75 (null without `comfort`).
+    pub vdv: Option<f64>,
     pub switches: u64,
     pub sliding: u64,
     /// Entries into an end stop's region (null without stops).

@@ -197,7 +197,14 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
             };
             let sim = &mut sims[si];
             let m = march.get_or_insert_with(|| {
-                March::new(vec![0.0; sim.nx], Tracker::new(level, job.height), keep)
+                let mut tr = Tracker::new(level, job.height);
+                // A job with a record (a random road's) reports its RMS values only.
+                tr.aw = sim
+                    .squares
+                    .get(3)
+                    .copied()
+                    .filter(|_| job.record_from == 0.0);
+                March::new(vec![0.0; sim.nx], tr, keep)
             });
             if entering {
                 entering = false;

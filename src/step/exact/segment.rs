@@ -271,6 +271,110 @@ impl Seg {
         }
     }
 
+    /// The fastest rate |λ| (1/s) among the exponentials that carry more than `floor` of
+    /// functional f's size at τ (the modal form; the mode's spectral radius otherwise): the
+    /// scale a quadrature of f must resolve there. A filter's ring after a switch counts
+    /// until it has decayed below the floor.
+    pub(super) fn active_rate(&self, md: &Mode, f: usize, tau: f64, floor: f64) -> f64 {
+        match (self, &md.repr) {
+            (
+                Seg::Modal { bnd, nh, .. },
+                Repr::Modal {
+                    modal,
+                    yss,
+                    lam_abs,
+                    ..
+                },
+            ) => {
+                let (c0, c1) = self.particular(yss, f);
+                let w: Vec<f64> = (0..*nh)
+                    .map(|k| bnd[f * nh + k][0] * (modal.lam[modal.half[k]].re * tau).exp())
+                    .collect();
+                let size = c0.abs() + (c1 * tau).abs() + w.iter().sum::<f64>();
+                w.iter()
+                    .zip(lam_abs)
+                    .filter(|(b, _)| **b > floor * size)
+                    .map(|(_, l)| *l)
+                    .fold(0.0, f64::max)
+            }
+            _ => md.omega_scale(),
+        }
+    }
+
+    /// Functional f's values at the nodes `ta + (p + x_j) h` of `panels` panels of length h
+    /// (x_j in [0, 1]), handed to `each` panel by panel. In the modal form the exponentials
+    /// advance by one factor per panel and take fixed node factors (complex products, no
+    /// exponential per node); the Taylor form evaluates each node.
+    pub(super) fn panel_values<const K: usize>(
+        &self,
+        (md, f): (&Mode, usize),
+        (ta, h, panels): (f64, f64, usize),
+        x: &[f64; K],
+        mut each: impl FnMut(&[f64; K]),
+    ) {
+        let mut vals = [0.0; K];
+        match (self, &md.repr) {
+            (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
+                let (c0, c1) = self.particular(yss, f);
+                let lam: Vec<c64> = modal.half.iter().map(|&i| modal.lam[i]).collect();
+                let mut e: Vec<c64> = lam
+                    .iter()
+                    .zip(&wh[f * nh..(f + 1) * nh])
+                    .map(|(&l, &w)| w * cexp(l * ta))
+                    .collect();
+                let step: Vec<c64> = lam.iter().map(|&l| cexp(l * h)).collect();
+                let node: Vec<[c64; K]> = lam
+                    .iter()
+                    .map(|&l| std::array::from_fn(|j| cexp(l * (x[j] * h))))
+                    .collect();
+                for p in 0..panels {
+                    let a = ta + p as f64 * h;
+                    for (j, v) in vals.iter_mut().enumerate() {
+                        *v = c0 + c1 * (a + x[j] * h);
+                    }
+                    for (k, ek) in e.iter_mut().enumerate() {
+                        for (v, nk) in vals.iter_mut().zip(&node[k]) {
+                            *v += ek.re * nk.re - ek.im * nk.im;
+                        }
+                        *ek *= step[k];
+                    }
+                    each(&vals);
+                }
+            }
+            _ => {
+                for p in 0..panels {
+                    let a = ta + p as f64 * h;
+                    for (v, xj) in vals.iter_mut().zip(x) {
+                        *v = self.eval(md, f, a + xj * h).0;
+                    }
+                    each(&vals);
+                }
+            }
+        }
+    }
+
+    /// A bound of |f⁗| on [τa, τb] (modal form; a ramp's particular part is linear, so
+    /// only the exponentials count, each at the end where it is larger).
+    pub(super) fn fourth_bound_between(
+        &self,
+        md: &Mode,
+        f: usize,
+        ta: f64,
+        tb: f64,
+    ) -> Option<f64> {
+        match (self, &md.repr) {
+            (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, .. }) => Some(
+                (0..*nh)
+                    .map(|k| {
+                        let re = modal.lam[modal.half[k]].re;
+                        bnd[f * nh + k][3] * (re * if re > 0.0 { tb } else { ta }).exp()
+                    })
+                    .sum(),
+            ),
+            _ => None,
+        }
+    }
+
     /// For τ ≥ the probe's instant, a bound of |f⁗| (modal form).
     pub(super) fn fourth_bound(&self, f: usize, r: &[f64]) -> Option<f64> {
         match self {
@@ -467,7 +571,10 @@ impl Seg {
             };
             return (len_max, vec![], None);
         }
-        let mut act = Active::ALL;
+        let mut act = Active {
+            aw: tr.aw.is_some(),
+            ..Active::ALL
+        };
         let cost = match md.repr {
             Repr::Modal { .. } => 1,
             Repr::Taylor { .. } => TAYLOR_PROBE_COST,
@@ -511,7 +618,7 @@ impl Seg {
                     let now = tr.retire(self, md, r, act);
                     if now != act {
                         act = now;
-                        act.mark(md, &mut need);
+                        act.mark(md, &mut need, tr.aw);
                     }
                 }
                 let mut free = tr.allowance(self, r, act, &va, zs_monotone);
