@@ -69,7 +69,7 @@ pub const STRUT_METRICS: [&str; 4] = [
 
 /// The ISO 2631-1 comfort metrics, after the strut's (null where the job does not run the
 /// Wk filter: `[time] comfort = false`).
-pub const COMFORT_METRICS: [&str; 3] = ["acc_wk_rms", "vdv", "crest_factor"];
+pub const COMFORT_METRICS: [&str; 4] = ["acc_wk_rms", "vdv", "mtvv", "crest_factor"];
 
 /// The random-road metrics (`rms.parquet`, and the simulated road's `time.parquet`, which
 /// adds each one's `_spread` over the realisations), in column order.
@@ -107,7 +107,7 @@ pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
     let fixed = match base {
         "height" | "zs_peak" | "travel_peak" | "travel_rms" => "m",
         "duration" | "zs_peak_time" | "settling_time" => "s",
-        "acc_peak" | "acc_rms" | "acc_wk_rms" => "m/s²",
+        "acc_peak" | "acc_rms" | "acc_wk_rms" | "mtvv" => "m/s²",
         "tyre_force_peak" | "tyre_force_rms" | "stop_force_peak" => "N",
         "contact_loss_time" => "s",
         "stop_hits" | "lift_offs" => "count",

@@ -106,8 +106,8 @@ fn comfort_leaves_the_motion_as_it_was() {
     eprintln!("metrics with the Wk filter against without: worst {worst:.2e}");
 }
 
-/// Laws without a dead band scale with the road: twice the step gives twice acc_wk_rms and
-/// vdv, and the same crest factor (1e-10).
+/// Laws without a dead band scale with the road: twice the step gives twice acc_wk_rms, vdv
+/// and mtvv, and the same crest factor (1e-10).
 #[test]
 fn the_comfort_metrics_are_homogeneous_in_the_height() {
     for law in [Law::OnOff, Law::Skyhook, Law::Groundhook] {
@@ -118,6 +118,7 @@ fn the_comfort_metrics_are_homogeneous_in_the_height() {
         for (what, a, b, ratio) in [
             ("acc_wk_rms", one.acc_wk_rms, two.acc_wk_rms, 2.0),
             ("vdv", one.vdv, two.vdv, 2.0),
+            ("mtvv", one.mtvv, two.mtvv, 2.0),
             ("crest_factor", one.crest_factor, two.crest_factor, 1.0),
         ] {
             let (a, b) = (a.unwrap(), b.unwrap());
@@ -130,8 +131,8 @@ fn the_comfort_metrics_are_homogeneous_in_the_height() {
 }
 
 /// The filter on a profile's ramps (their moving particular solution includes its states):
-/// a 1 − cos bump sampled at 800 and 1 600 pieces meets the bump road's acc_wk_rms, vdv and
-/// crest factor at second order in the spacing.
+/// a 1 − cos bump sampled at 800 and 1 600 pieces meets the bump road's acc_wk_rms, vdv,
+/// crest factor and mtvv at second order in the spacing.
 #[test]
 fn the_weighted_rms_of_a_sampled_bump_converges_at_second_order() {
     let (h, length, speed) = (0.05, 2.0, 10.0);
@@ -155,11 +156,15 @@ fn the_weighted_rms_of_a_sampled_bump_converges_at_second_order() {
                 m.acc_wk_rms.unwrap(),
                 m.vdv.unwrap(),
                 m.crest_factor.unwrap(),
+                m.mtvv.unwrap(),
             ]
         };
         let exact = run(RoadShape::Bump { length, speed });
         let (coarse, fine) = (run(sampled(800)), run(sampled(1600)));
-        for (k, what) in ["acc_wk_rms", "vdv", "crest_factor"].iter().enumerate() {
+        for (k, what) in ["acc_wk_rms", "vdv", "crest_factor", "mtvv"]
+            .iter()
+            .enumerate()
+        {
             let gc = (coarse[k] / exact[k] - 1.0).abs();
             let gf = (fine[k] / exact[k] - 1.0).abs();
             eprintln!("{law:?}: {what} gap {gc:.2e} at 800 pieces, {gf:.2e} at 1600");
@@ -174,8 +179,9 @@ fn the_weighted_rms_of_a_sampled_bump_converges_at_second_order() {
 
 /// The passive step's a_w(t) = h Re Σ R e^{p t} in closed form (the pole–residue form of
 /// Wk(s) s H_zs(s), which shares only Wk's factors with the filter's states): its ∫ a_w⁴
-/// by 50 000 Gauss panels and its peak |a_w| (sampled every 0.1 ms, then Newton on a_w')
-/// against the engine's vdv and crest_factor × acc_wk_rms, to 1e-9.
+/// by 50 000 Gauss panels, its peak |a_w| (sampled every 0.1 ms, then Newton on a_w') and
+/// its largest 1 s running RMS (a 0.1 ms grid, refined) against the engine's vdv,
+/// crest_factor × acc_wk_rms and mtvv, to 1e-9.
 #[test]
 fn a_step_s_dose_and_peak_meet_the_closed_form() {
     use respmap::road::rms::weighted_step_response;
@@ -191,21 +197,51 @@ fn a_step_s_dose_and_peak_meet_the_closed_form() {
         (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
     ];
     let mut worst: f64 = 0.0;
-    for layout in ["shen-isd", "conventional", "series-inerter"] {
+    // The step, and a 2 cm rise over 5 cm at 10 m/s two seconds in (a profile), whose
+    // largest window is inside the horizon: a_w = (h/Δt) (G₁(t − t₁) − G₁(t − t₂)) with
+    // G₁(τ) = Σ R (e^{pτ} − 1)/p the integral of the unit step's a_w.
+    let (t1, t2) = (2.0, 2.005);
+    for (layout, rise) in [
+        ("shen-isd", false),
+        ("conventional", false),
+        ("series-inerter", false),
+        ("shen-isd", true),
+        ("conventional", true),
+    ] {
         let mut j = comfortable(job(layout, Law::Passive, &[]));
         j.duration = 20.0;
+        if rise {
+            let (x, z) = (vec![0.0, 20.0, 20.05, 400.0], vec![0.0, 0.0, 0.02, 0.02]);
+            let p = ProfileRoad::new(x, z, 10.0).unwrap();
+            j.height = p.scale();
+            j.road = RoadShape::Profile(std::sync::Arc::new(p));
+        }
         let m = step_response(&j).unwrap().metrics;
         let pr = weighted_step_response(&j.layout, &j.values, &wk).unwrap();
-        let h = j.height;
-        let at = |t: f64| -> (f64, f64, f64) {
-            let (mut v, mut d, mut dd) = (0.0, 0.0, 0.0);
-            for &(p, r) in &pr {
-                let e = r * (p * t).exp();
-                v += e.re;
-                d += (e * p).re;
-                dd += (e * p * p).re;
+        let h = 0.02;
+        // The unit step's a_w (k = 1), its integral (k = 0) and rate (k = 2) at τ > 0.
+        let unit = |tau: f64, k: i32| -> f64 {
+            if tau <= 0.0 {
+                return 0.0;
             }
-            (h * v, h * d, h * dd)
+            pr.iter()
+                .map(|&(p, r)| match k {
+                    0 => (r * ((p * tau).exp() - 1.0) / p).re,
+                    1 => (r * (p * tau).exp()).re,
+                    _ => (r * p * (p * tau).exp()).re,
+                })
+                .sum()
+        };
+        let at = |t: f64| -> (f64, f64, f64) {
+            if !rise {
+                let dd: f64 = pr
+                    .iter()
+                    .map(|&(p, r)| (r * p * p * (p * t).exp()).re)
+                    .sum();
+                return (h * unit(t, 1), h * unit(t, 2), h * dd);
+            }
+            let g = |k: i32| h / (t2 - t1) * (unit(t - t1, k) - unit(t - t2, k));
+            (g(0), g(1), g(2))
         };
         let panels = 50_000;
         let w = j.duration / panels as f64;
@@ -232,13 +268,86 @@ fn a_step_s_dose_and_peak_meet_the_closed_form() {
             t -= d / dd;
         }
         let peak = at(t).0.abs().max(best);
+        // The running 1 s RMS: ∫ a_w² on a 0.1 ms grid, the window's largest sample, a
+        // parabola through it and its neighbours, and the window there integrated anew.
+        let cell = 1e-4;
+        let cells = (j.duration / cell).round() as usize;
+        let square = |t0: f64, len: f64| -> f64 {
+            gauss
+                .iter()
+                .map(|&(x, g)| 0.5 * len * g * at(t0 + 0.5 * len * (1.0 + x)).0.powi(2))
+                .sum()
+        };
+        let mut cum = vec![0.0; cells + 1];
+        for k in 0..cells {
+            cum[k + 1] = cum[k] + square(k as f64 * cell, cell);
+        }
+        let lag = (1.0 / cell).round() as usize;
+        let w_at = |k: usize| cum[k] - cum[k - lag];
+        let k_best = (lag..=cells)
+            .max_by(|&a, &b| w_at(a).total_cmp(&w_at(b)))
+            .unwrap();
+        let window = |t: f64| -> f64 {
+            // ∫_{t−1}^t a_w² from the grid's cumulative sums and two partial cells.
+            let part = |t: f64| {
+                let k = ((t / cell).floor() as usize).min(cells - 1);
+                cum[k] + square(k as f64 * cell, t - k as f64 * cell)
+            };
+            part(t) - part(t - 1.0)
+        };
+        let mtvv_want = if k_best > lag && k_best < cells {
+            let (w0, w1, w2) = (w_at(k_best - 1), w_at(k_best), w_at(k_best + 1));
+            let shift = 0.5 * (w0 - w2) / (w0 - 2.0 * w1 + w2);
+            window((k_best as f64 + shift) * cell).max(w1)
+        } else {
+            w_at(k_best)
+        }
+        .sqrt();
         let got_peak = m.crest_factor.unwrap() * m.acc_wk_rms.unwrap();
-        for (what, got, want) in [("vdv", m.vdv.unwrap(), vdv), ("peak", got_peak, peak)] {
+        eprintln!(
+            "{layout} rise {rise}: largest window ends at {:.4} s",
+            k_best as f64 * cell
+        );
+        for (what, got, want) in [
+            ("vdv", m.vdv.unwrap(), vdv),
+            ("peak", got_peak, peak),
+            ("mtvv", m.mtvv.unwrap(), mtvv_want),
+        ] {
             let err = (got / want - 1.0).abs();
             worst = worst.max(err);
-            eprintln!("{layout} {what}: {got} against {want} ({err:.1e})");
-            assert!(err <= 1e-9, "{layout} {what}: {got} against {want}");
+            eprintln!("{layout} rise {rise} {what}: {got} against {want} ({err:.1e})");
+            assert!(
+                err <= 1e-9,
+                "{layout} rise {rise} {what}: {got} against {want}"
+            );
         }
     }
-    eprintln!("vdv and peak |a_w| against the closed form: worst {worst:.2e}");
+    eprintln!("vdv, peak |a_w| and mtvv against the closed form: worst {worst:.2e}");
+}
+
+/// The filter keeps every point bounded: over a horizon of 1e308 s each law comes to rest
+/// and its comfort metrics are finite (the dose of the rest is zero: a_w vanishes at an
+/// equilibrium), and the running window holds one second of knots, not the horizon.
+#[test]
+fn comfort_runs_in_bounded_work() {
+    for law in [Law::Passive, Law::OnOff, Law::Skyhook] {
+        let mut j = comfortable(job("shen-isd", law, &[]));
+        let short = step_response(&j).unwrap().metrics;
+        j.duration = 1e308;
+        let m = respmap::step::step_metrics(&j).unwrap_or_else(|e| panic!("{law:?}: {e}"));
+        // The motion is over within 5 s: the dose and the largest window are the 5 s run's.
+        for (what, a, b) in [("vdv", m.vdv, short.vdv), ("mtvv", m.mtvv, short.mtvv)] {
+            let (a, b) = (a.unwrap(), b.unwrap());
+            assert!(
+                (a / b - 1.0).abs() <= 1e-6,
+                "{law:?} {what}: {a} against {b}"
+            );
+        }
+        // The RMS over 1e308 s vanishes (what is left is a_w's rounding at rest).
+        let (rms, short) = (m.acc_wk_rms.unwrap(), short.acc_wk_rms.unwrap());
+        assert!(
+            rms <= 1e-12 * short,
+            "{law:?}: {rms} over 1e308 s against {short} over 5 s"
+        );
+    }
 }

@@ -104,6 +104,7 @@ pub(crate) struct StepRows {
     lift_offs: Vec<Option<i64>>,
     acc_wk_rms: Vec<Option<f64>>,
     vdv: Vec<Option<f64>>,
+    mtvv: Vec<Option<f64>>,
     crest_factor: Vec<Option<f64>>,
     status: Vec<Option<String>>,
 }
@@ -123,6 +124,7 @@ impl StepRows {
             lift_offs: vec![],
             acc_wk_rms: vec![],
             vdv: vec![],
+            mtvv: vec![],
             crest_factor: vec![],
             status: vec![],
         }
@@ -145,6 +147,7 @@ impl StepRows {
                 self.lift_offs.push(m.lift_offs.map(|n| n as i64));
                 self.acc_wk_rms.push(m.acc_wk_rms);
                 self.vdv.push(m.vdv);
+                self.mtvv.push(m.mtvv);
                 self.crest_factor.push(m.crest_factor);
                 self.status.push(Some("ok".into()));
             }
@@ -160,6 +163,7 @@ impl StepRows {
                 self.lift_offs.push(None);
                 self.acc_wk_rms.push(None);
                 self.vdv.push(None);
+                self.mtvv.push(None);
                 self.crest_factor.push(None);
                 self.status.push(Some(why.to_string()));
             }
@@ -197,6 +201,7 @@ impl MapRows for StepRows {
         cols.push(Column::new("lift_offs", true, ColData::I64(r.lift_offs)));
         cols.push(Column::new("acc_wk_rms", true, ColData::F64(r.acc_wk_rms)));
         cols.push(Column::new("vdv", true, ColData::F64(r.vdv)));
+        cols.push(Column::new("mtvv", true, ColData::F64(r.mtvv)));
         cols.push(Column::new(
             "crest_factor",
             true,

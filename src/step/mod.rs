@@ -127,6 +127,9 @@ pub struct StepMetrics {
     pub crest_factor: Option<f64>,
     /// Vibration dose value (∫ a_w⁴ dt)^¼, m/s^1.75 (null without `comfort`).
     pub vdv: Option<f64>,
+    /// Maximum transient vibration value: the largest 1 s running RMS of a_w, m/s² (null
+    /// without `comfort`, or on a horizon shorter than the window).
+    pub mtvv: Option<f64>,
     pub switches: u64,
     pub sliding: u64,
     /// Entries into an end stop's region (null without stops).

@@ -35,6 +35,7 @@ use crate::control::Law;
 use crate::model::Param;
 
 mod build;
+mod comfort;
 mod delay;
 mod history;
 mod law;

@@ -301,16 +301,45 @@ impl Seg {
         }
     }
 
+    /// On a segment that decays to a constant (modal form, no ramp): a bound
+    /// B(τ) = |f_ss| + Σ |w_k| e^{Re λ_k τ} of |f| from τ on, and the slowest decay rate
+    /// σ = min |Re λ_k| among the exponentials that carry f, so that
+    /// |f(t)| ≤ |f_ss| + (B − |f_ss|) e^{−σ (t − τ)}. None where an exponential that carries
+    /// f does not decay.
+    pub(super) fn tail_size(&self, md: &Mode, f: usize, tau: f64) -> Option<(f64, f64)> {
+        let (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, yss, .. }) = (self, &md.repr) else {
+            return None;
+        };
+        if self.secular() {
+            return None;
+        }
+        let (mut b, mut sigma) = (self.particular(yss, f).0.abs(), f64::INFINITY);
+        for k in 0..*nh {
+            let q = bnd[f * nh + k][0];
+            if q == 0.0 {
+                continue;
+            }
+            let re = modal.lam[modal.half[k]].re;
+            if re >= 0.0 {
+                return None;
+            }
+            b += q * (re * tau).exp();
+            sigma = sigma.min(-re);
+        }
+        Some((b, sigma))
+    }
+
     /// Functional f's values at the nodes `ta + (p + x_j) h` of `panels` panels of length h
-    /// (x_j in [0, 1]), handed to `each` panel by panel. In the modal form the exponentials
-    /// advance by one factor per panel and take fixed node factors (complex products, no
-    /// exponential per node); the Taylor form evaluates each node.
+    /// (x_j in [0, 1]), handed to `each` panel by panel with f and f' at the panel's end. In
+    /// the modal form the exponentials advance by one factor per panel and take fixed node
+    /// factors (complex products, no exponential per node); the Taylor form evaluates each
+    /// node.
     pub(super) fn panel_values<const K: usize>(
         &self,
         (md, f): (&Mode, usize),
         (ta, h, panels): (f64, f64, usize),
         x: &[f64; K],
-        mut each: impl FnMut(&[f64; K]),
+        mut each: impl FnMut(&[f64; K], (f64, f64)),
     ) {
         let mut vals = [0.0; K];
         match (self, &md.repr) {
@@ -332,13 +361,16 @@ impl Seg {
                     for (j, v) in vals.iter_mut().enumerate() {
                         *v = c0 + c1 * (a + x[j] * h);
                     }
+                    let mut end = (c0 + c1 * (a + h), c1);
                     for (k, ek) in e.iter_mut().enumerate() {
                         for (v, nk) in vals.iter_mut().zip(&node[k]) {
                             *v += ek.re * nk.re - ek.im * nk.im;
                         }
                         *ek *= step[k];
+                        end.0 += ek.re;
+                        end.1 += ek.re * lam[k].re - ek.im * lam[k].im;
                     }
-                    each(&vals);
+                    each(&vals, end);
                 }
             }
             _ => {
@@ -347,7 +379,7 @@ impl Seg {
                     for (v, xj) in vals.iter_mut().zip(x) {
                         *v = self.eval(md, f, a + xj * h).0;
                     }
-                    each(&vals);
+                    each(&vals, self.eval(md, f, a + h));
                 }
             }
         }

@@ -3,6 +3,7 @@
 
 use faer::c64;
 
+use super::comfort::{aw_peak_between, dose_over, Mtvv};
 use super::mode::*;
 use super::segment::Seg;
 use super::{sign, RETIRE_MARGIN};
@@ -84,6 +85,7 @@ pub(super) struct Tracker {
     pub(super) aw: Option<usize>,
     pub(super) aw_peak: f64,
     pub(super) int_aw4: f64,
+    pub(super) mtvv: Mtvv,
     pub(super) settle: f64,
     pub(super) outside: bool,
     pub(super) scratch: Scratch,
@@ -116,6 +118,7 @@ impl Tracker {
             aw: None,
             aw_peak: 0.0,
             int_aw4: 0.0,
+            mtvv: Mtvv::default(),
             settle: 0.0,
             outside: false,
             scratch: Scratch::default(),
@@ -303,7 +306,7 @@ impl Tracker {
             *slot = slot.max(peak);
         }
         if let Some(f) = self.aw {
-            self.int_aw4 += fourth_power_integral(seg, md, f, ta, tb);
+            self.int_aw4 += dose_over(seg, md, f, (t0, ta, tb), self.int_aw4, &mut self.mtvv);
             if act.aw {
                 let peak = aw_peak_between(seg, md, f, decay, (ta, tb), (va, vb), self.aw_peak, t0);
                 self.aw_peak = self.aw_peak.max(peak);
@@ -445,127 +448,10 @@ impl Tracker {
         if let (Some(wk), Some(_)) = (m.acc_wk_rms, self.aw) {
             m.crest_factor = Some(self.aw_peak / wk);
             m.vdv = Some(self.int_aw4.max(0.0).powf(0.25));
+            m.mtvv = self.mtvv.value(t_end);
         }
     }
 }
 
 /// The most functionals whose squares are integrated (a, F_t, d, a_w).
 const MAX_SQUARES: usize = 4;
-/// Gauss–Legendre nodes and weights on [0, 1], eight points (exact for degree 15).
-const GAUSS_8: [(f64, f64); 8] = [
-    (0.019_855_071_751_231_856, 0.050_614_268_145_188_13),
-    (0.101_666_761_293_186_63, 0.111_190_517_226_687_24),
-    (0.237_233_795_041_835_5, 0.156_853_322_938_943_64),
-    (0.408_282_678_752_175_1, 0.181_341_891_689_181),
-    (1.0 - 0.408_282_678_752_175_1, 0.181_341_891_689_181),
-    (1.0 - 0.237_233_795_041_835_5, 0.156_853_322_938_943_64),
-    (1.0 - 0.101_666_761_293_186_63, 0.111_190_517_226_687_24),
-    (1.0 - 0.019_855_071_751_231_856, 0.050_614_268_145_188_13),
-];
-/// A quadrature panel spans at most this over the fastest rate that carries a_w: a⁴ then
-/// varies at most at 4 × 0.75 = 3 per panel, where eight Gauss points leave ~3e-11 of it.
-const PANEL_RATE: f64 = 0.75;
-/// Exponentials below this fraction of a_w's size do not set the panels (their share of
-/// ∫ a⁴ is below it).
-const PANEL_FLOOR: f64 = 1e-13;
-/// At most this many halvings look for a peak of |a_w| hidden between two probes.
-const PEAK_HALVINGS: u32 = 24;
-
-/// ∫ a_w⁴ over [τa, τb] of the segment: Gauss–Legendre on panels that resolve the fastest
-/// exponential a_w carries at τa (the Wk filter's 100 Hz ring after a switch, until it has
-/// decayed; the motion's own modes after that). a_w is analytic on the segment, so the
-/// panels converge at their full order.
-fn fourth_power_integral(seg: &Seg, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
-    let len = tb - ta;
-    if len <= 0.0 {
-        return 0.0;
-    }
-    let rate = seg.active_rate(md, f, ta, PANEL_FLOOR);
-    let panels = ((rate * len / PANEL_RATE).ceil() as usize).max(1);
-    let h = len / panels as f64;
-    let mut sum = 0.0;
-    seg.panel_values((md, f), (ta, h, panels), &GAUSS_8.map(|g| g.0), |vals| {
-        for (v, (_, w)) in vals.iter().zip(GAUSS_8) {
-            let v2 = v * v;
-            sum += w * v2 * v2;
-        }
-    });
-    sum * h
-}
-
-/// The largest |a_w| on [τa, τb] that can beat `best`: at a zero of its rate between the
-/// ends, or, where the ends' rates agree in sign but the cubic Hermite interpolant plus its
-/// error bound (max |f⁗| Δ⁴/384, modal form; else |f(τa)| + Δ max |f'|) could still exceed
-/// `best` (a fast ring the probe step does not resolve), in the halves of the interval.
-#[allow(clippy::too_many_arguments)]
-fn aw_peak_between(
-    seg: &Seg,
-    md: &Mode,
-    f: usize,
-    decay: Option<&[f64]>,
-    (ta, tb): (f64, f64),
-    (va, vb): (&[f64], &[f64]),
-    best: f64,
-    t0: f64,
-) -> f64 {
-    let df = f + 1;
-    let ends = |tau: f64| seg.eval(md, f, tau);
-    let (a, b) = ((va[f], va[df]), (vb[f], vb[df]));
-    peak_search(
-        seg,
-        md,
-        f,
-        decay,
-        (ta, a),
-        (tb, b),
-        best.max(b.0.abs()),
-        t0,
-        PEAK_HALVINGS,
-        &ends,
-    )
-}
-
-#[allow(clippy::too_many_arguments)]
-fn peak_search(
-    seg: &Seg,
-    md: &Mode,
-    f: usize,
-    decay: Option<&[f64]>,
-    (ta, a): (f64, (f64, f64)),
-    (tb, b): (f64, (f64, f64)),
-    best: f64,
-    t0: f64,
-    depth: u32,
-    at: &dyn Fn(f64) -> (f64, f64),
-) -> f64 {
-    let d = tb - ta;
-    if a.1 * b.1 < 0.0 {
-        let r = refine_root(
-            |tau| seg.eval(md, f + 1, tau),
-            ta,
-            tb,
-            sign(a.1),
-            (a.1, b.1),
-            t0,
-        );
-        return best.max(at(r).0.abs());
-    }
-    let m4 = decay
-        .and_then(|r| seg.fourth_bound(f, r))
-        .or_else(|| seg.fourth_bound_between(md, f, ta, tb));
-    let bound = match m4 {
-        Some(m4) => {
-            let (lo, hi) = hermite_range(a.0, b.0, a.1 * d, b.1 * d);
-            lo.abs().max(hi.abs()) + m4 * d.powi(4) / 384.0
-        }
-        None => a.0.abs().max(b.0.abs()) + d * seg.rate_bound(md, f, ta, tb),
-    };
-    if bound <= best * (1.0 + RETIRE_MARGIN) || depth == 0 || d <= f64::EPSILON * (t0 + tb).abs() {
-        return best;
-    }
-    let tm = ta + 0.5 * d;
-    let m = at(tm);
-    let best = best.max(m.0.abs());
-    let left = peak_search(seg, md, f, decay, (ta, a), (tm, m), best, t0, depth - 1, at);
-    peak_search(seg, md, f, decay, (tm, m), (tb, b), left, t0, depth - 1, at)
-}
