@@ -272,3 +272,26 @@ fn random_road_maps_repeat_to_the_byte() {
         files[0]
     );
 }
+
+/// A factor that starts a segment at zero carries its start value as an offset of the
+/// segment's form: on the ISO 8608 job's 2 cm stations that offset (4e-12, on a ramp whose
+/// own rounding estimate is 6e-15) once read as a crossing 37 ns before a station, a
+/// thousand times over (Zeno, a hole in the map). The point is a row now, and it meets the
+/// same point with b nudged by 1e-9 (a continuity check that shares nothing with the fix).
+#[test]
+fn an_offset_at_zero_on_an_iso8608_station_is_no_crossing() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/iso8608-zeno.toml");
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let t = respmap::report::parquet::read_parquet(&out.join("iso8608-zeno/time.parquet")).unwrap();
+    assert_eq!(str_col(&t, "status"), ["ok", "ok"]);
+    for m in ["acc_rms", "travel_rms", "tyre_force_rms"] {
+        let v = f64_col(&t, m);
+        let (a, b) = (v[0].unwrap(), v[1].unwrap());
+        let gap = (a / b - 1.0).abs();
+        eprintln!("{m}: {a} against the nudged point's {b} ({gap:.1e})");
+        assert!(gap <= 1e-7, "{m}: {a} against {b}");
+    }
+}

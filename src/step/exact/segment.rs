@@ -20,6 +20,10 @@ const ZERO_EXIT_HALVINGS: usize = 60;
 /// Rounding units of a ramp segment's value (its particular part plus its exponentials'
 /// bound) below which the value cannot tell a side of zero.
 const RAMP_NOISE_ULPS: f64 = 16.0;
+/// A factor that starts at zero (its value inside its sign tolerance) carries its start
+/// value as an offset of the segment's form: until it has moved this many times that far
+/// from zero, no side of zero can be told.
+const ZERO_START_OFFSET: f64 = 2.0;
 
 /// One segment's closed form: functional f at τ is `c0[f] + c1[f] τ + Σ_k Re(wh[f,k]
 /// e^{λ_k τ})` over the half spectrum (conjugate pairs once, doubled) in the modal form —
@@ -463,10 +467,14 @@ impl Seg {
         t0: f64,
     ) -> Option<f64> {
         let d = slope_of(md, f);
-        if at_zero && vb[f].abs() <= self.noise(f, tau_b) {
-            // Still within the rounding of zero at τb (a ramp segment cut short by a
-            // station): no side of zero can be told, so no crossing; the next segment
-            // takes the factor as zero again.
+        // The rounding of a factor that starts at zero: the ramp's own, and the offset the
+        // segment's form gives its start value (a state of absolute positions on a slope
+        // rounds a factor far beyond the ramp's ulps).
+        let floor = |tau: f64| self.noise(f, tau) + ZERO_START_OFFSET * va[f].abs();
+        if at_zero && vb[f].abs() <= floor(tau_b) {
+            // Still within the rounding of zero at τb (a segment cut short by a station):
+            // no side of zero can be told, so no crossing; the next segment takes the
+            // factor as zero again.
             return None;
         }
         if at_zero && vb[f] * label <= 0.0 {
@@ -479,7 +487,7 @@ impl Seg {
             for _ in 0..ZERO_EXIT_HALVINGS {
                 let tau = tau_a + 0.5 * (prev.0 - tau_a);
                 let (v, _) = self.eval(md, f, tau);
-                if v * label > self.noise(f, tau) {
+                if v * label > floor(tau) {
                     let x0 = tau + (prev.0 - tau) * v / (v - prev.1);
                     return Some(refine_root_from(
                         |tau| self.eval(md, f, tau),
