@@ -130,19 +130,9 @@ pub fn run_random(plan: &Plan, p: &Point, roads: &[Arc<ProfileRoad>]) -> Option<
             m.tyre_force_rms / load,
         ]);
     }
-    let k = runs.len() as f64;
-    let mean: [f64; 5] = std::array::from_fn(|i| runs.iter().map(|r| r[i]).sum::<f64>() / k);
-    let spread: [f64; 5] = std::array::from_fn(|i| {
-        if runs.len() < 2 {
-            return 0.0;
-        }
-        (runs.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (k - 1.0)).sqrt()
-    });
-    if mean.iter().chain(&spread).all(|v| v.is_finite()) {
-        Some(Ok(RandomMetrics {
-            mean: RmsMetrics::from_values(mean),
-            spread: RmsMetrics::from_values(spread),
-        }))
+    let metrics = RandomMetrics::from_runs(&runs);
+    if metrics.all_finite() {
+        Some(Ok(metrics))
     } else {
         Some(Err(PointError::NonFinite))
     }

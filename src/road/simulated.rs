@@ -243,6 +243,32 @@ pub struct RandomMetrics {
     pub spread: RmsMetrics,
 }
 
+impl RandomMetrics {
+    /// The mean over the realisations and the sample standard deviation (0 for one) of each
+    /// of the five values (`RmsMetrics::from_values` order).
+    pub fn from_runs(runs: &[[f64; 5]]) -> RandomMetrics {
+        let k = runs.len() as f64;
+        let mean: [f64; 5] = std::array::from_fn(|i| runs.iter().map(|r| r[i]).sum::<f64>() / k);
+        let spread: [f64; 5] = std::array::from_fn(|i| {
+            if runs.len() < 2 {
+                return 0.0;
+            }
+            (runs.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (k - 1.0)).sqrt()
+        });
+        RandomMetrics {
+            mean: RmsMetrics::from_values(mean),
+            spread: RmsMetrics::from_values(spread),
+        }
+    }
+
+    /// Every mean and spread is finite.
+    pub fn all_finite(&self) -> bool {
+        [&self.mean, &self.spread]
+            .iter()
+            .all(|m| m.values().iter().all(|v| v.is_finite()))
+    }
+}
+
 /// Simulates one point on every profile and averages. `law` passive uses c; on-off switches
 /// between c_min and c_max on z_s' (z_s' − z_u') (the suspension sensor).
 pub fn random_response(
@@ -304,16 +330,5 @@ pub fn random_response(
             [r[0], r[1], r[2], r[3], r[3] / load]
         })
         .collect();
-    let k = runs.len() as f64;
-    let mean: [f64; 5] = std::array::from_fn(|i| runs.iter().map(|r| r[i]).sum::<f64>() / k);
-    let spread: [f64; 5] = std::array::from_fn(|i| {
-        if runs.len() < 2 {
-            return 0.0;
-        }
-        (runs.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (k - 1.0)).sqrt()
-    });
-    Ok(RandomMetrics {
-        mean: RmsMetrics::from_values(mean),
-        spread: RmsMetrics::from_values(spread),
-    })
+    Ok(RandomMetrics::from_runs(&runs))
 }
