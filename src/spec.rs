@@ -193,6 +193,11 @@ pub struct FrequencySpec {
     pub spacing: Option<String>,
     /// Also write `frequency_curves.parquet`.
     pub curves: Option<bool>,
+    /// "linear" (the passive system's transfer functions) | "periodic" (the steady states
+    /// of the point's own law under a sine road).
+    pub method: Option<String>,
+    /// The periodic method's sine amplitude, m.
+    pub amplitude: Option<f64>,
 }
 
 impl ModelSpec {

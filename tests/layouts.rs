@@ -174,7 +174,13 @@ fn own_parameter_names_are_values_columns_and_sweep_axes() {
     let t = respmap::report::parquet::read_parquet(&out.join("n/time.parquet")).unwrap();
     let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
     let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
-    let last = Param::ALL[Param::ALL.len() - 1].name();
+    // The last model parameter of a time map (the periodic job's amplitude is only in its
+    // own files).
+    let last = Param::ALL
+        .iter()
+        .rfind(|p| **p != Param::Amplitude)
+        .unwrap()
+        .name();
     assert_eq!((at(last) + 1, at(last) + 2), (at("bc"), at("kc")));
     let col = |n: &str| format!("{:?}", t.columns[at(n)].data);
     // Rows: (bc 220, custom), (bc 220, preset), (bc 500, custom), (bc 500, preset).

@@ -16,6 +16,7 @@ mod fuzz;
 mod laws;
 mod layouts;
 mod newcomer;
+mod periodic;
 mod physics;
 mod profiles;
 mod road;

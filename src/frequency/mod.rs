@@ -18,6 +18,7 @@ use crate::numerics::{row_major, Modal, ModalError};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
 mod peaks;
+pub mod periodic;
 mod poles;
 
 use peaks::{local_maxima, refine_max, weighted_sum};
@@ -31,9 +32,21 @@ const OSCILLATORY: f64 = 1e-12;
 
 pub const OUTPUTS: [&str; 4] = crate::columns::FREQUENCY_OUTPUTS;
 
+/// How the frequency job finds a point's response.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum FreqMethod {
+    /// The passive linear system at the damper value c (transfer functions).
+    #[default]
+    Linear,
+    /// The periodic steady state of the point's own law under a sine road of the point's
+    /// `amplitude` ([`periodic`]).
+    Periodic,
+}
+
 /// The frequency grid of a spec, Hz.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FreqGrid {
+    pub method: FreqMethod,
     pub hz: Vec<f64>,
     pub log: bool,
     pub curves: bool,
@@ -69,6 +82,7 @@ impl FreqGrid {
             .collect();
         let w = hz.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect();
         FreqGrid {
+            method: FreqMethod::Linear,
             hz,
             log,
             curves,
@@ -85,16 +99,21 @@ pub struct FreqMetrics {
     pub peak: [f64; 4],
     pub peak_freq: [f64; 4],
     pub band_rms: [f64; 4],
-    /// Natural frequencies (Hz) and damping ratios, sorted by frequency.
+    /// Natural frequencies (Hz) and damping ratios, sorted by frequency (linear job).
     pub modal_freq: Vec<f64>,
     pub modal_damping: Vec<f64>,
+    /// Frequencies of the grid without an attracting period-1 orbit (periodic job).
+    pub non_periodic: Option<u64>,
 }
 
-/// Gains and phases (rad) on the grid, per output.
+/// Gains and phases (rad) on the grid, per output; the periodic job adds the half
+/// peak-to-peak gains and whether each frequency's motion is a period-1 orbit.
 #[derive(Clone, Debug, Default)]
 pub struct Curves {
     pub gain: [Vec<f64>; 4],
     pub phase: [Vec<f64>; 4],
+    pub p2p: Option<[Vec<f64>; 4]>,
+    pub periodic: Option<Vec<bool>>,
 }
 
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -252,6 +271,8 @@ pub fn frequency_response(
     let curves = curves.then(|| Curves {
         gain: sq.clone().map(|g| g.into_iter().map(f64::sqrt).collect()),
         phase: phase.clone(),
+        p2p: None,
+        periodic: None,
     });
     Ok((m, curves))
 }

@@ -63,8 +63,8 @@ pub fn schema_of(plan: &Plan, stem: &str) -> Vec<Column> {
     match JobKind::from_stem(stem).expect("stems come from JobKind") {
         JobKind::Time if plan.random_time.is_some() => RandomRows::new(&own).take_columns(),
         JobKind::Time => StepRows::new(&own).take_columns(),
-        JobKind::Frequency => FreqRows::new(&own).take_columns(),
-        JobKind::FrequencyCurves => CurveRows::default().take_columns(),
+        JobKind::Frequency => FreqRows::new(&own, plan.periodic()).take_columns(),
+        JobKind::FrequencyCurves => CurveRows::new(plan.periodic()).take_columns(),
         JobKind::Rms => RmsRows::new(&own).take_columns(),
     }
 }

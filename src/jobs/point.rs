@@ -1,8 +1,11 @@
 //! One grid point's jobs: each runs the physics of the point and turns a failure, or a
 //! non-finite metric, into the reason that becomes the row's status.
 
-use crate::frequency::{frequency_response, Curves, FreqError, FreqMetrics, FreqScratch};
-use crate::model::PhysicsError;
+use crate::frequency::periodic::periodic_response;
+use crate::frequency::{
+    frequency_response, Curves, FreqError, FreqMethod, FreqMetrics, FreqScratch,
+};
+use crate::model::{Param, PhysicsError};
 use crate::plan::{Plan, Point};
 use crate::road::rms::{rms_response, RmsError, RmsMetrics};
 use std::sync::Arc;
@@ -62,12 +65,25 @@ pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
 /// The frequency job's outcome at one point.
 pub type FreqResult = std::result::Result<(FreqMetrics, Option<Curves>), PointError>;
 
-/// Runs the frequency job of one point (the passive linear system with damper value c).
+/// Runs the frequency job of one point: the passive linear system with damper value c, or
+/// the periodic steady states of its own law under a sine road of its amplitude.
 pub fn run_frequency(plan: &Plan, p: &Point, scratch: &mut FreqScratch) -> Option<FreqResult> {
     let grid = plan.frequency.as_ref()?;
     let layout = plan.layout(&p.layout);
-    let r =
-        frequency_response(layout, &p.values, grid, grid.curves, scratch).map_err(PointError::from);
+    let r = match grid.method {
+        FreqMethod::Linear => frequency_response(layout, &p.values, grid, grid.curves, scratch)
+            .map_err(PointError::from),
+        FreqMethod::Periodic => {
+            let mut job = plan.job(p);
+            job.height = p.values[Param::Amplitude.index()];
+            job.comfort = false;
+            job.record_from = 0.0;
+            job.road = RoadShape::Sine {
+                frequency: grid.hz[0],
+            };
+            periodic_response(&job, grid, grid.curves).map_err(PointError::from)
+        }
+    };
     Some(r.and_then(|(m, c)| {
         let finite = m
             .peak

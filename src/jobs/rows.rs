@@ -28,6 +28,9 @@ pub(crate) struct PointCols {
     law: Vec<Option<String>>,
     sensor: Vec<Option<String>>,
     params: Vec<Vec<Option<f64>>>,
+    /// The parameters with a column: all but the periodic job's amplitude, which only its
+    /// files have.
+    list: Vec<Param>,
     /// A custom network's own parameters, by name (after the model parameters).
     own: Vec<(String, Vec<Option<f64>>)>,
 }
@@ -39,12 +42,22 @@ pub(crate) fn own_names(plan: &Plan) -> Vec<String> {
 
 impl PointCols {
     pub(crate) fn new(own: &[String]) -> PointCols {
+        PointCols::with(own, false)
+    }
+
+    /// With the `amplitude` column (the periodic frequency job's files) or without.
+    pub(crate) fn with(own: &[String], amplitude: bool) -> PointCols {
+        let list: Vec<Param> = Param::ALL
+            .into_iter()
+            .filter(|&p| amplitude || p != Param::Amplitude)
+            .collect();
         PointCols {
             point: vec![],
             layout: vec![],
             law: vec![],
             sensor: vec![],
-            params: vec![vec![]; Param::ALL.len()],
+            params: vec![vec![]; list.len()],
+            list,
             own: own.iter().map(|n| (n.clone(), vec![])).collect(),
         }
     }
@@ -68,8 +81,8 @@ impl PointCols {
         let sensed = p.law == crate::control::Law::OnOff;
         self.sensor
             .push(sensed.then(|| p.sensor.name().to_string()));
-        for (k, param) in Param::ALL.iter().enumerate() {
-            self.params[k].push(uses(*param).then_some(p.values[param.index()]));
+        for (col, param) in self.params.iter_mut().zip(&self.list) {
+            col.push(uses(*param).then_some(p.values[param.index()]));
         }
     }
 
@@ -80,7 +93,7 @@ impl PointCols {
             Column::new("law", false, ColData::Str(self.law)),
             Column::new("sensor", true, ColData::Str(self.sensor)),
         ];
-        for (p, v) in Param::ALL.iter().zip(self.params) {
+        for (p, v) in self.list.iter().zip(self.params) {
             cols.push(Column::new(p.name(), true, ColData::F64(v)));
         }
         for (name, v) in self.own {
@@ -212,22 +225,27 @@ impl MapRows for StepRows {
     }
 }
 
-/// Column buffers of the frequency-domain map.
+/// Column buffers of the frequency-domain map: the linear job's modal table, or the
+/// periodic job's count of frequencies without a period-1 orbit.
 pub(crate) struct FreqRows {
     pts: PointCols,
+    periodic: bool,
     metrics: Vec<Vec<Option<f64>>>,
     modal_freq: Vec<Vec<f64>>,
     modal_damping: Vec<Vec<f64>>,
+    non_periodic: Vec<Option<i64>>,
     status: Vec<Option<String>>,
 }
 
 impl FreqRows {
-    pub(crate) fn new(own: &[String]) -> FreqRows {
+    pub(crate) fn new(own: &[String], periodic: bool) -> FreqRows {
         FreqRows {
-            pts: PointCols::new(own),
+            pts: PointCols::with(own, periodic),
+            periodic,
             metrics: vec![vec![]; 3 * OUTPUTS.len()],
             modal_freq: vec![],
             modal_damping: vec![],
+            non_periodic: vec![],
             status: vec![],
         }
     }
@@ -248,6 +266,7 @@ impl FreqRows {
                 }
                 self.modal_freq.push(m.modal_freq);
                 self.modal_damping.push(m.modal_damping);
+                self.non_periodic.push(m.non_periodic.map(|n| n as i64));
                 self.status.push(Some("ok".into()));
             }
             Err(why) => {
@@ -256,6 +275,7 @@ impl FreqRows {
                 }
                 self.modal_freq.push(vec![]);
                 self.modal_damping.push(vec![]);
+                self.non_periodic.push(None);
                 self.status.push(Some(why.to_string()));
             }
         }
@@ -269,7 +289,7 @@ impl MapRows for FreqRows {
 
     fn take_columns(&mut self) -> Vec<Column> {
         let own = self.pts.own_names();
-        let r = std::mem::replace(self, FreqRows::new(&own));
+        let r = std::mem::replace(self, FreqRows::new(&own, self.periodic));
         let mut cols = r.pts.into_columns();
         let mut metrics = r.metrics.into_iter();
         for o in OUTPUTS {
@@ -278,31 +298,50 @@ impl MapRows for FreqRows {
                 cols.push(Column::new(&format!("{o}_{suffix}"), true, ColData::F64(v)));
             }
         }
-        cols.push(Column::new(
-            "modal_freq",
-            false,
-            ColData::ListF64(r.modal_freq),
-        ));
-        cols.push(Column::new(
-            "modal_damping",
-            false,
-            ColData::ListF64(r.modal_damping),
-        ));
+        if r.periodic {
+            cols.push(Column::new(
+                "non_periodic",
+                true,
+                ColData::I64(r.non_periodic),
+            ));
+        } else {
+            cols.push(Column::new(
+                "modal_freq",
+                false,
+                ColData::ListF64(r.modal_freq),
+            ));
+            cols.push(Column::new(
+                "modal_damping",
+                false,
+                ColData::ListF64(r.modal_damping),
+            ));
+        }
         cols.push(Column::new("status", false, ColData::Str(r.status)));
         cols
     }
 }
 
-/// Long-format curve rows: (point, freq) then gains and phases per output.
+/// Long-format curve rows: (point, freq) then gains and phases per output; the periodic
+/// job adds the half peak-to-peak gains and whether the motion is a period-1 orbit.
 #[derive(Default)]
 pub(crate) struct CurveRows {
+    periodic: bool,
     point: Vec<u64>,
     freq: Vec<Option<f64>>,
     gain: [Vec<Option<f64>>; 4],
     phase: [Vec<Option<f64>>; 4],
+    p2p: [Vec<Option<f64>>; 4],
+    is_periodic: Vec<Option<bool>>,
 }
 
 impl CurveRows {
+    pub(crate) fn new(periodic: bool) -> CurveRows {
+        CurveRows {
+            periodic,
+            ..Default::default()
+        }
+    }
+
     pub(crate) fn push(&mut self, hz: &[f64], p: &Point, c: &Curves) {
         for (i, f) in hz.iter().enumerate() {
             self.point.push(p.index);
@@ -310,6 +349,12 @@ impl CurveRows {
             for o in 0..OUTPUTS.len() {
                 self.gain[o].push(Some(c.gain[o][i]));
                 self.phase[o].push(Some(c.phase[o][i]));
+                if let Some(p2p) = &c.p2p {
+                    self.p2p[o].push(Some(p2p[o][i]));
+                }
+            }
+            if let Some(per) = &c.periodic {
+                self.is_periodic.push(Some(per[i]));
             }
         }
     }
@@ -321,7 +366,7 @@ impl MapRows for CurveRows {
     }
 
     fn take_columns(&mut self) -> Vec<Column> {
-        let r = std::mem::take(self);
+        let r = std::mem::replace(self, CurveRows::new(self.periodic));
         let mut cols = vec![
             Column::new("point", false, ColData::U64(r.point)),
             Column::new("freq", false, ColData::F64(r.freq)),
@@ -331,6 +376,16 @@ impl MapRows for CurveRows {
         }
         for (o, v) in OUTPUTS.iter().zip(r.phase) {
             cols.push(Column::new(&format!("{o}_phase"), false, ColData::F64(v)));
+        }
+        if r.periodic {
+            for (o, v) in OUTPUTS.iter().zip(r.p2p) {
+                cols.push(Column::new(
+                    &format!("{o}_p2p_gain"),
+                    false,
+                    ColData::F64(v),
+                ));
+            }
+            cols.push(Column::new("periodic", false, ColData::Bool(r.is_periodic)));
         }
         cols
     }

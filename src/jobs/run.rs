@@ -260,8 +260,8 @@ pub fn run_range(
     let Shared { wk, roads } = shared;
     let mut sink = Sink {
         step: StepRows::new(&own_names(plan)),
-        freq: FreqRows::new(&own_names(plan)),
-        curves: CurveRows::default(),
+        freq: FreqRows::new(&own_names(plan), plan.periodic()),
+        curves: CurveRows::new(plan.periodic()),
         rms: RmsRows::new(&own_names(plan)),
         random: RandomRows::new(&own_names(plan)),
         step_w: step_w.as_mut(),

@@ -64,6 +64,9 @@ pub enum Param {
     KStop,
     /// 1 where the tyre can leave the road (`[model] tyre_lift_off = true`), else 0.
     LiftOff,
+    /// The periodic frequency job's sine amplitude A, m (`[frequency] amplitude`; the
+    /// column and axis `amplitude`, in that job's files only).
+    Amplitude,
 }
 
 /// What a parameter measures; decides its validation and unit.
@@ -111,7 +114,7 @@ impl Quantity {
 }
 
 impl Param {
-    pub const ALL: [Param; 22] = [
+    pub const ALL: [Param; 23] = [
         Param::Ms,
         Param::Mu,
         Param::Kt,
@@ -134,6 +137,7 @@ impl Param {
         Param::StopGap,
         Param::KStop,
         Param::LiftOff,
+        Param::Amplitude,
     ];
 
     pub fn name(self) -> &'static str {
@@ -160,6 +164,7 @@ impl Param {
             Param::StopGap => "stop_gap",
             Param::KStop => "k_stop",
             Param::LiftOff => "tyre_lift_off",
+            Param::Amplitude => "amplitude",
         }
     }
 
@@ -201,6 +206,8 @@ impl Param {
             Param::KStop => 1e6,
             // The tyre holds on: the seed's model.
             Param::LiftOff => 0.0,
+            // 1 cm, the shared reference's periodic case.
+            Param::Amplitude => 0.01,
         }
     }
 
@@ -231,7 +238,7 @@ impl Param {
             Param::Delay => Quantity::Time,
             Param::ReboundRatio => Quantity::Factor,
             Param::Speed | Param::ProfileSpeed => Quantity::Speed,
-            Param::Length => Quantity::Length,
+            Param::Length | Param::Amplitude => Quantity::Length,
             Param::StopGap => Quantity::Clearance,
             Param::KStop => Quantity::Stiffness,
             Param::LiftOff => Quantity::Switch,

@@ -201,6 +201,37 @@ pub fn small_inverse<T: Scalar>(a: &[T], n: usize) -> Option<Vec<T>> {
     Some((0..n * n).map(|q| t[(q / n) * w + n + q % n]).collect())
 }
 
+/// The scaled argument's 1-norm bound of [`expm`] and its Taylor degree: the truncation is
+/// below 0.5¹⁹/19! ≈ 1.6e-23 of the norm, far under rounding.
+const EXPM_SCALED: f64 = 0.5;
+const EXPM_DEGREE: usize = 18;
+
+/// e^{A t} of a small row-major n × n matrix: the Taylor series of A t / 2^s (scaled to a
+/// 1-norm of at most 1/2), squared s times. Tested against faer's eigendecomposition.
+pub fn expm(a: &[f64], n: usize, t: f64) -> Vec<f64> {
+    let norm = (0..n)
+        .map(|j| (0..n).map(|i| a[i * n + j].abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+        * t.abs();
+    let s = if norm > EXPM_SCALED {
+        (norm / EXPM_SCALED).log2().ceil() as i32
+    } else {
+        0
+    };
+    let h = t / 2f64.powi(s);
+    let x = Dense::from_fn(n, n, |i, j| a[i * n + j] * h);
+    // Horner: I + X (I + X/2 (I + X/3 (…))).
+    let eye = Dense::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 });
+    let mut e = eye.clone();
+    for k in (1..=EXPM_DEGREE).rev() {
+        e = eye.clone().add_scaled(1.0 / k as f64, &x.mul(&e));
+    }
+    for _ in 0..s {
+        e = e.mul(&e);
+    }
+    e.d
+}
+
 /// A small row-major matrix for the reduction's products: plain loops in a fixed order,
 /// which at these sizes beat a general matrix library's set-up many times over.
 #[derive(Clone, Debug)]

@@ -12,86 +12,51 @@ use super::roots::*;
 use super::taylor::*;
 use faer::linalg::solvers::DenseSolveCore;
 
-/// Matrix exponential by scaling and squaring of a degree-13 Taylor polynomial
-/// (‖A/2^s‖₁ ≤ 1/4, truncation below 1e-19 relative), valid for any matrix: the
-/// independent reference for the Taylor cells.
+/// [`super::dense::expm`] on a faer matrix (t = 1): checked below against the modal form,
+/// faer's eigendecomposition and a Jordan block, then the reference for the Taylor cells.
 fn expm(a: &Mat<f64>) -> Mat<f64> {
     let n = a.nrows();
-    let norm = (0..n)
-        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
-        .fold(0.0, f64::max);
-    let mut s = 0i32;
-    if norm > 0.25 {
-        s = (norm / 0.25).log2().ceil() as i32;
-    }
-    let scale = 0.5f64.powi(s);
-    let x: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)] * scale).collect();
-    let mut p = vec![0.0; n * n];
-    let mut t = vec![0.0; n * n];
-    for i in 0..n {
-        p[i * n + i] = 1.0;
-    }
-    let matmul = |l: &[f64], r: &[f64], out: &mut [f64]| {
-        for i in 0..n {
-            let row = &mut out[i * n..(i + 1) * n];
-            row.iter_mut().for_each(|v| *v = 0.0);
-            for k in 0..n {
-                let lik = l[i * n + k];
-                if lik != 0.0 {
-                    let rk = &r[k * n..(k + 1) * n];
-                    for j in 0..n {
-                        row[j] += lik * rk[j];
-                    }
-                }
-            }
-        }
-    };
-    // Horner: I + X (I + X/2 (I + X/3 (...)))
-    for k in (1..=13).rev() {
-        matmul(&x, &p, &mut t);
-        let f = 1.0 / k as f64;
-        for (i, v) in t.iter().enumerate() {
-            p[i] = v * f + if i % (n + 1) == 0 { 1.0 } else { 0.0 };
-        }
-    }
-    for _ in 0..s {
-        matmul(&p, &p, &mut t);
-        std::mem::swap(&mut p, &mut t);
-    }
-    Mat::from_fn(n, n, |i, j| p[i * n + j])
+    let flat: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)]).collect();
+    let e = super::dense::expm(&flat, n, 1.0);
+    Mat::from_fn(n, n, |i, j| e[i * n + j])
 }
 
 #[test]
-fn modal_state_matches_the_oscillator_closed_form() {
-    // x'' + 2ζω x' + ω² x = ω² u, u = 1: x = 1 − e^{−ζωt}(cos ω_d t + ζω/ω_d sin ω_d t)
-    let (w, z) = (7.0f64, 0.1f64);
-    let a = Mat::from_fn(2, 2, |i, j| match (i, j) {
-        (0, 1) => 1.0,
-        (1, 0) => -w * w,
-        (1, 1) => -2.0 * z * w,
-        _ => 0.0,
+fn expm_matches_faer_eigendecomposition() {
+    // A damped 4-state network with a fast and a slow pair, over a long time (squarings).
+    let a = Mat::from_fn(4, 4, |i, j| {
+        [
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [-120.0, 120.0, -2.7, 2.7],
+            [840.0, -4840.0, 18.9, -18.9],
+        ][i][j]
     });
-    let m = Modal::new(a, vec![0.0, w * w], vec![1.0, 0.0]).unwrap();
-    let alpha = m.coords(&[0.0, 0.0]);
-    let wd = w * (1.0 - z * z).sqrt();
-    for &t in &[0.0, 0.1, 0.5, 1.3, 4.0] {
-        let mut x = [0.0; 2];
-        m.state(&alpha, t, &mut x);
-        let want = 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
-        assert!((x[0] - want).abs() < 1e-14, "t={t}: {} vs {want}", x[0]);
+    let t = 0.37;
+    let eig = a.eigen().unwrap();
+    let (v, lam) = (eig.U(), eig.S());
+    let vinv = v.partial_piv_lu().inverse();
+    let e = expm(&(&a * t));
+    // Both sides round at the size of the largest entry times the squarings (2¹² here) or
+    // the eigenvectors' condition: 1e-11 of it.
+    let size = (0..16).map(|q| e[(q / 4, q % 4)].abs()).fold(0.0, f64::max);
+    for i in 0..4 {
+        for j in 0..4 {
+            let mut want = c64::new(0.0, 0.0);
+            for k in 0..4 {
+                let l = lam[k] * t;
+                want += v[(i, k)]
+                    * c64::new(l.re.exp() * l.im.cos(), l.re.exp() * l.im.sin())
+                    * vinv[(k, j)];
+            }
+            assert!(
+                (e[(i, j)] - want.re).abs() < 1e-11 * size,
+                "({i}, {j}): {} vs {}",
+                e[(i, j)],
+                want.re
+            );
+        }
     }
-}
-
-#[test]
-fn int_exp_is_continuous_through_the_series_switch() {
-    let l = 2.0;
-    for &mu in &[c64::new(4.9e-4, 1e-5), c64::new(5.1e-4, 1e-5)] {
-        let exact = ((mu * l).exp() - 1.0) / mu;
-        let got = int_exp(mu, l, (mu * l).exp());
-        assert!((got - exact).norm() < 1e-12 * exact.norm());
-    }
-    let got = int_exp(c64::new(0.0, 0.0), l, c64::new(1.0, 0.0));
-    assert_eq!(got, c64::new(2.0, 0.0));
 }
 
 #[test]

@@ -16,6 +16,7 @@ pub mod cost;
 pub mod defaults;
 mod display;
 mod network;
+mod periodic;
 pub mod profile;
 mod reads;
 mod road;
@@ -131,6 +132,9 @@ impl Plan {
         if spec.model.tyre_lift_off == Some(true) {
             values[Param::LiftOff.index()] = 1.0;
         }
+        if let Some(a) = spec.frequency.as_ref().and_then(|f| f.amplitude) {
+            values[Param::Amplitude.index()] = a;
+        }
         if let Some(d) = spec.control.delay {
             check_value("control.delay", Param::Delay, d)?;
             values[Param::Delay.index()] = d;
@@ -210,6 +214,7 @@ impl Plan {
             own,
             layouts,
         };
+        periodic::check_periodic(&plan)?;
         check_delay(&plan, spec.control.delay.is_some())?;
         check_rebound(&plan)?;
         plan.stops = check_struts(&plan, &spec.model)?;
@@ -323,9 +328,13 @@ impl Plan {
     }
 
     /// Whether parameter `p` matters to the frequency job at `pt`: the passive linear
-    /// system uses c as the controlled damper's value whatever the law.
+    /// system uses c as the controlled damper's value whatever the law; the periodic job
+    /// reads what the law and the strut read.
     pub fn uses_frequency(&self, pt: &Point, p: Param) -> bool {
-        !p.is_law_param() && self.layout(&pt.layout).uses(p)
+        if self.periodic() {
+            return self.uses_periodic(pt, p);
+        }
+        p != Param::Amplitude && !p.is_law_param() && self.layout(&pt.layout).uses(p)
     }
 
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
@@ -529,7 +538,7 @@ fn check_delay(plan: &Plan, set: bool) -> Result<()> {
             ),
         ));
     }
-    if !(plan.time || plan.random_time.is_some()) {
+    if !(plan.time || plan.random_time.is_some() || plan.periodic()) {
         return Err(key_err(
             key,
             "applies to the time job (the frequency and [rms] jobs take the ideal damper); add a [time] table or remove it",
@@ -558,11 +567,11 @@ fn check_rebound(plan: &Plan) -> Result<()> {
     } else {
         "model.rebound_ratio"
     };
-    let time = plan.time || plan.random_time.is_some();
-    if plan.frequency.is_some() || plan.rms.is_some() || !time {
+    let time = plan.time || plan.random_time.is_some() || plan.periodic();
+    if plan.linear_frequency() || plan.rms.is_some() || !time {
         return Err(key_err(
             key,
-            "applies to the time job; the frequency and [rms] jobs are linear in a symmetric damper, so set 1 or drop those jobs",
+            "applies to the time job and the periodic frequency job; the linear frequency and [rms] jobs are linear in a symmetric damper, so set 1 or drop those jobs",
         ));
     }
     Ok(())
@@ -605,14 +614,14 @@ fn check_struts(plan: &Plan, model: &crate::spec::ModelSpec) -> Result<bool> {
             .iter()
             .any(|a| matches!(&a.values, AxisValues::Param(Param::LiftOff, v) if v.contains(&1.0)));
     let stops = gap.is_some();
-    let time = plan.time || plan.random_time.is_some();
-    if (stops || lifts) && (plan.frequency.is_some() || plan.rms.is_some() || !time) {
+    let time = plan.time || plan.random_time.is_some() || plan.periodic();
+    if (stops || lifts) && (plan.linear_frequency() || plan.rms.is_some() || !time) {
         let key = gap
             .or(lift_key)
             .unwrap_or_else(|| "model.tyre_lift_off".into());
         return Err(key_err(
             &key,
-            "applies to the time job; the frequency and [rms] jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
+            "applies to the time job and the periodic frequency job; the linear frequency and [rms] jobs are linear (no stops, the tyre always on the road), so drop those tables or run them from a spec without it",
         ));
     }
     Ok(stops)

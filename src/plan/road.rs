@@ -93,13 +93,15 @@ pub(super) fn check_frequency(f: &crate::spec::FrequencySpec) -> Result<FreqGrid
             format!("{points} frequencies per point is more than 10⁷; use fewer"),
         ));
     }
-    Ok(FreqGrid::new(
+    let mut grid = FreqGrid::new(
         f_min,
         f_max,
         points as usize,
         log,
         f.curves.unwrap_or(false),
-    ))
+    );
+    grid.method = super::periodic::check_method(f)?;
+    Ok(grid)
 }
 
 /// The `[road]` table, checked: the deterministic road's height and shape, the ISO 8608

@@ -156,6 +156,7 @@ fn show(map: &MapFile, c: &Column, r: usize) -> Option<String> {
         ColData::I64(v) => v[r]?.to_string(),
         ColData::F64(v) => map.units.with_unit(&c.name, v[r]?),
         ColData::Str(v) => v[r].clone()?,
+        ColData::Bool(v) => v[r]?.to_string(),
         ColData::ListF64(v) => {
             let parts: Vec<String> = v[r].iter().map(|x| num(*x)).collect();
             format!("[{}]", parts.join(", "))

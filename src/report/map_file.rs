@@ -32,6 +32,7 @@ pub fn cell(c: &Column, row: usize) -> Cell {
         ColData::I64(v) => v[row].map_or(Cell::Null, |x| Cell::Num(x as f64)),
         ColData::F64(v) => v[row].map_or(Cell::Null, Cell::Num),
         ColData::Str(v) => v[row].clone().map_or(Cell::Null, Cell::Text),
+        ColData::Bool(v) => v[row].map_or(Cell::Null, |b| Cell::Text(b.to_string())),
         ColData::ListF64(_) => Cell::Null,
     }
 }

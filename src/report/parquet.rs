@@ -8,7 +8,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use parquet::basic::{Compression, ZstdLevel};
-use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
+use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::reader::{FileReader, SerializedFileReader};
@@ -26,6 +26,7 @@ pub enum ColData {
     I64(Vec<Option<i64>>),
     F64(Vec<Option<f64>>),
     Str(Vec<Option<String>>),
+    Bool(Vec<Option<bool>>),
     /// A list of doubles per row (Parquet LIST; an empty list for a failed row).
     ListF64(Vec<Vec<f64>>),
 }
@@ -58,6 +59,7 @@ impl Column {
             ColData::I64(_) => "int64 {}",
             ColData::F64(_) => "double {}",
             ColData::Str(_) => "binary {} (STRING)",
+            ColData::Bool(_) => "boolean {}",
             ColData::ListF64(_) => {
                 return format!(
                     "  required group {} (LIST) {{ repeated group list {{ required double element; }} }}",
@@ -129,6 +131,7 @@ impl Digest {
             match &c.data {
                 ColData::U64(v) => v.iter().for_each(|x| opt(h, Some(*x))),
                 ColData::I64(v) => v.iter().for_each(|x| opt(h, x.map(|x| x as u64))),
+                ColData::Bool(v) => v.iter().for_each(|x| opt(h, x.map(u64::from))),
                 ColData::F64(v) => v.iter().for_each(|x| opt(h, x.map(f64::to_bits))),
                 ColData::Str(v) => v.iter().for_each(|x| match x {
                     Some(s) => {
@@ -243,6 +246,15 @@ impl ParquetOut {
                     let vals: Vec<i64> = v.iter().flatten().copied().collect();
                     let d = defs(v.iter().map(Option::is_some).collect());
                     cw.typed::<Int64Type>().write_batch(&vals, Some(&d), None)
+                }
+                ColData::Bool(v) => {
+                    let vals: Vec<bool> = v.iter().flatten().copied().collect();
+                    if c.nullable {
+                        let d = defs(v.iter().map(Option::is_some).collect());
+                        cw.typed::<BoolType>().write_batch(&vals, Some(&d), None)
+                    } else {
+                        cw.typed::<BoolType>().write_batch(&vals, None, None)
+                    }
                 }
                 ColData::F64(v) => {
                     let vals: Vec<f64> = v.iter().flatten().copied().collect();
@@ -395,6 +407,7 @@ pub fn read_parquet(path: &Path) -> Result<ParquetIn> {
             (Physical::INT64, _, _) => ColData::I64(vec![]),
             (Physical::DOUBLE, _, _) => ColData::F64(vec![]),
             (Physical::BYTE_ARRAY, _, _) => ColData::Str(vec![]),
+            (Physical::BOOLEAN, _, _) => ColData::Bool(vec![]),
             (t, _, _) => {
                 return Err(rd(
                     path,
@@ -441,6 +454,7 @@ pub fn read_parquet(path: &Path) -> Result<ParquetIn> {
                 ColData::U64(v) => v.extend(read_all!(Int64Type).into_iter().map(|x| x as u64)),
                 ColData::I64(v) => v.extend(spread(read_all!(Int64Type), &def, nullable)),
                 ColData::F64(v) => v.extend(spread(read_all!(DoubleType), &def, nullable)),
+                ColData::Bool(v) => v.extend(spread(read_all!(BoolType), &def, nullable)),
                 ColData::Str(v) => {
                     let vals = read_all!(ByteArrayType)
                         .into_iter()
@@ -477,6 +491,7 @@ impl ColData {
             ColData::I64(v) => v.len(),
             ColData::F64(v) => v.len(),
             ColData::Str(v) => v.len(),
+            ColData::Bool(v) => v.len(),
             ColData::ListF64(v) => v.len(),
         }
     }
@@ -492,6 +507,7 @@ impl ColData {
             ColData::I64(v) => ColData::I64(v[range].to_vec()),
             ColData::F64(v) => ColData::F64(v[range].to_vec()),
             ColData::Str(v) => ColData::Str(v[range].to_vec()),
+            ColData::Bool(v) => ColData::Bool(v[range].to_vec()),
             ColData::ListF64(v) => ColData::ListF64(v[range].to_vec()),
         }
     }
@@ -506,6 +522,7 @@ impl ColData {
             ColData::I64(v) => ColData::I64(pick(v, rows)),
             ColData::F64(v) => ColData::F64(pick(v, rows)),
             ColData::Str(v) => ColData::Str(pick(v, rows)),
+            ColData::Bool(v) => ColData::Bool(pick(v, rows)),
             ColData::ListF64(v) => ColData::ListF64(pick(v, rows)),
         }
     }
@@ -517,6 +534,7 @@ impl ColData {
             (ColData::I64(a), ColData::I64(b)) => a.extend(b),
             (ColData::F64(a), ColData::F64(b)) => a.extend(b),
             (ColData::Str(a), ColData::Str(b)) => a.extend(b),
+            (ColData::Bool(a), ColData::Bool(b)) => a.extend(b),
             (ColData::ListF64(a), ColData::ListF64(b)) => a.extend(b),
             _ => return false,
         }

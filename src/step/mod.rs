@@ -10,7 +10,9 @@ use crate::numerics::ModalError;
 pub mod exact;
 pub mod rk4;
 
-pub use exact::{exact_metrics, step_response, Segment, StepResponse};
+pub use exact::{
+    exact_metrics, step_response, PeriodMap, PeriodOutputs, PeriodRun, Segment, StepResponse,
+};
 
 /// The settling band: z_s has settled once it stays within this fraction of the step
 /// height around it.

@@ -37,7 +37,19 @@ fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<
 }
 
 impl Sim {
+    #[cfg(test)]
     pub(super) fn new(job: &StepJob, phase: &Phase, cfg: Cfg) -> Result<Sim, SimError> {
+        Sim::with_horizon(job, phase, cfg, job.duration)
+    }
+
+    /// The engine with its probe step set by `horizon` (at most `horizon`/500) instead of the
+    /// job's duration: the period map runs one engine over runs of every length.
+    pub(super) fn with_horizon(
+        job: &StepJob,
+        phase: &Phase,
+        cfg: Cfg,
+        horizon: f64,
+    ) -> Result<Sim, SimError> {
         let v = &job.values;
         let h = phase.h;
         let load = job.layout.static_load(v);
@@ -199,7 +211,7 @@ impl Sim {
             true => crate::road::Wk::new().poles(),
             false => vec![],
         };
-        sim.delta = probe_step(&sim.modes, job.duration, &skip);
+        sim.delta = probe_step(&sim.modes, horizon, &skip);
         Ok(sim)
     }
 

@@ -41,6 +41,7 @@ mod history;
 mod law;
 mod mode;
 mod network;
+mod periodic;
 mod probe;
 mod segment;
 mod sim;
@@ -50,6 +51,7 @@ mod tests;
 mod tracker;
 
 use mode::{FDef, Mode, VM, VP, VREL, ZS1};
+pub use periodic::{PeriodMap, PeriodOutputs, PeriodRun};
 use sim::March;
 use strut::{Cfg, StrutFns};
 use tracker::Tracker;
@@ -64,6 +66,8 @@ pub struct Segment {
     /// `StepResponse::sims`.
     sim: usize,
     x0: Vec<f64>,
+    /// The event functionals that ended it (none at a phase's end).
+    ended: Vec<usize>,
 }
 
 /// The exact trajectory of a time job plus its metrics.
@@ -176,11 +180,46 @@ fn phase(job: &StepJob, k: usize) -> Option<Phase> {
 
 /// Runs a job's phases in turn, carrying the state (the network's part of it) and the
 /// metric tracker across; within a phase, the strut's regions in turn, each on its own
-/// engine (built on first entry). `keep` keeps the segments for a time history.
-fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
+/// engine (built on first entry). `keep` keeps the segments for a time history; `start`
+/// is the network's state at t = 0 (at rest where None).
+fn run_phases(job: &StepJob, keep: bool, start: Option<&[f64]>) -> Result<StepResponse, SimError> {
+    let mut pool = Pool::default();
+    let m = march_phases(job, keep, start, &mut pool)?;
+    Ok(StepResponse {
+        metrics: m.metrics,
+        segments: m.segments,
+        sims: pool.sims,
+    })
+}
+
+/// The engines of a job, one per (road phase, strut region), built on first entry; a
+/// caller that runs the same job again (the period map) keeps them. `horizon` sets their
+/// probe step where given (else the job's duration).
+#[derive(Default)]
+struct Pool {
+    sims: Vec<Sim>,
+    keys: Vec<(usize, Cfg)>,
+    horizon: Option<f64>,
+    /// The runs read no metrics (the period map reads the segments).
+    quiet: bool,
+}
+
+/// The march of [`run_phases`] on the engines of `pool`; returns the finished march.
+fn march_phases(
+    job: &StepJob,
+    keep: bool,
+    start: Option<&[f64]>,
+    pool: &mut Pool,
+) -> Result<March, SimError> {
+    let quiet = pool.quiet;
     let level = job.road.final_level() * job.height;
-    let mut sims: Vec<Sim> = vec![];
-    let mut keys: Vec<(usize, Cfg)> = vec![];
+    let Pool {
+        sims,
+        keys,
+        horizon,
+        ..
+    } = pool;
+    let horizon = horizon.unwrap_or(job.duration);
     let mut march: Option<March> = None;
     let mut cfg = Cfg::default();
     let mut k = 0;
@@ -191,7 +230,7 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
             let si = match keys.iter().position(|&key| key == (ph.key, cfg)) {
                 Some(i) => i,
                 None => {
-                    sims.push(Sim::new(job, &ph, cfg)?);
+                    sims.push(Sim::with_horizon(job, &ph, cfg, horizon)?);
                     keys.push((ph.key, cfg));
                     sims.len() - 1
                 }
@@ -205,7 +244,15 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
                     .get(3)
                     .copied()
                     .filter(|_| job.record_from == 0.0);
-                March::new(vec![0.0; sim.nx], tr, keep)
+                let mut x = vec![0.0; sim.nx];
+                if let Some(x0) = start {
+                    let n = x0.len().min(sim.nx);
+                    x[..n].copy_from_slice(&x0[..n]);
+                }
+                let mut m = March::new(x, tr, keep);
+                m.from_rest = start.is_none();
+                m.tr.quiet = quiet;
+                m
             });
             if entering {
                 entering = false;
@@ -263,11 +310,7 @@ fn run_phases(job: &StepJob, keep: bool) -> Result<StepResponse, SimError> {
         m.metrics.contact_loss_time = Some(m.air_time);
         m.metrics.lift_offs = Some(m.lift_offs);
     }
-    Ok(StepResponse {
-        metrics: m.metrics,
-        segments: m.segments,
-        sims,
-    })
+    Ok(m)
 }
 
 struct SlideData {
@@ -405,10 +448,10 @@ fn sign(x: f64) -> f64 {
 
 /// Computes the exact response of one grid point, with its segments (for histories).
 pub fn step_response(job: &StepJob) -> Result<StepResponse, SimError> {
-    run_phases(job, true)
+    run_phases(job, true, None)
 }
 
 /// The metrics of one grid point's exact response, keeping no trajectory.
 pub fn exact_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
-    Ok(run_phases(job, false)?.metrics)
+    Ok(run_phases(job, false, None)?.metrics)
 }

@@ -611,9 +611,12 @@ impl Seg {
             };
             return (len_max, vec![], None);
         }
-        let mut act = Active {
-            aw: tr.aw.is_some(),
-            ..Active::ALL
+        let mut act = match tr.quiet {
+            true => Active::NONE,
+            false => Active {
+                aw: tr.aw.is_some(),
+                ..Active::ALL
+            },
         };
         let cost = match md.repr {
             Repr::Modal { .. } => 1,

@@ -206,7 +206,7 @@ impl Sim {
     /// every factor zero; later, the previous phase's last state, its mode and the factor
     /// held at zero if it was sliding.
     pub(super) fn start(&mut self, m: &mut March) -> Result<(), SimError> {
-        if m.t == 0.0 {
+        if m.t == 0.0 && m.from_rest {
             m.zero = self.zero_at_rest();
         } else {
             self.zero_on_planes(m);
@@ -306,7 +306,9 @@ impl Sim {
             });
         }
         m.first = false;
-        m.tr.integrate(md, &seg, len, e_end.as_deref(), &self.squares);
+        if !m.tr.quiet {
+            m.tr.integrate(md, &seg, len, e_end.as_deref(), &self.squares);
+        }
         m.count += 1;
         if self.cfg.air {
             m.air_time += len;
@@ -318,6 +320,7 @@ impl Sim {
                 mode,
                 sim,
                 x0: m.x.clone(),
+                ended: hit.clone(),
             });
         }
         let mut xn = vec![0.0; n];
@@ -435,6 +438,8 @@ pub(super) struct March {
     pub(super) count: usize,
     pub(super) tiny: usize,
     pub(super) keep: bool,
+    /// The march starts at rest (else from a given state: a period of a steady state).
+    pub(super) from_rest: bool,
     pub(super) segments: Vec<Segment>,
     /// The delayed on-off law: the changes of demand not yet applied (instant, mode), and
     /// the last value demanded.
@@ -460,6 +465,7 @@ impl March {
             count: 0,
             tiny: 0,
             keep,
+            from_rest: true,
             segments: vec![],
             pending: Default::default(),
             demanded: 0,

@@ -32,6 +32,15 @@ impl Active {
         tyre: true,
         aw: true,
     };
+    /// Nothing to watch: a run whose metrics are not read (the period map's).
+    pub(super) const NONE: Active = Active {
+        zs_peak: false,
+        settle: false,
+        acc: false,
+        travel: false,
+        tyre: false,
+        aw: false,
+    };
     pub(super) fn any(&self) -> bool {
         self.zs_peak || self.settle || self.acc || self.travel || self.tyre || self.aw
     }
@@ -91,6 +100,9 @@ pub(super) struct Tracker {
     pub(super) scratch: Scratch,
     /// Probe steps taken so far, against the point's budget (`MAX_PROBES`).
     pub(super) probes: u64,
+    /// The run reads no metrics (the period map): nothing is tracked or integrated, the
+    /// probes only find the events.
+    pub(super) quiet: bool,
 }
 
 /// Probe buffers handed from segment to segment.
@@ -123,6 +135,7 @@ impl Tracker {
             outside: false,
             scratch: Scratch::default(),
             probes: 0,
+            quiet: false,
         }
     }
 
