@@ -95,6 +95,23 @@ def test_frequency_map_and_curves_load_in_pandas_and_polars(tmp_path):
     assert set(["zs_phase", "acc_phase", "travel_phase", "tyre_phase"]) <= set(curves.columns)
 
 
+def test_periodic_curves_carry_a_boolean_flag_in_pandas_and_polars(tmp_path):
+    out = tmp_path / "out"
+    spec = ROOT / "tests/specs/periodic-laws.toml"
+    subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(out)], check=True)
+    fmap = pd.read_parquet(out / "periodic-laws" / "frequency.parquet")
+    assert (fmap["status"] == "ok").all() and "modal_freq" not in fmap.columns
+    assert set(fmap["amplitude"]) == {0.01, 0.02}
+    curves = pl.read_parquet(out / "periodic-laws" / "frequency_curves.parquet")
+    assert curves.schema["periodic"] == pl.Boolean
+    assert pd.read_parquet(out / "periodic-laws" / "frequency_curves.parquet")["periodic"].dtype == bool
+    # Per point, the count of frequencies without a period-1 orbit is the map's non_periodic.
+    flagged = curves.group_by("point").agg((~pl.col("periodic")).sum().alias("n")).sort("point")
+    assert flagged["n"].to_list() == fmap.sort_values("point")["non_periodic"].tolist()
+    for o in ["zs", "acc", "travel", "tyre"]:
+        assert f"{o}_p2p_gain" in curves.columns
+
+
 def test_rms_map_in_pandas_and_polars(tmp_path):
     out = tmp_path / "out"
     subprocess.run([BIN, "run", str(ROOT / "sweeps/comfort-b-c.toml"), "--quiet", "--out", str(out)], check=True)
