@@ -136,8 +136,16 @@ fn gains_of_the_homogeneous_laws_do_not_depend_on_the_amplitude() {
 
 /// The seed ISD written out from the brief's equations (states z_s, z_u, z_b, v_s, v_u,
 /// v_b) with the on-off or skyhook law on the branch damper, independent of respmap's model.
-fn isd_rhs(law: Law, amplitude: f64, omega: f64) -> impl Fn(&[f64], f64, &mut [f64]) {
-    let v = default_values();
+fn isd_rhs(
+    law: Law,
+    set: &[(Param, f64)],
+    amplitude: f64,
+    omega: f64,
+) -> impl Fn(&[f64], f64, &mut [f64]) {
+    let mut v = default_values();
+    for &(q, x) in set {
+        v[q.index()] = x;
+    }
     let p = |q: Param| v[q.index()];
     let (ms, mu, kt, k1, k2, b) = (
         p(Param::Ms),
@@ -167,9 +175,9 @@ fn isd_rhs(law: Law, amplitude: f64, omega: f64) -> impl Fn(&[f64], f64, &mut [f
 /// RK4 at `steps` per period from rest for `periods`, then the last period's z_s first
 /// harmonic over A (trapezoid: exact for a periodic sum of harmonics) and how much the
 /// state moved over it, relative to its largest component.
-fn rk4_steady(law: Law, hz: f64, periods: usize, steps: usize) -> (f64, f64) {
+fn rk4_steady(law: Law, set: &[(Param, f64)], hz: f64, periods: usize, steps: usize) -> (f64, f64) {
     let (a, w) = (0.01, 2.0 * std::f64::consts::PI * hz);
-    let f = isd_rhs(law, a, w);
+    let f = isd_rhs(law, set, a, w);
     let dt = 1.0 / hz / steps as f64;
     let mut x = vec![0.0; 6];
     let mut start = x.clone();
@@ -219,7 +227,7 @@ fn steady_states_match_an_independent_rk4_run_to_steady_state() {
         let errs: Vec<f64> = runs
             .iter()
             .map(|&steps| {
-                let (gain, moved) = rk4_steady(law, hz, periods, steps);
+                let (gain, moved) = rk4_steady(law, &[], hz, periods, steps);
                 // (On-off's RK4 chatters on the slides: its period change is that chatter.)
                 let settled = if law == Law::OnOff { 1e-3 } else { 1e-9 };
                 assert!(
@@ -256,7 +264,7 @@ fn motion_that_does_not_repeat_is_flagged_and_rk4_agrees() {
         "the settled motion's change over a period {}",
         s.residual
     );
-    let (_, moved) = rk4_steady(Law::OnOff, hz, (40.0 * hz) as usize, 2000);
+    let (_, moved) = rk4_steady(Law::OnOff, &[], hz, (40.0 * hz) as usize, 2000);
     eprintln!(
         "on-off at {hz} Hz: flagged, period change {:.1e}; RK4 {moved:.1e}",
         s.residual
@@ -360,4 +368,71 @@ fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count()
         .iter()
         .zip(&np)
         .any(|(l, n)| l == "on-off" && n.unwrap() > 0));
+}
+
+#[test]
+fn skyhook_cases_without_an_attracting_orbit_are_flagged() {
+    // The seed ISD with skyhook (c_sky = 2500) under a 1 cm sine: no attracting period-1
+    // orbit near 3.16 Hz, flagged.
+    let sky = sine_job("shen-isd", Law::Skyhook, &[], 0.01);
+    let flagged: Vec<f64> = [2.6, 2.8, 3.0, 3.16]
+        .into_iter()
+        .filter(|&hz| {
+            !steady_state(&at_frequency(&sky, hz), None, None)
+                .unwrap()
+                .periodic
+        })
+        .collect();
+    eprintln!("skyhook c_sky 2500: flagged at {flagged:?} Hz");
+    assert!(!flagged.is_empty());
+    // c_min 300, c_max 3000, c_sky 4000 above 3 Hz: shooting finds a period-1 orbit to
+    // 1e-15 in six periods, but it repels (a monodromy pair of modulus 1.23 at 3.5 Hz), and
+    // the motion from rest wanders without settling (z_s's gain over single periods from
+    // 0.1 to 1.2 over 3 000 periods): flagged. The independent RK4 of the same equations
+    // does not settle either.
+    let set = [
+        (Param::CMin, 300.0),
+        (Param::CMax, 3000.0),
+        (Param::CSky, 4000.0),
+    ];
+    let slow = sine_job("shen-isd", Law::Skyhook, &set, 0.01);
+    for hz in [3.5, 5.0] {
+        let s = steady_state(&at_frequency(&slow, hz), None, None).unwrap();
+        let (_, moved) = rk4_steady(Law::Skyhook, &set, hz, 300, 2000);
+        eprintln!("c_min 300, c_max 3000, c_sky 4000 at {hz} Hz: periodic {}, its settled motion's period change {:.1e}; RK4's after 300 periods {moved:.1e}", s.periodic, s.residual);
+        assert!(!s.periodic && s.residual > 1e-3 && moved > 1e-3);
+    }
+}
+
+#[test]
+fn stops_that_never_touch_change_nothing_and_stops_that_do_are_felt() {
+    let base = sine_job("shen-isd", Law::OnOff, &[], 0.02);
+    let with_stops = |gap: f64| {
+        let mut j = base.clone();
+        j.struts.stops = true;
+        j.values[Param::StopGap.index()] = gap;
+        j.values[Param::KStop.index()] = 2e5;
+        j
+    };
+    for hz in [1.5, 4.0] {
+        let free = steady_state(&at_frequency(&base, hz), None, None).unwrap();
+        let far = steady_state(&at_frequency(&with_stops(1.0), hz), None, None).unwrap();
+        for o in 0..4 {
+            assert!(
+                rel(far.gain[o], free.gain[o]) <= 1e-12,
+                "{hz} Hz output {o}"
+            );
+        }
+        // A gap inside the free motion's travel: the stops take part and the gains move.
+        let travel = free.p2p[2] * 0.02;
+        let hit = steady_state(&at_frequency(&with_stops(0.5 * travel), hz), None, None).unwrap();
+        eprintln!(
+            "stops at half the travel ({:.1} mm) at {hz} Hz: travel gain {} → {} (periodic {})",
+            0.5e3 * travel,
+            free.gain[2],
+            hit.gain[2],
+            hit.periodic
+        );
+        assert!(hit.periodic && hit.p2p[2] < free.p2p[2]);
+    }
 }
