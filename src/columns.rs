@@ -86,6 +86,9 @@ pub const FREQUENCY_OUTPUTS: [&str; 4] = ["zs", "acc", "travel", "tyre"];
 /// The frequency job's metric suffixes, in column order per output.
 pub const FREQUENCY_SUFFIXES: [&str; 3] = ["peak", "peak_freq", "band_rms"];
 
+/// The periodic frequency job's count per point, after its metrics (`frequency.parquet`).
+pub const PERIODIC_COUNTS: [&str; 1] = ["non_periodic"];
+
 /// The columns of a map that are neither design nor metric: the row id and the status.
 pub const BOOKKEEPING: [&str; 2] = ["point", "status"];
 
@@ -113,7 +116,7 @@ pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
         "stop_hits" | "lift_offs" => "count",
         "zs_overshoot" | "tyre_load_ratio" | "modal_damping" | "crest_factor" => "1",
         "vdv" => "m/s^1.75",
-        "switches" | "sliding" | "seed" | "realisations" => "count",
+        "switches" | "sliding" | "seed" | "realisations" | "non_periodic" => "count",
         "gd_n0" => "m³",
         "speed" => "m/s",
         "freq" | "modal_freq" => "Hz",
@@ -125,7 +128,7 @@ pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
             if let Some(suffix) = name.strip_prefix(o).and_then(|r| r.strip_prefix('_')) {
                 return match suffix {
                     "peak_freq" => Some("Hz"),
-                    "peak" | "band_rms" | "gain" => gain_unit(o),
+                    "peak" | "band_rms" | "gain" | "p2p_gain" => gain_unit(o),
                     "phase" => Some("rad"),
                     _ => None,
                 };
@@ -166,6 +169,7 @@ pub fn is_metric(name: &str) -> bool {
         || STRUT_METRICS.contains(&name)
         || COMFORT_METRICS.contains(&name)
         || RMS_METRICS.contains(&name)
+        || PERIODIC_COUNTS.contains(&name)
     {
         return true;
     }

@@ -23,13 +23,21 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn passive_periodic_gains_equal_the_linear_job() {
     use std::f64::consts::PI;
-    for (layout, b) in [
-        ("shen-isd", 220.0),
-        ("shen-isd", 500.0),
-        ("conventional", 0.0),
+    // The last point's monodromy at 3.47 Hz is one the small eigensolver does not converge
+    // on (faer's then says whether it attracts).
+    for (layout, b, k2, points) in [
+        ("shen-isd", 220.0, 1e4, 25),
+        ("shen-isd", 500.0, 1e4, 25),
+        ("conventional", 0.0, 1e4, 25),
+        ("shen-isd", 700.0, 13335.214321633235, 60),
     ] {
-        let j = sine_job(layout, Law::Passive, &[(Param::B, b)], 0.01);
-        let grid = FreqGrid::new(0.5, 20.0, 25, true, true);
+        let j = sine_job(
+            layout,
+            Law::Passive,
+            &[(Param::B, b), (Param::K2, k2)],
+            0.01,
+        );
+        let grid = FreqGrid::new(0.5, 20.0, points, true, true);
         let (pm, pc) = periodic_response(&j, &grid, true).unwrap();
         let (lm, lc) =
             frequency_response(&j.layout, &j.values, &grid, true, &mut Default::default()).unwrap();
@@ -60,7 +68,7 @@ fn passive_periodic_gains_equal_the_linear_job() {
         }
         assert!(pc.periodic.unwrap().iter().all(|p| *p));
         assert_eq!(pm.non_periodic, Some(0));
-        eprintln!("{layout} b = {b}: worst gain error {worst:.2e}");
+        eprintln!("{layout} b = {b}, k2 = {k2}: worst gain error {worst:.2e}");
         assert!(worst <= 1e-9);
     }
 }
@@ -304,7 +312,7 @@ fn monodromy_matches_finite_differences_of_the_period_map() {
     }
 }
 
-const LAWS: &str = include_str!("specs/periodic-laws.toml");
+const LAWS: &str = include_str!("specs/periodic-small.toml");
 
 #[test]
 fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count() {
@@ -325,11 +333,11 @@ fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count()
             .arg(&out)
             .assert()
             .success();
-        let read = |f: &str| std::fs::read(out.join("periodic-laws").join(f)).unwrap();
+        let read = |f: &str| std::fs::read(out.join("periodic-small").join(f)).unwrap();
         bytes.push((read("frequency.parquet"), read("frequency_curves.parquet")));
     }
     assert!(bytes[0] == bytes[1]);
-    let out = dir.path().join("o1/periodic-laws");
+    let out = dir.path().join("o1/periodic-small");
     let mut text = String::new();
     for f in ["frequency.parquet", "frequency_curves.parquet"] {
         let t = respmap::report::parquet::read_parquet(&out.join(f)).unwrap();
@@ -435,4 +443,54 @@ fn stops_that_never_touch_change_nothing_and_stops_that_do_are_felt() {
         );
         assert!(hit.periodic && hit.p2p[2] < free.p2p[2]);
     }
+}
+
+#[test]
+#[ignore]
+fn periods_by_kind() {
+    for (b, k2) in [(220.0, 1e4), (600.0, 3e4), (1000.0, 1e5)] {
+        let j = sine_job(
+            "shen-isd",
+            Law::OnOff,
+            &[(Param::B, b), (Param::K2, k2)],
+            0.01,
+        );
+        let grid = FreqGrid::new(0.5, 20.0, 100, true, true);
+        let (mut guess, mut motion): (Option<Vec<f64>>, Option<Vec<f64>>) = (None, None);
+        let (mut pp, mut np, mut nn) = (0, 0, 0);
+        let t = std::time::Instant::now();
+        let mut tn = std::time::Duration::ZERO;
+        for &f in &grid.hz {
+            let t1 = std::time::Instant::now();
+            let s =
+                steady_state(&at_frequency(&j, f), guess.as_deref(), motion.as_deref()).unwrap();
+            if s.periodic {
+                pp += s.periods
+            } else {
+                np += s.periods;
+                nn += 1;
+                tn += t1.elapsed()
+            }
+            guess = Some(s.x);
+            motion = s.motion;
+        }
+        eprintln!("b {b} k2 {k2}: {:?}; periodic {} freqs {pp} periods; non-periodic {nn} freqs {np} periods in {tn:?}", t.elapsed(), 100 - nn);
+    }
+}
+
+#[test]
+#[ignore]
+fn profile_map_point() {
+    let j = sine_job(
+        "shen-isd",
+        Law::OnOff,
+        &[(Param::B, 600.0), (Param::K2, 3e4)],
+        0.01,
+    );
+    let grid = FreqGrid::new(0.5, 20.0, 100, true, false);
+    let t = std::time::Instant::now();
+    for _ in 0..20 {
+        periodic_response(&j, &grid, false).unwrap();
+    }
+    eprintln!("{:?} per point", t.elapsed() / 20);
 }

@@ -32,7 +32,11 @@ pub const NEWTON_TOLERANCE: f64 = 1e-12;
 /// of that state's range over the period.
 pub const PERIODIC_TOLERANCE: f64 = 1e-9;
 /// At most this many periods of shooting (each a Newton or a plain step) per frequency.
-pub const NEWTON_PERIODS: usize = 40;
+pub const NEWTON_PERIODS: usize = 24;
+/// Next to a frequency whose motion did not repeat, shooting from the settled motion takes
+/// at most this many periods (an orbit the motion has come near is found in a few; a
+/// motion that wanders only spends them).
+pub const NEWTON_PERIODS_FOLLOWING: usize = 8;
 /// A Newton step that leaves more than this fraction of the previous residual is followed
 /// by a plain period.
 const CONTRACTION: f64 = 0.5;
@@ -41,9 +45,9 @@ const CONTRACTION: f64 = 0.5;
 /// the neighbouring frequency's settled motion (a slow sweep's: its transient is the small
 /// change of frequency) ...
 pub const SETTLE_SECONDS: f64 = 5.0;
-pub const SETTLE_CONTINUED_SECONDS: f64 = 1.0;
+pub const SETTLE_CONTINUED_SECONDS: f64 = 0.5;
 /// ... and its gains are taken over the next this long, s, and at least this many periods.
-pub const WINDOW_SECONDS: f64 = 1.0;
+pub const WINDOW_SECONDS: f64 = 0.5;
 pub const WINDOW_PERIODS: usize = 10;
 /// An orbit attracts when its monodromy's spectral radius is below this.
 const ATTRACTING: f64 = 1.0 - 1e-12;
@@ -108,13 +112,18 @@ fn newton_step(run: &PeriodRun, x: &[f64]) -> Option<Vec<f64>> {
     next.iter().all(|v| v.is_finite()).then_some(next)
 }
 
-/// Whether the monodromy's spectral radius is below 1.
+/// Whether the monodromy's spectral radius is below 1 (its eigenvalues by the small solver,
+/// or faer's where that one does not converge).
 fn attracting(run: &PeriodRun, n: usize) -> bool {
     if run.monodromy.len() != n * n {
         return false;
     }
-    small_eigenvalues(&run.monodromy, n)
-        .is_some_and(|lam| lam.iter().all(|l| l.norm() < ATTRACTING))
+    let lam = small_eigenvalues(&run.monodromy, n).or_else(|| {
+        faer::Mat::from_fn(n, n, |i, j| run.monodromy[i * n + j])
+            .eigenvalues()
+            .ok()
+    });
+    lam.is_some_and(|lam| lam.iter().all(|l| l.norm() < ATTRACTING))
 }
 
 /// The steady state of `job` (a sine road at its frequency) from the guess `x0` (at rest
@@ -125,18 +134,88 @@ pub fn steady_state(
     x0: Option<&[f64]>,
     motion: Option<&[f64]>,
 ) -> Result<Steady, SimError> {
+    solve(job, x0, motion, true)
+}
+
+/// [`steady_state`], with the half peak-to-peak gains only where `p2p` (else 0).
+///
+/// Next to a frequency whose motion did not repeat (`motion`), the motion is followed
+/// first, as in a slow sweep: it settles for `SETTLE_CONTINUED_SECONDS`, and shooting starts
+/// from there (at most `NEWTON_PERIODS_FOLLOWING` periods); where it finds no attracting
+/// orbit the window follows at once. Elsewhere shooting starts from the guess, and the
+/// motion from rest is settled only where it finds no attracting orbit.
+fn solve(
+    job: &StepJob,
+    x0: Option<&[f64]>,
+    motion: Option<&[f64]>,
+    p2p: bool,
+) -> Result<Steady, SimError> {
+    let RoadShape::Sine { frequency: hz } = job.road else {
+        unreachable!("a steady state is of a sine road");
+    };
     let mut map = PeriodMap::new(job);
+    let mut periods = 0;
+    let settled = match motion {
+        Some(m) => {
+            let k = (SETTLE_CONTINUED_SECONDS * hz).ceil() as usize;
+            periods += k;
+            Some(map.settle(Some(m), k)?)
+        }
+        None => None,
+    };
+    let start = settled.as_deref().or(x0);
+    let (err, x, run) = shoot(&mut map, start, settled.is_some(), &mut periods)?;
+    let n = x.len();
+    if err <= PERIODIC_TOLERANCE && attracting(&run, n) {
+        return Ok(steady_from(job, (&map, &run, p2p), x, err, true, periods));
+    }
+    let (x, err) = match settled {
+        Some(_) => (x, err),
+        None => {
+            // No attracting period-1 orbit from the guess: the motion from rest, settled.
+            let k = (SETTLE_SECONDS * hz).ceil() as usize;
+            let x = map.settle(None, k)?;
+            let one = map.run(Some(&x), 1)?;
+            periods += k + 1;
+            let err = residual(&one, &x);
+            if err <= PERIODIC_TOLERANCE && attracting(&one, n) {
+                return Ok(steady_from(job, (&map, &one, p2p), x, err, true, periods));
+            }
+            (x, err)
+        }
+    };
+    let window = ((WINDOW_SECONDS * hz).ceil() as usize).max(WINDOW_PERIODS);
+    let run = map.window(Some(&x), window)?;
+    periods += window;
+    let mut s = steady_from(job, (&map, &run, p2p), x, err, false, periods);
+    s.motion = Some(run.end.clone());
+    Ok(s)
+}
+
+/// Newton on the period map from `x0` (at rest where None): the best iterate, its residual
+/// and its run; from a settled motion (`follow`) with the smaller budget.
+fn shoot(
+    map: &mut PeriodMap,
+    x0: Option<&[f64]>,
+    follow: bool,
+    periods: &mut usize,
+) -> Result<(f64, Vec<f64>, PeriodRun), SimError> {
     let first = map.run(x0, 1)?;
+    *periods += 1;
     let n = first.end.len();
     let mut x = x0.map_or_else(|| vec![0.0; n], <[f64]>::to_vec);
     let mut run = first;
-    let mut periods = 1;
     let mut best: Option<(f64, Vec<f64>, PeriodRun)> = None;
     let mut prev = f64::INFINITY;
     let mut plain = false;
+    let mut steps = 1;
+    let cap = match follow {
+        true => NEWTON_PERIODS_FOLLOWING,
+        false => NEWTON_PERIODS,
+    };
     loop {
         let err = residual(&run, &x);
-        let next = if err <= NEWTON_TOLERANCE || periods >= NEWTON_PERIODS {
+        let next = if err <= NEWTON_TOLERANCE || steps >= cap {
             None
         } else if plain {
             Some(run.end.clone())
@@ -152,46 +231,21 @@ pub fn steady_state(
         let Some(xn) = next else { break };
         x = xn;
         run = map.run(Some(&x), 1)?;
-        periods += 1;
+        *periods += 1;
+        steps += 1;
     }
-    let (err, x, run) = best.expect("at least one period ran");
-    if err <= PERIODIC_TOLERANCE && attracting(&run, n) {
-        return Ok(steady_from(job, &map, &run, x, err, true, periods));
-    }
-    // No attracting period-1 orbit from the guess: the motion from rest, settled.
-    let RoadShape::Sine { frequency: hz } = job.road else {
-        unreachable!("a steady state is of a sine road");
-    };
-    let seconds = match motion {
-        Some(_) => SETTLE_CONTINUED_SECONDS,
-        None => SETTLE_SECONDS,
-    };
-    let settle = (seconds * hz).ceil() as usize;
-    let x = map.settle(motion, settle)?;
-    let one = map.run(Some(&x), 1)?;
-    periods += settle + 1;
-    let err = residual(&one, &x);
-    if err <= PERIODIC_TOLERANCE && attracting(&one, n) {
-        return Ok(steady_from(job, &map, &one, x, err, true, periods));
-    }
-    let window = ((WINDOW_SECONDS * hz).ceil() as usize).max(WINDOW_PERIODS);
-    let run = map.window(Some(&x), window)?;
-    periods += window;
-    let mut s = steady_from(job, &map, &run, x, err, false, periods);
-    s.motion = Some(run.end.clone());
-    Ok(s)
+    Ok(best.expect("at least one period ran"))
 }
 
 fn steady_from(
     job: &StepJob,
-    map: &PeriodMap,
-    run: &PeriodRun,
+    (map, run, p2p): (&PeriodMap, &PeriodRun, bool),
     x: Vec<f64>,
     residual: f64,
     periodic: bool,
     periods: usize,
 ) -> Steady {
-    let out = map.outputs(run);
+    let out = map.outputs(run, p2p);
     let a = job.height;
     let mut s = Steady {
         gain: [0.0; 4],
@@ -208,8 +262,10 @@ fn steady_from(
         let h: c64 = out.harmonic[o] * c64::new(0.0, 1.0);
         s.gain[o] = h.norm() / a.abs();
         s.phase[o] = h.arg();
-        let [lo, hi] = out.extremes[o];
-        s.p2p[o] = 0.5 * (hi - lo) / a.abs();
+        if p2p {
+            let [lo, hi] = out.extremes[o];
+            s.p2p[o] = 0.5 * (hi - lo) / a.abs();
+        }
     }
     s
 }
@@ -247,7 +303,8 @@ pub fn periodic_response(
     for (k, &f) in hz.iter().enumerate() {
         let guess = predict(&states, hz, k);
         let motion = states.last().and_then(|s| s.motion.as_deref());
-        let s = steady_state(&at_frequency(job, f), guess.as_deref(), motion)?;
+        // The half peak-to-peak gains are curve columns only.
+        let s = solve(&at_frequency(job, f), guess.as_deref(), motion, curves)?;
         states.push(s);
     }
     let mut m = FreqMetrics {
@@ -265,7 +322,7 @@ pub fn periodic_response(
         if i > 0 && i < last && states[around].iter().all(|s| s.periodic) {
             let guess = states[i].x.clone();
             let mut at = |f: f64| -> f64 {
-                match steady_state(&at_frequency(job, f), Some(&guess), None) {
+                match solve(&at_frequency(job, f), Some(&guess), None, false) {
                     Ok(s) if s.periodic => s.gain[o] * s.gain[o],
                     _ => f64::NEG_INFINITY,
                 }

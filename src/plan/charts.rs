@@ -147,7 +147,10 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
     }
     // The metric and the fixed axes are checked here, before any work, not when the chart
     // is drawn after the sweep.
-    let metrics = crate::columns::metrics_of_map(&map, plan.random_time.is_some());
+    let mut metrics = crate::columns::metrics_of_map(&map, plan.random_time.is_some());
+    if map == "frequency" && plan.periodic() {
+        metrics.extend(crate::columns::PERIODIC_COUNTS.map(String::from));
+    }
     for (f, name) in [("z", Some(&z)), ("mark", t.c.mark.as_ref())] {
         let Some(name) = name else { continue };
         if !metrics.contains(name) {

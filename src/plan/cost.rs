@@ -23,6 +23,10 @@ const COMFORT_COST: f64 = 2.2;
 /// Core-seconds per point of the frequency job, and per frequency.
 const FREQUENCY_POINT: f64 = 1.1e-5;
 const FREQUENCY_PER_FREQUENCY: f64 = 1e-8;
+/// Core-seconds per point-frequency of the periodic job, measured on the on-off ISD map of
+/// `scripts/bench_periodic` (16 × 16 points × 100 frequencies, 0.5–20 Hz: 3.4–4.0 s on two
+/// threads, about a third of its frequencies without a period-1 orbit).
+const PERIODIC_PER_FREQUENCY: f64 = 3e-4;
 /// Core-seconds per point of the analytic random-road job.
 const RMS_POINT: f64 = 1e-5;
 /// Bytes per row of the written files (ZSTD Parquet, large maps).
@@ -96,7 +100,12 @@ impl Plan {
         }
         if let Some(g) = &self.frequency {
             let f = g.hz.len() as f64;
-            secs += n * (FREQUENCY_POINT + FREQUENCY_PER_FREQUENCY * f);
+            secs += match g.method {
+                crate::frequency::FreqMethod::Linear => {
+                    n * (FREQUENCY_POINT + FREQUENCY_PER_FREQUENCY * f)
+                }
+                crate::frequency::FreqMethod::Periodic => n * f * PERIODIC_PER_FREQUENCY,
+            };
             bytes += n * FREQUENCY_ROW_BYTES;
             if g.curves {
                 bytes += n * f * CURVE_ROW_BYTES;

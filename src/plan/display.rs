@@ -105,8 +105,12 @@ fn describe(plan: &Plan) -> String {
     }
     if let Some(g) = &plan.frequency {
         s.push_str(&format!(
-            "work: {} frequency responses at {} frequencies, {} to {} Hz ({})\n",
+            "work: {} {} at {} frequencies, {} to {} Hz ({})\n",
             plan.total,
+            match g.method {
+                crate::frequency::FreqMethod::Linear => "frequency responses",
+                crate::frequency::FreqMethod::Periodic => "periodic steady states (shooting)",
+            },
             g.hz.len(),
             g.hz[0],
             g.hz[g.hz.len() - 1],

@@ -97,14 +97,14 @@ def test_frequency_map_and_curves_load_in_pandas_and_polars(tmp_path):
 
 def test_periodic_curves_carry_a_boolean_flag_in_pandas_and_polars(tmp_path):
     out = tmp_path / "out"
-    spec = ROOT / "tests/specs/periodic-laws.toml"
+    spec = ROOT / "tests/specs/periodic-small.toml"
     subprocess.run([BIN, "run", str(spec), "--quiet", "--out", str(out)], check=True)
-    fmap = pd.read_parquet(out / "periodic-laws" / "frequency.parquet")
+    fmap = pd.read_parquet(out / "periodic-small" / "frequency.parquet")
     assert (fmap["status"] == "ok").all() and "modal_freq" not in fmap.columns
     assert set(fmap["amplitude"]) == {0.01, 0.02}
-    curves = pl.read_parquet(out / "periodic-laws" / "frequency_curves.parquet")
+    curves = pl.read_parquet(out / "periodic-small" / "frequency_curves.parquet")
     assert curves.schema["periodic"] == pl.Boolean
-    assert pd.read_parquet(out / "periodic-laws" / "frequency_curves.parquet")["periodic"].dtype == bool
+    assert pd.read_parquet(out / "periodic-small" / "frequency_curves.parquet")["periodic"].dtype == bool
     # Per point, the count of frequencies without a period-1 orbit is the map's non_periodic.
     flagged = curves.group_by("point").agg((~pl.col("periodic")).sum().alias("n")).sort("point")
     assert flagged["n"].to_list() == fmap.sort_values("point")["non_periodic"].tolist()

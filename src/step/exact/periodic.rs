@@ -38,7 +38,7 @@ const CONTINUOUS_FIELD: f64 = 1e-12;
 const GRAZING: f64 = 1e-14;
 /// The orbit's size per state is taken over this many instants of the period (and the
 /// segments' ends).
-const RANGE_SAMPLES: usize = 16;
+const RANGE_SAMPLES: usize = 4;
 /// Steps of the safeguarded secant search for a zero of y' (an extremum's value is
 /// quadratic in its instant's error, so a few steps reach rounding).
 const EXTREMUM_STEPS: usize = 40;
@@ -167,8 +167,8 @@ impl PeriodMap {
         })
     }
 
-    /// A run's first harmonics and extremes.
-    pub fn outputs(&self, run: &PeriodRun) -> PeriodOutputs {
+    /// A run's first harmonics, and its extremes where asked (else ±∞).
+    pub fn outputs(&self, run: &PeriodRun, extremes_too: bool) -> PeriodOutputs {
         let omega = self.omega;
         let mut harmonic = [c64::new(0.0, 0.0); 4];
         let mut extremes = [[f64::INFINITY, f64::NEG_INFINITY]; 4];
@@ -180,7 +180,9 @@ impl PeriodMap {
             let step = md.probe_step(sim.delta);
             for (o, &f) in OUTPUT_FNS.iter().enumerate() {
                 harmonic[o] += turn * seg.harmonic(md, f, s.len, omega, step);
-                seg.extremes(md, f, s.len, step, &mut extremes[o]);
+                if extremes_too {
+                    seg.extremes(md, f, s.len, step, &mut extremes[o]);
+                }
             }
         }
         for h in &mut harmonic {
@@ -214,15 +216,15 @@ fn transition(md: &Mode, len: f64, nb: usize) -> Vec<f64> {
     let mut phi = vec![0.0; nb * nb];
     match &md.repr {
         Repr::Modal { modal, .. } => {
+            // Over the half spectrum: a conjugate pair is twice the real part of one.
             let n = modal.n;
-            let e: Vec<c64> = modal.lam.iter().map(|&l| cexp(l * len)).collect();
-            for i in 0..nb {
-                for j in 0..nb {
-                    let mut s = 0.0;
-                    for k in 0..n {
-                        s += (modal.v[i * n + k] * e[k] * modal.vinv[k * n + j]).re;
+            for (&k, &mult) in modal.half.iter().zip(&modal.mult) {
+                let e = cexp(modal.lam[k] * len) * mult;
+                for i in 0..nb {
+                    let ve = modal.v[i * n + k] * e;
+                    for j in 0..nb {
+                        phi[i * nb + j] += (ve * modal.vinv[k * n + j]).re;
                     }
-                    phi[i * nb + j] = s;
                 }
             }
         }
