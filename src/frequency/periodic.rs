@@ -4,14 +4,15 @@
 //!
 //! Shooting: Newton on the period map P (one period of the exact engine from a state at the
 //! sine's zero phase), `(I − M) δ = P(x) − x` with M its closed-form monodromy, warm-started
-//! from the neighbouring frequency's orbit. A step that does not halve the residual is
+//! by extrapolating the two previous frequencies' orbits. A step that does not halve the residual is
 //! followed by a plain period (the motion itself), so a Newton step that lands across a
 //! change of the switching sequence is pulled back by the attractor. The orbit is periodic
 //! when one period changes every state by at most `PERIODIC_TOLERANCE` of that state's range
 //! over the period and the monodromy's spectral radius is below 1 (it attracts).
 //!
 //! Where no such orbit is found (Newton does not converge, or converges to an orbit that
-//! repels) the motion itself is simulated from rest for `SETTLE_SECONDS`, and the gains are
+//! repels) the motion itself is simulated from rest for `SETTLE_SECONDS` (next to a flagged
+//! frequency: on from its motion for `SETTLE_CONTINUED_SECONDS`, see [`solve`]), and the gains are
 //! those of the next `WINDOW_SECONDS` (at least `WINDOW_PERIODS` periods), flagged
 //! `periodic = false`: the first harmonic at the forcing frequency over that window, and
 //! half the peak-to-peak over it, of motion that does not repeat (sub-harmonic,
