@@ -12,7 +12,7 @@
 //!
 //! Where no such orbit is found (Newton does not converge, or converges to an orbit that
 //! repels) the motion itself is simulated from rest for `SETTLE_SECONDS` (next to a flagged
-//! frequency: on from its motion for `SETTLE_CONTINUED_SECONDS`, see [`solve`]), and the gains are
+//! frequency: on from its motion for `SETTLE_CONTINUED_SECONDS`), and the gains are
 //! those of the next `WINDOW_SECONDS` (at least `WINDOW_PERIODS` periods), flagged
 //! `periodic = false`: the first harmonic at the forcing frequency over that window, and
 //! half the peak-to-peak over it, of motion that does not repeat (sub-harmonic,
