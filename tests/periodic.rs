@@ -321,18 +321,7 @@ fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count()
     let mut bytes = vec![];
     for t in ["1", "2"] {
         let out = dir.path().join(format!("o{t}"));
-        bin()
-            .args([
-                "run",
-                spec.to_str().unwrap(),
-                "--quiet",
-                "--threads",
-                t,
-                "--out",
-            ])
-            .arg(&out)
-            .assert()
-            .success();
+        run_args(&spec, &out, &["--threads", t]).success();
         let read = |f: &str| std::fs::read(out.join("periodic-small").join(f)).unwrap();
         bytes.push((read("frequency.parquet"), read("frequency_curves.parquet")));
     }
@@ -356,16 +345,7 @@ fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count()
     let m = respmap::report::parquet::read_parquet(&out.join("frequency.parquet")).unwrap();
     assert!(str_col(&m, "status").iter().all(|s| s == "ok"));
     // Passive rows: nothing non-periodic; the on-off ISD has its high-frequency band flagged.
-    let np = match &m
-        .columns
-        .iter()
-        .find(|c| c.name == "non_periodic")
-        .unwrap()
-        .data
-    {
-        respmap::report::parquet::ColData::I64(v) => v.clone(),
-        other => panic!("{other:?}"),
-    };
+    let np = i64_col(&m, "non_periodic");
     let laws = str_col(&m, "law");
     for (law, n) in laws.iter().zip(&np) {
         if law == "passive" {

@@ -450,16 +450,7 @@ fn strut_maps_have_no_holes() {
         "name = \"d\"\n[model]\nstop_gap = 0.02\nk_stop = 5e5\ntyre_lift_off = true\n[control]\nlaw = \"on-off\"\ndelay = 0.015\n[road]\nkind = \"sine\"\namplitude = 0.03\nfrequency = 11.0\n[time]\nduration = 2.0\n[sweep]\nlayout = [\"shen-isd\", \"conventional\"]\nb = [0.0, 220.0, 500.0]\n",
     );
     let t = every_row_ok(&delayed, dir.path(), "d");
-    let ups = match &t
-        .columns
-        .iter()
-        .find(|c| c.name == "lift_offs")
-        .unwrap()
-        .data
-    {
-        respmap::report::parquet::ColData::I64(v) => v.clone(),
-        _ => unreachable!(),
-    };
+    let ups = i64_col(&t, "lift_offs");
     assert!(ups.iter().all(|n| n.unwrap() > 0), "{ups:?}");
 }
 

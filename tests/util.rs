@@ -167,6 +167,14 @@ pub fn f64_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Optio
     }
 }
 
+/// An integer column (a count) of a map read back.
+pub fn i64_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Option<i64>> {
+    match &t.columns.iter().find(|c| c.name == name).unwrap().data {
+        respmap::report::parquet::ColData::I64(v) => v.clone(),
+        other => panic!("{name} is not an integer column: {other:?}"),
+    }
+}
+
 /// Every shipped sweep and spec fixture (`sweeps/`, `tests/specs/`), sorted.
 pub fn spec_files() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

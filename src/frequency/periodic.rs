@@ -24,7 +24,7 @@ use faer::c64;
 use super::peaks::{local_maxima, refine_max, weighted_sum};
 use super::{Curves, FreqGrid, FreqMetrics};
 use crate::numerics::dense::{lu_factor, lu_solve};
-use crate::numerics::eigen::small_eigenvalues;
+use crate::numerics::eigen::eigenvalues;
 use crate::step::{PeriodMap, PeriodRun, RoadShape, SimError, StepJob};
 
 /// Newton stops once a period changes the state by at most this fraction of its range.
@@ -113,18 +113,13 @@ fn newton_step(run: &PeriodRun, x: &[f64]) -> Option<Vec<f64>> {
     next.iter().all(|v| v.is_finite()).then_some(next)
 }
 
-/// Whether the monodromy's spectral radius is below 1 (its eigenvalues by the small solver,
-/// or faer's where that one does not converge).
+/// Whether the monodromy's spectral radius is below 1 (faer decides where the small solver
+/// does not converge).
 fn attracting(run: &PeriodRun, n: usize) -> bool {
     if run.monodromy.len() != n * n {
         return false;
     }
-    let lam = small_eigenvalues(&run.monodromy, n).or_else(|| {
-        faer::Mat::from_fn(n, n, |i, j| run.monodromy[i * n + j])
-            .eigenvalues()
-            .ok()
-    });
-    lam.is_some_and(|lam| lam.iter().all(|l| l.norm() < ATTRACTING))
+    eigenvalues(&run.monodromy, n).is_some_and(|lam| lam.iter().all(|l| l.norm() < ATTRACTING))
 }
 
 /// The steady state of `job` (a sine road at its frequency) from the guess `x0` (at rest

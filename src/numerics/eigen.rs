@@ -19,6 +19,16 @@ pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
     Some((0..n).map(|i| c64::new(wr[i], wi[i])).collect())
 }
 
+/// The eigenvalues of a small real matrix (row-major n × n): [`small_eigenvalues`], or
+/// faer's where that iteration does not converge; None where neither gives them.
+pub fn eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
+    small_eigenvalues(a, n).or_else(|| {
+        faer::Mat::from_fn(n, n, |i, j| a[i * n + j])
+            .eigenvalues()
+            .ok()
+    })
+}
+
 /// Eigenvalues and unit eigenvectors (columns of V, row-major) of a small real matrix: the
 /// eigenvalues of [`small_eigenvalues`], each vector by two steps of inverse iteration on
 /// (A − λI) with complex Gaussian elimination; a conjugate pair gets conjugate vectors.

@@ -8,7 +8,7 @@ use faer::{c64, Mat};
 
 use super::{CLUSTER_TOLERANCE, EQUILIBRIUM_RESIDUAL};
 use crate::numerics::dense::checked_solve;
-use crate::numerics::eigen::small_eigenvalues;
+use crate::numerics::eigen::{eigenvalues, small_eigenvalues};
 use crate::numerics::taylor::{augmented, taylor_cell};
 use crate::numerics::{dot, row_major, Modal, ModalError};
 
@@ -435,11 +435,7 @@ fn affine_repr(
     kind: Kind,
     fdefs: &[FDef],
 ) -> Repr {
-    let spectrum = || {
-        let n = a.nrows();
-        let flat: Vec<f64> = row_major(a.as_ref());
-        small_eigenvalues(&flat, n).or_else(|| a.eigenvalues().ok())
-    };
+    let spectrum = || eigenvalues(&row_major(a.as_ref()), a.nrows());
     // Sliding modes are often structurally defective (the inerter node becomes a
     // double integrator): a repeated eigenvalue sends them to the Taylor form without
     // the eigenvector attempt. So does a mode without an equilibrium (the free masses

@@ -10,7 +10,7 @@ use super::{Cfg, Exo, Phase, BLIND_TOLERANCE, UNSTABLE_GROWTH};
 use crate::control::Law;
 use crate::model::{Param, PhysicsError, PointModel, StateSpace, StrutState, NODE_S, NODE_U};
 use crate::numerics::dense::{checked_solve, dot, row_major, row_times};
-use crate::numerics::eigen::small_eigenvalues;
+use crate::numerics::eigen::eigenvalues;
 use crate::road::{WkStates, WK_STATES};
 use crate::step::{SimError, StepJob};
 
@@ -65,9 +65,7 @@ pub(super) fn phase_model(
 /// largest |λ|, as the modal form's check).
 fn stable(a: &Mat<f64>) -> Result<(), SimError> {
     let n = a.nrows();
-    let lam = small_eigenvalues(&row_major(a.as_ref()), n)
-        .or_else(|| a.eigenvalues().ok())
-        .ok_or(crate::numerics::ModalError::Eigen)?;
+    let lam = eigenvalues(&row_major(a.as_ref()), n).ok_or(crate::numerics::ModalError::Eigen)?;
     let grow = lam.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     let scale = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
     if grow > UNSTABLE_GROWTH * scale.max(1.0) {

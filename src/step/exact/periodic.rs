@@ -63,8 +63,6 @@ pub struct PeriodRun {
     pub monodromy: Vec<f64>,
     /// Per state, its largest |x| over the run (the scale of "relative on the state").
     pub range: Vec<f64>,
-    pub switches: u64,
-    pub sliding: u64,
     /// The run's length, s.
     pub length: f64,
     segments: Vec<Segment>,
@@ -160,8 +158,6 @@ impl PeriodMap {
             end: m.x[..nb].to_vec(),
             monodromy,
             range,
-            switches: m.metrics.switches,
-            sliding: m.metrics.sliding,
             length,
             segments: m.segments,
         })
