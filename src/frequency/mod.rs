@@ -130,8 +130,9 @@ pub enum FreqError {
 
 /// The spectrum of a point's passive state matrix (damper value `c`) and, unless the matrix
 /// is (nearly) defective, its transfer functions from road displacement in pole–residue
-/// form: eigenvalues by the small solver, residues from left and right eigenvectors; where
-/// the small solver fails, faer's eigendecomposition through the modal form.
+/// form: eigenvalues by the small solver, residues from left and right eigenvectors, both
+/// of the balanced matrix D⁻¹AD (input D⁻¹g, output rows c D); where the small solver
+/// fails, faer's eigendecomposition through the modal form.
 pub(crate) fn point_poles(
     layout: &Layout,
     values: &Values,
@@ -140,11 +141,16 @@ pub(crate) fn point_poles(
     let ss = &StateSpace::of_point(layout, values, c)?;
     let n = ss.a.nrows();
     let kt = layout.tyre_stiffness(values);
-    let flat: Vec<f64> = row_major(ss.a.as_ref());
+    let mut flat: Vec<f64> = row_major(ss.a.as_ref());
+    let d = crate::numerics::eigen::balance(&mut flat, n);
     Ok(match crate::numerics::eigen::small_eigenvalues(&flat, n) {
         Some(lam) => {
-            let (rows, direct) = PoleResidue::outputs(ss, kt);
-            let pr = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct);
+            let (mut rows, direct) = PoleResidue::outputs(ss, kt);
+            for row in &mut rows {
+                row.iter_mut().zip(&d).for_each(|(x, s)| *x *= s);
+            }
+            let g: Vec<f64> = ss.g.iter().zip(&d).map(|(x, s)| x / s).collect();
+            let pr = PoleResidue::from_eigenvalues(&flat, n, &lam, &g, &rows, direct);
             (lam, pr)
         }
         None => match Modal::new(ss.a.clone(), ss.g.clone(), vec![0.0; n]) {
@@ -307,14 +313,19 @@ mod tests {
 
     #[test]
     fn pole_residue_form_matches_the_direct_solve() {
-        for (layout, b) in [
-            ("shen-isd", 220.0),
-            ("shen-isd", 0.0),
-            ("conventional", 0.0),
+        // The last point is heavily damped: its travel gain at 0.05 Hz (8e-4) is a small sum
+        // of large residues, which the eigenvalues of the unbalanced matrix put 1.8e-8 off.
+        for (layout, b, k2, c) in [
+            ("shen-isd", 220.0, 1e4, 944.0),
+            ("shen-isd", 0.0, 1e4, 944.0),
+            ("conventional", 0.0, 1e4, 944.0),
+            ("shen-isd", 232.38095238095238, 12451.970847350329, 3000.0),
         ] {
             let layout = Layout::preset(layout).unwrap();
             let mut v = crate::model::default_values();
             v[Param::B.index()] = b;
+            v[Param::K2.index()] = k2;
+            v[Param::C.index()] = c;
             let pm = PointModel::new(&layout, &v, &[v[Param::C.index()]]).unwrap();
             let ss = &pm.modes[0];
             let n = ss.a.nrows();
@@ -322,10 +333,8 @@ mod tests {
             let kt = layout.tyre_stiffness(&v);
             let pr = PoleResidue::of_state_space(&modal, ss, kt);
             // The production path: residues from left and right eigenvectors.
-            let flat: Vec<f64> = row_major(ss.a.as_ref());
-            let lam = crate::numerics::eigen::small_eigenvalues(&flat, n).unwrap();
-            let (rows, direct) = PoleResidue::outputs(ss, kt);
-            let fast = PoleResidue::from_eigenvalues(&flat, n, &lam, &ss.g, &rows, direct).unwrap();
+            let (_, fast) = point_poles(&layout, &v, v[Param::C.index()]).unwrap();
+            let fast = fast.unwrap();
             let frf = Frf::new(&layout, &v);
             let mut a = vec![c64::new(0.0, 0.0); frf.nodes() * frf.nodes()];
             let mut x = vec![c64::new(0.0, 0.0); frf.nodes()];

@@ -14,6 +14,7 @@ use super::dense::{lu_factor, lu_solve, lu_solve_transposed, Scalar, MAX_LU};
 /// converge (the caller falls back to faer). Tested against faer.
 pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
     let mut h = a.to_vec();
+    balance(&mut h, n);
     hessenberg(&mut h, n);
     let (wr, wi) = hqr(&mut h, n)?;
     Some((0..n).map(|i| c64::new(wr[i], wi[i])).collect())
@@ -128,6 +129,57 @@ pub fn eigenvectors(
     }
     Some((v, w))
 }
+
+/// Balances `a` (row-major n × n) in place by a diagonal similarity of powers of two,
+/// `a ← D⁻¹ a D` (exact: the eigenvalues do not move), so that each row and its column have
+/// about the same norm, and returns D's diagonal. A state matrix's entries span 1 to k/m,
+/// and rounding in the QR iteration and in inverse iteration is relative to the matrix's
+/// norm, which balancing brings down to about the spectrum's. Balancing a balanced matrix
+/// leaves it as it is.
+pub fn balance(a: &mut [f64], n: usize) -> Vec<f64> {
+    const RADIX: f64 = 2.0;
+    let mut d = vec![1.0; n];
+    loop {
+        let mut done = true;
+        for i in 0..n {
+            let (mut c, mut r) = (0.0f64, 0.0f64);
+            for j in 0..n {
+                if j != i {
+                    c += a[j * n + i].abs();
+                    r += a[i * n + j].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let (lo, hi) = (r / RADIX, r * RADIX);
+            while c < lo {
+                f *= RADIX;
+                c *= RADIX * RADIX;
+            }
+            while c > hi {
+                f /= RADIX;
+                c /= RADIX * RADIX;
+            }
+            if (c + r) / f < BALANCE_GAIN * s {
+                done = false;
+                d[i] *= f;
+                for j in 0..n {
+                    a[i * n + j] /= f;
+                    a[j * n + i] *= f;
+                }
+            }
+        }
+        if done {
+            return d;
+        }
+    }
+}
+
+/// A balancing step is taken when it shrinks a row and column's norm below this fraction.
+const BALANCE_GAIN: f64 = 0.95;
 
 /// Reduces `a` (row-major n × n) to upper Hessenberg form in place, keeping its eigenvalues.
 fn hessenberg(a: &mut [f64], n: usize) {

@@ -213,6 +213,40 @@ fn small_eigensolver_matches_faer() {
 }
 
 #[test]
+fn balancing_is_an_exact_similarity_that_evens_rows_and_columns() {
+    // A state matrix of the shape a quarter car has: unit rows over stiffness rows.
+    let n = 4;
+    let a = vec![
+        0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, -4000.0, 800.0, -30.0, 20.0, 120.0, -5000.0, 3.0,
+        -60.0,
+    ];
+    let mut b = a.clone();
+    let d = balance(&mut b, n);
+    for i in 0..n {
+        assert_eq!(d[i], 2f64.powi(d[i].log2().round() as i32), "powers of two");
+        for j in 0..n {
+            // D⁻¹ A D, to the bit: the scalings are powers of two.
+            assert_eq!(b[i * n + j], a[i * n + j] / d[i] * d[j], "({i}, {j})");
+        }
+    }
+    let off = |m: &[f64], i: usize| -> (f64, f64) {
+        let col = (0..n).filter(|&j| j != i).map(|j| m[j * n + i].abs()).sum();
+        let row = (0..n).filter(|&j| j != i).map(|j| m[i * n + j].abs()).sum();
+        (col, row)
+    };
+    for i in 0..n {
+        let (c, r) = off(&b, i);
+        assert!(c <= 4.0 * r && r <= 4.0 * c, "row {i}: column {c}, row {r}");
+    }
+    let norm = |m: &[f64]| m.iter().map(|x| x.abs()).sum::<f64>();
+    assert!(norm(&b) < 0.1 * norm(&a), "{} vs {}", norm(&b), norm(&a));
+    // A balanced matrix stays as it is.
+    let mut again = b.clone();
+    assert!(balance(&mut again, n).iter().all(|&s| s == 1.0));
+    assert_eq!(again, b);
+}
+
+#[test]
 fn lu_factor_and_both_solves_match_faer_with_row_swaps() {
     use faer::linalg::solvers::Solve;
     // Entries whose column maxima sit in different rows force a swap at every step;
