@@ -21,7 +21,9 @@ mod peaks;
 pub mod periodic;
 mod poles;
 
-use peaks::{local_maxima, refine_max, weighted_sum};
+#[cfg(test)]
+use peaks::{local_maxima, weighted_sum};
+use peaks::{refine_max, scan};
 use poles::Evaluator;
 pub use poles::{small_solve, Frf, PoleResidue};
 
@@ -225,7 +227,7 @@ pub fn frequency_response(
         let mut at = |f: f64| -> f64 { ev.gain_sq(f, o) };
         let last = g.len() - 1;
         let mut best = (hz[0], g[0]);
-        let mut cands = local_maxima(g);
+        let (mut cands, band) = scan(g, &grid.trap);
         cands.sort_by(|&i, &j| g[j].total_cmp(&g[i]).then(i.cmp(&j)));
         for (rank, i) in cands.into_iter().enumerate() {
             let (il, ir) = (i.saturating_sub(1), (i + 1).min(last));
@@ -270,7 +272,7 @@ pub fn frequency_response(
         }
         m.peak[o] = best.1.sqrt();
         m.peak_freq[o] = best.0;
-        m.band_rms[o] = weighted_sum(g, &grid.trap).sqrt();
+        m.band_rms[o] = band.sqrt();
     }
     m.modal_freq = modal_freq;
     m.modal_damping = modal_damping;
@@ -444,6 +446,10 @@ mod tests {
             let t: Vec<f64> = (0..n).map(|i| 1.0 / (1.0 + i as f64)).collect();
             let plain: f64 = g.iter().zip(&t).map(|(x, w)| x * w).sum();
             let fast = weighted_sum(&g, &t);
+            // The vector-unit build of both against the portable one, bit for bit.
+            let (cands, band) = scan(&g, &t);
+            assert_eq!(cands, want);
+            assert_eq!(band.to_bits(), fast.to_bits());
             assert!((fast - plain).abs() <= 1e-14 * plain, "{fast} vs {plain}");
         }
     }

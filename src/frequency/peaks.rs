@@ -1,9 +1,30 @@
 //! Peaks and band RMS of a gain curve: local maxima on the grid, refined by parabolic
 //! interpolation with a golden-section safeguard; trapezoid band integrals.
 
+/// [`local_maxima`] and [`weighted_sum`] of one curve, compiled a second time for AVX2 on
+/// x86-64 and picked at run time like the grid loop: comparisons and lane-wise sums in a
+/// fixed order, so the same bits on every path.
+pub(super) fn scan(g: &[f64], t: &[f64]) -> (Vec<usize>, f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor reports AVX2.
+            return unsafe { scan_avx2(g, t) };
+        }
+    }
+    (local_maxima(g), weighted_sum(g, t))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn scan_avx2(g: &[f64], t: &[f64]) -> (Vec<usize>, f64) {
+    (local_maxima(g), weighted_sum(g, t))
+}
+
 /// The indices i where `g[i]` is at least both neighbours (a band edge needs only its one
 /// neighbour), ascending. Interior cells are screened eight at a time without branches, as
 /// almost none of them is a maximum.
+#[inline(always)]
 pub(super) fn local_maxima(g: &[f64]) -> Vec<usize> {
     let n = g.len();
     let mut out = vec![];
@@ -39,6 +60,7 @@ pub(super) fn local_maxima(g: &[f64]) -> Vec<usize> {
 
 /// Σ t_i g_i, summed in eight interleaved partial sums combined pairwise: a fixed order
 /// (the same bits on every run and thread count) that does not wait on one running total.
+#[inline(always)]
 pub(super) fn weighted_sum(g: &[f64], t: &[f64]) -> f64 {
     const L: usize = 8;
     let mut acc = [0.0f64; L];

@@ -21,7 +21,7 @@
 
 use faer::c64;
 
-use super::peaks::{local_maxima, refine_max, weighted_sum};
+use super::peaks::{refine_max, scan};
 use super::{Curves, FreqGrid, FreqMetrics};
 use crate::numerics::dense::{lu_factor, lu_solve};
 use crate::numerics::eigen::eigenvalues;
@@ -309,7 +309,7 @@ pub fn periodic_response(
     };
     for o in 0..4 {
         let g: Vec<f64> = states.iter().map(|s| s.gain[o] * s.gain[o]).collect();
-        let mut cands = local_maxima(&g);
+        let (mut cands, band) = scan(&g, &grid.trap);
         cands.sort_by(|&i, &j| g[j].total_cmp(&g[i]).then(i.cmp(&j)));
         let i = cands[0];
         let last = g.len() - 1;
@@ -332,7 +332,7 @@ pub fn periodic_response(
         }
         m.peak[o] = vp.sqrt();
         m.peak_freq[o] = fp;
-        m.band_rms[o] = weighted_sum(&g, &grid.trap).sqrt();
+        m.band_rms[o] = band.sqrt();
     }
     let curves = curves.then(|| Curves {
         gain: std::array::from_fn(|o| states.iter().map(|s| s.gain[o]).collect()),

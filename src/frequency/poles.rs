@@ -85,6 +85,8 @@ pub struct PoleResidue {
     /// Every pole once as computed (whether it stands for a conjugate pair) with its
     /// complex residue per output row: the slope bound and the H2 norms read these.
     poles: Vec<(c64, bool, [c64; 3])>,
+    /// |residue| per output row of each entry of `poles`, for the slope bound.
+    moduli: Vec<[f64; 3]>,
 }
 
 impl PoleResidue {
@@ -115,12 +117,14 @@ impl PoleResidue {
             pairs: vec![],
             direct,
             poles: vec![],
+            moduli: vec![],
         }
     }
 
     /// Adds pole λ (with its conjugate if `pair`) with residue `res` per output row.
     fn push(&mut self, l: c64, pair: bool, res: [c64; 3]) {
         self.poles.push((l, pair, res));
+        self.moduli.push(res.map(|r| r.norm()));
         if pair {
             // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
             let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
@@ -200,9 +204,8 @@ impl PoleResidue {
     /// dH/dω = −i Σ r_k / (iω − λ_k)². Infinite when a pole sits on the axis in range.
     pub(super) fn slope_bound(&self, r: usize, lo: f64, hi: f64) -> f64 {
         let mut s = 0.0;
-        for (l, pair, res) in &self.poles {
+        for ((l, pair, _), m) in self.poles.iter().zip(&self.moduli) {
             // The pair's other residue is the conjugate: the same modulus.
-            let m = res.map(|r| r.norm());
             let a2 = l.re * l.re;
             if *pair {
                 // λ = a + ib: |iω − λ|² = a² + (ω − b)², its conjugate a² + (ω + b)².

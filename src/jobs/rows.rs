@@ -66,6 +66,16 @@ impl PointCols {
         self.own.iter().map(|(n, _)| n.clone()).collect()
     }
 
+    /// Room for `rows` more rows in every column.
+    fn reserve(&mut self, rows: usize) {
+        self.point.reserve(rows);
+        self.layout.reserve(rows);
+        self.law.reserve(rows);
+        self.sensor.reserve(rows);
+        self.params.iter_mut().for_each(|c| c.reserve(rows));
+        self.own.iter_mut().for_each(|(_, c)| c.reserve(rows));
+    }
+
     /// `uses` says which parameters the job reads (the others are written as null).
     pub(crate) fn push(&mut self, plan: &Plan, p: &Point, uses: impl Fn(Param) -> bool) {
         for (k, (_, col)) in self.own.iter_mut().enumerate() {
@@ -141,6 +151,34 @@ impl StepRows {
             crest_factor: vec![],
             status: vec![],
         }
+    }
+
+    /// Room for `rows` more rows in every column: a map's buffers grow once, not by
+    /// doubling (each doubling copies the columns into freshly zeroed pages).
+    pub(crate) fn reserve(&mut self, rows: usize) {
+        self.pts.reserve(rows);
+        for c in [
+            &mut self.height,
+            &mut self.duration,
+            &mut self.stop_force_peak,
+            &mut self.contact_loss_time,
+            &mut self.acc_wk_rms,
+            &mut self.vdv,
+            &mut self.mtvv,
+            &mut self.crest_factor,
+        ] {
+            c.reserve(rows);
+        }
+        self.metrics.iter_mut().for_each(|c| c.reserve(rows));
+        for c in [
+            &mut self.switches,
+            &mut self.sliding,
+            &mut self.stop_hits,
+            &mut self.lift_offs,
+        ] {
+            c.reserve(rows);
+        }
+        self.status.reserve(rows);
     }
 
     pub(crate) fn push(&mut self, plan: &Plan, p: &Point, r: &PointResult) {
@@ -248,6 +286,16 @@ impl FreqRows {
             non_periodic: vec![],
             status: vec![],
         }
+    }
+
+    /// Room for `rows` more rows in every column (see [`StepRows::reserve`]).
+    pub(crate) fn reserve(&mut self, rows: usize) {
+        self.pts.reserve(rows);
+        self.metrics.iter_mut().for_each(|c| c.reserve(rows));
+        self.modal_freq.reserve(rows);
+        self.modal_damping.reserve(rows);
+        self.non_periodic.reserve(rows);
+        self.status.reserve(rows);
     }
 
     pub(crate) fn push(

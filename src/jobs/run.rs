@@ -270,6 +270,14 @@ pub fn run_range(
         rms_w: rms_w.as_mut(),
         failed: Failures::default(),
     };
+    // The first row group's buffers at their full size at once.
+    let first_group = (range.end - range.start).min(ROW_GROUP) as usize;
+    if sink.step_w.is_some() && plan.random_time.is_none() {
+        sink.step.reserve(first_group);
+    }
+    if sink.freq_w.is_some() {
+        sink.freq.reserve(first_group);
+    }
     // Chunk k + 1 is computed on the pool while chunk k's rows are gathered and written,
     // so only the last chunk's gathering is serial.
     let mut pending: Option<Vec<Outcome>> = None;
