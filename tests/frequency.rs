@@ -242,6 +242,41 @@ fn refined_peaks_match_a_brute_force_dense_grid() {
     eprintln!("worst peak refinement error against a dense grid: {worst:.2e}");
 }
 
+#[test]
+fn a_nearly_undamped_peak_matches_the_direct_solve() {
+    // b = 20 kg, k2 = 89 kN/m, c = 800 Ns/m (a point of sweeps/paper-b-k2-frf): the body mode
+    // has ζ = 3.6e-5, so its peak (~1.3e4 per metre of road) is the inverse of a small real
+    // part of an eigenvalue, whose rounding is relative to the state matrix's norm. The
+    // unbalanced matrix put the peak 1.4e-9 off exact rational arithmetic at its frequency;
+    // the balanced one 1.9e-11. The direct solve there is good to ~1e-12 (its condition is
+    // ~1/ζ).
+    let isd = Layout::preset("shen-isd").unwrap();
+    let grid = FreqGrid::new(0.1, 30.0, 1000, true, false);
+    let mut v = default_values();
+    v[Param::B.index()] = 20.0;
+    v[Param::K2.index()] = 89125.09381337445;
+    v[Param::C.index()] = 800.0;
+    let (m, _) = frequency_response(&isd, &v, &grid, false, &mut Default::default()).unwrap();
+    assert!(
+        m.peak[0] > 1e4,
+        "the mode is nearly undamped: {}",
+        m.peak[0]
+    );
+    for o in 0..4 {
+        let direct = gains_direct(&isd, &v, m.peak_freq[o])[o];
+        let rel = (m.peak[o] - direct).abs() / direct;
+        eprintln!(
+            "output {o}: peak {} vs direct {direct}: {rel:.1e}",
+            m.peak[o]
+        );
+        assert!(
+            rel < 1e-10,
+            "output {o}: peak {} vs direct {direct}",
+            m.peak[o]
+        );
+    }
+}
+
 /// Runs `respmap run` on a spec named `name` and lists the files it wrote, sorted.
 pub(crate) fn run_and_list(name: &str, spec_text: &str) -> Vec<String> {
     let dir = tempfile::tempdir().unwrap();
