@@ -92,16 +92,10 @@ pub fn eigenvectors(
     if n > MAX_LU {
         return None;
     }
-    let mut m: Vec<c64> = (0..n * n)
-        .map(|q| {
-            let d = if q / n == q % n {
-                mu
-            } else {
-                c64::new(0.0, 0.0)
-            };
-            c64::new(a[q], 0.0) - d
-        })
-        .collect();
+    let mut m: Vec<c64> = a.iter().map(|&x| c64::new(x, 0.0)).collect();
+    for i in 0..n {
+        m[i * n + i] -= mu;
+    }
     let mut piv = [0usize; MAX_LU];
     if !lu_factor(&mut m, &mut piv[..n], n) {
         return None;
