@@ -14,6 +14,7 @@
 use faer::c64;
 
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Values};
+use crate::numerics::eigen::{balance, balanced_eigenvalues};
 use crate::numerics::{row_major, Modal, ModalError};
 
 /// Output names, in column order (`{o}_peak`, `{o}_peak_freq`, `{o}_band_rms`).
@@ -144,8 +145,8 @@ pub(crate) fn point_poles(
     let n = ss.a.nrows();
     let kt = layout.tyre_stiffness(values);
     let mut flat: Vec<f64> = row_major(ss.a.as_ref());
-    let d = crate::numerics::eigen::balance(&mut flat, n);
-    Ok(match crate::numerics::eigen::small_eigenvalues(&flat, n) {
+    let d = balance(&mut flat, n);
+    Ok(match balanced_eigenvalues(flat.clone(), n) {
         Some(lam) => {
             let (mut rows, direct) = PoleResidue::outputs(ss, kt);
             for row in &mut rows {

@@ -15,6 +15,13 @@ use super::dense::{lu_factor, lu_solve, lu_solve_transposed, Scalar, MAX_LU};
 pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
     let mut h = a.to_vec();
     balance(&mut h, n);
+    balanced_eigenvalues(h, n)
+}
+
+/// [`small_eigenvalues`] of a matrix [`balance`] has already balanced (row-major n × n),
+/// for a caller that keeps the balanced matrix: the same eigenvalues, as balancing it again
+/// would leave it as it is.
+pub fn balanced_eigenvalues(mut h: Vec<f64>, n: usize) -> Option<Vec<c64>> {
     hessenberg(&mut h, n);
     let (wr, wi) = hqr(&mut h, n)?;
     Some((0..n).map(|i| c64::new(wr[i], wi[i])).collect())
