@@ -165,12 +165,15 @@ impl PoleResidue {
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
         let mut pr = PoleResidue::empty(direct);
         let mut count = 0;
+        let (mut v, mut w) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
         for &l in lam {
             if l.im < 0.0 {
                 continue;
             }
             let pair = l.im > 0.0;
-            let (v, w) = crate::numerics::eigen::eigenvectors(a, n, l, scale, true)?;
+            if !crate::numerics::eigen::eigenvectors(a, n, l, scale, &mut v, Some(&mut w)) {
+                return None;
+            }
             let wv: c64 = w.iter().zip(&v).map(|(a, b)| a * b).sum();
             let cond = 1.0 / wv.norm();
             if !(cond.is_finite() && cond <= crate::numerics::modal::MAX_EIGENVECTOR_CONDITION) {

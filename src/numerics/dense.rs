@@ -77,10 +77,36 @@ pub const PIVOT_SPREAD: f64 = 1e-6;
 /// The largest system [`lu_factor`] callers keep their pivots on the stack for.
 pub const MAX_LU: usize = 32;
 
+/// Calls `f(args…, n)` with `n` a compile-time constant for the sizes a suspension's state
+/// and node matrices have (2 to 8), so a small kernel's loops unroll and its index checks
+/// fold away; other sizes run the same code with `n` at run time. The arithmetic is the same
+/// either way: the same bits.
+macro_rules! at_size {
+    ($n:expr, $f:ident($($arg:expr),*)) => {
+        match $n {
+            2 => $f($($arg,)* 2),
+            3 => $f($($arg,)* 3),
+            4 => $f($($arg,)* 4),
+            5 => $f($($arg,)* 5),
+            6 => $f($($arg,)* 6),
+            7 => $f($($arg,)* 7),
+            8 => $f($($arg,)* 8),
+            n => $f($($arg,)* n),
+        }
+    };
+}
+pub(crate) use at_size;
+
 /// LU factorisation with partial pivoting of a small dense matrix (row-major n × n) in
 /// place: U on and above the diagonal, below it the multipliers of each elimination step
 /// in the rows of that step, `piv[c]` the row swapped into place c. False when a pivot vanishes (then `a` is partly overwritten).
 pub fn lu_factor<T: Scalar>(a: &mut [T], piv: &mut [usize], n: usize) -> bool {
+    at_size!(n, lu_factor_n(a, piv))
+}
+
+#[inline(always)]
+fn lu_factor_n<T: Scalar>(a: &mut [T], piv: &mut [usize], n: usize) -> bool {
+    let (a, piv) = (&mut a[..n * n], &mut piv[..n]);
     for c in 0..n {
         let mut p = c;
         for r in c + 1..n {
@@ -118,6 +144,12 @@ pub fn lu_factor<T: Scalar>(a: &mut [T], piv: &mut [usize], n: usize) -> bool {
 
 /// Solves `a x = b` in place (b → x) from the factors of [`lu_factor`].
 pub fn lu_solve<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
+    at_size!(n, lu_solve_n(lu, piv, b))
+}
+
+#[inline(always)]
+fn lu_solve_n<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
+    let (lu, piv, b) = (&lu[..n * n], &piv[..n], &mut b[..n]);
     for c in 0..n {
         b.swap(piv[c], c);
         for r in c + 1..n {
@@ -141,6 +173,12 @@ pub fn lu_solve<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
 /// of [`lu_factor`]: with `a = M⁻¹U` (M the row swaps and eliminations in order),
 /// `aᵀ = Uᵀ M⁻ᵀ`, so a forward pass with Uᵀ, then Mᵀ applied step by step in reverse.
 pub fn lu_solve_transposed<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
+    at_size!(n, lu_solve_transposed_n(lu, piv, b))
+}
+
+#[inline(always)]
+fn lu_solve_transposed_n<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
+    let (lu, piv, b) = (&lu[..n * n], &piv[..n], &mut b[..n]);
     for c in 0..n {
         let mut s = b[c];
         for k in 0..c {

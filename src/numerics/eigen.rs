@@ -6,7 +6,7 @@
 
 use faer::c64;
 
-use super::dense::{lu_factor, lu_solve, lu_solve_transposed, Scalar, MAX_LU};
+use super::dense::{at_size, lu_factor, lu_solve, lu_solve_transposed, Scalar, MAX_LU};
 
 /// Eigenvalues of a small real matrix (row-major n × n): reduction to Hessenberg form by
 /// stabilised elementary similarity transforms, then the Francis double-shift QR iteration.
@@ -22,8 +22,8 @@ pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
 /// for a caller that keeps the balanced matrix: the same eigenvalues, as balancing it again
 /// would leave it as it is.
 pub fn balanced_eigenvalues(mut h: Vec<f64>, n: usize) -> Option<Vec<c64>> {
-    hessenberg(&mut h, n);
-    let (wr, wi) = hqr(&mut h, n)?;
+    at_size!(n, hessenberg(&mut h));
+    let (wr, wi) = at_size!(n, hqr(&mut h))?;
     Some((0..n).map(|i| c64::new(wr[i], wi[i])).collect())
 }
 
@@ -73,62 +73,93 @@ pub fn small_eigen(a: &[f64], n: usize) -> Option<(Vec<c64>, Vec<c64>)> {
 }
 
 fn inverse_iteration(a: &[f64], n: usize, l: c64, scale: f64) -> Option<Vec<c64>> {
-    eigenvectors(a, n, l, scale, false).map(|(v, _)| v)
+    let mut v = vec![c64::ZERO; n];
+    eigenvectors(a, n, l, scale, &mut v, None).then_some(v)
 }
 
+/// The size up to which [`eigenvectors`] factors on the stack.
+const STACK_N: usize = 8;
+
 /// Unit right eigenvector v (A v = λ v) of a small real matrix at a computed eigenvalue λ
-/// and, if `left`, the unit left one w (wᵀ A = λ wᵀ), by two steps of inverse iteration
-/// each on one factorisation of A − μI, μ a hair off λ. None if the elimination fails.
+/// into `v` and, if `left` is given, the unit left one w (wᵀ A = λ wᵀ) into it, by two steps
+/// of inverse iteration each on one factorisation of A − μI, μ a hair off λ. False if the
+/// elimination fails.
 pub fn eigenvectors(
     a: &[f64],
     n: usize,
     l: c64,
     scale: f64,
-    left: bool,
-) -> Option<(Vec<c64>, Vec<c64>)> {
+    v: &mut [c64],
+    left: Option<&mut [c64]>,
+) -> bool {
+    if n > MAX_LU {
+        return false;
+    }
+    if n <= STACK_N {
+        let mut m = [c64::ZERO; STACK_N * STACK_N];
+        return at_size!(n, eigenvectors_in(a, l, scale, v, left, &mut m));
+    }
+    let mut m = vec![c64::ZERO; n * n];
+    eigenvectors_in(a, l, scale, v, left, &mut m, n)
+}
+
+#[inline(always)]
+fn eigenvectors_in(
+    a: &[f64],
+    l: c64,
+    scale: f64,
+    v: &mut [c64],
+    left: Option<&mut [c64]>,
+    m: &mut [c64],
+    n: usize,
+) -> bool {
+    let (a, m, v) = (&a[..n * n], &mut m[..n * n], &mut v[..n]);
     // A shift a hair off the eigenvalue keeps the elimination regular.
     let mu = l + c64::new(1e-14 * scale, 1e-14 * scale);
-    let start = || -> Vec<c64> {
-        (0..n)
-            .map(|i| c64::new(1.0 + 0.1 * i as f64, 0.05 * i as f64))
-            .collect()
+    let start = |v: &mut [c64]| {
+        for (i, z) in v.iter_mut().enumerate() {
+            *z = c64::new(1.0 + 0.1 * i as f64, 0.05 * i as f64);
+        }
     };
     // Two solves with one factorisation: the first already amplifies the eigenvector by
     // ~1e14 against the others, the second removes what a poor start leaves (one is not
     // enough for 1e-14 states).
-    if n > MAX_LU {
-        return None;
+    for (x, &y) in m.iter_mut().zip(a) {
+        *x = c64::new(y, 0.0);
     }
-    let mut m: Vec<c64> = a.iter().map(|&x| c64::new(x, 0.0)).collect();
     for i in 0..n {
         m[i * n + i] -= mu;
     }
     let mut piv = [0usize; MAX_LU];
-    if !lu_factor(&mut m, &mut piv[..n], n) {
-        return None;
+    if !lu_factor(m, &mut piv[..n], n) {
+        return false;
     }
-    let normalise = |v: &mut [c64]| -> Option<()> {
+    let normalise = |v: &mut [c64]| -> bool {
         let norm = v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
         if !(norm.is_finite() && norm > 0.0) {
-            return None;
+            return false;
         }
         v.iter_mut().for_each(|z| *z /= norm);
-        Some(())
+        true
     };
-    let mut v = start();
+    start(v);
     for _ in 0..2 {
-        lu_solve(&m, &piv[..n], &mut v, n);
-        normalise(&mut v)?;
-    }
-    let mut w = vec![];
-    if left {
-        w = start();
-        for _ in 0..2 {
-            lu_solve_transposed(&m, &piv[..n], &mut w, n);
-            normalise(&mut w)?;
+        lu_solve(m, &piv[..n], v, n);
+        if !normalise(v) {
+            return false;
         }
     }
-    Some((v, w))
+    if let Some(w) = left {
+        let w = &mut w[..n];
+        start(w);
+        for _ in 0..2 {
+            lu_solve_transposed(m, &piv[..n], w, n);
+            if !normalise(w) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// Balances `a` (row-major n × n) in place by a diagonal similarity of powers of two,
@@ -138,6 +169,12 @@ pub fn eigenvectors(
 /// norm, which balancing brings down to about the spectrum's. Balancing a balanced matrix
 /// leaves it as it is.
 pub fn balance(a: &mut [f64], n: usize) -> Vec<f64> {
+    at_size!(n, balance_n(a))
+}
+
+#[inline(always)]
+fn balance_n(a: &mut [f64], n: usize) -> Vec<f64> {
+    let a = &mut a[..n * n];
     const RADIX: f64 = 2.0;
     let mut d = vec![1.0; n];
     loop {
@@ -183,7 +220,9 @@ pub fn balance(a: &mut [f64], n: usize) -> Vec<f64> {
 const BALANCE_GAIN: f64 = 0.95;
 
 /// Reduces `a` (row-major n × n) to upper Hessenberg form in place, keeping its eigenvalues.
+#[inline(always)]
 fn hessenberg(a: &mut [f64], n: usize) {
+    let a = &mut a[..n * n];
     for m in 1..n.saturating_sub(1) {
         let mut x = 0.0f64;
         let mut piv = m;
@@ -227,7 +266,9 @@ fn hessenberg(a: &mut [f64], n: usize) {
 /// Eigenvalues (real and imaginary parts) of an upper Hessenberg matrix by the Francis
 /// double-shift QR iteration with exceptional shifts; `h` is destroyed.
 #[allow(clippy::many_single_char_names)]
+#[inline(always)]
 fn hqr(h: &mut [f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let h = &mut h[..n * n];
     let at = |i: isize, j: isize| (i as usize) * n + j as usize;
     let (mut wr, mut wi) = (vec![0.0; n], vec![0.0; n]);
     let mut anorm = 0.0;

@@ -293,7 +293,8 @@ fn left_and_right_eigenvectors_satisfy_their_equations() {
     let ar: Vec<f64> = row_major(ss.a.as_ref());
     let scale = ar.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for l in small_eigenvalues(&ar, n).unwrap() {
-        let (v, w) = eigenvectors(&ar, n, l, scale, true).unwrap();
+        let (mut v, mut w) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
+        assert!(eigenvectors(&ar, n, l, scale, &mut v, Some(&mut w)));
         for j in 0..n {
             let wa: c64 = (0..n).map(|i| w[i] * ar[i * n + j]).sum();
             let av: c64 = (0..n).map(|k| v[k] * ar[j * n + k]).sum();
