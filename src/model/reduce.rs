@@ -157,72 +157,98 @@ impl StateSpace {
         let rr: Vec<usize> = ii.iter().chain(dd.iter()).copied().collect();
         let nr = rr.len();
         // Position of each R node as a state index (none for loose nodes, whose columns
-        // of K are zero).
-        let state_of_r = |k: usize| red.position_state(k);
-
-        // Static condensation of algebraic nodes: q_A = Kaa⁻¹ (r_A u − K_AR q_R).
-        let kaa = Dense::select(&net.k, aa, aa);
-        let kaa_inv = kaa
-            .checked_inverse()
-            .ok_or_else(|| PhysicsError::Singular("stiffness", names(node_names, aa)))?;
-        let kar = Dense::select(&net.k, aa, &rr);
-        let r_a = Dense::from_fn(aa.len(), 1, |i, _| net.r[aa[i]]);
-        let qa_q = kaa_inv.mul(&kar).neg(); // nA × nR
-        let qa_u = kaa_inv.mul(&r_a); // nA × 1
-        let kra = Dense::select(&net.k, &rr, aa);
-        // K_RR − K_RA Kaa⁻¹ K_AR
-        let k_hat = Dense::select(&net.k, &rr, &rr).add_scaled(1.0, &kra.mul(&qa_q));
-        let r_r = Dense::from_fn(nr, 1, |i, _| net.r[rr[i]]);
-        let r_hat = r_r.add_scaled(1.0, &kra.mul(&qa_u));
-
-        // Rows over the state for q_R.
-        let mut q_r_rows = Dense::zeros(nr, nx);
-        for k in 0..nr {
-            if let Some(j) = state_of_r(k) {
-                q_r_rows.set(k, j, 1.0);
+        // of K are zero), and the velocity state of each inertial node.
+        let pos_state: Vec<Option<usize>> = (0..nr).map(|k| red.position_state(k)).collect();
+        let state_of_r = |k: usize| pos_state[k];
+        let vel_state: Vec<usize> = (0..ni).map(|k| red.velocity_state(k)).collect();
+        // `m` times the rows that pick R positions (or inertial velocities) out of the
+        // state: m's columns scattered to their states. Each state is picked once, so
+        // this is the product exactly.
+        let scatter = |m: &Dense, to: &dyn Fn(usize) -> Option<usize>| -> Dense {
+            let mut out = Dense::zeros(m.rows, nx);
+            for i in 0..m.rows {
+                for k in 0..m.cols {
+                    if let Some(j) = to(k) {
+                        out.set(i, j, m.at(i, k));
+                    }
+                }
             }
-        }
-        let k_hat_x = k_hat.mul(&q_r_rows); // nR × nx: K̂ q_R as rows over x
-        let mut v_i_rows = Dense::zeros(ni, nx);
-        for k in 0..ni {
-            v_i_rows.set(k, red.velocity_state(k), 1.0);
-        }
+            out
+        };
+        let to_velocity = |k: usize| Some(vel_state[k]);
+
+        // Static condensation of algebraic nodes: q_A = Kaa⁻¹ (r_A u − K_AR q_R). Without
+        // algebraic nodes every term it adds is zero, and is left out (the same sums: no
+        // entry of K or r is −0).
+        let r_r = Dense::from_fn(nr, 1, |i, _| net.r[rr[i]]);
+        let (qa_q, qa_u, k_hat, r_hat) = if aa.is_empty() {
+            let none = Dense::zeros(0, nr);
+            (
+                none,
+                Dense::zeros(0, 1),
+                Dense::select(&net.k, &rr, &rr),
+                r_r,
+            )
+        } else {
+            let kaa = Dense::select(&net.k, aa, aa);
+            let kaa_inv = kaa
+                .checked_inverse()
+                .ok_or_else(|| PhysicsError::Singular("stiffness", names(node_names, aa)))?;
+            let kar = Dense::select(&net.k, aa, &rr);
+            let r_a = Dense::from_fn(aa.len(), 1, |i, _| net.r[aa[i]]);
+            let qa_q = kaa_inv.mul(&kar).neg(); // nA × nR
+            let qa_u = kaa_inv.mul(&r_a); // nA × 1
+            let kra = Dense::select(&net.k, &rr, aa);
+            // K_RR − K_RA Kaa⁻¹ K_AR
+            let k_hat = Dense::select(&net.k, &rr, &rr).add_scaled(1.0, &kra.mul(&qa_q));
+            let r_hat = r_r.add_scaled(1.0, &kra.mul(&qa_u));
+            (qa_q, qa_u, k_hat, r_hat)
+        };
+
+        // K̂ q_R as rows over x (nR × nx).
+        let k_hat_x = scatter(&k_hat, &state_of_r);
 
         // Damped massless nodes: v_D = Cdd⁻¹ (r̂_D u − C_DI v_I − K̂_D q_R).
-        let cdd = Dense::select(&net.c, dd, dd);
-        let cdd_inv = cdd
-            .checked_inverse()
-            .ok_or_else(|| PhysicsError::Singular("damping", names(node_names, dd)))?;
-        let cdi = Dense::select(&net.c, dd, ii);
-        let k_hat_d = Dense::from_fn(nd, nx, |i, j| k_hat_x.at(ni + i, j));
-        let r_hat_d = Dense::from_fn(nd, 1, |i, _| r_hat.at(ni + i, 0));
-        let vd_x = cdd_inv
-            .mul(&cdi.mul(&v_i_rows).add_scaled(1.0, &k_hat_d))
-            .neg(); // nD × nx
-        let vd_u = cdd_inv.mul(&r_hat_d); // nD × 1
+        let (vd_x, vd_u) = if dd.is_empty() {
+            (Dense::zeros(0, nx), Dense::zeros(0, 1))
+        } else {
+            let cdd = Dense::select(&net.c, dd, dd);
+            let cdd_inv = cdd
+                .checked_inverse()
+                .ok_or_else(|| PhysicsError::Singular("damping", names(node_names, dd)))?;
+            let cdi = Dense::select(&net.c, dd, ii);
+            let k_hat_d = Dense::from_fn(nd, nx, |i, j| k_hat_x.at(ni + i, j));
+            let r_hat_d = Dense::from_fn(nd, 1, |i, _| r_hat.at(ni + i, 0));
+            let vd_x = cdd_inv
+                .mul(&scatter(&cdi, &to_velocity).add_scaled(1.0, &k_hat_d))
+                .neg(); // nD × nx
+            (vd_x, cdd_inv.mul(&r_hat_d)) // nD × 1
+        };
 
-        // Inertial nodes: a_I = Mii⁻¹ (r̂_I u − C_II v_I − C_ID v_D − K̂_I q_R).
+        // Inertial nodes: a_I = Mii⁻¹ (r̂_I u − C_II v_I − C_ID v_D − K̂_I q_R) (the C_ID
+        // terms left out without damped nodes, as above).
         let mii = Dense::select(&net.m, ii, ii);
         let mii_inv = mii
             .checked_inverse()
             .ok_or_else(|| PhysicsError::Singular("inertance", names(node_names, ii)))?;
         let cii = Dense::select(&net.c, ii, ii);
-        let cid = Dense::select(&net.c, ii, dd);
         let k_hat_i = Dense::from_fn(ni, nx, |i, j| k_hat_x.at(i, j));
         let r_hat_i = Dense::from_fn(ni, 1, |i, _| r_hat.at(i, 0));
-        let force_x = cii
-            .mul(&v_i_rows)
-            .add_scaled(1.0, &cid.mul(&vd_x))
-            .add_scaled(1.0, &k_hat_i)
-            .neg();
-        let force_u = r_hat_i.add_scaled(-1.0, &cid.mul(&vd_u));
+        let mut force_x = scatter(&cii, &to_velocity);
+        let mut force_u = r_hat_i;
+        if !dd.is_empty() {
+            let cid = Dense::select(&net.c, ii, dd);
+            force_x = force_x.add_scaled(1.0, &cid.mul(&vd_x));
+            force_u = force_u.add_scaled(-1.0, &cid.mul(&vd_u));
+        }
+        let force_x = force_x.add_scaled(1.0, &k_hat_i).neg();
         let ai_x = mii_inv.mul(&force_x);
         let ai_u = mii_inv.mul(&force_u);
 
         let mut a = Mat::<f64>::zeros(nx, nx);
         let mut g = vec![0.0; nx];
         for k in 0..ni {
-            let v = red.velocity_state(k);
+            let v = vel_state[k];
             if let Some(p) = state_of_r(k) {
                 a[(p, v)] = 1.0;
             }
@@ -262,7 +288,7 @@ impl StateSpace {
         let mut vel = Mat::<f64>::zeros(n, nx);
         let mut vel_u = vec![0.0; n];
         for (k, &node) in ii.iter().enumerate() {
-            vel[(node, red.velocity_state(k))] = 1.0;
+            vel[(node, vel_state[k])] = 1.0;
         }
         for (k, &node) in dd.iter().enumerate() {
             for j in 0..nx {

@@ -200,8 +200,28 @@ fn lu_solve_transposed_n<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usi
 /// partial pivoting: the size of a suspension's state, where a general LU's set-up costs
 /// more than the arithmetic. None when a pivot vanishes. Tested against faer's LU.
 pub fn small_inverse<T: Scalar>(a: &[T], n: usize) -> Option<Vec<T>> {
+    let mut out = vec![T::ZERO; n * n];
+    small_inverse_into(a, n, &mut out).then_some(out)
+}
+
+/// The size up to which [`small_inverse_into`] keeps its tableau on the stack.
+const STACK_INVERSE: usize = 8;
+
+/// [`small_inverse`] into `out` (n × n); false when a pivot vanishes.
+pub fn small_inverse_into<T: Scalar>(a: &[T], n: usize, out: &mut [T]) -> bool {
+    if n <= STACK_INVERSE {
+        let mut t = [T::ZERO; 2 * STACK_INVERSE * STACK_INVERSE];
+        return at_size!(n, gauss_jordan(a, out, &mut t));
+    }
+    let mut t = vec![T::ZERO; 2 * n * n];
+    gauss_jordan(a, out, &mut t, n)
+}
+
+#[inline(always)]
+fn gauss_jordan<T: Scalar>(a: &[T], out: &mut [T], t: &mut [T], n: usize) -> bool {
     let w = 2 * n;
-    let mut t = vec![T::ZERO; n * w];
+    let t = &mut t[..n * w];
+    t.fill(T::ZERO);
     for i in 0..n {
         t[i * w..i * w + n].copy_from_slice(&a[i * n..(i + 1) * n]);
         t[i * w + n + i] = T::ONE;
@@ -212,7 +232,7 @@ pub fn small_inverse<T: Scalar>(a: &[T], n: usize) -> Option<Vec<T>> {
             .expect("rows remain");
         let piv = t[p * w + c];
         if piv.mag() == 0.0 || !piv.mag().is_finite() {
-            return None;
+            return false;
         }
         if p != c {
             for k in 0..w {
@@ -236,7 +256,10 @@ pub fn small_inverse<T: Scalar>(a: &[T], n: usize) -> Option<Vec<T>> {
             }
         }
     }
-    Some((0..n * n).map(|q| t[(q / n) * w + n + q % n]).collect())
+    for (q, x) in out[..n * n].iter_mut().enumerate() {
+        *x = t[(q / n) * w + n + q % n];
+    }
+    true
 }
 
 /// The scaled argument's 1-norm bound of [`expm`] and its Taylor degree: the truncation is
@@ -340,15 +363,11 @@ impl Dense {
     /// Inverse, or None when singular to working precision (residual of m·m⁻¹ − I above 1e-8).
     pub(crate) fn checked_inverse(&self) -> Option<Dense> {
         let n = self.rows;
+        let mut inv = Dense::zeros(n, n);
         if n == 0 {
-            return Some(Dense::zeros(0, 0));
+            return Some(inv);
         }
-        let inv = Dense {
-            rows: n,
-            cols: n,
-            d: small_inverse(&self.d, n)?,
-        };
-        if !inv.d.iter().all(|x| x.is_finite()) {
+        if !small_inverse_into(&self.d, n, &mut inv.d) || !inv.d.iter().all(|x| x.is_finite()) {
             return None;
         }
         let prod = self.mul(&inv);
