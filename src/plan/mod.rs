@@ -82,6 +82,9 @@ pub struct Plan {
     /// [`crate::model::OWN_BASE`].
     pub own: Vec<OwnParam>,
     layouts: Vec<Layout>,
+    /// Per layout (in `layouts`' order), whether an element or mass of it reads each
+    /// parameter: asked for every parameter of every row written.
+    reads_by_layout: Vec<[bool; Param::ALL.len()]>,
 }
 
 /// An own parameter of the custom network: its name and what it measures (from the kind
@@ -212,6 +215,10 @@ impl Plan {
             total,
             charts: vec![],
             own,
+            reads_by_layout: layouts
+                .iter()
+                .map(|l| Param::ALL.map(|p| l.uses(p)))
+                .collect(),
             layouts,
         };
         periodic::check_periodic(&plan)?;
@@ -275,10 +282,19 @@ impl Plan {
     }
 
     pub fn layout(&self, name: &str) -> &Layout {
+        &self.layouts[self.layout_index(name)]
+    }
+
+    fn layout_index(&self, name: &str) -> usize {
         self.layouts
             .iter()
-            .find(|l| l.name == name)
+            .position(|l| l.name == name)
             .expect("layout names are checked in the plan")
+    }
+
+    /// Whether the layout `name` reads parameter `p` ([`Layout::uses`]).
+    fn layout_reads(&self, name: &str, p: Param) -> bool {
+        self.reads_by_layout[self.layout_index(name)][p.index()]
     }
 
     pub fn job(&self, p: &Point) -> StepJob {
@@ -334,7 +350,7 @@ impl Plan {
         if self.periodic() {
             return self.uses_periodic(pt, p);
         }
-        p != Param::Amplitude && !p.is_law_param() && self.layout(&pt.layout).uses(p)
+        p != Param::Amplitude && !p.is_law_param() && self.layout_reads(&pt.layout, p)
     }
 
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
@@ -356,9 +372,9 @@ impl Plan {
             return self.time && self.layout(&pt.layout).controlled_damper().is_some();
         }
         if p == Param::C || p.is_law_param() {
-            pt.law.uses(p) && self.layout(&pt.layout).uses(Param::C)
+            pt.law.uses(p) && self.layout_reads(&pt.layout, Param::C)
         } else {
-            self.layout(&pt.layout).uses(p)
+            self.layout_reads(&pt.layout, p)
         }
     }
 
