@@ -77,10 +77,15 @@ pub(super) fn weighted_sum(g: &[f64], t: &[f64]) -> f64 {
     ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 
+/// A vertex step this small against the bracket means the vertex has converged on b.
+const PROBE_STEP: f64 = 1e-2;
+
 /// Refines a local maximum of `f` bracketed by a < b < c with f(b) ≥ f(a), f(c): successive
-/// parabolic interpolation, with a golden-section step whenever the bracket stops shrinking.
-/// Stops at a bracket of 1e-9 relative, or when the parabola's vertex moves less than 1e-10 of
-/// the frequency: a smooth maximum is then exact to rounding in value.
+/// parabolic interpolation; whenever the bracket stops shrinking, a step into its larger side:
+/// a golden section of it, or a short probe once the vertex has converged on b (the far
+/// side then collapses in one evaluation, where golden sections take it a third at a time).
+/// Stops at a bracket of 1e-12 relative, or in a bracket of 1e-5 when the parabola predicts
+/// less than 1e-15 of the value more: a smooth maximum is then exact to rounding in value.
 /// The bracket comes with its values, which the grid already holds.
 pub(super) fn refine_max(
     f: &mut impl FnMut(f64) -> f64,
@@ -92,7 +97,7 @@ pub(super) fn refine_max(
     let mut slow = 0;
     for _ in 0..100 {
         let width = c - a;
-        if width <= 1e-9 * b.abs() {
+        if width <= 1e-12 * b.abs() {
             break;
         }
         let (p, q) = ((b - a) * (fb - fc), (b - c) * (fb - fa));
@@ -103,14 +108,21 @@ pub(super) fn refine_max(
             f64::NAN
         };
         // A parabola through a bracket this narrow models the peak to far below rounding
-        // in value (its vertex error is ~ width² / the peak's own width).
+        // in value (its vertex error is ~ width² / the peak's own width). Once narrow, stop
+        // when the rise the parabola predicts above f(b), −f[a,b,c]·(x − b)², is below
+        // 1e-15 of the value (the evaluation's own rounding): b's value is then the maximum
+        // to rounding (and its location known to about 3e-8 of the peak's width). The test
+        // is on the value, not on how close the vertex is to b: a peak of relative width
+        // 3e-5 (ζ = 3.6e-5) is still 1e-11 below its top 1e-10 of the frequency away.
         let narrow = width <= 1e-5 * b.abs();
-        if (x - b).abs() <= 1e-10 * b.abs() {
-            // The vertex sits on b: located to its resolution if the bracket is narrow.
-            if narrow {
+        if narrow {
+            let curv = ((fc - fb) / (c - b) - (fb - fa) / (b - a)) / (c - a);
+            if -curv * (x - b) * (x - b) <= 1e-15 * fb.abs() {
                 break;
             }
-            // Otherwise pin b between two close probes, which makes the bracket narrow.
+        } else if (x - b).abs() <= 1e-10 * b.abs() {
+            // The vertex sits on b in a wide bracket: pin b between two close probes,
+            // which makes the bracket narrow.
             let d = (1e-6 * b.abs()).min(0.5 * (b - a)).min(0.5 * (c - b));
             let (fl, fr) = (f(b - d), f(b + d));
             if fl > fb && fl >= fr {
@@ -122,22 +134,17 @@ pub(super) fn refine_max(
             }
             continue;
         }
-        // Once narrow, stop when the rise the parabola predicts above f(b),
-        // −f[a,b,c]·(x − b)², is below 1e-14 of the value: b's value is then the maximum to
-        // rounding (and its location known to about 1e-7 of the peak's width).
-        if narrow {
-            let curv = ((fc - fb) / (c - b) - (fb - fa) / (b - a)) / (c - a);
-            if -curv * (x - b) * (x - b) <= 1e-14 * fb.abs() {
-                break;
-            }
-        }
         let min_step = 1e-3 * width;
         if slow >= 2 || !(x > a + min_step && x < c - min_step) {
-            x = if b - a > c - b {
-                b - G * (b - a)
-            } else {
-                b + G * (c - b)
-            };
+            // Into the bracket's larger side: a golden section of it, or, when the vertex
+            // has converged on b and only that far side lags, a probe a few of the
+            // vertex's steps away, which collapses it at once.
+            let far = (b - a).max(c - b);
+            let mut step = G * far;
+            if (x - b).abs() <= PROBE_STEP * width {
+                step = step.min((4.0 * (x - b).abs()).max(1e-12 * b.abs()));
+            }
+            x = if b - a > c - b { b - step } else { b + step };
             slow = 0;
         }
         let fx = f(x);
