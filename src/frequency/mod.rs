@@ -385,6 +385,37 @@ mod tests {
     }
 
     #[test]
+    fn a_sharp_peak_is_refined_to_its_top() {
+        // b = 20 kg, k2 = 89 kN/m, c = 944 Ns/m (paper-b-k2-frf): a body mode of relative
+        // width ~3e-5, whose top 1e-10 of the frequency away is still 1e-11 lower. Engine
+        // 0.17.0 stopped on the vertex's distance to b and left it 3.3e-13 short. Against
+        // a two-stage scan of the same evaluator (steps of 1e-10, then 1e-13 of the
+        // frequency), to rounding.
+        let layout = Layout::preset("shen-isd").unwrap();
+        let mut v = crate::model::default_values();
+        v[Param::B.index()] = 20.0;
+        v[Param::K2.index()] = 89125.09381337445;
+        v[Param::C.index()] = 944.0;
+        let grid = FreqGrid::new(0.1, 30.0, 1000, true, false);
+        let (m, _) =
+            frequency_response(&layout, &v, &grid, false, &mut Default::default()).unwrap();
+        let p = point_poles(&layout, &v, 944.0).unwrap().1.unwrap();
+        let tau = 2.0 * std::f64::consts::PI;
+        for o in 0..4 {
+            let scan = |f0: f64, step: f64| -> (f64, f64) {
+                (-1000..=1000)
+                    .map(|k| f0 * (1.0 + k as f64 * step))
+                    .map(|f| (f, p.gain_sq(tau * f, o)))
+                    .fold((f0, 0.0), |best, x| if x.1 > best.1 { x } else { best })
+            };
+            let (f1, _) = scan(m.peak_freq[o], 1e-10);
+            let (_, top) = scan(f1, 1e-13);
+            let got = m.peak[o] * m.peak[o];
+            assert!(got >= top * (1.0 - 1e-15), "output {o}: {got} below {top}");
+        }
+    }
+
+    #[test]
     fn slope_bound_bounds_the_sampled_slope() {
         // |d|H|/dω| ≤ |dH/dω| ≤ the bound, on cells across the band, for each output row.
         for (layout, b, c) in [
