@@ -100,6 +100,7 @@ pub(crate) use at_size;
 /// LU factorisation with partial pivoting of a small dense matrix (row-major n × n) in
 /// place: U on and above the diagonal, below it the multipliers of each elimination step
 /// in the rows of that step, `piv[c]` the row swapped into place c. False when a pivot vanishes (then `a` is partly overwritten).
+#[inline(always)]
 pub fn lu_factor<T: Scalar>(a: &mut [T], piv: &mut [usize], n: usize) -> bool {
     at_size!(n, lu_factor_n(a, piv))
 }
@@ -143,6 +144,7 @@ fn lu_factor_n<T: Scalar>(a: &mut [T], piv: &mut [usize], n: usize) -> bool {
 }
 
 /// Solves `a x = b` in place (b → x) from the factors of [`lu_factor`].
+#[inline(always)]
 pub fn lu_solve<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
     at_size!(n, lu_solve_n(lu, piv, b))
 }
@@ -172,6 +174,7 @@ fn lu_solve_n<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
 /// Solves `aᵀ y = b` in place (b → y; the plain transpose, no conjugation) from the factors
 /// of [`lu_factor`]: with `a = M⁻¹U` (M the row swaps and eliminations in order),
 /// `aᵀ = Uᵀ M⁻ᵀ`, so a forward pass with Uᵀ, then Mᵀ applied step by step in reverse.
+#[inline(always)]
 pub fn lu_solve_transposed<T: Scalar>(lu: &[T], piv: &[usize], b: &mut [T], n: usize) {
     at_size!(n, lu_solve_transposed_n(lu, piv, b))
 }

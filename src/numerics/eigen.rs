@@ -22,8 +22,37 @@ pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
 /// for a caller that keeps the balanced matrix: the same eigenvalues, as balancing it again
 /// would leave it as it is.
 pub fn balanced_eigenvalues(mut h: Vec<f64>, n: usize) -> Option<Vec<c64>> {
-    at_size!(n, hessenberg(&mut h));
-    let (wr, wi) = at_size!(n, hqr(&mut h))?;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor reports AVX2.
+            return unsafe { schur_eigenvalues_avx2(&mut h, n) };
+        }
+    }
+    schur_eigenvalues(&mut h, n)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn schur_eigenvalues_avx2(h: &mut [f64], n: usize) -> Option<Vec<c64>> {
+    schur_eigenvalues(h, n)
+}
+
+/// The build of [`balanced_eigenvalues`] and [`eigenvectors`] without AVX2, for the test
+/// that both builds give the same bits.
+#[cfg(test)]
+pub(super) fn portable(a: &[f64], n: usize, v: &mut [c64], w: &mut [c64]) -> Option<Vec<c64>> {
+    let lam = schur_eigenvalues(&mut a.to_vec(), n)?;
+    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut m = vec![c64::ZERO; n * n];
+    eigenvectors_in(a, lam[0], scale, v, Some(w), &mut m, n).then_some(lam)
+}
+
+/// Hessenberg reduction and QR iteration of `h` (destroyed) at a compile-time size.
+#[inline(always)]
+fn schur_eigenvalues(h: &mut [f64], n: usize) -> Option<Vec<c64>> {
+    at_size!(n, hessenberg(h));
+    let (wr, wi) = at_size!(n, hqr(h))?;
     Some((0..n).map(|i| c64::new(wr[i], wi[i])).collect())
 }
 
@@ -97,10 +126,31 @@ pub fn eigenvectors(
     }
     if n <= STACK_N {
         let mut m = [c64::ZERO; STACK_N * STACK_N];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor reports AVX2.
+                return unsafe { eigenvectors_avx2(a, l, scale, v, left, &mut m, n) };
+            }
+        }
         return at_size!(n, eigenvectors_in(a, l, scale, v, left, &mut m));
     }
     let mut m = vec![c64::ZERO; n * n];
     eigenvectors_in(a, l, scale, v, left, &mut m, n)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn eigenvectors_avx2(
+    a: &[f64],
+    l: c64,
+    scale: f64,
+    v: &mut [c64],
+    left: Option<&mut [c64]>,
+    m: &mut [c64],
+    n: usize,
+) -> bool {
+    at_size!(n, eigenvectors_in(a, l, scale, v, left, m))
 }
 
 #[inline(always)]

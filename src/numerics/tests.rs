@@ -305,6 +305,31 @@ fn left_and_right_eigenvectors_satisfy_their_equations() {
 }
 
 #[test]
+fn vector_unit_builds_of_the_eigensolver_give_the_same_bits() {
+    // The eigenvalues and eigenvectors run on the AVX2 build where the processor has it:
+    // lane-wise IEEE operations only, so the same bits as the portable build.
+    let layout = crate::model::Layout::preset("shen-isd").unwrap();
+    let v = crate::model::default_values();
+    let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
+    let n = ss.a.nrows();
+    let ar: Vec<f64> = row_major(ss.a.as_ref());
+    let (mut v0, mut w0) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
+    let lam0 = super::eigen::portable(&ar, n, &mut v0, &mut w0).unwrap();
+    let lam = super::eigen::balanced_eigenvalues(ar.clone(), n).unwrap();
+    let scale = ar.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (mut v1, mut w1) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
+    assert!(eigenvectors(&ar, n, lam[0], scale, &mut v1, Some(&mut w1)));
+    let bits = |z: &[c64]| -> Vec<u64> {
+        z.iter()
+            .flat_map(|c| [c.re.to_bits(), c.im.to_bits()])
+            .collect()
+    };
+    assert_eq!(bits(&lam0), bits(&lam));
+    assert_eq!(bits(&v0), bits(&v1));
+    assert_eq!(bits(&w0), bits(&w1));
+}
+
+#[test]
 fn small_inverse_matches_faer_lu() {
     let n = 7;
     let a = Mat::from_fn(n, n, |i, j| {
