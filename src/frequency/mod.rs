@@ -291,7 +291,9 @@ pub fn frequency_response(
 /// Hz) and ζ = −Re λ/|λ|, once. A real eigenvalue λ = −a (a first-order node, or half of an
 /// overdamped pair) gives its corner frequency a/2π and damping 1 by convention.
 fn modal_rows(lam: &[c64]) -> (Vec<f64>, Vec<f64>) {
-    let scale = lam.iter().map(|l| l.norm()).fold(1.0, f64::max);
+    // |λ| by the plain root of the squares where it only sets a threshold (hypot, which
+    // guards an overflow no state matrix here reaches, costs several times as much).
+    let scale = lam.iter().map(|l| l.norm_sqr().sqrt()).fold(1.0, f64::max);
     let mut rows: Vec<(f64, f64)> = vec![];
     for l in lam {
         let w = l.norm();

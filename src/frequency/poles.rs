@@ -124,7 +124,8 @@ impl PoleResidue {
     /// Adds pole λ (with its conjugate if `pair`) with residue `res` per output row.
     fn push(&mut self, l: c64, pair: bool, res: [c64; 3]) {
         self.poles.push((l, pair, res));
-        self.moduli.push(res.map(|r| r.norm()));
+        // Moduli for a bound, not a result: the plain root of the squares (not hypot).
+        self.moduli.push(res.map(|r| r.norm_sqr().sqrt()));
         if pair {
             // r/(s − λ) + r̄/(s − λ̄) = (2 Re r · s − 2 Re(r λ̄)) / (s² − 2a s + |λ|²)
             let num = res.map(|r| (-2.0 * (r * l.conj()).re, 2.0 * r.re));
@@ -175,7 +176,7 @@ impl PoleResidue {
                 return None;
             }
             let wv: c64 = w.iter().zip(&v).map(|(a, b)| a * b).sum();
-            let cond = 1.0 / wv.norm();
+            let cond = 1.0 / wv.norm_sqr().sqrt();
             if !(cond.is_finite() && cond <= crate::numerics::modal::MAX_EIGENVECTOR_CONDITION) {
                 return None;
             }
