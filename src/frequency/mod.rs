@@ -217,62 +217,10 @@ pub fn frequency_response(
             }
         }
     }
-    // Peaks are searched on the squared gains (the same maxima) and rooted once. Local
-    // maxima are refined highest first; one whose cell provably stays below the best
-    // refined value so far (grid value plus a slope bound times the distance to the
-    // nearest grid point) cannot hold the peak and is skipped.
-    let w = &grid.w;
     let mut m = FreqMetrics::default();
-    for o in 0..4 {
-        let g = &sq[o];
-        let mut at = |f: f64| -> f64 { ev.gain_sq(f, o) };
-        let last = g.len() - 1;
-        let mut best = (hz[0], g[0]);
-        let (mut cands, band) = scan(g, &grid.trap);
-        cands.sort_by(|&i, &j| g[j].total_cmp(&g[i]).then(i.cmp(&j)));
-        for (rank, i) in cands.into_iter().enumerate() {
-            let (il, ir) = (i.saturating_sub(1), (i + 1).min(last));
-            if rank > 0 {
-                if let Evaluator::Poles(p) = &ev {
-                    let (lo, hi) = (w[il], w[ir]);
-                    let h = 0.5 * (w[i] - w[il]).max(w[ir] - w[i]);
-                    let row = [0, 0, 1, 2][o];
-                    let src = if o == 1 { &sq[0] } else { g };
-                    let top = src[il].max(src[i]).max(src[ir]).sqrt();
-                    let mut sup = top + p.slope_bound(row, lo, hi) * h;
-                    if o == 1 {
-                        sup *= hi * hi;
-                    }
-                    if sup * sup * (1.0 + 1e-9) < best.1 {
-                        continue;
-                    }
-                }
-            }
-            let (fp, vp) = if i == 0 || i == last {
-                // A band edge above its neighbour is the maximum unless a hump hides
-                // inside the edge cell: look at its middle, refine only if it is higher.
-                let (lo, hi) = if i == 0 { (0, 1) } else { (last - 1, last) };
-                let mid = 0.5 * (hz[lo] + hz[hi]);
-                let fm = at(mid);
-                if fm > g[i] {
-                    refine_max(&mut at, (hz[lo], g[lo]), (mid, fm), (hz[hi], g[hi]))
-                } else {
-                    (hz[i], g[i])
-                }
-            } else {
-                refine_max(
-                    &mut at,
-                    (hz[i - 1], g[i - 1]),
-                    (hz[i], g[i]),
-                    (hz[i + 1], g[i + 1]),
-                )
-            };
-            if vp > best.1 || (vp == best.1 && fp < best.0) {
-                best = (fp, vp);
-            }
-        }
-        m.peak[o] = best.1.sqrt();
-        m.peak_freq[o] = best.0;
+    for (o, ((fp, vp), band)) in peaks(&ev, grid, sq).into_iter().enumerate() {
+        m.peak[o] = vp.sqrt();
+        m.peak_freq[o] = fp;
         m.band_rms[o] = band.sqrt();
     }
     m.modal_freq = modal_freq;
@@ -284,6 +232,87 @@ pub fn frequency_response(
         periodic: None,
     });
     Ok((m, curves))
+}
+
+/// Per output: the peak (frequency, squared gain) and the band's mean squared gain, from the
+/// squared gains on the grid. On x86-64 compiled a second time for AVX2 and picked at run
+/// time, as the grid loop is (lane-wise IEEE operations: the same bits).
+fn peaks(ev: &Evaluator, grid: &FreqGrid, sq: &[Vec<f64>; 4]) -> [((f64, f64), f64); 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor reports AVX2.
+            return unsafe { peaks_avx2(ev, grid, sq) };
+        }
+    }
+    std::array::from_fn(|o| output_peak(ev, grid, sq, o))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn peaks_avx2(
+    ev: &Evaluator,
+    grid: &FreqGrid,
+    sq: &[Vec<f64>; 4],
+) -> [((f64, f64), f64); 4] {
+    std::array::from_fn(|o| output_peak(ev, grid, sq, o))
+}
+
+/// Output `o`'s peak and band sum. Peaks are searched on the squared gains (the same maxima)
+/// and rooted once. Local maxima are refined highest first; one whose cell provably stays
+/// below the best refined value so far (grid value plus a slope bound times the distance to
+/// the nearest grid point) cannot hold the peak and is skipped.
+#[inline(always)]
+fn output_peak(ev: &Evaluator, grid: &FreqGrid, sq: &[Vec<f64>; 4], o: usize) -> ((f64, f64), f64) {
+    let (hz, w) = (&grid.hz, &grid.w);
+    let g = &sq[o];
+    let mut at = |f: f64| -> f64 { ev.gain_sq(f, o) };
+    let last = g.len() - 1;
+    let mut best = (hz[0], g[0]);
+    let (mut cands, band) = scan(g, &grid.trap);
+    cands.sort_by(|&i, &j| g[j].total_cmp(&g[i]).then(i.cmp(&j)));
+    for (rank, i) in cands.into_iter().enumerate() {
+        let (il, ir) = (i.saturating_sub(1), (i + 1).min(last));
+        if rank > 0 {
+            if let Evaluator::Poles(p) = ev {
+                let (lo, hi) = (w[il], w[ir]);
+                let h = 0.5 * (w[i] - w[il]).max(w[ir] - w[i]);
+                let row = [0, 0, 1, 2][o];
+                let src = if o == 1 { &sq[0] } else { g };
+                let top = src[il].max(src[i]).max(src[ir]).sqrt();
+                let mut sup = top + p.slope_bound(row, lo, hi) * h;
+                if o == 1 {
+                    sup *= hi * hi;
+                }
+                if sup * sup * (1.0 + 1e-9) < best.1 {
+                    continue;
+                }
+            }
+        }
+        let (fp, vp) = if i == 0 || i == last {
+            // A band edge above its neighbour is the maximum unless a hump hides
+            // inside the edge cell: look at its middle, refine only if it is higher.
+            let (lo, hi) = if i == 0 { (0, 1) } else { (last - 1, last) };
+            let mid = 0.5 * (hz[lo] + hz[hi]);
+            let fm = at(mid);
+            if fm > g[i] {
+                refine_max(&mut at, (hz[lo], g[lo]), (mid, fm), (hz[hi], g[hi]))
+            } else {
+                (hz[i], g[i])
+            }
+        } else {
+            refine_max(
+                &mut at,
+                (hz[i - 1], g[i - 1]),
+                (hz[i], g[i]),
+                (hz[i + 1], g[i + 1]),
+            )
+        };
+        if vp > best.1 || (vp == best.1 && fp < best.0) {
+            best = (fp, vp);
+        }
+    }
+    (best, band)
 }
 
 /// Natural frequencies and damping ratios of the passive state matrix, sorted by frequency.
@@ -414,6 +443,34 @@ mod tests {
             let (_, top) = scan(f1, 1e-13);
             let got = m.peak[o] * m.peak[o];
             assert!(got >= top * (1.0 - 1e-15), "output {o}: {got} below {top}");
+        }
+    }
+
+    #[test]
+    fn both_builds_of_the_peak_search_give_the_same_bits() {
+        let layout = Layout::preset("shen-isd").unwrap();
+        let grid = FreqGrid::new(0.1, 30.0, 300, true, false);
+        for (b, c) in [(220.0, 944.0), (20.0, 800.0), (800.0, 150.0)] {
+            let mut v = crate::model::default_values();
+            v[Param::B.index()] = b;
+            v[Param::C.index()] = c;
+            let ev = Evaluator::Poles(point_poles(&layout, &v, c).unwrap().1.unwrap());
+            let mut sq: [Vec<f64>; 4] = Default::default();
+            if let Evaluator::Poles(p) = &ev {
+                p.on_grid(&grid.w, &mut sq, None);
+            }
+            let portable: [((f64, f64), f64); 4] =
+                std::array::from_fn(|o| output_peak(&ev, &grid, &sq, o));
+            let bits = |r: &[((f64, f64), f64); 4]| -> Vec<u64> {
+                r.iter()
+                    .flat_map(|((f, g), band)| [f.to_bits(), g.to_bits(), band.to_bits()])
+                    .collect()
+            };
+            assert_eq!(
+                bits(&peaks(&ev, &grid, &sq)),
+                bits(&portable),
+                "b = {b}, c = {c}"
+            );
         }
     }
 

@@ -87,6 +87,7 @@ const PROBE_STEP: f64 = 1e-2;
 /// Stops at a bracket of 1e-12 relative, or in a bracket of 1e-5 when the parabola predicts
 /// less than 1e-15 of the value more: a smooth maximum is then exact to rounding in value.
 /// The bracket comes with its values, which the grid already holds.
+#[inline(always)]
 pub(super) fn refine_max(
     f: &mut impl FnMut(f64) -> f64,
     (mut a, mut fa): (f64, f64),
