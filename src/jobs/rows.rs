@@ -304,7 +304,8 @@ impl FreqRows {
         p: &Point,
         r: std::result::Result<FreqMetrics, PointError>,
     ) {
-        self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
+        let reads = plan.frequency_reads(p);
+        self.pts.push(plan, p, |q| reads[q.index()]);
         match r {
             Ok(m) => {
                 for o in 0..OUTPUTS.len() {
@@ -482,7 +483,8 @@ impl RmsRows {
     }
 
     pub(crate) fn push(&mut self, plan: &Plan, p: &Point, r: RmsResult) {
-        self.pts.push(plan, p, |q| plan.uses_frequency(p, q));
+        let reads = plan.frequency_reads(p);
+        self.pts.push(plan, p, |q| reads[q.index()]);
         let road = plan.rms.as_ref();
         self.gd_n0.push(road.map(|r| r.gd_n0));
         self.speed.push(road.map(|r| r.speed));

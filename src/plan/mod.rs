@@ -353,6 +353,16 @@ impl Plan {
         p != Param::Amplitude && !p.is_law_param() && self.layout_reads(&pt.layout, p)
     }
 
+    /// [`Plan::uses_frequency`] for every parameter at once (indexed by [`Param::index`]),
+    /// the point's layout looked up once: what a row of the frequency or RMS map asks.
+    pub fn frequency_reads(&self, pt: &Point) -> [bool; Param::ALL.len()] {
+        if self.periodic() {
+            return Param::ALL.map(|p| self.uses_periodic(pt, p));
+        }
+        let reads = &self.reads_by_layout[self.layout_index(&pt.layout)];
+        Param::ALL.map(|p| p != Param::Amplitude && !p.is_law_param() && reads[p.index()])
+    }
+
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         if matches!(p, Param::Speed | Param::Length) {
@@ -767,47 +777,4 @@ fn check_jobs(spec: &crate::spec::Spec, dir: &std::path::Path) -> Result<Jobs> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn table(s: &str) -> toml::Table {
-        s.parse::<toml::Table>().unwrap()
-    }
-
-    const LIMIT: u64 = DEFAULT_MAX_POINTS;
-
-    #[test]
-    fn ranges_include_both_ends() {
-        let b = table("start = 0.0\nstop = 1000.0\nsteps = 51");
-        let (v, _) = expand_range("sweep.b", &b, LIMIT).unwrap();
-        assert_eq!(v.len(), 51);
-        assert_eq!((v[0], v[50], v[1]), (0.0, 1000.0, 20.0));
-        let k2 = table("start = 1e3\nstop = 1e5\nsteps = 3\nspacing = \"log\"");
-        let (v, s) = expand_range("sweep.k2", &k2, LIMIT).unwrap();
-        assert_eq!(s, "log");
-        assert_eq!(v[0], 1e3);
-        assert!((v[1] - 1e4).abs() < 1e-9);
-        assert_eq!(v[2], 1e5);
-    }
-
-    #[test]
-    fn bad_ranges_name_the_key() {
-        let zero = table("start = 0.0\nstop = 1.0\nsteps = 0");
-        let e = expand_range("sweep.b", &zero, LIMIT).unwrap_err();
-        assert_eq!(e.to_string(), "sweep.b: steps must be at least 1");
-        let log = table("start = 0.0\nstop = 1.0\nsteps = 3\nspacing = \"log\"");
-        let e = expand_range("sweep.k2", &log, LIMIT).unwrap_err();
-        assert!(e.to_string().starts_with("sweep.k2: log spacing"));
-    }
-
-    /// An axis longer than the grid's limit is refused before anything is allocated (steps
-    /// of 2⁶³ − 1 used to abort with a capacity overflow).
-    #[test]
-    fn huge_steps_are_refused_before_allocating() {
-        for steps in [i64::MAX, 9_007_199_254_740_993, 100_000_001] {
-            let t = table(&format!("start = 0.0\nstop = 1.0\nsteps = {steps}"));
-            let e = expand_range("sweep.b", &t, LIMIT).unwrap_err();
-            assert!(e.to_string().starts_with("sweep.b.steps: "), "{e}");
-        }
-    }
-}
+mod tests;
