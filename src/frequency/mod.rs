@@ -417,9 +417,10 @@ mod tests {
 
     #[test]
     fn a_sharp_peak_is_refined_to_its_top() {
-        // b = 20 kg, k2 = 89 kN/m, c = 944 Ns/m (paper-b-k2-frf): a body mode of relative
-        // width ~3e-5, whose top 1e-10 of the frequency away is still 1e-11 lower. Engine
-        // 0.17.0 stopped on the vertex's distance to b and left it 3.3e-13 short. Against
+        // b = 20 kg, k2 = 89 kN/m, c = 944 Ns/m (paper-b-k2-frf): a body mode with ζ =
+        // 4.3e-5, whose squared gain 1e-10 of the frequency off its top is (1e-10/ζ)² = 5e-12
+        // lower. Engine 0.17.0 stopped on the vertex's distance to b and left the body
+        // displacement's squared gain 1.4e-12 short (this test fails there). Against
         // a two-stage scan of the same evaluator (steps of 1e-10, then 1e-13 of the
         // frequency), to rounding.
         let layout = Layout::preset("shen-isd").unwrap();

@@ -113,8 +113,10 @@ pub(super) fn refine_max(
         // when the rise the parabola predicts above f(b), −f[a,b,c]·(x − b)², is below
         // 1e-15 of the value (the evaluation's own rounding): b's value is then the maximum
         // to rounding (and its location known to about 3e-8 of the peak's width). The test
-        // is on the value, not on how close the vertex is to b: a peak of relative width
-        // 3e-5 (ζ = 3.6e-5) is still 1e-11 below its top 1e-10 of the frequency away.
+        // is on the value, not on how close the vertex is to b: 1e-10 of the frequency off
+        // the top of a mode with damping ratio ζ, the squared gain is (1e-10/ζ)² lower, 5e-12
+        // at ζ = 4.3e-5 (a body mode of paper-b-k2-frf, where 0.17.0's stop on the vertex
+        // left it 1.4e-12 short).
         let narrow = width <= 1e-5 * b.abs();
         if narrow {
             let curv = ((fc - fb) / (c - b) - (fb - fa) / (b - a)) / (c - a);

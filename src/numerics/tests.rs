@@ -282,16 +282,21 @@ fn lu_factor_and_both_solves_match_faer_with_row_swaps() {
     }
 }
 
+/// The seed's ISD state matrix (row-major), its size and its largest entry.
+fn seed_state_matrix() -> (Vec<f64>, usize, f64) {
+    let layout = crate::model::Layout::preset("shen-isd").unwrap();
+    let v = crate::model::default_values();
+    let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
+    let ar: Vec<f64> = row_major(ss.a.as_ref());
+    let scale = ar.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    (ar, ss.a.nrows(), scale)
+}
+
 #[test]
 fn left_and_right_eigenvectors_satisfy_their_equations() {
     // Left eigenvectors of a real matrix (the seed's ISD state matrix: three pairs):
     // wᵀ A = λ wᵀ to rounding.
-    let layout = crate::model::Layout::preset("shen-isd").unwrap();
-    let v = crate::model::default_values();
-    let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
-    let n = ss.a.nrows();
-    let ar: Vec<f64> = row_major(ss.a.as_ref());
-    let scale = ar.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (ar, n, scale) = seed_state_matrix();
     for l in small_eigenvalues(&ar, n).unwrap() {
         let (mut v, mut w) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
         assert!(eigenvectors(&ar, n, l, scale, &mut v, Some(&mut w)));
@@ -308,15 +313,10 @@ fn left_and_right_eigenvectors_satisfy_their_equations() {
 fn vector_unit_builds_of_the_eigensolver_give_the_same_bits() {
     // The eigenvalues and eigenvectors run on the AVX2 build where the processor has it:
     // lane-wise IEEE operations only, so the same bits as the portable build.
-    let layout = crate::model::Layout::preset("shen-isd").unwrap();
-    let v = crate::model::default_values();
-    let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
-    let n = ss.a.nrows();
-    let ar: Vec<f64> = row_major(ss.a.as_ref());
+    let (ar, n, scale) = seed_state_matrix();
     let (mut v0, mut w0) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
     let lam0 = super::eigen::portable(&ar, n, &mut v0, &mut w0).unwrap();
     let lam = super::eigen::balanced_eigenvalues(ar.clone(), n).unwrap();
-    let scale = ar.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let (mut v1, mut w1) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
     assert!(eigenvectors(&ar, n, lam[0], scale, &mut v1, Some(&mut w1)));
     let bits = |z: &[c64]| -> Vec<u64> {
