@@ -7,7 +7,10 @@
 use faer::Mat;
 
 use super::{Element, Layout, Network, Terminal, Values, NODE_S, NODE_U};
-use crate::numerics::dense::Dense;
+use crate::numerics::dense::{checked_inverse_into, Dense};
+
+/// The most nodes [`StateSpace::reduce`] reduces on the stack when all have inertance.
+const FAST_NODES: usize = 8;
 
 /// Why a grid point has no valid linear model. Becomes the row's `status`.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -145,6 +148,18 @@ impl StateSpace {
     /// Reduces one mode's network. State order: positions of inertial nodes, their velocities,
     /// then positions of damped massless nodes.
     pub fn reduce(
+        net: &Network,
+        red: &Reduction,
+        node_names: &[String],
+    ) -> Result<StateSpace, PhysicsError> {
+        if red.algebraic.is_empty() && red.damped.is_empty() && red.inertial.len() <= FAST_NODES {
+            return StateSpace::reduce_inertial(net, red, node_names);
+        }
+        StateSpace::reduce_general(net, red, node_names)
+    }
+
+    /// [`StateSpace::reduce`] for any classification, on heap temporaries.
+    pub(super) fn reduce_general(
         net: &Network,
         red: &Reduction,
         node_names: &[String],
@@ -320,6 +335,97 @@ impl StateSpace {
             vel,
             vel_u,
             has_pos,
+        })
+    }
+
+    /// [`StateSpace::reduce`] where every node has inertance (no damped or algebraic
+    /// node), on stack buffers: `a_I = M⁻¹ (r u − C v − K q)` by the same operations in the
+    /// same order as the general path, so the same bits.
+    pub(super) fn reduce_inertial(
+        net: &Network,
+        red: &Reduction,
+        node_names: &[String],
+    ) -> Result<StateSpace, PhysicsError> {
+        const F: usize = FAST_NODES;
+        let ii = &red.inertial;
+        let ni = ii.len();
+        let nx = red.state_len();
+        let n = node_names.len();
+        let (mut pos_state, mut vel_state) = ([None; F], [0usize; F]);
+        for k in 0..ni {
+            pos_state[k] = red.position_state(k);
+            vel_state[k] = red.velocity_state(k);
+        }
+        let mut mii = [0.0; F * F];
+        for i in 0..ni {
+            for j in 0..ni {
+                mii[i * ni + j] = net.m[(ii[i], ii[j])];
+            }
+        }
+        let mut inv = [0.0; F * F];
+        if !checked_inverse_into(&mii[..ni * ni], ni, &mut inv) {
+            return Err(PhysicsError::Singular("inertance", names(node_names, ii)));
+        }
+        // The force rows −(C v + K q) over the state: C's columns scattered to the
+        // velocities, K's to the positions (loose nodes have none), summed and negated as
+        // the general path's `add_scaled` and `neg` do.
+        let mut force = [0.0; F * 2 * F];
+        for i in 0..ni {
+            let (mut cv, mut kq) = ([0.0; 2 * F], [0.0; 2 * F]);
+            for k in 0..ni {
+                cv[vel_state[k]] = net.c[(ii[i], ii[k])];
+                if let Some(j) = pos_state[k] {
+                    kq[j] = net.k[(ii[i], ii[k])];
+                }
+            }
+            for j in 0..nx {
+                force[i * nx + j] = -(cv[j] + 1.0 * kq[j]);
+            }
+        }
+        let mut a = Mat::<f64>::zeros(nx, nx);
+        let mut g = vec![0.0; nx];
+        for i in 0..ni {
+            let (mut ax, mut au) = ([0.0; 2 * F], 0.0);
+            for k in 0..ni {
+                let x = inv[i * ni + k];
+                if x == 0.0 {
+                    continue;
+                }
+                for j in 0..nx {
+                    ax[j] += x * force[k * nx + j];
+                }
+                au += x * net.r[ii[k]];
+            }
+            let v = vel_state[i];
+            if let Some(p) = pos_state[i] {
+                a[(p, v)] = 1.0;
+            }
+            for j in 0..nx {
+                a[(v, j)] = ax[j];
+            }
+            g[v] = au;
+        }
+        let mut pos = Mat::<f64>::zeros(n, nx);
+        let mut vel = Mat::<f64>::zeros(n, nx);
+        for (k, &node) in ii.iter().enumerate() {
+            if let Some(j) = pos_state[k] {
+                pos[(node, j)] = 1.0;
+            }
+            vel[(node, vel_state[k])] = 1.0;
+        }
+        let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
+            && g.iter().all(|x| x.is_finite());
+        if !finite {
+            return Err(PhysicsError::NonFinite("state matrix"));
+        }
+        Ok(StateSpace {
+            a,
+            g,
+            pos,
+            pos_u: vec![0.0; n],
+            vel,
+            vel_u: vec![0.0; n],
+            has_pos: (0..n).map(|i| red.has_position(i)).collect(),
         })
     }
 

@@ -237,3 +237,63 @@ fn floating_node_is_an_error_not_a_nan() {
     let err = PointModel::new(&Layout::preset("shen-isd").unwrap(), &v, &[0.0]).unwrap_err();
     assert_eq!(err, PhysicsError::Floating("b".into()));
 }
+
+/// The stack path of the reduction (every node with inertance) gives the general path's
+/// bits, on every preset where it applies, with loose nodes and a singular mass matrix.
+#[test]
+fn the_all_inertial_reduction_gives_the_general_paths_bits() {
+    let bits = |ss: &StateSpace| -> Vec<u64> {
+        let m = |x: &faer::Mat<f64>| -> Vec<u64> {
+            (0..x.nrows())
+                .flat_map(|i| (0..x.ncols()).map(move |j| x[(i, j)].to_bits()))
+                .collect()
+        };
+        let v = |x: &[f64]| -> Vec<u64> { x.iter().map(|y| y.to_bits()).collect() };
+        [
+            m(&ss.a),
+            v(&ss.g),
+            m(&ss.pos),
+            v(&ss.pos_u),
+            m(&ss.vel),
+            v(&ss.vel_u),
+        ]
+        .concat()
+    };
+    let mut fast = 0;
+    for name in Layout::PRESETS {
+        let layout = Layout::preset(name).unwrap();
+        for (b, c) in [(220.0, 944.0), (500.0, 0.0), (1e-3, 3000.0), (0.0, 944.0)] {
+            let mut v = seed();
+            v[Param::B.index()] = b;
+            let net = layout.assemble(&v, c);
+            let Ok(red) = Reduction::classify(std::slice::from_ref(&net), &layout.nodes) else {
+                continue;
+            };
+            if !(red.algebraic.is_empty() && red.damped.is_empty()) {
+                continue;
+            }
+            fast += 1;
+            let one = StateSpace::reduce_inertial(&net, &red, &layout.nodes).unwrap();
+            let two = StateSpace::reduce_general(&net, &red, &layout.nodes).unwrap();
+            assert_eq!(bits(&one), bits(&two), "{name} b = {b} c = {c}");
+            assert_eq!(one.has_pos, two.has_pos);
+        }
+    }
+    assert!(fast >= 10, "only {fast} all-inertial points");
+    // A singular inertance matrix (no unsprung mass: u and b held by the inerter alone) is
+    // the same error on both paths.
+    let layout = Layout::preset("shen-isd").unwrap();
+    let mut v = seed();
+    v[Param::Mu.index()] = 0.0;
+    let net = layout.assemble(&v, 944.0);
+    let red = Reduction::classify(std::slice::from_ref(&net), &layout.nodes).unwrap();
+    let err = StateSpace::reduce_inertial(&net, &red, &layout.nodes).unwrap_err();
+    assert!(
+        matches!(err, PhysicsError::Singular("inertance", _)),
+        "{err}"
+    );
+    assert_eq!(
+        err,
+        StateSpace::reduce_general(&net, &red, &layout.nodes).unwrap_err()
+    );
+}

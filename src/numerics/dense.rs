@@ -363,26 +363,51 @@ impl Dense {
         self
     }
 
-    /// Inverse, or None when singular to working precision (residual of m·m⁻¹ − I above 1e-8).
+    /// Inverse, or None when singular to working precision ([`checked_inverse_into`]).
     pub(crate) fn checked_inverse(&self) -> Option<Dense> {
         let n = self.rows;
         let mut inv = Dense::zeros(n, n);
-        if n == 0 {
-            return Some(inv);
-        }
-        if !small_inverse_into(&self.d, n, &mut inv.d) || !inv.d.iter().all(|x| x.is_finite()) {
-            return None;
-        }
-        let prod = self.mul(&inv);
-        let mut err: f64 = 0.0;
-        for i in 0..n {
+        checked_inverse_into(&self.d, n, &mut inv.d).then_some(inv)
+    }
+}
+
+/// The inverse of a small row-major n × n matrix into `out`: false when it is singular to
+/// working precision (a vanishing pivot, a non-finite entry, or a residual of a·a⁻¹ − I
+/// of [`INVERSE_RESIDUAL`] or more). The residual's product skips zero entries of `a`, as
+/// [`Dense::mul`] does.
+pub(crate) fn checked_inverse_into(a: &[f64], n: usize, out: &mut [f64]) -> bool {
+    if n == 0 {
+        return true;
+    }
+    let out = &mut out[..n * n];
+    if !small_inverse_into(a, n, out) || !out.iter().all(|x| x.is_finite()) {
+        return false;
+    }
+    let mut err: f64 = 0.0;
+    for i in 0..n {
+        let mut row = [0.0f64; STACK_INVERSE];
+        let mut heap = vec![];
+        let row: &mut [f64] = if n <= STACK_INVERSE {
+            &mut row[..n]
+        } else {
+            heap.resize(n, 0.0);
+            &mut heap
+        };
+        for k in 0..n {
+            let x = a[i * n + k];
+            if x == 0.0 {
+                continue;
+            }
             for j in 0..n {
-                let e = prod.at(i, j) - if i == j { 1.0 } else { 0.0 };
-                err = err.max(e.abs());
+                row[j] += x * out[k * n + j];
             }
         }
-        (err < INVERSE_RESIDUAL).then_some(inv)
+        for j in 0..n {
+            let e = row[j] - if i == j { 1.0 } else { 0.0 };
+            err = err.max(e.abs());
+        }
     }
+    err < INVERSE_RESIDUAL
 }
 
 /// Inverse of a small matrix, or None when it is singular to working precision
