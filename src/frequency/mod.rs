@@ -146,7 +146,7 @@ pub(crate) fn point_poles(
     let kt = layout.tyre_stiffness(values);
     let mut flat: Vec<f64> = row_major(ss.a.as_ref());
     let d = balance(&mut flat, n);
-    Ok(match balanced_eigenvalues(flat.clone(), n) {
+    Ok(match balanced_eigenvalues(&flat, n) {
         Some(lam) => {
             let (mut rows, direct) = PoleResidue::outputs(ss, kt);
             for row in &mut rows {

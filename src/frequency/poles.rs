@@ -94,12 +94,11 @@ impl PoleResidue {
     /// (`z = pos·x + pos_u·z_r`) and their direct terms.
     pub(super) fn outputs(ss: &StateSpace, kt: f64) -> ([Vec<f64>; 3], [f64; 3]) {
         let n = ss.a.nrows();
-        let row = |node: usize| -> Vec<f64> { (0..n).map(|j| ss.pos[(node, j)]).collect() };
-        let (rs, ru) = (row(NODE_S), row(NODE_U));
+        let (s, u) = (|j: usize| ss.pos[(NODE_S, j)], |j: usize| ss.pos[(NODE_U, j)]);
         let rows = [
-            rs.clone(),
-            rs.iter().zip(&ru).map(|(x, y)| x - y).collect(),
-            ru.iter().map(|x| x * kt).collect(),
+            (0..n).map(s).collect(),
+            (0..n).map(|j| s(j) - u(j)).collect(),
+            (0..n).map(|j| u(j) * kt).collect(),
         ];
         let (ps, pu) = (ss.pos_u[NODE_S], ss.pos_u[NODE_U]);
         (rows, [ps, ps - pu, kt * (pu - 1.0)])
@@ -166,16 +165,25 @@ impl PoleResidue {
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
         let mut pr = PoleResidue::empty(direct);
         let mut count = 0;
-        let (mut v, mut w) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
+        const STACK: usize = 8;
+        let (mut sv, mut sw) = ([c64::ZERO; STACK], [c64::ZERO; STACK]);
+        let (mut hv, mut hw) = (vec![], vec![]);
+        let (v, w): (&mut [c64], &mut [c64]) = if n <= STACK {
+            (&mut sv[..n], &mut sw[..n])
+        } else {
+            hv.resize(n, c64::ZERO);
+            hw.resize(n, c64::ZERO);
+            (&mut hv, &mut hw)
+        };
         for &l in lam {
             if l.im < 0.0 {
                 continue;
             }
             let pair = l.im > 0.0;
-            if !crate::numerics::eigen::eigenvectors(a, n, l, scale, &mut v, Some(&mut w)) {
+            if !crate::numerics::eigen::eigenvectors(a, n, l, scale, v, Some(&mut *w)) {
                 return None;
             }
-            let wv: c64 = w.iter().zip(&v).map(|(a, b)| a * b).sum();
+            let wv: c64 = w.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
             let cond = 1.0 / wv.norm_sqr().sqrt();
             if !(cond.is_finite() && cond <= crate::numerics::modal::MAX_EIGENVECTOR_CONDITION) {
                 return None;

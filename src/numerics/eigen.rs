@@ -15,21 +15,30 @@ use super::dense::{at_size, lu_factor, lu_solve, lu_solve_transposed, Scalar, MA
 pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
     let mut h = a.to_vec();
     balance(&mut h, n);
-    balanced_eigenvalues(h, n)
+    balanced_eigenvalues(&h, n)
 }
 
 /// [`small_eigenvalues`] of a matrix [`balance`] has already balanced (row-major n × n),
 /// for a caller that keeps the balanced matrix: the same eigenvalues, as balancing it again
-/// would leave it as it is.
-pub fn balanced_eigenvalues(mut h: Vec<f64>, n: usize) -> Option<Vec<c64>> {
+/// would leave it as it is. Works on a copy (on the stack up to [`STACK_N`]).
+pub fn balanced_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
+    let mut stack = [0.0; STACK_N * STACK_N];
+    let mut heap = vec![];
+    let h: &mut [f64] = if n <= STACK_N {
+        &mut stack[..n * n]
+    } else {
+        heap.extend_from_slice(&a[..n * n]);
+        &mut heap
+    };
+    h.copy_from_slice(&a[..n * n]);
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor reports AVX2.
-            return unsafe { schur_eigenvalues_avx2(&mut h, n) };
+            return unsafe { schur_eigenvalues_avx2(h, n) };
         }
     }
-    schur_eigenvalues(&mut h, n)
+    schur_eigenvalues(h, n)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -52,7 +61,18 @@ pub(super) fn portable(a: &[f64], n: usize, v: &mut [c64], w: &mut [c64]) -> Opt
 #[inline(always)]
 fn schur_eigenvalues(h: &mut [f64], n: usize) -> Option<Vec<c64>> {
     at_size!(n, hessenberg(h));
-    let (wr, wi) = at_size!(n, hqr(h))?;
+    let (mut sr, mut si) = ([0.0; STACK_N], [0.0; STACK_N]);
+    let (mut hr, mut hi) = (vec![], vec![]);
+    let (wr, wi): (&mut [f64], &mut [f64]) = if n <= STACK_N {
+        (&mut sr[..n], &mut si[..n])
+    } else {
+        hr.resize(n, 0.0);
+        hi.resize(n, 0.0);
+        (&mut hr, &mut hi)
+    };
+    if !at_size!(n, hqr(h, wr, wi)) {
+        return None;
+    }
     Some((0..n).map(|i| c64::new(wr[i], wi[i])).collect())
 }
 
@@ -313,14 +333,14 @@ fn hessenberg(a: &mut [f64], n: usize) {
     }
 }
 
-/// Eigenvalues (real and imaginary parts) of an upper Hessenberg matrix by the Francis
-/// double-shift QR iteration with exceptional shifts; `h` is destroyed.
+/// Eigenvalues (real parts into `wr`, imaginary into `wi`) of an upper Hessenberg matrix by
+/// the Francis double-shift QR iteration with exceptional shifts; `h` is destroyed. False if
+/// the iteration does not converge.
 #[allow(clippy::many_single_char_names)]
 #[inline(always)]
-fn hqr(h: &mut [f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+fn hqr(h: &mut [f64], wr: &mut [f64], wi: &mut [f64], n: usize) -> bool {
     let h = &mut h[..n * n];
     let at = |i: isize, j: isize| (i as usize) * n + j as usize;
-    let (mut wr, mut wi) = (vec![0.0; n], vec![0.0; n]);
     let mut anorm = 0.0;
     for i in 0..n {
         for j in i.saturating_sub(1)..n {
@@ -375,7 +395,7 @@ fn hqr(h: &mut [f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
                 break;
             }
             if its == 60 {
-                return None;
+                return false;
             }
             if its == 10 || its == 20 {
                 t += x;
@@ -473,7 +493,7 @@ fn hqr(h: &mut [f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
             }
         }
     }
-    Some((wr, wi))
+    true
 }
 
 /// Pairs each eigenvalue with positive imaginary part to its conjugate (eigenvector

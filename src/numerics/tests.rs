@@ -316,7 +316,7 @@ fn vector_unit_builds_of_the_eigensolver_give_the_same_bits() {
     let (ar, n, scale) = seed_state_matrix();
     let (mut v0, mut w0) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
     let lam0 = super::eigen::portable(&ar, n, &mut v0, &mut w0).unwrap();
-    let lam = super::eigen::balanced_eigenvalues(ar.clone(), n).unwrap();
+    let lam = super::eigen::balanced_eigenvalues(&ar, n).unwrap();
     let (mut v1, mut w1) = (vec![c64::ZERO; n], vec![c64::ZERO; n]);
     assert!(eigenvectors(&ar, n, lam[0], scale, &mut v1, Some(&mut w1)));
     let bits = |z: &[c64]| -> Vec<u64> {
