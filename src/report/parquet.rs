@@ -235,8 +235,9 @@ impl ParquetOut {
                 .next_column()
                 .map_err(|e| pq(&dest, e))?
                 .ok_or_else(|| Error::Internal("more columns than the schema".into()))?;
-            let defs =
-                |present: Vec<bool>| -> Vec<i16> { present.into_iter().map(i16::from).collect() };
+            fn defs<T>(v: &[Option<T>]) -> Vec<i16> {
+                v.iter().map(|x| i16::from(x.is_some())).collect()
+            }
             let res = match &c.data {
                 ColData::U64(v) => {
                     let vals: Vec<i64> = v.iter().map(|&x| x as i64).collect();
@@ -244,13 +245,13 @@ impl ParquetOut {
                 }
                 ColData::I64(v) => {
                     let vals: Vec<i64> = v.iter().flatten().copied().collect();
-                    let d = defs(v.iter().map(Option::is_some).collect());
+                    let d = defs(v);
                     cw.typed::<Int64Type>().write_batch(&vals, Some(&d), None)
                 }
                 ColData::Bool(v) => {
                     let vals: Vec<bool> = v.iter().flatten().copied().collect();
                     if c.nullable {
-                        let d = defs(v.iter().map(Option::is_some).collect());
+                        let d = defs(v);
                         cw.typed::<BoolType>().write_batch(&vals, Some(&d), None)
                     } else {
                         cw.typed::<BoolType>().write_batch(&vals, None, None)
@@ -259,20 +260,28 @@ impl ParquetOut {
                 ColData::F64(v) => {
                     let vals: Vec<f64> = v.iter().flatten().copied().collect();
                     if c.nullable {
-                        let d = defs(v.iter().map(Option::is_some).collect());
+                        let d = defs(v);
                         cw.typed::<DoubleType>().write_batch(&vals, Some(&d), None)
                     } else {
                         cw.typed::<DoubleType>().write_batch(&vals, None, None)
                     }
                 }
                 ColData::Str(v) => {
-                    let vals: Vec<ByteArray> = v
-                        .iter()
-                        .flatten()
-                        .map(|s| ByteArray::from(s.as_str()))
-                        .collect();
+                    // A run of one text (a map's layout, law, sensor) shares one buffer.
+                    let mut vals: Vec<ByteArray> = Vec::with_capacity(v.len());
+                    let mut last: Option<(&str, ByteArray)> = None;
+                    for s in v.iter().flatten() {
+                        match &last {
+                            Some((t, b)) if *t == s.as_str() => vals.push(b.clone()),
+                            _ => {
+                                let b = ByteArray::from(s.as_str());
+                                vals.push(b.clone());
+                                last = Some((s.as_str(), b));
+                            }
+                        }
+                    }
                     if c.nullable {
-                        let d = defs(v.iter().map(Option::is_some).collect());
+                        let d = defs(v);
                         cw.typed::<ByteArrayType>()
                             .write_batch(&vals, Some(&d), None)
                     } else {
