@@ -94,7 +94,10 @@ impl PoleResidue {
     /// (`z = pos·x + pos_u·z_r`) and their direct terms.
     pub(super) fn outputs(ss: &StateSpace, kt: f64) -> ([Vec<f64>; 3], [f64; 3]) {
         let n = ss.a.nrows();
-        let (s, u) = (|j: usize| ss.pos[(NODE_S, j)], |j: usize| ss.pos[(NODE_U, j)]);
+        let (s, u) = (
+            |j: usize| ss.pos[(NODE_S, j)],
+            |j: usize| ss.pos[(NODE_U, j)],
+        );
         let rows = [
             (0..n).map(s).collect(),
             (0..n).map(|j| s(j) - u(j)).collect(),
