@@ -9,7 +9,7 @@
 use faer::c64;
 
 use crate::model::{Layout, Param, StateSpace, Values, NODE_S, NODE_U};
-use crate::numerics::dense::Scalar;
+use crate::numerics::dense::{on_stack_or_heap, Scalar};
 use crate::numerics::{row_major, Modal};
 
 /// The node-level model of one point for frequency responses (damper value c).
@@ -171,13 +171,8 @@ impl PoleResidue {
         const STACK: usize = 8;
         let (mut sv, mut sw) = ([c64::ZERO; STACK], [c64::ZERO; STACK]);
         let (mut hv, mut hw) = (vec![], vec![]);
-        let (v, w): (&mut [c64], &mut [c64]) = if n <= STACK {
-            (&mut sv[..n], &mut sw[..n])
-        } else {
-            hv.resize(n, c64::ZERO);
-            hw.resize(n, c64::ZERO);
-            (&mut hv, &mut hw)
-        };
+        let v = on_stack_or_heap(&mut sv, &mut hv, n, c64::ZERO);
+        let w = on_stack_or_heap(&mut sw, &mut hw, n, c64::ZERO);
         for &l in lam {
             if l.im < 0.0 {
                 continue;

@@ -384,15 +384,10 @@ pub(crate) fn checked_inverse_into(a: &[f64], n: usize, out: &mut [f64]) -> bool
         return false;
     }
     let mut err: f64 = 0.0;
+    let (mut stack, mut heap) = ([0.0f64; STACK_INVERSE], vec![]);
+    let row = on_stack_or_heap(&mut stack, &mut heap, n, 0.0);
     for i in 0..n {
-        let mut row = [0.0f64; STACK_INVERSE];
-        let mut heap = vec![];
-        let row: &mut [f64] = if n <= STACK_INVERSE {
-            &mut row[..n]
-        } else {
-            heap.resize(n, 0.0);
-            &mut heap
-        };
+        row.fill(0.0);
         for k in 0..n {
             let x = a[i * n + k];
             if x == 0.0 {
@@ -408,6 +403,22 @@ pub(crate) fn checked_inverse_into(a: &[f64], n: usize, out: &mut [f64]) -> bool
         }
     }
     err < INVERSE_RESIDUAL
+}
+
+/// A work buffer of `len` entries: the front of `stack` when it is long enough, else `heap`
+/// resized to `len` (new entries `fill`), so small sizes need no allocation.
+pub(crate) fn on_stack_or_heap<'a, T: Copy>(
+    stack: &'a mut [T],
+    heap: &'a mut Vec<T>,
+    len: usize,
+    fill: T,
+) -> &'a mut [T] {
+    if len <= stack.len() {
+        &mut stack[..len]
+    } else {
+        heap.resize(len, fill);
+        heap
+    }
 }
 
 /// Inverse of a small matrix, or None when it is singular to working precision

@@ -6,7 +6,9 @@
 
 use faer::c64;
 
-use super::dense::{at_size, lu_factor, lu_solve, lu_solve_transposed, Scalar, MAX_LU};
+use super::dense::{
+    at_size, lu_factor, lu_solve, lu_solve_transposed, on_stack_or_heap, Scalar, MAX_LU,
+};
 
 /// Eigenvalues of a small real matrix (row-major n × n): reduction to Hessenberg form by
 /// stabilised elementary similarity transforms, then the Francis double-shift QR iteration.
@@ -22,14 +24,8 @@ pub fn small_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
 /// for a caller that keeps the balanced matrix: the same eigenvalues, as balancing it again
 /// would leave it as it is. Works on a copy (on the stack up to [`STACK_N`]).
 pub fn balanced_eigenvalues(a: &[f64], n: usize) -> Option<Vec<c64>> {
-    let mut stack = [0.0; STACK_N * STACK_N];
-    let mut heap = vec![];
-    let h: &mut [f64] = if n <= STACK_N {
-        &mut stack[..n * n]
-    } else {
-        heap.extend_from_slice(&a[..n * n]);
-        &mut heap
-    };
+    let (mut stack, mut heap) = ([0.0; STACK_N * STACK_N], vec![]);
+    let h = on_stack_or_heap(&mut stack, &mut heap, n * n, 0.0);
     h.copy_from_slice(&a[..n * n]);
     #[cfg(target_arch = "x86_64")]
     {
@@ -61,15 +57,9 @@ pub(super) fn portable(a: &[f64], n: usize, v: &mut [c64], w: &mut [c64]) -> Opt
 #[inline(always)]
 fn schur_eigenvalues(h: &mut [f64], n: usize) -> Option<Vec<c64>> {
     at_size!(n, hessenberg(h));
-    let (mut sr, mut si) = ([0.0; STACK_N], [0.0; STACK_N]);
-    let (mut hr, mut hi) = (vec![], vec![]);
-    let (wr, wi): (&mut [f64], &mut [f64]) = if n <= STACK_N {
-        (&mut sr[..n], &mut si[..n])
-    } else {
-        hr.resize(n, 0.0);
-        hi.resize(n, 0.0);
-        (&mut hr, &mut hi)
-    };
+    let (mut sr, mut si, mut hr, mut hi) = ([0.0; STACK_N], [0.0; STACK_N], vec![], vec![]);
+    let wr = on_stack_or_heap(&mut sr, &mut hr, n, 0.0);
+    let wi = on_stack_or_heap(&mut si, &mut hi, n, 0.0);
     if !at_size!(n, hqr(h, wr, wi)) {
         return None;
     }

@@ -186,6 +186,13 @@ fn small_eigensolver_matches_faer() {
                 .map(|q| ((q * 37 % 17) as f64 - 8.0) * if q % 6 == 0 { 3.0 } else { 1.0 })
                 .collect(),
         ),
+        // Above the stack size: the work buffers come from the heap.
+        (
+            10,
+            (0..100)
+                .map(|q| ((q * 37 % 17) as f64 - 8.0) * if q % 11 == 0 { 3.0 } else { 1.0 })
+                .collect(),
+        ),
     ];
     for (n, a) in cases {
         let m = Mat::from_fn(n, n, |i, j| a[i * n + j]);
@@ -357,6 +364,29 @@ fn small_inverse_matches_faer_lu() {
         assert!((got[q] - w).norm() < 1e-12 * (1.0 + w.norm()));
     }
     assert!(small_inverse(&[1.0, 2.0, 2.0, 4.0], 2).is_none());
+    // The checked inverse at sizes on the stack and above it (its residual row on the heap).
+    for n in [7, 10] {
+        let a = Mat::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 9.5 } else { 0.0 }
+        });
+        let flat: Vec<f64> = row_major(a.as_ref());
+        let mut got = vec![0.0; n * n];
+        assert!(
+            super::dense::checked_inverse_into(&flat, n, &mut got),
+            "n = {n}"
+        );
+        let want = a.partial_piv_lu().inverse();
+        for q in 0..n * n {
+            let w = want[(q / n, q % n)];
+            assert!((got[q] - w).abs() < 1e-12 * (1.0 + w.abs()), "n = {n}, {q}");
+        }
+        let mut singular = flat.clone();
+        singular[n..2 * n].copy_from_slice(&flat[..n]);
+        assert!(
+            !super::dense::checked_inverse_into(&singular, n, &mut got),
+            "n = {n}"
+        );
+    }
 }
 
 #[test]
