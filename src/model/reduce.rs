@@ -7,7 +7,7 @@
 use faer::Mat;
 
 use super::{Element, Layout, Network, Terminal, Values, NODE_S, NODE_U};
-use crate::numerics::dense::{checked_inverse_into, Dense};
+use crate::numerics::dense::{add_row_times, checked_inverse_into, Dense};
 
 /// The most nodes [`StateSpace::reduce`] reduces on the stack when all have inertance.
 const FAST_NODES: usize = 8;
@@ -368,8 +368,10 @@ impl StateSpace {
         }
         // The force rows −(C v + K q) over the state: C's columns scattered to the
         // velocities, K's to the positions (loose nodes have none), summed and negated as
-        // the general path's `add_scaled` and `neg` do.
-        let mut force = [0.0; F * 2 * F];
+        // the general path's `add_scaled` and `neg` do; the road's force r_I as one more
+        // column, so M⁻¹ takes it in the same product.
+        let w = nx + 1;
+        let mut force = [0.0; F * (2 * F + 1)];
         for i in 0..ni {
             let (mut cv, mut kq) = ([0.0; 2 * F], [0.0; 2 * F]);
             for k in 0..ni {
@@ -379,23 +381,16 @@ impl StateSpace {
                 }
             }
             for j in 0..nx {
-                force[i * nx + j] = -(cv[j] + 1.0 * kq[j]);
+                force[i * w + j] = -(cv[j] + 1.0 * kq[j]);
             }
+            force[i * w + nx] = net.r[ii[i]];
         }
         let mut a = Mat::<f64>::zeros(nx, nx);
         let mut g = vec![0.0; nx];
         for i in 0..ni {
-            let (mut ax, mut au) = ([0.0; 2 * F], 0.0);
-            for k in 0..ni {
-                let x = inv[i * ni + k];
-                if x == 0.0 {
-                    continue;
-                }
-                for j in 0..nx {
-                    ax[j] += x * force[k * nx + j];
-                }
-                au += x * net.r[ii[k]];
-            }
+            let mut ax = [0.0; 2 * F + 1];
+            add_row_times(&mut ax[..w], &inv[i * ni..(i + 1) * ni], &force[..ni * w]);
+            let (ax, au) = (&ax[..nx], ax[nx]);
             let v = vel_state[i];
             if let Some(p) = pos_state[i] {
                 a[(p, v)] = 1.0;

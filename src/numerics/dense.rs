@@ -335,16 +335,13 @@ impl Dense {
     pub(crate) fn mul(&self, o: &Dense) -> Dense {
         debug_assert_eq!(self.cols, o.rows);
         let mut out = Dense::zeros(self.rows, o.cols);
+        let (sc, oc) = (self.cols, o.cols);
         for i in 0..self.rows {
-            for k in 0..self.cols {
-                let x = self.d[i * self.cols + k];
-                if x == 0.0 {
-                    continue;
-                }
-                for j in 0..o.cols {
-                    out.d[i * o.cols + j] += x * o.d[k * o.cols + j];
-                }
-            }
+            add_row_times(
+                &mut out.d[i * oc..(i + 1) * oc],
+                &self.d[i * sc..(i + 1) * sc],
+                &o.d,
+            );
         }
         out
     }
@@ -388,21 +385,29 @@ pub(crate) fn checked_inverse_into(a: &[f64], n: usize, out: &mut [f64]) -> bool
     let row = on_stack_or_heap(&mut stack, &mut heap, n, 0.0);
     for i in 0..n {
         row.fill(0.0);
-        for k in 0..n {
-            let x = a[i * n + k];
-            if x == 0.0 {
-                continue;
-            }
-            for j in 0..n {
-                row[j] += x * out[k * n + j];
-            }
-        }
+        add_row_times(row, &a[i * n..(i + 1) * n], out);
         for j in 0..n {
             let e = row[j] - if i == j { 1.0 } else { 0.0 };
             err = err.max(e.abs());
         }
     }
     err < INVERSE_RESIDUAL
+}
+
+/// `row += x · m` for a row `x` of k entries and `m` row-major k × `row.len()`, skipping the
+/// zero entries of `x`: the order of every small product of the reduction ([`Dense::mul`]),
+/// so a path that calls it sums as they do.
+#[inline(always)]
+pub(crate) fn add_row_times(row: &mut [f64], x: &[f64], m: &[f64]) {
+    let cols = row.len();
+    for (k, &xk) in x.iter().enumerate() {
+        if xk == 0.0 {
+            continue;
+        }
+        for (r, y) in row.iter_mut().zip(&m[k * cols..(k + 1) * cols]) {
+            *r += xk * y;
+        }
+    }
 }
 
 /// A work buffer of `len` entries: the front of `stack` when it is long enough, else `heap`
