@@ -40,9 +40,11 @@ fn law_named(name: &str) -> Law {
 }
 
 /// `roads.json`'s bump cases (passive and skyhook on the seed's ISD): zs_peak, travel_peak,
-/// acc_rms and tyre_force_rms within 1e-7 relative. Its `acc_peak` is the largest |z_s''|
-/// after the bump (t ≥ L/v) — the largest over the horizon comes during the bump — so it is
-/// checked against |z_s''| at t = L/v of the history, the largest after it.
+/// acc_rms, tyre_force_rms and `acc_peak` within 1e-7 relative. `acc_peak` is the largest
+/// |z_s''| over the whole horizon; the reference finds it during the bump, near t = 0.19 s,
+/// by a bounded search on its integrator's dense output (its peaks agree with respmap's to
+/// 1e-11–3e-9, the interpolant's accuracy). A history sampled during the bump never exceeds
+/// it and comes within the sampling's reach of it.
 #[test]
 fn bumps_meet_the_shared_reference() {
     let r = reference_file("roads.json");
@@ -68,17 +70,31 @@ fn bumps_meet_the_shared_reference() {
         let m = &resp.metrics;
         let want = &case["metrics"];
         meets(case, m, case["law"].as_str().unwrap());
-        let end = length / speed;
-        let h = resp.history(end / 1000.0);
-        let (t, a) = (&h.columns[0].1, col(&h, "a_s"));
-        let k = t.iter().position(|&x| (x - end).abs() < 1e-12).unwrap();
-        let after = want["acc_peak"].as_f64().unwrap();
+        let peak = want["acc_peak"].as_f64().unwrap();
         assert!(
-            (a[k].abs() - after).abs() <= 1e-7 * after,
-            "{} vs {after}",
-            a[k]
+            (m.acc_peak - peak).abs() <= 1e-7 * peak,
+            "acc_peak {} vs {peak}",
+            m.acc_peak
         );
-        assert!(m.acc_peak >= after);
+        let end = length / speed;
+        let h = resp.history(end / 2000.0);
+        let (t, a) = (&h.columns[0].1, col(&h, "a_s"));
+        let during = t
+            .iter()
+            .zip(a)
+            .filter(|(&x, _)| x <= end)
+            .map(|(_, y)| y.abs())
+            .fold(0.0, f64::max);
+        assert!(
+            during <= m.acc_peak * (1.0 + 1e-12),
+            "{during} > {}",
+            m.acc_peak
+        );
+        assert!(
+            during >= m.acc_peak * (1.0 - 1e-4),
+            "{during} vs {}",
+            m.acc_peak
+        );
     }
     assert_eq!(seen, 2);
 }

@@ -88,10 +88,11 @@ pub fn reference() -> serde_json::Value {
     reference_file("step.json")
 }
 
-/// One of the shared reference files (../shared/reference/).
+/// One of the independent reference files, copied into the repository under
+/// tests/data/reference/ (its README says where they came from and how they were computed).
 pub fn reference_file(name: &str) -> serde_json::Value {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/reference")
+        .join("tests/data/reference")
         .join(name);
     let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     serde_json::from_str(&text).unwrap()

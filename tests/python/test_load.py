@@ -12,7 +12,8 @@ import pyarrow.parquet as pq
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BIN = os.environ["RESPMAP_BIN"]
-REF = json.loads((ROOT.parent / "shared/reference/step.json").read_text())
+# The independent reference, copied into the repository (tests/data/reference/README.md).
+REF = json.loads((ROOT / "tests/data/reference/step.json").read_text())
 
 
 def run(tmp_path):
