@@ -364,3 +364,43 @@ fn help_hints_and_null_axes_say_what_they_mean() {
         "{e}"
     );
 }
+
+/// A value printed to four digits names its grid value whatever its trailing zeros:
+/// 15 848.9 on a log axis lists as `15850` in an error and as `15849` in `best`, and both
+/// type back; a round number that is no grid value is still refused, and a printed value
+/// that two grid values print as is ambiguous.
+#[test]
+fn where_takes_trailing_zeros_as_printed() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "k.toml",
+        "name = \"k\"\n[time]\nduration = 0.2\n[sweep]\nk2 = { start = 1e3, stop = 1e5, steps = 11, spacing = \"log\" }\nc = [944.0, 15848.0, 15851.0]\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let map = out.join("k/time.parquet");
+    let best = |w: &[&str]| {
+        let mut args = vec!["best", map.to_str().unwrap(), "--minimize", "zs_peak"];
+        for x in w {
+            args.extend(["--where", x]);
+        }
+        bin().args(args).assert()
+    };
+    let e = stderr(&best(&["k2=17000", "c=944"]).code(2));
+    assert!(e.contains("10000, 15850, 25120"), "{e}");
+    for typed in ["k2=15850", "k2=15849", "k2=1.585e4", "k2=15848.93"] {
+        let a = best(&[typed, "c=944"]).success();
+        let text = out_text(&a);
+        assert!(
+            text.contains("k2               15849 N/m"),
+            "{typed}: {text}"
+        );
+    }
+    let e = stderr(&best(&["k2=20000", "c=944"]).code(2));
+    assert!(e.contains("no row has k2 = 20000"), "{e}");
+    // 15 848 and 15 851 both print as 15850 at four digits: the list gives them five.
+    let e = stderr(&best(&["k2=1000", "c=15850"]).code(2));
+    assert!(e.contains("could be any of 15848, 15851"), "{e}");
+    best(&["k2=1000", "c=15851"]).success();
+}

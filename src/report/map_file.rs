@@ -170,11 +170,10 @@ pub(crate) fn resolve(flag: &str, key: &str, want: &str, cells: &[Cell]) -> Resu
         if let Some(&x) = nums.iter().find(|&&x| same(x, w)) {
             return Ok(Cell::Num(x));
         }
-        let tol = written_tolerance(want.trim());
         let near: Vec<f64> = nums
             .iter()
             .copied()
-            .filter(|x| (x - w).abs() <= tol)
+            .filter(|&x| names(want.trim(), w, x))
             .collect();
         match near.as_slice() {
             [x] => return Ok(Cell::Num(*x)),
@@ -244,6 +243,15 @@ fn written_tolerance(s: &str) -> f64 {
     0.5 * 10f64.powi(exp - decimals)
 }
 
+/// Whether `text` (which reads as `w`) names the grid value `x`: `x` rounds to it at the
+/// precision it is written with (`1021` names 1020.69…, `910.3` names 910.3448…), or it is
+/// `x` as respmap prints it anywhere, with [`MIN_DIGITS`] significant digits or more
+/// (`15850` names 15 848.9…, though `20000` does not).
+fn names(text: &str, w: f64, x: f64) -> bool {
+    (x - w).abs() <= written_tolerance(text)
+        || (MIN_DIGITS..=17).any(|d| with_digits(x, d).parse::<f64>().is_ok_and(|p| same(p, w)))
+}
+
 /// `x` with `digits` significant digits, as the shortest text that reads back to that.
 fn with_digits(x: f64, digits: usize) -> String {
     let rounded: f64 = format!("{:.*e}", digits - 1, x).parse().unwrap_or(x);
@@ -256,8 +264,8 @@ pub fn show_numbers(nums: &[f64]) -> Vec<String> {
     for digits in MIN_DIGITS..=17 {
         let shown: Vec<String> = nums.iter().map(|&x| with_digits(x, digits)).collect();
         let unique = shown.iter().zip(nums).all(|(s, &x)| {
-            let (w, tol) = (s.parse::<f64>().unwrap_or(x), written_tolerance(s));
-            nums.iter().all(|&y| same(y, x) || (y - w).abs() > tol)
+            let w = s.parse::<f64>().unwrap_or(x);
+            nums.iter().all(|&y| same(y, x) || !names(s, w, y))
         });
         if unique {
             return shown;
