@@ -295,3 +295,35 @@ fn an_offset_at_zero_on_an_iso8608_station_is_no_crossing() {
         assert!(gap <= 1e-7, "{m}: {a} against {b}");
     }
 }
+
+/// A mode with no damping has no stationary RMS under the random road: the seed's ISD at
+/// b = 0 (the branch carries no force, only k1 is left) and the conventional car at c = 0
+/// are `undamped` for every damper value, never a number (they once came out as 1e8 m/s² or
+/// as "unstable" by the sign of a rounding error). A lightly damped car (c = 1 Ns/m, ζ ≈
+/// 1e-3) still meets the closed form var(z_s − z_u) = W (m_s + m_u) / (2c).
+#[test]
+fn an_undamped_mode_has_no_stationary_rms() {
+    use respmap::road::rms::RmsError;
+    let road = class_c();
+    let isd = Layout::preset("shen-isd").unwrap();
+    for c in [300.0, 349.77432, 944.0, 1392.47665, 3000.0] {
+        let mut v = default_values();
+        v[Param::B.index()] = 0.0;
+        v[Param::C.index()] = c;
+        let r = rms_response(&isd, &v, &road, &Wk::new());
+        assert!(matches!(r, Err(RmsError::Undamped(_))), "c = {c}: {r:?}");
+    }
+    let conv = Layout::preset("conventional").unwrap();
+    let mut v = default_values();
+    v[Param::C.index()] = 0.0;
+    let r = rms_response(&conv, &v, &road, &Wk::new());
+    assert!(matches!(r, Err(RmsError::Undamped(_))), "{r:?}");
+    v[Param::C.index()] = 1.0;
+    let m = rms_response(&conv, &v, &road, &Wk::new()).unwrap();
+    let travel = (road.intensity() * 400.0 / 2.0).sqrt();
+    assert!(
+        (m.travel_rms - travel).abs() <= 1e-6 * travel,
+        "{} vs {travel}",
+        m.travel_rms
+    );
+}

@@ -58,9 +58,13 @@ pub enum RmsError {
     #[error(transparent)]
     Model(#[from] FreqError),
     #[error(
-        "unstable: an eigenvalue has real part {0:.3e} ≥ 0, so the response has no stationary RMS"
+        "unstable: an eigenvalue has real part {0:.3e} > 0, so the response has no stationary RMS"
     )]
     Unstable(f64),
+    #[error(
+        "undamped: the mode at {0:.4} Hz has no damping (its eigenvalue's real part is zero to rounding), so the random road excites it without bound and there is no stationary RMS; give that mode a damper"
+    )]
+    Undamped(f64),
     #[error("nearly defective modes: the pole–residue form does not hold")]
     Defective,
 }
@@ -86,11 +90,12 @@ pub fn rms_response(
 ) -> Result<RmsMetrics, RmsError> {
     let c = values[Param::C.index()];
     let (lam, poles) = point_poles(layout, values, c)?;
-    if let Some(l) = lam.iter().find(|l| l.re >= 0.0) {
+    let scale = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+    if let Some(l) = lam.iter().find(|l| l.re > UNDAMPED * scale) {
         return Err(RmsError::Unstable(l.re));
     }
     let pr = poles.ok_or(RmsError::Defective)?;
-    let full = pr.full_poles();
+    let full = decaying_poles(pr.full_poles())?;
     // Body acceleration from road velocity: s H_zs(s) = Σ r + Σ r λ/(s − λ); Σ r vanishes
     // (z_s follows z_r with relative degree ≥ 2), so only the pole terms remain.
     let acc: Vec<(c64, c64)> = full.iter().map(|(l, r)| (*l, r[0] * l)).collect();
@@ -109,6 +114,37 @@ pub fn rms_response(
         tyre_force_rms,
         tyre_load_ratio: tyre_force_rms / load,
     })
+}
+
+/// A mode whose damping ratio is at most this does not decay: its real part is zero to
+/// rounding (the seed's ISD at b = 0 keeps only the spring k1, whose modes' real parts come
+/// out as ±4e-15).
+const UNDAMPED: f64 = 1e-12;
+/// A mode whose residues are at most this fraction of the largest in every output is not
+/// excited by the road (a node the road cannot move): it carries nothing.
+const UNEXCITED: f64 = 1e-12;
+
+/// The poles that carry the stationary response: every mode decays, or is not excited
+/// (then it is left out). An excited mode that does not decay has no stationary RMS.
+fn decaying_poles(full: Vec<(c64, [c64; 3])>) -> Result<Vec<(c64, [c64; 3])>, RmsError> {
+    let largest: [f64; 3] =
+        std::array::from_fn(|k| full.iter().map(|(_, r)| r[k].norm()).fold(0.0, f64::max));
+    let scale = full.iter().map(|(l, _)| l.norm()).fold(0.0, f64::max);
+    let mut kept = Vec::with_capacity(full.len());
+    for (l, r) in full {
+        if l.re < -UNDAMPED * scale.max(f64::MIN_POSITIVE) {
+            kept.push((l, r));
+        } else if r
+            .iter()
+            .zip(&largest)
+            .any(|(x, m)| x.norm() > UNEXCITED * m)
+        {
+            return Err(RmsError::Undamped(
+                l.im.abs() / (2.0 * std::f64::consts::PI),
+            ));
+        }
+    }
+    Ok(kept)
 }
 
 /// Wk(s)·G_acc(s) as poles and residues: Wk(λ) R at the body poles and ρ G_acc(μ) at the
