@@ -49,6 +49,14 @@ pub struct ChartSpec {
     pub best: Option<String>,
     /// map: a metric whose cells above zero are hatched (e.g. contact_loss_time).
     pub mark: Option<String>,
+    /// map: bounds as `best --subject-to` takes them ("travel_rms<0.011"); cells that break
+    /// one are drawn pale and the best marked is the constrained one.
+    #[serde(default)]
+    pub subject_to: Vec<String>,
+    /// map: the colour scale's ends (default: the values' range) and a log10 scale.
+    pub zmin: Option<f64>,
+    pub zmax: Option<f64>,
+    pub log_z: Option<bool>,
     /// frf: "zs" (default) | "acc" | "travel" | "tyre", and the plan points.
     pub output: Option<String>,
     pub points: Option<Vec<i64>>,

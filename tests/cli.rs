@@ -275,3 +275,157 @@ fn every_map_names_each_column_once() {
     }
     assert!(seen > 15, "{seen} files checked");
 }
+
+/// The short flags of cargo and ripgrep: `-o` the output, `-j` the threads, `-q` quiet; the
+/// same map as the long spellings. `best` names the maps' folder `-o/--out` as `run` does
+/// (`--results` still works), and a Pareto file given to `--out` is told where it goes.
+#[test]
+fn short_flags_and_one_name_for_the_maps_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(dir.path(), "s.toml", SMALL);
+    let s = spec.to_str().unwrap();
+    let long = dir.path().join("long");
+    run_args(&spec, &long, &["--threads", "1"]).success();
+    let short = dir.path().join("short");
+    let a = bin()
+        .args(["run", s, "-q", "-j", "2", "-o"])
+        .arg(&short)
+        .assert()
+        .success();
+    assert!(a.get_output().stderr.is_empty());
+    let read = |d: &std::path::Path| std::fs::read(d.join("small/time.parquet")).unwrap();
+    assert_eq!(read(&long), read(&short));
+    for flag in ["-o", "--out", "--results"] {
+        let a = bin()
+            .args(["best", s, "--minimize", "zs_peak", flag])
+            .arg(&short)
+            .assert()
+            .success();
+        // The map was current: nothing ran, nothing was said on stderr.
+        assert!(a.get_output().stderr.is_empty(), "{flag}");
+        assert!(stdout(&a).contains("the best is point"), "{flag}");
+    }
+    let e = bin()
+        .args([
+            "best",
+            s,
+            "--pareto",
+            "zs_peak,acc_rms",
+            "--out",
+            "front.parquet",
+        ])
+        .current_dir(dir.path())
+        .assert()
+        .code(2);
+    let msg = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+    assert!(
+        msg.contains("--out: front.parquet is a file name") && msg.contains("--pareto-out"),
+        "{msg}"
+    );
+    let front = dir.path().join("front.parquet");
+    bin()
+        .args(["best", s, "--pareto", "zs_peak,acc_rms", "-o"])
+        .arg(&short)
+        .arg("--pareto-out")
+        .arg(&front)
+        .assert()
+        .success();
+    assert!(front.exists());
+}
+
+/// Every subcommand's help ends with examples, each a real command line of respmap.
+#[test]
+fn every_subcommand_shows_examples() {
+    for cmd in [
+        &["run"][..],
+        &["status"],
+        &["merge"],
+        &["nightly"],
+        &["best"],
+        &["plan"],
+        &["simulate"],
+        &["plot", "map"],
+        &["plot", "history"],
+        &["plot", "frf"],
+    ] {
+        let a = bin().args(cmd).arg("--help").assert().success();
+        let text = stdout(&a);
+        let examples = text
+            .split("Examples:\n")
+            .nth(1)
+            .unwrap_or_else(|| panic!("{cmd:?}: {text}"));
+        let want = format!("  respmap {} ", cmd.join(" "));
+        assert!(
+            examples.lines().all(|l| l.starts_with(&want)),
+            "{cmd:?}: {examples}"
+        );
+    }
+}
+
+/// `simulate` drives a random road's realisation as the time job does (warm-up and record):
+/// the RMS of its sampled body acceleration over the record is the map's acc_rms, the
+/// realisations differ, and `--realisation` on a road that has none is refused by name.
+#[test]
+fn simulate_drives_a_random_roads_realisation() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "name = \"r\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\nrealisations = 2\n[time]\nduration = 1.0\n";
+    let spec = write(dir.path(), "r.toml", text);
+    let s = spec.to_str().unwrap();
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let map = respmap::report::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
+    let history = |r: &str| {
+        let a = bin()
+            .args(["simulate", s, "--dt-out", "1e-4", "--realisation", r])
+            .assert()
+            .success();
+        let text = stdout(&a);
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+        let (t, zr, a_s) = (col("t"), col("z_r"), col("a_s"));
+        lines
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+                (v[t], v[zr], v[a_s])
+            })
+            .collect::<Vec<_>>()
+    };
+    let (h0, h1) = (history("0"), history("1"));
+    // Warm-up (5 s) and record (1 s).
+    assert!((h0.last().unwrap().0 - 6.0).abs() < 1e-9, "{:?}", h0.last());
+    assert!(h0.iter().zip(&h1).any(|(a, b)| (a.1 - b.1).abs() > 1e-4));
+    let rms = |h: &[(f64, f64, f64)]| {
+        let rec: Vec<&(f64, f64, f64)> = h.iter().filter(|x| x.0 >= 5.0 - 1e-9).collect();
+        let sq: f64 = rec
+            .windows(2)
+            .map(|w| 0.5 * (w[0].2.powi(2) + w[1].2.powi(2)) * (w[1].0 - w[0].0))
+            .sum();
+        (sq / (rec.last().unwrap().0 - rec[0].0)).sqrt()
+    };
+    let mean = 0.5 * (rms(&h0) + rms(&h1));
+    let want = f64_col(&map, "acc_rms")[0].unwrap();
+    assert!((mean - want).abs() <= 2e-3 * want, "{mean} vs {want}");
+    let step = write(
+        dir.path(),
+        "s.toml",
+        "name = \"s\"\n[time]\nduration = 1.0\n",
+    );
+    let e = bin()
+        .args(["simulate", step.to_str().unwrap(), "--realisation", "1"])
+        .assert()
+        .code(2);
+    assert!(String::from_utf8_lossy(&e.get_output().stderr)
+        .contains("--realisation: names a realisation"));
+    let rms_only = write(
+        dir.path(),
+        "a.toml",
+        "name = \"a\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n",
+    );
+    let e = bin()
+        .args(["simulate", rms_only.to_str().unwrap()])
+        .assert()
+        .code(2);
+    assert!(String::from_utf8_lossy(&e.get_output().stderr)
+        .contains("time: simulate writes a time history"));
+}

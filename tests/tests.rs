@@ -7,6 +7,7 @@
 
 mod util;
 
+mod chart_views;
 mod charts;
 mod chunks;
 mod cli;

@@ -64,7 +64,16 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
             "say what is best: --minimize METRIC, --maximize METRIC or --pareto M1,M2",
         ));
     }
-    let file = best_map(&a.input, a.map.as_deref(), &a.results)?;
+    if a.out.extension().is_some_and(|e| e == "parquet") {
+        return Err(Error::input(
+            "--out",
+            format!(
+                "{} is a file name, but --out is the maps' folder (as in `respmap run`); the Pareto file is --pareto-out FILE",
+                a.out.display()
+            ),
+        ));
+    }
+    let file = best_map(&a.input, a.map.as_deref(), &a.out)?;
     let map = crate::report::map_file::MapFile::read_map(&file)?;
     let bounds = a
         .subject_to
@@ -97,7 +106,7 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
     }
     if !a.pareto.is_empty() {
         let front = pareto(&map, &rows, &a.pareto)?;
-        let out = a.out.clone().unwrap_or_else(|| {
+        let out = a.pareto_out.clone().unwrap_or_else(|| {
             file.with_file_name(format!("pareto-{}.parquet", a.pareto.join("-")))
         });
         let selection = format!("pareto {}{cond}", a.pareto.join(","));

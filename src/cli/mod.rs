@@ -15,6 +15,9 @@ mod simulate;
 use crate::error::{Error, Result};
 use crate::jobs::chunks::{self, Chunking};
 use crate::plan::{Plan, DEFAULT_MAX_POINTS};
+
+/// The output folder of every command that writes or reads maps, unless `-o/--out` names one.
+pub const DEFAULT_OUT: &str = "results";
 use crate::spec::SpecFile;
 
 #[derive(Parser, Debug)]
@@ -31,21 +34,41 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run every grid point of a sweep spec: <out>/<name>/time.parquet, frequency.parquet and/or rms.parquet.
+    #[command(after_help = "Examples:
+  respmap run sweeps/paper-step.toml                 # results/paper-step/time.parquet
+  respmap run my-map.toml -o scratch -j 2 -q         # scratch/my-map/, two threads, no bar
+  respmap run big.toml --chunked                     # resumable: one file per chunk
+  respmap run big.toml --shard 0/4                   # chunks 0, 4, 8, … of four machines")]
     Run(RunArgs),
     /// Report the chunks of a chunked run that are done and those still missing.
+    #[command(after_help = "Examples:
+  respmap status big.toml                  # chunks done / total, the missing ids
+  respmap status big.toml -o /scratch/maps")]
     Status(ChunkedRun),
     /// Write the single files <out>/<name>/<job>.parquet from a complete chunked run
     /// (the same bytes as an unchunked run).
+    #[command(after_help = "Examples:
+  respmap merge big.toml                   # results/big/time.parquet from results/big/time/
+  respmap merge big.toml -o /scratch/maps")]
     Merge(ChunkedRun),
     /// Regenerate every spec in --sweeps: maps, the charts their [[chart]] tables declare,
     /// and <out>/index.md. Specs unchanged since their last run (same text, same engine) are skipped.
+    #[command(after_help = "Examples:
+  respmap nightly                          # sweeps/ -> results/, changed specs only
+  respmap nightly --sweeps mine -o night --force")]
     Nightly(NightlyArgs),
     /// The best grid point of a map under bounds, or its Pareto set.
+    #[command(after_help = "Examples:
+  respmap best results/paper-b-k2/time.parquet --minimize acc_rms --subject-to \"travel_peak<0.025\"
+  respmap best sweeps/paper-b-k2.toml --minimize zs_peak --where b=500      # runs the spec if needed
+  respmap best my-map.toml -o scratch --pareto acc_rms,travel_peak --pareto-out front.parquet")]
     Best(BestArgs),
     /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
     #[command(subcommand)]
     Plot(PlotCommand),
     /// Show the axes, the point count and the estimated work, without running.
+    #[command(after_help = "Examples:
+  respmap plan sweeps/paper-b-k2.toml")]
     Plan {
         /// The sweep spec (TOML).
         spec: String,
@@ -54,12 +77,20 @@ pub enum Command {
         max_points: u64,
     },
     /// Write one time history (the spec's base point, with --set overrides).
+    #[command(after_help = "Examples:
+  respmap simulate sweeps/paper-step.toml -o seed.parquet
+  respmap simulate sweeps/paper-step.toml --set b=500 --set law=passive -o passive.csv
+  respmap simulate sweeps/paper-step.toml --dt-out 0.01 | head")]
     Simulate(SimulateArgs),
 }
 
 #[derive(Subcommand, Debug)]
 pub enum PlotCommand {
     /// Heat map of one metric over two swept axes, with iso-lines, a colour bar and the best point.
+    #[command(after_help = "Examples:
+  respmap plot map results/paper-b-k2/time.parquet --x b --y k2 --z zs_peak
+  respmap plot map results/isd-c-b/time.parquet --x b --y c --z acc_rms -o chart.svg
+  respmap plot map results/comfort-b-c/rms.parquet --x b --y c --z acc_wk_rms --where layout=shen-isd --subject-to \"travel_rms<0.011\" --zmax 1.6")]
     Map {
         /// A map: time.parquet, frequency.parquet or rms.parquet.
         file: PathBuf,
@@ -82,11 +113,26 @@ pub enum PlotCommand {
         /// tyre leaves the road).
         #[arg(long)]
         mark: Option<String>,
-        /// The chart file, .png or .svg (default: <z>-<x>-<y>.png beside FILE).
+        /// A bound on a metric as in `best`, METRIC<VALUE (also <=, >, >=); repeat for several.
+        /// Cells that break one are drawn pale and the best marked is the constrained one.
+        #[arg(long = "subject-to", value_name = "BOUND")]
+        subject_to: Vec<String>,
+        /// The colour scale's low end (values below take its colour; default: the lowest).
+        #[arg(long, value_name = "Z", allow_negative_numbers = true)]
+        zmin: Option<f64>,
+        /// The colour scale's high end (values above take its colour; default: the highest).
+        #[arg(long, value_name = "Z", allow_negative_numbers = true)]
+        zmax: Option<f64>,
+        /// A log10 colour scale (positive values only; others are drawn at its low end).
         #[arg(long)]
+        log_z: bool,
+        /// The chart file, .png or .svg (default: <z>-<x>-<y>.png beside FILE).
+        #[arg(short, long)]
         out: Option<PathBuf>,
     },
     /// Time histories from `respmap simulate --out FILE.parquet` files, one curve per file.
+    #[command(after_help = "Examples:
+  respmap plot history seed.parquet passive.parquet --label on-off --label passive --y z_s")]
     History {
         /// History files (Parquet).
         #[arg(required = true)]
@@ -98,10 +144,12 @@ pub enum PlotCommand {
         #[arg(long, default_value = "z_s")]
         y: String,
         /// The chart file, .png or .svg (default: history-<y>.png beside the first file).
-        #[arg(long)]
+        #[arg(short, long)]
         out: Option<PathBuf>,
     },
     /// Gain curves from frequency_curves.parquet for chosen plan points.
+    #[command(after_help = "Examples:
+  respmap plot frf results/isd-frf-b/frequency_curves.parquet --points 0,3 --output acc")]
     Frf {
         /// A frequency_curves.parquet file.
         file: PathBuf,
@@ -112,7 +160,7 @@ pub enum PlotCommand {
         #[arg(long, default_value = "zs", value_parser = ["zs", "acc", "travel", "tyre"])]
         output: String,
         /// The chart file, .png or .svg (default: frf-<output>.png beside FILE).
-        #[arg(long)]
+        #[arg(short, long)]
         out: Option<PathBuf>,
     },
 }
@@ -120,7 +168,7 @@ pub enum PlotCommand {
 /// The flags of `respmap best`.
 #[derive(clap::Args, Debug)]
 pub struct BestArgs {
-    /// A sweep spec (its map is read from --results, run first if missing or stale) or a map (.parquet).
+    /// A sweep spec (its map is read from --out, run first if missing or stale) or a map (.parquet).
     pub(super) input: String,
     /// The metric to minimise.
     #[arg(long, conflicts_with = "maximize")]
@@ -140,12 +188,13 @@ pub struct BestArgs {
     /// Which map of a spec: time, frequency or rms (needed when the spec writes several).
     #[arg(long)]
     pub(super) map: Option<String>,
-    /// Where a spec's maps are.
-    #[arg(long, default_value = "results")]
-    pub(super) results: PathBuf,
+    /// The output folder of a spec's maps, as given to `run` (the spec's map is
+    /// <out>/<name>/<map>.parquet). Also spelt --results.
+    #[arg(short, long = "out", visible_alias = "results", default_value = DEFAULT_OUT)]
+    pub(super) out: PathBuf,
     /// The Pareto file (default: pareto-<M1>-<M2>.parquet beside the map).
-    #[arg(long)]
-    pub(super) out: Option<PathBuf>,
+    #[arg(long, value_name = "FILE")]
+    pub(super) pareto_out: Option<PathBuf>,
 }
 
 /// The flags of `respmap run`.
@@ -154,13 +203,13 @@ pub struct RunArgs {
     /// The sweep spec (TOML).
     pub(super) spec: String,
     /// Output folder; the map goes to <out>/<name>/.
-    #[arg(long, default_value = "results")]
+    #[arg(short, long, default_value = DEFAULT_OUT)]
     pub(super) out: PathBuf,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    #[arg(short = 'j', long)]
     pub(super) threads: Option<usize>,
     /// No progress bar and no summary line.
-    #[arg(long)]
+    #[arg(short, long)]
     pub(super) quiet: bool,
     /// Largest grid allowed.
     #[arg(long, default_value_t = DEFAULT_MAX_POINTS)]
@@ -191,13 +240,13 @@ pub struct NightlyArgs {
     #[arg(long, default_value = "sweeps")]
     pub(super) sweeps: PathBuf,
     /// Where the maps, charts and index go.
-    #[arg(long, default_value = "results")]
+    #[arg(short, long, default_value = DEFAULT_OUT)]
     pub(super) out: PathBuf,
     /// Rerun every spec, changed or not.
     #[arg(long)]
     pub(super) force: bool,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(short = 'j', long)]
     pub(super) threads: Option<usize>,
 }
 
@@ -212,8 +261,12 @@ pub struct SimulateArgs {
     /// Sampling step of the history, s.
     #[arg(long, default_value_t = 0.001)]
     pub(super) dt_out: f64,
+    /// On a random road (iso8608 with [time]): which realisation to drive, the map's r-th
+    /// (default 0), over its warm-up and record.
+    #[arg(long, value_name = "R")]
+    pub(super) realisation: Option<u32>,
     /// Output file, .parquet or .csv (default: CSV on standard output).
-    #[arg(long)]
+    #[arg(short, long)]
     pub(super) out: Option<PathBuf>,
 }
 
@@ -223,7 +276,7 @@ pub struct ChunkedRun {
     /// The sweep spec (TOML) the chunks were run from.
     pub(super) spec: String,
     /// The output folder of the run; the chunks are under <out>/<name>/<job>/.
-    #[arg(long, default_value = "results")]
+    #[arg(short, long, default_value = DEFAULT_OUT)]
     pub(super) out: PathBuf,
     /// Points per chunk, as given to the run. Default: read from the chunks on disk.
     #[arg(long)]

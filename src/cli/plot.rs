@@ -20,17 +20,29 @@ pub(super) fn plot(cmd: PlotCommand) -> Result<()> {
             wheres,
             best,
             mark,
+            subject_to,
+            zmin,
+            zmax,
+            log_z,
             out,
         } => {
+            let view = chart::View {
+                wheres: crate::report::map_file::parse_wheres(&wheres)?,
+                mark,
+                subject_to: subject_to
+                    .iter()
+                    .map(|b| crate::report::best::Bound::parse(b))
+                    .collect::<Result<_>>()?,
+                z_min: zmin,
+                z_max: zmax,
+                log_z,
+            };
+            view.check(&|o| match o {
+                "zmin" => "--zmin".into(),
+                _ => "--zmax".into(),
+            })?;
             let map = crate::report::map_file::MapFile::read_map(&file)?;
-            let s = chart::slice(
-                &map,
-                &x,
-                &y,
-                &z,
-                &crate::report::map_file::parse_wheres(&wheres)?,
-                mark.as_deref(),
-            )?;
+            let s = chart::slice(&map, &x, &y, &z, &view)?;
             let out = out.unwrap_or_else(|| beside(&file, format!("{z}-{x}-{y}.png")));
             let best = match best.as_str() {
                 "max" => Some(true),

@@ -12,12 +12,13 @@ pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
         set,
         dt_out,
         out,
+        realisation,
     } = a;
     let mut plan = load(&spec, u64::MAX)?;
-    if plan.random_time.is_some() || plan.rms.is_some() {
+    if plan.random_time.is_none() && plan.rms.is_some() && !plan.time {
         return Err(Error::input(
-                "road.kind",
-                "simulate writes step-road histories only; use kind = \"step\" (random-road maps come from respmap run)",
+                "time",
+                "simulate writes a time history, and this spec's random road has only the analytic [rms] job; add a [time] table to drive one of its realisations (--realisation N)",
             ));
     }
     for kv in &set {
@@ -32,7 +33,23 @@ pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
             "must be a positive number of seconds",
         ));
     }
-    let hist = crate::jobs::run::simulate(&plan, dt_out)?;
+    if let Some(rt) = &plan.random_time {
+        // One realisation is sampled in memory (16 bytes a station), as a run's are.
+        let bytes =
+            16.0 * rt.road.speed / rt.spacing * (plan.duration + crate::road::random::WARM_UP);
+        if bytes.is_nan() || bytes > crate::plan::defaults::MAX_PROFILE_BYTES {
+            return Err(Error::input(
+                "--set duration",
+                format!(
+                    "one realisation of {} s takes {:.1} GB of stations; at most {:.1} GB: simulate a shorter record",
+                    plan.duration,
+                    bytes / 1e9,
+                    crate::plan::defaults::MAX_PROFILE_BYTES / 1e9
+                ),
+            ));
+        }
+    }
+    let hist = crate::jobs::run::simulate(&plan, dt_out, realisation)?;
     match out {
         None => {
             let mut w = std::io::BufWriter::new(std::io::stdout().lock());

@@ -147,12 +147,11 @@ fn draw(plan: &Plan, dir: &Path, c: &crate::plan::Chart) -> Result<ChartRecord> 
             x,
             y,
             z,
-            wheres,
             best,
-            mark,
+            view,
         } => {
             let m = MapFile::read_map(&dir.join(format!("{map}.parquet")))?;
-            let s = chart::slice(&m, x, y, z, wheres, mark.as_deref())?;
+            let s = chart::slice(&m, x, y, z, view)?;
             chart::plot_map(&s, *best, &out)?;
             let key = best
                 .and_then(|b| chart::best_text(&s, b))
@@ -171,7 +170,7 @@ fn draw(plan: &Plan, dir: &Path, c: &crate::plan::Chart) -> Result<ChartRecord> 
                 for (k, v) in sets {
                     p.set(k, v)?;
                 }
-                let h = simulate(&p, HISTORY_DT)?;
+                let h = simulate(&p, HISTORY_DT, None)?;
                 let col = |name: &str| {
                     h.columns
                         .iter()

@@ -165,13 +165,31 @@ impl Sink<'_> {
     }
 }
 
-/// The time history of the plan's base point, sampled every `dt` seconds.
-pub fn simulate(plan: &Plan, dt: f64) -> Result<crate::step::History> {
-    let job = plan.job(&plan.base);
+/// The time history of the plan's base point, sampled every `dt` seconds. On a random road
+/// (`[road] kind = "iso8608"` with a `[time]` table) it is realisation `realisation` (the
+/// map's r-th, 0 unless given) over its warm-up and record, as the time job drives it.
+pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate::step::History> {
+    let mut job = plan.job(&plan.base);
+    match (&plan.random_time, realisation) {
+        (Some(rt), r) => {
+            let mut rt = rt.clone();
+            rt.record = plan.duration;
+            let road = Arc::new(rt.realisation(r.unwrap_or(0)));
+            job.duration = rt.record + crate::road::random::WARM_UP;
+            job.height = road.scale();
+            job.road = crate::step::RoadShape::Profile(road);
+        }
+        (None, Some(_)) => {
+            return Err(Error::input(
+                "--realisation",
+                "names a realisation of a random road; this spec's road is not one ([road] kind = \"iso8608\" with a [time] table)",
+            ))
+        }
+        (None, None) => {}
+    }
     let bad = |e: crate::step::SimError| {
         Error::input("simulate", format!("this point has no valid response: {e}"))
     };
-    // The continuous laws' histories are their RK4 samples, every dt (rounded to the step).
     match step_response(&job) {
         Ok(r) => Ok(r.history(dt)),
         // RK4's samples, every dt (rounded to the step), where the exact path cannot go.

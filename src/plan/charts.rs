@@ -20,11 +20,10 @@ pub enum ChartKind {
         x: String,
         y: String,
         z: String,
-        wheres: Vec<(String, String)>,
         /// Mark the maximum (true), the minimum (false), or nothing.
         best: Option<bool>,
-        /// A metric whose cells above zero are hatched.
-        mark: Option<String>,
+        /// Fixed values, the hatched metric, bounds and the colour scale.
+        view: crate::report::chart::View,
     },
     /// Gain curves of `output` at plan points.
     Frf { output: String, points: Vec<u64> },
@@ -151,8 +150,30 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
     if map == "frequency" && plan.periodic() {
         metrics.extend(crate::columns::PERIODIC_COUNTS.map(String::from));
     }
-    for (f, name) in [("z", Some(&z)), ("mark", t.c.mark.as_ref())] {
-        let Some(name) = name else { continue };
+    let bounds =
+        t.c.subject_to
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                crate::report::best::Bound::parse(b)
+                    .map_err(|e| key_err(&format!("{}[{k}]", t.key("subject_to")), e.to_string()))
+            })
+            .collect::<Result<Vec<_>>>()?;
+    let bound_keys: Vec<String> = (0..bounds.len())
+        .map(|k| format!("subject_to[{k}]"))
+        .collect();
+    let named = [("z", Some(&z)), ("mark", t.c.mark.as_ref())]
+        .into_iter()
+        .map(|(f, n)| (f.to_string(), n.cloned()))
+        .chain(
+            bound_keys
+                .iter()
+                .zip(&bounds)
+                .map(|(k, b)| (k.clone(), Some(b.metric.clone()))),
+        );
+    for (f, name) in named {
+        let Some(name) = name.as_ref() else { continue };
+        let f = f.as_str();
         if !metrics.contains(name) {
             let hint = crate::error::did_you_mean(name, metrics.iter().map(|m| m.as_str()))
                 .map(|m| format!("did you mean {m:?}? "))
@@ -224,6 +245,15 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
             .iter()
             .map(|(k, v)| (k.clone(), toml_text(v)))
             .collect();
+    let view = crate::report::chart::View {
+        wheres,
+        mark: t.c.mark.clone(),
+        subject_to: bounds,
+        z_min: t.c.zmin,
+        z_max: t.c.zmax,
+        log_z: t.c.log_z.unwrap_or(false),
+    };
+    view.check(&|o| t.key(o))?;
     let stem = format!("{z}-{x}-{y}");
     Ok((
         ChartKind::Map {
@@ -231,9 +261,8 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
             x,
             y,
             z,
-            wheres,
             best,
-            mark: t.c.mark.clone(),
+            view,
         },
         stem,
     ))
@@ -248,6 +277,10 @@ fn frf_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
         ("where", !t.c.wheres.is_empty()),
         ("best", t.c.best.is_some()),
         ("mark", t.c.mark.is_some()),
+        ("subject_to", !t.c.subject_to.is_empty()),
+        ("zmin", t.c.zmin.is_some()),
+        ("zmax", t.c.zmax.is_some()),
+        ("log_z", t.c.log_z.is_some()),
         ("runs", !t.c.runs.is_empty()),
     ])?;
     if !plan.frequency.as_ref().is_some_and(|g| g.curves) {
@@ -302,6 +335,10 @@ fn history_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
         ("where", !t.c.wheres.is_empty()),
         ("best", t.c.best.is_some()),
         ("mark", t.c.mark.is_some()),
+        ("subject_to", !t.c.subject_to.is_empty()),
+        ("zmin", t.c.zmin.is_some()),
+        ("zmax", t.c.zmax.is_some()),
+        ("log_z", t.c.log_z.is_some()),
         ("output", t.c.output.is_some()),
         ("points", t.c.points.is_some()),
         ("map", t.c.map.is_some()),
@@ -354,14 +391,37 @@ pub(super) fn check_charts(spec: &crate::spec::Spec, plan: &Plan) -> Result<Vec<
                 ))
             }
         };
-        let ext = c.format.clone().unwrap_or_else(|| "png".into());
+        // `file = "chart.svg"` names its format; `file = "chart"` takes `format` (png).
+        let named = c.file.as_deref().and_then(|f| {
+            ["png", "svg"]
+                .into_iter()
+                .find(|e| f.ends_with(&format!(".{e}")))
+                .map(|e| (f[..f.len() - e.len() - 1].to_string(), e.to_string()))
+        });
+        let ext = match (&named, &c.format) {
+            (Some((_, e)), Some(f)) if e != f => {
+                return Err(key_err(
+                    &t.key("format"),
+                    format!(
+                        "{f:?} differs from the extension of file = {:?}; drop one",
+                        c.file.as_deref().unwrap_or("")
+                    ),
+                ))
+            }
+            (Some((_, e)), _) => e.clone(),
+            (None, f) => f.clone().unwrap_or_else(|| "png".into()),
+        };
         if ext != "png" && ext != "svg" {
             return Err(key_err(
                 &t.key("format"),
                 format!("{ext:?} is not \"png\" or \"svg\""),
             ));
         }
-        let file = format!("{}.{ext}", c.file.clone().unwrap_or(stem));
+        let base = match named {
+            Some((b, _)) => b,
+            None => c.file.clone().unwrap_or(stem),
+        };
+        let file = format!("{base}.{ext}");
         if file.contains('/') || file.starts_with('.') {
             return Err(key_err(&t.key("file"), "must be a plain file name"));
         }

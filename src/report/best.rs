@@ -40,13 +40,19 @@ impl Bound {
         ))
     }
 
-    fn holds(&self, x: f64) -> bool {
+    pub fn holds(&self, x: f64) -> bool {
         match self.op {
             "<" => x < self.value,
             "<=" => x <= self.value,
             ">" => x > self.value,
             _ => x >= self.value,
         }
+    }
+}
+
+impl std::fmt::Display for Bound {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}{}{}", self.metric, self.op, self.value)
     }
 }
 

@@ -174,9 +174,9 @@ def test_best_and_pareto_agree_with_a_brute_force_pandas_search(tmp_path):
     """respmap best against an independent search over the same map in pandas."""
     out = tmp_path / "res"
     spec = ROOT / "sweeps/comfort-b-c.toml"
-    res = subprocess.run([BIN, "best", str(spec), "--results", str(out), "--minimize", "acc_wk_rms",
+    res = subprocess.run([BIN, "best", str(spec), "-o", str(out), "--minimize", "acc_wk_rms",
                           "--subject-to", "tyre_load_ratio<0.25", "--where", "layout=shen-isd",
-                          "--pareto", "acc_wk_rms,travel_rms", "--out", str(tmp_path / "p.parquet")],
+                          "--pareto", "acc_wk_rms,travel_rms", "--pareto-out", str(tmp_path / "p.parquet")],
                          check=True, capture_output=True, text=True)
     df = pd.read_parquet(out / "comfort-b-c" / "rms.parquet")
     ok = df[(df["status"] == "ok") & (df["layout"] == "shen-isd") & (df["tyre_load_ratio"] < 0.25)]

@@ -62,12 +62,21 @@ fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, l: &Lines) -> D
         &mut l.series.iter().flat_map(|s| s.y.iter().copied()),
         l.log_y,
     );
-    // Room above the highest curve on a log axis too.
+    // A log axis spans whole decades, so that every decade the curves reach has a labelled
+    // tick at both ends (a peak of 5.7 reads between the ticks 1 and 10, not above the last).
     let (y0, y1) = if l.log_y {
-        (y0 / 1.2, y1 * 1.2)
+        (
+            10f64.powf(y0.log10().floor()),
+            10f64.powf((y1 * LOG_HEADROOM).log10().ceil()),
+        )
     } else {
         (y0, y1)
     };
+    // The legend sits in a band of its own under the axes, never over the data.
+    let (_, h) = root.dim_in_pixel();
+    let band = LEGEND_PAD + LEGEND_ROW * l.series.len() as u32;
+    let (root, legend) = root.split_vertically(h.saturating_sub(band) as i32);
+    let root = &root;
     let mut chart = ChartBuilder::on(root)
         .caption(&l.title, TITLE)
         .margin(16)
@@ -115,20 +124,54 @@ fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, l: &Lines) -> D
                 .map(|(x, y)| (*x, *y));
         chart
             .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-            .map_err(err)?
-            .label(&s.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3)));
+            .map_err(err)?;
+        let y = (LEGEND_PAD / 2 + LEGEND_ROW * k as u32 + LEGEND_ROW / 2) as i32;
+        legend
+            .draw(&PathElement::new(
+                vec![(LEGEND_X, y), (LEGEND_X + 28, y)],
+                c.stroke_width(3),
+            ))
+            .map_err(err)?;
+        legend
+            .draw(&Text::new(
+                legend_text(l, s),
+                (LEGEND_X + 38, y - 8),
+                TICK.into_font(),
+            ))
+            .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.3))
-        .label_font(TICK)
-        .draw()
-        .map_err(err)?;
     Ok(())
 }
+
+/// A curve's legend entry: its label, and on a log–log chart (gain curves) its peak as a
+/// number, which a log axis cannot be read to.
+fn legend_text(l: &Lines, s: &Series) -> String {
+    if !(l.log_x && l.log_y) {
+        return s.label.clone();
+    }
+    let peak =
+        s.y.iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .max_by(|a, b| a.1.total_cmp(b.1));
+    match peak {
+        Some((k, v)) => format!(
+            "{}: peak {} at {}",
+            s.label,
+            l.units.with_unit(&l.y_name, *v),
+            l.units.with_unit(&l.x_name, s.x[k])
+        ),
+        None => s.label.clone(),
+    }
+}
+
+/// Room above the highest curve on a log axis, as a factor.
+const LOG_HEADROOM: f64 = 1.2;
+/// The legend band under the axes: a row per curve, pixels.
+const LEGEND_ROW: u32 = 22;
+const LEGEND_PAD: u32 = 12;
+/// The left edge of the legend's swatches, pixels.
+pub(crate) const LEGEND_X: i32 = 110;
 
 /// Renders a line chart.
 pub fn plot_lines(l: &Lines, out: &Path) -> Result<()> {
@@ -235,17 +278,18 @@ pub fn frf(path: &Path, output: &str, points: &[u64]) -> Result<Lines> {
                 ),
             ));
         }
-        series.push(Series {
-            label: names
-                .get(&p)
-                .cloned()
-                .unwrap_or_else(|| format!("point {p}")),
-            x: rows.iter().map(|&r| freq[r]).collect(),
-            y: rows.iter().map(|&r| gain[r]).collect(),
-        });
+        let x: Vec<f64> = rows.iter().map(|&r| freq[r]).collect();
+        let y: Vec<f64> = rows.iter().map(|&r| gain[r]).collect();
+        let name = names
+            .get(&p)
+            .cloned()
+            .filter(|n| !n.is_empty())
+            .unwrap_or_else(|| format!("point {p}"));
+        series.push(Series { label: name, x, y });
     }
+    let all: Vec<usize> = (0..m.rows()).collect();
     Ok(Lines {
-        title: format!("{}: {col}", m.name),
+        title: format!("{}: {col} · {}", m.name, super::title::context(&m, &all)),
         x_name: "freq".into(),
         y_name: col,
         log_x: true,

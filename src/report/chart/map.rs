@@ -9,6 +9,7 @@ use plotters::prelude::*;
 use super::scale::{nice_ticks, Axis, Scale};
 use super::{err, num, render, Drawn, Units, AXIS, TICK, TITLE};
 use crate::error::{Error, Result};
+use crate::report::best::{feasible, Bound};
 use crate::report::map_file::{cell, filter_rows, show_values, Cell, MapFile};
 use crate::report::parquet::{ColData, Column};
 
@@ -29,18 +30,67 @@ pub struct Slice {
     pub units: Units,
     /// The hatched cells: a metric's name and, per cell, whether it is above zero there.
     pub marked: Option<(String, Vec<bool>)>,
+    /// The bounds (`travel_rms<0.011, …`) and, per cell, whether its point breaks one: such
+    /// cells are drawn pale and never the best.
+    pub infeasible: Option<(String, Vec<bool>)>,
+    /// What the rows share: job, law, layout, road ([`super::title::context`]).
+    pub context: String,
+    /// The colour scale's ends where given, and whether it is log10.
+    pub z_min: Option<f64>,
+    pub z_max: Option<f64>,
+    pub log_z: bool,
+}
+
+/// What a map chart shows beyond its axes and metric: fixed values of the other axes, a
+/// metric whose cells above zero are hatched, bounds whose infeasible cells are drawn pale
+/// (the best marked is then the constrained one), and the colour scale (`--zmin`, `--zmax`,
+/// `--log-z`). `plot map` and `[[chart]]` tables build the same view.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct View {
+    pub wheres: Vec<(String, String)>,
+    pub mark: Option<String>,
+    pub subject_to: Vec<Bound>,
+    pub z_min: Option<f64>,
+    pub z_max: Option<f64>,
+    pub log_z: bool,
+}
+
+impl View {
+    /// Checks the colour scale's options; errors name `key(option)`, the flag or the chart key.
+    pub fn check(&self, key: &dyn Fn(&str) -> String) -> Result<()> {
+        for (name, v) in [("zmin", self.z_min), ("zmax", self.z_max)] {
+            if let Some(v) = v {
+                if !v.is_finite() || (self.log_z && v <= 0.0) {
+                    return Err(Error::input(
+                        key(name),
+                        format!(
+                            "must be a finite number{} (got {v})",
+                            if self.log_z {
+                                " > 0 with a log colour scale"
+                            } else {
+                                ""
+                            }
+                        ),
+                    ));
+                }
+            }
+        }
+        if let (Some(a), Some(b)) = (self.z_min, self.z_max) {
+            if a >= b {
+                return Err(Error::input(
+                    key("zmax"),
+                    format!("must be above the low end ({a}); got {b}"),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Takes the slice of `map` for the chart: z over x and y where every `wheres` holds. Any
 /// other design column that still varies is an error asking for a `--where`.
-pub fn slice(
-    map: &MapFile,
-    x: &str,
-    y: &str,
-    z: &str,
-    wheres: &[(String, String)],
-    mark: Option<&str>,
-) -> Result<Slice> {
+pub fn slice(map: &MapFile, x: &str, y: &str, z: &str, view: &View) -> Result<Slice> {
+    let (wheres, mark) = (&view.wheres[..], view.mark.as_deref());
     let xc = map.column("--x", x)?;
     let yc = map.column("--y", y)?;
     let zc = map.column("--z", z)?;
@@ -124,6 +174,16 @@ pub fn slice(
     let nx = ax.values.len();
     let mut zs = vec![None; nx * ay.values.len()];
     let mut marked = vec![false; zs.len()];
+    let mut infeasible = vec![false; zs.len()];
+    let meets: Vec<bool> = if view.subject_to.is_empty() {
+        vec![true; map.rows()]
+    } else {
+        let mut m = vec![false; map.rows()];
+        for r in feasible(map, &view.subject_to)? {
+            m[r] = true;
+        }
+        m
+    };
     let status = map.data.columns.iter().find(|c| c.name == "status");
     for (k, &r) in keep.iter().enumerate() {
         let i = ax.values.partition_point(|v| *v < xs[k]);
@@ -132,6 +192,7 @@ pub fn slice(
         if let (true, Some(mc)) = (ok, mc) {
             marked[j * nx + i] = matches!(cell(mc, r), Cell::Num(v) if v > 0.0);
         }
+        infeasible[j * nx + i] = ok && !meets[r];
         if let (true, Cell::Num(v)) = (ok, cell(zc, r)) {
             if !v.is_finite() {
                 return Err(Error::file(
@@ -151,14 +212,26 @@ pub fn slice(
         fixed,
         units: map.units.clone(),
         marked: mark.map(|m| (m.to_string(), marked)),
+        infeasible: (!view.subject_to.is_empty()).then(|| {
+            let shown: Vec<String> = view.subject_to.iter().map(Bound::to_string).collect();
+            (shown.join(", "), infeasible)
+        }),
+        context: super::title::context(map, &keep),
+        z_min: view.z_min,
+        z_max: view.z_max,
+        log_z: view.log_z,
     })
 }
 
-/// The best point of a slice: (i, j, z) at the minimum (`max` false) or maximum.
+/// The best point of a slice: (i, j, z) at the minimum (`max` false) or maximum among the
+/// cells that meet its bounds.
 pub fn best(s: &Slice, max: bool) -> Option<(usize, usize, f64)> {
     let nx = s.x.values.len();
     let mut b: Option<(usize, f64)> = None;
     for (k, v) in s.z.iter().enumerate() {
+        if s.infeasible.as_ref().is_some_and(|(_, f)| f[k]) {
+            continue;
+        }
         if let Some(v) = *v {
             let better = match b {
                 None => true,
@@ -175,8 +248,12 @@ pub fn best(s: &Slice, max: bool) -> Option<(usize, usize, f64)> {
 /// The sentence that names the best point.
 pub fn best_text(s: &Slice, max: bool) -> Option<String> {
     let (i, j, v) = best(s, max)?;
+    let under = match &s.infeasible {
+        Some((b, _)) => format!(" subject to {b}"),
+        None => String::new(),
+    };
     Some(format!(
-        "{} {} = {} at {} = {}, {} = {}",
+        "{} {}{under} = {} at {} = {}, {} = {}",
         if max { "max" } else { "min" },
         s.z_name,
         s.units.with_unit(&s.z_name, v),
@@ -237,6 +314,213 @@ fn colour(f: f64) -> RGBColor {
     ViridisRGB::get_color(f.clamp(0.0, 1.0) as f32)
 }
 
+/// The colour scale of a slice: `--zmin`/`--zmax` where given, else the values' range;
+/// log10 with `--log-z`. Values outside it take the colour of its nearer end.
+struct ZScale {
+    lo: f64,
+    hi: f64,
+    log: bool,
+    /// Whether a shown value lies outside [lo, hi].
+    clipped: bool,
+}
+
+impl ZScale {
+    fn of(s: &Slice) -> ZScale {
+        let present: Vec<f64> =
+            s.z.iter()
+                .flatten()
+                .copied()
+                .filter(|v| !s.log_z || *v > 0.0)
+                .collect();
+        let (dlo, dhi) = present
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let (mut lo, mut hi) = match present.is_empty() {
+            true if s.log_z => (1.0, 10.0),
+            true => (0.0, 1.0),
+            false => (s.z_min.unwrap_or(dlo), s.z_max.unwrap_or(dhi)),
+        };
+        if hi <= lo {
+            if s.log_z {
+                (lo, hi) = (lo / 1.01, hi * 1.01);
+            } else {
+                let d = lo.abs().max(1.0) * 1e-3;
+                (lo, hi) = (lo - d, hi + d);
+            }
+        }
+        let clipped = s.z.iter().flatten().any(|&v| v < lo || v > hi);
+        ZScale {
+            lo,
+            hi,
+            log: s.log_z,
+            clipped,
+        }
+    }
+
+    fn scale(&self) -> Scale {
+        Scale {
+            lo: self.lo,
+            hi: self.hi,
+            log: self.log,
+        }
+    }
+
+    /// Where `v` falls on the bar, 0 at `lo` and 1 at `hi` (clamped by [`colour`]).
+    fn fraction(&self, v: f64) -> f64 {
+        let s = self.scale();
+        if self.log && v <= 0.0 {
+            return 0.0;
+        }
+        (s.t(v) - s.t(self.lo)) / (s.t(self.hi) - s.t(self.lo))
+    }
+
+    /// The iso-line levels: round numbers strictly inside the scale.
+    fn levels(&self) -> Vec<f64> {
+        let all = if self.log {
+            self.scale().ticks(ISO_LINES)
+        } else {
+            nice_ticks(self.lo, self.hi, ISO_LINES)
+        };
+        all.into_iter()
+            .filter(|l| *l > self.lo && *l < self.hi)
+            .collect()
+    }
+}
+
+/// About how many iso-lines (and colour-bar labels) a map shows.
+const ISO_LINES: usize = 8;
+/// How much of a cell's colour is kept where it breaks a bound (the rest is white).
+const INFEASIBLE_KEEP: f64 = 0.35;
+
+type Plot<'a, DB> = ChartContext<'a, DB, Cartesian2d<Scale, Scale>>;
+
+/// Diagonal hatching across each flagged cell, in the plot's own fractions.
+fn hatch<DB: DrawingBackend>(
+    chart: &mut Plot<DB>,
+    s: &Slice,
+    flags: &[bool],
+    style: ShapeStyle,
+) -> Drawn {
+    let (ex, ey) = (s.x.edges(), s.y.edges());
+    let nx = s.x.values.len();
+    let (sx, sy) = (s.x.scale(), s.y.scale());
+    let back = |sc: &Scale, t: f64| if sc.log { 10f64.powf(t) } else { t };
+    let mut lines = vec![];
+    for (k, _) in flags.iter().enumerate().filter(|(_, m)| **m) {
+        let (i, j) = (k % nx, k / nx);
+        let (x0, x1) = (sx.t(ex[i]), sx.t(ex[i + 1]));
+        let (y0, y1) = (sy.t(ey[j]), sy.t(ey[j + 1]));
+        for q in 1..HATCH_LINES {
+            let f = q as f64 / HATCH_LINES as f64;
+            // From the left or bottom edge to the top or right edge, at 45° in cell units.
+            let (a, b) = if f <= 0.5 {
+                (
+                    (x0, y0 + 2.0 * f * (y1 - y0)),
+                    (x0 + 2.0 * f * (x1 - x0), y0),
+                )
+            } else {
+                let g = 2.0 * f - 1.0;
+                ((x0 + g * (x1 - x0), y1), (x1, y0 + g * (y1 - y0)))
+            };
+            lines.push(vec![
+                (back(&sx, a.0), back(&sy, a.1)),
+                (back(&sx, b.0), back(&sy, b.1)),
+            ]);
+        }
+    }
+    chart
+        .draw_series(lines.into_iter().map(|l| PathElement::new(l, style)))
+        .map_err(err)?;
+    Ok(())
+}
+
+/// The cells in colour (grey where the point failed, washed out where it breaks a bound) and
+/// the iso-lines of `levels`.
+fn draw_cells<DB: DrawingBackend>(chart: &mut Plot<DB>, s: &Slice, z: &ZScale) -> Drawn {
+    let (ex, ey) = (s.x.edges(), s.y.edges());
+    let nx = s.x.values.len();
+    let infeasible = |k: usize| s.infeasible.as_ref().is_some_and(|(_, f)| f[k]);
+    let cells = (0..s.z.len()).map(|k| {
+        let (i, j) = (k % nx, k / nx);
+        let fill = match s.z[k] {
+            Some(v) if infeasible(k) => {
+                let c = colour(z.fraction(v));
+                let wash =
+                    |x: u8| (x as f64 * INFEASIBLE_KEEP + 255.0 * (1.0 - INFEASIBLE_KEEP)) as u8;
+                RGBColor(wash(c.0), wash(c.1), wash(c.2)).filled()
+            }
+            Some(v) => colour(z.fraction(v)).filled(),
+            None => RGBColor(200, 200, 200).filled(),
+        };
+        Rectangle::new([(ex[i], ey[j]), (ex[i + 1], ey[j + 1])], fill)
+    });
+    chart.draw_series(cells).map_err(err)?;
+    for l in z.levels() {
+        let segs = contour(s, l);
+        chart
+            .draw_series(
+                segs.into_iter()
+                    .map(|sg| PathElement::new(sg.to_vec(), BLACK.mix(0.55).stroke_width(1))),
+            )
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The colour bar beside the plot, with the iso-line levels and the metric's label.
+fn draw_bar<DB: DrawingBackend>(
+    bar: &DrawingArea<DB, Shift>,
+    s: &Slice,
+    z: &ZScale,
+    h: u32,
+) -> Drawn {
+    let mut cb = ChartBuilder::on(bar)
+        .margin_top(12)
+        .margin_bottom(72)
+        .margin_right(8)
+        .set_label_area_size(LabelAreaPosition::Right, 80)
+        .build_cartesian_2d(0f64..1f64, z.scale())
+        .map_err(err)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(ISO_LINES)
+        .label_style(TICK)
+        .draw()
+        .map_err(err)?;
+    let n = 120;
+    let at = |k: usize| {
+        let f = k as f64 / n as f64;
+        if z.log {
+            10f64.powf(z.lo.log10() + f * (z.hi.log10() - z.lo.log10()))
+        } else {
+            z.lo + (z.hi - z.lo) * f
+        }
+    };
+    cb.draw_series((0..n).map(|k| {
+        Rectangle::new(
+            [(0.0, at(k)), (1.0, at(k + 1))],
+            colour((k as f64 + 0.5) / n as f64).filled(),
+        )
+    }))
+    .map_err(err)?;
+    cb.draw_series(
+        z.levels()
+            .into_iter()
+            .map(|l| PathElement::new(vec![(0.0, l), (1.0, l)], BLACK.mix(0.7))),
+    )
+    .map_err(err)?;
+    bar.draw(&Text::new(
+        s.units.label(&s.z_name),
+        (4, h as i32 - 70 - 40 - 50),
+        TICK.into_font(),
+    ))
+    .map_err(err)?;
+    Ok(())
+}
+
 fn draw_map<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     s: &Slice,
@@ -250,27 +534,14 @@ fn draw_map<DB: DrawingBackend>(
     let title = format!("{}: {} over {} × {}", s.title, s.z_name, s.x.name, s.y.name);
     top.draw(&Text::new(title, (20, 12), TITLE.into_font()))
         .map_err(err)?;
+    let mut sub = vec![s.context.clone()];
     if !s.fixed.is_empty() {
-        top.draw(&Text::new(
-            format!("at {}", s.fixed.join(", ")),
-            (20, 44),
-            TICK.into_font(),
-        ))
+        sub.push(format!("at {}", s.fixed.join(", ")));
+    }
+    let sub: Vec<String> = sub.into_iter().filter(|x| !x.is_empty()).collect();
+    top.draw(&Text::new(sub.join("; "), (20, 44), TICK.into_font()))
         .map_err(err)?;
-    }
-    let present: Vec<f64> = s.z.iter().flatten().copied().collect();
-    let (mut zlo, mut zhi) = present
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    if present.is_empty() {
-        (zlo, zhi) = (0.0, 1.0);
-    }
-    if zhi <= zlo {
-        let d = zlo.abs().max(1.0) * 1e-3;
-        (zlo, zhi) = (zlo - d, zhi + d);
-    }
+    let z = ZScale::of(s);
     let mut chart = ChartBuilder::on(&plot)
         .margin(12)
         .x_label_area_size(60)
@@ -288,66 +559,17 @@ fn draw_map<DB: DrawingBackend>(
         .y_labels(8)
         .draw()
         .map_err(err)?;
-    let (ex, ey) = (s.x.edges(), s.y.edges());
-    let nx = s.x.values.len();
-    let cells = (0..s.z.len()).map(|k| {
-        let (i, j) = (k % nx, k / nx);
-        let fill = match s.z[k] {
-            Some(v) => colour((v - zlo) / (zhi - zlo)).filled(),
-            None => RGBColor(200, 200, 200).filled(),
-        };
-        Rectangle::new([(ex[i], ey[j]), (ex[i + 1], ey[j + 1])], fill)
-    });
-    chart.draw_series(cells).map_err(err)?;
-    let levels: Vec<f64> = nice_ticks(zlo, zhi, 8)
-        .into_iter()
-        .filter(|l| *l > zlo && *l < zhi)
-        .collect();
-    for l in &levels {
-        let segs = contour(s, *l);
-        chart
-            .draw_series(
-                segs.into_iter()
-                    .map(|sg| PathElement::new(sg.to_vec(), BLACK.mix(0.55).stroke_width(1))),
-            )
-            .map_err(err)?;
-    }
+    draw_cells(&mut chart, s, &z)?;
     let mut foot_text = vec![];
     if let Some((name, marked)) = &s.marked {
-        // Hatching: diagonals across each marked cell, in the plot's own fractions.
-        let (sx, sy) = (s.x.scale(), s.y.scale());
-        let back = |sc: &Scale, t: f64| if sc.log { 10f64.powf(t) } else { t };
-        let mut lines = vec![];
-        for (k, _) in marked.iter().enumerate().filter(|(_, m)| **m) {
-            let (i, j) = (k % nx, k / nx);
-            let (x0, x1) = (sx.t(ex[i]), sx.t(ex[i + 1]));
-            let (y0, y1) = (sy.t(ey[j]), sy.t(ey[j + 1]));
-            for q in 1..HATCH_LINES {
-                let f = q as f64 / HATCH_LINES as f64;
-                // From the left or bottom edge to the top or right edge, at 45° in cell units.
-                let (a, b) = if f <= 0.5 {
-                    (
-                        (x0, y0 + 2.0 * f * (y1 - y0)),
-                        (x0 + 2.0 * f * (x1 - x0), y0),
-                    )
-                } else {
-                    let g = 2.0 * f - 1.0;
-                    ((x0 + g * (x1 - x0), y1), (x1, y0 + g * (y1 - y0)))
-                };
-                lines.push(vec![
-                    (back(&sx, a.0), back(&sy, a.1)),
-                    (back(&sx, b.0), back(&sy, b.1)),
-                ]);
-            }
-        }
-        chart
-            .draw_series(
-                lines
-                    .into_iter()
-                    .map(|l| PathElement::new(l, WHITE.mix(0.8).stroke_width(1))),
-            )
-            .map_err(err)?;
+        hatch(&mut chart, s, marked, WHITE.mix(0.8).stroke_width(1))?;
         foot_text.push(format!("hatched: {name} > 0"));
+    }
+    if let Some((bounds, _)) = &s.infeasible {
+        foot_text.push(format!("pale: not {bounds}"));
+    }
+    if z.clipped {
+        foot_text.push(format!("colour clipped to {} … {}", num(z.lo), num(z.hi)));
     }
     if let Some(max) = best_max {
         if let Some((i, j, _)) = best(s, max) {
@@ -364,53 +586,24 @@ fn draw_map<DB: DrawingBackend>(
             foot_text.insert(0, format!("× {}", best_text(s, max).unwrap_or_default()));
         }
     }
-    if !foot_text.is_empty() {
-        foot.draw(&Text::new(foot_text.join("   "), (20, 8), AXIS.into_font()))
-            .map_err(err)?;
+    // The best point on the first line of the foot, the legend of the cells on the second.
+    let (first, rest) = match (best_max.is_some() && !foot_text.is_empty(), foot_text.len()) {
+        (true, _) => (foot_text[0].clone(), foot_text[1..].join("   ")),
+        _ => (String::new(), foot_text.join("   ")),
+    };
+    for (k, line) in [first, rest].iter().filter(|l| !l.is_empty()).enumerate() {
+        foot.draw(&Text::new(
+            line.clone(),
+            (20, 2 + 19 * k as i32),
+            TICK.into_font(),
+        ))
+        .map_err(err)?;
     }
-    // Colour bar with the iso-line levels.
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(12)
-        .margin_bottom(72)
-        .margin_right(8)
-        .set_label_area_size(LabelAreaPosition::Right, 80)
-        .build_cartesian_2d(0f64..1f64, zlo..zhi)
-        .map_err(err)?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_labels(8)
-        .y_label_formatter(&|v| num(*v))
-        .label_style(TICK)
-        .draw()
-        .map_err(err)?;
-    let n = 120;
-    cb.draw_series((0..n).map(|k| {
-        let a = zlo + (zhi - zlo) * k as f64 / n as f64;
-        let b = zlo + (zhi - zlo) * (k + 1) as f64 / n as f64;
-        Rectangle::new(
-            [(0.0, a), (1.0, b)],
-            colour((k as f64 + 0.5) / n as f64).filled(),
-        )
-    }))
-    .map_err(err)?;
-    cb.draw_series(
-        levels
-            .iter()
-            .map(|l| PathElement::new(vec![(0.0, *l), (1.0, *l)], BLACK.mix(0.7))),
-    )
-    .map_err(err)?;
-    bar.draw(&Text::new(
-        s.units.label(&s.z_name),
-        (4, h as i32 - 70 - 40 - 50),
-        TICK.into_font(),
-    ))
-    .map_err(err)?;
-    Ok(())
+    draw_bar(&bar, s, &z, h)
 }
 
 /// Renders a heat map of the slice with iso-lines and a colour bar; `best` marks the
-/// minimum (false) or maximum (true).
+/// minimum (false) or maximum (true) among the cells that meet the bounds.
 pub fn plot_map(s: &Slice, best: Option<bool>, out: &Path) -> Result<()> {
     render(
         out,

@@ -17,9 +17,10 @@ pub mod map;
 pub mod scale;
 #[cfg(test)]
 mod tests;
+pub mod title;
 
 pub use lines::{frf, history, peaks, plot_lines, Lines, Series};
-pub use map::{best, best_text, plot_map, slice, Slice};
+pub use map::{best, best_text, plot_map, slice, Slice, View};
 pub use scale::{nice_ticks, Axis, Scale};
 
 /// The unit of a column respmap writes (parameters, metrics, history columns), if it has one.

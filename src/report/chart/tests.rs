@@ -25,6 +25,11 @@ fn slice_of(f: impl Fn(f64, f64) -> f64, log_y: bool) -> Slice {
         fixed: vec![],
         units: Units::default(),
         marked: None,
+        infeasible: None,
+        context: String::new(),
+        z_min: None,
+        z_max: None,
+        log_z: false,
     }
 }
 
