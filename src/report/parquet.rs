@@ -167,6 +167,34 @@ impl Digest {
     }
 }
 
+/// The metadata key pandas reads its column types from.
+pub const PANDAS_KEY: &str = "pandas";
+
+/// pandas' own metadata naming the integer columns that may hold nulls (the counts, and the
+/// seed and realisations of random-road maps) as its nullable `Int64`, so that
+/// `pd.read_parquet` keeps them integers with or without a failed row; every other column
+/// keeps the type pandas gives its Arrow type. None where the file has no such column.
+/// Polars, DuckDB and pyarrow read the Parquet types and ignore this key.
+fn pandas_metadata(cols: &[Column]) -> Option<String> {
+    let ints: Vec<String> = cols
+        .iter()
+        .filter(|c| matches!(c.data, ColData::I64(_)))
+        .map(|c| {
+            let name = c.name.replace('\\', "\\\\").replace('"', "\\\"");
+            format!(
+                r#"{{"name": "{name}", "field_name": "{name}", "pandas_type": "int64", "numpy_type": "Int64", "metadata": null}}"#
+            )
+        })
+        .collect();
+    (!ints.is_empty()).then(|| {
+        format!(
+            r#"{{"index_columns": [], "column_indexes": [], "columns": [{}], "creator": {{"library": "respmap", "version": "{}"}}, "pandas_version": "2.0.0"}}"#,
+            ints.join(", "),
+            env!("CARGO_PKG_VERSION")
+        )
+    })
+}
+
 impl ParquetOut {
     /// `schema_of` gives the column layout (values are ignored); `meta` the key-value pairs.
     pub fn create(
@@ -180,9 +208,17 @@ impl ParquetOut {
         let schema = Arc::new(
             parse_message_type(&msg).map_err(|e| Error::Internal(format!("schema: {e}")))?,
         );
-        let kv = meta
+        // Every footer pair, pandas' own among them (a chunk's digest covers them all).
+        let mut meta: Vec<(String, String)> = meta
             .iter()
-            .map(|(k, v)| KeyValue::new(k.to_string(), v.clone()))
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        if let Some(p) = pandas_metadata(schema_of) {
+            meta.push((PANDAS_KEY.to_string(), p));
+        }
+        let kv: Vec<KeyValue> = meta
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
             .collect();
         // Dictionary encoding only for the text columns: numeric columns are mostly distinct
         // values, for which building a dictionary and then falling back costs time and
@@ -207,10 +243,7 @@ impl ParquetOut {
             writer,
             staged,
             names: schema_of.iter().map(|c| c.name.clone()).collect(),
-            meta: meta
-                .iter()
-                .map(|(k, v)| (k.to_string(), v.clone()))
-                .collect(),
+            meta,
             digest: None,
         })
     }

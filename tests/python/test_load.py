@@ -198,9 +198,10 @@ def test_best_and_pareto_agree_with_a_brute_force_pandas_search(tmp_path):
     assert meta[b"respmap.selection"].startswith(b"pareto acc_wk_rms,travel_rms")
 
 
-def test_counts_stay_integers_with_the_nullable_read(tmp_path):
-    """A failed point makes switches/sliding null: the default pandas read turns them into
-    float64, the nullable read the README gives keeps them integers (Int64 with <NA>)."""
+def test_counts_stay_integers_in_every_read(tmp_path):
+    """A failed point makes switches/sliding null, and a model without stops or lift-off leaves
+    stop_hits/lift_offs null: the file's pandas metadata names them nullable Int64, so the plain
+    pandas read keeps them integers (Int64 with <NA>), as the nullable read and Polars do."""
     spec = tmp_path / "f.toml"
     spec.write_text('name = "f"\n[model]\nb = 0.0\nc = 0.0\n[time]\n[sweep]\nk2 = [0.0, 1000.0]\n')
     out = tmp_path / "o"
@@ -208,7 +209,11 @@ def test_counts_stay_integers_with_the_nullable_read(tmp_path):
     path = out / "f" / "time.parquet"
     plain = pd.read_parquet(path)
     assert (plain["status"] != "ok").sum() == 1
-    assert plain["switches"].dtype == "float64"
+    for col in ["switches", "sliding", "stop_hits", "lift_offs"]:
+        assert str(plain[col].dtype) == "Int64", (col, plain[col].dtype)
+    assert plain["switches"].isna().sum() == 1 and plain["stop_hits"].isna().all()
+    assert plain["zs_peak"].dtype == "float64"
+    assert pl.read_parquet(path).schema["switches"] == pl.Int64
     nullable = pd.read_parquet(path, dtype_backend="numpy_nullable")
     assert str(nullable["switches"].dtype) == "Int64"
     assert nullable["switches"].isna().sum() == 1
