@@ -404,3 +404,49 @@ fn where_takes_trailing_zeros_as_printed() {
     assert!(e.contains("could be any of 15848, 15851"), "{e}");
     best(&["k2=1000", "c=15851"]).success();
 }
+
+/// `best` on a random-road time map says when the leading designs lie within the best's
+/// realisation spread (c 4 Ns/m apart), naming them; a design far away (c = 300) is not named,
+/// and a map without a spread (the analytic job) says nothing of it.
+#[test]
+fn best_says_when_the_realisations_do_not_rank_the_leaders() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "r.toml",
+        "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\nrealisations = 3\n[time]\nduration = 2.0\n[sweep]\nc = [300.0, 940.0, 944.0, 948.0]\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let map = out.join("r/time.parquet");
+    let a = bin()
+        .args(["best", map.to_str().unwrap(), "--minimize", "acc_rms"])
+        .assert()
+        .success();
+    let text = out_text(&a);
+    let note = text
+        .lines()
+        .find(|l| l.starts_with("note:"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        note.contains("2 other feasible design(s)") && note.contains("3 realisations"),
+        "{note}"
+    );
+    assert!(!note.contains("point 0 "), "{note}");
+    let rms = write(
+        dir.path(),
+        "a.toml",
+        "name = \"a\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[sweep]\nc = [940.0, 944.0]\n",
+    );
+    run_args(&rms, &out, &[]).success();
+    let a = bin()
+        .args([
+            "best",
+            out.join("a/rms.parquet").to_str().unwrap(),
+            "--minimize",
+            "acc_rms",
+        ])
+        .assert()
+        .success();
+    assert!(!out_text(&a).contains("note:"));
+}

@@ -103,6 +103,9 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
             r
         ))?;
         say(&describe_row(&map, r))?;
+        if let Some(note) = crate::report::best::within_spread(&map, &rows, objective, r)? {
+            say(&note)?;
+        }
     }
     if !a.pareto.is_empty() {
         let front = pareto(&map, &rows, &a.pareto)?;

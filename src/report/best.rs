@@ -122,6 +122,60 @@ pub fn optimum(map: &MapFile, rows: &[usize], objective: &str, max: bool) -> Res
         .ok_or_else(|| Error::input(key, format!("{objective} is null in every feasible row")))
 }
 
+/// On a random-road map (`{objective}_spread` beside the objective: the sample standard
+/// deviation over the realisations), the feasible rows other than `best` whose objective lies
+/// within the best row's spread of it: designs the realisations do not tell apart. A sentence
+/// naming the closest few, or None where there are none or the map has no spread.
+pub fn within_spread(
+    map: &MapFile,
+    rows: &[usize],
+    objective: &str,
+    best: usize,
+) -> Result<Option<String>> {
+    let spread_name = format!("{objective}_spread");
+    if map.column("", &spread_name).is_err() {
+        return Ok(None);
+    }
+    let v = metric(map, "--minimize", objective)?;
+    let s = metric(map, "--minimize", &spread_name)?;
+    let (Some(vb), Some(sb)) = (v[best], s[best]) else {
+        return Ok(None);
+    };
+    let mut close: Vec<(f64, usize)> = rows
+        .iter()
+        .filter(|&&r| r != best)
+        .filter_map(|&r| v[r].map(|x| ((x - vb).abs(), r)))
+        .filter(|(d, _)| *d <= sb)
+        .collect();
+    if close.is_empty() {
+        return Ok(None);
+    }
+    close.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let shown: Vec<String> = close
+        .iter()
+        .take(SPREAD_SHOWN)
+        .map(|&(_, r)| format!("point {r} ({})", num(v[r].unwrap_or(f64::NAN))))
+        .collect();
+    let realisations = match map
+        .column("", "realisations")
+        .map(|c| crate::report::map_file::cell(c, best))
+    {
+        Ok(crate::report::map_file::Cell::Num(n)) => format!("{n}"),
+        _ => "the".into(),
+    };
+    Ok(Some(format!(
+        "note: {} other feasible design(s) lie within the best's realisation spread ({objective} {} ± {}): {}{}; {realisations} realisations do not rank them — add [road] realisations or a longer [time] duration to tell them apart\n",
+        close.len(),
+        num(vb),
+        num(sb),
+        shown.join(", "),
+        if close.len() > SPREAD_SHOWN { ", …" } else { "" }
+    )))
+}
+
+/// How many of the designs within the spread `best` names.
+const SPREAD_SHOWN: usize = 3;
+
 /// The rows of `rows` that no other row beats in every objective (all minimised): a row is
 /// dominated when another is no worse in each and better in one. Sorted by the first objective.
 pub fn pareto(map: &MapFile, rows: &[usize], objectives: &[String]) -> Result<Vec<usize>> {
