@@ -5,30 +5,36 @@
 use super::Plan;
 use crate::control::Law;
 
-/// Core-seconds per simulated second of an exact step response, per law (the benchmark map,
-/// docs/benchmarks.md): the passive damper, on-off, skyhook and groundhook (three planes),
-/// and the laws with more planes or a held regime (hybrid, ADD, mixed SH–ADD).
-const EXACT_PASSIVE_PER_SECOND: f64 = 8e-6;
-const EXACT_ON_OFF_PER_SECOND: f64 = 2e-5;
-const EXACT_BAND_PER_SECOND: f64 = 4e-5;
-const EXACT_MANY_PLANES_PER_SECOND: f64 = 1.1e-4;
+/// Core-seconds per simulated second of an exact step response, per law: the passive
+/// damper, on-off, skyhook and groundhook (three planes), and the laws with more planes or
+/// a held regime (hybrid, ADD, mixed SH–ADD). Every constant here is measured with
+/// `scripts/check_estimates` on the project's machine size (2 cores), which checks that
+/// `plan`'s estimate of every shipped sweep is within a factor of two of its run.
+const EXACT_PASSIVE_PER_SECOND: f64 = 1.4e-5;
+const EXACT_ON_OFF_PER_SECOND: f64 = 4.4e-5;
+const EXACT_BAND_PER_SECOND: f64 = 8e-5;
+const EXACT_MANY_PLANES_PER_SECOND: f64 = 2.2e-4;
+/// A bump's harmonic input (two more states while it lasts) costs about this much more.
+const BUMP_COST: f64 = 1.7;
 /// A profile road: core-seconds per simulated second, and per linear piece (a segment
-/// restart), measured on `sweeps/measured-road-b-k2.toml` on one thread (8 s over 2 400
-/// pieces: 3.0 ms a point; the same road at every tenth station, 240 pieces: 0.83 ms).
-const EXACT_PROFILE_PER_SECOND: f64 = 7.4e-5;
-const EXACT_PROFILE_PER_PIECE: f64 = 1.0e-6;
-/// The Wk filter's states multiply a profile's cost by about this (measured on
+/// restart), measured on `sweeps/measured-road-b-k2.toml`.
+const EXACT_PROFILE_PER_SECOND: f64 = 1.3e-4;
+const EXACT_PROFILE_PER_PIECE: f64 = 1.75e-6;
+/// End stops or a tyre that can lift off (their planes, and a restart at each contact) cost
+/// a time job about this much more (`sweeps/measured-road-*.toml`).
+const STRUT_COST: f64 = 1.5;
+/// The Wk filter's states multiply a time job's cost by about this (measured on
 /// `sweeps/measured-road-speed-b`: 433 → 201 points/s).
 const COMFORT_COST: f64 = 2.2;
 /// Core-seconds per point of the frequency job, and per frequency.
-const FREQUENCY_POINT: f64 = 1.1e-5;
+const FREQUENCY_POINT: f64 = 1.4e-5;
 const FREQUENCY_PER_FREQUENCY: f64 = 1e-8;
-/// Core-seconds per point-frequency of the periodic job, measured on the on-off ISD map of
-/// `scripts/bench_periodic` (16 × 16 points × 100 frequencies, 0.5–20 Hz: 3.4–4.0 s on two
-/// threads, about a third of its frequencies without a period-1 orbit).
-const PERIODIC_PER_FREQUENCY: f64 = 3e-4;
+/// Core-seconds per point-frequency of the periodic job (`sweeps/periodic-b-k2.toml`).
+const PERIODIC_PER_FREQUENCY: f64 = 1.7e-4;
 /// Core-seconds per point of the analytic random-road job.
 const RMS_POINT: f64 = 1e-5;
+/// Wall seconds of any run whatever its size: the process, the plan, the files' footers.
+const RUN_FIXED_SECONDS: f64 = 0.01;
 /// Bytes per row of the written files (ZSTD Parquet, large maps).
 const TIME_ROW_BYTES: f64 = 64.0;
 const RANDOM_ROW_BYTES: f64 = 96.0;
@@ -46,11 +52,18 @@ const CHUNKED_HINT_POINTS: u64 = 1_000_000;
 pub struct Estimate {
     /// Core-seconds of work.
     pub core_seconds: f64,
+    /// Wall seconds a run takes whatever its size.
+    pub fixed_seconds: f64,
     /// Bytes of output.
     pub bytes: f64,
 }
 
 impl Estimate {
+    /// The wall time on `threads` workers.
+    pub fn wall(&self, threads: usize) -> f64 {
+        self.fixed_seconds + self.core_seconds / threads.max(1) as f64
+    }
+
     /// Whether a run this size is better made resumable.
     pub fn suggests_chunks(&self, points: u64) -> bool {
         self.core_seconds > CHUNKED_HINT_SECONDS || points > CHUNKED_HINT_POINTS
@@ -82,12 +95,28 @@ impl Plan {
                 / laws.len() as f64;
             let per = match &self.road {
                 crate::step::RoadShape::Profile(p) => {
+                    // Without [time] duration a point drives the whole profile at its own
+                    // speed: the mean horizon over the speeds swept.
+                    let duration = self.mean_profile_duration(p);
                     let pieces = (1..p.len()).take_while(|&k| p.time(k - 1) < self.duration);
-                    self.duration * EXACT_PROFILE_PER_SECOND
-                        + pieces.count() as f64 * EXACT_PROFILE_PER_PIECE
+                    let pieces = if self.duration_set {
+                        pieces.count()
+                    } else {
+                        p.len().saturating_sub(1)
+                    };
+                    duration * EXACT_PROFILE_PER_SECOND + pieces as f64 * EXACT_PROFILE_PER_PIECE
                 }
+                crate::step::RoadShape::Bump { .. } => per * BUMP_COST,
                 _ => per,
             };
+            let per = if self.comfort {
+                per * COMFORT_COST
+            } else {
+                per
+            };
+            let struts =
+                self.stops || self.base.values[crate::model::Param::LiftOff.index()] != 0.0;
+            let per = if struts { per * STRUT_COST } else { per };
             secs += n * per;
             bytes += n * TIME_ROW_BYTES;
         }
@@ -118,8 +147,26 @@ impl Plan {
         let files = self.job_kinds().len() as f64;
         Estimate {
             core_seconds: secs,
+            fixed_seconds: RUN_FIXED_SECONDS,
             bytes: bytes + files * FILE_BYTES,
         }
+    }
+
+    /// The mean horizon of the points on profile road `p`: `[time] duration` where set, else
+    /// the profile's length over each swept `profile_speed` (or the base speed).
+    fn mean_profile_duration(&self, p: &crate::road::profile::ProfileRoad) -> f64 {
+        if self.duration_set {
+            return self.duration;
+        }
+        let speeds: Vec<f64> = self
+            .axes
+            .iter()
+            .find_map(|a| match &a.values {
+                super::AxisValues::Param(crate::model::Param::ProfileSpeed, v) => Some(v.clone()),
+                _ => None,
+            })
+            .unwrap_or_else(|| vec![self.base.values[crate::model::Param::ProfileSpeed.index()]]);
+        speeds.iter().map(|v| p.length() / v).sum::<f64>() / speeds.len().max(1) as f64
     }
 }
 

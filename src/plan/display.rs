@@ -149,9 +149,9 @@ fn describe(plan: &Plan) -> String {
     let e = plan.estimate();
     let threads = rayon::current_num_threads();
     s.push_str(&format!(
-        "estimate: about {} of work ({} on {threads} threads) and {} of output (a cost model; machines differ)\n",
+        "estimate: about {} on {threads} threads ({} of work) and {} of output (a cost model; machines differ)\n",
+        duration_text(e.wall(threads)),
         duration_text(e.core_seconds),
-        duration_text(e.core_seconds / threads as f64),
         size_text(e.bytes)
     ));
     if e.suggests_chunks(plan.total) {
