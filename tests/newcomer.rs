@@ -450,3 +450,64 @@ fn best_says_when_the_realisations_do_not_rank_the_leaders() {
         .success();
     assert!(!out_text(&a).contains("note:"));
 }
+
+/// docs/random-road-design.md runs as written: its shell blocks, in order, in an empty folder
+/// with respmap on the PATH, exit 0, and print the design and numbers the page quotes.
+#[test]
+fn the_random_road_recipe_runs_as_written() {
+    let page = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/random-road-design.md"),
+    )
+    .unwrap();
+    let script: String = page
+        .split("```sh\n")
+        .skip(1)
+        .map(|b| b.split("```").next().unwrap())
+        .collect();
+    assert!(script.matches("respmap ").count() >= 9, "{script}");
+    let dir = tempfile::tempdir().unwrap();
+    let bin_dir = assert_cmd::cargo::cargo_bin("respmap")
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let path = format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let done = std::process::Command::new("bash")
+        .args(["-euo", "pipefail", "-c", &script])
+        .current_dir(dir.path())
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&done.stdout).to_string();
+    assert!(
+        done.status.success(),
+        "{out}\n{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    for quoted in [
+        "122 of 420 points feasible; the best is point 97",
+        "b                250 kg",
+        "c                1340 Ns/m",
+        "acc_wk_rms       1.269 m/s²",
+        "travel_rms       0.01059 m",
+        "tyre_load_ratio  0.2325",
+    ] {
+        assert!(out.contains(quoted), "{quoted}: {out}");
+    }
+    for f in [
+        "ride/comfort.png",
+        "ride-frf/acc.png",
+        "ride-time/a_s.png",
+        "ride-time/time.parquet",
+    ] {
+        assert!(dir.path().join("scratch").join(f).exists(), "{f}");
+    }
+    let t =
+        respmap::report::parquet::read_parquet(&dir.path().join("scratch/ride-time/time.parquet"))
+            .unwrap();
+    let acc = f64_col(&t, "acc_rms")[1].unwrap();
+    assert!((acc - 1.6685).abs() < 1e-4, "{acc}");
+}
