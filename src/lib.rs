@@ -2,7 +2,7 @@
 //!
 //! The pipeline is straight: a TOML [`spec`] is checked into a [`plan`] (grid expanded, every
 //! value validated before any work), each grid point runs its jobs on the rayon pool
-//! ([`jobs`]), and the writer stores the maps as Parquet in plan order ([`report::parquet`]),
+//! ([`jobs`]), and the writer stores the maps as Parquet in plan order ([`io::parquet`]),
 //! as single files or as the fixed chunks of a sharded, resumable run ([`jobs::chunks`]).
 //! [`report`] turns the maps into design charts and best designs.
 //!
@@ -20,6 +20,7 @@ pub mod columns;
 pub mod control;
 pub mod error;
 pub mod frequency;
+pub mod io;
 pub mod jobs;
 pub mod model;
 pub mod numerics;

@@ -1,5 +1,5 @@
 //! The sweep spec: TOML text → typed tables, with unknown keys rejected. Values are checked
-//! in [`crate::plan`]; this module only owns the file format.
+//! by the plan, above this module; this module only owns the file format.
 
 use serde::Deserialize;
 

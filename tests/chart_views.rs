@@ -56,7 +56,7 @@ fn plot(map: &Path, png: &Path, extra: &[&str]) -> String {
 #[test]
 fn bounds_draw_infeasible_cells_pale_and_mark_the_constrained_best() {
     let (dir, map) = rms_map();
-    let t = respmap::report::parquet::read_parquet(&map).unwrap();
+    let t = respmap::io::parquet::read_parquet(&map).unwrap();
     // The b = 0 column is undamped (status rows, grey cells): the shares are of the others.
     let travel: Vec<f64> = f64_col(&t, "travel_rms").into_iter().flatten().collect();
     let mut sorted = travel.clone();
@@ -120,7 +120,7 @@ fn bounds_draw_infeasible_cells_pale_and_mark_the_constrained_best() {
 #[test]
 fn the_colour_scale_clips_and_takes_a_log() {
     let (dir, map) = rms_map();
-    let t = respmap::report::parquet::read_parquet(&map).unwrap();
+    let t = respmap::io::parquet::read_parquet(&map).unwrap();
     let mut z: Vec<f64> = f64_col(&t, "acc_wk_rms").into_iter().flatten().collect();
     z.sort_by(f64::total_cmp);
     let median = z[z.len() / 2];

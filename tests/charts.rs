@@ -37,7 +37,7 @@ fn plot_map_draws_a_heat_map_and_names_the_best_point() {
     assert!(out.join("map3/zs_peak-b-k2.png").exists());
     let said = stdout(&a);
     // The best point, found independently from the rows of the file.
-    let t = respmap::report::parquet::read_parquet(&map).unwrap();
+    let t = respmap::io::parquet::read_parquet(&map).unwrap();
     let (z, cm, b) = (
         f64_col(&t, "zs_peak"),
         f64_col(&t, "c_max"),
@@ -166,12 +166,12 @@ fn plot_errors_name_the_flag_and_the_fix() {
     fails(&args, "--out: x.jpg: use a .png or .svg file name");
     // A Parquet file respmap did not write.
     let foreign = dir.path().join("foreign.parquet");
-    let cols = vec![respmap::report::parquet::Column::new(
+    let cols = vec![respmap::io::parquet::Column::new(
         "b",
         false,
-        respmap::report::parquet::ColData::F64(vec![Some(1.0)]),
+        respmap::io::parquet::ColData::F64(vec![Some(1.0)]),
     )];
-    let mut w = respmap::report::parquet::ParquetOut::create(&foreign, &cols, &[]).unwrap();
+    let mut w = respmap::io::parquet::ParquetOut::create(&foreign, &cols, &[]).unwrap();
     w.write_group(&cols).unwrap();
     w.finish().unwrap();
     fails(
@@ -445,7 +445,7 @@ fn best_runs_a_stale_spec_and_names_bad_bounds() {
     .success();
     assert!(res.join("map3/time.parquet").exists());
     let text = stdout(&a);
-    let t = respmap::report::parquet::read_parquet(&res.join("map3/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&res.join("map3/time.parquet")).unwrap();
     let (z, tr, cm) = (
         f64_col(&t, "zs_peak"),
         f64_col(&t, "travel_peak"),

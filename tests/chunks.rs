@@ -237,7 +237,7 @@ fn kill_9_then_rerun_gives_the_bytes_of_an_uninterrupted_run() {
     // Every visible chunk is whole: a reader sees complete files only.
     let done = visible(&time);
     for p in &done {
-        let (meta, rows) = respmap::report::parquet::read_footer(p).unwrap();
+        let (meta, rows) = respmap::io::parquet::read_footer(p).unwrap();
         let first: u64 = meta["respmap.first_point"].parse().unwrap();
         assert_eq!(rows, 256.min(4800 - first), "{}", p.display());
     }

@@ -373,7 +373,7 @@ fn simulate_drives_a_random_roads_realisation() {
     let s = spec.to_str().unwrap();
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
-    let map = respmap::report::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
+    let map = respmap::io::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
     let history = |r: &str| {
         let a = bin()
             .args(["simulate", s, "--dt-out", "1e-4", "--realisation", r])

@@ -7,8 +7,9 @@
 //! step meet the closed form of the weighted acceleration.
 
 use crate::util::*;
+use respmap::frequency::rms::rms_response;
 use respmap::road::profile::ProfileRoad;
-use respmap::road::{rms::rms_response, RandomRoad, Wk};
+use respmap::road::{RandomRoad, Wk};
 use respmap::step::RoadShape;
 
 fn comfortable(mut j: StepJob) -> StepJob {
@@ -184,7 +185,7 @@ fn the_weighted_rms_of_a_sampled_bump_converges_at_second_order() {
 /// crest_factor × acc_wk_rms and mtvv, to 1e-9.
 #[test]
 fn a_step_s_dose_and_peak_meet_the_closed_form() {
-    use respmap::road::rms::weighted_step_response;
+    use respmap::frequency::rms::weighted_step_response;
     let wk = Wk::new();
     let gauss = [
         (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),

@@ -403,18 +403,18 @@ fn continuous_laws_run_from_specs_on_both_roads() {
     let step = write(dir.path(), "s.toml", "name = \"s\"\n[time]\nduration = 2.0\n[sweep]\nlaw = [\"skyhook\", \"groundhook\", \"hybrid\"]\nb = [0.0, 220.0]\nc_sky = [1500.0, 3000.0]\n");
     let out = dir.path().join("o");
     run_args(&step, &out, &[]).success();
-    let t = respmap::report::parquet::read_parquet(&out.join("s/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("s/time.parquet")).unwrap();
     let col = |n: &str| t.columns.iter().find(|c| c.name == n).unwrap().data.clone();
-    let respmap::report::parquet::ColData::Str(status) = col("status") else {
+    let respmap::io::parquet::ColData::Str(status) = col("status") else {
         panic!()
     };
-    let respmap::report::parquet::ColData::F64(b) = col("b") else {
+    let respmap::io::parquet::ColData::F64(b) = col("b") else {
         panic!()
     };
-    let respmap::report::parquet::ColData::F64(cg) = col("c_gnd") else {
+    let respmap::io::parquet::ColData::F64(cg) = col("c_gnd") else {
         panic!()
     };
-    let respmap::report::parquet::ColData::Str(law) = col("law") else {
+    let respmap::io::parquet::ColData::Str(law) = col("law") else {
         panic!()
     };
     for r in 0..status.len() {
@@ -431,10 +431,10 @@ fn continuous_laws_run_from_specs_on_both_roads() {
     let (ao, po) = (dir.path().join("ao"), dir.path().join("po"));
     run_args(&a, &ao, &[]).success();
     run_args(&p, &po, &[]).success();
-    let ra = respmap::report::parquet::read_parquet(&ao.join("a/time.parquet")).unwrap();
-    let rp = respmap::report::parquet::read_parquet(&po.join("a/time.parquet")).unwrap();
+    let ra = respmap::io::parquet::read_parquet(&ao.join("a/time.parquet")).unwrap();
+    let rp = respmap::io::parquet::read_parquet(&po.join("a/time.parquet")).unwrap();
     for name in ["acc_rms", "acc_wk_rms", "travel_rms", "tyre_force_rms"] {
-        let get = |t: &respmap::report::parquet::ParquetIn| {
+        let get = |t: &respmap::io::parquet::ParquetIn| {
             format!(
                 "{:?}",
                 t.columns.iter().find(|c| c.name == name).unwrap().data
@@ -572,8 +572,8 @@ fn switching_maps_have_no_holes() {
         let spec = write(dir.path(), &format!("{name}.toml"), text);
         let out = dir.path().join("o");
         run_args(&spec, &out, &[]).success();
-        let t = respmap::report::parquet::read_parquet(&out.join(format!("{name}/time.parquet")))
-            .unwrap();
+        let t =
+            respmap::io::parquet::read_parquet(&out.join(format!("{name}/time.parquet"))).unwrap();
         let status = str_col(&t, "status");
         assert_eq!(status.len(), rows, "{name}");
         let bad: Vec<&String> = status.iter().filter(|s| s.as_str() != "ok").collect();

@@ -52,10 +52,8 @@ fn presets_meet_the_conventional_suspension_in_their_limits() {
 /// but `layout` (a custom network assembles into the same M, C, K as its preset).
 fn same_maps_but_layout(po: &Path, co: &Path) {
     for file in ["time", "frequency"] {
-        let a =
-            respmap::report::parquet::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
-        let b =
-            respmap::report::parquet::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
+        let a = respmap::io::parquet::read_parquet(&po.join(format!("n/{file}.parquet"))).unwrap();
+        let b = respmap::io::parquet::read_parquet(&co.join(format!("n/{file}.parquet"))).unwrap();
         assert_eq!(a.columns.len(), b.columns.len());
         for (x, y) in a.columns.iter().zip(&b.columns) {
             assert_eq!(x.name, y.name);
@@ -171,7 +169,7 @@ fn own_parameter_names_are_values_columns_and_sweep_axes() {
     );
     let out = dir.path().join("o");
     run_args(&custom, &out, &[]).success();
-    let t = respmap::report::parquet::read_parquet(&out.join("n/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("n/time.parquet")).unwrap();
     let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
     let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
     // The last model parameter of a time map (the periodic job's amplitude is only in its

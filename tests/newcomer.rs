@@ -97,7 +97,7 @@ fn units_come_from_the_job() {
         !text.contains("zs_peak          ") || !text.contains(" m\n  zs_peak_freq"),
         "{text}"
     );
-    let t = respmap::report::parquet::read_parquet(&map).unwrap();
+    let t = respmap::io::parquet::read_parquet(&map).unwrap();
     let units = &t.meta["respmap.units"];
     assert!(
         units.contains("zs_peak=m/m") && units.contains("b=kg"),
@@ -113,7 +113,7 @@ fn units_come_from_the_job() {
         ),
     );
     run_args(&custom, &out, &[]).success();
-    let t = respmap::report::parquet::read_parquet(&out.join("c/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("c/time.parquet")).unwrap();
     assert!(t.meta["respmap.units"].contains("kc=N/m"), "{:?}", t.meta);
 }
 
@@ -228,9 +228,7 @@ fn simulate_numbers_read_back_and_a_closed_pipe_is_not_an_error() {
         );
         let v: f64 = field.parse().unwrap();
         assert_eq!(
-            respmap::report::parquet::csv_number(v)
-                .parse::<f64>()
-                .unwrap(),
+            respmap::io::parquet::csv_number(v).parse::<f64>().unwrap(),
             v
         );
     }
@@ -505,9 +503,8 @@ fn the_random_road_recipe_runs_as_written() {
     ] {
         assert!(dir.path().join("scratch").join(f).exists(), "{f}");
     }
-    let t =
-        respmap::report::parquet::read_parquet(&dir.path().join("scratch/ride-time/time.parquet"))
-            .unwrap();
+    let t = respmap::io::parquet::read_parquet(&dir.path().join("scratch/ride-time/time.parquet"))
+        .unwrap();
     let acc = f64_col(&t, "acc_rms")[1].unwrap();
     assert!((acc - 1.6685).abs() < 1e-4, "{acc}");
 }

@@ -329,7 +329,7 @@ fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count()
     let out = dir.path().join("o1/periodic-small");
     let mut text = String::new();
     for f in ["frequency.parquet", "frequency_curves.parquet"] {
-        let t = respmap::report::parquet::read_parquet(&out.join(f)).unwrap();
+        let t = respmap::io::parquet::read_parquet(&out.join(f)).unwrap();
         text.push_str(&format!("{f}:\n"));
         for c in &t.columns {
             let kind = format!("{:?}", c.data);
@@ -342,7 +342,7 @@ fn the_periodic_files_have_their_schema_and_the_same_bytes_on_any_thread_count()
         }
     }
     insta::assert_snapshot!(text);
-    let m = respmap::report::parquet::read_parquet(&out.join("frequency.parquet")).unwrap();
+    let m = respmap::io::parquet::read_parquet(&out.join("frequency.parquet")).unwrap();
     assert!(str_col(&m, "status").iter().all(|s| s == "ok"));
     // Passive rows: nothing non-periodic; the on-off ISD has its high-frequency band flagged.
     let np = i64_col(&m, "non_periodic");

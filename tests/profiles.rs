@@ -149,7 +149,7 @@ fn a_csv_or_parquet_profile_runs_from_its_start() {
     let out = dir.path().join("out");
     run_args(&spec, &out, &[]).success();
     let csv_map = std::fs::read(out.join("kerb/time.parquet")).unwrap();
-    let t = respmap::report::parquet::read_parquet(&out.join("kerb/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("kerb/time.parquet")).unwrap();
     assert!(str_col(&t, "status").iter().all(|s| s == "ok"));
     // The same road without the offset, through the engine: the same zs_peak.
     let mut j = road_job("shen-isd", Law::OnOff, kerb_profile_plain(), 0.06, 0.5);
@@ -164,7 +164,7 @@ fn a_csv_or_parquet_profile_runs_from_its_start() {
 
     // The same samples as Parquet.
     let (x, z) = csv_samples(KERB_CSV);
-    use respmap::report::parquet::{ColData, Column, ParquetOut};
+    use respmap::io::parquet::{ColData, Column, ParquetOut};
     let cols = vec![
         Column::new("x", false, ColData::F64(x.into_iter().map(Some).collect())),
         Column::new("z", false, ColData::F64(z.into_iter().map(Some).collect())),
@@ -175,8 +175,8 @@ fn a_csv_or_parquet_profile_runs_from_its_start() {
     let spec = profile_spec(dir.path(), "kerb.parquet", "");
     let out2 = dir.path().join("out2");
     run_args(&spec, &out2, &[]).success();
-    let a = respmap::report::parquet::read_parquet(&out.join("kerb/time.parquet")).unwrap();
-    let b = respmap::report::parquet::read_parquet(&out2.join("kerb/time.parquet")).unwrap();
+    let a = respmap::io::parquet::read_parquet(&out.join("kerb/time.parquet")).unwrap();
+    let b = respmap::io::parquet::read_parquet(&out2.join("kerb/time.parquet")).unwrap();
     for name in [
         "zs_peak",
         "acc_rms",
@@ -274,7 +274,7 @@ fn a_changed_road_file_is_another_spec() {
     // The map names the identity it came from.
     let out = dir.path().join("out");
     run_args(&spec, &out, &[]).success();
-    let (meta, _) = respmap::report::parquet::read_footer(&out.join("kerb/time.parquet")).unwrap();
+    let (meta, _) = respmap::io::parquet::read_footer(&out.join("kerb/time.parquet")).unwrap();
     assert_eq!(meta["respmap.spec_sha256"], sha());
 }
 
@@ -355,8 +355,7 @@ fn the_profile_speed_is_a_sweep_axis() {
         "name = \"swept\"\n[control]\nlaw = \"on-off\"\n[road]\nkind = \"profile\"\nfile = \"kerb.csv\"\n[time]\n[sweep]\nprofile_speed = [6.0, 12.0, 24.0]\n",
     );
     run_args(&swept, &dir.path().join("out"), &[]).success();
-    let t =
-        respmap::report::parquet::read_parquet(&dir.path().join("out/swept/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&dir.path().join("out/swept/time.parquet")).unwrap();
     let durations: Vec<f64> = f64_col(&t, "duration")
         .into_iter()
         .map(Option::unwrap)
@@ -374,7 +373,7 @@ fn the_profile_speed_is_a_sweep_axis() {
         );
         let out = dir.path().join(format!("one{k}"));
         run_args(&one, &out, &[]).success();
-        let u = respmap::report::parquet::read_parquet(&out.join("one/time.parquet")).unwrap();
+        let u = respmap::io::parquet::read_parquet(&out.join("one/time.parquet")).unwrap();
         for name in ["zs_peak", "acc_rms", "tyre_force_rms", "duration"] {
             assert_eq!(
                 f64_col(&u, name)[0],
@@ -390,8 +389,7 @@ fn the_profile_speed_is_a_sweep_axis() {
         "name = \"bump\"\n[road]\nkind = \"bump\"\nheight = 0.05\nlength = 2.0\nspeed = 10.0\n[time]\nduration = 1.0\n",
     );
     run_args(&bump, &dir.path().join("outb"), &[]).success();
-    let b =
-        respmap::report::parquet::read_parquet(&dir.path().join("outb/bump/time.parquet")).unwrap();
+    let b = respmap::io::parquet::read_parquet(&dir.path().join("outb/bump/time.parquet")).unwrap();
     assert_eq!(f64_col(&b, "profile_speed"), vec![None]);
 }
 

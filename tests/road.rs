@@ -4,7 +4,7 @@
 use crate::frequency::{gains_direct, run_and_list};
 use crate::util::*;
 
-use respmap::road::rms::rms_response;
+use respmap::frequency::rms::rms_response;
 use respmap::road::{RandomRoad, Wk};
 
 fn class_c() -> RandomRoad {
@@ -210,9 +210,9 @@ fn random_road_dead_band_reaches_the_passive_limit() {
     );
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
-    let t = respmap::report::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("r/time.parquet")).unwrap();
     let col = |n: &str| match &t.columns.iter().find(|c| c.name == n).unwrap().data {
-        respmap::report::parquet::ColData::F64(v) => v.clone(),
+        respmap::io::parquet::ColData::F64(v) => v.clone(),
         other => panic!("{n}: {other:?}"),
     };
     // Rows: passive (twice: the band is not read), on-off with v0 = 10, on-off with v0 = 0.
@@ -285,7 +285,7 @@ fn an_offset_at_zero_on_an_iso8608_station_is_no_crossing() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/iso8608-zeno.toml");
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
-    let t = respmap::report::parquet::read_parquet(&out.join("iso8608-zeno/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("iso8608-zeno/time.parquet")).unwrap();
     assert_eq!(str_col(&t, "status"), ["ok", "ok"]);
     for m in ["acc_rms", "travel_rms", "tyre_force_rms"] {
         let v = f64_col(&t, m);
@@ -303,7 +303,7 @@ fn an_offset_at_zero_on_an_iso8608_station_is_no_crossing() {
 /// 1e-3) still meets the closed form var(z_s − z_u) = W (m_s + m_u) / (2c).
 #[test]
 fn an_undamped_mode_has_no_stationary_rms() {
-    use respmap::road::rms::RmsError;
+    use respmap::frequency::rms::RmsError;
     let road = class_c();
     let isd = Layout::preset("shen-isd").unwrap();
     for c in [300.0, 349.77432, 944.0, 1392.47665, 3000.0] {

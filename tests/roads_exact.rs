@@ -301,7 +301,7 @@ fn bump_speed_and_length_are_sweep_axes() {
     );
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
-    let t = respmap::report::parquet::read_parquet(&out.join("b/time.parquet")).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join("b/time.parquet")).unwrap();
     let num =
         |name: &str| -> Vec<f64> { f64_col(&t, name).into_iter().map(Option::unwrap).collect() };
     let (speed, length, zs, acc) = (

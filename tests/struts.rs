@@ -482,10 +482,9 @@ fn every_law_takes_an_asymmetric_damper() {
 }
 
 /// Runs `spec` (named `name`) into `out` and checks that every row of its time map is `ok`.
-fn every_row_ok(spec: &Path, out: &Path, name: &str) -> respmap::report::parquet::ParquetIn {
+fn every_row_ok(spec: &Path, out: &Path, name: &str) -> respmap::io::parquet::ParquetIn {
     run_args(spec, out, &[]).success();
-    let t =
-        respmap::report::parquet::read_parquet(&out.join(format!("{name}/time.parquet"))).unwrap();
+    let t = respmap::io::parquet::read_parquet(&out.join(format!("{name}/time.parquet"))).unwrap();
     let status = str_col(&t, "status");
     assert!(status.iter().all(|s| s == "ok"), "{status:?}");
     t

@@ -161,17 +161,17 @@ pub fn plot_cmd(args: &[&str]) -> assert_cmd::assert::Assert {
 }
 
 /// A float column of a map read back.
-pub fn f64_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Option<f64>> {
+pub fn f64_col(t: &respmap::io::parquet::ParquetIn, name: &str) -> Vec<Option<f64>> {
     match &t.columns.iter().find(|c| c.name == name).unwrap().data {
-        respmap::report::parquet::ColData::F64(v) => v.clone(),
+        respmap::io::parquet::ColData::F64(v) => v.clone(),
         other => panic!("{name} is not a float column: {other:?}"),
     }
 }
 
 /// An integer column (a count) of a map read back.
-pub fn i64_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<Option<i64>> {
+pub fn i64_col(t: &respmap::io::parquet::ParquetIn, name: &str) -> Vec<Option<i64>> {
     match &t.columns.iter().find(|c| c.name == name).unwrap().data {
-        respmap::report::parquet::ColData::I64(v) => v.clone(),
+        respmap::io::parquet::ColData::I64(v) => v.clone(),
         other => panic!("{name} is not an integer column: {other:?}"),
     }
 }
@@ -241,9 +241,9 @@ pub fn frozen_march<R: Copy + PartialEq>(
 }
 
 /// A map's text column (nulls as empty strings).
-pub fn str_col(t: &respmap::report::parquet::ParquetIn, name: &str) -> Vec<String> {
+pub fn str_col(t: &respmap::io::parquet::ParquetIn, name: &str) -> Vec<String> {
     match &t.columns.iter().find(|c| c.name == name).unwrap().data {
-        respmap::report::parquet::ColData::Str(v) => {
+        respmap::io::parquet::ColData::Str(v) => {
             v.iter().map(|s| s.clone().unwrap_or_default()).collect()
         }
         other => panic!("{name} is not text: {other:?}"),

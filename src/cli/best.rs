@@ -40,7 +40,7 @@ fn best_map(input: &str, map: Option<&str>, results: &std::path::Path) -> Result
     };
     let file = results.join(&plan.name).join(format!("{stem}.parquet"));
     let sha = crate::jobs::run::plan_sha256(&plan);
-    let current = crate::report::parquet::read_footer(&file).is_ok_and(|(m, _)| {
+    let current = crate::io::parquet::read_footer(&file).is_ok_and(|(m, _)| {
         m.get("respmap.spec_sha256") == Some(&sha)
             && m.get("respmap.version").map(String::as_str) == Some(env!("CARGO_PKG_VERSION"))
     });

@@ -24,7 +24,7 @@ pub fn install() {
         std::thread::spawn(move || {
             let mut sig: libc::c_int = 0;
             if libc::sigwait(&set, &mut sig) == 0 {
-                crate::report::staged::remove_live_and_exit(status_of(sig), sig);
+                crate::io::staged::remove_live_and_exit(status_of(sig), sig);
             }
         });
     }

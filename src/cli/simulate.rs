@@ -4,7 +4,7 @@ use super::{load, SimulateArgs};
 use crate::error::{Error, Result};
 use std::io::Write;
 
-use crate::report::parquet::{csv_rows, write_csv, ColData, Column, ParquetOut};
+use crate::io::parquet::{csv_rows, write_csv, ColData, Column, ParquetOut};
 
 pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
     let SimulateArgs {

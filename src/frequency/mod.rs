@@ -21,6 +21,7 @@ use crate::numerics::{row_major, Modal, ModalError};
 mod peaks;
 pub mod periodic;
 mod poles;
+pub mod rms;
 
 #[cfg(test)]
 use peaks::{local_maxima, weighted_sum};

@@ -13,8 +13,8 @@ use super::files::{
 };
 use super::run::{run_range, Failures, Shared};
 use crate::error::{Error, Result};
+use crate::io::parquet::{digest_holds, digest_matches, read_footer, read_parquet, Column};
 use crate::plan::Plan;
-use crate::report::parquet::{digest_holds, digest_matches, read_footer, read_parquet, Column};
 
 /// Points per chunk unless `--chunk-points` says otherwise (one row group of a time map).
 pub const DEFAULT_CHUNK_POINTS: u64 = 65_536;
@@ -453,7 +453,7 @@ pub fn status(plan: &Plan, out: &Path, ch: &Chunking) -> Result<String> {
 
 /// Every plan point once, in order, in a merged map (curves: in order, within the plan).
 fn check_points(plan: &Plan, stem: &str, cols: &[Column], dir: &Path) -> Result<()> {
-    let Some(crate::report::parquet::ColData::U64(points)) = cols.first().map(|c| &c.data) else {
+    let Some(crate::io::parquet::ColData::U64(points)) = cols.first().map(|c| &c.data) else {
         return Err(Error::file(
             dir.join(stem),
             "its chunks have no point column",
@@ -577,6 +577,6 @@ pub fn merge(plan: &Plan, out: &Path, ch: &Chunking) -> Result<Vec<PathBuf>> {
             ),
         ));
     }
-    crate::report::staged::commit_all(staged)?;
+    crate::io::staged::commit_all(staged)?;
     Ok(paths)
 }

@@ -4,28 +4,18 @@
 
 use std::path::Path;
 
-use sha2::{Digest, Sha256};
-
 use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, StepRows};
 use super::JobKind;
 use crate::error::{Error, Result};
+use crate::io::parquet::{Column, ParquetOut};
 use crate::plan::Plan;
-use crate::report::parquet::{Column, ParquetOut};
 
 /// Points computed between progress updates and gathered before writing.
 pub const CHUNK: u64 = 1024;
 /// Rows per Parquet row group.
 pub const ROW_GROUP: u64 = 65_536;
 
-pub fn spec_sha256(text: &str) -> String {
-    spec_sha256_bytes(text.as_bytes())
-}
-
-/// SHA-256 of bytes, as hex.
-pub fn spec_sha256_bytes(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
-}
+pub use crate::io::digest::{spec_sha256, spec_sha256_bytes};
 
 /// The plan's identity: the SHA-256 of its spec text, and of a profile road's file with it
 /// (so a changed road file is another spec to `nightly`, `best` and the chunk checks).
@@ -147,7 +137,7 @@ pub fn remove_dead_temporaries(dest: &Path) {
     if !Path::new("/proc/self").exists() {
         return;
     }
-    let prefix = crate::report::staged::temporary_prefix(dest);
+    let prefix = crate::io::staged::temporary_prefix(dest);
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };

@@ -7,11 +7,11 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::io::parquet::read_footer;
 use crate::jobs::run::{plan_sha256, run_plan, simulate, stems};
 use crate::plan::{ChartKind, Plan, DEFAULT_MAX_POINTS};
 use crate::report::chart;
 use crate::report::map_file::MapFile;
-use crate::report::parquet::read_footer;
 use crate::spec::SpecFile;
 
 const RECORD: &str = "nightly.toml";
@@ -237,7 +237,7 @@ fn regenerate(sf: &SpecFile, plan: &Plan, out: &Path) -> Result<Record> {
         charts,
     };
     let path = dir.join(RECORD);
-    crate::report::staged::Staged::write(&path, rec.to_toml().as_bytes())?;
+    crate::io::staged::Staged::write(&path, rec.to_toml().as_bytes())?;
     Ok(rec)
 }
 
@@ -351,5 +351,5 @@ fn write_index(path: &Path, sweeps: &Path, records: &[(String, Record)]) -> Resu
             ));
         }
     }
-    crate::report::staged::Staged::write(path, md.as_bytes())
+    crate::io::staged::Staged::write(path, md.as_bytes())
 }

@@ -2,12 +2,13 @@
 //! non-finite metric, into the reason that becomes the row's status.
 
 use crate::frequency::periodic::periodic_response;
+use crate::frequency::rms::{rms_response, RmsError};
 use crate::frequency::{
     frequency_response, Curves, FreqError, FreqMethod, FreqMetrics, FreqScratch,
 };
 use crate::model::{Param, PhysicsError};
 use crate::plan::{Plan, Point};
-use crate::road::rms::{rms_response, RmsError, RmsMetrics};
+use crate::road::RmsMetrics;
 use std::sync::Arc;
 
 use crate::road::profile::ProfileRoad;

@@ -5,9 +5,9 @@
 use super::point::{metric_values, PointError, PointResult, RandomResult, RmsResult};
 use crate::columns::{RMS_METRICS, STEP_METRICS as METRICS};
 use crate::frequency::{Curves, FreqMetrics, OUTPUTS};
+use crate::io::parquet::{ColData, Column};
 use crate::model::Param;
 use crate::plan::{Plan, Point};
-use crate::report::parquet::{ColData, Column};
 
 /// A map's row buffer: its rows so far, taken as columns for a row group.
 pub trait MapRows {

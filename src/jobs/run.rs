@@ -15,8 +15,8 @@ use super::point::{
 use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, StepRows};
 use crate::error::{Error, Result};
 use crate::frequency::FreqScratch;
+use crate::io::parquet::ParquetOut;
 use crate::plan::{Plan, Point};
-use crate::report::parquet::ParquetOut;
 use crate::road::profile::ProfileRoad;
 use crate::road::Wk;
 use crate::step::step_response;
@@ -369,13 +369,13 @@ pub fn run_range(
         }
         finished.push(w);
     }
-    // Close and flush every file first, then rename them all ([`crate::report::staged::commit_all`]): a crash
+    // Close and flush every file first, then rename them all ([`crate::io::staged::commit_all`]): a crash
     // leaves whole files only (a resumed chunk with some of its files in place is
     // recomputed).
     let closed = finished
         .into_iter()
         .map(ParquetOut::close)
         .collect::<Result<Vec<_>>>()?;
-    crate::report::staged::commit_all(closed)?;
+    crate::io::staged::commit_all(closed)?;
     Ok(failed)
 }

@@ -289,14 +289,22 @@ fn lu_factor_and_both_solves_match_faer_with_row_swaps() {
     }
 }
 
-/// The seed's ISD state matrix (row-major), its size and its largest entry.
+/// The seed's ISD state matrix (row-major), its size and its largest entry: the state
+/// (z_s, z_u, z_b, z_s', z_u', z_b') at the seed's values with c = 944 Ns/m, as the model's
+/// reduction builds it (written out here, so that the kernels' tests stand on no layer above
+/// them; `model`'s own tests check the reduction).
 fn seed_state_matrix() -> (Vec<f64>, usize, f64) {
-    let layout = crate::model::Layout::preset("shen-isd").unwrap();
-    let v = crate::model::default_values();
-    let ss = crate::model::StateSpace::of_point(&layout, &v, 944.0).unwrap();
-    let ar: Vec<f64> = row_major(ss.a.as_ref());
+    #[rustfmt::skip]
+    let ar: Vec<f64> = vec![
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        -148.57142857142858, 120.0, 28.571428571428573, -2.697142857142857, 0.0, 2.697142857142857,
+        1040.0000000000005, -4840.000000000003, -200.00000000000009, 18.880000000000006, 0.0, -18.880000000000006,
+        1085.454545454546, -4840.000000000002, -245.4545454545455, 23.170909090909095, 0.0, -23.170909090909095,
+    ];
     let scale = ar.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    (ar, ss.a.nrows(), scale)
+    (ar, 6, scale)
 }
 
 #[test]

@@ -66,7 +66,7 @@ pub fn read_profile(dir: &Path, name: &str, speed: f64) -> Result<RoadFile> {
     })?;
     Ok(RoadFile {
         name: name.to_string(),
-        sha256: crate::jobs::run::spec_sha256_bytes(&bytes),
+        sha256: crate::io::digest::spec_sha256_bytes(&bytes),
         road: Arc::new(road),
     })
 }
@@ -133,8 +133,8 @@ fn csv(bytes: &[u8]) -> Result<Samples> {
 
 /// A Parquet profile: double columns x and z without nulls.
 fn parquet(path: &Path) -> Result<Samples> {
-    use crate::report::parquet::ColData;
-    let file = crate::report::parquet::read_parquet(path)
+    use crate::io::parquet::ColData;
+    let file = crate::io::parquet::read_parquet(path)
         .map_err(|e| key_err(KEY, format!("cannot be read as Parquet: {e}")))?;
     let col = |want: &str| -> Result<Vec<f64>> {
         let c = file

@@ -5,9 +5,9 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::io::parquet::{ColData, Column, ParquetOut};
 use crate::report::chart::num;
 use crate::report::map_file::MapFile;
-use crate::report::parquet::{ColData, Column, ParquetOut};
 
 /// `metric < value` and the like (`--subject-to`).
 #[derive(Clone, Debug, PartialEq)]

@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::io::parquet::{read_parquet, ColData, Column, ParquetIn};
 use crate::report::chart::{num, Units};
-use crate::report::parquet::{read_parquet, ColData, Column, ParquetIn};
 
 /// A value of a `--where key=value` filter, or of a column in one row.
 #[derive(Clone, Debug, PartialEq)]
@@ -255,7 +255,7 @@ fn names(text: &str, w: f64, x: f64) -> bool {
 /// `x` with `digits` significant digits, as the shortest text that reads back to that.
 fn with_digits(x: f64, digits: usize) -> String {
     let rounded: f64 = format!("{:.*e}", digits - 1, x).parse().unwrap_or(x);
-    crate::report::parquet::csv_number(rounded)
+    crate::io::parquet::csv_number(rounded)
 }
 
 /// Distinct numbers printed with the fewest digits (at least four) at which each printed

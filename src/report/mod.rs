@@ -1,8 +1,6 @@
-//! What a user reads: Parquet maps written and read back ([`parquet`]), a map file with its
-//! design columns ([`map_file`]), charts ([`chart`]) and best designs ([`best`]).
+//! What a user reads off the maps: a map file with its design columns ([`map_file`]), design
+//! charts ([`chart`]) and best designs ([`best`]). The files themselves are [`crate::io`]'s.
 
 pub mod best;
 pub mod chart;
 pub mod map_file;
-pub mod parquet;
-pub mod staged;

@@ -1,13 +1,52 @@
-//! Roads other than the step: measured profiles ([`profile`]), ISO 8608 random roads, their
-//! analytic RMS response of the linear system ([`rms`]) and their simulated response under
-//! any law ([`simulated`]), with the ISO 2631-1 Wk comfort filter ([`Wk`]).
+//! Roads other than the step: measured profiles ([`profile`]), ISO 8608 random roads and
+//! their realisations ([`random`]), the random-road metrics ([`RmsMetrics`]) and a sampled
+//! cross-check of their response under any law ([`simulated`]), with the ISO 2631-1 Wk
+//! comfort filter ([`Wk`]). The analytic RMS job is the frequency job's `rms` module: roads
+//! sit below the engine and the jobs.
 
 use faer::c64;
 
 pub mod profile;
 pub mod random;
-pub mod rms;
 pub mod simulated;
+
+/// The RMS metrics of one grid point (README: "Random road").
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RmsMetrics {
+    /// Body acceleration, m/s².
+    pub acc_rms: f64,
+    /// ISO 2631-1 Wk-weighted body acceleration, m/s².
+    pub acc_wk_rms: f64,
+    /// Suspension travel z_s − z_u, m.
+    pub travel_rms: f64,
+    /// Dynamic tyre force k_t (z_u − z_r), N.
+    pub tyre_force_rms: f64,
+    /// tyre_force_rms over the static tyre load (sum of the masses × g), 1.
+    pub tyre_load_ratio: f64,
+}
+
+impl RmsMetrics {
+    /// The metrics in column order (`run::RMS_METRICS`).
+    pub fn values(&self) -> [f64; 5] {
+        [
+            self.acc_rms,
+            self.acc_wk_rms,
+            self.travel_rms,
+            self.tyre_force_rms,
+            self.tyre_load_ratio,
+        ]
+    }
+
+    pub fn from_values(v: [f64; 5]) -> RmsMetrics {
+        RmsMetrics {
+            acc_rms: v[0],
+            acc_wk_rms: v[1],
+            travel_rms: v[2],
+            tyre_force_rms: v[3],
+            tyre_load_ratio: v[4],
+        }
+    }
+}
 
 /// ISO 8608 reference spatial frequency, cycles/m.
 pub const N0: f64 = 0.1;
@@ -140,6 +179,11 @@ impl Wk {
             .iter()
             .map(|q| q.num_at(s) / q.den_at(s))
             .product()
+    }
+
+    /// Wk(s) as partial fractions: (μ_k, ρ_k) with Wk(s) = Σ ρ_k/(s − μ_k).
+    pub fn partial_fractions(&self) -> &[(c64, c64)] {
+        &self.poles
     }
 
     /// The poles of Wk (two per factor), 1/s.

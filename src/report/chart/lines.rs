@@ -10,8 +10,8 @@ use plotters::prelude::*;
 use super::scale::Scale;
 use super::{err, render, Drawn, Units, AXIS, TICK, TITLE};
 use crate::error::{Error, Result};
+use crate::io::parquet::{ColData, Column};
 use crate::report::map_file::{cell, Cell, MapFile};
-use crate::report::parquet::{ColData, Column};
 
 /// One curve of a line chart.
 pub struct Series {

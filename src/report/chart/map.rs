@@ -9,9 +9,9 @@ use plotters::prelude::*;
 use super::scale::{nice_ticks, Axis, Scale};
 use super::{err, num, render, Drawn, Units, AXIS, TICK, TITLE};
 use crate::error::{Error, Result};
+use crate::io::parquet::{ColData, Column};
 use crate::report::best::{feasible, Bound};
 use crate::report::map_file::{cell, filter_rows, show_values, Cell, MapFile};
-use crate::report::parquet::{ColData, Column};
 
 /// Diagonals per hatched cell, plus one.
 const HATCH_LINES: usize = 6;

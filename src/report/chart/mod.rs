@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::report::staged::Staged;
+use crate::io::staged::Staged;
 
 pub mod lines;
 pub mod map;

@@ -1,4 +1,5 @@
-//! Random-road RMS of a point's passive linear system, exactly (H2 norms): the ISO 8608 road
+//! The analytic random-road job: the RMS of a point's passive linear system, exactly (H2
+//! norms, on the frequency job's pole–residue form): the ISO 8608 road
 //! as white road-velocity noise, the ISO 2631-1 Wk weighting as a rational filter, and the
 //! variances from the pole–residue forms of the transfer functions.
 //!
@@ -12,47 +13,9 @@
 
 use faer::c64;
 
-use super::{RandomRoad, Wk};
-use crate::frequency::{point_poles, FreqError};
+use super::{point_poles, FreqError};
 use crate::model::{Layout, Param, Values};
-/// The RMS metrics of one grid point (README: "Random road").
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct RmsMetrics {
-    /// Body acceleration, m/s².
-    pub acc_rms: f64,
-    /// ISO 2631-1 Wk-weighted body acceleration, m/s².
-    pub acc_wk_rms: f64,
-    /// Suspension travel z_s − z_u, m.
-    pub travel_rms: f64,
-    /// Dynamic tyre force k_t (z_u − z_r), N.
-    pub tyre_force_rms: f64,
-    /// tyre_force_rms over the static tyre load (sum of the masses × g), 1.
-    pub tyre_load_ratio: f64,
-}
-
-impl RmsMetrics {
-    /// The metrics in column order (`run::RMS_METRICS`).
-    pub fn values(&self) -> [f64; 5] {
-        [
-            self.acc_rms,
-            self.acc_wk_rms,
-            self.travel_rms,
-            self.tyre_force_rms,
-            self.tyre_load_ratio,
-        ]
-    }
-
-    pub fn from_values(v: [f64; 5]) -> RmsMetrics {
-        RmsMetrics {
-            acc_rms: v[0],
-            acc_wk_rms: v[1],
-            travel_rms: v[2],
-            tyre_force_rms: v[3],
-            tyre_load_ratio: v[4],
-        }
-    }
-}
-
+use crate::road::{RandomRoad, RmsMetrics, Wk};
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RmsError {
     #[error(transparent)]
@@ -152,7 +115,11 @@ fn decaying_poles(full: Vec<(c64, [c64; 3])>) -> Result<Vec<(c64, [c64; 3])>, Rm
 fn weighted_poles(acc: &[(c64, c64)], wk: &Wk) -> Vec<(c64, c64)> {
     let g_acc = |s: c64| -> c64 { acc.iter().map(|(p, r)| r / (s - p)).sum() };
     let mut weighted: Vec<(c64, c64)> = acc.iter().map(|(p, r)| (*p, wk.at(*p) * r)).collect();
-    weighted.extend(wk.poles.iter().map(|(mu, rho)| (*mu, rho * g_acc(*mu))));
+    weighted.extend(
+        wk.partial_fractions()
+            .iter()
+            .map(|(mu, rho)| (*mu, rho * g_acc(*mu))),
+    );
     weighted
 }
 
@@ -203,7 +170,11 @@ mod tests {
             c64::new(-1.0, 40.0),
             c64::new(2.0, 500.0),
         ] {
-            let pf: c64 = wk.poles.iter().map(|(mu, rho)| rho / (s - mu)).sum();
+            let pf: c64 = wk
+                .partial_fractions()
+                .iter()
+                .map(|(mu, rho)| rho / (s - mu))
+                .sum();
             assert!((pf - wk.at(s)).norm() <= 1e-12 * wk.at(s).norm(), "{s}");
         }
     }
