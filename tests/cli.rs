@@ -153,6 +153,10 @@ fn bad_input_names_the_key_exits_2_and_writes_nothing() {
 /// A short horizon with no step set is not blamed on the step: unset, it follows the horizon.
 #[test]
 fn a_short_horizon_needs_no_step() {
+    // A horizon of 1e-6 s, far below RK4's step: the exact engine answers, with the closed
+    // forms of the step's first instants: the tyre force's peak is k_t h at 0+, and the
+    // travel, led by the wheel (z_u'' = k_t h / m_u while every velocity is still zero), is
+    // k_t h T² / (2 m_u) at T to O(T³).
     let dir = tempfile::tempdir().unwrap();
     let spec = write(
         dir.path(),
@@ -161,7 +165,14 @@ fn a_short_horizon_needs_no_step() {
     );
     let out = dir.path().join("o");
     run_args(&spec, &out, &[]).success();
-    assert!(out.join("short/time.parquet").exists());
+    let t = respmap::io::parquet::read_parquet(&out.join("short/time.parquet")).unwrap();
+    assert_eq!(str_col(&t, "status"), vec!["ok"]);
+    let (kt, h, mu, horizon) = (200e3, 0.02, 50.0, 1e-6);
+    let tyre = f64_col(&t, "tyre_force_peak")[0].unwrap();
+    assert!((tyre - kt * h).abs() <= 1e-9 * kt * h, "{tyre}");
+    let travel = f64_col(&t, "travel_peak")[0].unwrap();
+    let want = kt * h * horizon * horizon / (2.0 * mu);
+    assert!((travel - want).abs() <= 1e-4 * want, "{travel} vs {want}");
 }
 
 #[test]
@@ -184,7 +195,10 @@ fn unreadable_spec_and_unwritable_out_exit_2() {
 
 #[test]
 fn failed_physics_is_a_status_row_not_a_crash() {
-    // b = 0 and k2 = 0 with a passive c = 0 leave the inerter node floating.
+    // b = 0 and k2 = 0 with a passive c = 0 leave the inerter node floating: that row is a
+    // status with null metrics. With k2 = 1000 the branch (b = 0) carries no force and the
+    // car is the undamped two-mass k1–k_t chain, whose step response is a sum of two cosines:
+    // its zs_peak over 5 s against that closed form, sampled every 1 µs and refined.
     let dir = tempfile::tempdir().unwrap();
     let spec = write(
         dir.path(),
@@ -197,7 +211,44 @@ fn failed_physics_is_a_status_row_not_a_crash() {
         .arg(&out)
         .assert()
         .success();
-    assert!(out.join("f/time.parquet").exists());
+    let t = respmap::io::parquet::read_parquet(&out.join("f/time.parquet")).unwrap();
+    let status = str_col(&t, "status");
+    assert!(status[0].starts_with("node b floats"), "{status:?}");
+    assert_eq!(status[1], "ok");
+    assert_eq!(f64_col(&t, "zs_peak")[0], None);
+    assert_eq!(i64_col(&t, "switches")[0], None);
+    // M y'' + K y = 0, y(0) = −h (1, 1), y'(0) = 0 about the static state z = h.
+    let (ms, mu, k1, kt, h) = (350.0f64, 50.0f64, 42e3f64, 200e3f64, 0.02f64);
+    let (a, b, d) = (k1 / ms, -k1 / ms, (k1 + kt) / mu);
+    let c = -k1 / mu;
+    // Eigenvalues of M⁻¹K = [[a, b], [c, d]] and their vectors (1, (w² − a)/b).
+    let tr = a + d;
+    let disc = ((a - d).powi(2) + 4.0 * b * c).sqrt();
+    let modes: Vec<(f64, f64)> = [(tr - disc) / 2.0, (tr + disc) / 2.0]
+        .iter()
+        .map(|&w2| (w2.sqrt(), (w2 - a) / b))
+        .collect();
+    // Coefficients: y(0) = Σ q_i φ_i with φ_i = (1, r_i).
+    let (r1, r2) = (modes[0].1, modes[1].1);
+    let q2 = (-h - (-h) * r1) / (r2 - r1);
+    let q1 = -h - q2;
+    let zs = |t: f64| h + q1 * (modes[0].0 * t).cos() + q2 * (modes[1].0 * t).cos();
+    let n = 5_000_000;
+    let k = (0..=n)
+        .max_by(|&i, &j| zs(i as f64 * 1e-6).total_cmp(&zs(j as f64 * 1e-6)))
+        .unwrap();
+    let (mut lo, mut hi) = ((k as f64 - 1.0) * 1e-6, (k as f64 + 1.0) * 1e-6);
+    for _ in 0..100 {
+        let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+        if zs(m1) < zs(m2) {
+            lo = m1
+        } else {
+            hi = m2
+        }
+    }
+    let want = zs(0.5 * (lo + hi));
+    let got = f64_col(&t, "zs_peak")[1].unwrap();
+    assert!((got - want).abs() <= 1e-10 * want, "{got} vs {want}");
 }
 
 #[test]

@@ -278,7 +278,12 @@ fn a_nearly_undamped_peak_matches_the_direct_solve() {
 }
 
 /// Runs `respmap run` on a spec named `name` and lists the files it wrote, sorted.
-pub(crate) fn run_and_list(name: &str, spec_text: &str) -> Vec<String> {
+/// Runs `spec_text` into a fresh folder: the sorted file names of `<out>/<name>/` and the
+/// folder (kept alive by the returned guard).
+pub(crate) fn run_and_read(
+    name: &str,
+    spec_text: &str,
+) -> (Vec<String>, PathBuf, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let spec = write(dir.path(), "s.toml", spec_text);
     let out = dir.path().join("out");
@@ -292,14 +297,46 @@ pub(crate) fn run_and_list(name: &str, spec_text: &str) -> Vec<String> {
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
     names.sort();
-    names
+    (names, out.join(name), dir)
 }
 
+/// The frequency job writes its map and curves: the ISD at b = 0 has its branch carry no
+/// force and no damper left, so its modes are undamped inside the band (a status row, no
+/// curve values); at b = 220 kg the curve's static end is the unit gain, and the map's
+/// refined zs_peak is at or above every sampled gain and within the grid's reach of them.
 #[test]
 fn run_writes_frequency_maps_and_curves() {
     let spec = "name = \"f\"\n[frequency]\npoints = 50\ncurves = true\n[sweep]\nb = [0.0, 220.0]\n";
-    assert_eq!(
-        run_and_list("f", spec),
-        ["frequency.parquet", "frequency_curves.parquet"]
+    let (names, dir, _keep) = run_and_read("f", spec);
+    assert_eq!(names, ["frequency.parquet", "frequency_curves.parquet"]);
+    let map = respmap::io::parquet::read_parquet(&dir.join("frequency.parquet")).unwrap();
+    let status = str_col(&map, "status");
+    assert!(status[0].contains("undamped mode"), "{status:?}");
+    assert_eq!(status[1], "ok");
+    let peak = f64_col(&map, "zs_peak")[1].unwrap();
+    let curves = respmap::io::parquet::read_parquet(&dir.join("frequency_curves.parquet")).unwrap();
+    let point: Vec<u64> = match &curves
+        .columns
+        .iter()
+        .find(|c| c.name == "point")
+        .unwrap()
+        .data
+    {
+        respmap::io::parquet::ColData::U64(v) => v.clone(),
+        _ => panic!("point is uint64"),
+    };
+    let gain = f64_col(&curves, "zs_gain");
+    let ours: Vec<f64> = point
+        .iter()
+        .zip(&gain)
+        .filter(|(p, _)| **p == 1)
+        .map(|(_, g)| g.unwrap())
+        .collect();
+    assert_eq!(ours.len(), 50);
+    assert!((ours[0] - 1.0).abs() < 0.01, "static end {}", ours[0]);
+    let sampled = ours.iter().copied().fold(0.0, f64::max);
+    assert!(
+        peak >= sampled && peak <= 1.2 * sampled,
+        "{peak} vs {sampled}"
     );
 }

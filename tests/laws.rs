@@ -589,7 +589,27 @@ fn switching_maps_have_no_holes() {
             let k = (0..rows)
                 .find(|&k| (c_min[k].unwrap() - 258.62).abs() < 0.01 && c_max[k] == Some(6000.0))
                 .unwrap();
-            assert!((zs[k].unwrap() - 0.020881).abs() < 5e-7, "{:?}", zs[k]);
+            // Against a relay integration written here: RK4 at 2 µs with the law decided
+            // from the state at every stage (it chatters where the engine slides, an O(dt)
+            // error), the peak the largest sample.
+            let (ms, mu, k1, kt, h) = (350.0, 50.0, 42e3, 200e3, 0.02);
+            let (lo, hi) = (c_min[k].unwrap(), 6000.0);
+            let f = |x: &[f64], _t: f64, d: &mut [f64]| {
+                let (zs, zu, vs, vu) = (x[0], x[1], x[2], x[3]);
+                let c = if vs * (vs - vu) > 0.0 { hi } else { lo };
+                let fs = k1 * (zs - zu) + c * (vs - vu);
+                d[0] = vs;
+                d[1] = vu;
+                d[2] = -fs / ms;
+                d[3] = (fs - kt * (zu - h)) / mu;
+            };
+            let (dt, mut x, mut peak) = (2e-6, vec![0.0; 4], f64::MIN);
+            for s in 0..2_500_000 {
+                x = rk4_step(&x, s as f64 * dt, dt, f);
+                peak = peak.max(x[0]);
+            }
+            let got = zs[k].unwrap();
+            assert!((got - peak).abs() < 1e-5 * peak, "{got} vs relay {peak}");
         }
     }
 }

@@ -185,7 +185,16 @@ fn isd_on_off_lowers_the_peak_and_b_500_lowers_it_further() {
     let isd1000 = step_response(&job("shen-isd", Law::OnOff, &[(Param::B, 1000.0)]))
         .unwrap()
         .metrics;
-    assert!((isd1000.zs_peak - isd500.zs_peak).abs() < 0.01 * isd500.zs_peak);
+    // "Larger b changes little": doubling b from 500 kg moves the peak less than the step
+    // from 220 to 500 kg did. (The seed's "b = 500 damps faster" is not the ±2 % settling
+    // time here: 2.19 s at 500 kg against 1.55 s at 220 kg; docs/validation.md.)
+    assert!(
+        (isd1000.zs_peak - isd500.zs_peak).abs() < (isd.zs_peak - isd500.zs_peak).abs(),
+        "{} {} {}",
+        isd.zs_peak,
+        isd500.zs_peak,
+        isd1000.zs_peak
+    );
 }
 
 /// Every point runs in bounded time and memory: a horizon of 1e308 s completes for every law

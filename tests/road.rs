@@ -1,7 +1,7 @@
 //! Random roads: H2 RMS against closed forms and the FRF, simulated roads against exact sums.
 
 #[allow(unused_imports)]
-use crate::frequency::{gains_direct, run_and_list};
+use crate::frequency::gains_direct;
 use crate::util::*;
 
 use respmap::frequency::rms::rms_response;
@@ -100,13 +100,30 @@ fn h2_rms_matches_the_integrated_frf() {
     }
 }
 
+/// The rms map from the command line: the conventional car's travel_rms is the closed form
+/// W (m_s + m_u) / (2c), the ISD at b = 0 (no damper left) is `undamped`, and the seed's ISD
+/// row is the engine's own value, written as computed.
 #[test]
 fn run_writes_the_rms_map() {
-    let spec = "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[frequency]\npoints = 20\n[sweep]\nb = [0.0, 220.0]\n";
-    assert_eq!(
-        run_and_list("r", spec),
-        ["frequency.parquet", "rms.parquet"]
-    );
+    let spec = "name = \"r\"\n[road]\nkind = \"iso8608\"\nclass = \"C\"\nspeed = 20.0\n[rms]\n[frequency]\npoints = 20\n[sweep]\nlayout = [\"conventional\", \"shen-isd\"]\nb = [0.0, 220.0]\n";
+    let (names, dir, _keep) = crate::frequency::run_and_read("r", spec);
+    assert_eq!(names, ["frequency.parquet", "rms.parquet"]);
+    let t = respmap::io::parquet::read_parquet(&dir.join("rms.parquet")).unwrap();
+    // Rows: (conventional, b 0), (conventional, b 220), (isd, 0), (isd, 220).
+    let status = str_col(&t, "status");
+    assert_eq!(&status[..2], &["ok", "ok"]);
+    assert!(status[2].starts_with("undamped"), "{status:?}");
+    assert_eq!(status[3], "ok");
+    let travel = f64_col(&t, "travel_rms");
+    let want = (class_c().intensity() * 400.0 / (2.0 * 944.0)).sqrt();
+    for r in [0, 1] {
+        let got = travel[r].unwrap();
+        assert!((got - want).abs() <= 1e-9 * want, "{got} vs {want}");
+    }
+    let v = default_values();
+    let isd = Layout::preset("shen-isd").unwrap();
+    let m = rms_response(&isd, &v, &class_c(), &Wk::new()).unwrap();
+    assert_eq!(f64_col(&t, "acc_wk_rms")[3], Some(m.acc_wk_rms));
 }
 
 /// The random road's time job runs each realisation exactly as a profile (stations every

@@ -96,7 +96,7 @@ impl FreqGrid {
     }
 }
 
-/// The frequency metrics of one grid point (README: "Frequency-domain metrics").
+/// The frequency metrics of one grid point (docs/outputs.md, "Frequency-domain metrics").
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FreqMetrics {
     /// Per output: largest gain over the band, its frequency (Hz), RMS gain over the band.

@@ -10,7 +10,7 @@ pub mod profile;
 pub mod random;
 pub mod simulated;
 
-/// The RMS metrics of one grid point (README: "Random road").
+/// The RMS metrics of one grid point (docs/outputs.md, "Random road and ride comfort").
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RmsMetrics {
     /// Body acceleration, m/s².

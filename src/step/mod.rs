@@ -109,7 +109,7 @@ pub struct StepJob {
     pub dt: f64,
 }
 
-/// The time-domain metrics of one grid point (README: "Time-domain metrics").
+/// The time-domain metrics of one grid point (docs/outputs.md, "Time-domain metrics").
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepMetrics {
     pub zs_peak: f64,

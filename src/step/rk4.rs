@@ -13,7 +13,7 @@ use crate::numerics::rk4::Rk4;
 use crate::step::{SimError, StepJob, StepMetrics};
 
 /// The default RK4 step, s (`[time] dt`). The tests measure what it gives against the exact
-/// path (README).
+/// path (docs/laws.md, where RK4 is still used).
 pub const DT: f64 = 1e-4;
 
 /// One sample of the integration.
