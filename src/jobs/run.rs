@@ -19,7 +19,6 @@ use crate::io::parquet::ParquetOut;
 use crate::plan::{Plan, Point};
 use crate::road::profile::ProfileRoad;
 use crate::road::Wk;
-use crate::step::step_response;
 use std::sync::Arc;
 
 /// What a run produced.
@@ -187,18 +186,8 @@ pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate:
         }
         (None, None) => {}
     }
-    let bad = |e: crate::step::SimError| {
-        Error::input("simulate", format!("this point has no valid response: {e}"))
-    };
-    match step_response(&job) {
-        Ok(r) => Ok(r.history(dt)),
-        // RK4's samples, every dt (rounded to the step), where the exact path cannot go.
-        Err(crate::step::SimError::Continuous(_)) => {
-            let tr = crate::step::rk4::integrate(&job, job.dt).map_err(bad)?;
-            Ok(tr.history(dt))
-        }
-        Err(e) => Err(bad(e)),
-    }
+    crate::step::step_history(&job, dt)
+        .map_err(|e| Error::input("simulate", format!("this point has no valid response: {e}")))
 }
 
 /// What every grid point's jobs share: the Wk filter and the road realisations, built once

@@ -176,22 +176,47 @@ pub struct History {
     pub columns: Vec<(&'static str, Vec<f64>)>,
 }
 
-/// The metrics of a job: exact, except for an acceleration-driven law whose damper does not
-/// act on the sprung mass (a custom network; its field is then discontinuous), which RK4
-/// integrates at the job's step.
+/// Where the exact engine has no form for a job (it answers [`SimError::Continuous`]: an
+/// acceleration-driven law whose damper does not act on the sprung mass, a custom network,
+/// whose field is then discontinuous), whether RK4 at the job's step may take it: on the step
+/// road without struts only. The one place that chooses the integrator, for the map's
+/// metrics ([`step_metrics`]) and for a history ([`step_history`]) alike.
+fn rk4_takes(job: &StepJob) -> Result<(), SimError> {
+    let refuse = |what: &str| -> SimError {
+        PhysicsError::Unsupported(format!(
+            "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback {what}"
+        ))
+        .into()
+    };
+    if job.struts.any() {
+        return Err(refuse("has no end stops or tyre lift-off"));
+    }
+    if job.road != RoadShape::Step {
+        return Err(refuse("takes the step road only"));
+    }
+    Ok(())
+}
+
+/// The metrics of a job: exact, or RK4 where [`rk4_takes`] says so.
 pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
     match crate::step::exact::exact_metrics(job) {
-        Err(SimError::Continuous(_)) if job.struts.any() => Err(PhysicsError::Unsupported(
-            "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback has no end stops or tyre lift-off".into(),
-        )
-        .into()),
-        Err(SimError::Continuous(_)) if job.road != RoadShape::Step => {
-            Err(PhysicsError::Unsupported(
-                "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback takes the step road only".into(),
-            )
-            .into())
+        Err(SimError::Continuous(_)) => {
+            rk4_takes(job)?;
+            Ok(rk4::metrics(&rk4::integrate(job, job.dt)?))
         }
-        Err(SimError::Continuous(_)) => Ok(rk4::metrics(&rk4::integrate(job, job.dt)?)),
         r => r,
+    }
+}
+
+/// The time history of a job sampled every `dt` s: the exact solution, or RK4's samples
+/// (every `dt` rounded to its step) where [`rk4_takes`] says so.
+pub fn step_history(job: &StepJob, dt: f64) -> Result<History, SimError> {
+    match step_response(job) {
+        Ok(r) => Ok(r.history(dt)),
+        Err(SimError::Continuous(_)) => {
+            rk4_takes(job)?;
+            Ok(rk4::integrate(job, job.dt)?.history(dt))
+        }
+        Err(e) => Err(e),
     }
 }
