@@ -451,3 +451,71 @@ fn no_flipped_byte_reaches_a_merged_map() {
     assert!(found > 0, "no flip was found ({harmless} harmless)");
     eprintln!("flipped bytes: {found} found damaged, {harmless} harmless");
 }
+
+/// A bit flipped anywhere in a chunk never crashes a reader: every byte of a chunk with one
+/// bit flipped (0x04 at even bytes, 0x10 at odd), read back in-process, is rows or an error,
+/// never a panic. Where the decoder itself
+/// gives up (a damaged dictionary page), `status` reports the chunk damaged (exit 0), `best`
+/// and `plot` on the file exit 2 naming it, and the next chunked run recomputes it to the
+/// bytes it had.
+#[test]
+fn a_flipped_bit_is_a_damaged_chunk_never_a_crash() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "ch.toml",
+        "name = \"ch\"\n[control]\nlaw = \"on-off\"\n[time]\nduration = 2.0\n[sweep]\nb = { start = 0.0, stop = 1000.0, steps = 20 }\nk2 = { start = 1e3, stop = 1e5, steps = 10, spacing = \"log\" }\n",
+    );
+    let out = dir.path().join("o");
+    let s = spec.to_str().unwrap();
+    bin()
+        .args(["run", s, "-q", "--chunked", "--chunk-points", "50", "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    let chunk = out.join("ch/time/chunk=000002.parquet");
+    let good = std::fs::read(&chunk).unwrap();
+    let probe = dir.path().join("probe.parquet");
+    let mut undecodable = None;
+    for at in 0..good.len() {
+        let mut bad = good.clone();
+        bad[at] ^= if at % 2 == 0 { 0x04 } else { 0x10 };
+        std::fs::write(&probe, &bad).unwrap();
+        if let Err(e) = respmap::io::parquet::read_parquet(&probe) {
+            if undecodable.is_none() && e.to_string().contains("pages do not decode") {
+                undecodable = Some(bad);
+            }
+        }
+    }
+    let bad = undecodable.expect("some flip reaches the decoder's own failure");
+    std::fs::write(&chunk, &bad).unwrap();
+    let st = bin().args(["status", s, "-o"]).arg(&out).assert().success();
+    assert!(stdout(&st).contains("damaged chunks: 2"), "{}", stdout(&st));
+    for args in [
+        vec!["best", chunk.to_str().unwrap(), "--minimize", "zs_peak"],
+        vec![
+            "plot",
+            "map",
+            chunk.to_str().unwrap(),
+            "--x",
+            "b",
+            "--y",
+            "k2",
+            "--z",
+            "zs_peak",
+        ],
+    ] {
+        let e = bin().args(&args).assert().code(2);
+        let msg = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+        assert!(
+            msg.contains("is damaged") && !msg.contains("panicked"),
+            "{msg}"
+        );
+    }
+    bin()
+        .args(["run", s, "-q", "--chunked", "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    assert_eq!(std::fs::read(&chunk).unwrap(), good);
+}

@@ -404,8 +404,48 @@ pub fn digest_holds(path: &Path, meta: &BTreeMap<String, String>) -> Option<bool
     Some(read_parquet(path).is_ok_and(|t| digest_matches(&t) == Some(true)))
 }
 
+thread_local! {
+    /// Whether this thread is decoding a file under [`guarded`] (its panics are reported as
+    /// a damaged file, not printed).
+    static DECODING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `read` on the file at `path` so that a panic of the Parquet decoder (a damaged page
+/// can reach one: a bit flipped in a dictionary page's header) is the error "damaged",
+/// naming the file, instead of a crash: the reader's checks cannot all run before decoding,
+/// and a chunk's digest is of its decoded rows. The panic hook stays silent for it.
+fn guarded<T>(path: &Path, read: impl FnOnce() -> Result<T>) -> Result<T> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let prev = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !DECODING.with(|d| d.get()) {
+                prev(info)
+            }
+        }));
+    });
+    let was = DECODING.with(|d| d.replace(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(read));
+    DECODING.with(|d| d.set(was));
+    r.unwrap_or_else(|p| {
+        let why = p
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| p.downcast_ref::<&str>().copied())
+            .unwrap_or("the decoder stopped");
+        Err(Error::file(
+            path,
+            format!("is damaged: its pages do not decode ({why}); remove it, or rerun its spec (a chunked run recomputes it)"),
+        ))
+    })
+}
+
 /// The key-value metadata and the row count of a Parquet file, from its footer alone.
 pub fn read_footer(path: &Path) -> Result<(BTreeMap<String, String>, u64)> {
+    guarded(path, || read_footer_unguarded(path))
+}
+
+fn read_footer_unguarded(path: &Path) -> Result<(BTreeMap<String, String>, u64)> {
     let file = File::open(path).map_err(|e| Error::file_because(path, "cannot open", e))?;
     let reader = SerializedFileReader::new(file).map_err(|e| rd(path, e))?;
     let fm = reader.metadata().file_metadata();
@@ -422,6 +462,10 @@ fn key_values(kv: Option<&Vec<KeyValue>>) -> BTreeMap<String, String> {
 /// Reads a whole Parquet file of the column kinds respmap writes (uint64, int64, double,
 /// string, list of double). Any other column type is an error naming the column.
 pub fn read_parquet(path: &Path) -> Result<ParquetIn> {
+    guarded(path, || read_parquet_unguarded(path))
+}
+
+fn read_parquet_unguarded(path: &Path) -> Result<ParquetIn> {
     use parquet::basic::{LogicalType, Type as Physical};
     use parquet::column::reader::get_typed_column_reader;
     let file = File::open(path).map_err(|e| Error::file_because(path, "cannot open", e))?;

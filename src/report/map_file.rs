@@ -53,7 +53,7 @@ impl MapFile {
         let spec = data.meta.get("respmap.spec").ok_or_else(|| {
             Error::file(
                 path,
-                "not a respmap file (no respmap.spec in its metadata); plot reads the maps and histories respmap writes",
+                "not a respmap file (no respmap.spec in its metadata); best and plot read the maps and histories respmap writes",
             )
         })?;
         let name = spec
