@@ -142,42 +142,28 @@ fn the_colour_scale_clips_and_takes_a_log() {
     );
     let log = dir.path().join("log.svg");
     plot(&map, &log, &["--log-z", "--zmin", "1"]);
-    let e = plot_cmd(&[
-        "map",
-        map.to_str().unwrap(),
-        "--x",
-        "b",
-        "--y",
-        "c",
-        "--z",
-        "acc_wk_rms",
-        "--log-z",
-        "--zmin",
-        "-1",
-    ])
-    .code(2);
-    let msg = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+    let refused = |extra: &[&str]| {
+        let mut args = vec![
+            "map",
+            map.to_str().unwrap(),
+            "--x",
+            "b",
+            "--y",
+            "c",
+            "--z",
+            "acc_wk_rms",
+        ];
+        args.extend(extra);
+        let e = plot_cmd(&args).code(2);
+        String::from_utf8_lossy(&e.get_output().stderr).to_string()
+    };
+    let msg = refused(&["--log-z", "--zmin", "-1"]);
     assert!(
         msg.contains("--zmin: must be a finite number > 0 with a log colour scale"),
         "{msg}"
     );
-    let e = plot_cmd(&[
-        "map",
-        map.to_str().unwrap(),
-        "--x",
-        "b",
-        "--y",
-        "c",
-        "--z",
-        "acc_wk_rms",
-        "--zmin",
-        "2",
-        "--zmax",
-        "1",
-    ])
-    .code(2);
-    assert!(String::from_utf8_lossy(&e.get_output().stderr)
-        .contains("--zmax: must be above the low end"));
+    let msg = refused(&["--zmin", "2", "--zmax", "1"]);
+    assert!(msg.contains("--zmax: must be above the low end"), "{msg}");
 }
 
 /// A map's subtitle names the job, the law, the layout and the road; a step map names the
