@@ -107,13 +107,19 @@ fn timing(points: u64, secs: f64) -> String {
     } else if points == 0 {
         format!("in {secs:.2} s")
     } else {
-        format!("in {secs:.2} s, {:.0} points/s", points as f64 / secs)
+        format!("in {secs:.2} s, {}", rate_text(points as f64 / secs))
     }
 }
 
-/// The progress bar's rate: whole points per second.
+/// A rate in points per second: whole points from 10 a second up, two significant digits
+/// below (a slow random-road point reads "1.5 points/s", not "1 points/s").
 fn rate_text(per_sec: f64) -> String {
-    format!("{per_sec:.0} points/s")
+    if per_sec >= 10.0 {
+        format!("{per_sec:.0} points/s")
+    } else {
+        let digits = if per_sec >= 1.0 { 1 } else { 2 };
+        format!("{per_sec:.digits$} points/s")
+    }
 }
 
 /// Runs shorter than this (s) report their time only: a rate over a few milliseconds is
@@ -161,5 +167,7 @@ mod tests {
         assert_eq!(timing(8, 0.003), "in 3 ms");
         assert_eq!(timing(0, 2.0), "in 2.00 s");
         assert_eq!(timing(4096, 0.25), "in 0.25 s, 16384 points/s");
+        assert_eq!(timing(2, 1.35), "in 1.35 s, 1.5 points/s");
+        assert_eq!(rate_text(0.4321), "0.43 points/s");
     }
 }
