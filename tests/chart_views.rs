@@ -140,6 +140,13 @@ fn the_colour_scale_clips_and_takes_a_log() {
         n1 > 0.35 * vivid && n1 > 5.0 * n0,
         "top colour {n1} of {vivid} (unclipped {n0})"
     );
+    // A high end below every value: the whole map takes the top colour, nothing breaks.
+    let low = dir.path().join("low.png");
+    plot(&map, &low, &["--zmax", &(0.5 * z[0]).to_string()]);
+    let img = pixels(&low);
+    let tops = img.pixels().filter(|p| top(p)).count() as f64;
+    let vivid = img.pixels().filter(|p| is_vivid(p)).count() as f64;
+    assert!(tops > 0.8 * vivid, "{tops} of {vivid}");
     let log = dir.path().join("log.svg");
     plot(&map, &log, &["--log-z", "--zmin", "1"]);
     let refused = |extra: &[&str]| {
@@ -204,6 +211,22 @@ fn titles_name_the_job_law_layout_and_road() {
     assert!(
         text.contains("time job · on-off · shen-isd · step 0.02 m road"),
         "{text}"
+    );
+    // The periodic job drives a sine over its band, whatever the spec's [road] says; the law
+    // is named where the slice fixes it.
+    let spec = write(
+        dir.path(),
+        "p.toml",
+        include_str!("specs/periodic-small.toml"),
+    );
+    run_args(&spec, &dir.path().join("o"), &[]).success();
+    let map = dir.path().join("o/periodic-small/frequency.parquet");
+    let m = respmap::report::map_file::MapFile::read_map(&map).unwrap();
+    let all: Vec<usize> = (0..m.rows()).collect();
+    let title = respmap::report::chart::title::context(&m, &all);
+    assert_eq!(
+        title,
+        "periodic frequency job · shen-isd · sine road over the band"
     );
 }
 

@@ -34,9 +34,9 @@ pub(super) fn simulate(a: SimulateArgs) -> Result<()> {
         ));
     }
     if let Some(rt) = &plan.random_time {
-        // One realisation is sampled in memory (16 bytes a station), as a run's are.
-        let bytes =
-            16.0 * rt.road.speed / rt.spacing * (plan.duration + crate::road::random::WARM_UP);
+        // One realisation is sampled in memory, as a run's are.
+        let bytes = crate::plan::realisation_bytes_per_second(rt.road.speed, rt.spacing, 1)
+            * (plan.duration + crate::road::random::WARM_UP);
         if bytes.is_nan() || bytes > crate::plan::defaults::MAX_PROFILE_BYTES {
             return Err(Error::input(
                 "--set duration",

@@ -98,9 +98,10 @@ impl Plan {
                     // Without [time] duration a point drives the whole profile at its own
                     // speed: the mean horizon over the speeds swept.
                     let duration = self.mean_profile_duration(p);
-                    let pieces = (1..p.len()).take_while(|&k| p.time(k - 1) < self.duration);
                     let pieces = if self.duration_set {
-                        pieces.count()
+                        (1..p.len())
+                            .take_while(|&k| p.time(k - 1) < self.duration)
+                            .count()
                     } else {
                         p.len().saturating_sub(1)
                     };

@@ -24,7 +24,7 @@ mod sweep;
 mod values;
 
 pub use charts::{Chart, ChartKind};
-pub use road::RandomTime;
+pub use road::{realisation_bytes_per_second, RandomTime};
 pub use sweep::{expand_range, Axis, AxisValues};
 pub use values::{check_quantity, check_value};
 
@@ -730,7 +730,8 @@ fn check_jobs(spec: &crate::spec::Spec, dir: &std::path::Path) -> Result<Jobs> {
             }
             // The realisations are sampled once per run (x and z at every station) and
             // shared by every point: their size is known before anything is allocated.
-            let per_second = 2.0 * 8.0 * road.speed / spacing * realisations as f64;
+            let per_second =
+                road::realisation_bytes_per_second(road.speed, spacing, realisations as u32);
             let bytes = per_second * (duration + crate::road::random::WARM_UP);
             if bytes.is_nan() || bytes > defaults::MAX_PROFILE_BYTES {
                 let most = defaults::MAX_PROFILE_BYTES / per_second - crate::road::random::WARM_UP;

@@ -24,6 +24,13 @@ pub struct RandomTime {
     pub spacing: f64,
 }
 
+/// Bytes a second of road the sampled realisations of a random road take in memory: x and z
+/// (8 bytes each) at every station, `count` realisations. Times warm-up and record, the
+/// realisations' size, known before any is sampled.
+pub fn realisation_bytes_per_second(speed: f64, spacing: f64, count: u32) -> f64 {
+    2.0 * 8.0 * speed / spacing * f64::from(count)
+}
+
 impl RandomTime {
     /// The road's length over warm-up and record, m.
     pub fn length(&self) -> f64 {

@@ -342,6 +342,12 @@ impl ZScale {
             true => (0.0, 1.0),
             false => (s.z_min.unwrap_or(dlo), s.z_max.unwrap_or(dhi)),
         };
+        // One end given beyond every value: the other end meets it (then widens below).
+        match (s.z_min, s.z_max) {
+            (None, Some(_)) => lo = lo.min(hi),
+            (Some(_), None) => hi = hi.max(lo),
+            _ => {}
+        }
         if hi <= lo {
             if s.log_z {
                 (lo, hi) = (lo / 1.01, hi * 1.01);

@@ -8,7 +8,9 @@ use crate::report::map_file::{cell, Cell, MapFile};
 /// `time job · on-off · shen-isd · ISO 8608 class C road at 20 m/s`: what `rows` of `map`
 /// share. The law or layout is left out where the rows hold several (an axis of the chart).
 pub fn context(map: &MapFile, rows: &[usize]) -> String {
-    let mut parts = vec![format!("{} job", job(map))];
+    let spec = spec_table(map).unwrap_or_default();
+    let stem = job_stem(map);
+    let mut parts = vec![format!("{} job", job(&stem, &spec))];
     for name in ["law", "layout"] {
         if let Ok(c) = map.column("", name) {
             let mut seen: Vec<String> = rows
@@ -25,49 +27,45 @@ pub fn context(map: &MapFile, rows: &[usize]) -> String {
             }
         }
     }
-    if let Some(road) = road(map) {
+    if let Some(road) = road(map, &stem, &spec) {
         parts.push(road);
     }
     parts.join(" · ")
 }
 
 /// The job of the file: its stem (`time`, `frequency`, `rms`, `frequency_curves`), or for a
-/// chunk (`<job>/chunk=000002.parquet`) its folder's name. The frequency job says its method.
-fn job(map: &MapFile) -> String {
+/// chunk (`<job>/chunk=000002.parquet`) its folder's name.
+fn job_stem(map: &MapFile) -> String {
     let stem = map
         .path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let stem = if stem.starts_with("chunk=") {
-        map.path
-            .parent()
-            .and_then(|p| p.file_name())
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or(stem)
-    } else {
-        stem
-    };
-    let spec = spec_table(map);
-    let table = |k: &str| {
-        spec.as_ref()
-            .and_then(|t| t.get(k))
-            .and_then(|v| v.as_table())
-    };
-    match stem.as_str() {
-        "frequency" | "frequency_curves" => {
-            let method = table("frequency")
-                .and_then(|f| f.get("method"))
-                .and_then(|m| m.as_str())
-                .unwrap_or("linear");
-            if method == "periodic" {
-                "periodic frequency".into()
-            } else {
-                "linear frequency (passive system)".into()
-            }
-        }
+    if !stem.starts_with("chunk=") {
+        return stem;
+    }
+    map.path
+        .parent()
+        .and_then(|p| p.file_name())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or(stem)
+}
+
+/// Whether the spec's frequency job is the periodic one.
+fn periodic(spec: &toml::Table) -> bool {
+    spec.get("frequency")
+        .and_then(|v| v.as_table())
+        .and_then(|f| f.get("method"))
+        .and_then(|m| m.as_str())
+        == Some("periodic")
+}
+
+/// The job's name in words; the frequency job says its method.
+fn job(stem: &str, spec: &toml::Table) -> String {
+    match stem {
+        "frequency" | "frequency_curves" if periodic(spec) => "periodic frequency".into(),
+        "frequency" | "frequency_curves" => "linear frequency (passive system)".into(),
         "rms" => "analytic random-road RMS".into(),
-        "time" => "time".into(),
         other => other.to_string(),
     }
 }
@@ -82,27 +80,32 @@ fn spec_table(map: &MapFile) -> Option<toml::Table> {
 
 /// The road of the map's spec: `step 0.02 m road`, `bump 0.05 m × 2 m at 10 m/s`, `sine
 /// 0.01 m at 2 Hz`, `profile road measured-road.csv at 15 m/s`, `ISO 8608 class C road at
-/// 20 m/s`; None for the linear frequency job, which has no road.
-fn road(map: &MapFile) -> Option<String> {
-    let spec = spec_table(map)?;
+/// 20 m/s`, `sine road 0.01 m over the band` for the periodic job; None for the linear
+/// frequency job, which has no road.
+fn road(map: &MapFile, stem: &str, spec: &toml::Table) -> Option<String> {
     let road = spec.get("road").and_then(|v| v.as_table());
     let get = |k: &str| road.and_then(|r| r.get(k));
-    let f = |k: &str| get(k).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)));
+    let number = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
+    let f = |k: &str| get(k).and_then(number);
     let kind = get("kind").and_then(|v| v.as_str()).unwrap_or("step");
     let speed = |what: String| match f("speed") {
         Some(v) => format!("{what} at {} m/s", num(v)),
         None => what,
     };
-    let linear = spec
-        .get("frequency")
-        .and_then(|v| v.as_table())
-        .is_some_and(|t| t.get("method").and_then(|m| m.as_str()) != Some("periodic"));
-    let stem = map
-        .path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned());
-    if linear && matches!(stem.as_deref(), Some("frequency" | "frequency_curves")) {
-        return None;
+    if matches!(stem, "frequency" | "frequency_curves") {
+        // The linear job has no road; the periodic one drives a sine over its band.
+        if !periodic(spec) {
+            return None;
+        }
+        let amplitude = spec
+            .get("frequency")
+            .and_then(|v| v.as_table())
+            .and_then(|t| t.get("amplitude"))
+            .and_then(number);
+        return Some(match amplitude {
+            Some(a) => format!("sine road {} m over the band", num(a)),
+            None => "sine road over the band".into(),
+        });
     }
     Some(match kind {
         "bump" => speed(format!(
