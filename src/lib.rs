@@ -9,15 +9,21 @@
 //! Physics knows nothing of files, progress bars or the CLI:
 //! - [`model`]: a suspension as a network of two-terminal elements, reduced to state space;
 //! - [`control`]: the semi-active laws;
-//! - [`step`]: the step-road time job (the exact piecewise-affine engine, and RK4 for the
-//!   continuous laws);
-//! - [`frequency`]: the frequency job of the linear system;
-//! - [`road`]: ISO 8608 random roads, analytic (H₂) and simulated, and the Wk filter;
+//! - [`engine`]: the exact piecewise-affine engine (modes, switching, sliding, the march,
+//!   the period map);
+//! - [`time`]: the time job on every deterministic road, on the engine (RK4 the fallback of
+//!   the laws it has no form for);
+//! - [`frequency`]: the frequency job of the linear system, the periodic job and the
+//!   analytic random-road RMS;
+//! - [`road`]: road shapes, measured profiles, ISO 8608 random roads and their realisations;
+//! - [`comfort`]: the ISO 2631-1 Wk filter;
 //! - [`numerics`]: the small dense kernels under all of them.
 
 pub mod cli;
 pub mod columns;
+pub mod comfort;
 pub mod control;
+pub mod engine;
 pub mod error;
 pub mod frequency;
 pub mod io;
@@ -28,4 +34,4 @@ pub mod plan;
 pub mod report;
 pub mod road;
 pub mod spec;
-pub mod step;
+pub mod time;

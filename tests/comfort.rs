@@ -7,10 +7,11 @@
 //! step meet the closed form of the weighted acceleration.
 
 use crate::util::*;
+use respmap::comfort::Wk;
 use respmap::frequency::rms::rms_response;
 use respmap::road::profile::ProfileRoad;
-use respmap::road::{RandomRoad, Wk};
-use respmap::step::RoadShape;
+use respmap::road::RandomRoad;
+use respmap::road::RoadShape;
 
 fn comfortable(mut j: StepJob) -> StepJob {
     j.comfort = true;
@@ -335,7 +336,7 @@ fn comfort_runs_in_bounded_work() {
         let mut j = comfortable(job("shen-isd", law, &[]));
         let short = step_response(&j).unwrap().metrics;
         j.duration = 1e308;
-        let m = respmap::step::step_metrics(&j).unwrap_or_else(|e| panic!("{law:?}: {e}"));
+        let m = respmap::time::step_metrics(&j).unwrap_or_else(|e| panic!("{law:?}: {e}"));
         // The motion is over within 5 s: the dose and the largest window are the 5 s run's.
         for (what, a, b) in [("vdv", m.vdv, short.vdv), ("mtvv", m.mtvv, short.mtvv)] {
             let (a, b) = (a.unwrap(), b.unwrap());

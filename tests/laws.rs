@@ -232,7 +232,7 @@ pub(crate) fn frozen_error(j: &StepJob, times: &[f64]) -> f64 {
             // Velocities against the height over the motion's time scale: the body's
             // (0.1 s), or the sine's period over 2π where that is shorter.
             let rate = match j.road {
-                respmap::step::RoadShape::Sine { frequency } => {
+                respmap::road::RoadShape::Sine { frequency } => {
                     (2.0 * std::f64::consts::PI * frequency).max(10.0)
                 }
                 _ => 10.0,
@@ -240,7 +240,7 @@ pub(crate) fn frozen_error(j: &StepJob, times: &[f64]) -> f64 {
             // Near a resonance a moving road's motion outgrows it: then its own size
             // (the step keeps the step's scale).
             let size = match j.road {
-                respmap::step::RoadShape::Step => 0.0,
+                respmap::road::RoadShape::Step => 0.0,
                 _ => fine.iter().map(|o| o[q].abs()).fold(0.0, f64::max),
             };
             let scale = size.max(if q < 2 { j.height } else { j.height * rate });
@@ -263,9 +263,9 @@ fn continuous_laws_with_an_asymmetric_damper_meet_the_independent_integrator() {
         let layout = ["shen-isd", "conventional", "series-inerter"][case % 3];
         let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
         let road = if case % 2 == 0 {
-            respmap::step::RoadShape::Step
+            respmap::road::RoadShape::Step
         } else {
-            respmap::step::RoadShape::Bump {
+            respmap::road::RoadShape::Bump {
                 length: r(0.5, 4.0),
                 speed: r(4.0, 25.0),
             }
@@ -310,12 +310,12 @@ fn continuous_laws_meet_an_independent_integrator_at_random_points() {
         let layout = ["shen-isd", "conventional", "series-inerter"][(case / 5) % 3];
         let mut r = |lo: f64, hi: f64| lo + (hi - lo) * u();
         let road = match case / 30 {
-            0 => respmap::step::RoadShape::Step,
-            1 => respmap::step::RoadShape::Bump {
+            0 => respmap::road::RoadShape::Step,
+            1 => respmap::road::RoadShape::Bump {
                 length: r(0.5, 4.0),
                 speed: r(4.0, 25.0),
             },
-            _ => respmap::step::RoadShape::Sine {
+            _ => respmap::road::RoadShape::Sine {
                 frequency: r(0.5, 12.0),
             },
         };
@@ -522,9 +522,9 @@ fn every_law_without_a_dead_band_is_homogeneous_in_the_step() {
         for law in Law::ALL {
             let mut j = with_law(layout, law, &[]);
             j.duration = 3.0;
-            let one = respmap::step::step_metrics(&j).unwrap();
+            let one = respmap::time::step_metrics(&j).unwrap();
             j.height *= 2.0;
-            let two = respmap::step::step_metrics(&j).unwrap();
+            let two = respmap::time::step_metrics(&j).unwrap();
             for name in [
                 "zs_peak",
                 "acc_peak",

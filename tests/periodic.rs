@@ -5,14 +5,14 @@
 #[allow(unused_imports)]
 use crate::util::*;
 
+use respmap::engine::PeriodMap;
 use respmap::frequency::periodic::{at_frequency, periodic_response, steady_state};
 use respmap::frequency::{frequency_response, FreqGrid};
-use respmap::step::PeriodMap;
 
 fn sine_job(layout: &str, law: Law, set: &[(Param, f64)], amplitude: f64) -> StepJob {
     let mut j = job(layout, law, set);
     j.height = amplitude;
-    j.road = respmap::step::RoadShape::Sine { frequency: 1.0 };
+    j.road = respmap::road::RoadShape::Sine { frequency: 1.0 };
     j
 }
 

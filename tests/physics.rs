@@ -207,10 +207,10 @@ fn every_point_runs_in_bounded_work() {
         for law in Law::ALL {
             let mut j = job(layout, law, &[]);
             j.duration = 1e308;
-            let m = respmap::step::step_metrics(&j).unwrap_or_else(|e| panic!("{law:?}: {e}"));
+            let m = respmap::time::step_metrics(&j).unwrap_or_else(|e| panic!("{law:?}: {e}"));
             let mut short = job(layout, law, &[]);
             short.duration = 5.0;
-            let s = respmap::step::step_metrics(&short).unwrap();
+            let s = respmap::time::step_metrics(&short).unwrap();
             // The peak comes early, so it is the 5 s one; the RMS over 1e308 s vanishes.
             assert_eq!(m.zs_peak, s.zs_peak, "{law:?} on {layout}");
             assert!(
@@ -222,10 +222,10 @@ fn every_point_runs_in_bounded_work() {
     }
     let mut tiny = job("conventional", Law::OnOff, &[(Param::Mu, 1e-6)]);
     tiny.duration = 0.01;
-    respmap::step::step_metrics(&tiny).expect("a tiny mass has an equilibrium");
+    respmap::time::step_metrics(&tiny).expect("a tiny mass has an equilibrium");
     let mut undamped = job("conventional", Law::Passive, &[(Param::C, 0.0)]);
     undamped.duration = 1e308;
-    let e = respmap::step::step_metrics(&undamped)
+    let e = respmap::time::step_metrics(&undamped)
         .unwrap_err()
         .to_string();
     assert!(e.contains("[time] duration"), "{e}");
@@ -238,7 +238,7 @@ fn every_point_runs_in_bounded_work() {
         &[(Param::Kt, 1e12), (Param::Mu, 1e-6)],
     );
     stiff.duration = 0.01;
-    let e = respmap::step::step_metrics(&stiff).unwrap_err().to_string();
+    let e = respmap::time::step_metrics(&stiff).unwrap_err().to_string();
     assert!(
         e.contains("budget") && e.contains("soften the stiffest element"),
         "{e}"

@@ -5,7 +5,7 @@
 
 use crate::util::*;
 use respmap::road::profile::ProfileRoad;
-use respmap::step::RoadShape;
+use respmap::road::RoadShape;
 
 /// A 1 − cos bump of `height` m over `length` m sampled at `pieces` + 1 stations, then flat
 /// to 30 m, at `speed` m/s.
@@ -328,7 +328,7 @@ fn the_measured_road_has_no_holes() {
                 j.values[Param::ReboundRatio.index()] = ratio;
                 j.values[Param::StopGap.index()] = 0.03;
                 j.values[Param::KStop.index()] = 5e5;
-                j.struts = respmap::step::Struts {
+                j.struts = respmap::engine::Struts {
                     stops: true,
                     lift_off: true,
                 };

@@ -4,8 +4,9 @@
 use crate::frequency::gains_direct;
 use crate::util::*;
 
+use respmap::comfort::Wk;
 use respmap::frequency::rms::rms_response;
-use respmap::road::{RandomRoad, Wk};
+use respmap::road::RandomRoad;
 
 fn class_c() -> RandomRoad {
     RandomRoad {
@@ -159,7 +160,7 @@ fn random_road_time_job_matches_the_exact_cosine_sum_and_h2() {
         let length = road.speed * (record + WARM_UP);
         let p = realisation(&road, 7, r, length, 0.02, road.speed * WARM_UP);
         j.height = p.scale();
-        j.road = respmap::step::RoadShape::Profile(std::sync::Arc::new(p));
+        j.road = respmap::road::RoadShape::Profile(std::sync::Arc::new(p));
         let m = step_response(&j).unwrap().metrics;
         let got = [
             m.acc_rms,

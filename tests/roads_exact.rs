@@ -3,7 +3,7 @@
 
 use crate::util::*;
 use respmap::frequency::Frf;
-use respmap::step::RoadShape;
+use respmap::road::RoadShape;
 
 /// The four target metrics of a `roads.json` case within 1e-7 relative (each printed).
 fn meets(case: &serde_json::Value, m: &StepMetrics, what: &str) {
@@ -99,7 +99,7 @@ fn bumps_meet_the_shared_reference() {
     assert_eq!(seen, 2);
 }
 
-fn col<'a>(h: &'a respmap::step::History, name: &str) -> &'a [f64] {
+fn col<'a>(h: &'a respmap::engine::History, name: &str) -> &'a [f64] {
     &h.columns.iter().find(|(n, _)| *n == name).unwrap().1
 }
 

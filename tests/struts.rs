@@ -3,8 +3,9 @@
 //! where the strut never leaves its free region, and maps without holes.
 
 use crate::util::*;
+use respmap::engine::Struts;
 use respmap::model::{StateSpace, GRAVITY, NODE_S, NODE_U};
-use respmap::step::{RoadShape, Struts};
+use respmap::road::RoadShape;
 
 const BOTH: Struts = Struts {
     stops: true,

@@ -4,8 +4,8 @@ pub use std::path::{Path, PathBuf};
 
 pub use assert_cmd::Command;
 pub use respmap::control::{Law, Sensor};
+pub use respmap::engine::{step_response, StepJob, StepMetrics};
 pub use respmap::model::{default_values, Layout, Param};
-pub use respmap::step::{step_response, StepJob, StepMetrics};
 
 pub fn bin() -> Command {
     Command::cargo_bin("respmap").unwrap()
@@ -28,12 +28,12 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         law,
         sensor: Sensor::Suspension,
         height: 0.02,
-        road: respmap::step::RoadShape::Step,
+        road: respmap::road::RoadShape::Step,
         duration: 5.0,
         struts: Default::default(),
         comfort: false,
         record_from: 0.0,
-        dt: respmap::step::rk4::DT,
+        dt: respmap::time::rk4::DT,
     }
 }
 
@@ -41,7 +41,7 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
 pub fn road_job(
     layout: &str,
     law: Law,
-    road: respmap::step::RoadShape,
+    road: respmap::road::RoadShape,
     height: f64,
     duration: f64,
 ) -> StepJob {
@@ -252,10 +252,10 @@ pub fn str_col(t: &respmap::io::parquet::ParquetIn, name: &str) -> Vec<String> {
 
 /// The instants where a road's slope or curvature jumps, in order: a bump's end, a
 /// profile's stations.
-pub fn kinks_of(road: &respmap::step::RoadShape) -> Vec<f64> {
+pub fn kinks_of(road: &respmap::road::RoadShape) -> Vec<f64> {
     match road {
-        respmap::step::RoadShape::Bump { length, speed } => vec![length / speed],
-        respmap::step::RoadShape::Profile(p) => (1..p.len()).map(|k| p.time(k)).collect(),
+        respmap::road::RoadShape::Bump { length, speed } => vec![length / speed],
+        respmap::road::RoadShape::Profile(p) => (1..p.len()).map(|k| p.time(k)).collect(),
         _ => vec![],
     }
 }
@@ -291,7 +291,7 @@ pub fn rk4_step(x: &[f64], t: f64, dt: f64, f: impl Fn(&[f64], f64, &mut [f64]))
 /// A measured-style test road: 1 m flat, a 6 cm kerb up over 15 cm, 1.5 m on top with a
 /// few millimetres of roughness, down again, and a 4 cm pothole with sloped edges; then
 /// flat. Stations in m, heights in m, driven at `speed` m/s.
-pub fn kerb_profile(speed: f64) -> respmap::step::RoadShape {
+pub fn kerb_profile(speed: f64) -> respmap::road::RoadShape {
     let mut pts: Vec<(f64, f64)> = vec![(0.0, 0.0), (1.0, 0.0), (1.15, 0.06)];
     for k in 1..10 {
         let x = 1.15 + 0.15 * k as f64;
@@ -308,5 +308,5 @@ pub fn kerb_profile(speed: f64) -> respmap::step::RoadShape {
     ]);
     let (x, z) = pts.into_iter().unzip();
     let p = respmap::road::profile::ProfileRoad::new(x, z, speed).expect("a profile");
-    respmap::step::RoadShape::Profile(std::sync::Arc::new(p))
+    respmap::road::RoadShape::Profile(std::sync::Arc::new(p))
 }

@@ -23,9 +23,10 @@ use faer::c64;
 
 use super::peaks::{refine_max, scan};
 use super::{Curves, FreqGrid, FreqMetrics};
+use crate::engine::{PeriodMap, PeriodRun, SimError, StepJob};
 use crate::numerics::dense::{lu_factor, lu_solve};
 use crate::numerics::eigen::eigenvalues;
-use crate::step::{PeriodMap, PeriodRun, RoadShape, SimError, StepJob};
+use crate::road::RoadShape;
 
 /// Newton stops once a period changes the state by at most this fraction of its range.
 pub const NEWTON_TOLERANCE: f64 = 1e-12;

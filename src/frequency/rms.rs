@@ -14,8 +14,9 @@
 use faer::c64;
 
 use super::{point_poles, FreqError};
+use crate::comfort::Wk;
 use crate::model::{Layout, Param, Values};
-use crate::road::{RandomRoad, RmsMetrics, Wk};
+use crate::road::{RandomRoad, RmsMetrics};
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RmsError {
     #[error(transparent)]

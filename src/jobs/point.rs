@@ -11,11 +11,12 @@ use crate::plan::{Plan, Point};
 use crate::road::RmsMetrics;
 use std::sync::Arc;
 
+use crate::comfort::Wk;
+use crate::engine::{SimError, StepMetrics};
 use crate::road::profile::ProfileRoad;
 use crate::road::random::WARM_UP;
 use crate::road::simulated::RandomMetrics;
-use crate::road::Wk;
-use crate::step::{RoadShape, SimError, StepMetrics};
+use crate::road::RoadShape;
 
 /// Why a grid point's job has no numbers: its row's `status` is this error's text. The
 /// physics' own errors are kept as sources.
@@ -55,7 +56,7 @@ pub type PointResult = std::result::Result<StepMetrics, PointError>;
 /// Runs one grid point. A non-finite metric is a failed point, not a number.
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
-    let m = crate::step::step_metrics(&job)?;
+    let m = crate::time::step_metrics(&job)?;
     if metric_values(&m).iter().all(|v| v.is_finite()) {
         Ok(m)
     } else {
@@ -134,7 +135,7 @@ pub fn run_random(plan: &Plan, p: &Point, roads: &[Arc<ProfileRoad>]) -> Option<
     for road in roads {
         job.height = road.scale();
         job.road = RoadShape::Profile(road.clone());
-        let m = match crate::step::step_metrics(&job) {
+        let m = match crate::time::step_metrics(&job) {
             Ok(m) => m,
             Err(e) => return Some(Err(e.into())),
         };

@@ -13,12 +13,12 @@ use super::point::{
     run_frequency, run_point, run_random, run_rms, FreqResult, PointResult, RandomResult, RmsResult,
 };
 use super::rows::{own_names, CurveRows, FreqRows, MapRows, RandomRows, RmsRows, StepRows};
+use crate::comfort::Wk;
 use crate::error::{Error, Result};
 use crate::frequency::FreqScratch;
 use crate::io::parquet::ParquetOut;
 use crate::plan::{Plan, Point};
 use crate::road::profile::ProfileRoad;
-use crate::road::Wk;
 use std::sync::Arc;
 
 /// What a run produced.
@@ -167,7 +167,7 @@ impl Sink<'_> {
 /// The time history of the plan's base point, sampled every `dt` seconds. On a random road
 /// (`[road] kind = "iso8608"` with a `[time]` table) it is realisation `realisation` (the
 /// map's r-th, 0 unless given) over its warm-up and record, as the time job drives it.
-pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate::step::History> {
+pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate::engine::History> {
     let mut job = plan.job(&plan.base);
     match (&plan.random_time, realisation) {
         (Some(rt), r) => {
@@ -176,7 +176,7 @@ pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate:
             let road = Arc::new(rt.realisation(r.unwrap_or(0)));
             job.duration = rt.record + crate::road::random::WARM_UP;
             job.height = road.scale();
-            job.road = crate::step::RoadShape::Profile(road);
+            job.road = crate::road::RoadShape::Profile(road);
         }
         (None, Some(_)) => {
             return Err(Error::input(
@@ -186,7 +186,7 @@ pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate:
         }
         (None, None) => {}
     }
-    crate::step::step_history(&job, dt)
+    crate::time::step_history(&job, dt)
         .map_err(|e| Error::input("simulate", format!("this point has no valid response: {e}")))
 }
 

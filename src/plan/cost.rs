@@ -94,7 +94,7 @@ impl Plan {
                 .sum::<f64>()
                 / laws.len() as f64;
             let per = match &self.road {
-                crate::step::RoadShape::Profile(p) => {
+                crate::road::RoadShape::Profile(p) => {
                     // Without [time] duration a point drives the whole profile at its own
                     // speed: the mean horizon over the speeds swept.
                     let duration = self.mean_profile_duration(p);
@@ -107,7 +107,7 @@ impl Plan {
                     };
                     duration * EXACT_PROFILE_PER_SECOND + pieces as f64 * EXACT_PROFILE_PER_PIECE
                 }
-                crate::step::RoadShape::Bump { .. } => per * BUMP_COST,
+                crate::road::RoadShape::Bump { .. } => per * BUMP_COST,
                 _ => per,
             };
             let per = if self.comfort {

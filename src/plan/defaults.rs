@@ -34,7 +34,7 @@ pub const F_MAX: f64 = 30.0;
 pub const FREQUENCY_POINTS: i64 = 1000;
 pub const MAX_FREQUENCY_POINTS: i64 = 10_000_000;
 /// `[time] dt`, the RK4 step of the continuous laws, s.
-pub const DT: f64 = crate::step::rk4::DT;
+pub const DT: f64 = crate::time::rk4::DT;
 /// `[time] comfort`: the Wk filter's eight states cost the time job 3–7× (docs/outputs.md),
 /// so a map asks for them.
 pub const COMFORT: bool = false;

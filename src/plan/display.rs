@@ -22,12 +22,12 @@ fn describe(plan: &Plan) -> String {
     s.push('\n');
     let step = if plan.time {
         let road = match &plan.road {
-            crate::step::RoadShape::Step => format!("step height {} m", plan.height),
-            crate::step::RoadShape::Bump { .. } => format!("bump height {} m", plan.height),
-            crate::step::RoadShape::Sine { frequency } => {
+            crate::road::RoadShape::Step => format!("step height {} m", plan.height),
+            crate::road::RoadShape::Bump { .. } => format!("bump height {} m", plan.height),
+            crate::road::RoadShape::Sine { frequency } => {
                 format!("sine amplitude {} m at {frequency} Hz", plan.height)
             }
-            crate::step::RoadShape::Profile(p) => format!(
+            crate::road::RoadShape::Profile(p) => format!(
                 "profile {} ({} samples over {} m at {} m/s, largest height {} m)",
                 plan.road_file.as_ref().map_or("", |f| f.name.as_str()),
                 p.len(),
@@ -49,7 +49,7 @@ fn describe(plan: &Plan) -> String {
             strut.push_str(", the tyre can lift off");
         }
         let horizon = match &plan.road {
-            crate::step::RoadShape::Profile(p) if !plan.duration_set => format!(
+            crate::road::RoadShape::Profile(p) if !plan.duration_set => format!(
                 "horizon the profile's length over each point's speed ({} s at {} m/s)",
                 plan.duration,
                 p.speed()

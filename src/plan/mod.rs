@@ -4,12 +4,12 @@
 
 use crate::columns::JobKind;
 use crate::control::{Law, Sensor};
+use crate::engine::StepJob;
 use crate::error::Result;
 use crate::frequency::FreqGrid;
 use crate::model::{default_values, Layout, Param, Quantity, Values};
 use crate::road::RandomRoad;
 use crate::spec::SpecFile;
-use crate::step::StepJob;
 
 mod charts;
 pub mod cost;
@@ -54,7 +54,7 @@ pub struct Plan {
     pub base: Point,
     pub height: f64,
     /// The deterministic road's shape (`height` is its height or amplitude).
-    pub road: crate::step::RoadShape,
+    pub road: crate::road::RoadShape,
     pub duration: f64,
     /// Whether `[time] duration` is set (else a profile's horizon follows each point's speed).
     pub duration_set: bool,
@@ -125,11 +125,11 @@ impl Plan {
             }
         }
         match &road {
-            &crate::step::RoadShape::Bump { length, speed } => {
+            &crate::road::RoadShape::Bump { length, speed } => {
                 values[Param::Speed.index()] = speed;
                 values[Param::Length.index()] = length;
             }
-            crate::step::RoadShape::Profile(p) => values[Param::ProfileSpeed.index()] = p.speed(),
+            crate::road::RoadShape::Profile(p) => values[Param::ProfileSpeed.index()] = p.speed(),
             _ => {}
         }
         if spec.model.tyre_lift_off == Some(true) {
@@ -229,11 +229,11 @@ impl Plan {
             let (kind, ok) = match key {
                 "profile_speed" => (
                     "profile",
-                    matches!(plan.road, crate::step::RoadShape::Profile(_)),
+                    matches!(plan.road, crate::road::RoadShape::Profile(_)),
                 ),
                 _ => (
                     "bump",
-                    matches!(plan.road, crate::step::RoadShape::Bump { .. }),
+                    matches!(plan.road, crate::road::RoadShape::Bump { .. }),
                 ),
             };
             if plan.axes.iter().any(|a| a.key == key) && !(plan.time && ok) {
@@ -300,16 +300,16 @@ impl Plan {
     pub fn job(&self, p: &Point) -> StepJob {
         // A bump's speed and length are the point's own (sweep axes).
         let road = match &self.road {
-            crate::step::RoadShape::Bump { .. } => crate::step::RoadShape::Bump {
+            crate::road::RoadShape::Bump { .. } => crate::road::RoadShape::Bump {
                 length: p.values[Param::Length.index()],
                 speed: p.values[Param::Speed.index()],
             },
-            crate::step::RoadShape::Profile(r) => {
+            crate::road::RoadShape::Profile(r) => {
                 let v = p.values[Param::ProfileSpeed.index()];
                 if v == r.speed() {
                     self.road.clone()
                 } else {
-                    crate::step::RoadShape::Profile(std::sync::Arc::new(r.with_speed(v)))
+                    crate::road::RoadShape::Profile(std::sync::Arc::new(r.with_speed(v)))
                 }
             }
             other => other.clone(),
@@ -322,7 +322,7 @@ impl Plan {
             height: self.height,
             road,
             duration: self.duration_of(p),
-            struts: crate::step::Struts {
+            struts: crate::engine::Struts {
                 stops: self.stops,
                 lift_off: p.values[Param::LiftOff.index()] != 0.0,
             },
@@ -336,7 +336,7 @@ impl Plan {
     /// speed when the spec sets none.
     pub fn duration_of(&self, p: &Point) -> f64 {
         match (&self.road, self.duration_set) {
-            (crate::step::RoadShape::Profile(r), false) => {
+            (crate::road::RoadShape::Profile(r), false) => {
                 r.length() / p.values[Param::ProfileSpeed.index()]
             }
             _ => self.duration,
@@ -366,10 +366,10 @@ impl Plan {
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
         if matches!(p, Param::Speed | Param::Length) {
-            return self.time && matches!(self.road, crate::step::RoadShape::Bump { .. });
+            return self.time && matches!(self.road, crate::road::RoadShape::Bump { .. });
         }
         if p == Param::ProfileSpeed {
-            return self.time && matches!(self.road, crate::step::RoadShape::Profile(_));
+            return self.time && matches!(self.road, crate::road::RoadShape::Profile(_));
         }
         if matches!(p, Param::StopGap | Param::KStop) {
             return self.time && self.stops;
@@ -658,7 +658,7 @@ struct Jobs {
     frequency: Option<FreqGrid>,
     duration: f64,
     height: f64,
-    road: crate::step::RoadShape,
+    road: crate::road::RoadShape,
     road_file: Option<profile::RoadFile>,
     random_time: Option<RandomTime>,
     rms: Option<RandomRoad>,

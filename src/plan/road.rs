@@ -4,8 +4,8 @@ use super::defaults;
 use super::values::key_err;
 use crate::error::Result;
 use crate::frequency::FreqGrid;
+use crate::road::RoadShape;
 use crate::road::{class_gd, RandomRoad};
-use crate::step::RoadShape;
 
 use super::profile::{read_profile, RoadFile};
 

@@ -15,12 +15,13 @@
 
 use faer::c64;
 
+use crate::comfort::Wk;
 use crate::control::{continuous_blend, Law, Velocities};
 use crate::model::{Layout, Param, PhysicsError, StateSpace, Terminal, Values, NODE_S, NODE_U};
 use crate::numerics::dense::{dot, row_major};
 use crate::numerics::rk4::{Rk4, Stage};
+use crate::road::RandomRoad;
 use crate::road::RmsMetrics;
-use crate::road::{RandomRoad, Wk};
 
 pub use super::random::{cosines, COSINES, N_HI, N_LO, WARM_UP};
 

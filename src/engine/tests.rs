@@ -1,9 +1,13 @@
 //! The exact engine against its limits, RK4 and its own probe grid.
 
-use super::mode::Kind;
+use super::mode::{Kind, VM, VP};
+use super::phase::phase;
+use super::sim::March;
+use super::system::Sim;
+use super::tracker::Tracker;
 use super::segment::Seg;
 use super::*;
-use crate::control::Sensor;
+use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param};
 use crate::numerics::dot;
 use crate::numerics::roots::{hermite_range, reach_time};
@@ -18,12 +22,12 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
         law: Law::OnOff,
         sensor: Sensor::Suspension,
         height: 0.02,
-        road: crate::step::RoadShape::Step,
+        road: crate::road::RoadShape::Step,
         duration: 5.0,
         struts: Default::default(),
         comfort: false,
         record_from: 0.0,
-        dt: crate::step::rk4::DT,
+        dt: super::job::DEFAULT_DT,
     }
 }
 
@@ -122,9 +126,10 @@ fn hermite_range_bounds_a_dense_sampling_of_the_cubic() {
 /// The series inerter–damper between its limits: at b = 0 the branch carries no force
 /// (the conventional suspension with c = 0, to rounding); with a huge b the inerter is
 /// rigid and the damper acts between the masses (the conventional suspension with c);
-/// and the exact path meets the RK4 path (c_min = c_max, skyhook) in between.
+/// and on-off switches on the damper's own stroke there (the RK4 cross-check of the same
+/// network is `time::tests`).
 #[test]
-fn series_inerter_meets_its_limits_and_the_rk4_path() {
+fn series_inerter_meets_its_limits() {
     let job = |layout: &str, law: Law, b: f64, c: f64| {
         let mut j = seed_on_off(b, 1e4);
         j.layout = Layout::preset(layout).expect("preset");
@@ -145,14 +150,7 @@ fn series_inerter_meets_its_limits_and_the_rk4_path() {
         &m(&job("conventional", Law::Passive, 220.0, 944.0)),
         1e-4,
     );
-    // The exact path against RK4 on the same network: skyhook with a closed band is
-    // the passive damper at that value.
     let exact = m(&job("series-inerter", Law::Passive, 220.0, 944.0));
-    let mut rk = job("series-inerter", Law::Skyhook, 220.0, 944.0);
-    rk.values[Param::CMin.index()] = 944.0;
-    rk.values[Param::CMax.index()] = 944.0;
-    let rk = crate::step::rk4::metrics(&crate::step::rk4::integrate(&rk, rk.dt).expect("runs"));
-    close(&rk, &exact, 1e-8);
     // The on-off law switches on the damper's own stroke, a velocity row here.
     let mut on = job("series-inerter", Law::OnOff, 220.0, 944.0);
     on.sensor = Sensor::Damper;
@@ -295,7 +293,7 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
             .expect("a profile");
     let mut job = seed_on_off(220.0, 1e4);
     job.height = p.scale();
-    job.road = crate::step::RoadShape::Profile(std::sync::Arc::new(p));
+    job.road = crate::road::RoadShape::Profile(std::sync::Arc::new(p));
     job.duration = 1.0;
     let ph = phase(&job, 1).expect("the second piece");
     let sim = Sim::new(&job, &ph, Default::default()).expect("builds");

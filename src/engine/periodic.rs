@@ -20,12 +20,16 @@
 use faer::c64;
 
 use super::comfort::GAUSS_8;
+use super::job::{SimError, StepJob};
 use super::mode::{Mode, Repr, ACC, TR, TY, ZS};
+use super::phase::Exo;
+use super::run::{march_phases, Pool};
+use super::sim::Segment;
 use super::segment::Seg;
-use super::{march_phases, Exo, Pool, Segment, Sim};
+use super::system::Sim;
 use crate::numerics::dense::{dot, expm, mat_vec, row_times};
 use crate::numerics::modal::{cexp, int_exp, int_tau_exp};
-use crate::step::{RoadShape, SimError, StepJob};
+use crate::road::RoadShape;
 
 /// The outputs of the periodic job, in the order of `frequency::OUTPUTS`: z_s, z_s'', the
 /// travel and the tyre force k_t (z_u − z_r).

@@ -4,20 +4,23 @@
 
 use faer::{c64, Mat};
 
+use super::guards::{
+    PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE,
+    SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
+};
+use super::job::{SimError, StepJob};
 use super::law::{Piece, PwlLaw};
 use super::mode::*;
 use super::network::{affine, equilibrium, masses_blind, phase_model};
+use super::phase::{Exo, Phase};
+use super::strut::Cfg;
 use super::strut::{airborne_tyre, strut_functionals};
-use super::{
-    Cfg, Exo, Phase, Sim, SlideData, PROBES_PER_HALF_PERIOD, PROBES_PER_HORIZON, SLIDES,
-    SLIDE_G_TOLERANCE, SLIDE_HOLD_TOLERANCE, SLIDE_RANK_ONE_TOLERANCE, UNSTABLE_GROWTH,
-};
+use super::system::{Sim, SlideData};
+use crate::comfort::WK_STATES;
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param, PhysicsError, PointModel, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::dense::{dot, row_times};
-use crate::road::WK_STATES;
-use crate::step::{SimError, StepJob};
 
 /// A relative velocity: the rate of a position row (`Of`), or a velocity row of the state
 /// with its constant (`Row`, where a terminal has no position).
@@ -208,7 +211,7 @@ impl Sim {
             sim.pwl = Some(t);
         }
         let skip: Vec<c64> = match job.comfort {
-            true => crate::road::Wk::new().poles(),
+            true => crate::comfort::Wk::new().poles(),
             false => vec![],
         };
         sim.delta = probe_step(&sim.modes, horizon, &skip);
@@ -620,16 +623,6 @@ fn pwl_functionals(
     Ok((first..first + nl).collect())
 }
 
-/// A functional `row · x^(order) (+ cst when order = 0)`.
-pub(super) fn fdef(row: &[f64], cst: f64, order: u32) -> FDef {
-    FDef {
-        row: row.into(),
-        cst,
-        order,
-        slope: None,
-    }
-}
-
 /// The on-off law's dead band v₀: the band's edges v_rel ∓ v₀ and their rates, after zero
 /// placeholders for the sliding modes' own functionals (SA..SB1).
 fn dead_band_functionals(
@@ -680,7 +673,7 @@ fn comfort_functionals(end: usize, on_off: bool, fdefs: &mut Vec<FDef>) -> usize
             fdefs.push(fdef(&zero, 0.0, 0));
         }
     }
-    let c = crate::road::Wk::new().states().c;
+    let c = crate::comfort::Wk::new().states().c;
     let mut row = vec![0.0; nx];
     row[end - WK_STATES..end].copy_from_slice(&c);
     let at = fdefs.len();

@@ -5,11 +5,12 @@
 //! segment ends at the first of its events and the next scheduled change, each located
 //! exactly.
 
+use super::job::SimError;
 use super::mode::{VM, VP, VREL, ZS1};
 use super::sim::March;
+use super::strut::Cfg;
 use super::strut::Crossing;
-use super::{Cfg, Sim};
-use crate::step::SimError;
+use super::system::Sim;
 
 impl Sim {
     /// The law's demand (true: c_max) just after the current instant under the applied mode,

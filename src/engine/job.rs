@@ -1,65 +1,19 @@
-//! The step-road time job: one grid point's response to a road step, its metrics and time
-//! history. Every law runs on the exact piecewise-affine engine ([`exact`]); the fixed-step
-//! RK4 ([`rk4`]) is the tests' cross-check and the one fallback, and [`step_metrics`] the
-//! one dispatch between them.
+//! What the engine takes and gives: a time job ([`StepJob`]: layout, values, law, road,
+//! horizon, struts), its metrics ([`StepMetrics`]), a sampled history and why a point fails
+//! ([`SimError`]). The bottom floor of the engine: every other file reads it.
 
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, PhysicsError, Values};
 use crate::numerics::ModalError;
+use crate::road::RoadShape;
 
-pub mod exact;
-pub mod rk4;
-
-pub use exact::{
-    exact_metrics, step_response, PeriodMap, PeriodOutputs, PeriodRun, Segment, StepResponse,
-};
+/// The default RK4 step of the continuous laws, s (`[time] dt`; the exact path does not read
+/// it). The tests measure what it gives against the exact path (docs/laws.md).
+pub const DEFAULT_DT: f64 = 1e-4;
 
 /// The settling band: z_s has settled once it stays within this fraction of the step
 /// height around it.
 pub const SETTLING_BAND: f64 = 0.02;
-
-/// The road of a time job: its shape, with `StepJob::height` its height (the step's, the
-/// bump's, the sine's amplitude, or a profile's largest excursion from its start), m.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub enum RoadShape {
-    /// z_r = height for t > 0.
-    #[default]
-    Step,
-    /// z_r = height/2 (1 − cos(2π speed t / length)) for 0 ≤ t ≤ length/speed, then 0.
-    Bump { length: f64, speed: f64 },
-    /// z_r = height sin(2π frequency t) for t ≥ 0.
-    Sine { frequency: f64 },
-    /// z_r = height (z(x₀ + v t) − z(x₀)) / max |z − z(x₀)|, linear between samples, then
-    /// the last height (the plan takes the height as that scale: the file's own metres).
-    Profile(std::sync::Arc<crate::road::profile::ProfileRoad>),
-}
-
-impl RoadShape {
-    /// The road's level once its shape is over (where z_s settles), per unit height.
-    pub fn final_level(&self) -> f64 {
-        match self {
-            RoadShape::Step => 1.0,
-            RoadShape::Bump { .. } | RoadShape::Sine { .. } => 0.0,
-            RoadShape::Profile(p) => p.final_height() / p.scale(),
-        }
-    }
-
-    /// z_r(t) per unit height.
-    pub fn at(&self, t: f64) -> f64 {
-        match self {
-            RoadShape::Step => 1.0,
-            &RoadShape::Bump { length, speed } => {
-                if t <= length / speed {
-                    0.5 * (1.0 - (2.0 * std::f64::consts::PI * speed * t / length).cos())
-                } else {
-                    0.0
-                }
-            }
-            RoadShape::Sine { frequency } => (2.0 * std::f64::consts::PI * frequency * t).sin(),
-            RoadShape::Profile(p) => p.at(t) / p.scale(),
-        }
-    }
-}
 
 /// Which of the strut's nonlinear elements a time job has: end stops (`stop_gap`,
 /// `k_stop` in its values) and a tyre that can lift off.
@@ -174,49 +128,4 @@ pub enum SimError {
 #[derive(Clone, Debug, Default)]
 pub struct History {
     pub columns: Vec<(&'static str, Vec<f64>)>,
-}
-
-/// Where the exact engine has no form for a job (it answers [`SimError::Continuous`]: an
-/// acceleration-driven law whose damper does not act on the sprung mass, a custom network,
-/// whose field is then discontinuous), whether RK4 at the job's step may take it: on the step
-/// road without struts only. The one place that chooses the integrator, for the map's
-/// metrics ([`step_metrics`]) and for a history ([`step_history`]) alike.
-fn rk4_takes(job: &StepJob) -> Result<(), SimError> {
-    let refuse = |what: &str| -> SimError {
-        PhysicsError::Unsupported(format!(
-            "an acceleration-driven law whose damper does not act on the sprung mass has no exact form, and its RK4 fallback {what}"
-        ))
-        .into()
-    };
-    if job.struts.any() {
-        return Err(refuse("has no end stops or tyre lift-off"));
-    }
-    if job.road != RoadShape::Step {
-        return Err(refuse("takes the step road only"));
-    }
-    Ok(())
-}
-
-/// The metrics of a job: exact, or RK4 where [`rk4_takes`] says so.
-pub fn step_metrics(job: &StepJob) -> Result<StepMetrics, SimError> {
-    match crate::step::exact::exact_metrics(job) {
-        Err(SimError::Continuous(_)) => {
-            rk4_takes(job)?;
-            Ok(rk4::metrics(&rk4::integrate(job, job.dt)?))
-        }
-        r => r,
-    }
-}
-
-/// The time history of a job sampled every `dt` s: the exact solution, or RK4's samples
-/// (every `dt` rounded to its step) where [`rk4_takes`] says so.
-pub fn step_history(job: &StepJob, dt: f64) -> Result<History, SimError> {
-    match step_response(job) {
-        Ok(r) => Ok(r.history(dt)),
-        Err(SimError::Continuous(_)) => {
-            rk4_takes(job)?;
-            Ok(rk4::integrate(job, job.dt)?.history(dt))
-        }
-        Err(e) => Err(e),
-    }
 }

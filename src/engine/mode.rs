@@ -6,7 +6,7 @@ use std::cell::{OnceCell, RefCell};
 
 use faer::{c64, Mat};
 
-use super::{CLUSTER_TOLERANCE, EQUILIBRIUM_RESIDUAL};
+use super::guards::{CLUSTER_TOLERANCE, EQUILIBRIUM_RESIDUAL};
 use crate::numerics::dense::checked_solve;
 use crate::numerics::eigen::{eigenvalues, small_eigenvalues};
 use crate::numerics::taylor::{augmented, taylor_cell};
@@ -57,6 +57,11 @@ pub(super) fn slope_of(md: &Mode, f: usize) -> usize {
         .expect("every event factor has its slope functional")
 }
 
+/// The sliding modes by (held factor, the other factor that ends them), at mode index
+/// 2 + position.
+pub(super) const SLIDES: [(usize, usize); 5] =
+    [(ZS1, VREL), (VREL, ZS1), (VP, ZS1), (VM, ZS1), (ZS1, VM)];
+
 /// A scalar output `row · x^(order) (+ cst when order = 0)`.
 #[derive(Clone, Debug)]
 pub(super) struct FDef {
@@ -66,6 +71,16 @@ pub(super) struct FDef {
     pub(super) order: u32,
     /// The functional holding this one's time derivative, where it is an event factor.
     pub(super) slope: Option<usize>,
+}
+
+/// A functional `row · x^(order) (+ cst when order = 0)`.
+pub(super) fn fdef(row: &[f64], cst: f64, order: u32) -> FDef {
+    FDef {
+        row: row.into(),
+        cst,
+        order,
+        slope: None,
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

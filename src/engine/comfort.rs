@@ -4,9 +4,9 @@
 
 use std::collections::VecDeque;
 
+use super::guards::{sign, RETIRE_MARGIN};
 use super::mode::Mode;
 use super::segment::Seg;
-use super::{sign, RETIRE_MARGIN};
 use crate::numerics::roots::{hermite_range, refine_root};
 
 /// Gauss–Legendre nodes and weights on [0, 1], eight points (exact for degree 15).

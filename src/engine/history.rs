@@ -1,11 +1,11 @@
 //! Sampled time histories of an exact step response (`respmap simulate`).
 
+use super::job::History;
 use super::mode::{Kind, SA, TY};
+use super::run::StepResponse;
 use super::segment::Seg;
-use super::StepResponse;
 use crate::model::{NODE_S, NODE_U};
 use crate::numerics::dense::{dot, mat_vec};
-use crate::step::History;
 
 impl StepResponse {
     /// Samples the exact solution every `dt` seconds from 0 to the horizon (inclusive).

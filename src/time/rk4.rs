@@ -7,14 +7,13 @@
 //! settling exit by the same cubic, the RMS values by the trapezoid rule.
 
 use crate::control::{continuous_blend, Velocities};
+use crate::engine::{History, SimError, StepJob, StepMetrics};
 use crate::model::{Param, StateSpace, Terminal, NODE_S, NODE_U};
 use crate::numerics::dense::{dot, row_major, row_times};
 use crate::numerics::rk4::Rk4;
-use crate::step::{SimError, StepJob, StepMetrics};
 
-/// The default RK4 step, s (`[time] dt`). The tests measure what it gives against the exact
-/// path (docs/laws.md, where RK4 is still used).
-pub const DT: f64 = 1e-4;
+/// The default RK4 step, s (`[time] dt`): the engine's [`crate::engine::DEFAULT_DT`].
+pub const DT: f64 = crate::engine::DEFAULT_DT;
 
 /// One sample of the integration.
 #[derive(Clone, Copy, Debug, Default)]
@@ -42,13 +41,13 @@ pub struct Trajectory {
 impl Trajectory {
     /// The samples every `dt_out` (rounded to a whole number of steps, at least one) as the
     /// columns of `respmap simulate`.
-    pub fn history(&self, dt_out: f64) -> crate::step::History {
+    pub fn history(&self, dt_out: f64) -> History {
         let every = ((dt_out / self.dt).round() as usize).max(1);
         let picked: Vec<&Sample> = self.samples.iter().step_by(every).collect();
         let col = |f: &dyn Fn(&Sample) -> f64| picked.iter().map(|p| f(p)).collect::<Vec<f64>>();
         let h = self.height;
         let kt = self.kt;
-        crate::step::History {
+        History {
             columns: vec![
                 ("t", col(&|p| p.t)),
                 ("z_r", col(&|_| h)),
@@ -380,7 +379,7 @@ mod tests {
             law: Law::Add,
             sensor: Sensor::Suspension,
             height: 0.02,
-            road: crate::step::RoadShape::Step,
+            road: crate::road::RoadShape::Step,
             duration: 2.0,
             struts: Default::default(),
             comfort: false,
@@ -436,7 +435,7 @@ mod tests {
             law: Law::MixedShAdd,
             sensor: Sensor::Suspension,
             height: 0.02,
-            road: crate::step::RoadShape::Step,
+            road: crate::road::RoadShape::Step,
             duration: 2.0,
             struts: Default::default(),
             comfort: false,

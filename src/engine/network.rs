@@ -5,14 +5,16 @@
 
 use faer::Mat;
 
+use super::guards::{BLIND_TOLERANCE, UNSTABLE_GROWTH};
+use super::job::{SimError, StepJob};
+use super::phase::{Exo, Phase};
 use super::strut::strut_state;
-use super::{Cfg, Exo, Phase, BLIND_TOLERANCE, UNSTABLE_GROWTH};
+use super::strut::Cfg;
+use crate::comfort::{WkStates, WK_STATES};
 use crate::control::Law;
 use crate::model::{Param, PhysicsError, PointModel, StateSpace, StrutState, NODE_S, NODE_U};
 use crate::numerics::dense::{checked_solve, dot, row_major, row_times};
 use crate::numerics::eigen::eigenvalues;
-use crate::road::{WkStates, WK_STATES};
-use crate::step::{SimError, StepJob};
 
 /// The network of one phase and strut region: its damper values (an asymmetric damper's
 /// times rebound_ratio while it extends), the region's stops and tyre, and the phase's
@@ -42,7 +44,7 @@ pub(super) fn phase_model(
         }
     }
     if job.comfort {
-        let wk = crate::road::Wk::new().states();
+        let wk = crate::comfort::Wk::new().states();
         for ss in &mut pm.modes {
             *ss = with_comfort(ss, &wk);
         }
@@ -171,7 +173,7 @@ pub(super) fn with_exosystem(ss: &StateSpace, w: [[f64; 2]; 2]) -> StateSpace {
 }
 
 /// One mode's state space with the Wk filter's states appended, driven by the body's
-/// position `z_s = pos_s · x + pos_u,s z_r` ([`crate::road::WkStates`]). Nothing reads them
+/// position `z_s = pos_s · x + pos_u,s z_r` ([`crate::comfort::WkStates`]). Nothing reads them
 /// back: the block is lower triangular, so the modes' spectra gain the filter's poles and
 /// the masses move as before.
 pub(super) fn with_comfort(ss: &StateSpace, wk: &WkStates) -> StateSpace {

@@ -1,18 +1,19 @@
 //! The engine's march: the law's choice of mode at each switch (with Filippov sliding where
 //! neither fixed mode is consistent) and the loop over segments to the horizon.
 
+use super::guards::{
+    sign, Signs, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE, SIGN_ROUNDING,
+    SIGN_TOLERANCE, TINY_SEGMENT,
+};
+use super::job::{SimError, StepMetrics};
 use super::law::Piece;
 use super::mode::*;
 use super::segment::Seg;
 use super::strut::Crossing;
+use super::system::Sim;
 use super::tracker::Tracker;
-use super::{
-    sign, Segment, Signs, Sim, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE,
-    SIGN_ROUNDING, SIGN_TOLERANCE, TINY_SEGMENT,
-};
 use crate::control::Law;
 use crate::numerics::dot;
-use crate::step::{SimError, StepMetrics};
 
 impl Sim {
     /// Sign of functional `fi` just after the current instant under mode `m` (value, or the
@@ -361,7 +362,7 @@ impl Sim {
         m: &mut March,
         t_stop: f64,
         sim: usize,
-    ) -> Result<Option<super::Cfg>, SimError> {
+    ) -> Result<Option<super::strut::Cfg>, SimError> {
         loop {
             let mode = m.mode;
             let hit = self.run_segment(m, t_stop, sim)?;
@@ -419,6 +420,20 @@ impl Sim {
             m.mode = next;
         }
     }
+}
+
+/// One piece of the solution, kept for time histories.
+#[derive(Clone, Debug)]
+pub struct Segment {
+    pub t0: f64,
+    pub len: f64,
+    pub(super) mode: usize,
+    /// The engine that ran it (its road phase and strut region), an index of
+    /// `StepResponse::sims`.
+    pub(super) sim: usize,
+    pub(super) x0: Vec<f64>,
+    /// The event functionals that ended it (none at a phase's end).
+    pub(super) ended: Vec<usize>,
 }
 
 /// The state of a march across segments and phases: time, state, mode, the factors zero at

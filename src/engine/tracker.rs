@@ -4,12 +4,12 @@
 use faer::c64;
 
 use super::comfort::{aw_peak_between, dose_over, Mtvv};
+use super::guards::{sign, RETIRE_MARGIN};
+use super::job::{StepMetrics, SETTLING_BAND};
 use super::mode::*;
 use super::segment::Seg;
-use super::{sign, RETIRE_MARGIN};
 use crate::numerics::modal::{cexp, int_exp, int_tau_exp};
 use crate::numerics::roots::{hermite_guess, hermite_range, refine_root, refine_root_from};
-use crate::step::{StepMetrics, SETTLING_BAND};
 
 /// Which metrics a segment still has to watch.
 #[derive(Clone, Copy, Debug, PartialEq)]
