@@ -39,6 +39,153 @@ fn terminal_row(pos: &Mat<f64>, nx: usize, from: Terminal, to: Terminal) -> Vec<
     r(from).iter().zip(r(to)).map(|(a, b)| a - b).collect()
 }
 
+/// What a (phase, region) tracks before its modes are built: the functionals, the events,
+/// the law as it applies here and the rows of the network the march reads.
+struct Tracked {
+    nx: usize,
+    zr_row: Vec<f64>,
+    pos: Mat<f64>,
+    pos_u: Vec<f64>,
+    fdefs: Vec<FDef>,
+    events: Vec<usize>,
+    law: Law,
+    pwl: Option<PwlLaw>,
+    strut_fns: super::strut::StrutFns,
+    strut_events: Vec<usize>,
+    aw: Option<usize>,
+    loose: Option<(Vec<f64>, f64)>,
+    dead_band: f64,
+}
+
+/// The tracked functionals of a (phase, region) on its network `pm` (damper values
+/// `dampers`; `blind`: the masses do not see the damper): z_s, travel, tyre force, the
+/// law's switching factors, the strut's planes and, with comfort, a_w.
+fn tracked(
+    job: &StepJob,
+    phase: &Phase,
+    cfg: Cfg,
+    (pm, dampers, blind): (&PointModel, &[f64], bool),
+    load: f64,
+) -> Result<Tracked, SimError> {
+    let v = &job.values;
+    let h = phase.h;
+    let nx = pm.modes[0].a.nrows();
+    // z_r = h + zr_row · x: the exosystem's w₁ where the road moves.
+    let mut zr_row = vec![0.0; nx];
+    if phase.exo.states() > 0 {
+        zr_row[nx - 2] = 1.0;
+    }
+    let pos = pm.modes[0].pos.clone();
+    let pos_u = pm.modes[0].pos_u.clone();
+    let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
+    let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+    let zs = prow(NODE_S);
+    let zu = prow(NODE_U);
+    let tyre = job.layout.tyre_stiffness(v);
+    let travel = diff(&zs, &zu);
+    // The switching velocity: the rate of a position row, or, where a terminal is a
+    // loose node (no position), a velocity row of the state (order 0, with its road
+    // term) — the same in every mode, or the point cannot switch on it.
+    // The controlled damper's stroke rate as a velocity row, where a terminal is loose.
+    let loose = job
+        .layout
+        .controlled_damper()
+        .and_then(|e| pm.modes[0].loose_stroke(e));
+    let stroke = |e: &crate::model::Element| -> Result<Rate, SimError> {
+        let Some((row, u)) = loose.clone() else {
+            return Ok(Rate::Of(terminal_row(&pos, nx, e.from, e.to)));
+        };
+        let same = pm
+            .modes
+            .iter()
+            .all(|m| m.relative_velocity(e.from, e.to) == (row.clone(), u));
+        if !same {
+            return Err(PhysicsError::Unsupported(
+                "the damper's stroke rate depends on the damper value here (a loose node without inertance); it cannot be switched on".into(),
+            )
+            .into());
+        }
+        Ok(Rate::Row(row, u * h))
+    };
+    let vrel = match (job.sensor, job.layout.controlled_damper()) {
+        (Sensor::Damper, Some(e)) if job.law != Law::Passive => stroke(e)?,
+        _ => Rate::Of(travel.clone()),
+    };
+    let kt_zu: Vec<f64> = zu
+        .iter()
+        .zip(&zr_row)
+        .map(|(x, r)| (x - r) * tyre)
+        .collect();
+    let travel_c = (pos_u[NODE_S] - pos_u[NODE_U]) * h;
+    let tyre_c = tyre * (pos_u[NODE_U] * h - h);
+    let mut fdefs = base_functionals(
+        (&zs, pos_u[NODE_S] * h),
+        (&travel, travel_c),
+        (&kt_zu, tyre_c),
+        &vrel,
+    );
+    let dead_band = match job.law {
+        Law::OnOff => v[Param::DeadBand.index()],
+        _ => 0.0,
+    };
+    if dead_band > 0.0 {
+        dead_band_functionals(&vrel, pm, dead_band, &mut fdefs)?;
+    }
+    link_slopes(&mut fdefs, &ON_OFF_SLOPES);
+    if cfg.air {
+        airborne_tyre(&mut fdefs, load);
+    }
+    let (law, pwl) = law_table(job, pm, dampers, blind, h);
+    let mut events = match (law, &pwl) {
+        (Law::Passive, None) => vec![],
+        (_, Some(t)) => {
+            let e = job.layout.controlled_damper().ok_or_else(|| {
+                PhysicsError::Unsupported("the law needs a damper of value c".into())
+            })?;
+            let vd = match stroke(e)? {
+                Rate::Of(disp) => velocity_row(pm, &disp, 0.0, h)?,
+                Rate::Row(row, cst) => (row, cst),
+            };
+            pwl_functionals(t, pm, &vd, (dampers[0], dampers[1]), h, &mut fdefs)?
+        }
+        _ if dead_band > 0.0 => vec![ZS1, VP, VM],
+        _ => vec![ZS1, VREL],
+    };
+    // The asymmetric damper's plane: its own stroke rate (as each mode has it: on a
+    // node without inertia its sign does not depend on the damper's value).
+    let stroke_rate = match job.layout.controlled_damper() {
+        Some(e) if job.asymmetric() && !blind => Some(rate_functionals(&stroke(e)?)),
+        _ => None,
+    };
+    let (strut_fns, strut_events) = strut_functionals(
+        job,
+        law == Law::OnOff,
+        (&travel, travel_c),
+        (&kt_zu, tyre_c - load),
+        stroke_rate,
+        &mut fdefs,
+    );
+    events.extend(&strut_events);
+    let aw = job
+        .comfort
+        .then(|| comfort_functionals(nx - phase.exo.states(), law == Law::OnOff, &mut fdefs));
+    Ok(Tracked {
+        nx,
+        zr_row,
+        pos,
+        pos_u,
+        fdefs,
+        events,
+        law,
+        pwl,
+        strut_fns,
+        strut_events,
+        aw,
+        loose,
+        dead_band,
+    })
+}
+
 impl Sim {
     #[cfg(test)]
     pub(super) fn new(job: &StepJob, phase: &Phase, cfg: Cfg) -> Result<Sim, SimError> {
@@ -57,107 +204,21 @@ impl Sim {
         let h = phase.h;
         let load = job.layout.static_load(v);
         let (pm, dampers, blind) = phase_model(job, phase, cfg, load)?;
-        let nx = pm.modes[0].a.nrows();
-        // z_r = h + zr_row · x: the exosystem's w₁ where the road moves.
-        let mut zr_row = vec![0.0; nx];
-        if phase.exo.states() > 0 {
-            zr_row[nx - 2] = 1.0;
-        }
-        let pos = pm.modes[0].pos.clone();
-        let pos_u = pm.modes[0].pos_u.clone();
-        let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
-        let diff =
-            |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
-        let zs = prow(NODE_S);
-        let zu = prow(NODE_U);
-        let tyre = job.layout.tyre_stiffness(v);
-        let travel = diff(&zs, &zu);
-        // The switching velocity: the rate of a position row, or, where a terminal is a
-        // loose node (no position), a velocity row of the state (order 0, with its road
-        // term) — the same in every mode, or the point cannot switch on it.
-        // The controlled damper's stroke rate as a velocity row, where a terminal is loose.
-        let loose = job
-            .layout
-            .controlled_damper()
-            .and_then(|e| pm.modes[0].loose_stroke(e));
-        let stroke = |e: &crate::model::Element| -> Result<Rate, SimError> {
-            let Some((row, u)) = loose.clone() else {
-                return Ok(Rate::Of(terminal_row(&pos, nx, e.from, e.to)));
-            };
-            let same = pm
-                .modes
-                .iter()
-                .all(|m| m.relative_velocity(e.from, e.to) == (row.clone(), u));
-            if !same {
-                return Err(PhysicsError::Unsupported(
-                    "the damper's stroke rate depends on the damper value here (a loose node without inertance); it cannot be switched on".into(),
-                )
-                .into());
-            }
-            Ok(Rate::Row(row, u * h))
-        };
-        let vrel = match (job.sensor, job.layout.controlled_damper()) {
-            (Sensor::Damper, Some(e)) if job.law != Law::Passive => stroke(e)?,
-            _ => Rate::Of(travel.clone()),
-        };
-        let kt_zu: Vec<f64> = zu
-            .iter()
-            .zip(&zr_row)
-            .map(|(x, r)| (x - r) * tyre)
-            .collect();
-        let travel_c = (pos_u[NODE_S] - pos_u[NODE_U]) * h;
-        let tyre_c = tyre * (pos_u[NODE_U] * h - h);
-        let mut fdefs = base_functionals(
-            (&zs, pos_u[NODE_S] * h),
-            (&travel, travel_c),
-            (&kt_zu, tyre_c),
-            &vrel,
-        );
-        let dead_band = match job.law {
-            Law::OnOff => v[Param::DeadBand.index()],
-            _ => 0.0,
-        };
-        if dead_band > 0.0 {
-            dead_band_functionals(&vrel, &pm, dead_band, &mut fdefs)?;
-        }
-        link_slopes(&mut fdefs, &ON_OFF_SLOPES);
-        if cfg.air {
-            airborne_tyre(&mut fdefs, load);
-        }
-        let (law, pwl) = law_table(job, &pm, &dampers, blind, h);
-        let mut events = match (law, &pwl) {
-            (Law::Passive, None) => vec![],
-            (_, Some(t)) => {
-                let e = job.layout.controlled_damper().ok_or_else(|| {
-                    PhysicsError::Unsupported("the law needs a damper of value c".into())
-                })?;
-                let vd = match stroke(e)? {
-                    Rate::Of(disp) => velocity_row(&pm, &disp, 0.0, h)?,
-                    Rate::Row(row, cst) => (row, cst),
-                };
-                pwl_functionals(t, &pm, &vd, (dampers[0], dampers[1]), h, &mut fdefs)?
-            }
-            _ if dead_band > 0.0 => vec![ZS1, VP, VM],
-            _ => vec![ZS1, VREL],
-        };
-        // The asymmetric damper's plane: its own stroke rate (as each mode has it: on a
-        // node without inertia its sign does not depend on the damper's value).
-        let stroke_rate = match job.layout.controlled_damper() {
-            Some(e) if job.asymmetric() && !blind => Some(rate_functionals(&stroke(e)?)),
-            _ => None,
-        };
-        let (strut_fns, strut_events) = strut_functionals(
-            job,
-            law == Law::OnOff,
-            (&travel, travel_c),
-            (&kt_zu, tyre_c - load),
-            stroke_rate,
-            &mut fdefs,
-        );
-        events.extend(&strut_events);
-        let aw = job
-            .comfort
-            .then(|| comfort_functionals(nx - phase.exo.states(), law == Law::OnOff, &mut fdefs));
+        let Tracked {
+            nx,
+            zr_row,
+            pos,
+            pos_u,
+            fdefs,
+            events,
+            law,
+            pwl,
+            strut_fns,
+            strut_events,
+            aw,
+            loose,
+            dead_band,
+        } = tracked(job, phase, cfg, (&pm, &dampers, blind), load)?;
         let rest = match phase.exo {
             Exo::Ramp => Rest::Moving,
             _ if cfg.air => Rest::Free,

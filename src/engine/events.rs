@@ -221,26 +221,14 @@ impl Seg {
                 }
             }
             if let Some(r) = probe.decay().filter(|_| stable) {
-                if act.any() {
-                    let now = tr.retire(self, md, r, act);
-                    if now != act {
-                        act = now;
-                        act.mark(md, &mut need, tr.aw);
-                    }
-                }
-                let mut free = tr.allowance(self, r, act, &va, zs_monotone);
-                for (k, &f) in md.events.iter().enumerate() {
-                    free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
-                        0.0
-                    } else {
-                        let toward = -labels[k] * va[slope_of(md, f)];
-                        free.min(self.reach(f, r, va[f].abs(), toward))
-                    };
-                }
-                if stable && STRIDE_SAFETY * free >= 2.0 * delta {
-                    // Whole probe steps, so the march stays a product of step factors.
-                    step = (STRIDE_SAFETY * free / delta).floor().min(MAX_STRIDE_STEPS) * delta;
-                }
+                step = self.stride(
+                    md,
+                    tr,
+                    r,
+                    (&mut act, &mut need),
+                    (&va, &labels),
+                    (zs_monotone, delta),
+                );
             }
             // Nothing left to watch and nothing to cross: the rest of the segment at once.
             if !act.any() && md.events.is_empty() && stable {
@@ -260,27 +248,9 @@ impl Seg {
                 probe.steps((step / delta).round() as u32);
             }
             probe.values(self, md, &need, &mut vb);
-            let mut hit_tau = f64::INFINITY;
-            let mut hits: Vec<usize> = vec![];
-            for (k, &f) in md.events.iter().enumerate() {
-                if labels[k] == 0.0 {
-                    labels[k] = sign(vb[f]);
-                    continue;
-                }
-                let at_zero = tau_a == 0.0 && zero.contains(&f);
-                let (ends, vals) = ((tau_a, tau_b), (&va[..], &vb[..]));
-                let found =
-                    self.event_root(md, f, labels[k], ends, vals, ra.as_deref(), at_zero, t0);
-                let Some(r) = found else {
-                    continue;
-                };
-                if r < hit_tau - SIMULTANEOUS {
-                    hit_tau = r;
-                    hits = vec![f];
-                } else if (r - hit_tau).abs() <= SIMULTANEOUS {
-                    hits.push(f);
-                }
-            }
+            let (ends, vals) = ((tau_a, tau_b), (&va[..], &vb[..]));
+            let (hit_tau, hits) =
+                self.first_events(md, &mut labels, ends, vals, ra.as_deref(), (zero, t0));
             if !hits.is_empty() {
                 probe.jump(md, hit_tau);
                 probe.values(self, md, &need, &mut vb);
@@ -296,5 +266,79 @@ impl Seg {
             std::mem::swap(&mut va, &mut vb);
             tau_a = tau_b;
         }
+    }
+
+    /// The probe step from τa, where the modes only decay (factors `r`): the metrics that can
+    /// no longer beat their running values retired (`act`, and the functionals they `need`),
+    /// then whole probe steps over what the rate bounds prove uneventful for the metrics and
+    /// the event factors (of signs `labels`, values `va`); one probe step where they prove
+    /// too little.
+    fn stride(
+        &self,
+        md: &Mode,
+        tr: &mut Tracker,
+        r: &[f64],
+        (act, need): (&mut Active, &mut [bool]),
+        (va, labels): (&[f64], &[f64]),
+        (zs_monotone, delta): (bool, f64),
+    ) -> f64 {
+        if act.any() {
+            let now = tr.retire(self, md, r, *act);
+            if now != *act {
+                *act = now;
+                act.mark(md, need, tr.aw);
+            }
+        }
+        let mut free = tr.allowance(self, r, *act, va, zs_monotone);
+        for (k, &f) in md.events.iter().enumerate() {
+            free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
+                0.0
+            } else {
+                let toward = -labels[k] * va[slope_of(md, f)];
+                free.min(self.reach(f, r, va[f].abs(), toward))
+            };
+        }
+        if STRIDE_SAFETY * free >= 2.0 * delta {
+            // Whole probe steps, so the march stays a product of step factors.
+            (STRIDE_SAFETY * free / delta).floor().min(MAX_STRIDE_STEPS) * delta
+        } else {
+            delta
+        }
+    }
+
+    /// The event factors that reach zero first on [τa, τb] (values `va`, `vb` at the ends),
+    /// those within [`SIMULTANEOUS`] of it together, and where (∞ and none if none does); a
+    /// factor without a sign yet (`labels` 0) takes its sign at τb. `zero`: the factors zero
+    /// at the segment's start t0.
+    fn first_events(
+        &self,
+        md: &Mode,
+        labels: &mut [f64],
+        (tau_a, tau_b): (f64, f64),
+        (va, vb): (&[f64], &[f64]),
+        ra: Option<&[f64]>,
+        (zero, t0): (&[usize], f64),
+    ) -> (f64, Vec<usize>) {
+        let mut hit_tau = f64::INFINITY;
+        let mut hits: Vec<usize> = vec![];
+        for (k, &f) in md.events.iter().enumerate() {
+            if labels[k] == 0.0 {
+                labels[k] = sign(vb[f]);
+                continue;
+            }
+            let at_zero = tau_a == 0.0 && zero.contains(&f);
+            let found =
+                self.event_root(md, f, labels[k], (tau_a, tau_b), (va, vb), ra, at_zero, t0);
+            let Some(r) = found else {
+                continue;
+            };
+            if r < hit_tau - SIMULTANEOUS {
+                hit_tau = r;
+                hits = vec![f];
+            } else if (r - hit_tau).abs() <= SIMULTANEOUS {
+                hits.push(f);
+            }
+        }
+        (hit_tau, hits)
     }
 }

@@ -2,10 +2,10 @@
 
 use super::mode::{Kind, VM, VP};
 use super::phase::phase;
+use super::segment::Seg;
 use super::sim::March;
 use super::system::Sim;
 use super::tracker::Tracker;
-use super::segment::Seg;
 use super::*;
 use crate::control::{Law, Sensor};
 use crate::model::{Layout, Param};

@@ -281,6 +281,41 @@ impl StateSpace {
             }
         }
 
+        let (pos, pos_u, vel, vel_u) =
+            StateSpace::output_rows(red, n, (&qa_q, &qa_u), (&vd_x, &vd_u));
+
+        let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
+            && g.iter().all(|x| x.is_finite());
+        if !finite {
+            return Err(PhysicsError::NonFinite("state matrix"));
+        }
+        let has_pos = (0..n).map(|i| red.has_position(i)).collect();
+        Ok(StateSpace {
+            a,
+            g,
+            pos,
+            pos_u,
+            vel,
+            vel_u,
+            has_pos,
+        })
+    }
+
+    /// Every node's position and velocity rows over the state (and their road terms), from
+    /// the condensation `q_A = qa_q q_R + qa_u u` of the algebraic nodes and the damped
+    /// nodes' velocities `v_D = vd_x x + vd_u u` of [`StateSpace::reduce_general`].
+    fn output_rows(
+        red: &Reduction,
+        n: usize,
+        (qa_q, qa_u): (&Dense, &Dense),
+        (vd_x, vd_u): (&Dense, &Dense),
+    ) -> (Mat<f64>, Vec<f64>, Mat<f64>, Vec<f64>) {
+        let (ii, dd, aa) = (&red.inertial, &red.damped, &red.algebraic);
+        let nx = red.state_len();
+        let rr: Vec<usize> = ii.iter().chain(dd.iter()).copied().collect();
+        let nr = rr.len();
+        let state_of_r = |k: usize| red.position_state(k);
+        let vel_state: Vec<usize> = (0..ii.len()).map(|k| red.velocity_state(k)).collect();
         // Output rows for every node's position.
         let mut pos = Mat::<f64>::zeros(n, nx);
         let mut pos_u = vec![0.0; n];
@@ -320,22 +355,7 @@ impl StateSpace {
                 vel_u[node] += w * vel_u[src];
             }
         }
-
-        let finite = a.col_iter().all(|c| c.iter().all(|x| x.is_finite()))
-            && g.iter().all(|x| x.is_finite());
-        if !finite {
-            return Err(PhysicsError::NonFinite("state matrix"));
-        }
-        let has_pos = (0..n).map(|i| red.has_position(i)).collect();
-        Ok(StateSpace {
-            a,
-            g,
-            pos,
-            pos_u,
-            vel,
-            vel_u,
-            has_pos,
-        })
+        (pos, pos_u, vel, vel_u)
     }
 
     /// [`StateSpace::reduce`] where every node has inertance (no damped or algebraic

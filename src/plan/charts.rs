@@ -89,13 +89,8 @@ impl Table<'_> {
     }
 }
 
-/// A `kind = "map"` table: the map, its axes (swept ones), the metric, the best mark.
-fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
-    t.unused(&[
-        ("output", t.c.output.is_some()),
-        ("points", t.c.points.is_some()),
-        ("runs", !t.c.runs.is_empty()),
-    ])?;
+/// The map a `kind = "map"` table draws: its `map`, or the spec's one map.
+fn chart_map(t: &Table, plan: &Plan) -> Result<String> {
     let maps: Vec<&str> = [
         ("time", plan.time || plan.random_time.is_some()),
         ("frequency", plan.frequency.is_some()),
@@ -105,7 +100,7 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
     .filter(|m| m.1)
     .map(|m| m.0)
     .collect();
-    let map = match &t.c.map {
+    Ok(match &t.c.map {
         Some(m) if maps.contains(&m.as_str()) => m.clone(),
         Some(m) => {
             return Err(key_err(
@@ -126,7 +121,65 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
                 ),
             ))
         }
-    };
+    })
+}
+
+/// A map table's `where`: each key a swept axis other than the chart's own (`x`, `y`), each
+/// value one of its axis' grid values, as `--where` would take it.
+fn check_wheres(t: &Table, plan: &Plan, (x, y): (&str, &str)) -> Result<()> {
+    for key in t.c.wheres.keys() {
+        let swept = plan.axes.iter().any(|a| a.key == *key);
+        if !swept || *key == x || *key == y {
+            let others: Vec<&str> = plan
+                .axes
+                .iter()
+                .map(|a| a.key.as_str())
+                .filter(|k| *k != x && *k != y)
+                .collect();
+            let why = if swept {
+                "is an axis of the chart itself".to_string()
+            } else {
+                "is not swept".to_string()
+            };
+            return Err(key_err(
+                &format!("{}.{key}", t.key("where")),
+                format!(
+                    "{key} {why}; where fixes the other swept axes: {}",
+                    if others.is_empty() {
+                        "there are none".to_string()
+                    } else {
+                        others.join(", ")
+                    }
+                ),
+            ));
+        }
+    }
+    // Each fixed value must name one of its axis' grid values, as `--where` would.
+    for (key, v) in &t.c.wheres {
+        let axis = plan
+            .axes
+            .iter()
+            .find(|a| a.key == *key)
+            .expect("checked to be swept above");
+        let cells = axis_cells(axis);
+        crate::report::map_file::resolve(
+            &format!("{}.{key}", t.key("where")),
+            key,
+            &toml_text(v),
+            &cells,
+        )?;
+    }
+    Ok(())
+}
+
+/// A `kind = "map"` table: the map, its axes (swept ones), the metric, the best mark.
+fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
+    t.unused(&[
+        ("output", t.c.output.is_some()),
+        ("points", t.c.points.is_some()),
+        ("runs", !t.c.runs.is_empty()),
+    ])?;
+    let map = chart_map(t, plan)?;
     let (x, y, z) = (
         t.need("x", &t.c.x)?,
         t.need("y", &t.c.y)?,
@@ -187,48 +240,7 @@ fn map_chart(t: &Table, plan: &Plan) -> Result<(ChartKind, String)> {
             ));
         }
     }
-    for key in t.c.wheres.keys() {
-        let swept = plan.axes.iter().any(|a| a.key == *key);
-        if !swept || *key == x || *key == y {
-            let others: Vec<&str> = plan
-                .axes
-                .iter()
-                .map(|a| a.key.as_str())
-                .filter(|k| *k != x && *k != y)
-                .collect();
-            let why = if swept {
-                "is an axis of the chart itself".to_string()
-            } else {
-                "is not swept".to_string()
-            };
-            return Err(key_err(
-                &format!("{}.{key}", t.key("where")),
-                format!(
-                    "{key} {why}; where fixes the other swept axes: {}",
-                    if others.is_empty() {
-                        "there are none".to_string()
-                    } else {
-                        others.join(", ")
-                    }
-                ),
-            ));
-        }
-    }
-    // Each fixed value must name one of its axis' grid values, as `--where` would.
-    for (key, v) in &t.c.wheres {
-        let axis = plan
-            .axes
-            .iter()
-            .find(|a| a.key == *key)
-            .expect("checked to be swept above");
-        let cells = axis_cells(axis);
-        crate::report::map_file::resolve(
-            &format!("{}.{key}", t.key("where")),
-            key,
-            &toml_text(v),
-            &cells,
-        )?;
-    }
+    check_wheres(t, plan, (&x, &y))?;
     let best = match t.c.best.as_deref().unwrap_or("min") {
         "min" => Some(false),
         "max" => Some(true),

@@ -215,76 +215,7 @@ pub(super) fn axes(
                 ),
                 "list",
             ),
-            other => {
-                let own_slot = own.iter().position(|o| o.name == other);
-                let p = match own_slot {
-                    Some(_) => Param::C,
-                    None => Param::from_name(other).ok_or_else(|| {
-                        let names = Param::ALL.map(|p| p.name());
-                        let known = names
-                            .iter()
-                            .copied()
-                            .chain(own.iter().map(|o| o.name.as_str()))
-                            .chain(["layout", "law", "sensor"]);
-                        let hint = crate::error::did_you_mean(other, known)
-                            .map(|m| format!("did you mean {m}? "))
-                            .unwrap_or_default();
-                        key_err(
-                            &key,
-                            format!(
-                                "unknown sweep key; {hint}expected a model parameter ({}), an own parameter of [model.params], or layout, law, sensor",
-                                names.join(", ")
-                            ),
-                        )
-                    })?,
-                };
-                let (vals, spacing) = match v {
-                    toml::Value::Table(t) => expand_range(&key, t, max_points)?,
-                    toml::Value::Array(a) => {
-                        if a.is_empty() {
-                            return Err(key_err(
-                                &key,
-                                "the list is empty; give at least one value",
-                            ));
-                        }
-                        (
-                            a.iter()
-                                .map(|x| match x {
-                                    // A switch's list may name its states.
-                                    toml::Value::Boolean(b) if p.quantity() == Quantity::Switch => {
-                                        Ok(f64::from(u8::from(*b)))
-                                    }
-                                    x => number(&key, x),
-                                })
-                                .collect::<Result<Vec<_>>>()?,
-                            "list",
-                        )
-                    }
-                    _ => {
-                        return Err(key_err(
-                            &key,
-                            "expected { start, stop, steps[, spacing] } or a list of values",
-                        ))
-                    }
-                };
-                match own_slot {
-                    Some(k) => {
-                        for x in &vals {
-                            check_quantity(&key, own[k].quantity, *x)?;
-                        }
-                        (
-                            AxisValues::Own(crate::model::OWN_BASE + k, own[k].quantity, vals),
-                            spacing,
-                        )
-                    }
-                    None => {
-                        for x in &vals {
-                            check_value(&key, p, *x)?;
-                        }
-                        (AxisValues::Param(p, vals), spacing)
-                    }
-                }
-            }
+            other => numeric_axis(&key, other, v, own, max_points)?,
         };
         axes.push(Axis {
             key: name.clone(),
@@ -293,4 +224,80 @@ pub(super) fn axes(
         });
     }
     Ok(axes)
+}
+
+/// A numeric axis of `[sweep]` (key `key`): a model parameter or an own parameter of
+/// `[model.params]`, as a range or a list, every value checked against its quantity.
+fn numeric_axis(
+    key: &str,
+    other: &str,
+    v: &toml::Value,
+    own: &[OwnParam],
+    max_points: u64,
+) -> Result<(AxisValues, &'static str)> {
+    let own_slot = own.iter().position(|o| o.name == other);
+    let p = match own_slot {
+        Some(_) => Param::C,
+        None => Param::from_name(other).ok_or_else(|| {
+            let names = Param::ALL.map(|p| p.name());
+            let known = names
+                .iter()
+                .copied()
+                .chain(own.iter().map(|o| o.name.as_str()))
+                .chain(["layout", "law", "sensor"]);
+            let hint = crate::error::did_you_mean(other, known)
+                .map(|m| format!("did you mean {m}? "))
+                .unwrap_or_default();
+            key_err(
+                key,
+                format!(
+                    "unknown sweep key; {hint}expected a model parameter ({}), an own parameter of [model.params], or layout, law, sensor",
+                    names.join(", ")
+                ),
+            )
+        })?,
+    };
+    let (vals, spacing) = match v {
+        toml::Value::Table(t) => expand_range(key, t, max_points)?,
+        toml::Value::Array(a) => {
+            if a.is_empty() {
+                return Err(key_err(key, "the list is empty; give at least one value"));
+            }
+            (
+                a.iter()
+                    .map(|x| match x {
+                        // A switch's list may name its states.
+                        toml::Value::Boolean(b) if p.quantity() == Quantity::Switch => {
+                            Ok(f64::from(u8::from(*b)))
+                        }
+                        x => number(key, x),
+                    })
+                    .collect::<Result<Vec<_>>>()?,
+                "list",
+            )
+        }
+        _ => {
+            return Err(key_err(
+                key,
+                "expected { start, stop, steps[, spacing] } or a list of values",
+            ))
+        }
+    };
+    match own_slot {
+        Some(k) => {
+            for x in &vals {
+                check_quantity(key, own[k].quantity, *x)?;
+            }
+            Ok((
+                AxisValues::Own(crate::model::OWN_BASE + k, own[k].quantity, vals),
+                spacing,
+            ))
+        }
+        None => {
+            for x in &vals {
+                check_value(key, p, *x)?;
+            }
+            Ok((AxisValues::Param(p, vals), spacing))
+        }
+    }
 }

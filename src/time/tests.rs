@@ -41,6 +41,9 @@ fn rk4_meets_the_exact_path_on_the_series_inerter() {
         ("travel_peak", rk.travel_peak, exact.travel_peak),
         ("tyre_force_rms", rk.tyre_force_rms, exact.tyre_force_rms),
     ] {
-        assert!((x - y).abs() <= 1e-8 * y.abs(), "{name}: RK4 {x} against exact {y}");
+        assert!(
+            (x - y).abs() <= 1e-8 * y.abs(),
+            "{name}: RK4 {x} against exact {y}"
+        );
     }
 }
