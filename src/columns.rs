@@ -42,34 +42,92 @@ impl JobKind {
     }
 }
 
-/// The step-road time job's metrics (`time.parquet`), in column order.
-pub const STEP_METRICS: [&str; 10] = [
-    "zs_peak",
-    "zs_peak_time",
-    "zs_overshoot",
-    "settling_time",
-    "acc_peak",
-    "acc_rms",
-    "travel_peak",
-    "travel_rms",
-    "tyre_force_peak",
-    "tyre_force_rms",
+/// How a metric column is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stored {
+    /// A float64 column.
+    Real,
+    /// An int64 column (a count).
+    Count,
+}
+
+/// Which of a time job's rows carry a metric: every ok row, or only those of a job with the
+/// element or filter it measures (null elsewhere).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Carried {
+    Always,
+    /// Jobs with end stops.
+    Stops,
+    /// Jobs whose tyre can lift off.
+    LiftOff,
+    /// Jobs with `[time] comfort = true`.
+    Comfort,
+}
+
+/// One metric column of the time job's map: the one table that the rows, the units, the
+/// finiteness check of an ok row (every value it carries is finite) and the charts read.
+/// docs/outputs.md defines each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Metric {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub stored: Stored,
+    pub carried: Carried,
+}
+
+const fn metric(
+    name: &'static str,
+    unit: &'static str,
+    stored: Stored,
+    carried: Carried,
+) -> Metric {
+    Metric {
+        name,
+        unit,
+        stored,
+        carried,
+    }
+}
+
+use Carried::{Always, Comfort, LiftOff, Stops};
+use Stored::{Count, Real};
+
+/// The deterministic time job's metrics (`time.parquet`), in column order: the response's,
+/// the event counts, the strut's, then the ISO 2631-1 comfort metrics.
+pub const TIME_METRICS: [Metric; 20] = [
+    metric("zs_peak", "m", Real, Always),
+    metric("zs_peak_time", "s", Real, Always),
+    metric("zs_overshoot", "1", Real, Always),
+    metric("settling_time", "s", Real, Always),
+    metric("acc_peak", "m/s²", Real, Always),
+    metric("acc_rms", "m/s²", Real, Always),
+    metric("travel_peak", "m", Real, Always),
+    metric("travel_rms", "m", Real, Always),
+    metric("tyre_force_peak", "N", Real, Always),
+    metric("tyre_force_rms", "N", Real, Always),
+    metric("switches", "count", Count, Always),
+    metric("sliding", "count", Count, Always),
+    metric("stop_hits", "count", Count, Stops),
+    metric("stop_force_peak", "N", Real, Stops),
+    metric("contact_loss_time", "s", Real, LiftOff),
+    metric("lift_offs", "count", Count, LiftOff),
+    metric("acc_wk_rms", "m/s²", Real, Comfort),
+    metric("vdv", "m/s^1.75", Real, Comfort),
+    metric("mtvv", "m/s²", Real, Comfort),
+    metric("crest_factor", "1", Real, Comfort),
 ];
 
-/// The step job's event counts, after its metrics.
-pub const STEP_COUNTS: [&str; 2] = ["switches", "sliding"];
+/// The names of the time metrics carried by `carried` jobs, in column order.
+pub fn time_metric_names(carried: Carried) -> impl Iterator<Item = &'static str> {
+    TIME_METRICS
+        .iter()
+        .filter(move |m| m.carried == carried)
+        .map(|m| m.name)
+}
 
-/// The strut's metrics, after the counts (null where the job has no stops, or no lift-off).
-pub const STRUT_METRICS: [&str; 4] = [
-    "stop_hits",
-    "stop_force_peak",
-    "contact_loss_time",
-    "lift_offs",
-];
-
-/// The ISO 2631-1 comfort metrics, after the strut's (null where the job does not run the
-/// Wk filter: `[time] comfort = false`).
-pub const COMFORT_METRICS: [&str; 4] = ["acc_wk_rms", "vdv", "mtvv", "crest_factor"];
+/// The random-road metrics' units (`rms.parquet` and the simulated road's time map, whose
+/// `_spread` columns share them), in the order of [`RMS_METRICS`].
+pub const RMS_UNITS: [&str; 5] = ["m/s²", "m/s²", "m", "N", "1"];
 
 /// The random-road metrics (`rms.parquet`, and the simulated road's `time.parquet`, which
 /// adds each one's `_spread` over the realisations), in column order.
@@ -107,16 +165,19 @@ pub fn gain_unit(o: &str) -> Option<&'static str> {
 /// their quantity's unit), or None for text and id columns.
 pub fn unit_of(job: &str, name: &str) -> Option<&'static str> {
     let base = name.strip_suffix("_spread").unwrap_or(name);
+    if let Some(k) = RMS_METRICS.iter().position(|m| *m == base) {
+        return Some(RMS_UNITS[k]);
+    }
+    if let Some(m) = TIME_METRICS.iter().find(|m| m.name == base) {
+        if job != "frequency" && job != "frequency_curves" {
+            return Some(m.unit);
+        }
+    }
     let fixed = match base {
-        "height" | "zs_peak" | "travel_peak" | "travel_rms" => "m",
-        "duration" | "zs_peak_time" | "settling_time" => "s",
-        "acc_peak" | "acc_rms" | "acc_wk_rms" | "mtvv" => "m/s²",
-        "tyre_force_peak" | "tyre_force_rms" | "stop_force_peak" => "N",
-        "contact_loss_time" => "s",
-        "stop_hits" | "lift_offs" => "count",
-        "zs_overshoot" | "tyre_load_ratio" | "modal_damping" | "crest_factor" => "1",
-        "vdv" => "m/s^1.75",
-        "switches" | "sliding" | "seed" | "realisations" | "non_periodic" => "count",
+        "height" => "m",
+        "duration" => "s",
+        "modal_damping" => "1",
+        "seed" | "realisations" | "non_periodic" => "count",
         "gd_n0" => "m³",
         "speed" => "m/s",
         "freq" | "modal_freq" => "Hz",
@@ -147,12 +208,7 @@ pub fn metrics_of_map(map: &str, random: bool) -> Vec<String> {
             .iter()
             .flat_map(|m| [m.to_string(), format!("{m}_spread")])
             .collect(),
-        "time" => own(&STEP_METRICS)
-            .into_iter()
-            .chain(own(&STEP_COUNTS))
-            .chain(own(&STRUT_METRICS))
-            .chain(own(&COMFORT_METRICS))
-            .collect(),
+        "time" => TIME_METRICS.iter().map(|m| m.name.to_string()).collect(),
         "frequency" => FREQUENCY_OUTPUTS
             .iter()
             .flat_map(|o| FREQUENCY_SUFFIXES.iter().map(move |s| format!("{o}_{s}")))
@@ -164,10 +220,7 @@ pub fn metrics_of_map(map: &str, random: bool) -> Vec<String> {
 
 /// Whether `name` is a metric column of any job's map.
 pub fn is_metric(name: &str) -> bool {
-    if STEP_METRICS.contains(&name)
-        || STEP_COUNTS.contains(&name)
-        || STRUT_METRICS.contains(&name)
-        || COMFORT_METRICS.contains(&name)
+    if TIME_METRICS.iter().any(|m| m.name == name)
         || RMS_METRICS.contains(&name)
         || PERIODIC_COUNTS.contains(&name)
     {

@@ -52,19 +52,10 @@ pub fn road_job(
     j
 }
 
+/// A metric of the time job by its column name (`StepMetrics::get`, the table's names).
 pub fn metric(m: &StepMetrics, name: &str) -> f64 {
-    match name {
-        "zs_peak" => m.zs_peak,
-        "zs_peak_time" => m.zs_peak_time,
-        "zs_overshoot" => m.zs_overshoot,
-        "settling_time" => m.settling_time,
-        "acc_peak" => m.acc_peak,
-        "acc_rms" => m.acc_rms,
-        "travel_peak" => m.travel_peak,
-        "tyre_force_peak" => m.tyre_force_peak,
-        "tyre_force_rms" => m.tyre_force_rms,
-        other => panic!("unknown metric {other}"),
-    }
+    m.get(name)
+        .unwrap_or_else(|| panic!("{name} is not carried by this job"))
 }
 
 /// The four target metrics of the time job.

@@ -98,6 +98,37 @@ pub struct StepMetrics {
     pub lift_offs: Option<u64>,
 }
 
+impl StepMetrics {
+    /// The value of metric `name` (a name of [`crate::columns::TIME_METRICS`], counts as
+    /// f64), None where the job does not carry it; panics on a name outside the table.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        let count = |n: u64| n as f64;
+        match name {
+            "zs_peak" => Some(self.zs_peak),
+            "zs_peak_time" => Some(self.zs_peak_time),
+            "zs_overshoot" => Some(self.zs_overshoot),
+            "settling_time" => Some(self.settling_time),
+            "acc_peak" => Some(self.acc_peak),
+            "acc_rms" => Some(self.acc_rms),
+            "travel_peak" => Some(self.travel_peak),
+            "travel_rms" => Some(self.travel_rms),
+            "tyre_force_peak" => Some(self.tyre_force_peak),
+            "tyre_force_rms" => Some(self.tyre_force_rms),
+            "switches" => Some(count(self.switches)),
+            "sliding" => Some(count(self.sliding)),
+            "stop_hits" => self.stop_hits.map(count),
+            "stop_force_peak" => self.stop_force_peak,
+            "contact_loss_time" => self.contact_loss_time,
+            "lift_offs" => self.lift_offs.map(count),
+            "acc_wk_rms" => self.acc_wk_rms,
+            "vdv" => self.vdv,
+            "mtvv" => self.mtvv,
+            "crest_factor" => self.crest_factor,
+            other => panic!("{other} is not a time metric"),
+        }
+    }
+}
+
 /// Why a point's simulation failed; becomes the row's `status`.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
@@ -128,4 +159,53 @@ pub enum SimError {
 #[derive(Clone, Debug, Default)]
 pub struct History {
     pub columns: Vec<(&'static str, Vec<f64>)>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StepMetrics;
+    use crate::columns::{Carried, TIME_METRICS};
+
+    /// Every metric of the table is a field of the job's metrics, each field is named once,
+    /// and a metric is null exactly where the table says the job may not carry it.
+    #[test]
+    fn the_metric_table_names_every_field_once() {
+        let all = StepMetrics {
+            zs_peak: 1.0,
+            zs_peak_time: 2.0,
+            zs_overshoot: 3.0,
+            settling_time: 4.0,
+            acc_peak: 5.0,
+            acc_rms: 6.0,
+            travel_peak: 7.0,
+            travel_rms: 8.0,
+            tyre_force_peak: 9.0,
+            tyre_force_rms: 10.0,
+            switches: 11,
+            sliding: 12,
+            stop_hits: Some(13),
+            stop_force_peak: Some(14.0),
+            contact_loss_time: Some(15.0),
+            lift_offs: Some(16),
+            acc_wk_rms: Some(17.0),
+            crest_factor: Some(20.0),
+            vdv: Some(18.0),
+            mtvv: Some(19.0),
+        };
+        let mut seen: Vec<f64> = TIME_METRICS
+            .iter()
+            .map(|m| all.get(m.name).expect("carried"))
+            .collect();
+        seen.sort_by(f64::total_cmp);
+        assert_eq!(seen, (1..=20).map(f64::from).collect::<Vec<_>>());
+        let bare = StepMetrics::default();
+        for m in TIME_METRICS {
+            assert_eq!(
+                bare.get(m.name).is_some(),
+                m.carried == Carried::Always,
+                "{}",
+                m.name
+            );
+        }
+    }
 }

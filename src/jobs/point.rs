@@ -11,6 +11,7 @@ use crate::plan::{Plan, Point};
 use crate::road::RmsMetrics;
 use std::sync::Arc;
 
+use crate::columns::TIME_METRICS;
 use crate::comfort::Wk;
 use crate::engine::{SimError, StepMetrics};
 use crate::road::profile::ProfileRoad;
@@ -35,29 +36,16 @@ pub enum PointError {
     NonFinite,
 }
 
-pub(crate) fn metric_values(m: &StepMetrics) -> [f64; 10] {
-    [
-        m.zs_peak,
-        m.zs_peak_time,
-        m.zs_overshoot,
-        m.settling_time,
-        m.acc_peak,
-        m.acc_rms,
-        m.travel_peak,
-        m.travel_rms,
-        m.tyre_force_peak,
-        m.tyre_force_rms,
-    ]
-}
-
 /// The outcome of one grid point: metrics, or the reason its physics failed.
 pub type PointResult = std::result::Result<StepMetrics, PointError>;
 
-/// Runs one grid point. A non-finite metric is a failed point, not a number.
+/// Runs one grid point. A non-finite metric (any of the table's that the job carries) is a
+/// failed point, not a number.
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
     let m = crate::time::step_metrics(&job)?;
-    if metric_values(&m).iter().all(|v| v.is_finite()) {
+    let carried = TIME_METRICS.iter().filter_map(|k| m.get(k.name));
+    if carried.into_iter().all(f64::is_finite) {
         Ok(m)
     } else {
         Err(PointError::NonFinite)

@@ -2,8 +2,8 @@
 //! takes a point's outcome as a row (nulls and the reason where it failed) and hands its
 //! columns to the writer in schema order.
 
-use super::point::{metric_values, PointError, PointResult, RandomResult, RmsResult};
-use crate::columns::{RMS_METRICS, STEP_METRICS as METRICS};
+use super::point::{PointError, PointResult, RandomResult, RmsResult};
+use crate::columns::{Stored, RMS_METRICS, TIME_METRICS};
 use crate::frequency::{Curves, FreqMetrics, OUTPUTS};
 use crate::io::parquet::{ColData, Column};
 use crate::model::Param;
@@ -113,22 +113,12 @@ impl PointCols {
     }
 }
 
-/// Column buffers of the time-domain map.
+/// Column buffers of the time-domain map: one per metric of [`TIME_METRICS`], in its order.
 pub(crate) struct StepRows {
     pts: PointCols,
     height: Vec<Option<f64>>,
     duration: Vec<Option<f64>>,
     metrics: Vec<Vec<Option<f64>>>,
-    switches: Vec<Option<i64>>,
-    sliding: Vec<Option<i64>>,
-    stop_hits: Vec<Option<i64>>,
-    stop_force_peak: Vec<Option<f64>>,
-    contact_loss_time: Vec<Option<f64>>,
-    lift_offs: Vec<Option<i64>>,
-    acc_wk_rms: Vec<Option<f64>>,
-    vdv: Vec<Option<f64>>,
-    mtvv: Vec<Option<f64>>,
-    crest_factor: Vec<Option<f64>>,
     status: Vec<Option<String>>,
 }
 
@@ -138,17 +128,7 @@ impl StepRows {
             pts: PointCols::new(own),
             height: vec![],
             duration: vec![],
-            metrics: vec![vec![]; METRICS.len()],
-            switches: vec![],
-            sliding: vec![],
-            stop_hits: vec![],
-            stop_force_peak: vec![],
-            contact_loss_time: vec![],
-            lift_offs: vec![],
-            acc_wk_rms: vec![],
-            vdv: vec![],
-            mtvv: vec![],
-            crest_factor: vec![],
+            metrics: vec![vec![]; TIME_METRICS.len()],
             status: vec![],
         }
     }
@@ -157,27 +137,9 @@ impl StepRows {
     /// doubling (each doubling copies the columns into freshly zeroed pages).
     pub(crate) fn reserve(&mut self, rows: usize) {
         self.pts.reserve(rows);
-        for c in [
-            &mut self.height,
-            &mut self.duration,
-            &mut self.stop_force_peak,
-            &mut self.contact_loss_time,
-            &mut self.acc_wk_rms,
-            &mut self.vdv,
-            &mut self.mtvv,
-            &mut self.crest_factor,
-        ] {
-            c.reserve(rows);
-        }
+        self.height.reserve(rows);
+        self.duration.reserve(rows);
         self.metrics.iter_mut().for_each(|c| c.reserve(rows));
-        for c in [
-            &mut self.switches,
-            &mut self.sliding,
-            &mut self.stop_hits,
-            &mut self.lift_offs,
-        ] {
-            c.reserve(rows);
-        }
         self.status.reserve(rows);
     }
 
@@ -187,35 +149,15 @@ impl StepRows {
         self.duration.push(Some(plan.duration_of(p)));
         match r {
             Ok(m) => {
-                for (k, v) in metric_values(m).iter().enumerate() {
-                    self.metrics[k].push(Some(*v));
+                for (col, k) in self.metrics.iter_mut().zip(&TIME_METRICS) {
+                    col.push(m.get(k.name));
                 }
-                self.switches.push(Some(m.switches as i64));
-                self.sliding.push(Some(m.sliding as i64));
-                self.stop_hits.push(m.stop_hits.map(|n| n as i64));
-                self.stop_force_peak.push(m.stop_force_peak);
-                self.contact_loss_time.push(m.contact_loss_time);
-                self.lift_offs.push(m.lift_offs.map(|n| n as i64));
-                self.acc_wk_rms.push(m.acc_wk_rms);
-                self.vdv.push(m.vdv);
-                self.mtvv.push(m.mtvv);
-                self.crest_factor.push(m.crest_factor);
                 self.status.push(Some("ok".into()));
             }
             Err(why) => {
                 for col in &mut self.metrics {
                     col.push(None);
                 }
-                self.switches.push(None);
-                self.sliding.push(None);
-                self.stop_hits.push(None);
-                self.stop_force_peak.push(None);
-                self.contact_loss_time.push(None);
-                self.lift_offs.push(None);
-                self.acc_wk_rms.push(None);
-                self.vdv.push(None);
-                self.mtvv.push(None);
-                self.crest_factor.push(None);
                 self.status.push(Some(why.to_string()));
             }
         }
@@ -233,31 +175,14 @@ impl MapRows for StepRows {
         let mut cols = r.pts.into_columns();
         cols.push(Column::new("height", false, ColData::F64(r.height)));
         cols.push(Column::new("duration", false, ColData::F64(r.duration)));
-        for (name, v) in METRICS.iter().zip(r.metrics) {
-            cols.push(Column::new(name, true, ColData::F64(v)));
+        for (k, v) in TIME_METRICS.iter().zip(r.metrics) {
+            let data = match k.stored {
+                Stored::Real => ColData::F64(v),
+                // Counts are whole numbers far below 2⁵³: exact as f64.
+                Stored::Count => ColData::I64(v.into_iter().map(|x| x.map(|n| n as i64)).collect()),
+            };
+            cols.push(Column::new(k.name, true, data));
         }
-        cols.push(Column::new("switches", true, ColData::I64(r.switches)));
-        cols.push(Column::new("sliding", true, ColData::I64(r.sliding)));
-        cols.push(Column::new("stop_hits", true, ColData::I64(r.stop_hits)));
-        cols.push(Column::new(
-            "stop_force_peak",
-            true,
-            ColData::F64(r.stop_force_peak),
-        ));
-        cols.push(Column::new(
-            "contact_loss_time",
-            true,
-            ColData::F64(r.contact_loss_time),
-        ));
-        cols.push(Column::new("lift_offs", true, ColData::I64(r.lift_offs)));
-        cols.push(Column::new("acc_wk_rms", true, ColData::F64(r.acc_wk_rms)));
-        cols.push(Column::new("vdv", true, ColData::F64(r.vdv)));
-        cols.push(Column::new("mtvv", true, ColData::F64(r.mtvv)));
-        cols.push(Column::new(
-            "crest_factor",
-            true,
-            ColData::F64(r.crest_factor),
-        ));
         cols.push(Column::new("status", false, ColData::Str(r.status)));
         cols
     }

@@ -29,19 +29,18 @@ pub fn unit(name: &str) -> Option<&'static str> {
     if let Some(p) = crate::model::Param::from_name(name) {
         return Some(p.quantity().unit());
     }
+    // A time or random-road metric, or a design column, as the maps' metadata has it.
+    if let Some(u) = crate::columns::unit_of("time", name) {
+        return Some(u);
+    }
+    // The columns of a time history (`respmap simulate`).
     let u = match name {
         "c_active" => "Ns/m",
-        "height" | "zs_peak" | "travel_peak" | "travel_rms" | "z_r" | "z_s" | "z_u" | "z_b"
-        | "travel" => "m",
-        "duration" | "zs_peak_time" | "settling_time" | "t" => "s",
-        "acc_peak" | "acc_rms" | "acc_wk_rms" | "a_s" => "m/s²",
-        "tyre_force_peak" | "tyre_force_rms" | "tyre_force" => "N",
+        "z_r" | "z_s" | "z_u" | "z_b" | "travel" => "m",
+        "t" => "s",
+        "a_s" => "m/s²",
+        "tyre_force" => "N",
         "v_s" | "v_u" | "v_b" => "m/s",
-        "freq" => "Hz",
-        "gd_n0" => "m³",
-        "speed" => "m/s",
-        "zs_overshoot" | "tyre_load_ratio" => "1",
-        "switches" | "sliding" => "count",
         _ => {
             let (o, rest) = name.split_once('_')?;
             return match rest {
