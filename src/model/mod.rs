@@ -140,116 +140,251 @@ impl Param {
         Param::Amplitude,
     ];
 
+    /// The parameter's row of [`PARAMS`].
+    pub fn row(self) -> &'static ParamRow {
+        &PARAMS[self.index()]
+    }
+
+    /// Its name: the column, the sweep axis and (most) spec keys.
     pub fn name(self) -> &'static str {
-        match self {
-            Param::Ms => "m_s",
-            Param::Mu => "m_u",
-            Param::Kt => "k_t",
-            Param::K1 => "k1",
-            Param::K2 => "k2",
-            Param::C => "c",
-            Param::B => "b",
-            Param::CMin => "c_min",
-            Param::CMax => "c_max",
-            Param::CSky => "c_sky",
-            Param::CGnd => "c_gnd",
-            Param::Alpha => "alpha",
-            Param::OmegaX => "omega_x",
-            Param::DeadBand => "dead_band",
-            Param::Delay => "delay",
-            Param::ReboundRatio => "rebound_ratio",
-            Param::Speed => "bump_speed",
-            Param::Length => "bump_length",
-            Param::ProfileSpeed => "profile_speed",
-            Param::StopGap => "stop_gap",
-            Param::KStop => "k_stop",
-            Param::LiftOff => "tyre_lift_off",
-            Param::Amplitude => "amplitude",
-        }
+        self.row().name
     }
 
     pub fn from_name(name: &str) -> Option<Param> {
-        Param::ALL.into_iter().find(|p| p.name() == name)
+        PARAMS.iter().find(|r| r.name == name).map(|r| r.param)
     }
 
-    /// The seed study's Table 1.
+    /// The key that sets it in a spec (`model.m_s`, `road.speed`, …).
+    pub fn spec_key(self) -> &'static str {
+        self.row().spec_key
+    }
+
+    /// Its value where the spec does not set it.
     pub fn default_value(self) -> f64 {
-        match self {
-            Param::Ms => 350.0,
-            Param::Mu => 50.0,
-            Param::Kt => 200_000.0,
-            Param::K1 => 42_000.0,
-            Param::K2 => 10_000.0,
-            Param::C => 944.0,
-            Param::B => 220.0,
-            Param::CMin => 800.0,
-            Param::CMax => 1500.0,
-            // Not in the seed: gains of the order of the damper's band, an even blend.
-            Param::CSky => 2500.0,
-            Param::CGnd => 2500.0,
-            Param::Alpha => 0.5,
-            // The tyre over the total mass, sqrt(k_t / (m_s + m_u)) = 22.4 rad/s, rounded.
-            Param::OmegaX => 22.0,
-            // No dead band: the seed's law.
-            Param::DeadBand => 0.0,
-            // An ideal damper: the seed's law.
-            Param::Delay => 0.0,
-            // A symmetric damper: the seed's.
-            Param::ReboundRatio => 1.0,
-            // Placeholders: a bump road sets both (they are null elsewhere).
-            Param::Speed => 10.0,
-            Param::Length => 2.0,
-            // A placeholder: a profile road sets it (null elsewhere).
-            Param::ProfileSpeed => 10.0,
-            // Placeholders: a spec with stops sets both (they are null elsewhere).
-            Param::StopGap => 0.05,
-            Param::KStop => 1e6,
-            // The tyre holds on: the seed's model.
-            Param::LiftOff => 0.0,
-            // 1 cm, the shared reference's periodic case.
-            Param::Amplitude => 0.01,
-        }
+        self.row().default
     }
 
     /// Whether the parameter belongs to a semi-active law (the damper's band, the laws' gains,
     /// the dead band) rather than to an element of the suspension.
     pub fn is_law_param(self) -> bool {
-        matches!(
-            self,
-            Param::CMin
-                | Param::CMax
-                | Param::CSky
-                | Param::CGnd
-                | Param::Alpha
-                | Param::OmegaX
-                | Param::DeadBand
-                | Param::Delay
-        )
+        self.row().role == Role::Law
     }
 
     pub fn quantity(self) -> Quantity {
-        match self {
-            Param::Ms | Param::Mu => Quantity::Mass,
-            Param::Kt | Param::K1 | Param::K2 => Quantity::Stiffness,
-            Param::C | Param::CMin | Param::CMax | Param::CSky | Param::CGnd => Quantity::Damping,
-            Param::Alpha => Quantity::Ratio,
-            Param::OmegaX => Quantity::Frequency,
-            Param::DeadBand => Quantity::Velocity,
-            Param::Delay => Quantity::Time,
-            Param::ReboundRatio => Quantity::Factor,
-            Param::Speed | Param::ProfileSpeed => Quantity::Speed,
-            Param::Length | Param::Amplitude => Quantity::Length,
-            Param::StopGap => Quantity::Clearance,
-            Param::KStop => Quantity::Stiffness,
-            Param::LiftOff => Quantity::Switch,
-            Param::B => Quantity::Inertance,
-        }
+        self.row().quantity
     }
 
     pub fn index(self) -> usize {
         self as usize
     }
 }
+
+/// What a parameter is a value of: which part of a point reads it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// An element of the suspension's network (read where the layout has it).
+    Element,
+    /// A semi-active law's (read where the point's law uses it and the layout has its damper).
+    Law,
+    /// The controlled damper's own (its asymmetry; time jobs).
+    Damper,
+    /// The road of the time job (a bump's, a profile's).
+    Road,
+    /// The strut's nonlinear elements (end stops, lift-off; time jobs).
+    Strut,
+    /// The periodic frequency job's sine.
+    Periodic,
+}
+
+/// One row of the parameter table: everything respmap knows of a parameter, read by spec
+/// checks, columns, units, defaults and the plan's idle-axis warnings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamRow {
+    pub param: Param,
+    /// The column and sweep-axis name.
+    pub name: &'static str,
+    /// Where a spec sets it.
+    pub spec_key: &'static str,
+    pub quantity: Quantity,
+    /// The value where the spec does not set it (the seed study's Table 1 for its own).
+    pub default: f64,
+    pub role: Role,
+}
+
+const fn row(
+    param: Param,
+    name: &'static str,
+    spec_key: &'static str,
+    quantity: Quantity,
+    default: f64,
+    role: Role,
+) -> ParamRow {
+    ParamRow {
+        param,
+        name,
+        spec_key,
+        quantity,
+        default,
+        role,
+    }
+}
+
+use Quantity as Q;
+use Role as R;
+
+/// The parameter table, in [`Param`] order (docs/spec.md gives each with its unit).
+pub const PARAMS: [ParamRow; 23] = [
+    row(Param::Ms, "m_s", "model.m_s", Q::Mass, 350.0, R::Element),
+    row(Param::Mu, "m_u", "model.m_u", Q::Mass, 50.0, R::Element),
+    row(
+        Param::Kt,
+        "k_t",
+        "model.k_t",
+        Q::Stiffness,
+        200_000.0,
+        R::Element,
+    ),
+    row(
+        Param::K1,
+        "k1",
+        "model.k1",
+        Q::Stiffness,
+        42_000.0,
+        R::Element,
+    ),
+    row(
+        Param::K2,
+        "k2",
+        "model.k2",
+        Q::Stiffness,
+        10_000.0,
+        R::Element,
+    ),
+    row(Param::C, "c", "model.c", Q::Damping, 944.0, R::Element),
+    row(Param::B, "b", "model.b", Q::Inertance, 220.0, R::Element),
+    row(
+        Param::CMin,
+        "c_min",
+        "model.c_min",
+        Q::Damping,
+        800.0,
+        R::Law,
+    ),
+    row(
+        Param::CMax,
+        "c_max",
+        "model.c_max",
+        Q::Damping,
+        1500.0,
+        R::Law,
+    ),
+    // Not in the seed: gains of the order of the damper's band, an even blend.
+    row(
+        Param::CSky,
+        "c_sky",
+        "model.c_sky",
+        Q::Damping,
+        2500.0,
+        R::Law,
+    ),
+    row(
+        Param::CGnd,
+        "c_gnd",
+        "model.c_gnd",
+        Q::Damping,
+        2500.0,
+        R::Law,
+    ),
+    row(Param::Alpha, "alpha", "model.alpha", Q::Ratio, 0.5, R::Law),
+    // The tyre over the total mass, sqrt(k_t / (m_s + m_u)) = 22.4 rad/s, rounded.
+    row(
+        Param::OmegaX,
+        "omega_x",
+        "model.omega_x",
+        Q::Frequency,
+        22.0,
+        R::Law,
+    ),
+    // No dead band and an ideal damper: the seed's law.
+    row(
+        Param::DeadBand,
+        "dead_band",
+        "model.dead_band",
+        Q::Velocity,
+        0.0,
+        R::Law,
+    ),
+    row(Param::Delay, "delay", "control.delay", Q::Time, 0.0, R::Law),
+    // A symmetric damper: the seed's.
+    row(
+        Param::ReboundRatio,
+        "rebound_ratio",
+        "model.rebound_ratio",
+        Q::Factor,
+        1.0,
+        R::Damper,
+    ),
+    // Placeholders: a bump road sets both, a profile road its speed (null elsewhere).
+    row(
+        Param::Speed,
+        "bump_speed",
+        "road.speed",
+        Q::Speed,
+        10.0,
+        R::Road,
+    ),
+    row(
+        Param::Length,
+        "bump_length",
+        "road.length",
+        Q::Length,
+        2.0,
+        R::Road,
+    ),
+    row(
+        Param::ProfileSpeed,
+        "profile_speed",
+        "road.speed",
+        Q::Speed,
+        10.0,
+        R::Road,
+    ),
+    // Placeholders: a spec with stops sets both (null elsewhere).
+    row(
+        Param::StopGap,
+        "stop_gap",
+        "model.stop_gap",
+        Q::Clearance,
+        0.05,
+        R::Strut,
+    ),
+    row(
+        Param::KStop,
+        "k_stop",
+        "model.k_stop",
+        Q::Stiffness,
+        1e6,
+        R::Strut,
+    ),
+    // The tyre holds on: the seed's model.
+    row(
+        Param::LiftOff,
+        "tyre_lift_off",
+        "model.tyre_lift_off",
+        Q::Switch,
+        0.0,
+        R::Strut,
+    ),
+    // 1 cm, the shared reference's periodic case.
+    row(
+        Param::Amplitude,
+        "amplitude",
+        "frequency.amplitude",
+        Q::Length,
+        0.01,
+        R::Periodic,
+    ),
+];
 
 /// Slots for a custom network's own parameters (`[model.params]`), after the [`Param`]s.
 pub const OWN_SLOTS: usize = 8;

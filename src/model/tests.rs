@@ -297,3 +297,25 @@ fn the_all_inertial_reduction_gives_the_general_paths_bits() {
         StateSpace::reduce_general(&net, &red, &layout.nodes).unwrap_err()
     );
 }
+
+/// The parameter table is in `Param` order (a parameter's row is its index), names are
+/// unique and each spec key ends in its name (a road key in its own: `road.speed`).
+#[test]
+fn the_parameter_table_is_in_param_order_with_unique_names() {
+    for (k, r) in PARAMS.iter().enumerate() {
+        assert_eq!(r.param.index(), k, "{}", r.name);
+        assert_eq!(Param::from_name(r.name), Some(r.param));
+        assert!(
+            r.spec_key.ends_with(r.name)
+                || r.spec_key.ends_with("speed")
+                || r.spec_key.ends_with("length"),
+            "{}",
+            r.spec_key
+        );
+    }
+    let mut names: Vec<&str> = PARAMS.iter().map(|r| r.name).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), PARAMS.len());
+    assert_eq!(Param::ALL.len(), PARAMS.len());
+}

@@ -365,26 +365,26 @@ impl Plan {
 
     /// Whether parameter `p` matters at point `pt` (unused ones are written as null).
     pub fn uses(&self, pt: &Point, p: Param) -> bool {
-        if matches!(p, Param::Speed | Param::Length) {
-            return self.time && matches!(self.road, crate::road::RoadShape::Bump { .. });
-        }
-        if p == Param::ProfileSpeed {
-            return self.time && matches!(self.road, crate::road::RoadShape::Profile(_));
-        }
-        if matches!(p, Param::StopGap | Param::KStop) {
-            return self.time && self.stops;
-        }
-        if p == Param::LiftOff {
-            return self.time;
-        }
-        if p == Param::ReboundRatio {
+        use crate::model::Role;
+        use crate::road::RoadShape;
+        match p.row().role {
+            Role::Road => {
+                self.time
+                    && match p {
+                        Param::ProfileSpeed => matches!(self.road, RoadShape::Profile(_)),
+                        _ => matches!(self.road, RoadShape::Bump { .. }),
+                    }
+            }
+            // Lift-off is a switch every time job has; the stops are a pair set together.
+            Role::Strut => self.time && (p == Param::LiftOff || self.stops),
             // A property of the controlled damper, whatever drives it.
-            return self.time && self.layout(&pt.layout).controlled_damper().is_some();
-        }
-        if p == Param::C || p.is_law_param() {
-            pt.law.uses(p) && self.layout_reads(&pt.layout, Param::C)
-        } else {
-            self.layout_reads(&pt.layout, p)
+            Role::Damper => self.time && self.layout(&pt.layout).controlled_damper().is_some(),
+            // The controlled damper's value is the law's to set.
+            Role::Law => pt.law.uses(p) && self.layout_reads(&pt.layout, Param::C),
+            Role::Element if p == Param::C => {
+                pt.law.uses(p) && self.layout_reads(&pt.layout, Param::C)
+            }
+            Role::Element | Role::Periodic => self.layout_reads(&pt.layout, p),
         }
     }
 
