@@ -47,12 +47,12 @@ struct Tracked {
     pos: Mat<f64>,
     pos_u: Vec<f64>,
     fdefs: Vec<FDef>,
-    events: Vec<usize>,
+    events: Vec<Fx>,
     law: Law,
     pwl: Option<PwlLaw>,
     strut_fns: super::strut::StrutFns,
-    strut_events: Vec<usize>,
-    aw: Option<usize>,
+    strut_events: Vec<Fx>,
+    aw: Option<Fx>,
     loose: Option<(Vec<f64>, f64)>,
     dead_band: f64,
 }
@@ -323,7 +323,7 @@ impl Sim {
     /// The continuous law's target modes (index 2 + k): the c_min mode plus the target
     /// force's excess over c_min v_d along the damper direction e, `x' = A_min x + g +
     /// e (F(x) − c_min v_d(x))`.
-    fn target_modes(&mut self, t: &PwlLaw, events: &[usize]) -> Result<(), SimError> {
+    fn target_modes(&mut self, t: &PwlLaw, events: &[Fx]) -> Result<(), SimError> {
         if self.slide.is_none() {
             return Err(PhysicsError::Unsupported(
                 "a continuous law needs the controlled damper between nodes with inertia".into(),
@@ -373,11 +373,11 @@ impl Sim {
     fn target_excess(
         &self,
         t: &PwlLaw,
-        events: &[usize],
+        events: &[Fx],
         k: usize,
     ) -> Result<(Vec<f64>, f64), SimError> {
         if !t.add {
-            let u1 = &self.fdefs[events[t.first_band()] + 2 * k];
+            let u1 = &self.fdefs[events[t.first_band()].after(2 * k)];
             return Ok((u1.row.to_vec(), u1.cst));
         }
         let sd = self
@@ -399,7 +399,7 @@ impl Sim {
 
     /// A velocity factor as `hᵀx + h_c` over the state: the rate of a position row under the
     /// c_min mode (order 1), or a velocity row with its offset (order 0).
-    fn factor_row(&self, f: usize) -> (Vec<f64>, f64) {
+    fn factor_row(&self, f: Fx) -> (Vec<f64>, f64) {
         let (fd, m0) = (&self.fdefs[f], self.mode(0));
         if fd.order == 1 {
             (row_times(&fd.row, &m0.a), dot(&fd.row, &m0.g))
@@ -410,7 +410,7 @@ impl Sim {
 
     /// Whether the factor `f` (a velocity: order 1 of a position row, or a velocity row)
     /// is the controlled damper's stroke rate itself, up to a scale.
-    pub(super) fn is_stroke(&self, f: usize) -> bool {
+    pub(super) fn is_stroke(&self, f: Fx) -> bool {
         let Some(sd) = &self.slide else {
             return false;
         };
@@ -431,7 +431,7 @@ impl Sim {
     }
 
     /// Index of the sliding mode on `factor` that `other` ends, building it on first use.
-    pub(super) fn slide_mode(&mut self, factor: usize, other: usize) -> Result<usize, SimError> {
+    pub(super) fn slide_mode(&mut self, factor: Fx, other: Fx) -> Result<usize, SimError> {
         // With a dead band, sliding on z_s' = 0 outside the band ends at its upper edge
         // (VP) or lower edge (VM); the slot of (ZS1, VREL) serves (ZS1, VP).
         let key = if (factor, other) == (ZS1, VP) {
@@ -516,8 +516,8 @@ impl Sim {
             fdefs.push(fdef(row, cst, order));
         }
         // The dead band's edges (or their placeholders) and the strut's functionals.
-        if self.fdefs.len() > VP {
-            fdefs.extend_from_slice(&self.fdefs[VP..]);
+        if self.fdefs.len() > VP.0 {
+            fdefs.extend_from_slice(&self.fdefs[VP.0..]);
         }
         link_slopes(&mut fdefs, &ON_OFF_SLOPES);
         let c_min = self.c_min;
@@ -594,9 +594,9 @@ fn rate_functionals(rate: &Rate) -> [FDef; 2] {
 }
 
 /// Points each listed event factor at its slope functional, where both exist.
-fn link_slopes(fdefs: &mut [FDef], pairs: &[(usize, usize)]) {
+fn link_slopes(fdefs: &mut [FDef], pairs: &[(Fx, Fx)]) {
     for &(f, d) in pairs {
-        if f < fdefs.len() && d < fdefs.len() {
+        if f.0 < fdefs.len() && d.0 < fdefs.len() {
             fdefs[f].slope = Some(d);
         }
     }
@@ -635,7 +635,7 @@ fn pwl_functionals(
     (c_min, c_max): (f64, f64),
     h: f64,
     fdefs: &mut Vec<FDef>,
-) -> Result<Vec<usize>, SimError> {
+) -> Result<Vec<Fx>, SimError> {
     let nx = pm.modes[0].a.nrows();
     let pos = &pm.modes[0].pos;
     let prow = |node: usize| -> Vec<f64> { (0..nx).map(|j| pos[(node, j)]).collect() };
@@ -679,9 +679,9 @@ fn pwl_functionals(
     }
     for (k, (row, _)) in rows.iter().enumerate() {
         fdefs.push(fdef(row, 0.0, 1));
-        fdefs[first + k].slope = Some(first + nl + k);
+        fdefs[first + k].slope = Some(Fx(first + nl + k));
     }
-    Ok((first..first + nl).collect())
+    Ok((first..first + nl).map(Fx).collect())
 }
 
 /// The on-off law's dead band v₀: the band's edges v_rel ∓ v₀ and their rates, after zero
@@ -713,7 +713,7 @@ fn dead_band_functionals(
             .into());
     }
     let zero = vec![0.0; pm.modes[0].a.nrows()];
-    for _ in BASE..VP {
+    for _ in BASE..VP.0 {
         fdefs.push(fdef(&zero, 0.0, 0));
     }
     fdefs.push(fdef(&vel, -dead_band, 0));
@@ -726,20 +726,20 @@ fn dead_band_functionals(
 /// The Wk-weighted body acceleration `a_w = c · x_w` over the filter's states (the last
 /// before the exosystem's, which end at `end`) and its rate, after every other functional
 /// (the on-off law's placeholders first, as for the strut's). Returns a_w's index.
-fn comfort_functionals(end: usize, on_off: bool, fdefs: &mut Vec<FDef>) -> usize {
+fn comfort_functionals(end: usize, on_off: bool, fdefs: &mut Vec<FDef>) -> Fx {
     let nx = fdefs[ZS].row.len();
     if on_off {
         let zero = vec![0.0; nx];
-        while fdefs.len() < VM1 + 1 {
+        while fdefs.len() <= VM1.0 {
             fdefs.push(fdef(&zero, 0.0, 0));
         }
     }
     let c = crate::comfort::Wk::new().states().c;
     let mut row = vec![0.0; nx];
     row[end - WK_STATES..end].copy_from_slice(&c);
-    let at = fdefs.len();
+    let at = Fx(fdefs.len());
     let mut aw = fdef(&row, 0.0, 0);
-    aw.slope = Some(at + 1);
+    aw.slope = Some(at.after(1));
     fdefs.push(aw);
     fdefs.push(fdef(&row, 0.0, 1));
     at
@@ -751,7 +751,7 @@ fn fixed_modes(
     pm: &PointModel,
     dampers: &[f64],
     fdefs: &[FDef],
-    events: &[usize],
+    events: &[Fx],
     h: f64,
     rest: Rest,
 ) -> Result<Vec<Option<Mode>>, SimError> {

@@ -5,7 +5,7 @@
 use std::collections::VecDeque;
 
 use super::guards::{sign, RETIRE_MARGIN};
-use super::mode::Mode;
+use super::mode::{Fx, Mode};
 use super::segment::Seg;
 use crate::numerics::roots::{hermite_range, refine_root};
 
@@ -50,7 +50,7 @@ const TAIL_SHARE: f64 = 1e-16;
 pub(super) fn dose_over(
     seg: &Seg,
     md: &Mode,
-    f: usize,
+    f: Fx,
     (t0, ta, tb): (f64, f64, f64),
     before: f64,
     mtvv: &mut Mtvv,
@@ -112,7 +112,7 @@ pub(super) fn dose_over(
 /// (a_w and a_w' there from the panels' own exponentials).
 fn dose_chunk(
     seg: &Seg,
-    (md, f): (&Mode, usize),
+    (md, f): (&Mode, Fx),
     (t0, ta, tb): (f64, f64, f64),
     panels: usize,
     mtvv: &mut Mtvv,
@@ -262,14 +262,14 @@ impl Mtvv {
 pub(super) fn aw_peak_between(
     seg: &Seg,
     md: &Mode,
-    f: usize,
+    f: Fx,
     decay: Option<&[f64]>,
     (ta, tb): (f64, f64),
     (va, vb): (&[f64], &[f64]),
     best: f64,
     t0: f64,
 ) -> f64 {
-    let df = f + 1;
+    let df = f.after(1);
     let ends = |tau: f64| seg.eval(md, f, tau);
     let (a, b) = ((va[f], va[df]), (vb[f], vb[df]));
     peak_search(
@@ -290,7 +290,7 @@ pub(super) fn aw_peak_between(
 fn peak_search(
     seg: &Seg,
     md: &Mode,
-    f: usize,
+    f: Fx,
     decay: Option<&[f64]>,
     (ta, a): (f64, (f64, f64)),
     (tb, b): (f64, (f64, f64)),
@@ -302,7 +302,7 @@ fn peak_search(
     let d = tb - ta;
     if a.1 * b.1 < 0.0 {
         let r = refine_root(
-            |tau| seg.eval(md, f + 1, tau),
+            |tau| seg.eval(md, f.after(1), tau),
             ta,
             tb,
             sign(a.1),

@@ -6,7 +6,7 @@
 //! exactly.
 
 use super::job::SimError;
-use super::mode::{VM, VP, VREL, ZS1};
+use super::mode::{Fx, VM, VP, VREL, ZS1};
 use super::sim::March;
 use super::strut::Cfg;
 use super::strut::Crossing;
@@ -15,8 +15,8 @@ use super::system::Sim;
 impl Sim {
     /// The law's demand (true: c_max) just after the current instant under the applied mode,
     /// the factors in `crossed` being zero there.
-    fn demand(&self, m: usize, x: &[f64], crossed: &[usize]) -> bool {
-        let after = |f: usize| self.sign_after(f, m, x, crossed.contains(&f));
+    fn demand(&self, m: usize, x: &[f64], crossed: &[Fx]) -> bool {
+        let after = |f: Fx| self.sign_after(f, m, x, crossed.contains(&f));
         let s1 = after(ZS1);
         if self.dead_band {
             let (sp, sm) = (after(VP), after(VM));
@@ -28,7 +28,7 @@ impl Sim {
 
     /// Schedules the demand just after the current instant if it differs from the last one
     /// demanded.
-    fn schedule(&self, m: &mut March, crossed: &[usize]) {
+    fn schedule(&self, m: &mut March, crossed: &[Fx]) {
         let want = usize::from(self.demand(m.mode, &m.x, crossed));
         if want != m.demanded {
             m.pending.push_back((m.t + self.delay, want));

@@ -22,7 +22,7 @@ impl Seg {
     fn event_root(
         &self,
         md: &Mode,
-        f: usize,
+        f: Fx,
         label: f64,
         (tau_a, tau_b): (f64, f64),
         (va, vb): (&[f64], &[f64]),
@@ -140,10 +140,10 @@ impl Seg {
         len_max: f64,
         delta: f64,
         labels: &[f64],
-        zero: &[usize],
+        zero: &[Fx],
         tr: &mut Tracker,
         first: bool,
-    ) -> (f64, Vec<usize>, Option<Vec<c64>>) {
+    ) -> (f64, Vec<Fx>, Option<Vec<c64>>) {
         let nf = md.nf;
         let delta = md.probe_step(delta);
         // Buffers reused across segments (kept by the tracker between calls).
@@ -317,10 +317,10 @@ impl Seg {
         (tau_a, tau_b): (f64, f64),
         (va, vb): (&[f64], &[f64]),
         ra: Option<&[f64]>,
-        (zero, t0): (&[usize], f64),
-    ) -> (f64, Vec<usize>) {
+        (zero, t0): (&[Fx], f64),
+    ) -> (f64, Vec<Fx>) {
         let mut hit_tau = f64::INFINITY;
-        let mut hits: Vec<usize> = vec![];
+        let mut hits: Vec<Fx> = vec![];
         for (k, &f) in md.events.iter().enumerate() {
             if labels[k] == 0.0 {
                 labels[k] = sign(vb[f]);

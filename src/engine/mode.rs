@@ -12,27 +12,66 @@ use crate::numerics::eigen::{eigenvalues, small_eigenvalues};
 use crate::numerics::taylor::{augmented, taylor_cell};
 use crate::numerics::{dot, row_major, Modal, ModalError};
 
+/// A tracked functional of a mode (a metric's value or derivative, a switching factor, a
+/// strut plane, a_w): an index into the mode's functionals and into every vector of their
+/// values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub(super) struct Fx(pub(super) usize);
+
+impl Fx {
+    /// The functional `k` places after this one (a factor's slope is built right after it).
+    pub(super) fn after(self, k: usize) -> Fx {
+        Fx(self.0 + k)
+    }
+}
+
+impl<T> std::ops::Index<Fx> for [T] {
+    type Output = T;
+    fn index(&self, f: Fx) -> &T {
+        &self[f.0]
+    }
+}
+
+impl<T> std::ops::IndexMut<Fx> for [T] {
+    fn index_mut(&mut self, f: Fx) -> &mut T {
+        &mut self[f.0]
+    }
+}
+
+impl<T> std::ops::Index<Fx> for Vec<T> {
+    type Output = T;
+    fn index(&self, f: Fx) -> &T {
+        &self[f.0]
+    }
+}
+
+impl<T> std::ops::IndexMut<Fx> for Vec<T> {
+    fn index_mut(&mut self, f: Fx) -> &mut T {
+        &mut self[f.0]
+    }
+}
+
 // Tracked functionals: (position row, order of derivative).
-pub(super) const ZS: usize = 0;
-pub(super) const ZS1: usize = 1;
-pub(super) const ACC: usize = 2;
-pub(super) const JERK: usize = 3;
-pub(super) const TR: usize = 4;
-pub(super) const TR1: usize = 5;
-pub(super) const TY: usize = 6;
-pub(super) const TY1: usize = 7;
-pub(super) const VREL: usize = 8;
-pub(super) const VREL1: usize = 9;
-pub(super) const SA: usize = 10;
-pub(super) const SB: usize = 11;
-pub(super) const SA1: usize = 12;
-pub(super) const SB1: usize = 13;
+pub(super) const ZS: Fx = Fx(0);
+pub(super) const ZS1: Fx = Fx(1);
+pub(super) const ACC: Fx = Fx(2);
+pub(super) const JERK: Fx = Fx(3);
+pub(super) const TR: Fx = Fx(4);
+pub(super) const TR1: Fx = Fx(5);
+pub(super) const TY: Fx = Fx(6);
+pub(super) const TY1: Fx = Fx(7);
+pub(super) const VREL: Fx = Fx(8);
+pub(super) const VREL1: Fx = Fx(9);
+pub(super) const SA: Fx = Fx(10);
+pub(super) const SB: Fx = Fx(11);
+pub(super) const SA1: Fx = Fx(12);
+pub(super) const SB1: Fx = Fx(13);
 // The on-off law's dead band (fixed modes carry zero placeholders at SA..SB1): the
 // relative velocity less and plus the band, v_rel ∓ v₀, as velocity rows, and their rates.
-pub(super) const VP: usize = 14;
-pub(super) const VM: usize = 15;
-pub(super) const VP1: usize = 16;
-pub(super) const VM1: usize = 17;
+pub(super) const VP: Fx = Fx(14);
+pub(super) const VM: Fx = Fx(15);
+pub(super) const VP1: Fx = Fx(16);
+pub(super) const VM1: Fx = Fx(17);
 /// A mode on a linear piece takes the modal form only if its slowest rate is at least this
 /// fraction of its fastest (the particular solution's cancellation then costs at most
 /// ~1e4 rounding units of the motion over a probe step).
@@ -41,7 +80,7 @@ const RAMP_SPECTRAL_SPREAD: f64 = 1e-4;
 pub(super) const BASE: usize = 10;
 
 /// The slopes of the on-off law's functionals (the rest are set where they are built).
-pub(super) const ON_OFF_SLOPES: [(usize, usize); 6] = [
+pub(super) const ON_OFF_SLOPES: [(Fx, Fx); 6] = [
     (ZS1, ACC),
     (VREL, VREL1),
     (VP, VP1),
@@ -51,7 +90,7 @@ pub(super) const ON_OFF_SLOPES: [(usize, usize); 6] = [
 ];
 
 /// The functional holding an event factor's time derivative (to find where it turns).
-pub(super) fn slope_of(md: &Mode, f: usize) -> usize {
+pub(super) fn slope_of(md: &Mode, f: Fx) -> Fx {
     md.fdefs[f]
         .slope
         .expect("every event factor has its slope functional")
@@ -59,7 +98,7 @@ pub(super) fn slope_of(md: &Mode, f: usize) -> usize {
 
 /// The sliding modes by (held factor, the other factor that ends them), at mode index
 /// 2 + position.
-pub(super) const SLIDES: [(usize, usize); 5] =
+pub(super) const SLIDES: [(Fx, Fx); 5] =
     [(ZS1, VREL), (VREL, ZS1), (VP, ZS1), (VM, ZS1), (ZS1, VM)];
 
 /// A scalar output `row · x^(order) (+ cst when order = 0)`.
@@ -70,7 +109,7 @@ pub(super) struct FDef {
     pub(super) cst: f64,
     pub(super) order: u32,
     /// The functional holding this one's time derivative, where it is an event factor.
-    pub(super) slope: Option<usize>,
+    pub(super) slope: Option<Fx>,
 }
 
 /// A functional `row · x^(order) (+ cst when order = 0)`.
@@ -88,8 +127,8 @@ pub(super) enum Kind {
     Fixed,
     /// Sliding on factor `factor` (ZS1 or VREL), the other factor being `other`.
     Slide {
-        factor: usize,
-        other: usize,
+        factor: Fx,
+        other: Fx,
     },
     /// A continuous law's target force (its k-th target).
     Target(usize),
@@ -110,7 +149,7 @@ pub(super) struct Mode {
     pub(super) fdefs: Vec<FDef>,
     /// The damper value of a fixed mode (c_min for sliding modes).
     pub(super) c_fixed: f64,
-    pub(super) events: Vec<usize>,
+    pub(super) events: Vec<Fx>,
     /// Derivative rows of the switching factors and events, for signs at an instant.
     pub(super) ders: Vec<Option<RefCell<DerRows>>>,
 }
@@ -292,7 +331,7 @@ impl Mode {
         kind: Kind,
         fdefs: Vec<FDef>,
         c_fixed: f64,
-        events: Vec<usize>,
+        events: Vec<Fx>,
         ramp: bool,
     ) -> Mode {
         let nf = fdefs.len();
@@ -313,7 +352,7 @@ impl Mode {
         };
         let ders = (0..nf)
             .map(|f| {
-                (f == ZS1 || f == VREL || events.contains(&f))
+                (Fx(f) == ZS1 || Fx(f) == VREL || events.contains(&Fx(f)))
                     .then(|| RefCell::new(DerRows::new(&fdefs[f], a.nrows())))
             })
             .collect();

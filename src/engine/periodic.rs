@@ -21,7 +21,7 @@ use faer::c64;
 
 use super::comfort::GAUSS_8;
 use super::job::{SimError, StepJob};
-use super::mode::{Mode, Repr, ACC, TR, TY, ZS};
+use super::mode::{Fx, Mode, Repr, ACC, TR, TY, ZS};
 use super::phase::Exo;
 use super::run::{march_phases, Pool};
 use super::segment::Seg;
@@ -33,7 +33,7 @@ use crate::road::RoadShape;
 
 /// The outputs of the periodic job, in the order of `frequency::OUTPUTS`: z_s, z_s'', the
 /// travel and the tyre force k_t (z_u − z_r).
-const OUTPUT_FNS: [usize; 4] = [ZS, ACC, TR, TY];
+const OUTPUT_FNS: [Fx; 4] = [ZS, ACC, TR, TY];
 /// A switch's fields agree (the saltation is the identity) when they differ by at most
 /// this fraction of their size.
 const CONTINUOUS_FIELD: f64 = 1e-12;
@@ -245,7 +245,7 @@ fn saltation(
     from: &Mode,
     to: &Mode,
     x: &[f64],
-    ended: &[usize],
+    ended: &[Fx],
     nb: usize,
 ) -> Option<Option<Vec<f64>>> {
     let field = |md: &Mode| -> Vec<f64> {
@@ -316,7 +316,7 @@ fn mul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
 impl Seg {
     /// ∫₀ᴸ y_f(τ) e^{−iωτ} dτ: closed form in the modal form, Gauss–Legendre on the probe
     /// cells (`step`) of the Taylor form.
-    fn harmonic(&self, md: &Mode, f: usize, len: f64, omega: f64, step: f64) -> c64 {
+    fn harmonic(&self, md: &Mode, f: Fx, len: f64, omega: f64, step: f64) -> c64 {
         let mu0 = c64::new(0.0, -omega);
         match (self, &md.repr) {
             (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
@@ -325,7 +325,7 @@ impl Seg {
                 let mut s = int_exp(mu0, len, e0) * c0 + int_tau_exp(mu0, len, e0) * c1;
                 for (k, &i) in modal.half.iter().enumerate() {
                     // Re(w e^{λτ}) = (w e^{λτ} + w̄ e^{λ̄τ}) / 2.
-                    let (lam, w) = (modal.lam[i], wh[f * nh + k]);
+                    let (lam, w) = (modal.lam[i], wh[f.0 * nh + k]);
                     let (m1, m2) = (lam + mu0, lam.conj() + mu0);
                     s += (w * int_exp(m1, len, cexp(m1 * len))
                         + w.conj() * int_exp(m2, len, cexp(m2 * len)))
@@ -352,7 +352,7 @@ impl Seg {
 
     /// Widens `[lo, hi]` by y_f over [0, L]: its ends and the zeros of y' between the
     /// probes (`step` apart), located by a safeguarded secant.
-    fn extremes(&self, md: &Mode, f: usize, len: f64, step: f64, lohi: &mut [f64; 2]) {
+    fn extremes(&self, md: &Mode, f: Fx, len: f64, step: f64, lohi: &mut [f64; 2]) {
         let mut take = |y: f64| {
             lohi[0] = lohi[0].min(y);
             lohi[1] = lohi[1].max(y);
@@ -382,7 +382,7 @@ impl Seg {
     fn turn_value(
         &self,
         md: &Mode,
-        f: usize,
+        f: Fx,
         (mut a, mut fa): (f64, f64),
         (mut b, mut fb): (f64, f64),
     ) -> f64 {

@@ -10,7 +10,7 @@ impl Sim {
     /// Whether functional `fi` is zero at x under mode `m` to its rounding (the tolerance
     /// of [`Sim::sign_after`]): a plane the state is on although its root was not the one
     /// that ended the segment (two planes that coincide, found a few ulps apart).
-    pub(super) fn on_plane(&self, fi: usize, m: usize, x: &[f64]) -> bool {
+    pub(super) fn on_plane(&self, fi: Fx, m: usize, x: &[f64]) -> bool {
         let md = self.mode(m);
         let mut d = md.ders[fi]
             .as_ref()
@@ -22,7 +22,7 @@ impl Sim {
     }
 
     /// What is held at zero while mode `mode` runs: its factor where it slides.
-    pub(super) fn held(&self, mode: usize) -> Vec<usize> {
+    pub(super) fn held(&self, mode: usize) -> Vec<Fx> {
         match self.mode(mode).kind {
             Kind::Slide { factor, .. } => vec![factor],
             _ => vec![],
@@ -32,8 +32,8 @@ impl Sim {
     /// The strut's region just after the current instant, the planes in `crossed` being
     /// zero there (the field is continuous across each: the force of a stop and the
     /// tyre's load are continuous at its plane, so the current mode's motion tells).
-    pub(super) fn region_after(&self, m: &March, crossed: &[usize]) -> Cfg {
-        let sign = |f: Option<usize>| {
+    pub(super) fn region_after(&self, m: &March, crossed: &[Fx]) -> Cfg {
+        let sign = |f: Option<Fx>| {
             f.map_or(0.0, |f| {
                 self.sign_after(f, m.mode, &m.x, crossed.contains(&f))
             })
@@ -62,12 +62,12 @@ impl Sim {
     ///
     /// A plane of the other kind that the state is on at the instant (a law factor and the
     /// asymmetric damper's stroke rate can be one surface) counts as crossed with them.
-    pub(super) fn strut_crossing(&self, m: &mut March, mut hit: Vec<usize>) -> Crossing {
+    pub(super) fn strut_crossing(&self, m: &mut March, mut hit: Vec<Fx>) -> Crossing {
         if self.strut_events.is_empty() {
             return Crossing::Stay(hit);
         }
         let strut_hit = hit.iter().any(|f| self.strut_events.contains(f));
-        let others: Vec<usize> = self
+        let others: Vec<Fx> = self
             .mode(m.mode)
             .events
             .iter()
@@ -76,7 +76,7 @@ impl Sim {
             .filter(|&f| self.on_plane(f, m.mode, &m.x))
             .collect();
         hit.extend(others);
-        let strut: Vec<usize> = hit
+        let strut: Vec<Fx> = hit
             .iter()
             .copied()
             .filter(|f| self.strut_events.contains(f))
@@ -100,7 +100,7 @@ impl Sim {
     }
 
     /// Whether every event in `hit` is a plane of the strut (the law has nothing to do).
-    pub(super) fn only_strut(&self, hit: &[usize]) -> bool {
+    pub(super) fn only_strut(&self, hit: &[Fx]) -> bool {
         hit.iter().all(|f| self.strut_events.contains(f))
     }
 }

@@ -70,7 +70,7 @@ impl Line {
 impl Seg {
     /// The segment from state x under mode `md`; `delta` is the run's probe step, `sq` the
     /// functionals whose squares are integrated (their full-spectrum weights are kept).
-    pub(super) fn new(md: &Mode, x: &[f64], delta: f64, sq: &[usize]) -> Seg {
+    pub(super) fn new(md: &Mode, x: &[f64], delta: f64, sq: &[Fx]) -> Seg {
         match &md.repr {
             Repr::Modal {
                 modal,
@@ -102,7 +102,7 @@ impl Seg {
                 // Full-spectrum weights only for the integrated outputs.
                 let mut w = vec![c64::new(0.0, 0.0); sq.len() * n];
                 for (row, &f) in w.chunks_exact_mut(n).zip(sq) {
-                    for ((o, c), a) in row.iter_mut().zip(&cv[f * n..(f + 1) * n]).zip(&alpha) {
+                    for ((o, c), a) in row.iter_mut().zip(&cv[f.0 * n..(f.0 + 1) * n]).zip(&alpha) {
                         *o = c * a;
                     }
                 }
@@ -151,7 +151,7 @@ impl Seg {
     /// The rounding of functional f's value at τ on a ramp segment, where it is the
     /// difference of the particular solution's value and the exponentials' (a velocity at
     /// rest on a slope: the road's rate less itself); 0 elsewhere.
-    pub(super) fn noise(&self, f: usize, tau: f64) -> f64 {
+    pub(super) fn noise(&self, f: Fx, tau: f64) -> f64 {
         match self {
             Seg::Modal {
                 bnd,
@@ -159,7 +159,7 @@ impl Seg {
                 line: Some(l),
                 ..
             } => {
-                let b: f64 = bnd[f * nh..(f + 1) * nh].iter().map(|q| q[0]).sum();
+                let b: f64 = bnd[f.0 * nh..(f.0 + 1) * nh].iter().map(|q| q[0]).sum();
                 RAMP_NOISE_ULPS * f64::EPSILON * (l.c0[f].abs() + (l.c1[f] * tau).abs() + b)
             }
             _ => 0.0,
@@ -174,7 +174,7 @@ impl Seg {
     }
 
     /// Functional f's particular part (c0, c1): the mode's `yss` off a ramp.
-    pub(super) fn particular(&self, yss: &[f64], f: usize) -> (f64, f64) {
+    pub(super) fn particular(&self, yss: &[f64], f: Fx) -> (f64, f64) {
         match self {
             Seg::Modal { line: Some(l), .. } => (l.c0[f], l.c1[f]),
             _ => (yss[f], 0.0),
@@ -221,7 +221,7 @@ impl Seg {
     }
 
     /// Value and time derivative of functional f at τ.
-    pub(super) fn eval(&self, md: &Mode, f: usize, tau: f64) -> (f64, f64) {
+    pub(super) fn eval(&self, md: &Mode, f: Fx, tau: f64) -> (f64, f64) {
         match (self, &md.repr) {
             (Seg::Modal { wh, nh, .. }, Repr::Modal { modal, yss, .. }) => {
                 let (c0, rate) = self.particular(yss, f);
@@ -229,7 +229,7 @@ impl Seg {
                 let mut der = rate;
                 for (k, &i) in modal.half.iter().enumerate() {
                     let lam = modal.lam[i];
-                    let we = wh[f * nh + k] * cexp(lam * tau);
+                    let we = wh[f.0 * nh + k] * cexp(lam * tau);
                     val += we.re;
                     der += we.re * lam.re - we.im * lam.im;
                 }
@@ -246,7 +246,7 @@ impl Seg {
 
     /// An upper bound of |f'| on [τa, τb]: Σ |wh λ| e^{Re λ τ} at the worse end in the modal
     /// form; Σ |c_i| s_b^i/i! over the cell's series of f' otherwise.
-    pub(super) fn rate_bound(&self, md: &Mode, f: usize, ta: f64, tb: f64) -> f64 {
+    pub(super) fn rate_bound(&self, md: &Mode, f: Fx, ta: f64, tb: f64) -> f64 {
         match (self, &md.repr) {
             (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, yss, .. }) => {
                 let rate = self.particular(yss, f).1.abs();
@@ -257,7 +257,7 @@ impl Seg {
                     .map(|(k, &i)| {
                         let re = modal.lam[i].re;
                         let t = if re > 0.0 { tb } else { ta };
-                        bnd[f * nh + k][1] * (re * t).exp()
+                        bnd[f.0 * nh + k][1] * (re * t).exp()
                     })
                     .sum::<f64>()
             }
@@ -274,7 +274,7 @@ impl Seg {
     /// functional f's size at τ (the modal form; the mode's spectral radius otherwise): the
     /// scale a quadrature of f must resolve there. A filter's ring after a switch counts
     /// until it has decayed below the floor.
-    pub(super) fn active_rate(&self, md: &Mode, f: usize, tau: f64, floor: f64) -> f64 {
+    pub(super) fn active_rate(&self, md: &Mode, f: Fx, tau: f64, floor: f64) -> f64 {
         match (self, &md.repr) {
             (
                 Seg::Modal { bnd, nh, .. },
@@ -287,7 +287,7 @@ impl Seg {
             ) => {
                 let (c0, c1) = self.particular(yss, f);
                 let w: Vec<f64> = (0..*nh)
-                    .map(|k| bnd[f * nh + k][0] * (modal.lam[modal.half[k]].re * tau).exp())
+                    .map(|k| bnd[f.0 * nh + k][0] * (modal.lam[modal.half[k]].re * tau).exp())
                     .collect();
                 let size = c0.abs() + (c1 * tau).abs() + w.iter().sum::<f64>();
                 w.iter()
@@ -305,7 +305,7 @@ impl Seg {
     /// σ = min |Re λ_k| among the exponentials that carry f, so that
     /// |f(t)| ≤ |f_ss| + (B − |f_ss|) e^{−σ (t − τ)}. None where an exponential that carries
     /// f does not decay.
-    pub(super) fn tail_size(&self, md: &Mode, f: usize, tau: f64) -> Option<(f64, f64)> {
+    pub(super) fn tail_size(&self, md: &Mode, f: Fx, tau: f64) -> Option<(f64, f64)> {
         let (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, yss, .. }) = (self, &md.repr) else {
             return None;
         };
@@ -314,7 +314,7 @@ impl Seg {
         }
         let (mut b, mut sigma) = (self.particular(yss, f).0.abs(), f64::INFINITY);
         for k in 0..*nh {
-            let q = bnd[f * nh + k][0];
+            let q = bnd[f.0 * nh + k][0];
             if q == 0.0 {
                 continue;
             }
@@ -335,7 +335,7 @@ impl Seg {
     /// node.
     pub(super) fn panel_values<const K: usize>(
         &self,
-        (md, f): (&Mode, usize),
+        (md, f): (&Mode, Fx),
         (ta, h, panels): (f64, f64, usize),
         x: &[f64; K],
         mut each: impl FnMut(&[f64; K], (f64, f64)),
@@ -347,7 +347,7 @@ impl Seg {
                 let lam: Vec<c64> = modal.half.iter().map(|&i| modal.lam[i]).collect();
                 let mut e: Vec<c64> = lam
                     .iter()
-                    .zip(&wh[f * nh..(f + 1) * nh])
+                    .zip(&wh[f.0 * nh..(f.0 + 1) * nh])
                     .map(|(&l, &w)| w * cexp(l * ta))
                     .collect();
                 let step: Vec<c64> = lam.iter().map(|&l| cexp(l * h)).collect();
@@ -389,7 +389,7 @@ impl Seg {
     pub(super) fn fourth_bound_between(
         &self,
         md: &Mode,
-        f: usize,
+        f: Fx,
         ta: f64,
         tb: f64,
     ) -> Option<f64> {
@@ -398,7 +398,7 @@ impl Seg {
                 (0..*nh)
                     .map(|k| {
                         let re = modal.lam[modal.half[k]].re;
-                        bnd[f * nh + k][3] * (re * if re > 0.0 { tb } else { ta }).exp()
+                        bnd[f.0 * nh + k][3] * (re * if re > 0.0 { tb } else { ta }).exp()
                     })
                     .sum(),
             ),
@@ -407,20 +407,20 @@ impl Seg {
     }
 
     /// For τ ≥ the probe's instant, a bound of |f⁗| (modal form).
-    pub(super) fn fourth_bound(&self, f: usize, r: &[f64]) -> Option<f64> {
+    pub(super) fn fourth_bound(&self, f: Fx, r: &[f64]) -> Option<f64> {
         match self {
-            Seg::Modal { bnd, nh, .. } => Some((0..*nh).map(|k| bnd[f * nh + k][3] * r[k]).sum()),
+            Seg::Modal { bnd, nh, .. } => Some((0..*nh).map(|k| bnd[f.0 * nh + k][3] * r[k]).sum()),
             Seg::Taylor { .. } => None,
         }
     }
 
     /// For τ ≥ the probe's instant, bounds of |f − yss_f| and of |f'| from the decay
     /// factors `r_k = e^{Re λ_k τ}` (modal form only; stable modes, so they only shrink).
-    pub(super) fn tail_bounds(&self, md: &Mode, f: usize, r: &[f64]) -> Option<(f64, f64, f64)> {
+    pub(super) fn tail_bounds(&self, md: &Mode, f: Fx, r: &[f64]) -> Option<(f64, f64, f64)> {
         match (self, &md.repr) {
             (Seg::Modal { bnd, nh, .. }, Repr::Modal { yss, .. }) if !self.secular() => {
                 let (mut b, mut br) = (0.0, 0.0);
-                for (q, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
+                for (q, rk) in bnd[f.0 * nh..(f.0 + 1) * nh].iter().zip(r) {
                     b += q[0] * rk;
                     br += q[1] * rk;
                 }
@@ -433,12 +433,12 @@ impl Seg {
     /// For τ ≥ the probe's instant (modal form, stable modes): a lower bound of the time
     /// functional f needs to move by `room` > 0 in the direction it now moves at rate
     /// `toward`, from the bounds of |f'| and |f''| ([`reach_time`]).
-    pub(super) fn reach(&self, f: usize, r: &[f64], room: f64, toward: f64) -> f64 {
+    pub(super) fn reach(&self, f: Fx, r: &[f64], room: f64, toward: f64) -> f64 {
         let Seg::Modal { bnd, nh, .. } = self else {
             return 0.0;
         };
         let (mut m1, mut m2) = (0.0, 0.0);
-        for (b, rk) in bnd[f * nh..(f + 1) * nh].iter().zip(r) {
+        for (b, rk) in bnd[f.0 * nh..(f.0 + 1) * nh].iter().zip(r) {
             m1 += b[1] * rk;
             m2 += b[2] * rk;
         }

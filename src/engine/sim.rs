@@ -18,7 +18,7 @@ use crate::numerics::dot;
 impl Sim {
     /// Sign of functional `fi` just after the current instant under mode `m` (value, or the
     /// first non-negligible derivative).
-    pub(super) fn sign_after(&self, fi: usize, m: usize, x: &[f64], skip_value: bool) -> f64 {
+    pub(super) fn sign_after(&self, fi: Fx, m: usize, x: &[f64], skip_value: bool) -> f64 {
         let md = self.mode(m);
         let mut d = md.ders[fi]
             .as_ref()
@@ -71,7 +71,7 @@ impl Sim {
         &mut self,
         x: &[f64],
         prev: usize,
-        crossed: &[usize],
+        crossed: &[Fx],
     ) -> Result<(usize, Option<Vec<f64>>), SimError> {
         if self.pwl.is_some() {
             let (m, labels) = self.select_pwl(x, prev, crossed);
@@ -95,7 +95,7 @@ impl Sim {
     /// A continuous law's choice: the mode whose own motion just after the instant stays in
     /// its region (the field is continuous, so one does; the previous mode first, then by
     /// index). Its factor signs are the next segment's labels.
-    fn select_pwl(&self, x: &[f64], prev: usize, crossed: &[usize]) -> (usize, Vec<f64>) {
+    fn select_pwl(&self, x: &[f64], prev: usize, crossed: &[Fx]) -> (usize, Vec<f64>) {
         let table = self.pwl.as_ref().expect("a continuous law");
         let events = &self.mode(0).events;
         let signs_under = |m: usize| -> Vec<f64> {
@@ -127,12 +127,12 @@ impl Sim {
         &mut self,
         x: &[f64],
         prev: usize,
-        crossed: &[usize],
+        crossed: &[Fx],
     ) -> Result<(usize, Signs), SimError> {
         let mut consistent = [false; 2];
         let mut signs = [[0.0; 3]; 2];
         for (m, ok) in consistent.iter_mut().enumerate() {
-            let after = |sim: &Self, f: usize| sim.sign_after(f, m, x, crossed.contains(&f));
+            let after = |sim: &Self, f: Fx| sim.sign_after(f, m, x, crossed.contains(&f));
             let s1 = after(self, ZS1);
             let want_max = if self.dead_band {
                 // c_max only outside the band, on the side that agrees with z_s'.
@@ -243,7 +243,7 @@ impl Sim {
 
     /// The factors that are zero with the car at rest: both of on-off's (with a dead band,
     /// v_rel sits inside it, so only z_s'); a continuous law's, all velocities.
-    pub(super) fn zero_at_rest(&self) -> Vec<usize> {
+    pub(super) fn zero_at_rest(&self) -> Vec<Fx> {
         if self.pwl.is_some() {
             // The law's own (the strut's planes are away from zero at rest).
             let own = self.mode(0).events.len() - self.strut_events.len();
@@ -278,7 +278,7 @@ impl Sim {
         m: &mut March,
         t_stop: f64,
         sim: usize,
-    ) -> Result<Vec<usize>, SimError> {
+    ) -> Result<Vec<Fx>, SimError> {
         let n = self.nx;
         let delta = self.delta;
         let mode = m.mode;
@@ -399,7 +399,7 @@ impl Sim {
                 }
                 Kind::Slide { factor, other } => {
                     // The strut's planes touched at the same instant stay zero too.
-                    let with = |mut v: Vec<usize>| {
+                    let with = |mut v: Vec<Fx>| {
                         v.extend(hit.iter().filter(|f| self.strut_events.contains(f)));
                         v
                     };
@@ -433,7 +433,7 @@ pub struct Segment {
     pub(super) sim: usize,
     pub(super) x0: Vec<f64>,
     /// The event functionals that ended it (none at a phase's end).
-    pub(super) ended: Vec<usize>,
+    pub(super) ended: Vec<Fx>,
 }
 
 /// The state of a march across segments and phases: time, state, mode, the factors zero at
@@ -444,7 +444,7 @@ pub(super) struct March {
     pub(super) mode: usize,
     /// Factors known to be zero at the current instant (both at rest at t = 0, the crossed
     /// one after a switch): their sign just after comes from their derivatives.
-    pub(super) zero: Vec<usize>,
+    pub(super) zero: Vec<Fx>,
     /// Labels of the next segment's events when `select` has found them already.
     pub(super) known: Option<Vec<f64>>,
     pub(super) tr: Tracker,

@@ -26,17 +26,17 @@ pub(super) struct Cfg {
 /// asymmetric damper's stroke rate (`side`).
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct StrutFns {
-    pub(super) hi: Option<usize>,
-    pub(super) lo: Option<usize>,
-    pub(super) contact: Option<usize>,
-    pub(super) side: Option<usize>,
+    pub(super) hi: Option<Fx>,
+    pub(super) lo: Option<Fx>,
+    pub(super) contact: Option<Fx>,
+    pub(super) side: Option<Fx>,
 }
 
 /// A segment's end for the strut: it stays in its region (with the law's events that
 /// ended the segment), or it leaves for another.
 pub(super) enum Crossing {
     /// The events that ended the segment: the law's and the strut's planes it touched.
-    Stay(Vec<usize>),
+    Stay(Vec<Fx>),
     Leave(Cfg),
 }
 
@@ -72,14 +72,14 @@ pub(super) fn strut_functionals(
     (tyre, tyre_c): (&[f64], f64),
     stroke_rate: Option<[FDef; 2]>,
     fdefs: &mut Vec<FDef>,
-) -> (StrutFns, Vec<usize>) {
+) -> (StrutFns, Vec<Fx>) {
     let mut fns = StrutFns::default();
     if !job.struts.any() && stroke_rate.is_none() {
         return (fns, vec![]);
     }
     if on_off {
         let zero = vec![0.0; travel.len()];
-        while fdefs.len() < VM1 + 1 {
+        while fdefs.len() <= VM1.0 {
             fdefs.push(fdef(&zero, 0.0, 0));
         }
     }
@@ -89,23 +89,23 @@ pub(super) fn strut_functionals(
         for (slot, side) in [(&mut fns.hi, -1.0), (&mut fns.lo, 1.0)] {
             let mut fd = fdef(travel, travel_c + side * gap, 0);
             fd.slope = Some(TR1);
-            *slot = Some(fdefs.len());
-            events.push(fdefs.len());
+            *slot = Some(Fx(fdefs.len()));
+            events.push(Fx(fdefs.len()));
             fdefs.push(fd);
         }
     }
     if job.struts.lift_off {
-        let at = fdefs.len();
+        let at = Fx(fdefs.len());
         let mut fd = fdef(tyre, tyre_c, 0);
-        fd.slope = Some(at + 1);
+        fd.slope = Some(at.after(1));
         fdefs.push(fd);
         fdefs.push(fdef(tyre, 0.0, 1));
         fns.contact = Some(at);
         events.push(at);
     }
     if let Some([mut rate, slope]) = stroke_rate {
-        let at = fdefs.len();
-        rate.slope = Some(at + 1);
+        let at = Fx(fdefs.len());
+        rate.slope = Some(at.after(1));
         fdefs.push(rate);
         fdefs.push(slope);
         fns.side = Some(at);

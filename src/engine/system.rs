@@ -5,7 +5,7 @@
 use faer::Mat;
 
 use super::law;
-use super::mode::{FDef, Mode};
+use super::mode::{FDef, Fx, Mode};
 use super::strut::{Cfg, StrutFns};
 use crate::control::Law;
 
@@ -54,9 +54,9 @@ pub(super) struct Sim {
     /// (the last of every mode's events).
     pub(super) cfg: Cfg,
     pub(super) strut_fns: StrutFns,
-    pub(super) strut_events: Vec<usize>,
+    pub(super) strut_events: Vec<Fx>,
     /// The phase is a linear piece of a profile (the ramp exosystem's two last states).
     pub(super) ramp: bool,
     /// The functionals whose squares are integrated: a, F_t, d, then a_w with the filter.
-    pub(super) squares: Vec<usize>,
+    pub(super) squares: Vec<Fx>,
 }

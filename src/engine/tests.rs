@@ -324,7 +324,7 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
             Seg::new(&taylor, &x, sim.delta, &[super::mode::ACC, super::mode::TY]),
         );
         let taus = [0.0, 1e-4, 3e-3, 0.02, 0.1, 0.3];
-        for f in 0..md.nf {
+        for f in (0..md.nf).map(super::mode::Fx) {
             let scale = taus
                 .iter()
                 .map(|&t| b.eval(&taylor, f, t).0.abs())
@@ -338,11 +338,11 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
                 let (vb, rb) = b.eval(&taylor, f, t);
                 assert!(
                     (va - vb).abs() <= 1e-11 * scale,
-                    "mode {m} f {f} τ {t}: {va} vs {vb}"
+                    "mode {m} f {f:?} τ {t}: {va} vs {vb}"
                 );
                 assert!(
                     (ra - rb).abs() <= 1e-10 * rate_scale,
-                    "mode {m} f {f}' τ {t}: {ra} vs {rb}"
+                    "mode {m} f {f:?}' τ {t}: {ra} vs {rb}"
                 );
             }
         }

@@ -47,11 +47,11 @@ impl Active {
 
     /// Marks the functionals the probes must evaluate: the events, their slopes, and
     /// what the active metrics read.
-    pub(super) fn mark(&self, md: &Mode, need: &mut [bool], aw: Option<usize>) {
+    pub(super) fn mark(&self, md: &Mode, need: &mut [bool], aw: Option<Fx>) {
         need.iter_mut().for_each(|v| *v = false);
         if let Some(f) = aw.filter(|_| self.aw) {
             need[f] = true;
-            need[f + 1] = true;
+            need[f.after(1)] = true;
         }
         for &f in &md.events {
             need[f] = true;
@@ -91,7 +91,7 @@ pub(super) struct Tracker {
     pub(super) record: Option<(f64, Vec<f64>)>,
     /// The Wk-weighted acceleration's functional (its rate is the next), where the job runs
     /// the filter; its running peak |a_w| and ∫ a_w⁴.
-    pub(super) aw: Option<usize>,
+    pub(super) aw: Option<Fx>,
     pub(super) aw_peak: f64,
     pub(super) int_aw4: f64,
     pub(super) mtvv: Mtvv,
@@ -164,7 +164,7 @@ impl Tracker {
     /// `|yss| + Σ |w| e^{Re λ τ}` below the running peak (margin 1e-12 relative), or the
     /// response inside the settling band with a bound that keeps it there.
     pub(super) fn retire(&self, seg: &Seg, md: &Mode, r: &[f64], mut act: Active) -> Active {
-        let below = |f: usize, best: f64| -> bool {
+        let below = |f: Fx, best: f64| -> bool {
             let (yss, b, _) = seg.tail_bounds(md, f, r).expect("modal form");
             yss.abs() + b < best * (1.0 - RETIRE_MARGIN)
         };
@@ -214,7 +214,7 @@ impl Tracker {
     ) -> f64 {
         // `toward`: the rate at which the gap closes now (the worst sign where either
         // direction closes it).
-        let gap = |room: f64, f: usize, toward: f64| {
+        let gap = |room: f64, f: Fx, toward: f64| {
             if room > 0.0 {
                 seg.reach(f, r, room, toward)
             } else {
@@ -239,7 +239,7 @@ impl Tracker {
             }
         }
         if let Some(f) = self.aw.filter(|_| act.aw) {
-            free = free.min(gap(self.aw_peak - v[f].abs(), f, v[f + 1].abs()));
+            free = free.min(gap(self.aw_peak - v[f].abs(), f, v[f.after(1)].abs()));
         }
         free
     }
@@ -260,7 +260,7 @@ impl Tracker {
         // A maximum between the probes is refined only if it can beat the running peak:
         // the cubic Hermite interpolant of the probes' values and slopes plus its error
         // bound max |y⁗| Δ⁴/384 (modal form), else |y(τa)| + Δ max |y'|.
-        let can_beat = |f: usize, df: usize, best: f64| {
+        let can_beat = |f: Fx, df: Fx, best: f64| {
             if va[f].abs().max(vb[f].abs()) >= best {
                 return true;
             }
@@ -363,7 +363,7 @@ impl Tracker {
         seg: &Seg,
         len: f64,
         e_end: Option<&[c64]>,
-        sq: &[usize],
+        sq: &[Fx],
     ) {
         let k_out = sq.len();
         debug_assert!(k_out <= MAX_SQUARES);
