@@ -305,7 +305,7 @@ fn peak_search(
             |tau| seg.eval(md, f.after(1), tau),
             ta,
             tb,
-            sign(a.1),
+            sign(a.1).value(),
             (a.1, b.1),
             t0,
         );

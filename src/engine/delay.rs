@@ -5,6 +5,7 @@
 //! segment ends at the first of its events and the next scheduled change, each located
 //! exactly.
 
+use super::guards::Sign;
 use super::job::SimError;
 use super::mode::{Fx, VM, VP, VREL, ZS1};
 use super::sim::March;
@@ -20,9 +21,9 @@ impl Sim {
         let s1 = after(ZS1);
         if self.dead_band {
             let (sp, sm) = (after(VP), after(VM));
-            (s1 > 0.0 && sp > 0.0) || (s1 < 0.0 && sm < 0.0)
+            (s1 == Sign::Pos && sp == Sign::Pos) || (s1 == Sign::Neg && sm == Sign::Neg)
         } else {
-            s1 * after(VREL) > 0.0
+            s1 * after(VREL) == Sign::Pos
         }
     }
 

@@ -5,7 +5,7 @@
 use faer::c64;
 
 use super::guards::{
-    sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY, TAYLOR_PROBE_COST,
+    sign, Sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY, TAYLOR_PROBE_COST,
 };
 use super::mode::*;
 use super::probe::Probe;
@@ -23,7 +23,7 @@ impl Seg {
         &self,
         md: &Mode,
         f: Fx,
-        label: f64,
+        label: Sign,
         (tau_a, tau_b): (f64, f64),
         (va, vb): (&[f64], &[f64]),
         ra: Option<&[f64]>,
@@ -57,7 +57,7 @@ impl Seg {
                         |tau| self.eval(md, f, tau),
                         tau,
                         prev.0,
-                        label,
+                        label.value(),
                         x0,
                         t0,
                     ));
@@ -89,7 +89,7 @@ impl Seg {
                 |tau| self.eval(md, d, tau),
                 tau_a,
                 tau_b,
-                -label,
+                -label.value(),
                 (va[d], vb[d]),
                 t0,
             );
@@ -116,7 +116,7 @@ impl Seg {
                 |tau| self.eval(md, f, tau),
                 lo,
                 hi,
-                label,
+                label.value(),
                 x0,
                 t0,
             ))
@@ -139,7 +139,7 @@ impl Seg {
         t0: f64,
         len_max: f64,
         delta: f64,
-        labels: &[f64],
+        labels: &[Sign],
         zero: &[Fx],
         tr: &mut Tracker,
         first: bool,
@@ -279,7 +279,7 @@ impl Seg {
         tr: &mut Tracker,
         r: &[f64],
         (act, need): (&mut Active, &mut [bool]),
-        (va, labels): (&[f64], &[f64]),
+        (va, labels): (&[f64], &[Sign]),
         (zs_monotone, delta): (bool, f64),
     ) -> f64 {
         if act.any() {
@@ -291,7 +291,7 @@ impl Seg {
         }
         let mut free = tr.allowance(self, r, *act, va, zs_monotone);
         for (k, &f) in md.events.iter().enumerate() {
-            free = if labels[k] == 0.0 || va[f] * labels[k] <= 0.0 {
+            free = if labels[k] == Sign::Zero || va[f] * labels[k] <= 0.0 {
                 0.0
             } else {
                 let toward = -labels[k] * va[slope_of(md, f)];
@@ -313,7 +313,7 @@ impl Seg {
     fn first_events(
         &self,
         md: &Mode,
-        labels: &mut [f64],
+        labels: &mut [Sign],
         (tau_a, tau_b): (f64, f64),
         (va, vb): (&[f64], &[f64]),
         ra: Option<&[f64]>,
@@ -322,7 +322,7 @@ impl Seg {
         let mut hit_tau = f64::INFINITY;
         let mut hits: Vec<Fx> = vec![];
         for (k, &f) in md.events.iter().enumerate() {
-            if labels[k] == 0.0 {
+            if labels[k] == Sign::Zero {
                 labels[k] = sign(vb[f]);
                 continue;
             }

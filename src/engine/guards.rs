@@ -66,14 +66,71 @@ pub(super) const BLIND_TOLERANCE: f64 = 1e-12;
 pub(super) const SIMULTANEOUS: f64 = 1e-15;
 
 /// Signs of the fixed modes' event factors just after an instant, per mode.
-pub(super) type Signs = [[f64; 3]; 2];
+pub(super) type Signs = [[Sign; 3]; 2];
 
-pub(super) fn sign(x: f64) -> f64 {
+/// The side of zero a functional is on (just after an instant, or through a segment).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(i8)]
+pub(super) enum Sign {
+    Neg = -1,
+    Zero = 0,
+    Pos = 1,
+}
+
+impl Sign {
+    /// −1, 0 or 1: a factor times its sign is its distance from zero on its own side.
+    /// (The discriminant is the value, so this is a conversion, not a branch.)
+    #[inline]
+    pub(super) fn value(self) -> f64 {
+        f64::from(self as i8)
+    }
+}
+
+impl std::ops::Neg for Sign {
+    type Output = Sign;
+    fn neg(self) -> Sign {
+        match self {
+            Sign::Neg => Sign::Pos,
+            Sign::Zero => Sign::Zero,
+            Sign::Pos => Sign::Neg,
+        }
+    }
+}
+
+impl std::ops::Mul<f64> for Sign {
+    type Output = f64;
+    #[inline]
+    fn mul(self, x: f64) -> f64 {
+        self.value() * x
+    }
+}
+
+impl std::ops::Mul<Sign> for f64 {
+    type Output = f64;
+    #[inline]
+    fn mul(self, s: Sign) -> f64 {
+        self * s.value()
+    }
+}
+
+impl std::ops::Mul for Sign {
+    type Output = Sign;
+    fn mul(self, s: Sign) -> Sign {
+        match (self, s) {
+            (Sign::Zero, _) | (_, Sign::Zero) => Sign::Zero,
+            (a, b) if a == b => Sign::Pos,
+            _ => Sign::Neg,
+        }
+    }
+}
+
+/// The sign of `x` (zero for ±0 and NaN).
+pub(super) fn sign(x: f64) -> Sign {
     if x > 0.0 {
-        1.0
+        Sign::Pos
     } else if x < 0.0 {
-        -1.0
+        Sign::Neg
     } else {
-        0.0
+        Sign::Zero
     }
 }

@@ -29,6 +29,7 @@
 //! by z_s'' + ω_x z_s': its functionals are v_d, a₀ + ω_x z_s' and a₁ + ω_x z_s', and its
 //! held regime keeps z_s'' = −ω_x z_s'.
 
+use super::guards::Sign;
 use crate::control::Law;
 use crate::model::{Param, Values};
 
@@ -151,22 +152,22 @@ impl PwlLaw {
     }
 
     /// The law's piece for the signs of its functionals just after an instant.
-    pub(super) fn piece(&self, s: &[f64]) -> Piece {
+    pub(super) fn piece(&self, s: &[Sign]) -> Piece {
         let sd = s[0];
-        if sd == 0.0 {
+        if sd == Sign::Zero {
             return Piece::Min;
         }
         if self.add {
-            return if s[1] * sd <= 0.0 {
+            return if s[1] * sd != Sign::Pos {
                 Piece::Min
-            } else if s[2] * sd > 0.0 {
+            } else if s[2] * sd == Sign::Pos {
                 Piece::Max
             } else {
                 Piece::Target(0)
             };
         }
         let k = if self.terms {
-            match (s[1] * sd > 0.0, -s[2] * sd > 0.0) {
+            match (s[1] * sd == Sign::Pos, -s[2] * sd == Sign::Pos) {
                 (false, false) => return Piece::Min,
                 (true, false) => 0,
                 (false, true) => 1,
@@ -177,9 +178,9 @@ impl PwlLaw {
         };
         let at = self.first_band() + 2 * k;
         let (u1, u2) = (s[at] * sd, s[at + 1] * sd);
-        if u1 <= 0.0 {
+        if u1 != Sign::Pos {
             Piece::Min
-        } else if u2 >= 0.0 {
+        } else if u2 != Sign::Neg {
             Piece::Max
         } else {
             Piece::Target(k)
@@ -195,13 +196,7 @@ mod tests {
 
     /// The table's piece at a state gives the damper value of `continuous_damper`: the
     /// median form and the clipped ratio are the same law.
-    fn sign(x: f64) -> f64 {
-        if x == 0.0 {
-            0.0
-        } else {
-            x.signum()
-        }
-    }
+    use super::super::guards::sign;
 
     /// The piece a blend θ of the acceleration-driven laws stands for.
     fn piece_of_blend(theta: f64) -> Piece {
@@ -248,7 +243,7 @@ mod tests {
                         let a1 = a0 - kd * vd;
                         let theta = mixed_blend(a0, a1, vs, vd, omega);
                         let s = [sign(vd), sign(a0 + omega * vs), sign(a1 + omega * vs)];
-                        if s[1] == 0.0 || s[2] == 0.0 {
+                        if s[1] == Sign::Zero || s[2] == Sign::Zero {
                             continue;
                         }
                         let want = piece_of_blend(theta);
@@ -276,14 +271,14 @@ mod tests {
             let t = PwlLaw::of(law, &v).expect("a continuous law");
             for _ in 0..20_000 {
                 let (vs, vu, vd) = (next(), next(), next());
-                let mut s = vec![vd.signum()];
+                let mut s = vec![sign(vd)];
                 if t.terms {
-                    s.extend([vs.signum(), vu.signum()]);
+                    s.extend([sign(vs), sign(vu)]);
                 }
                 for tg in &t.targets {
                     let f = tg.ws * vs + tg.wu * vu;
-                    s.push((f - cmin * vd).signum());
-                    s.push((f - cmax * vd).signum());
+                    s.push(sign(f - cmin * vd));
+                    s.push(sign(f - cmax * vd));
                 }
                 let c = continuous_damper(vs, vu, vd, law.blend(&v), &v);
                 let force = match t.piece(&s) {

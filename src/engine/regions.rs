@@ -1,6 +1,7 @@
 //! The march across the strut's regions: which region the state enters after a crossing,
 //! the planes it is held on, and what an entry counts (stop hits, lift-offs).
 
+use super::guards::Sign;
 use super::mode::*;
 use super::sim::March;
 use super::strut::{Cfg, Crossing};
@@ -34,21 +35,21 @@ impl Sim {
     /// tyre's load are continuous at its plane, so the current mode's motion tells).
     pub(super) fn region_after(&self, m: &March, crossed: &[Fx]) -> Cfg {
         let sign = |f: Option<Fx>| {
-            f.map_or(0.0, |f| {
+            f.map_or(Sign::Zero, |f| {
                 self.sign_after(f, m.mode, &m.x, crossed.contains(&f))
             })
         };
-        let stop = if sign(self.strut_fns.hi) > 0.0 {
+        let stop = if sign(self.strut_fns.hi) == Sign::Pos {
             1
-        } else if sign(self.strut_fns.lo) < 0.0 {
+        } else if sign(self.strut_fns.lo) == Sign::Neg {
             -1
         } else {
             0
         };
         Cfg {
             stop,
-            air: sign(self.strut_fns.contact) > 0.0,
-            extend: sign(self.strut_fns.side) > 0.0,
+            air: sign(self.strut_fns.contact) == Sign::Pos,
+            extend: sign(self.strut_fns.side) == Sign::Pos,
         }
     }
 

@@ -386,13 +386,7 @@ impl Seg {
 
     /// A bound of |f⁗| on [τa, τb] (modal form; a ramp's particular part is linear, so
     /// only the exponentials count, each at the end where it is larger).
-    pub(super) fn fourth_bound_between(
-        &self,
-        md: &Mode,
-        f: Fx,
-        ta: f64,
-        tb: f64,
-    ) -> Option<f64> {
+    pub(super) fn fourth_bound_between(&self, md: &Mode, f: Fx, ta: f64, tb: f64) -> Option<f64> {
         match (self, &md.repr) {
             (Seg::Modal { bnd, nh, .. }, Repr::Modal { modal, .. }) => Some(
                 (0..*nh)

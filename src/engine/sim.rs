@@ -2,7 +2,7 @@
 //! neither fixed mode is consistent) and the loop over segments to the horizon.
 
 use super::guards::{
-    sign, Signs, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE, SIGN_ROUNDING,
+    sign, Sign, Signs, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE, SIGN_ROUNDING,
     SIGN_TOLERANCE, TINY_SEGMENT,
 };
 use super::job::{SimError, StepMetrics};
@@ -18,7 +18,7 @@ use crate::numerics::dot;
 impl Sim {
     /// Sign of functional `fi` just after the current instant under mode `m` (value, or the
     /// first non-negligible derivative).
-    pub(super) fn sign_after(&self, fi: Fx, m: usize, x: &[f64], skip_value: bool) -> f64 {
+    pub(super) fn sign_after(&self, fi: Fx, m: usize, x: &[f64], skip_value: bool) -> Sign {
         let md = self.mode(m);
         let mut d = md.ders[fi]
             .as_ref()
@@ -34,7 +34,7 @@ impl Sim {
                 return sign(y);
             }
         }
-        0.0
+        Sign::Zero
     }
 
     /// The k-th derivative of a functional at x and the tolerance below which it counts
@@ -72,7 +72,7 @@ impl Sim {
         x: &[f64],
         prev: usize,
         crossed: &[Fx],
-    ) -> Result<(usize, Option<Vec<f64>>), SimError> {
+    ) -> Result<(usize, Option<Vec<Sign>>), SimError> {
         if self.pwl.is_some() {
             let (m, labels) = self.select_pwl(x, prev, crossed);
             return Ok((m, Some(labels)));
@@ -95,10 +95,10 @@ impl Sim {
     /// A continuous law's choice: the mode whose own motion just after the instant stays in
     /// its region (the field is continuous, so one does; the previous mode first, then by
     /// index). Its factor signs are the next segment's labels.
-    fn select_pwl(&self, x: &[f64], prev: usize, crossed: &[Fx]) -> (usize, Vec<f64>) {
+    fn select_pwl(&self, x: &[f64], prev: usize, crossed: &[Fx]) -> (usize, Vec<Sign>) {
         let table = self.pwl.as_ref().expect("a continuous law");
         let events = &self.mode(0).events;
-        let signs_under = |m: usize| -> Vec<f64> {
+        let signs_under = |m: usize| -> Vec<Sign> {
             events
                 .iter()
                 .map(|&f| self.sign_after(f, m, x, crossed.contains(&f)))
@@ -130,7 +130,7 @@ impl Sim {
         crossed: &[Fx],
     ) -> Result<(usize, Signs), SimError> {
         let mut consistent = [false; 2];
-        let mut signs = [[0.0; 3]; 2];
+        let mut signs = [[Sign::Zero; 3]; 2];
         for (m, ok) in consistent.iter_mut().enumerate() {
             let after = |sim: &Self, f: Fx| sim.sign_after(f, m, x, crossed.contains(&f));
             let s1 = after(self, ZS1);
@@ -138,11 +138,11 @@ impl Sim {
                 // c_max only outside the band, on the side that agrees with z_s'.
                 let (sp, sm) = (after(self, VP), after(self, VM));
                 signs[m] = [s1, sp, sm];
-                (s1 > 0.0 && sp > 0.0) || (s1 < 0.0 && sm < 0.0)
+                (s1 == Sign::Pos && sp == Sign::Pos) || (s1 == Sign::Neg && sm == Sign::Neg)
             } else {
                 let s2 = after(self, VREL);
-                signs[m] = [s1, s2, 0.0];
-                s1 * s2 > 0.0
+                signs[m] = [s1, s2, Sign::Zero];
+                s1 * s2 == Sign::Pos
             };
             *ok = want_max == (m == 1);
         }
@@ -164,7 +164,7 @@ impl Sim {
                 // What ends the slide: the other factor of the law; on z_s' = 0 with a
                 // dead band, the edge of the side v_rel is on.
                 let other = match factor {
-                    ZS1 if self.dead_band && signs[0][2] < 0.0 => VM,
+                    ZS1 if self.dead_band && signs[0][2] == Sign::Neg => VM,
                     ZS1 if self.dead_band => VP,
                     ZS1 => VREL,
                     _ => ZS1,
@@ -176,7 +176,7 @@ impl Sim {
                     // (the force c v_d is zero), so the motion crosses and cannot slide; the
                     // two modes only disagree through rounding. The law under c_min's motion.
                     let [s1, s2, _] = signs[0];
-                    usize::from(s1 * s2 > 0.0)
+                    usize::from(s1 * s2 == Sign::Pos)
                 } else {
                     self.slide_mode(factor, other)?
                 }
@@ -287,7 +287,7 @@ impl Sim {
         let len_max = t_stop - m.t;
         // Initial labels of the event functionals, where `select` found them with the
         // same zero set.
-        let labels: Vec<f64> = match m.known.take() {
+        let labels: Vec<Sign> = match m.known.take() {
             Some(labels) => labels,
             None => md
                 .events
@@ -446,7 +446,7 @@ pub(super) struct March {
     /// one after a switch): their sign just after comes from their derivatives.
     pub(super) zero: Vec<Fx>,
     /// Labels of the next segment's events when `select` has found them already.
-    pub(super) known: Option<Vec<f64>>,
+    pub(super) known: Option<Vec<Sign>>,
     pub(super) tr: Tracker,
     pub(super) metrics: StepMetrics,
     pub(super) first: bool,

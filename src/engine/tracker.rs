@@ -305,7 +305,7 @@ impl Tracker {
                     |tau| seg.eval(md, df, tau),
                     ta,
                     tb,
-                    sign(va[df]),
+                    sign(va[df]).value(),
                     (va[df], vb[df]),
                     t0,
                 );
