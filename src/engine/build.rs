@@ -10,7 +10,10 @@ use super::guards::{
 };
 use super::job::{SimError, StepJob};
 use super::law::{Piece, PwlLaw};
-use super::mode::*;
+use super::mode::{
+    fdef, FDef, Fx, Kind, Mode, Repr, ACC, BASE, ON_OFF_SLOPES, SA, SB, SLIDES, TR, TY, VM, VM1,
+    VP, VREL, ZS, ZS1,
+};
 use super::network::{affine, equilibrium, masses_blind, phase_model};
 use super::phase::{Exo, Phase};
 use super::strut::Cfg;

@@ -7,7 +7,7 @@ use faer::c64;
 use super::guards::{
     sign, Sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY, TAYLOR_PROBE_COST,
 };
-use super::mode::*;
+use super::mode::{slope_of, Fx, Mode, Repr, ZS1};
 use super::probe::Probe;
 use super::segment::{Seg, ZERO_EXIT_HALVINGS, ZERO_START_OFFSET};
 use super::tracker::{Active, Scratch, Tracker};

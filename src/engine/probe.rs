@@ -3,7 +3,7 @@
 
 use faer::c64;
 
-use super::mode::*;
+use super::mode::{Mode, Repr};
 use super::segment::Seg;
 use crate::numerics::dot;
 use crate::numerics::modal::cexp;

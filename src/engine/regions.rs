@@ -2,7 +2,7 @@
 //! the planes it is held on, and what an entry counts (stop hits, lift-offs).
 
 use super::guards::Sign;
-use super::mode::*;
+use super::mode::{Fx, Kind};
 use super::sim::March;
 use super::strut::{Cfg, Crossing};
 use super::system::Sim;

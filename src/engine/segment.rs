@@ -4,7 +4,7 @@ use std::cell::RefCell;
 
 use faer::c64;
 
-use super::mode::*;
+use super::mode::{Fx, Mode, Repr};
 use crate::numerics::modal::cexp;
 use crate::numerics::roots::reach_time;
 use crate::numerics::taylor::TaylorTrack;

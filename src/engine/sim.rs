@@ -7,7 +7,7 @@ use super::guards::{
 };
 use super::job::{SimError, StepMetrics};
 use super::law::Piece;
-use super::mode::*;
+use super::mode::{DerRows, Fx, Kind, Mode, SA, VM, VP, VREL, ZS1};
 use super::segment::Seg;
 use super::strut::Crossing;
 use super::system::Sim;

@@ -6,7 +6,7 @@
 //! crossing of a plane that moves the march to another engine.
 
 use super::job::StepJob;
-use super::mode::*;
+use super::mode::{fdef, FDef, Fx, TR1, TY, TY1, VM1};
 use crate::model::{Param, StrutState};
 
 /// Where a strut's nonlinear elements are: the end stop engaged in extension (`stop` 1,

@@ -6,7 +6,7 @@ use faer::c64;
 use super::comfort::{aw_peak_between, dose_over, Mtvv};
 use super::guards::{sign, RETIRE_MARGIN};
 use super::job::{StepMetrics, SETTLING_BAND};
-use super::mode::*;
+use super::mode::{slope_of, Fx, Mode, Repr, ACC, JERK, TR, TR1, TY, TY1, ZS, ZS1};
 use super::segment::Seg;
 use crate::numerics::modal::{cexp, int_exp, int_tau_exp};
 use crate::numerics::roots::{hermite_guess, hermite_range, refine_root, refine_root_from};
