@@ -11,8 +11,8 @@ use super::guards::{
 use super::job::{SimError, StepJob};
 use super::law::{Piece, PwlLaw};
 use super::mode::{
-    fdef, FDef, Fx, Kind, Mode, Repr, ACC, BASE, ON_OFF_SLOPES, SA, SB, SLIDES, TR, TY, VM, VM1,
-    VP, VREL, ZS, ZS1,
+    fdef, FDef, Fx, Kind, Mode, ModeId, Repr, ACC, BASE, ON_OFF_SLOPES, SA, SB, SLIDES, TR, TY, VM,
+    VM1, VP, VREL, ZS, ZS1,
 };
 use super::network::{affine, equilibrium, masses_blind, phase_model};
 use super::phase::{Exo, Phase};
@@ -341,7 +341,7 @@ impl Sim {
         for (k, (p, pc)) in self.excess.iter().enumerate() {
             let pc = *pc;
             let sd = self.slide.as_ref().expect("checked above");
-            let m0 = self.mode(0);
+            let m0 = self.mode(ModeId::MIN);
             let a = Mat::from_fn(n, n, |i, j| m0.a[(i, j)] + sd.e[i] * p[j]);
             let g: Vec<f64> = (0..n).map(|i| m0.g[i] + sd.e[i] * pc).collect();
             // At rest the velocities vanish, so φ = 0: the c_min mode's equilibrium, unless
@@ -364,7 +364,7 @@ impl Sim {
                 self.ramp,
             ));
         }
-        debug_assert_eq!(Piece::Target(0).mode(), self.modes.len());
+        debug_assert_eq!(Piece::Target(0).mode(), ModeId(self.modes.len()));
         self.modes.extend(out.into_iter().map(Some));
         Ok(())
     }
@@ -387,7 +387,7 @@ impl Sim {
             .slide
             .as_ref()
             .expect("targets imply the damper direction");
-        let vs_row = row_times(&self.fdefs[ZS1].row, &self.mode(0).a);
+        let vs_row = row_times(&self.fdefs[ZS1].row, &self.mode(ModeId::MIN).a);
         let kappa = dot(&vs_row, &sd.e);
         let scale =
             vs_row.iter().map(|x| x.abs()).sum::<f64>() * sd.e.iter().map(|x| x.abs()).sum::<f64>();
@@ -403,7 +403,7 @@ impl Sim {
     /// A velocity factor as `hᵀx + h_c` over the state: the rate of a position row under the
     /// c_min mode (order 1), or a velocity row with its offset (order 0).
     fn factor_row(&self, f: Fx) -> (Vec<f64>, f64) {
-        let (fd, m0) = (&self.fdefs[f], self.mode(0));
+        let (fd, m0) = (&self.fdefs[f], self.mode(ModeId::MIN));
         if fd.order == 1 {
             (row_times(&fd.row, &m0.a), dot(&fd.row, &m0.g))
         } else {
@@ -429,12 +429,12 @@ impl Sim {
         lam != 0.0 && off <= SLIDE_RANK_ONE_TOLERANCE * size
     }
 
-    pub(super) fn mode(&self, m: usize) -> &Mode {
-        self.modes[m].as_ref().expect("mode built before use")
+    pub(super) fn mode(&self, m: ModeId) -> &Mode {
+        self.modes[m.0].as_ref().expect("mode built before use")
     }
 
     /// Index of the sliding mode on `factor` that `other` ends, building it on first use.
-    pub(super) fn slide_mode(&mut self, factor: Fx, other: Fx) -> Result<usize, SimError> {
+    pub(super) fn slide_mode(&mut self, factor: Fx, other: Fx) -> Result<ModeId, SimError> {
         // With a dead band, sliding on z_s' = 0 outside the band ends at its upper edge
         // (VP) or lower edge (VM); the slot of (ZS1, VREL) serves (ZS1, VP).
         let key = if (factor, other) == (ZS1, VP) {
@@ -442,11 +442,13 @@ impl Sim {
         } else {
             (factor, other)
         };
-        let idx = 2 + SLIDES
-            .iter()
-            .position(|&k| k == key)
-            .expect("a listed sliding mode");
-        if self.modes[idx].is_some() {
+        let idx = ModeId::built(
+            SLIDES
+                .iter()
+                .position(|&k| k == key)
+                .expect("a listed sliding mode"),
+        );
+        if self.modes[idx.0].is_some() {
             return Ok(idx);
         }
         let sd = self.slide.as_ref().ok_or_else(|| {
@@ -454,7 +456,7 @@ impl Sim {
                 "sliding mode needs the controlled damper between nodes with inertia".into(),
             )
         })?;
-        let m0 = self.mode(0);
+        let m0 = self.mode(ModeId::MIN);
         let n = self.nx;
         let a0 = &m0.a;
         let g0 = &m0.g;
@@ -537,7 +539,7 @@ impl Sim {
                 .collect(),
             self.ramp,
         );
-        self.modes[idx] = Some(mode);
+        self.modes[idx.0] = Some(mode);
         Ok(idx)
     }
 }

@@ -7,7 +7,7 @@
 
 use super::guards::Sign;
 use super::job::SimError;
-use super::mode::{Fx, VM, VP, VREL, ZS1};
+use super::mode::{Fx, ModeId, VM, VP, VREL, ZS1};
 use super::sim::March;
 use super::strut::Cfg;
 use super::strut::Crossing;
@@ -16,7 +16,7 @@ use super::system::Sim;
 impl Sim {
     /// The law's demand (true: c_max) just after the current instant under the applied mode,
     /// the factors in `crossed` being zero there.
-    fn demand(&self, m: usize, x: &[f64], crossed: &[Fx]) -> bool {
+    fn demand(&self, m: ModeId, x: &[f64], crossed: &[Fx]) -> bool {
         let after = |f: Fx| self.sign_after(f, m, x, crossed.contains(&f));
         let s1 = after(ZS1);
         if self.dead_band {
@@ -30,7 +30,7 @@ impl Sim {
     /// Schedules the demand just after the current instant if it differs from the last one
     /// demanded.
     fn schedule(&self, m: &mut March, crossed: &[Fx]) {
-        let want = usize::from(self.demand(m.mode, &m.x, crossed));
+        let want = ModeId::fixed(self.demand(m.mode, &m.x, crossed));
         if want != m.demanded {
             m.pending.push_back((m.t + self.delay, want));
             m.demanded = want;
@@ -42,8 +42,8 @@ impl Sim {
     /// carries the applied value and the queue on.
     pub(super) fn start_delayed(&mut self, m: &mut March) {
         if m.t == 0.0 {
-            m.mode = 0;
-            m.demanded = 0;
+            m.mode = ModeId::MIN;
+            m.demanded = ModeId::MIN;
             m.zero = self.zero_at_rest();
             let zero = m.zero.clone();
             self.schedule(m, &zero);
@@ -76,9 +76,9 @@ impl Sim {
             if self.at_rest(&m.x) {
                 // At rest to the state's resolution: both dampers give the equilibrium, and
                 // no factor will cross again.
-                m.x = self.mode(0).xss.clone();
-                m.mode = 0;
-                m.demanded = 0;
+                m.x = self.mode(ModeId::MIN).xss.clone();
+                m.mode = ModeId::MIN;
+                m.demanded = ModeId::MIN;
                 m.pending.clear();
                 m.zero = vec![];
                 continue;

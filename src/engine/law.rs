@@ -30,6 +30,7 @@
 //! held regime keeps z_s'' = −ω_x z_s'.
 
 use super::guards::Sign;
+use super::mode::ModeId;
 use crate::control::Law;
 use crate::model::{Param, Values};
 
@@ -43,20 +44,20 @@ pub(super) enum Piece {
 
 impl Piece {
     /// The mode index of the piece: c_min 0, c_max 1, targets from 2.
-    pub(super) fn mode(self) -> usize {
+    pub(super) fn mode(self) -> ModeId {
         match self {
-            Piece::Min => 0,
-            Piece::Max => 1,
-            Piece::Target(k) => 2 + k,
+            Piece::Min => ModeId::MIN,
+            Piece::Max => ModeId::MAX,
+            Piece::Target(k) => ModeId::built(k),
         }
     }
 
     /// The regime of a mode for the `switches` count: at c_min, following the law inside
     /// the band, at c_max.
-    pub(super) fn regime(mode: usize) -> usize {
+    pub(super) fn regime(mode: ModeId) -> usize {
         match mode {
-            0 => 0,
-            1 => 2,
+            ModeId::MIN => 0,
+            ModeId::MAX => 2,
             _ => 1,
         }
     }
@@ -247,7 +248,7 @@ mod tests {
                             continue;
                         }
                         let want = piece_of_blend(theta);
-                        checked[want.mode().min(2)] += 1;
+                        checked[want.mode().0.min(2)] += 1;
                         assert_eq!(t.piece(&s), want, "v_d {vd}, z_s' {vs}, a₀ {a0}, a₁ {a1}");
                     }
                 }

@@ -52,6 +52,40 @@ impl<T> std::ops::IndexMut<Fx> for Vec<T> {
 }
 
 // Tracked functionals: (position row, order of derivative).
+/// A mode of one (phase, region) system, an index into its modes: c_min and c_max are
+/// the fixed modes; from 2 on, a continuous law's targets or the sliding modes (built on
+/// first use; a law has either targets or sliding modes, so they share the slots).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub(super) struct ModeId(pub(super) usize);
+
+impl ModeId {
+    /// The damper at c_min.
+    pub(super) const MIN: ModeId = ModeId(0);
+    /// The damper at c_max.
+    pub(super) const MAX: ModeId = ModeId(1);
+    /// The first slot after the fixed modes.
+    const FIRST_BUILT: usize = 2;
+
+    /// c_min or c_max (not a target nor a sliding mode).
+    pub(super) fn is_fixed(self) -> bool {
+        self.0 < Self::FIRST_BUILT
+    }
+
+    /// The fixed mode of damper state `on` (c_max when on).
+    pub(super) fn fixed(on: bool) -> ModeId {
+        if on {
+            ModeId::MAX
+        } else {
+            ModeId::MIN
+        }
+    }
+
+    /// The `k`-th built mode (a law's target, or the `k`-th listed sliding mode).
+    pub(super) fn built(k: usize) -> ModeId {
+        ModeId(Self::FIRST_BUILT + k)
+    }
+}
+
 pub(super) const ZS: Fx = Fx(0);
 pub(super) const ZS1: Fx = Fx(1);
 pub(super) const ACC: Fx = Fx(2);

@@ -2,7 +2,7 @@
 //! the planes it is held on, and what an entry counts (stop hits, lift-offs).
 
 use super::guards::Sign;
-use super::mode::{Fx, Kind};
+use super::mode::{Fx, Kind, ModeId};
 use super::sim::March;
 use super::strut::{Cfg, Crossing};
 use super::system::Sim;
@@ -11,7 +11,7 @@ impl Sim {
     /// Whether functional `fi` is zero at x under mode `m` to its rounding (the tolerance
     /// of [`Sim::sign_after`]): a plane the state is on although its root was not the one
     /// that ended the segment (two planes that coincide, found a few ulps apart).
-    pub(super) fn on_plane(&self, fi: Fx, m: usize, x: &[f64]) -> bool {
+    pub(super) fn on_plane(&self, fi: Fx, m: ModeId, x: &[f64]) -> bool {
         let md = self.mode(m);
         let mut d = md.ders[fi]
             .as_ref()
@@ -23,7 +23,7 @@ impl Sim {
     }
 
     /// What is held at zero while mode `mode` runs: its factor where it slides.
-    pub(super) fn held(&self, mode: usize) -> Vec<Fx> {
+    pub(super) fn held(&self, mode: ModeId) -> Vec<Fx> {
         match self.mode(mode).kind {
             Kind::Slide { factor, .. } => vec![factor],
             _ => vec![],

@@ -7,7 +7,7 @@ use super::guards::{
 };
 use super::job::{SimError, StepMetrics};
 use super::law::Piece;
-use super::mode::{DerRows, Fx, Kind, Mode, SA, VM, VP, VREL, ZS1};
+use super::mode::{DerRows, Fx, Kind, Mode, ModeId, SA, VM, VP, VREL, ZS1};
 use super::segment::Seg;
 use super::strut::Crossing;
 use super::system::Sim;
@@ -18,7 +18,7 @@ use crate::numerics::dot;
 impl Sim {
     /// Sign of functional `fi` just after the current instant under mode `m` (value, or the
     /// first non-negligible derivative).
-    pub(super) fn sign_after(&self, fi: Fx, m: usize, x: &[f64], skip_value: bool) -> Sign {
+    pub(super) fn sign_after(&self, fi: Fx, m: ModeId, x: &[f64], skip_value: bool) -> Sign {
         let md = self.mode(m);
         let mut d = md.ders[fi]
             .as_ref()
@@ -70,18 +70,18 @@ impl Sim {
     pub(super) fn select(
         &mut self,
         x: &[f64],
-        prev: usize,
+        prev: ModeId,
         crossed: &[Fx],
-    ) -> Result<(usize, Option<Vec<Sign>>), SimError> {
+    ) -> Result<(ModeId, Option<Vec<Sign>>), SimError> {
         if self.pwl.is_some() {
             let (m, labels) = self.select_pwl(x, prev, crossed);
             return Ok((m, Some(labels)));
         }
         let (m, signs) = self.select_on_off(x, prev, crossed)?;
-        let labels = (m < 2).then(|| {
+        let labels = m.is_fixed().then(|| {
             // The law's factors, then the strut's planes (their signs are the state's).
             let own = self.mode(m).events.len() - self.strut_events.len();
-            let mut labels = signs[m][..own].to_vec();
+            let mut labels = signs[m.0][..own].to_vec();
             labels.extend(
                 self.strut_events
                     .iter()
@@ -95,17 +95,19 @@ impl Sim {
     /// A continuous law's choice: the mode whose own motion just after the instant stays in
     /// its region (the field is continuous, so one does; the previous mode first, then by
     /// index). Its factor signs are the next segment's labels.
-    fn select_pwl(&self, x: &[f64], prev: usize, crossed: &[Fx]) -> (usize, Vec<Sign>) {
+    fn select_pwl(&self, x: &[f64], prev: ModeId, crossed: &[Fx]) -> (ModeId, Vec<Sign>) {
         let table = self.pwl.as_ref().expect("a continuous law");
-        let events = &self.mode(0).events;
-        let signs_under = |m: usize| -> Vec<Sign> {
+        let events = &self.mode(ModeId::MIN).events;
+        let signs_under = |m: ModeId| -> Vec<Sign> {
             events
                 .iter()
                 .map(|&f| self.sign_after(f, m, x, crossed.contains(&f)))
                 .collect()
         };
-        let count = 2 + table.targets.len();
-        let order = std::iter::once(prev).chain((0..count).filter(|&m| m != prev));
+        let modes = [ModeId::MIN, ModeId::MAX]
+            .into_iter()
+            .chain((0..table.targets.len()).map(ModeId::built));
+        let order = std::iter::once(prev).chain(modes.filter(|&m| m != prev));
         let mut first = None;
         for m in order {
             let s = signs_under(m);
@@ -126,34 +128,35 @@ impl Sim {
     fn select_on_off(
         &mut self,
         x: &[f64],
-        prev: usize,
+        prev: ModeId,
         crossed: &[Fx],
-    ) -> Result<(usize, Signs), SimError> {
+    ) -> Result<(ModeId, Signs), SimError> {
         let mut consistent = [false; 2];
         let mut signs = [[Sign::Zero; 3]; 2];
-        for (m, ok) in consistent.iter_mut().enumerate() {
+        for (i, ok) in consistent.iter_mut().enumerate() {
+            let m = ModeId::fixed(i == 1);
             let after = |sim: &Self, f: Fx| sim.sign_after(f, m, x, crossed.contains(&f));
             let s1 = after(self, ZS1);
             let want_max = if self.dead_band {
                 // c_max only outside the band, on the side that agrees with z_s'.
                 let (sp, sm) = (after(self, VP), after(self, VM));
-                signs[m] = [s1, sp, sm];
+                signs[i] = [s1, sp, sm];
                 (s1 == Sign::Pos && sp == Sign::Pos) || (s1 == Sign::Neg && sm == Sign::Neg)
             } else {
                 let s2 = after(self, VREL);
-                signs[m] = [s1, s2, Sign::Zero];
+                signs[i] = [s1, s2, Sign::Zero];
                 s1 * s2 == Sign::Pos
             };
-            *ok = want_max == (m == 1);
+            *ok = want_max == (m == ModeId::MAX);
         }
         let next = match consistent {
-            [true, false] => 0,
-            [false, true] => 1,
+            [true, false] => ModeId::MIN,
+            [false, true] => ModeId::MAX,
             [true, true] => {
-                if prev < 2 {
+                if prev.is_fixed() {
                     prev
                 } else {
-                    0
+                    ModeId::MIN
                 }
             }
             [false, false] => {
@@ -170,13 +173,13 @@ impl Sim {
                     _ => ZS1,
                 };
                 if crossed.is_empty() || self.slide.is_none() {
-                    0
+                    ModeId::MIN
                 } else if self.is_stroke(factor) {
                     // The damper's own stroke rate: on v_d = 0 both modes have the same field
                     // (the force c v_d is zero), so the motion crosses and cannot slide; the
                     // two modes only disagree through rounding. The law under c_min's motion.
                     let [s1, s2, _] = signs[0];
-                    usize::from(s1 * s2 == Sign::Pos)
+                    ModeId::fixed(s1 * s2 == Sign::Pos)
                 } else {
                     self.slide_mode(factor, other)?
                 }
@@ -188,7 +191,7 @@ impl Sim {
     /// Whether the state is the static equilibrium to its resolution: every component
     /// within `REST_TOLERANCE` of the equilibrium's size (velocities over the fastest rate).
     pub(super) fn at_rest(&self, x: &[f64]) -> bool {
-        let m0 = self.mode(0);
+        let m0 = self.mode(ModeId::MIN);
         if !m0.xss_valid {
             // Off the road: no equilibrium to rest at.
             return false;
@@ -199,7 +202,7 @@ impl Sim {
         x.iter().zip(&m0.xss).all(|(a, b)| (a - b).abs() <= bound)
     }
 
-    fn sliding(&self, m: usize) -> bool {
+    fn sliding(&self, m: ModeId) -> bool {
         matches!(self.mode(m).kind, Kind::Slide { .. })
     }
 
@@ -213,7 +216,7 @@ impl Sim {
             self.zero_on_planes(m);
         }
         if self.law == Law::Passive && self.pwl.is_none() {
-            m.mode = 0;
+            m.mode = ModeId::MIN;
             return Ok(());
         }
         let zero = m.zero.clone();
@@ -234,8 +237,8 @@ impl Sim {
     /// (a car still at rest when a profile's first slope begins): their signs come from
     /// their derivatives, and the search for their next zero does not start on them.
     pub(super) fn zero_on_planes(&self, m: &mut March) {
-        for &f in &self.mode(0).events {
-            if !m.zero.contains(&f) && self.on_plane(f, 0, &m.x) {
+        for &f in &self.mode(ModeId::MIN).events {
+            if !m.zero.contains(&f) && self.on_plane(f, ModeId::MIN, &m.x) {
                 m.zero.push(f);
             }
         }
@@ -246,8 +249,8 @@ impl Sim {
     pub(super) fn zero_at_rest(&self) -> Vec<Fx> {
         if self.pwl.is_some() {
             // The law's own (the strut's planes are away from zero at rest).
-            let own = self.mode(0).events.len() - self.strut_events.len();
-            self.mode(0).events[..own].to_vec()
+            let own = self.mode(ModeId::MIN).events.len() - self.strut_events.len();
+            self.mode(ModeId::MIN).events[..own].to_vec()
         } else if self.dead_band {
             vec![ZS1]
         } else {
@@ -257,7 +260,7 @@ impl Sim {
 
     /// Counts a change of mode as a switch: a continuous law switches where its regime
     /// changes (c_min, inside the band, c_max), not between its targets.
-    fn count_switch(&self, m: &mut March, next: usize) {
+    fn count_switch(&self, m: &mut March, next: ModeId) {
         let switched = match self.pwl {
             Some(_) => Piece::regime(next) != Piece::regime(m.mode),
             None => next != m.mode,
@@ -385,8 +388,8 @@ impl Sim {
             if self.at_rest(&m.x) {
                 // The motion has decayed to the state's resolution: the rest of the phase
                 // is the equilibrium, whatever the law would ask for (no switch counted).
-                m.x = self.mode(0).xss.clone();
-                m.mode = 0;
+                m.x = self.mode(ModeId::MIN).xss.clone();
+                m.mode = ModeId::MIN;
                 m.known = None;
                 m.zero = vec![];
                 continue;
@@ -409,9 +412,9 @@ impl Sim {
                         m.known = labels;
                         (nm, crossed)
                     } else if hit.contains(&SA) {
-                        (0, with(vec![factor]))
+                        (ModeId::MIN, with(vec![factor]))
                     } else {
-                        (1, with(vec![factor]))
+                        (ModeId::MAX, with(vec![factor]))
                     }
                 }
             };
@@ -427,7 +430,7 @@ impl Sim {
 pub struct Segment {
     pub t0: f64,
     pub len: f64,
-    pub(super) mode: usize,
+    pub(super) mode: ModeId,
     /// The engine that ran it (its road phase and strut region), an index of
     /// `StepResponse::sims`.
     pub(super) sim: usize,
@@ -441,7 +444,7 @@ pub struct Segment {
 pub(super) struct March {
     pub(super) t: f64,
     pub(super) x: Vec<f64>,
-    pub(super) mode: usize,
+    pub(super) mode: ModeId,
     /// Factors known to be zero at the current instant (both at rest at t = 0, the crossed
     /// one after a switch): their sign just after comes from their derivatives.
     pub(super) zero: Vec<Fx>,
@@ -458,8 +461,8 @@ pub(super) struct March {
     pub(super) segments: Vec<Segment>,
     /// The delayed on-off law: the changes of demand not yet applied (instant, mode), and
     /// the last value demanded.
-    pub(super) pending: std::collections::VecDeque<(f64, usize)>,
-    pub(super) demanded: usize,
+    pub(super) pending: std::collections::VecDeque<(f64, ModeId)>,
+    pub(super) demanded: ModeId,
     /// The strut: time off the road (s), lift-offs, entries into a stop.
     pub(super) air_time: f64,
     pub(super) lift_offs: u64,
@@ -471,7 +474,7 @@ impl March {
         March {
             t: 0.0,
             x,
-            mode: 0,
+            mode: ModeId::MIN,
             zero: vec![],
             known: None,
             tr,
@@ -483,7 +486,7 @@ impl March {
             from_rest: true,
             segments: vec![],
             pending: Default::default(),
-            demanded: 0,
+            demanded: ModeId::MIN,
             air_time: 0.0,
             lift_offs: 0,
             stop_hits: 0,

@@ -303,7 +303,7 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
     x[n - 2] = 0.03;
     x[n - 1] = -0.35;
     for m in 0..2 {
-        let md = sim.mode(m);
+        let md = sim.mode(mode::ModeId(m));
         assert!(
             matches!(md.repr, mode::Repr::Modal { ramp: Some(_), .. }),
             "mode {m} is modal on the ramp"
