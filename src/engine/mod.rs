@@ -1,4 +1,5 @@
-//! The exact piecewise-affine engine of the time job: the step, the bump and the sine road.
+//! The exact piecewise-affine engine: every law, strut and deterministic road of the time job
+//! (step, bump, sine, a measured profile) and the periodic frequency job's period map.
 //!
 //! The road is an input of each phase: a constant level plus, on a harmonic road (a sine, a
 //! 1 − cos bump), two exosystem states appended to the network's, so that each mode is still
