@@ -239,8 +239,13 @@ fn random_road_dead_band_reaches_the_passive_limit() {
         let (passive, wide) = (v[0].unwrap(), v[2].unwrap());
         let gap = (passive - wide).abs() / passive;
         eprintln!("{m}: wide band against passive at c_min {gap:.1e}");
+        // The passive row steps every station exactly; the wide band's row runs the pieces
+        // where z_s' crosses zero (an event of its law) on the segment engine, and the two
+        // exact paths agree on a_w to 4e-10 of the record (docs/how-it-computes.md,
+        // "Station stepping"), on the others to rounding.
+        let tol = if m == "acc_wk_rms" { 1e-9 } else { 1e-12 };
         assert!(
-            gap <= 1e-12,
+            gap <= tol,
             "{m}: wide band {wide} vs passive at c_min {passive}"
         );
         assert_ne!(v[2], v[3], "{m}: the band changes the on-off law");

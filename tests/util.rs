@@ -34,6 +34,7 @@ pub fn job(layout: &str, law: Law, set: &[(Param, f64)]) -> StepJob {
         comfort: false,
         record_from: 0.0,
         dt: respmap::time::rk4::DT,
+        stations: true,
     }
 }
 

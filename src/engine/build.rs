@@ -264,6 +264,7 @@ impl Sim {
             strut_events,
             ramp: rest == Rest::Moving,
             squares: [ACC, TY, TR].into_iter().chain(aw).collect(),
+            stations: Default::default(),
         };
         if law == Law::OnOff {
             sim.modes.resize_with(2 + SLIDES.len(), || None);

@@ -4,9 +4,7 @@
 
 use faer::c64;
 
-use super::guards::{
-    sign, Sign, MAX_PROBES, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY, TAYLOR_PROBE_COST,
-};
+use super::guards::{sign, Sign, MAX_STRIDE_STEPS, SIMULTANEOUS, STRIDE_SAFETY, TAYLOR_PROBE_COST};
 use super::mode::{slope_of, Fx, Mode, Repr, ZS1};
 use super::probe::Probe;
 use super::segment::{Seg, ZERO_EXIT_HALVINGS, ZERO_START_OFFSET};
@@ -235,7 +233,7 @@ impl Seg {
                 step = len_max - tau_a;
             }
             tr.probes += cost;
-            if tr.probes > MAX_PROBES {
+            if tr.probes > tr.budget {
                 give_back(tr, va, vb, need, ra, ra_buf);
                 return (tau_a, vec![], None);
             }

@@ -21,6 +21,11 @@ pub(super) const MAX_SEGMENTS: usize = 1_000_000;
 /// A point's work budget in probe steps: past it the point is a status row that names its
 /// probe step and horizon (about four seconds of one core; a map point takes ~200).
 pub(super) const MAX_PROBES: u64 = 50_000_000;
+/// Each road phase (a profile's piece) adds this many segments and probe steps to the
+/// budgets, so that the work a point may take grows with its road, not past it: a record
+/// of any length has room for its pieces, and a point stuck inside one piece still stops.
+pub(super) const SEGMENTS_PER_PHASE: usize = 4;
+pub(super) const PROBES_PER_PHASE: u64 = 16;
 /// A probe of a Taylor-form segment counts this many toward the budget: its cell costs
 /// about 7 modal probes (0.69 µs against 94 ns, measured here on 4-state points: a stiff
 /// tyre and an undamped one running into the budget), so a stiff point that needs the
@@ -61,6 +66,11 @@ pub(super) const CLUSTER_TOLERANCE: f64 = 1e-6;
 /// The masses do not see the damper when the rows z A^k of z_s and z_u agree between the
 /// c_min and c_max modes to this fraction of |A|^k.
 pub(super) const BLIND_TOLERANCE: f64 = 1e-12;
+
+/// Station stepping takes a piece only where every event factor is off zero, at both ends
+/// and in its deciding rate, by this fraction of its rounding scale (ten times the engine's
+/// own `SIGN_TOLERANCE`): nearer, the segment engine runs the piece.
+pub(super) const STATION_MARGIN: f64 = 1e-9;
 
 /// Event roots this close (s, relative to the segment's start) are simultaneous.
 pub(super) const SIMULTANEOUS: f64 = 1e-15;

@@ -61,6 +61,10 @@ pub struct StepJob {
     pub record_from: f64,
     /// The RK4 step of the continuous laws, s (the exact path does not read it).
     pub dt: f64,
+    /// Step a record's uniform pieces by their exact transitions where no event can fall
+    /// in them (the engine's station stepping). True in every job the plan makes; false
+    /// runs every piece on the segment engine, the cross-check of the tests.
+    pub stations: bool,
 }
 
 /// The time-domain metrics of one grid point (docs/outputs.md, "Time-domain metrics").

@@ -49,6 +49,7 @@ mod regions;
 mod run;
 mod segment;
 mod sim;
+mod stations;
 mod strut;
 mod system;
 #[cfg(test)]

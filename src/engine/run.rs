@@ -1,7 +1,7 @@
 //! A job's march over its phases and strut regions, on one engine per (phase, region):
 //! the response with its segments, or the metrics alone. The engine's top floor under its face.
 
-use super::guards::RECORD_START_ULPS;
+use super::guards::{PROBES_PER_PHASE, RECORD_START_ULPS, SEGMENTS_PER_PHASE};
 use super::job::{SimError, StepJob, StepMetrics};
 use super::phase::{phase, Exo};
 use super::sim::{March, Segment};
@@ -64,6 +64,9 @@ pub(super) fn march_phases(
         ..
     } = pool;
     let horizon = horizon.unwrap_or(job.duration);
+    // A random road's record reports its RMS values only: its uniform pieces may be stepped
+    // by their exact transitions (the squares summed, no peak tracked).
+    let stations = job.stations && job.record_from > 0.0 && !job.has_regions() && !keep && !quiet;
     let mut march: Option<March> = None;
     let mut cfg = Cfg::default();
     let mut k = 0;
@@ -79,6 +82,13 @@ pub(super) fn march_phases(
                     sims.len() - 1
                 }
             };
+            if let Some(m) = march.as_mut().filter(|m| entering && m.tr.record.is_none()) {
+                if m.t >= job.record_from * (1.0 - RECORD_START_ULPS) {
+                    // The record's start reads the integrals: the stepped pieces' first.
+                    sims.iter_mut()
+                        .for_each(|s| s.stations.flush(&mut m.tr.ints));
+                }
+            }
             let sim = &mut sims[si];
             let m = march.get_or_insert_with(|| {
                 let mut tr = Tracker::new(level, job.height);
@@ -100,6 +110,10 @@ pub(super) fn march_phases(
             });
             if entering {
                 entering = false;
+                if k > 1 {
+                    m.segment_budget += SEGMENTS_PER_PHASE;
+                    m.tr.budget += PROBES_PER_PHASE;
+                }
                 // The record starts at a phase boundary (a random road's station).
                 if m.tr.record.is_none() && m.t >= job.record_from * (1.0 - RECORD_START_ULPS) {
                     m.tr.record = Some((m.t, m.tr.ints.clone()));
@@ -120,6 +134,21 @@ pub(super) fn march_phases(
                         cfg = first;
                         continue;
                     }
+                }
+            }
+            if stations && m.t > 0.0 && m.zero.is_empty() && ph.exo == Exo::Ramp && sim.delay == 0.0
+            {
+                let md = sim.modes.get(m.mode.0).and_then(Option::as_ref);
+                let span = (m.t, ph.until);
+                let stepped = md.is_some_and(|md| {
+                    sim.stations
+                        .step(md, m.mode, &sim.squares, sim.delta, &mut m.x, span)
+                });
+                if stepped {
+                    m.t = ph.until;
+                    m.known = None;
+                    m.first = false;
+                    break;
                 }
             }
             let next = if sim.delay > 0.0 {
@@ -143,6 +172,8 @@ pub(super) fn march_phases(
         }
     }
     let mut m = march.expect("a job has a phase");
+    sims.iter_mut()
+        .for_each(|s| s.stations.flush(&mut m.tr.ints));
     m.tr.finish(job.duration, &mut m.metrics);
     if job.struts.stops {
         let v = &job.values;

@@ -2,7 +2,7 @@
 //! neither fixed mode is consistent) and the loop over segments to the horizon.
 
 use super::guards::{
-    sign, Sign, Signs, MAX_PROBES, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE, SIGN_ROUNDING,
+    sign, Sign, Signs, MAX_SEGMENTS, MAX_TINY_SEGMENTS, REST_TOLERANCE, SIGN_ROUNDING,
     SIGN_TOLERANCE, TINY_SEGMENT,
 };
 use super::job::{SimError, StepMetrics};
@@ -301,9 +301,9 @@ impl Sim {
         let (len, hit, e_end) = seg.advance(
             md, m.t, len_max, delta, &labels, &m.zero, &mut m.tr, m.first,
         );
-        if m.tr.probes > MAX_PROBES {
+        if m.tr.probes > m.tr.budget {
             return Err(SimError::Budget {
-                probes: MAX_PROBES,
+                probes: m.tr.budget,
                 t: m.t + len,
                 delta: md.probe_step(delta),
                 duration: self.duration,
@@ -351,7 +351,7 @@ impl Sim {
         } else {
             m.tiny = 0;
         }
-        if m.count > MAX_SEGMENTS {
+        if m.count > m.segment_budget {
             return Err(SimError::Zeno(m.t));
         }
         Ok(hit)
@@ -454,6 +454,8 @@ pub(super) struct March {
     pub(super) metrics: StepMetrics,
     pub(super) first: bool,
     pub(super) count: usize,
+    /// The segment budget: `MAX_SEGMENTS`, plus `SEGMENTS_PER_PHASE` for each road phase.
+    pub(super) segment_budget: usize,
     pub(super) tiny: usize,
     pub(super) keep: bool,
     /// The march starts at rest (else from a given state: a period of a steady state).
@@ -481,6 +483,7 @@ impl March {
             metrics: StepMetrics::default(),
             first: true,
             count: 0,
+            segment_budget: MAX_SEGMENTS,
             tiny: 0,
             keep,
             from_rest: true,

@@ -6,6 +6,7 @@ use faer::Mat;
 
 use super::law;
 use super::mode::{FDef, Fx, Mode};
+use super::stations::Stations;
 use super::strut::{Cfg, StrutFns};
 use crate::control::Law;
 
@@ -59,4 +60,6 @@ pub(super) struct Sim {
     pub(super) ramp: bool,
     /// The functionals whose squares are integrated: a, F_t, d, then a_w with the filter.
     pub(super) squares: Vec<Fx>,
+    /// The exact transitions of a random road's uniform pieces, per mode (built on use).
+    pub(super) stations: Stations,
 }

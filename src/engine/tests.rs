@@ -12,7 +12,7 @@ use crate::model::{Layout, Param};
 use crate::numerics::dot;
 use crate::numerics::roots::{hermite_range, reach_time};
 
-fn seed_on_off(b: f64, k2: f64) -> StepJob {
+pub(super) fn seed_on_off(b: f64, k2: f64) -> StepJob {
     let mut values = crate::model::default_values();
     values[Param::B.index()] = b;
     values[Param::K2.index()] = k2;
@@ -28,6 +28,7 @@ fn seed_on_off(b: f64, k2: f64) -> StepJob {
         comfort: false,
         record_from: 0.0,
         dt: super::job::DEFAULT_DT,
+        stations: true,
     }
 }
 
@@ -361,5 +362,109 @@ fn a_ramp_mode_in_modal_form_meets_its_taylor_form() {
         for (p, q) in ta.ints.iter().zip(&tb.ints) {
             assert!((p - q).abs() <= 1e-11 * q.abs(), "∫y²: {p} vs {q}");
         }
+    }
+}
+
+/// A job on the first seconds of an ISO 8608 class C realisation at 20 m/s, with the Wk
+/// filter and a record after `record_from`, as the random-road time job runs it.
+fn random_road_job(law: Law, b: f64, k2: f64, seconds: f64) -> StepJob {
+    use crate::road::random::realisation;
+    let (speed, record_from) = (20.0, 1.0);
+    let road = crate::road::RandomRoad {
+        gd_n0: crate::road::class_gd("C").expect("class C"),
+        speed,
+    };
+    let p = realisation(&road, 1, 0, seconds * speed, 0.02, record_from * speed);
+    let mut job = seed_on_off(b, k2);
+    job.law = law;
+    job.height = p.scale();
+    job.road = crate::road::RoadShape::Profile(std::sync::Arc::new(p));
+    job.duration = seconds;
+    job.record_from = record_from;
+    job.comfort = true;
+    job
+}
+
+/// Station stepping gives the segment engine's RMS values on a random road (passive, on-off
+/// with its slides, skyhook's targets), to 1e-9, and does step most of the pieces.
+#[test]
+fn station_stepping_meets_the_segment_engine_on_a_random_road() {
+    for law in [Law::Passive, Law::OnOff, Law::Skyhook] {
+        for (b, k2) in [(220.0, 1e4), (800.0, 6e4)] {
+            let job = random_road_job(law, b, k2, 8.0);
+            let fast = run::run_phases(&job, false, None).expect("runs");
+            let stepped: u64 = fast.sims.iter().map(|s| s.stations.stepped()).sum();
+            let pieces = (8.0 / (0.02 / 20.0)) as u64;
+            assert!(
+                stepped > pieces / 2,
+                "{law:?}: {stepped} of {pieces} pieces stepped"
+            );
+            let mut slow_job = job.clone();
+            slow_job.stations = false;
+            let slow = exact_metrics(&slow_job).expect("runs");
+            let (f, s) = (&fast.metrics, &slow);
+            for (name, a, e) in [
+                ("acc_rms", f.acc_rms, s.acc_rms),
+                ("travel_rms", f.travel_rms, s.travel_rms),
+                ("tyre_force_rms", f.tyre_force_rms, s.tyre_force_rms),
+                ("acc_wk_rms", f.acc_wk_rms.unwrap(), s.acc_wk_rms.unwrap()),
+            ] {
+                assert!(
+                    (a - e).abs() <= 1e-9 * e.abs(),
+                    "{law:?} b {b} k2 {k2}: {name} {a} against the segment engine's {e}"
+                );
+            }
+        }
+    }
+}
+
+/// One piece's transition and Gramians (Taylor series, scaling and squaring, on the
+/// balanced matrix) against the segment engine's closed forms of the same mode (modal,
+/// around the ramp's moving particular solution): the state at the piece's end and the
+/// integrals of every square, for the c_min and c_max modes with the Wk filter's states.
+#[test]
+fn a_station_is_the_segments_closed_form() {
+    let p = crate::road::profile::ProfileRoad::new(
+        vec![0.0, 0.02, 0.04],
+        vec![0.0, 0.004, -0.002],
+        20.0,
+    )
+    .expect("a profile");
+    let mut job = seed_on_off(500.0, 3e4);
+    job.height = p.scale();
+    job.road = crate::road::RoadShape::Profile(std::sync::Arc::new(p));
+    job.duration = 0.002;
+    job.comfort = true;
+    let ph = phase(&job, 1).expect("the second piece");
+    let sim = Sim::new(&job, &ph, Default::default()).expect("builds");
+    let (n, h) = (sim.nx, 0.001);
+    // A state in motion with the road at 4 mm falling at 0.3 m/s.
+    let mut x: Vec<f64> = (0..n).map(|i| 0.003 * ((i * 7 % 5) as f64 - 2.0)).collect();
+    x[n - 2] = 0.004;
+    x[n - 1] = -0.3;
+    for mode in [mode::ModeId::MIN, mode::ModeId::MAX] {
+        let md = sim.mode(mode);
+        let (y, ints) = stations::one_piece(md, h, &sim.squares, &x);
+        let seg = Seg::new(md, &x, sim.delta, &sim.squares);
+        let mut want = vec![0.0; n];
+        seg.end_state(md, h, None, &mut want);
+        let size = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for i in 0..n {
+            assert!(
+                (y[i] - want[i]).abs() <= 1e-12 * size,
+                "mode {mode:?} state {i}: {} against {}",
+                y[i],
+                want[i]
+            );
+        }
+        let mut tr = Tracker::new(0.0, job.height);
+        tr.integrate(md, &seg, h, None, &sim.squares);
+        for (k, (got, e)) in ints.iter().zip(&tr.ints).enumerate() {
+            assert!(
+                (got - e).abs() <= 1e-10 * e.abs(),
+                "mode {mode:?} square {k}: {got} against {e}"
+            );
+        }
+        assert_eq!(ints.len(), tr.ints.len().max(4));
     }
 }

@@ -4,7 +4,7 @@
 use faer::c64;
 
 use super::comfort::{aw_peak_between, dose_over, Mtvv};
-use super::guards::{sign, RETIRE_MARGIN};
+use super::guards::{sign, MAX_PROBES, RETIRE_MARGIN};
 use super::job::{StepMetrics, SETTLING_BAND};
 use super::mode::{slope_of, Fx, Mode, Repr, ACC, JERK, TR, TR1, TY, TY1, ZS, ZS1};
 use super::segment::Seg;
@@ -98,8 +98,10 @@ pub(super) struct Tracker {
     pub(super) settle: f64,
     pub(super) outside: bool,
     pub(super) scratch: Scratch,
-    /// Probe steps taken so far, against the point's budget (`MAX_PROBES`).
+    /// Probe steps taken so far, against the point's budget (`MAX_PROBES`, plus
+    /// `PROBES_PER_PHASE` for each road phase entered).
     pub(super) probes: u64,
+    pub(super) budget: u64,
     /// The run reads no metrics (the period map): nothing is tracked or integrated, the
     /// probes only find the events.
     pub(super) quiet: bool,
@@ -135,6 +137,7 @@ impl Tracker {
             outside: false,
             scratch: Scratch::default(),
             probes: 0,
+            budget: MAX_PROBES,
             quiet: false,
         }
     }

@@ -329,6 +329,7 @@ impl Plan {
             comfort: self.comfort,
             record_from: 0.0,
             dt: self.dt,
+            stations: true,
         }
     }
 

@@ -385,6 +385,7 @@ mod tests {
             comfort: false,
             record_from: 0.0,
             dt: DT,
+            stations: true,
         };
         let tr = integrate(&j, DT).unwrap();
         let (mut at_max, mut at_min, mut held) = (0, 0, 0);
@@ -441,6 +442,7 @@ mod tests {
             comfort: false,
             record_from: 0.0,
             dt: DT,
+            stations: true,
         };
         let tr = integrate(&j, DT).unwrap();
         let (mut at_max, mut at_min) = (0, 0);

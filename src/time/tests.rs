@@ -28,6 +28,7 @@ fn rk4_meets_the_exact_path_on_the_series_inerter() {
         comfort: false,
         record_from: 0.0,
         dt: DEFAULT_DT,
+        stations: true,
     };
     let exact = exact_metrics(&job).expect("runs");
     let sky = StepJob {
