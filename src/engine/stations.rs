@@ -112,7 +112,9 @@ impl Stations {
                 let mut acc = 0.0;
                 for i in 0..n1 {
                     for j in 0..n1 {
-                        acc += w[i * n1 + j] * st.sum[i * width + j];
+                        // The sum is kept from the diagonal on; below it, by symmetry.
+                        let s = st.sum[i.min(j) * width + i.max(j)];
+                        acc += w[i * n1 + j] * s;
                     }
                 }
                 ints[k] += acc;
@@ -347,24 +349,75 @@ const LANE: usize = 4;
 /// `y = Φ z` over the nonzero columns (column-major, `rows` a whole number of lanes).
 #[inline(always)]
 fn advance(phi: &[f64], rows: usize, columns: &[usize], z: &[f64], y: &mut [f64]) {
-    for &j in columns {
-        let zj = z[j];
-        let col = &phi[j * rows..(j + 1) * rows];
-        for (o, p) in y.chunks_exact_mut(LANE).zip(col.chunks_exact(LANE)) {
-            for l in 0..LANE {
-                o[l] += p[l] * zj;
+    match rows {
+        8 => advance_fixed::<8>(phi, columns, z, y),
+        12 => advance_fixed::<12>(phi, columns, z, y),
+        16 => advance_fixed::<16>(phi, columns, z, y),
+        20 => advance_fixed::<20>(phi, columns, z, y),
+        24 => advance_fixed::<24>(phi, columns, z, y),
+        _ => {
+            for &j in columns {
+                let zj = z[j];
+                let col = &phi[j * rows..(j + 1) * rows];
+                for (o, p) in y.chunks_exact_mut(LANE).zip(col.chunks_exact(LANE)) {
+                    for l in 0..LANE {
+                        o[l] += p[l] * zj;
+                    }
+                }
             }
         }
     }
 }
 
-/// `S += z zᵀ` on the first `n1` rows (row-major, rows of `z.len()`, whole lanes).
+/// [`advance`] at a size known to the compiler: `y` is held in registers across the
+/// columns (the same sums in the same order).
+#[inline(always)]
+fn advance_fixed<const R: usize>(phi: &[f64], columns: &[usize], z: &[f64], y: &mut [f64]) {
+    let mut acc = [0.0f64; R];
+    for &j in columns {
+        let zj = z[j];
+        let col: &[f64; R] = phi[j * R..(j + 1) * R].try_into().expect("a whole column");
+        for r in 0..R {
+            acc[r] += col[r] * zj;
+        }
+    }
+    y[..R].copy_from_slice(&acc);
+}
+
+/// `S += z zᵀ` on the first `n1` rows (row-major, rows of `z.len()`, whole lanes), from the
+/// diagonal's lane on (the rest is read by symmetry).
 #[inline(always)]
 fn accumulate(sum: &mut [f64], z: &[f64], n1: usize) {
-    let width = z.len();
+    match z.len() {
+        8 => accumulate_fixed::<8>(sum, z, n1),
+        12 => accumulate_fixed::<12>(sum, z, n1),
+        16 => accumulate_fixed::<16>(sum, z, n1),
+        20 => accumulate_fixed::<20>(sum, z, n1),
+        24 => accumulate_fixed::<24>(sum, z, n1),
+        width => {
+            for (i, &zi) in z[..n1].iter().enumerate() {
+                let from = i / LANE * LANE;
+                let row = &mut sum[i * width + from..(i + 1) * width];
+                for (s, v) in row.iter_mut().zip(&z[from..]) {
+                    *s += zi * v;
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn accumulate_fixed<const W: usize>(sum: &mut [f64], z: &[f64], n1: usize) {
+    let z: &[f64; W] = z.try_into().expect("a whole row");
     for (i, &zi) in z[..n1].iter().enumerate() {
-        let row = &mut sum[i * width..(i + 1) * width];
-        for (s, v) in row.chunks_exact_mut(LANE).zip(z.chunks_exact(LANE)) {
+        let row: &mut [f64; W] = (&mut sum[i * W..(i + 1) * W])
+            .try_into()
+            .expect("a whole row");
+        for c in i / LANE..W / LANE {
+            let s: &mut [f64; LANE] = (&mut row[c * LANE..(c + 1) * LANE])
+                .try_into()
+                .expect("a lane");
+            let v: &[f64; LANE] = z[c * LANE..(c + 1) * LANE].try_into().expect("a lane");
             for l in 0..LANE {
                 s[l] += zi * v[l];
             }
