@@ -119,6 +119,21 @@ fn shard_flags_and_foreign_chunks_are_clear_errors() {
         &[("JOB_COMPLETION_INDEX", "x")],
         "JOB_COMPLETION_INDEX=\"x\" is not a shard index",
     );
+    // A shard count without --shard-from-env would be ignored: it is refused, naming both.
+    err(&["--shard-count", "3"], &[], "--shard-from-env");
+    // A set but non-Unicode index is named with its value, not called unset.
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let mut c = bin();
+        c.args(["run", spec.to_str().unwrap(), "--quiet", "--out"])
+            .arg(&out)
+            .args(["--shard-from-env", "--shard-count", "4"])
+            .env_remove("JOB_COMPLETION_INDEX")
+            .env("SLURM_ARRAY_TASK_ID", std::ffi::OsStr::from_bytes(&[0xff]));
+        c.assert().code(2).stderr(predicates::str::contains(
+            "SLURM_ARRAY_TASK_ID=\"\u{fffd}\" is not a shard index",
+        ));
+    }
     assert!(!out.exists(), "a refused run wrote something");
     // The index from the environment picks the same chunks as --shard.
     bin()

@@ -480,3 +480,25 @@ fn simulate_drives_a_random_roads_realisation() {
     assert!(String::from_utf8_lossy(&e.get_output().stderr)
         .contains("time: simulate writes a time history"));
 }
+
+/// A metric that overflows although the physics reported no failure (a 1e100 m step with
+/// comfort: ∫ a_w⁴ is past the largest double) makes the row a status that names the metric
+/// and its value, with null metrics.
+#[test]
+fn a_non_finite_metric_is_a_status_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "s.toml",
+        "name = \"big\"\n[control]\nlaw = \"skyhook\"\n[road]\nheight = 1e100\n[time]\nduration = 2.0\ncomfort = true\n",
+    );
+    let out = dir.path().join("o");
+    run_args(&spec, &out, &[]).success();
+    let t = respmap::io::parquet::read_parquet(&out.join("big/time.parquet")).unwrap();
+    let status = str_col(&t, "status");
+    assert_eq!(
+        status[0], "non-finite metric: vdv came out inf (the physics reported no failure)",
+        "{status:?}"
+    );
+    assert_eq!(f64_col(&t, "vdv")[0], None);
+}

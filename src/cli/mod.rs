@@ -228,8 +228,8 @@ pub struct RunArgs {
     /// Take the shard index I from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX (implies --chunked).
     #[arg(long, requires = "shard_count")]
     pub(super) shard_from_env: bool,
-    /// The number of shards N for --shard-from-env.
-    #[arg(long, value_name = "N")]
+    /// The number of shards N for --shard-from-env (only with it).
+    #[arg(long, value_name = "N", requires = "shard_from_env")]
     pub(super) shard_count: Option<u64>,
 }
 

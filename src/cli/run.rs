@@ -28,7 +28,11 @@ pub(super) fn run(a: RunArgs) -> Result<()> {
     }
     let shard = match (shard, shard_from_env) {
         (Some(s), _) => Some(Shard::parse(&s)?),
-        (None, true) => Some(Shard::from_env(shard_count, |v| std::env::var(v).ok())?),
+        // A variable that is set but not Unicode is read as its lossy text, so the shard's
+        // parse names it and its value instead of calling it unset.
+        (None, true) => Some(Shard::from_env(shard_count, |v| {
+            std::env::var_os(v).map(|os| os.to_string_lossy().into_owned())
+        })?),
         (None, false) => None,
     };
     let chunking = if chunked || shard.is_some() {

@@ -11,7 +11,7 @@ use crate::plan::{Plan, Point};
 use crate::road::RmsMetrics;
 use std::sync::Arc;
 
-use crate::columns::TIME_METRICS;
+use crate::columns::{RMS_METRICS, TIME_METRICS};
 use crate::comfort::Wk;
 use crate::engine::{SimError, StepMetrics};
 use crate::road::profile::ProfileRoad;
@@ -32,8 +32,8 @@ pub enum PointError {
     #[error(transparent)]
     Physics(#[from] PhysicsError),
     /// A metric came out NaN or infinite although the physics reported no failure.
-    #[error("non-finite metric")]
-    NonFinite,
+    #[error("non-finite metric: {metric} came out {value} (the physics reported no failure)")]
+    NonFinite { metric: String, value: f64 },
 }
 
 /// The outcome of one grid point: metrics, or the reason its physics failed.
@@ -44,12 +44,21 @@ pub type PointResult = std::result::Result<StepMetrics, PointError>;
 pub fn run_point(plan: &Plan, p: &Point) -> PointResult {
     let job = plan.job(p);
     let m = crate::time::step_metrics(&job)?;
-    let carried = TIME_METRICS.iter().filter_map(|k| m.get(k.name));
-    if carried.into_iter().all(f64::is_finite) {
-        Ok(m)
-    } else {
-        Err(PointError::NonFinite)
-    }
+    let carried = TIME_METRICS
+        .iter()
+        .filter_map(|k| m.get(k.name).map(|v| (k.name, v)));
+    first_non_finite(carried).map_or(Ok(m), Err)
+}
+
+/// The first of `(name, value)` that is not finite, as the point's error.
+fn first_non_finite<'a>(values: impl IntoIterator<Item = (&'a str, f64)>) -> Option<PointError> {
+    values
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(name, value)| PointError::NonFinite {
+            metric: name.to_string(),
+            value,
+        })
 }
 
 /// The frequency job's outcome at one point.
@@ -75,18 +84,36 @@ pub fn run_frequency(plan: &Plan, p: &Point, scratch: &mut FreqScratch) -> Optio
         }
     };
     Some(r.and_then(|(m, c)| {
-        let finite = m
-            .peak
-            .iter()
-            .chain(&m.peak_freq)
-            .chain(&m.band_rms)
-            .all(|v| v.is_finite());
-        if finite {
-            Ok((m, c))
-        } else {
-            Err(PointError::NonFinite)
+        let named = |what: &'static str, v: &[f64]| {
+            v.iter()
+                .enumerate()
+                .map(move |(i, &x)| (what, i, x))
+                .collect::<Vec<_>>()
+        };
+        let all = [
+            named("peak", &m.peak),
+            named("peak_freq", &m.peak_freq),
+            named("band_rms", &m.band_rms),
+        ];
+        match all.iter().flatten().find(|(_, _, v)| !v.is_finite()) {
+            Some(&(what, i, value)) => Err(PointError::NonFinite {
+                metric: format!("{what} of output {i}"),
+                value,
+            }),
+            None => Ok((m, c)),
         }
     }))
+}
+
+/// A spread's error names the spread's column.
+fn spread_named(e: PointError) -> PointError {
+    match e {
+        PointError::NonFinite { metric, value } => PointError::NonFinite {
+            metric: format!("{metric}_spread"),
+            value,
+        },
+        other => other,
+    }
 }
 
 /// The random-road job's outcome at one point.
@@ -98,11 +125,8 @@ pub fn run_rms(plan: &Plan, p: &Point, wk: &Wk) -> Option<RmsResult> {
     let layout = plan.layout(&p.layout);
     let r = rms_response(layout, &p.values, road, wk).map_err(PointError::from);
     Some(r.and_then(|m| {
-        if m.values().iter().all(|x| x.is_finite()) {
-            Ok(m)
-        } else {
-            Err(PointError::NonFinite)
-        }
+        let named = RMS_METRICS.iter().copied().zip(m.values());
+        first_non_finite(named).map_or(Ok(m), Err)
     }))
 }
 
@@ -137,9 +161,10 @@ pub fn run_random(plan: &Plan, p: &Point, roads: &[Arc<ProfileRoad>]) -> Option<
         ]);
     }
     let metrics = RandomMetrics::from_runs(&runs);
-    if metrics.all_finite() {
-        Some(Ok(metrics))
-    } else {
-        Some(Err(PointError::NonFinite))
+    let mean = RMS_METRICS.iter().copied().zip(metrics.mean.values());
+    let spread = RMS_METRICS.iter().copied().zip(metrics.spread.values());
+    match first_non_finite(mean).or_else(|| first_non_finite(spread).map(spread_named)) {
+        Some(e) => Some(Err(e)),
+        None => Some(Ok(metrics)),
     }
 }
