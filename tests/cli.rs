@@ -483,7 +483,7 @@ fn simulate_drives_a_random_roads_realisation() {
 
 /// A metric that overflows although the physics reported no failure (a 1e100 m step with
 /// comfort: ∫ a_w⁴ is past the largest double) makes the row a status that names the metric
-/// and its value, with null metrics.
+/// and its value, with null metrics; a 1e300 m step ends with one too.
 #[test]
 fn a_non_finite_metric_is_a_status_naming_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -501,4 +501,15 @@ fn a_non_finite_metric_is_a_status_naming_it() {
         "{status:?}"
     );
     assert_eq!(f64_col(&t, "vdv")[0], None);
+    // At 1e300 m the bound of a hidden a_w peak overflows too: the search for it ends (it
+    // halved 2^24 times and hung) and the row is the same status.
+    let spec = write(
+        dir.path(),
+        "h.toml",
+        "name = \"huge\"\n[control]\nlaw = \"on-off\"\n[road]\nheight = 1e300\n[time]\nduration = 2.0\ncomfort = true\n",
+    );
+    run_args(&spec, &out, &[]).success();
+    let t = respmap::io::parquet::read_parquet(&out.join("huge/time.parquet")).unwrap();
+    let status = str_col(&t, "status");
+    assert!(status[0].starts_with("non-finite metric: "), "{status:?}");
 }

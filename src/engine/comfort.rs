@@ -328,6 +328,12 @@ fn peak_search(
         }
         None => a.0.abs().max(b.0.abs()) + d * seg.rate_bound(md, f, ta, tb),
     };
+    if !bound.is_finite() {
+        // The bound overflows a double (a road of 1e300 m): no halving can bring it under
+        // `best`, and 2^depth of them would not end. The peak is past what a double holds
+        // for its dose: non-finite, so the point is a status naming it.
+        return f64::INFINITY;
+    }
     if bound <= best * (1.0 + RETIRE_MARGIN) || depth == 0 || d <= f64::EPSILON * (t0 + tb).abs() {
         return best;
     }
