@@ -215,6 +215,16 @@ fn a_file_that_is_not_a_profile_is_named_with_its_row() {
         ),
         ("nan.csv", "x,z\n0.0,0.0\n1.0,NaN\n", "road.file: nan.csv: row 2: z is not a finite number"),
         ("noz.csv", "x,height\n0.0,0.0\n", "has no column z"),
+        (
+            "ragged.csv",
+            "x,z\n0.0,0.0\n1.0,0.01,7\n",
+            "road.file: row 2 (line 3) has 3 fields under a header of 2; give every row the header's columns",
+        ),
+        (
+            "twice.csv",
+            "x,z,z\n0.0,0.0,0.0\n",
+            "its header \"x,z,z\" names column z twice",
+        ),
         ("flat.csv", "x,z\n0.0,0.1\n1.0,0.1\n", "a flat road moves nothing"),
         ("road.txt", "x,z\n0.0,0.0\n1.0,0.1\n", "expected a .csv file"),
         ("bad.parquet", "not parquet", "road.file: cannot be read as Parquet"),
@@ -423,4 +433,34 @@ fn a_factor_inside_its_rounding_at_a_station_is_no_crossing() {
     j.values[Param::K2.index()] = 20025.681360431186;
     let m = step_response(&j).expect("no Zeno at 54.68 s").metrics;
     assert!(m.switches > 1000, "{m:?}");
+}
+
+/// A CSV profile written with a UTF-8 byte-order mark (as spreadsheets save it) is the same
+/// road as without one: the same map.
+#[test]
+fn a_byte_order_mark_is_read_as_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "x,z\n0.0,0.0\n1.0,0.0\n1.2,0.05\n3.0,0.05\n";
+    write(dir.path(), "plain.csv", body);
+    std::fs::write(
+        dir.path().join("bom.csv"),
+        [b"\xEF\xBB\xBF".as_slice(), body.as_bytes()].concat(),
+    )
+    .unwrap();
+    let mut maps = vec![];
+    for file in ["plain.csv", "bom.csv"] {
+        let spec = profile_spec(dir.path(), file, "");
+        let out = dir.path().join(format!("out-{file}"));
+        run_args(&spec, &out, &[]).success();
+        let name = std::fs::read_dir(&out)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let t = respmap::io::parquet::read_parquet(&name.join("time.parquet")).unwrap();
+        maps.push((f64_col(&t, "zs_peak"), str_col(&t, "status")));
+    }
+    assert_eq!(maps[0], maps[1]);
+    assert!(maps[0].1.iter().all(|s| s == "ok"), "{:?}", maps[0].1);
 }

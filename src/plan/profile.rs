@@ -73,9 +73,12 @@ pub fn read_profile(dir: &Path, name: &str, speed: f64) -> Result<RoadFile> {
 
 type Samples = (Vec<f64>, Vec<f64>, Box<dyn Fn(usize) -> Option<usize>>);
 
-/// A CSV profile: a header naming columns x and z (others are ignored), then one sample
-/// per line; blank lines are skipped. Rows count the samples from 1.
+/// A CSV profile: a header naming columns x and z (others are ignored, each name once),
+/// then one sample per line with as many fields as the header; blank lines are skipped, a
+/// UTF-8 byte-order mark before the header is read as nothing (spreadsheets write one).
+/// Rows count the samples from 1.
 fn csv(bytes: &[u8]) -> Result<Samples> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let text = std::str::from_utf8(bytes).map_err(|e| {
         key_err(
             KEY,
@@ -102,10 +105,32 @@ fn csv(bytes: &[u8]) -> Result<Samples> {
         })
     };
     let (ix, iz) = (col("x")?, col("z")?);
+    if let Some(dup) = names
+        .iter()
+        .enumerate()
+        .find(|(i, n)| names[..*i].contains(n))
+        .map(|(_, n)| n)
+    {
+        return Err(key_err(
+            KEY,
+            format!("its header {header:?} names column {dup} twice; name each column once"),
+        ));
+    }
     let (mut x, mut z, mut line) = (vec![], vec![], vec![]);
     for (k, l) in lines {
         let cells: Vec<&str> = l.split(',').map(str::trim).collect();
         let row = x.len() + 1;
+        if cells.len() != names.len() {
+            return Err(key_err(
+                KEY,
+                format!(
+                    "row {row} (line {}) has {} fields under a header of {}; give every row the header's columns",
+                    k + 1,
+                    cells.len(),
+                    names.len()
+                ),
+            ));
+        }
         let read = |i: usize, what: &str| -> Result<f64> {
             let cell = cells.get(i).copied().unwrap_or("");
             cell.parse::<f64>().map_err(|_| {
