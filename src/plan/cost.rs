@@ -20,6 +20,15 @@ const BUMP_COST: f64 = 1.7;
 /// restart), measured on `sweeps/measured-road-b-k2.toml`.
 const EXACT_PROFILE_PER_SECOND: f64 = 1.3e-4;
 const EXACT_PROFILE_PER_PIECE: f64 = 1.75e-6;
+/// The random road's record, stepped station by station (the Wk filter's states included):
+/// core-seconds per piece, per law — the passive damper steps every piece; the switching
+/// laws run their switches and near misses (a few per cent of the pieces) on the segment
+/// engine. Measured with `scripts/bench_iso8608` (16 × 16, 60 s) and the shipped random-road
+/// sweeps (`scripts/check_estimates`).
+const STATION_PASSIVE_PER_PIECE: f64 = 3.5e-7;
+const STATION_ON_OFF_PER_PIECE: f64 = 1.0e-6;
+const STATION_BAND_PER_PIECE: f64 = 1.5e-6;
+const STATION_MANY_PLANES_PER_PIECE: f64 = 3.0e-6;
 /// End stops or a tyre that can lift off (their planes, and a restart at each contact) cost
 /// a time job about this much more (`sweeps/measured-road-*.toml`).
 const STRUT_COST: f64 = 1.5;
@@ -122,10 +131,20 @@ impl Plan {
             bytes += n * TIME_ROW_BYTES;
         }
         if let Some(rt) = &self.random_time {
-            // Exact on each realisation's pieces, with the Wk filter's states.
-            let one = (rt.record + crate::road::random::WARM_UP) * EXACT_PROFILE_PER_SECOND
-                + rt.pieces() as f64 * EXACT_PROFILE_PER_PIECE;
-            secs += n * f64::from(rt.realisations) * one * COMFORT_COST;
+            // Each realisation's pieces stepped station by station; the laws share the points.
+            let laws = self.laws();
+            let per_piece = laws
+                .iter()
+                .map(|l| match l {
+                    Law::Passive => STATION_PASSIVE_PER_PIECE,
+                    Law::OnOff => STATION_ON_OFF_PER_PIECE,
+                    Law::Skyhook | Law::Groundhook => STATION_BAND_PER_PIECE,
+                    Law::Hybrid | Law::Add | Law::MixedShAdd => STATION_MANY_PLANES_PER_PIECE,
+                })
+                .sum::<f64>()
+                / laws.len() as f64;
+            let one = rt.pieces() as f64 * per_piece;
+            secs += n * f64::from(rt.realisations) * one;
             bytes += n * RANDOM_ROW_BYTES;
         }
         if let Some(g) = &self.frequency {
