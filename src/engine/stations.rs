@@ -22,6 +22,7 @@
 
 use super::guards::STATION_MARGIN;
 use super::mode::{slope_of, Fx, Kind, Mode, ModeId};
+use crate::numerics::dense::Dense;
 use crate::numerics::eigen::balance;
 
 /// The Taylor start of the scaling and squaring: the norm of `Ã t₀` is at most this ...
@@ -139,21 +140,14 @@ fn augmented(md: &Mode) -> Vec<f64> {
     a
 }
 
-/// `c = a b` for row-major square matrices of order `n`.
+/// `a b` for row-major square matrices of order `n` (the numerics' small dense product).
 fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
-    let mut c = vec![0.0; n * n];
-    for i in 0..n {
-        for k in 0..n {
-            let aik = a[i * n + k];
-            if aik == 0.0 {
-                continue;
-            }
-            for j in 0..n {
-                c[i * n + j] += aik * b[k * n + j];
-            }
-        }
-    }
-    c
+    let dense = |d: &[f64]| Dense {
+        rows: n,
+        cols: n,
+        d: d.to_vec(),
+    };
+    dense(a).mul(&dense(b)).d
 }
 
 /// `Φ = e^{Ã h}` (row-major) and, per row `c̃`, `W = ∫₀ʰ e^{Ãᵀτ} c̃ᵀ c̃ e^{Ãτ} dτ`.
