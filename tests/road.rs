@@ -241,7 +241,7 @@ fn random_road_dead_band_reaches_the_passive_limit() {
         eprintln!("{m}: wide band against passive at c_min {gap:.1e}");
         // The passive row steps every station exactly; the wide band's row runs the pieces
         // where z_s' crosses zero (an event of its law) on the segment engine, and the two
-        // exact paths agree on a_w to 4e-10 of the record (docs/how-it-computes.md,
+        // exact paths agree on a_w to 6.2e-10 of the record (docs/how-it-computes.md,
         // "Station stepping"), on the others to rounding.
         let tol = if m == "acc_wk_rms" { 1e-9 } else { 1e-12 };
         assert!(
