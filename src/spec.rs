@@ -396,3 +396,33 @@ impl SpecFile {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Spec;
+    use crate::model::PARAMS;
+
+    /// Every parameter the table says a spec sets under `[model]` is a `ModelSpec` field that
+    /// `ModelSpec::get` reads back under the parameter's name: the serde fields and the
+    /// table cannot drift apart unnoticed.
+    #[test]
+    fn every_model_parameter_of_the_table_is_a_spec_field() {
+        let mut seen = 0;
+        for row in &PARAMS {
+            let Some(key) = row.spec_key.strip_prefix("model.") else {
+                continue;
+            };
+            // A switch is a bool in the spec (the plan reads it as 0 or 1): it must parse.
+            let switch = row.quantity == crate::model::Quantity::Switch;
+            let value = if switch { "true" } else { "1.25" };
+            let text = format!("name = \"t\"\n[model]\n{key} = {value}\n");
+            let spec =
+                Spec::parse(&text, "t.toml").unwrap_or_else(|e| panic!("{}: {e:#}", row.spec_key));
+            if !switch {
+                assert_eq!(spec.model.get(row.name), Some(1.25), "{}", row.spec_key);
+            }
+            seen += 1;
+        }
+        assert!(seen > 10, "the table sets {seen} parameters under [model]");
+    }
+}
