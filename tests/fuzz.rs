@@ -211,11 +211,8 @@ fn plan_of(text: &str) -> respmap::error::Result<Plan> {
 /// Small enough to run here: a few points, short random roads, modest frequency grids.
 fn small(plan: &Plan) -> bool {
     plan.total <= RUN_POINTS
-        && plan.random_time.as_ref().map_or(true, |r| r.record <= 60.0)
-        && plan
-            .frequency
-            .as_ref()
-            .map_or(true, |f| f.hz.len() <= 10_000)
+        && plan.random_time.as_ref().is_none_or(|r| r.record <= 60.0)
+        && plan.frequency.as_ref().is_none_or(|f| f.hz.len() <= 10_000)
 }
 
 #[test]

@@ -275,7 +275,7 @@ fn saltation(
         let rate = dot(&h, &fm);
         let scale =
             h.iter().map(|v| v.abs()).sum::<f64>() * fm.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        if rate.abs() > GRAZING * scale && best.as_ref().map_or(true, |b| rate.abs() > b.1.abs()) {
+        if rate.abs() > GRAZING * scale && best.as_ref().is_none_or(|b| rate.abs() > b.1.abs()) {
             best = Some((h, rate));
         }
     }

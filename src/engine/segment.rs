@@ -170,7 +170,7 @@ impl Seg {
     pub(super) fn is_constant(&self) -> bool {
         matches!(self, Seg::Modal { alpha, line, .. }
             if alpha.iter().all(|a| a.re == 0.0 && a.im == 0.0)
-                && line.as_ref().map_or(true, |l| l.c1.iter().all(|v| *v == 0.0)))
+                && line.as_ref().is_none_or(|l| l.c1.iter().all(|v| *v == 0.0)))
     }
 
     /// Functional f's particular part (c0, c1): the mode's `yss` off a ramp.

@@ -222,7 +222,7 @@ fn shoot(
         // A step that did not contract enough is followed by the motion itself.
         plain = !plain && err > CONTRACTION * prev;
         prev = err;
-        if best.as_ref().map_or(true, |b| err < b.0) {
+        if best.as_ref().is_none_or(|b| err < b.0) {
             best = Some((err, x.clone(), run));
         }
         let Some(xn) = next else { break };

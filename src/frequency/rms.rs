@@ -217,7 +217,7 @@ mod tests {
         let mut u: Vec<f64> = ra
             .iter()
             .copied()
-            .chain(std::iter::repeat(0.0).take(8))
+            .chain(std::iter::repeat_n(0.0, 8))
             .collect();
         for (q, (num, den)) in wk.quads().iter().enumerate() {
             let (i1, i2) = (n + 2 * q, n + 2 * q + 1);
@@ -235,7 +235,7 @@ mod tests {
         let bb: Vec<f64> = b0
             .iter()
             .copied()
-            .chain(std::iter::repeat(0.0).take(8))
+            .chain(std::iter::repeat_n(0.0, 8))
             .collect();
         let road = RandomRoad {
             gd_n0: 256e-6,
@@ -269,7 +269,7 @@ mod tests {
         let pad = |r: &[f64]| -> Vec<f64> {
             r.iter()
                 .copied()
-                .chain(std::iter::repeat(0.0).take(8))
+                .chain(std::iter::repeat_n(0.0, 8))
                 .collect()
         };
         let travel: Vec<f64> = rs.iter().zip(&ru).map(|(x, y)| x - y).collect();
