@@ -17,6 +17,7 @@ mod fuzz;
 mod laws;
 mod layouts;
 mod newcomer;
+mod optimize;
 mod periodic;
 mod physics;
 mod profiles;

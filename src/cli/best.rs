@@ -7,7 +7,11 @@ use crate::error::{Error, Result};
 use crate::plan::DEFAULT_MAX_POINTS;
 
 /// The map file `best` reads: the file given, or a spec's current map (run if missing or stale).
-fn best_map(input: &str, map: Option<&str>, results: &std::path::Path) -> Result<PathBuf> {
+pub(super) fn best_map(
+    input: &str,
+    map: Option<&str>,
+    results: &std::path::Path,
+) -> Result<PathBuf> {
     if input.ends_with(".parquet") {
         return Ok(PathBuf::from(input));
     }

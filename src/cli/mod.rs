@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 mod best;
+mod optimize;
 mod plot;
 mod run;
 pub mod signals;
@@ -18,6 +19,8 @@ use crate::plan::{Plan, DEFAULT_MAX_POINTS};
 
 /// The output folder of every command that writes or reads maps, unless `-o/--out` names one.
 pub const DEFAULT_OUT: &str = "results";
+/// The grid points `optimize` starts from unless `--starts` says.
+pub const DEFAULT_STARTS: usize = 3;
 use crate::spec::SpecFile;
 
 #[derive(Parser, Debug)]
@@ -63,6 +66,12 @@ pub enum Command {
   respmap best sweeps/paper-b-k2.toml --minimize zs_peak --where b=500      # runs the spec if needed
   respmap best my-map.toml -o scratch --pareto acc_rms,travel_peak --pareto-out front.parquet")]
     Best(BestArgs),
+    /// The constrained optimum between grid points: a local search on the map's own job from
+    /// its best feasible grid points, written to <out>/<name>/optimum.parquet.
+    #[command(after_help = "Examples:
+  respmap optimize sweeps/comfort-optimum.toml --minimize acc_rms --subject-to \"travel_rms<=0.011\"
+  respmap optimize sweeps/paper-b-k2.toml --minimize zs_peak --over b,k2 --starts 5")]
+    Optimize(OptimizeArgs),
     /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
     #[command(subcommand)]
     Plot(PlotCommand),
@@ -195,6 +204,42 @@ pub struct BestArgs {
     /// The Pareto file (default: pareto-<M1>-<M2>.parquet beside the map).
     #[arg(long, value_name = "FILE")]
     pub(super) pareto_out: Option<PathBuf>,
+}
+
+/// The flags of `respmap optimize`.
+#[derive(clap::Args, Debug)]
+pub struct OptimizeArgs {
+    /// The sweep spec (TOML): its [sweep] gives the bounds, its map the starts (run first if
+    /// missing or stale).
+    pub(super) spec: String,
+    /// The metric to minimise.
+    #[arg(long, conflicts_with = "maximize")]
+    pub(super) minimize: Option<String>,
+    /// The metric to maximise.
+    #[arg(long)]
+    pub(super) maximize: Option<String>,
+    /// A bound on a metric, METRIC<=VALUE (also <, >, >=); repeat for several.
+    #[arg(long = "subject-to", value_name = "BOUND")]
+    pub(super) subject_to: Vec<String>,
+    /// The parameters to optimise, comma-separated swept axes (default: every numeric axis
+    /// with two values or more).
+    #[arg(long, value_delimiter = ',', value_name = "P1,P2")]
+    pub(super) over: Vec<String>,
+    /// How many of the best feasible grid points to start from.
+    #[arg(long, default_value_t = DEFAULT_STARTS)]
+    pub(super) starts: usize,
+    /// Which map of the spec: time, frequency or rms (needed when the spec writes several).
+    #[arg(long)]
+    pub(super) map: Option<String>,
+    /// Job runs allowed per start.
+    #[arg(long, default_value_t = crate::jobs::optimize::DEFAULT_EVALUATIONS)]
+    pub(super) max_evaluations: usize,
+    /// The output folder of the spec's maps, as given to `run`.
+    #[arg(short, long, default_value = DEFAULT_OUT)]
+    pub(super) out: PathBuf,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(short = 'j', long)]
+    pub(super) threads: Option<usize>,
 }
 
 /// The flags of `respmap run`.
@@ -332,6 +377,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
         Command::Run(args) => run::run(args),
         Command::Plot(cmd) => plot::plot(cmd),
         Command::Best(args) => best::best(args),
+        Command::Optimize(args) => optimize::optimize(args),
         Command::Nightly(args) => run::nightly(args),
         Command::Status(run) => {
             let (plan, ch) = run.load()?;

@@ -5,6 +5,7 @@
 pub mod chunks;
 pub mod files;
 pub mod nightly;
+pub mod optimize;
 pub mod point;
 pub mod rows;
 pub mod run;

@@ -193,8 +193,8 @@ pub fn simulate(plan: &Plan, dt: f64, realisation: Option<u32>) -> Result<crate:
 /// What every grid point's jobs share: the Wk filter and the road realisations, built once
 /// per run (the road does not depend on the point).
 pub struct Shared {
-    wk: Wk,
-    roads: Vec<Arc<ProfileRoad>>,
+    pub(crate) wk: Wk,
+    pub(crate) roads: Vec<Arc<ProfileRoad>>,
 }
 
 impl Shared {

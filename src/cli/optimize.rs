@@ -1,0 +1,335 @@
+//! `respmap optimize`: the constrained optimum between grid points, searched from the best
+//! feasible grid points of the spec's map on the same job that wrote the map.
+
+use std::path::Path;
+
+use super::best::best_map;
+use super::{load, pool, say, OptimizeArgs};
+use crate::error::{Error, Result};
+use crate::io::parquet::{ColData, ParquetOut};
+use crate::jobs::optimize::{best_of, optimum_columns, solve, violation, Problem, Var};
+use crate::plan::{AxisValues, Plan, DEFAULT_MAX_POINTS};
+use crate::report::best::Bound;
+use crate::report::chart::num;
+use crate::report::map_file::MapFile;
+
+/// A parameter is at its bound when it is within this fraction of its range of it.
+const AT_BOUND: f64 = 1e-6;
+/// A constraint is active when the metric is within this fraction of its bound.
+const ACTIVE: f64 = 1e-6;
+
+/// The optimised parameters: the numeric swept axes named by `--over` (default: every numeric
+/// axis with two values or more), their ends as bounds, log-scaled where the axis is.
+fn vars_of(plan: &Plan, over: &[String]) -> Result<Vec<Var>> {
+    let numeric: Vec<(String, usize, &Vec<f64>, bool)> = plan
+        .axes
+        .iter()
+        .filter_map(|a| {
+            let (slot, v) = match &a.values {
+                AxisValues::Param(q, v) => (q.index(), v),
+                AxisValues::Own(slot, _, v) => (*slot, v),
+                _ => return None,
+            };
+            Some((a.key.clone(), slot, v, a.spacing == "log"))
+        })
+        .collect();
+    let names: Vec<&str> = numeric.iter().map(|n| n.0.as_str()).collect();
+    let chosen: Vec<&(String, usize, &Vec<f64>, bool)> = if over.is_empty() {
+        numeric.iter().filter(|n| n.2.len() > 1).collect()
+    } else {
+        over.iter()
+            .map(|o| {
+                numeric.iter().find(|n| &n.0 == o).ok_or_else(|| {
+                    Error::input(
+                        "--over",
+                        format!(
+                            "{o:?} is not a numeric axis of the spec's [sweep]; its numeric axes are {}",
+                            if names.is_empty() { "none".into() } else { names.join(", ") }
+                        ),
+                    )
+                })
+            })
+            .collect::<Result<_>>()?
+    };
+    if chosen.is_empty() {
+        return Err(Error::input(
+            "--over",
+            "the spec's [sweep] has no numeric axis with two values or more: sweep the parameters to optimise over their bounds",
+        ));
+    }
+    chosen
+        .into_iter()
+        .map(|(name, slot, v, log)| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
+                return Err(Error::input(
+                    "--over",
+                    format!("{name} spans no interval ({} … {}): sweep it over two values or more to give it bounds", num(lo), num(hi)),
+                ));
+            }
+            if *log && lo <= 0.0 {
+                return Err(Error::input(
+                    "--over",
+                    format!("{name} is log-spaced but reaches {}: its bounds must be positive", num(lo)),
+                ));
+            }
+            Ok(Var {
+                name: name.clone(),
+                slot: *slot,
+                lo,
+                hi,
+                log: *log,
+            })
+        })
+        .collect()
+}
+
+/// A numeric column of the map (None where null).
+fn numbers(map: &MapFile, key: &str, name: &str) -> Result<Vec<Option<f64>>> {
+    match &map.column(key, name)?.data {
+        ColData::F64(v) => Ok(v.clone()),
+        ColData::I64(v) => Ok(v.iter().map(|x| x.map(|x| x as f64)).collect()),
+        ColData::U64(v) => Ok(v.iter().map(|x| Some(*x as f64)).collect()),
+        _ => Err(Error::input(key, format!("{name} is not a numeric column"))),
+    }
+}
+
+/// The starts: the `k` best feasible rows of the map (status ok, every bound held), by the
+/// signed objective, ties to the lower plan index. No feasible row is an error naming the
+/// closest one (the smallest largest violation).
+fn starts(map: &MapFile, problem: &Problem, key: &str, k: usize) -> Result<Vec<usize>> {
+    let obj = numbers(map, key, &problem.objective)?;
+    let cols: Vec<Vec<Option<f64>>> = problem
+        .bounds
+        .iter()
+        .map(|b| numbers(map, "--subject-to", &b.metric))
+        .collect::<Result<_>>()?;
+    let ok: Vec<bool> = match &map.column("status", "status")?.data {
+        ColData::Str(s) => s.iter().map(|v| v.as_deref() == Some("ok")).collect(),
+        _ => vec![true; map.rows()],
+    };
+    let worst = |r: usize| -> f64 {
+        problem
+            .bounds
+            .iter()
+            .zip(&cols)
+            .map(|(b, c)| c[r].map_or(f64::INFINITY, |x| violation(b, x)))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let holds = |r: usize| {
+        problem
+            .bounds
+            .iter()
+            .zip(&cols)
+            .all(|(b, c)| c[r].is_some_and(|x| b.holds(x)))
+    };
+    let mut rows: Vec<usize> = (0..map.rows())
+        .filter(|&r| ok[r] && obj[r].is_some() && holds(r))
+        .collect();
+    if rows.is_empty() {
+        let closest = (0..map.rows())
+            .filter(|&r| ok[r])
+            .min_by(|&a, &b| worst(a).total_cmp(&worst(b)).then(a.cmp(&b)));
+        let bounds: Vec<String> = problem.bounds.iter().map(Bound::to_string).collect();
+        let near = match closest {
+            Some(r) => {
+                let vals: Vec<String> = problem
+                    .bounds
+                    .iter()
+                    .zip(&cols)
+                    .map(|(b, c)| format!("{} = {}", b.metric, c[r].map_or("null".into(), num)))
+                    .collect();
+                format!("; the closest is row {r}, with {}", vals.join(", "))
+            }
+            None => "; no row of the map is ok".into(),
+        };
+        return Err(Error::input(
+            "--subject-to",
+            format!(
+                "no grid point of {} satisfies {}{near}: loosen the bound or widen the sweep",
+                map.path.display(),
+                bounds.join(", ")
+            ),
+        ));
+    }
+    let sign = if problem.maximize { -1.0 } else { 1.0 };
+    rows.sort_by(|&a, &b| {
+        let f = |r: usize| sign * obj[r].unwrap_or(f64::NAN);
+        f(a).total_cmp(&f(b)).then(a.cmp(&b))
+    });
+    rows.truncate(k);
+    Ok(rows)
+}
+
+/// `name=unit;…` for `optimum.parquet`: the job's columns, and the objective's for
+/// `objective` and `start_objective`.
+fn units_of(plan: &Plan, stem: &str, objective: &str) -> String {
+    let mut text = crate::jobs::files::units_text(plan, stem);
+    let unit = text
+        .split(';')
+        .find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == objective))
+        .map(|(_, u)| u.to_string());
+    if let Some(u) = unit {
+        text.push_str(&format!(";objective={u};start_objective={u}"));
+    }
+    text
+}
+
+/// Writes `optimum.parquet` (staged, renamed into place) and reads it back for the report.
+fn write_optimum(
+    plan: &Plan,
+    stem: &str,
+    problem: &Problem,
+    cols: &[crate::io::parquet::Column],
+    dest: &Path,
+    selection: &str,
+) -> Result<MapFile> {
+    let mut meta = crate::jobs::files::base_meta(plan);
+    meta.push(("respmap.units", units_of(plan, stem, &problem.objective)));
+    meta.push(("respmap.selection", selection.to_string()));
+    meta.push(("respmap.map", stem.to_string()));
+    if let Some(dir) = dest.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Error::file_because(dir, "cannot create the folder", e))?;
+    }
+    let mut w = ParquetOut::create(dest, cols, &meta)?;
+    w.write_group(cols)?;
+    w.finish()?;
+    MapFile::read(dest)
+}
+
+/// Which parameters sit at a bound and which constraints hold with equality at the answer.
+fn active_text(problem: &Problem, map: &MapFile, r: usize) -> Result<String> {
+    let mut parts = vec![];
+    for v in &problem.vars {
+        let x = numbers(map, "--over", &v.name)?[r].unwrap_or(f64::NAN);
+        let u = v.unit(x);
+        if u <= AT_BOUND {
+            parts.push(format!("{} at its lower bound {}", v.name, num(v.lo)));
+        } else if u >= 1.0 - AT_BOUND {
+            parts.push(format!("{} at its upper bound {}", v.name, num(v.hi)));
+        }
+    }
+    for b in &problem.bounds {
+        let x = numbers(map, "--subject-to", &b.metric)?[r].unwrap_or(f64::NAN);
+        if violation(b, x).abs() <= ACTIVE {
+            parts.push(format!("{b} active"));
+        }
+    }
+    Ok(if parts.is_empty() {
+        "no bound or constraint active: an interior optimum".into()
+    } else {
+        parts.join("; ")
+    })
+}
+
+pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
+    let (objective, maximize) = match (&a.minimize, &a.maximize) {
+        (Some(m), None) => (m.clone(), false),
+        (None, Some(m)) => (m.clone(), true),
+        _ => {
+            return Err(Error::input(
+                "--minimize",
+                "say what to optimise: --minimize METRIC or --maximize METRIC",
+            ))
+        }
+    };
+    if a.starts == 0 {
+        return Err(Error::input("--starts", "must be at least 1"));
+    }
+    let plan = load(&a.spec, DEFAULT_MAX_POINTS)?;
+    let file = best_map(&a.spec, a.map.as_deref(), &a.out)?;
+    let stem: &'static str = match file.file_stem().and_then(|s| s.to_str()) {
+        Some("rms") => "rms",
+        Some("frequency") => "frequency",
+        _ => "time",
+    };
+    let key = if maximize { "--maximize" } else { "--minimize" };
+    let map = MapFile::read_map(&file)?;
+    let problem = Problem {
+        stem,
+        objective,
+        maximize,
+        bounds: a
+            .subject_to
+            .iter()
+            .map(|s| Bound::parse(s))
+            .collect::<Result<_>>()?,
+        vars: vars_of(&plan, &a.over)?,
+        evaluations: a.max_evaluations,
+    };
+    let rows = starts(&map, &problem, key, a.starts)?;
+    let index = numbers(&map, "point", "point")?;
+    let points: Vec<_> = rows
+        .iter()
+        .map(|&r| plan.point(index[r].unwrap_or(0.0) as u64))
+        .collect();
+    let grid_best = numbers(&map, key, &problem.objective)?[rows[0]].unwrap_or(f64::NAN);
+    let started = std::time::Instant::now();
+    let shared = crate::jobs::run::Shared::new(&plan);
+    let results = pool(a.threads)?.install(|| solve(&plan, &shared, &problem, &points));
+    let wall = started.elapsed().as_secs_f64();
+    let conds: Vec<String> = problem.bounds.iter().map(Bound::to_string).collect();
+    let over: Vec<&str> = problem.vars.iter().map(|v| v.name.as_str()).collect();
+    let selection = format!(
+        "{} {}{} over {} from {} grid points",
+        if maximize { "maximize" } else { "minimize" },
+        problem.objective,
+        if conds.is_empty() {
+            String::new()
+        } else {
+            format!(" subject to {}", conds.join(", "))
+        },
+        over.join(", "),
+        points.len()
+    );
+    let dest = a.out.join(&plan.name).join("optimum.parquet");
+    let out = write_optimum(
+        &plan,
+        stem,
+        &problem,
+        &optimum_columns(&results),
+        &dest,
+        &selection,
+    )?;
+    let evaluations: u64 = results.iter().map(|r| r.evaluations).sum();
+    let mut text = format!(
+        "{selection}: {evaluations} evaluations in {:.2} s, written to {}\n",
+        wall,
+        dest.display()
+    );
+    match best_of(&problem, &results) {
+        Some(b) => {
+            let r = &results[b];
+            let f = r.objective.unwrap_or(f64::NAN);
+            text.push_str(&format!(
+                "the best is start {b} (from grid point {}), {}:\n",
+                r.start.index,
+                if r.converged {
+                    "converged"
+                } else {
+                    "not converged"
+                }
+            ));
+            text.push_str(&crate::report::best::describe_row(&out, b));
+            let gain = if maximize {
+                f - grid_best
+            } else {
+                grid_best - f
+            };
+            text.push_str(&format!(
+                "{} = {} against the grid's best {} ({:.3} % better)\n",
+                problem.objective,
+                out.units.with_unit(&problem.objective, f),
+                out.units.with_unit(&problem.objective, grid_best),
+                100.0 * gain / grid_best.abs()
+            ));
+            text.push_str(&format!("{}\n", active_text(&problem, &out, b)?));
+        }
+        None => text.push_str(
+            "no start ended feasible: the answers are in the file, each with its stop reason\n",
+        ),
+    }
+    say(&text)
+}

@@ -1,0 +1,250 @@
+//! `respmap optimize`: the constrained optimum of the H2 job against the independently
+//! solved answer, semi-active optima no worse than the grid and confirmed by a dense grid
+//! around them, the same bytes on any thread count, and bad input as exit 2 naming the flag.
+
+use crate::util::*;
+use respmap::io::parquet::{read_parquet, ColData, ParquetIn};
+
+fn spec(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/specs")
+        .join(name)
+}
+
+/// `respmap optimize SPEC -o OUT ARGS…`.
+fn optimize(spec: &Path, out: &Path, args: &[&str]) -> assert_cmd::assert::Assert {
+    bin()
+        .arg("optimize")
+        .arg(spec)
+        .arg("-o")
+        .arg(out)
+        .args(args)
+        .assert()
+}
+
+fn bool_col(t: &ParquetIn, name: &str) -> Vec<bool> {
+    match &t.columns.iter().find(|c| c.name == name).unwrap().data {
+        ColData::Bool(v) => v.iter().map(|x| x.unwrap()).collect(),
+        other => panic!("{name} is not a boolean column: {other:?}"),
+    }
+}
+
+/// The best feasible converged row of `optimum.parquet`: its index.
+fn best_row(t: &ParquetIn) -> usize {
+    let f = f64_col(t, "objective");
+    let (feasible, converged) = (bool_col(t, "feasible"), bool_col(t, "converged"));
+    (0..f.len())
+        .filter(|&i| feasible[i] && converged[i])
+        .min_by(|&a, &b| f[a].unwrap().total_cmp(&f[b].unwrap()))
+        .expect("a feasible converged row")
+}
+
+fn col_at(t: &ParquetIn, name: &str, r: usize) -> f64 {
+    f64_col(t, name)[r].unwrap()
+}
+
+/// The smallest value of `metric` over the ok rows of a map where `keep` holds.
+fn map_min(file: &Path, metric: &str, keep: &dyn Fn(&ParquetIn, usize) -> bool) -> f64 {
+    let t = read_parquet(file).unwrap();
+    let v = f64_col(&t, metric);
+    let status = str_col(&t, "status");
+    (0..v.len())
+        .filter(|&r| status[r] == "ok" && keep(&t, r))
+        .filter_map(|r| v[r])
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn h2_optimum_matches_the_independent_solve() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = optimize(
+        &spec("optimize-h2.toml"),
+        dir.path(),
+        &["--minimize", "acc_rms", "--subject-to", "travel_rms<=0.011"],
+    )
+    .success();
+    let text = stdout(&a);
+    assert!(text.contains("travel_rms<=0.011 active"), "{text}");
+    let t = read_parquet(&dir.path().join("optimize-h2/optimum.parquet")).unwrap();
+    let r = best_row(&t);
+    // The constrained optimum as solved independently (an NLP solver on the Lyapunov H2 of
+    // the same system, to the digits given): 1.58444 m/s² at b 189 kg, k2 14 260 N/m,
+    // c 1 467 Ns/m. tests/python/test_optimize.py checks it to 1e-6 against scipy.
+    let f = col_at(&t, "objective", r);
+    assert!((f - 1.58444).abs() < 5e-6, "acc_rms {f}");
+    for (p, want, tol) in [("b", 189.2, 0.2), ("k2", 14257.0, 5.0), ("c", 1466.6, 0.5)] {
+        let x = col_at(&t, p, r);
+        assert!((x - want).abs() < tol, "{p} = {x}, want {want}");
+    }
+    let travel = col_at(&t, "travel_rms", r);
+    assert!(travel <= 0.011 * (1.0 + 1e-9), "travel_rms {travel}");
+    // Better than every feasible grid point.
+    let grid = map_min(
+        &dir.path().join("optimize-h2/rms.parquet"),
+        "acc_rms",
+        &|t, r| f64_col(t, "travel_rms")[r].unwrap() <= 0.011,
+    );
+    assert!(f < grid, "optimum {f} against the grid's {grid}");
+    assert_eq!(col_at(&t, "start_objective", 0), grid);
+}
+
+#[test]
+fn the_same_bytes_on_one_and_two_threads() {
+    let dirs: Vec<_> = ["1", "2"]
+        .iter()
+        .map(|j| {
+            let dir = tempfile::tempdir().unwrap();
+            optimize(
+                &spec("optimize-step.toml"),
+                dir.path(),
+                &["--minimize", "zs_peak", "-j", j],
+            )
+            .success();
+            std::fs::read(dir.path().join("optimize-step/optimum.parquet")).unwrap()
+        })
+        .collect();
+    assert!(dirs[0] == dirs[1]);
+}
+
+/// Runs a grid of `n` × `n` points spanning ±`span` (relative) around (x, y) of the answer and
+/// returns the smallest objective there that meets `keep`.
+fn dense_min(
+    base: &str,
+    (px, x): (&str, f64),
+    (py, y): (&str, f64),
+    metric: &str,
+    keep: &dyn Fn(&ParquetIn, usize) -> bool,
+) -> f64 {
+    let dir = tempfile::tempdir().unwrap();
+    let (span, n) = (2e-3, 7);
+    let text = base.split("[sweep]").next().unwrap().to_string()
+        + &format!(
+            "[sweep]\n{px} = {{ start = {}, stop = {}, steps = {n} }}\n{py} = {{ start = {}, stop = {}, steps = {n} }}\n",
+            x * (1.0 - span),
+            x * (1.0 + span),
+            y * (1.0 - span),
+            y * (1.0 + span)
+        );
+    let text = text.replacen("name = \"", "name = \"dense-", 1);
+    let s = write(dir.path(), "dense.toml", &text);
+    run_args(&s, dir.path(), &[]).success();
+    let name = text
+        .lines()
+        .next()
+        .unwrap()
+        .split('"')
+        .nth(1)
+        .unwrap()
+        .to_string();
+    map_min(&dir.path().join(name).join("time.parquet"), metric, keep)
+}
+
+#[test]
+fn on_off_step_optimum_beats_the_grid_and_is_a_local_minimum() {
+    let dir = tempfile::tempdir().unwrap();
+    optimize(
+        &spec("optimize-step.toml"),
+        dir.path(),
+        &["--minimize", "acc_rms"],
+    )
+    .success();
+    let t = read_parquet(&dir.path().join("optimize-step/optimum.parquet")).unwrap();
+    let r = best_row(&t);
+    let f = col_at(&t, "objective", r);
+    let grid = map_min(
+        &dir.path().join("optimize-step/time.parquet"),
+        "acc_rms",
+        &|_, _| true,
+    );
+    assert!(f <= grid, "optimum {f} against the grid's {grid}");
+    let base = std::fs::read_to_string(spec("optimize-step.toml")).unwrap();
+    let near = dense_min(
+        &base,
+        ("b", col_at(&t, "b", r)),
+        ("k2", col_at(&t, "k2", r)),
+        "acc_rms",
+        &|_, _| true,
+    );
+    assert!(
+        near >= f * (1.0 - 1e-9),
+        "a point near the optimum has {near} < {f}"
+    );
+}
+
+#[test]
+fn random_road_on_off_comfort_optimum_is_feasible_and_beats_the_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let bound = |t: &ParquetIn, r: usize| f64_col(t, "travel_rms")[r].unwrap() <= 0.011;
+    optimize(
+        &spec("optimize-random.toml"),
+        dir.path(),
+        &[
+            "--minimize",
+            "acc_wk_rms",
+            "--subject-to",
+            "travel_rms<=0.011",
+            "--starts",
+            "2",
+        ],
+    )
+    .success();
+    let t = read_parquet(&dir.path().join("optimize-random/optimum.parquet")).unwrap();
+    let r = best_row(&t);
+    let f = col_at(&t, "objective", r);
+    assert!(col_at(&t, "travel_rms", r) <= 0.011 * (1.0 + 1e-9));
+    let grid = map_min(
+        &dir.path().join("optimize-random/time.parquet"),
+        "acc_wk_rms",
+        &bound,
+    );
+    assert!(f <= grid, "optimum {f} against the grid's {grid}");
+    let base = std::fs::read_to_string(spec("optimize-random.toml")).unwrap();
+    let near = dense_min(
+        &base,
+        ("b", col_at(&t, "b", r)),
+        ("c_max", col_at(&t, "c_max", r)),
+        "acc_wk_rms",
+        &bound,
+    );
+    assert!(
+        near >= f * (1.0 - 1e-9),
+        "a feasible point near the optimum has {near} < {f}"
+    );
+}
+
+#[test]
+fn bad_optimize_input_exits_2_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let h2 = spec("optimize-h2.toml");
+    let cases: [(&[&str], &str); 5] = [
+        (&["--minimize", "acc_rmss"], "--minimize"),
+        (&["--minimize", "acc_rms", "--over", "m_s"], "--over"),
+        (
+            &["--minimize", "acc_rms", "--subject-to", "travel_rms<=0.001"],
+            "the closest is row",
+        ),
+        (
+            &["--minimize", "acc_rms", "--subject-to", "travel_rms=0.01"],
+            "--subject-to",
+        ),
+        (&["--minimize", "acc_rms", "--starts", "0"], "--starts"),
+    ];
+    for (args, says) in cases {
+        let a = optimize(&h2, dir.path(), args).code(2);
+        let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert!(!dir.path().join("optimize-h2/optimum.parquet").exists());
+    // An axis of one value gives no interval to search.
+    let one = std::fs::read_to_string(&h2).unwrap().replace(
+        "b = { start = 50.0, stop = 1000.0, steps = 6, spacing = \"log\" }",
+        "b = [220.0]",
+    );
+    let s = write(dir.path(), "one.toml", &one);
+    let a = optimize(&s, dir.path(), &["--minimize", "acc_rms", "--over", "b,c"]).code(2);
+    let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+    assert!(
+        err.contains("--over") && err.contains("spans no interval"),
+        "{err}"
+    );
+}
