@@ -28,6 +28,9 @@ pub enum Error {
     /// A failure inside respmap (a bug or a full disk); exit code 1.
     #[error("{0}")]
     Internal(String),
+    /// The host asked the run to stop ([`crate::jobs::host::stop`]); nothing was written.
+    #[error("interrupted: nothing was written")]
+    Interrupted,
 }
 
 impl Error {
@@ -90,6 +93,7 @@ impl Error {
         match self {
             Error::Input { .. } | Error::File { .. } => 2,
             Error::Internal(_) => 1,
+            Error::Interrupted => 130,
         }
     }
 }

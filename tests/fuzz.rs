@@ -181,6 +181,7 @@ fn check_refusal(e: &Error, text: &str) {
         Error::Input { key, .. } => assert!(!key.is_empty(), "{msg}"),
         Error::File { path, .. } => assert!(!path.is_empty(), "{msg}"),
         Error::Internal(_) => panic!("internal error: {msg}"),
+        Error::Interrupted => panic!("interrupted without a stop asked: {msg}"),
     }
     for internal in [
         "struct ",

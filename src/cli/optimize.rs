@@ -269,6 +269,7 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let shared = crate::jobs::run::Shared::new(&plan);
     let results = pool(a.threads)?.install(|| solve(&plan, &shared, &problem, &points));
+    crate::jobs::host::check()?;
     let wall = started.elapsed().as_secs_f64();
     let conds: Vec<String> = problem.bounds.iter().map(Bound::to_string).collect();
     let over: Vec<&str> = problem.vars.iter().map(|v| v.name.as_str()).collect();

@@ -1,9 +1,11 @@
 //! Running a plan: the job kinds a spec can ask for ([`JobKind`]), the row buffers of their
 //! maps ([`rows`]), the run on the rayon pool in plan order ([`run`]), sharded and resumable
-//! chunked runs ([`chunks`]) and the nightly regeneration of `results/` ([`nightly`]).
+//! chunked runs ([`chunks`]), the nightly regeneration of `results/` ([`nightly`]), the
+//! optimum between grid points ([`optimize`]) and what an in-process host sees ([`host`]).
 
 pub mod chunks;
 pub mod files;
+pub mod host;
 pub mod nightly;
 pub mod optimize;
 pub mod point;

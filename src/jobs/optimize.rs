@@ -221,6 +221,10 @@ fn solve_one(plan: &Plan, shared: &Shared, problem: &Problem, start: &Point) -> 
         if let Some(s) = last.borrow().as_ref().filter(|s| s.u == u) {
             return (s.f, s.g.clone());
         }
+        if super::host::stopping() {
+            // Stopped: the answer is never written; the method ends on cheap refusals.
+            return (FAILED_OBJECTIVE, vec![-1.0; problem.bounds.len()]);
+        }
         *count.borrow_mut() += 1;
         let row = evaluate(plan, shared, problem.stem, &moved(problem, start, u));
         let ok = status_of(&row) == "ok";

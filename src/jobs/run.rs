@@ -297,6 +297,16 @@ pub fn run_range(
                 .into_par_iter()
                 .map_init(FreqScratch::default, |scratch, i| {
                     let p = plan.point(i);
+                    if super::host::stopping() {
+                        // Stopped: the rows are never written, so none is computed.
+                        return Outcome {
+                            point: p,
+                            step: None,
+                            frequency: None,
+                            rms: None,
+                            random: None,
+                        };
+                    }
                     let t = plan.time.then(|| run_point(plan, &p));
                     let f = run_frequency(plan, &p, scratch);
                     let q = run_rms(plan, &p, wk);
@@ -317,8 +327,10 @@ pub fn run_range(
             None => Ok(()),
         });
         absorbed?;
+        super::host::check()?;
         pending = Some(results);
         progress(end - first);
+        super::host::advance(end - first);
         start = end;
     }
     if let Some(prev) = pending.take() {
