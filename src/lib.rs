@@ -35,3 +35,6 @@ pub mod report;
 pub mod road;
 pub mod spec;
 pub mod time;
+
+/// The engine version: written into every map as `respmap.version` (CHANGELOG.md).
+pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
