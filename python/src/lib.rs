@@ -251,8 +251,7 @@ fn inline(v: &toml::Value) -> String {
 /// A key as TOML writes it: bare where it can be, else quoted.
 fn key_text(k: &str) -> String {
     let bare = !k.is_empty()
-        && k
-            .chars()
+        && k.chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
     if bare {
         k.to_string()

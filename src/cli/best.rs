@@ -57,11 +57,11 @@ pub(super) fn best_map(
 
 pub(super) fn best(a: BestArgs) -> Result<()> {
     use crate::report::best::{describe_row, feasible, optimum, pareto, write_rows, Bound};
-    let objective = a
-        .minimize
+    let objective = a.goal.minimize.clone().map(|m| (m, false)).or(a
+        .goal
+        .maximize
         .clone()
-        .map(|m| (m, false))
-        .or(a.maximize.clone().map(|m| (m, true)));
+        .map(|m| (m, true)));
     if objective.is_none() && a.pareto.is_empty() {
         return Err(Error::input(
             "--minimize",
@@ -80,6 +80,7 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
     let file = best_map(&a.input, a.map.as_deref(), &a.out)?;
     let map = crate::report::map_file::MapFile::read_map(&file)?;
     let bounds = a
+        .goal
         .subject_to
         .iter()
         .map(|s| Bound::parse(s))
@@ -91,7 +92,7 @@ pub(super) fn best(a: BestArgs) -> Result<()> {
         &crate::report::map_file::parse_wheres(&a.wheres)?,
     )?;
     let total = map.data.columns.first().map_or(0, |c| c.data.len());
-    let mut conditions: Vec<String> = a.subject_to.clone();
+    let mut conditions: Vec<String> = a.goal.subject_to.clone();
     conditions.extend(a.wheres.iter().cloned());
     let cond = if conditions.is_empty() {
         String::new()

@@ -174,11 +174,9 @@ pub enum PlotCommand {
     },
 }
 
-/// The flags of `respmap best`.
+/// What is best, for `best` and `optimize`: the metric to minimise or maximise and the bounds.
 #[derive(clap::Args, Debug)]
-pub struct BestArgs {
-    /// A sweep spec (its map is read from --out, run first if missing or stale) or a map (.parquet).
-    pub(super) input: String,
+pub struct Goal {
     /// The metric to minimise.
     #[arg(long, conflicts_with = "maximize")]
     pub(super) minimize: Option<String>,
@@ -188,6 +186,15 @@ pub struct BestArgs {
     /// A bound on a metric, METRIC<VALUE (also <=, >, >=); repeat for several.
     #[arg(long = "subject-to", value_name = "BOUND")]
     pub(super) subject_to: Vec<String>,
+}
+
+/// The flags of `respmap best`.
+#[derive(clap::Args, Debug)]
+pub struct BestArgs {
+    /// A sweep spec (its map is read from --out, run first if missing or stale) or a map (.parquet).
+    pub(super) input: String,
+    #[command(flatten)]
+    pub(super) goal: Goal,
     /// Only rows with KEY=VALUE (e.g. layout=shen-isd); repeat for several.
     #[arg(long = "where", value_name = "KEY=VALUE")]
     pub(super) wheres: Vec<String>,
@@ -212,15 +219,8 @@ pub struct OptimizeArgs {
     /// The sweep spec (TOML): its [sweep] gives the bounds, its map the starts (run first if
     /// missing or stale).
     pub(super) spec: String,
-    /// The metric to minimise.
-    #[arg(long, conflicts_with = "maximize")]
-    pub(super) minimize: Option<String>,
-    /// The metric to maximise.
-    #[arg(long)]
-    pub(super) maximize: Option<String>,
-    /// A bound on a metric, METRIC<=VALUE (also <, >, >=); repeat for several.
-    #[arg(long = "subject-to", value_name = "BOUND")]
-    pub(super) subject_to: Vec<String>,
+    #[command(flatten)]
+    pub(super) goal: Goal,
     /// The parameters to optimise, comma-separated swept axes (default: every numeric axis
     /// with two values or more).
     #[arg(long, value_delimiter = ',', value_name = "P1,P2")]

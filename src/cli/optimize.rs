@@ -225,7 +225,7 @@ fn active_text(problem: &Problem, map: &MapFile, r: usize) -> Result<String> {
 }
 
 pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
-    let (objective, maximize) = match (&a.minimize, &a.maximize) {
+    let (objective, maximize) = match (&a.goal.minimize, &a.goal.maximize) {
         (Some(m), None) => (m.clone(), false),
         (None, Some(m)) => (m.clone(), true),
         _ => {
@@ -252,6 +252,7 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
         objective,
         maximize,
         bounds: a
+            .goal
             .subject_to
             .iter()
             .map(|s| Bound::parse(s))
