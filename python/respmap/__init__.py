@@ -177,7 +177,8 @@ def run(
         dest = pathlib.Path(out) if out is not None else work / "out"
         bar = _Progress(p["points"], p["name"], progress)
         try:
-            _respmap.cli(["run", path, "-o", str(dest), "-q"], threads, bar)
+            jobs = ["-j", str(threads)] if threads is not None else []
+            _respmap.cli(["run", path, "-o", str(dest), "-q", *jobs], threads, bar)
         finally:
             bar.close()
         return _read_all(dest / p["name"] / f"{stem}.parquet" for stem in p["jobs"])
@@ -251,6 +252,8 @@ def optimize(
             args += ["--map", map]
         if max_evaluations is not None:
             args += ["--max-evaluations", str(max_evaluations)]
+        if threads is not None:
+            args += ["-j", str(threads)]
         with open(os.devnull, "w") as quiet:
             # The CLI's report goes to standard output; from Python the rows are the answer.
             saved = os.dup(1)
