@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::io::parquet::{ColData, ParquetOut};
 use crate::jobs::optimize::{best_of, optimum_columns, solve, violation, Problem, Var};
 use crate::plan::{AxisValues, Plan, DEFAULT_MAX_POINTS};
-use crate::report::best::Bound;
+use crate::report::best::{metric, Bound};
 use crate::report::chart::num;
 use crate::report::map_file::MapFile;
 
@@ -85,25 +85,15 @@ fn vars_of(plan: &Plan, over: &[String]) -> Result<Vec<Var>> {
         .collect()
 }
 
-/// A numeric column of the map (None where null).
-fn numbers(map: &MapFile, key: &str, name: &str) -> Result<Vec<Option<f64>>> {
-    match &map.column(key, name)?.data {
-        ColData::F64(v) => Ok(v.clone()),
-        ColData::I64(v) => Ok(v.iter().map(|x| x.map(|x| x as f64)).collect()),
-        ColData::U64(v) => Ok(v.iter().map(|x| Some(*x as f64)).collect()),
-        _ => Err(Error::input(key, format!("{name} is not a numeric column"))),
-    }
-}
-
 /// The starts: the `k` best feasible rows of the map (status ok, every bound held), by the
 /// signed objective, ties to the lower plan index. No feasible row is an error naming the
 /// closest one (the smallest largest violation).
 fn starts(map: &MapFile, problem: &Problem, key: &str, k: usize) -> Result<Vec<usize>> {
-    let obj = numbers(map, key, &problem.objective)?;
+    let obj = metric(map, key, &problem.objective)?;
     let cols: Vec<Vec<Option<f64>>> = problem
         .bounds
         .iter()
-        .map(|b| numbers(map, "--subject-to", &b.metric))
+        .map(|b| metric(map, "--subject-to", &b.metric))
         .collect::<Result<_>>()?;
     let ok: Vec<bool> = match &map.column("status", "status")?.data {
         ColData::Str(s) => s.iter().map(|v| v.as_deref() == Some("ok")).collect(),
@@ -203,7 +193,7 @@ fn write_optimum(
 fn active_text(problem: &Problem, map: &MapFile, r: usize) -> Result<String> {
     let mut parts = vec![];
     for v in &problem.vars {
-        let x = numbers(map, "--over", &v.name)?[r].unwrap_or(f64::NAN);
+        let x = metric(map, "--over", &v.name)?[r].unwrap_or(f64::NAN);
         let u = v.unit(x);
         if u <= AT_BOUND {
             parts.push(format!("{} at its lower bound {}", v.name, num(v.lo)));
@@ -212,7 +202,7 @@ fn active_text(problem: &Problem, map: &MapFile, r: usize) -> Result<String> {
         }
     }
     for b in &problem.bounds {
-        let x = numbers(map, "--subject-to", &b.metric)?[r].unwrap_or(f64::NAN);
+        let x = metric(map, "--subject-to", &b.metric)?[r].unwrap_or(f64::NAN);
         if violation(b, x).abs() <= ACTIVE {
             parts.push(format!("{b} active"));
         }
@@ -261,12 +251,12 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
         evaluations: a.max_evaluations,
     };
     let rows = starts(&map, &problem, key, a.starts)?;
-    let index = numbers(&map, "point", "point")?;
+    let index = metric(&map, "point", "point")?;
     let points: Vec<_> = rows
         .iter()
         .map(|&r| plan.point(index[r].unwrap_or(0.0) as u64))
         .collect();
-    let grid_best = numbers(&map, key, &problem.objective)?[rows[0]].unwrap_or(f64::NAN);
+    let grid_best = metric(&map, key, &problem.objective)?[rows[0]].unwrap_or(f64::NAN);
     let started = std::time::Instant::now();
     let shared = crate::jobs::run::Shared::new(&plan);
     let results = pool(a.threads)?.install(|| solve(&plan, &shared, &problem, &points));

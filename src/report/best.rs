@@ -57,7 +57,7 @@ impl std::fmt::Display for Bound {
 }
 
 /// A metric column as numbers per row (None where null).
-fn metric(map: &MapFile, key: &str, name: &str) -> Result<Vec<Option<f64>>> {
+pub fn metric(map: &MapFile, key: &str, name: &str) -> Result<Vec<Option<f64>>> {
     let c = map.column(key, name)?;
     match &c.data {
         ColData::F64(v) => Ok(v.clone()),
