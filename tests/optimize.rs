@@ -248,3 +248,60 @@ fn bad_optimize_input_exits_2_naming_the_flag() {
         "{err}"
     );
 }
+
+#[test]
+fn pareto_front_refined_by_epsilon_constraints_dominates_the_grid_and_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    optimize(
+        &spec("optimize-h2.toml"),
+        dir.path(),
+        &["--pareto", "acc_rms,travel_rms", "--points", "5"],
+    )
+    .success();
+    let t = read_parquet(&dir.path().join("optimize-h2/pareto.parquet")).unwrap();
+    let (eps, f) = (f64_col(&t, "epsilon"), f64_col(&t, "objective"));
+    let travel = f64_col(&t, "travel_rms");
+    assert_eq!(eps.len(), 5);
+    assert!(bool_col(&t, "feasible").iter().all(|x| *x));
+    assert!(bool_col(&t, "converged").iter().all(|x| *x));
+    let grid = dir.path().join("optimize-h2/rms.parquet");
+    for i in 0..5 {
+        let (e, fi) = (eps[i].unwrap(), f[i].unwrap());
+        assert!(travel[i].unwrap() <= e * (1.0 + 1e-9));
+        // No grid point within the level does better.
+        let g = map_min(&grid, "acc_rms", &|t, r| {
+            f64_col(t, "travel_rms")[r].unwrap() <= e
+        });
+        assert!(fi <= g, "level {e}: {fi} against the grid's {g}");
+        // Tighter levels cost comfort.
+        if i > 0 {
+            assert!(eps[i].unwrap() < eps[i - 1].unwrap());
+            assert!(fi >= f[i - 1].unwrap() * (1.0 - 1e-12));
+        }
+    }
+    let png = dir.path().join("front.png");
+    bin()
+        .args(["plot", "front"])
+        .arg(dir.path().join("optimize-h2/pareto.parquet"))
+        .arg("-o")
+        .arg(&png)
+        .assert()
+        .success();
+    let (w, h, var) = png_stats(&png);
+    assert!(w > 0 && h > 0 && var > 0.0);
+    for (args, says) in [
+        (&["--pareto", "acc_rms"][..], "--pareto"),
+        (
+            &["--pareto", "acc_rms,travel_rms", "--minimize", "acc_rms"][..],
+            "--pareto",
+        ),
+        (
+            &["--pareto", "acc_rms,travel_rms", "--points", "0"][..],
+            "--points",
+        ),
+    ] {
+        let a = optimize(&spec("optimize-h2.toml"), dir.path(), args).code(2);
+        let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}

@@ -225,14 +225,18 @@ def optimize(
     starts: int = 3,
     map: Optional[str] = None,
     max_evaluations: Optional[int] = None,
+    pareto: Optional[Iterable[str]] = None,
+    points: Optional[int] = None,
     out: Union[str, os.PathLike, None] = None,
     threads: Optional[int] = None,
 ) -> pl.DataFrame:
     """The constrained optimum between grid points, as ``respmap optimize``: one row per
     start (the job's row at the answer, ``start_point``, ``objective``, ``start_objective``,
     ``feasible``, ``converged``, ``evaluations``, ``stop``; docs/optimize.md). ``subject_to``
-    holds bounds such as ``"travel_rms<=0.011"``. With ``out`` the map and
-    ``optimum.parquet`` are kept under ``<out>/<name>/`` (a current map there is reused)."""
+    holds bounds such as ``"travel_rms<=0.011"``. With ``pareto=("A", "B")`` (instead of
+    ``minimize``) the front refined at ``points`` levels of B, one row per level with its
+    ``epsilon`` (``pareto.parquet``). With ``out`` the map and the result are kept under
+    ``<out>/<name>/`` (a current map there is reused)."""
     with tempfile.TemporaryDirectory(prefix="respmap-") as work:
         work = pathlib.Path(work)
         path = _spec_file(spec, work)
@@ -252,6 +256,10 @@ def optimize(
             args += ["--map", map]
         if max_evaluations is not None:
             args += ["--max-evaluations", str(max_evaluations)]
+        if pareto is not None:
+            args += ["--pareto", ",".join([pareto] if isinstance(pareto, str) else pareto)]
+        if points is not None:
+            args += ["--points", str(points)]
         if threads is not None:
             args += ["-j", str(threads)]
         with open(os.devnull, "w") as quiet:
@@ -264,4 +272,4 @@ def optimize(
             finally:
                 os.dup2(saved, 1)
                 os.close(saved)
-        return pl.read_parquet(dest / name / "optimum.parquet")
+        return pl.read_parquet(dest / name / ("pareto.parquet" if pareto is not None else "optimum.parquet"))

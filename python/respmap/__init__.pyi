@@ -41,6 +41,8 @@ def optimize(
     starts: int = ...,
     map: Optional[str] = ...,
     max_evaluations: Optional[int] = ...,
+    pareto: Optional[Iterable[str]] = ...,
+    points: Optional[int] = ...,
     out: Union[str, os.PathLike[str], None] = ...,
     threads: Optional[int] = ...,
 ) -> pl.DataFrame: ...

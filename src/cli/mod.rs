@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 mod best;
 mod optimize;
+mod pareto;
 mod plot;
 mod run;
 pub mod signals;
@@ -21,6 +22,8 @@ use crate::plan::{Plan, DEFAULT_MAX_POINTS};
 pub const DEFAULT_OUT: &str = "results";
 /// The grid points `optimize` starts from unless `--starts` says.
 pub const DEFAULT_STARTS: usize = 3;
+/// The ε levels of `optimize --pareto` unless `--points` says.
+pub const DEFAULT_FRONT_POINTS: usize = 9;
 use crate::spec::SpecFile;
 
 #[derive(Parser, Debug)]
@@ -70,7 +73,9 @@ pub enum Command {
     /// its best feasible grid points, written to <out>/<name>/optimum.parquet.
     #[command(after_help = "Examples:
   respmap optimize sweeps/comfort-optimum.toml --minimize acc_rms --subject-to \"travel_rms<=0.011\"
-  respmap optimize sweeps/paper-b-k2.toml --minimize zs_peak --over b,k2 --starts 5")]
+  respmap optimize sweeps/paper-b-k2.toml --minimize zs_peak --over b,k2 --starts 5
+  respmap optimize sweeps/comfort-optimum.toml --pareto acc_rms,travel_rms --points 9
+  respmap plot front results/comfort-optimum/pareto.parquet")]
     Optimize(OptimizeArgs),
     /// Draw a design chart (PNG or SVG by the extension of --out) from respmap's Parquet.
     #[command(subcommand)]
@@ -156,6 +161,17 @@ pub enum PlotCommand {
         #[arg(short, long)]
         out: Option<PathBuf>,
     },
+    /// The Pareto front refined by `respmap optimize --pareto`, with the grid's front points
+    /// it started from.
+    #[command(after_help = "Examples:
+  respmap plot front results/comfort-optimum/pareto.parquet -o front.svg")]
+    Front {
+        /// A pareto.parquet file.
+        file: PathBuf,
+        /// The chart file, .png or .svg (default: front-<M1>-<M2>.png beside FILE).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
     /// Gain curves from frequency_curves.parquet for chosen plan points.
     #[command(after_help = "Examples:
   respmap plot frf results/isd-frf-b/frequency_curves.parquet --points 0,3 --output acc")]
@@ -228,6 +244,13 @@ pub struct OptimizeArgs {
     /// How many of the best feasible grid points to start from.
     #[arg(long, default_value_t = DEFAULT_STARTS)]
     pub(super) starts: usize,
+    /// Refine the Pareto front of two metrics (both minimised) instead: min M1 subject to
+    /// M2 <= ε at --points levels across the grid's front, to <out>/<name>/pareto.parquet.
+    #[arg(long, value_delimiter = ',', value_name = "M1,M2")]
+    pub(super) pareto: Vec<String>,
+    /// The ε levels of --pareto.
+    #[arg(long, default_value_t = DEFAULT_FRONT_POINTS)]
+    pub(super) points: usize,
     /// Which map of the spec: time, frequency or rms (needed when the spec writes several).
     #[arg(long)]
     pub(super) map: Option<String>,

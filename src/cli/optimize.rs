@@ -166,19 +166,20 @@ fn units_of(plan: &Plan, stem: &str, objective: &str) -> String {
     text
 }
 
-/// Writes `optimum.parquet` (staged, renamed into place) and reads it back for the report.
-fn write_optimum(
+/// Writes `dest` (`optimum.parquet` or `pareto.parquet`; staged, renamed into place) with the
+/// plan's provenance and `extra` metadata, and reads it back for the report.
+pub(super) fn write_optimum(
     plan: &Plan,
     stem: &str,
-    problem: &Problem,
+    objective: &str,
     cols: &[crate::io::parquet::Column],
     dest: &Path,
-    selection: &str,
+    extra: &[(&'static str, String)],
 ) -> Result<MapFile> {
     let mut meta = crate::jobs::files::base_meta(plan);
-    meta.push(("respmap.units", units_of(plan, stem, &problem.objective)));
-    meta.push(("respmap.selection", selection.to_string()));
+    meta.push(("respmap.units", units_of(plan, stem, objective)));
     meta.push(("respmap.map", stem.to_string()));
+    meta.extend(extra.iter().cloned());
     if let Some(dir) = dest.parent() {
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::file_because(dir, "cannot create the folder", e))?;
@@ -214,40 +215,79 @@ fn active_text(problem: &Problem, map: &MapFile, r: usize) -> Result<String> {
     })
 }
 
+/// What every search of a spec shares: its plan, the map the starts come from (and its job),
+/// the bounds of `--subject-to` and the parameters of `--over`.
+pub(super) struct Setup {
+    pub plan: Plan,
+    pub stem: &'static str,
+    pub map: MapFile,
+    pub bounds: Vec<Bound>,
+    pub vars: Vec<Var>,
+}
+
+impl Setup {
+    pub(super) fn new(a: &OptimizeArgs) -> Result<Setup> {
+        let plan = load(&a.spec, DEFAULT_MAX_POINTS)?;
+        let file = best_map(&a.spec, a.map.as_deref(), &a.out)?;
+        let stem: &'static str = match file.file_stem().and_then(|s| s.to_str()) {
+            Some("rms") => "rms",
+            Some("frequency") => "frequency",
+            _ => "time",
+        };
+        let bounds = a
+            .goal
+            .subject_to
+            .iter()
+            .map(|s| Bound::parse(s))
+            .collect::<Result<_>>()?;
+        let vars = vars_of(&plan, &a.over)?;
+        Ok(Setup {
+            map: MapFile::read_map(&file)?,
+            plan,
+            stem,
+            bounds,
+            vars,
+        })
+    }
+
+    /// The plan's grid point of map row `r`.
+    pub(super) fn point_of(&self, r: usize) -> Result<crate::plan::Point> {
+        let index = metric(&self.map, "point", "point")?;
+        Ok(self.plan.point(index[r].unwrap_or(0.0) as u64))
+    }
+}
+
 pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
+    if a.starts == 0 {
+        return Err(Error::input("--starts", "must be at least 1"));
+    }
+    if !a.pareto.is_empty() {
+        return super::pareto::front(&a);
+    }
     let (objective, maximize) = match (&a.goal.minimize, &a.goal.maximize) {
         (Some(m), None) => (m.clone(), false),
         (None, Some(m)) => (m.clone(), true),
         _ => {
             return Err(Error::input(
                 "--minimize",
-                "say what to optimise: --minimize METRIC or --maximize METRIC",
+                "say what to optimise: --minimize METRIC, --maximize METRIC or --pareto M1,M2",
             ))
         }
     };
-    if a.starts == 0 {
-        return Err(Error::input("--starts", "must be at least 1"));
-    }
-    let plan = load(&a.spec, DEFAULT_MAX_POINTS)?;
-    let file = best_map(&a.spec, a.map.as_deref(), &a.out)?;
-    let stem: &'static str = match file.file_stem().and_then(|s| s.to_str()) {
-        Some("rms") => "rms",
-        Some("frequency") => "frequency",
-        _ => "time",
-    };
+    let Setup {
+        plan,
+        stem,
+        map,
+        bounds,
+        vars,
+    } = Setup::new(&a)?;
     let key = if maximize { "--maximize" } else { "--minimize" };
-    let map = MapFile::read_map(&file)?;
     let problem = Problem {
         stem,
         objective,
         maximize,
-        bounds: a
-            .goal
-            .subject_to
-            .iter()
-            .map(|s| Bound::parse(s))
-            .collect::<Result<_>>()?,
-        vars: vars_of(&plan, &a.over)?,
+        bounds,
+        vars,
         evaluations: a.max_evaluations,
     };
     let rows = starts(&map, &problem, key, a.starts)?;
@@ -280,10 +320,10 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
     let out = write_optimum(
         &plan,
         stem,
-        &problem,
+        &problem.objective,
         &optimum_columns(&results),
         &dest,
-        &selection,
+        &[("respmap.selection", selection.clone())],
     )?;
     let evaluations: u64 = results.iter().map(|r| r.evaluations).sum();
     let mut text = format!(

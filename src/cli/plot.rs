@@ -80,6 +80,12 @@ pub(super) fn plot(cmd: PlotCommand) -> Result<()> {
             chart::plot_lines(&lines, &out)?;
             out
         }
+        PlotCommand::Front { file, out } => {
+            let (lines, a, b) = chart::front(&file)?;
+            let out = out.unwrap_or_else(|| beside(&file, format!("front-{a}-{b}.png")));
+            chart::plot_lines(&lines, &out)?;
+            out
+        }
         PlotCommand::Frf {
             file,
             points,

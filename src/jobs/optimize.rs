@@ -187,6 +187,15 @@ pub fn solve(
         .collect()
 }
 
+/// Runs each (problem, start) pair on the current pool — the ε-constraint solves of a
+/// Pareto front, one problem each; the answers in the pairs' order.
+pub fn solve_each(plan: &Plan, shared: &Shared, tasks: &[(Problem, Point)]) -> Vec<StartResult> {
+    tasks
+        .par_iter()
+        .map(|(problem, s)| solve_one(plan, shared, problem, s))
+        .collect()
+}
+
 /// The point of `start` moved to unit coordinates `u`.
 fn moved(problem: &Problem, start: &Point, u: &[f64]) -> Point {
     let mut p = start.clone();

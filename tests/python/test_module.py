@@ -106,6 +106,11 @@ def test_optimize_mirrors_the_cli(tmp_path):
     assert_frame_equal(df, respmap.read(tmp_path / "cli" / f))
     best = df.filter(pl.col("feasible") & pl.col("converged")).sort("objective").row(0, named=True)
     assert abs(best["objective"] - 1.58444) < 5e-6
+    front = respmap.optimize(spec, pareto=("acc_rms", "travel_rms"), points=3, out=tmp_path / "py")
+    cli("optimize", spec, "--pareto", "acc_rms,travel_rms", "--points", "3", "-o", tmp_path / "cli")
+    f = "optimize-h2/pareto.parquet"
+    assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes()
+    assert front.height == 3 and "epsilon" in front.columns
     with pytest.raises(respmap.SpecError) as e:
         respmap.optimize(spec, minimize="acc_rmss")
     assert e.value.key == "--minimize"

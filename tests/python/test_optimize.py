@@ -129,3 +129,17 @@ def test_optimum_matches_an_independent_nlp_solve(tmp_path, layout, over, object
     mine = rms(layout, {**BASE, **{n: best[n] for n, *_ in over}})
     for m in ("acc_rms", "travel_rms", "tyre_force_rms"):
         assert abs(best[m] - mine[m]) <= 1e-9 * mine[m], (m, best[m], mine[m])
+
+
+def test_pareto_levels_match_independent_epsilon_constraint_solves(tmp_path):
+    layout, over = PROBLEMS[0][0], PROBLEMS[0][1]
+    spec = tmp_path / "front.toml"
+    spec.write_text(spec_text("front", layout, over))
+    subprocess.run([BIN, "optimize", str(spec), "--pareto", "acc_rms,travel_rms", "--points", "4",
+                    "-o", str(tmp_path)], check=True, capture_output=True)
+    df = pl.read_parquet(tmp_path / "front" / "pareto.parquet")
+    assert df.height == 4 and df["feasible"].all() and df["converged"].all()
+    for row in df.iter_rows(named=True):
+        p, f = independent_optimum(layout, over, "acc_rms", ("travel_rms", row["epsilon"]))
+        assert abs(row["objective"] - f) <= 1e-6 * f, (row["epsilon"], row["objective"], f)
+        assert row["travel_rms"] <= row["epsilon"] * (1 + 1e-9)

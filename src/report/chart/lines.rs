@@ -244,6 +244,67 @@ pub fn history(files: &[(PathBuf, String)], y: &str) -> Result<Lines> {
     })
 }
 
+/// The front of a `pareto.parquet` (`respmap optimize --pareto A,B`): the refined points
+/// that ended feasible, and the grid's front points they started from, B against A.
+/// Returns the chart and the two metrics' names.
+pub fn front(path: &Path) -> Result<(Lines, String, String)> {
+    let m = MapFile::read(path)?;
+    let (a, b) = m
+        .data
+        .meta
+        .get("respmap.pareto")
+        .and_then(|v| v.split_once(','))
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .ok_or_else(|| {
+            Error::file(
+                path,
+                "not a Pareto front (no respmap.pareto in its metadata); respmap optimize --pareto A,B writes one",
+            )
+        })?;
+    let feasible: Vec<bool> = match &m.column("FILE", "feasible")?.data {
+        ColData::Bool(v) => v.iter().map(|x| x.unwrap_or(false)).collect(),
+        _ => return Err(Error::file(path, "its feasible column is not respmap's")),
+    };
+    let keep = |v: Vec<f64>| -> Vec<f64> {
+        v.into_iter()
+            .zip(&feasible)
+            .filter(|(_, f)| **f)
+            .map(|(x, _)| x)
+            .collect()
+    };
+    let sorted = |x: Vec<f64>, y: Vec<f64>| {
+        let mut p: Vec<(f64, f64)> = x.into_iter().zip(y).collect();
+        p.sort_by(|u, v| u.0.total_cmp(&v.0));
+        p.into_iter().unzip::<f64, f64, Vec<f64>, Vec<f64>>()
+    };
+    let (rx, ry) = sorted(keep(f64s(&m, "FILE", &a)?), keep(f64s(&m, "FILE", &b)?));
+    let (gx, gy) = sorted(
+        f64s(&m, "FILE", "start_objective")?,
+        f64s(&m, "FILE", &format!("start_{b}"))?,
+    );
+    let lines = Lines {
+        title: format!("{}: Pareto front of {a} and {b}", m.name),
+        x_name: a.clone(),
+        y_name: b.clone(),
+        log_x: false,
+        log_y: false,
+        series: vec![
+            Series {
+                label: "refined between grid points".into(),
+                x: rx,
+                y: ry,
+            },
+            Series {
+                label: "grid points it started from".into(),
+                x: gx,
+                y: gy,
+            },
+        ],
+        units: m.units.clone(),
+    };
+    Ok((lines, a, b))
+}
+
 /// Gain curves of `output` (zs, acc, travel, tyre) for the plan points `points` of a
 /// frequency_curves.parquet file; `map` (frequency.parquet beside it) names the points.
 pub fn frf(path: &Path, output: &str, points: &[u64]) -> Result<Lines> {

@@ -19,7 +19,7 @@ pub mod scale;
 mod tests;
 pub mod title;
 
-pub use lines::{frf, history, peaks, plot_lines, Lines, Series};
+pub use lines::{frf, front, history, peaks, plot_lines, Lines, Series};
 pub use map::{best, best_text, plot_map, slice, Slice, View};
 pub use scale::{nice_ticks, Axis, Scale};
 
