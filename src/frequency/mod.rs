@@ -22,6 +22,7 @@ mod peaks;
 pub mod periodic;
 mod poles;
 pub mod rms;
+pub mod sensitivity;
 
 #[cfg(test)]
 use peaks::{local_maxima, weighted_sum};

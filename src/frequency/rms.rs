@@ -44,6 +44,57 @@ fn h2(terms: &[(c64, c64)]) -> f64 {
     s.re
 }
 
+/// The transfer functions from road velocity of one point's outputs, as poles and residues
+/// (the decaying poles only): body acceleration, Wk-weighted acceleration, travel, tyre force.
+pub(crate) struct RmsTerms {
+    pub acc: Vec<(c64, c64)>,
+    pub weighted: Vec<(c64, c64)>,
+    pub travel: Vec<(c64, c64)>,
+    pub tyre: Vec<(c64, c64)>,
+}
+
+impl RmsTerms {
+    /// The passive linear system with damper value c (the caller checks that the point's
+    /// law is passive).
+    pub(crate) fn of_point(
+        layout: &Layout,
+        values: &Values,
+        wk: &Wk,
+    ) -> Result<RmsTerms, RmsError> {
+        let c = values[Param::C.index()];
+        let (lam, poles) = point_poles(layout, values, c)?;
+        let scale = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
+        if let Some(l) = lam.iter().find(|l| l.re > UNDAMPED * scale) {
+            return Err(RmsError::Unstable(l.re));
+        }
+        let pr = poles.ok_or(RmsError::Defective)?;
+        let full = decaying_poles(pr.full_poles())?;
+        // Body acceleration from road velocity: s H_zs(s) = Σ r + Σ r λ/(s − λ); Σ r vanishes
+        // (z_s follows z_r with relative degree ≥ 2), so only the pole terms remain.
+        let acc: Vec<(c64, c64)> = full.iter().map(|(l, r)| (*l, r[0] * l)).collect();
+        let by_velocity = |row: usize| -> Vec<(c64, c64)> {
+            full.iter().map(|(l, r)| (*l, r[row] / l)).collect()
+        };
+        Ok(RmsTerms {
+            weighted: weighted_poles(&acc, wk),
+            acc,
+            travel: by_velocity(1),
+            tyre: by_velocity(2),
+        })
+    }
+
+    /// The terms of each metric in column order (the ratio's are the tyre force's).
+    pub(crate) fn by_metric(&self) -> [&[(c64, c64)]; 5] {
+        [
+            &self.acc,
+            &self.weighted,
+            &self.travel,
+            &self.tyre,
+            &self.tyre,
+        ]
+    }
+}
+
 /// The RMS metrics of one point on `road`, exactly. The passive linear system with damper
 /// value c (the caller checks that the point's law is passive).
 pub fn rms_response(
@@ -52,29 +103,15 @@ pub fn rms_response(
     road: &RandomRoad,
     wk: &Wk,
 ) -> Result<RmsMetrics, RmsError> {
-    let c = values[Param::C.index()];
-    let (lam, poles) = point_poles(layout, values, c)?;
-    let scale = lam.iter().map(|l| l.norm()).fold(0.0, f64::max);
-    if let Some(l) = lam.iter().find(|l| l.re > UNDAMPED * scale) {
-        return Err(RmsError::Unstable(l.re));
-    }
-    let pr = poles.ok_or(RmsError::Defective)?;
-    let full = decaying_poles(pr.full_poles())?;
-    // Body acceleration from road velocity: s H_zs(s) = Σ r + Σ r λ/(s − λ); Σ r vanishes
-    // (z_s follows z_r with relative degree ≥ 2), so only the pole terms remain.
-    let acc: Vec<(c64, c64)> = full.iter().map(|(l, r)| (*l, r[0] * l)).collect();
-    let by_velocity =
-        |row: usize| -> Vec<(c64, c64)> { full.iter().map(|(l, r)| (*l, r[row] / l)).collect() };
-    let (travel, tyre) = (by_velocity(1), by_velocity(2));
-    let weighted = weighted_poles(&acc, wk);
+    let t = RmsTerms::of_point(layout, values, wk)?;
     let w = road.intensity();
     let rms = |terms: &[(c64, c64)]| (w * h2(terms)).max(0.0).sqrt();
     let load = layout.static_load(values);
-    let tyre_force_rms = rms(&tyre);
+    let tyre_force_rms = rms(&t.tyre);
     Ok(RmsMetrics {
-        acc_rms: rms(&acc),
-        acc_wk_rms: rms(&weighted),
-        travel_rms: rms(&travel),
+        acc_rms: rms(&t.acc),
+        acc_wk_rms: rms(&t.weighted),
+        travel_rms: rms(&t.travel),
         tyre_force_rms,
         tyre_load_ratio: tyre_force_rms / load,
     })

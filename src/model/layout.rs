@@ -299,7 +299,7 @@ impl Layout {
         Ok(())
     }
 
-    fn tyre_element(&self) -> Option<&Element> {
+    pub(crate) fn tyre_element(&self) -> Option<&Element> {
         self.elements.iter().find(|e| {
             e.kind == ElementKind::Spring
                 && matches!(
