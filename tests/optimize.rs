@@ -305,3 +305,43 @@ fn pareto_front_refined_by_epsilon_constraints_dominates_the_grid_and_draws() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn exact_gradients_at_the_h2_optimum_meet_the_kkt_conditions() {
+    let dir = tempfile::tempdir().unwrap();
+    optimize(
+        &spec("optimize-h2.toml"),
+        dir.path(),
+        &[
+            "--minimize",
+            "acc_rms",
+            "--subject-to",
+            "travel_rms<=0.011",
+            "--gradient",
+        ],
+    )
+    .success();
+    let t = read_parquet(&dir.path().join("optimize-h2/optimum.parquet")).unwrap();
+    let r = best_row(&t);
+    // Interior in b, k2 and c with the travel bound active: ∇acc_rms = −μ ∇travel_rms, the
+    // same multiplier μ > 0 in every parameter.
+    let mu: Vec<f64> = ["b", "k2", "c"]
+        .iter()
+        .map(|p| {
+            -col_at(&t, &format!("dacc_rms_d{p}"), r) / col_at(&t, &format!("dtravel_rms_d{p}"), r)
+        })
+        .collect();
+    assert!(mu[0] > 0.0, "{mu:?}");
+    for m in &mu {
+        assert!((m - mu[0]).abs() <= 1e-4 * mu[0], "{mu:?}");
+    }
+    // The sensitivities are for the [rms] job only.
+    let a = optimize(
+        &spec("optimize-step.toml"),
+        dir.path(),
+        &["--minimize", "acc_rms", "--gradient"],
+    )
+    .code(2);
+    let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+    assert!(err.contains("--gradient"), "{err}");
+}

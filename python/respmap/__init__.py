@@ -227,6 +227,7 @@ def optimize(
     max_evaluations: Optional[int] = None,
     pareto: Optional[Iterable[str]] = None,
     points: Optional[int] = None,
+    gradient: bool = False,
     out: Union[str, os.PathLike, None] = None,
     threads: Optional[int] = None,
 ) -> pl.DataFrame:
@@ -235,7 +236,8 @@ def optimize(
     ``feasible``, ``converged``, ``evaluations``, ``stop``; docs/optimize.md). ``subject_to``
     holds bounds such as ``"travel_rms<=0.011"``. With ``pareto=("A", "B")`` (instead of
     ``minimize``) the front refined at ``points`` levels of B, one row per level with its
-    ``epsilon`` (``pareto.parquet``). With ``out`` the map and the result are kept under
+    ``epsilon`` (``pareto.parquet``). ``gradient=True`` adds the exact sensitivities
+    ``d{metric}_d{p}`` at each answer (the ``[rms]`` job). With ``out`` the map and the result are kept under
     ``<out>/<name>/`` (a current map there is reused)."""
     with tempfile.TemporaryDirectory(prefix="respmap-") as work:
         work = pathlib.Path(work)
@@ -260,6 +262,8 @@ def optimize(
             args += ["--pareto", ",".join([pareto] if isinstance(pareto, str) else pareto)]
         if points is not None:
             args += ["--points", str(points)]
+        if gradient:
+            args += ["--gradient"]
         if threads is not None:
             args += ["-j", str(threads)]
         with open(os.devnull, "w") as quiet:

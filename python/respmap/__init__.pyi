@@ -43,6 +43,7 @@ def optimize(
     max_evaluations: Optional[int] = ...,
     pareto: Optional[Iterable[str]] = ...,
     points: Optional[int] = ...,
+    gradient: bool = ...,
     out: Union[str, os.PathLike[str], None] = ...,
     threads: Optional[int] = ...,
 ) -> pl.DataFrame: ...

@@ -251,6 +251,10 @@ pub struct OptimizeArgs {
     /// The ε levels of --pareto.
     #[arg(long, default_value_t = DEFAULT_FRONT_POINTS)]
     pub(super) points: usize,
+    /// Write the exact sensitivities d{metric}_d{p} of every metric to every searched
+    /// parameter at each answer (the [rms] job).
+    #[arg(long)]
+    pub(super) gradient: bool,
     /// Which map of the spec: time, frequency or rms (needed when the spec writes several).
     #[arg(long)]
     pub(super) map: Option<String>,
@@ -400,6 +404,7 @@ pub fn main_with(cli: Cli) -> Result<()> {
         Command::Run(args) => run::run(args),
         Command::Plot(cmd) => plot::plot(cmd),
         Command::Best(args) => best::best(args),
+        Command::Optimize(args) if !args.pareto.is_empty() => pareto::front(&args),
         Command::Optimize(args) => optimize::optimize(args),
         Command::Nightly(args) => run::nightly(args),
         Command::Status(run) => {

@@ -7,7 +7,9 @@ use super::best::best_map;
 use super::{load, pool, say, OptimizeArgs};
 use crate::error::{Error, Result};
 use crate::io::parquet::{ColData, ParquetOut};
-use crate::jobs::optimize::{best_of, optimum_columns, solve, violation, Problem, Var};
+use crate::jobs::optimize::{
+    best_of, gradient_columns, optimum_columns, solve, violation, Problem, Var,
+};
 use crate::plan::{AxisValues, Plan, DEFAULT_MAX_POINTS};
 use crate::report::best::{metric, Bound};
 use crate::report::chart::num;
@@ -166,6 +168,31 @@ fn units_of(plan: &Plan, stem: &str, objective: &str) -> String {
     text
 }
 
+/// `d{m}_d{p}=unit;…`: each sensitivity column's unit, the metric's over the parameter's.
+fn gradient_units(plan: &Plan, problem: &Problem, cols: &[crate::io::parquet::Column]) -> String {
+    let units = crate::jobs::files::units_text(plan, problem.stem);
+    let unit = |name: &str| {
+        units
+            .split(';')
+            .find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == name))
+            .map_or("1", |(_, u)| u)
+            .to_string()
+    };
+    cols.iter()
+        .filter_map(|c| {
+            let (m, p) = c.name.strip_prefix('d')?.rsplit_once("_d")?;
+            let per = unit(p);
+            let per = if per.contains('/') {
+                format!("({per})")
+            } else {
+                per
+            };
+            Some(format!("{}={}/{per}", c.name, unit(m)))
+        })
+        .collect::<Vec<_>>()
+        .join(";")
+}
+
 /// Writes `dest` (`optimum.parquet` or `pareto.parquet`; staged, renamed into place) with the
 /// plan's provenance and `extra` metadata, and reads it back for the report.
 pub(super) fn write_optimum(
@@ -175,9 +202,14 @@ pub(super) fn write_optimum(
     cols: &[crate::io::parquet::Column],
     dest: &Path,
     extra: &[(&'static str, String)],
+    more_units: Option<String>,
 ) -> Result<MapFile> {
     let mut meta = crate::jobs::files::base_meta(plan);
-    meta.push(("respmap.units", units_of(plan, stem, objective)));
+    let mut units = units_of(plan, stem, objective);
+    if let Some(u) = more_units.filter(|u| !u.is_empty()) {
+        units = format!("{units};{u}");
+    }
+    meta.push(("respmap.units", units));
     meta.push(("respmap.map", stem.to_string()));
     meta.extend(extra.iter().cloned());
     if let Some(dir) = dest.parent() {
@@ -261,9 +293,6 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
     if a.starts == 0 {
         return Err(Error::input("--starts", "must be at least 1"));
     }
-    if !a.pareto.is_empty() {
-        return super::pareto::front(&a);
-    }
     let (objective, maximize) = match (&a.goal.minimize, &a.goal.maximize) {
         (Some(m), None) => (m.clone(), false),
         (None, Some(m)) => (m.clone(), true),
@@ -317,13 +346,27 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
         points.len()
     );
     let dest = a.out.join(&plan.name).join("optimum.parquet");
+    let mut cols = optimum_columns(&results);
+    let extra = vec![("respmap.selection", selection.clone())];
+    let mut more_units = None;
+    if a.gradient {
+        let g = gradient_columns(&plan, &shared, &problem, &results).ok_or_else(|| {
+            Error::input(
+                "--gradient",
+                format!("exact sensitivities are computed for the [rms] job; this search runs the {stem} job"),
+            )
+        })?;
+        more_units = Some(gradient_units(&plan, &problem, &g));
+        cols.extend(g);
+    }
     let out = write_optimum(
         &plan,
         stem,
         &problem.objective,
-        &optimum_columns(&results),
+        &cols,
         &dest,
-        &[("respmap.selection", selection.clone())],
+        &extra,
+        more_units,
     )?;
     let evaluations: u64 = results.iter().map(|r| r.evaluations).sum();
     let mut text = format!(

@@ -126,6 +126,7 @@ pub(super) fn front(a: &OptimizeArgs) -> Result<()> {
             ("respmap.selection", selection.clone()),
             ("respmap.pareto", format!("{fa},{fb}")),
         ],
+        None,
     )?;
     let evaluations: u64 = results.iter().map(|r| r.evaluations).sum();
     let mut text = format!(

@@ -410,3 +410,39 @@ pub fn best_of(problem: &Problem, results: &[StartResult]) -> Option<usize> {
             ca.cmp(&cb).then(fa.total_cmp(&fb)).then(a.cmp(&b))
         })
 }
+
+/// `d{metric}_d{p}` for every `[rms]` metric and every parameter of the search, at each
+/// answer: the job's exact sensitivities ([`crate::frequency::sensitivity`]); null where the
+/// answer's physics failed. The `[rms]` job only (None for the others).
+pub fn gradient_columns(
+    plan: &Plan,
+    shared: &Shared,
+    problem: &Problem,
+    results: &[StartResult],
+) -> Option<Vec<Column>> {
+    let road = plan.rms.as_ref().filter(|_| problem.stem == "rms")?;
+    let slots: Vec<usize> = problem.vars.iter().map(|v| v.slot).collect();
+    let grads: Vec<Option<Vec<[f64; 5]>>> = results
+        .iter()
+        .map(|r| {
+            let mut p = r.start.clone();
+            for v in &problem.vars {
+                p.values[v.slot] = value_of(&r.row, &v.name)?;
+            }
+            let layout = plan.layout(&p.layout);
+            crate::frequency::sensitivity::rms_gradient(layout, &p.values, road, &shared.wk, &slots)
+                .ok()
+        })
+        .collect();
+    let mut cols = vec![];
+    for (i, m) in crate::columns::RMS_METRICS.iter().enumerate() {
+        for (k, v) in problem.vars.iter().enumerate() {
+            cols.push(Column::new(
+                &format!("d{m}_d{}", v.name),
+                true,
+                ColData::F64(grads.iter().map(|g| g.as_ref().map(|g| g[k][i])).collect()),
+            ));
+        }
+    }
+    Some(cols)
+}

@@ -143,3 +143,22 @@ def test_pareto_levels_match_independent_epsilon_constraint_solves(tmp_path):
         p, f = independent_optimum(layout, over, "acc_rms", ("travel_rms", row["epsilon"]))
         assert abs(row["objective"] - f) <= 1e-6 * f, (row["epsilon"], row["objective"], f)
         assert row["travel_rms"] <= row["epsilon"] * (1 + 1e-9)
+
+
+def test_exact_gradients_equal_central_differences_of_the_independent_h2(tmp_path):
+    layout, over = PROBLEMS[0][0], PROBLEMS[0][1]
+    spec = tmp_path / "grad.toml"
+    spec.write_text(spec_text("grad", layout, over))
+    subprocess.run([BIN, "optimize", str(spec), "--minimize", "acc_rms", "--subject-to",
+                    "travel_rms<=0.011", "--gradient", "-o", str(tmp_path)], check=True,
+                   capture_output=True)
+    df = pl.read_parquet(tmp_path / "grad" / "optimum.parquet")
+    for row in df.iter_rows(named=True):
+        p = {**BASE, **{n: row[n] for n, *_ in over}}
+        for name, *_ in over:
+            h = 1e-5 * p[name]
+            hi, lo = rms(layout, {**p, name: p[name] + h}), rms(layout, {**p, name: p[name] - h})
+            for m in ("acc_rms", "travel_rms", "tyre_force_rms"):
+                fd = (hi[m] - lo[m]) / (2 * h)
+                scale = max(abs(fd), rms(layout, p)[m] / p[name])
+                assert abs(row[f"d{m}_d{name}"] - fd) <= 1e-6 * scale, (m, name, row[f"d{m}_d{name}"], fd)
