@@ -345,3 +345,59 @@ fn exact_gradients_at_the_h2_optimum_meet_the_kkt_conditions() {
     let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
     assert!(err.contains("--gradient"), "{err}");
 }
+
+/// The frequency job at `p` = x·(1 ± rel) and x, the others at the answer's values: each
+/// peak gain at the three points.
+fn frf_peaks_around(answer: &ParquetIn, r: usize, p: &str, rel: f64) -> Vec<[f64; 4]> {
+    let dir = tempfile::tempdir().unwrap();
+    let x = col_at(answer, p, r);
+    let other = if p == "b" { "c" } else { "b" };
+    let text = format!(
+        "name = \"fd\"\n[model]\nlayout = \"shen-isd\"\n{other} = {:?}\n[frequency]\npoints = 200\n[sweep]\n{p} = [{:?}, {:?}, {:?}]\n",
+        col_at(answer, other, r),
+        x * (1.0 - rel),
+        x,
+        x * (1.0 + rel)
+    );
+    let s = write(dir.path(), "fd.toml", &text);
+    run_args(&s, dir.path(), &[]).success();
+    let t = read_parquet(&dir.path().join("fd/frequency.parquet")).unwrap();
+    let cols: Vec<Vec<Option<f64>>> = ["zs", "acc", "travel", "tyre"]
+        .iter()
+        .map(|o| f64_col(&t, &format!("{o}_peak")))
+        .collect();
+    (0..3)
+        .map(|i| std::array::from_fn(|o| cols[o][i].unwrap()))
+        .collect()
+}
+
+#[test]
+fn exact_frf_peak_gradients_equal_central_differences_of_the_job() {
+    let dir = tempfile::tempdir().unwrap();
+    optimize(
+        &spec("optimize-frf.toml"),
+        dir.path(),
+        &["--minimize", "acc_peak", "--gradient", "--starts", "2"],
+    )
+    .success();
+    let t = read_parquet(&dir.path().join("optimize-frf/optimum.parquet")).unwrap();
+    let mut checked = 0;
+    for r in 0..2 {
+        for p in ["b", "c"] {
+            let rel = 1e-5;
+            let v = frf_peaks_around(&t, r, p, rel);
+            let h = col_at(&t, p, r) * rel;
+            for (o, name) in ["zs", "acc", "travel", "tyre"].iter().enumerate() {
+                let fd = (v[2][o] - v[0][o]) / (2.0 * h);
+                let exact = col_at(&t, &format!("d{name}_peak_d{p}"), r);
+                let scale = fd.abs().max(v[1][o] / col_at(&t, p, r));
+                assert!(
+                    (exact - fd).abs() <= 1e-6 * scale,
+                    "start {r} d{name}_peak/d{p}: exact {exact} against central {fd}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 16);
+}

@@ -353,7 +353,7 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
         let g = gradient_columns(&plan, &shared, &problem, &results).ok_or_else(|| {
             Error::input(
                 "--gradient",
-                format!("exact sensitivities are computed for the [rms] job; this search runs the {stem} job"),
+                format!("exact sensitivities are computed for the [rms] job and the linear frequency job's peaks; this search runs the {} job", if stem == "frequency" { "periodic frequency" } else { stem }),
             )
         })?;
         more_units = Some(gradient_units(&plan, &problem, &g));

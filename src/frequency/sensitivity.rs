@@ -54,7 +54,13 @@ pub fn rms_gradient(
     for (j, &(p, r_wk)) in terms.weighted.iter().enumerate() {
         let s = -p.conj();
         let d = node_derivatives(&net, &nets, s);
-        for (k, &(dzs, dzu, qu)) in d.iter().enumerate() {
+        for (
+            k,
+            &NodeSens {
+                dzs, dzu, zu: qu, ..
+            },
+        ) in d.iter().enumerate()
+        {
             out[k][1] += (wk.at(s) * s * dzs * r_wk.conj()).re;
             if j < shared {
                 let dkt = if tyre_slot == Some(slots[k]) {
@@ -120,8 +126,8 @@ fn pencil(net: &Network, s: c64) -> Mat<c64> {
     })
 }
 
-/// At s, for each slot: ∂Q_s, ∂Q_u (node heights per road height) and Q_u.
-fn node_derivatives(net: &Network, nets: &[Network], s: c64) -> Vec<(c64, c64, c64)> {
+/// At s, for each slot: ∂Q_s, ∂Q_u and Q_s, Q_u (node heights per road height).
+fn node_derivatives(net: &Network, nets: &[Network], s: c64) -> Vec<NodeSens> {
     let n = net.r.len();
     let lu = pencil(net, s).partial_piv_lu();
     let r = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(net.r[i], 0.0));
@@ -137,9 +143,62 @@ fn node_derivatives(net: &Network, nets: &[Network], s: c64) -> Vec<(c64, c64, c
                 x
             });
             let dq = lu.solve(&rhs);
-            (dq[(NODE_S, 0)], dq[(NODE_U, 0)], q[(NODE_U, 0)])
+            NodeSens {
+                dzs: dq[(NODE_S, 0)],
+                dzu: dq[(NODE_U, 0)],
+                zs: q[(NODE_S, 0)],
+                zu: q[(NODE_U, 0)],
+            }
         })
         .collect()
+}
+
+/// The body's and the wheel's heights per road height at one s, and their derivatives.
+#[derive(Clone, Copy)]
+struct NodeSens {
+    dzs: c64,
+    dzu: c64,
+    zs: c64,
+    zu: c64,
+}
+
+/// `∂{o}_peak/∂p` of the linear frequency job's four peaks (zs, acc, travel, tyre; gains from
+/// road height) for each slot, given where each peak is (`{o}_peak_freq`, Hz). A peak is a
+/// maximum of |G(iω)| over ω, so it moves with p as |G(iω*)| at its fixed ω* does (the
+/// ω-derivative is zero there, or ω* is an end of the band): ∂|G|/∂p = Re(Ḡ ∂G)/|G|.
+pub fn peak_gradient(
+    layout: &Layout,
+    values: &Values,
+    peak_freq: [f64; 4],
+    slots: &[usize],
+) -> Vec<[f64; 4]> {
+    let c = values[Param::C.index()];
+    let net = layout.assemble(values, c);
+    let kt = layout.tyre_stiffness(values);
+    let tyre_slot = layout.tyre_element().map(|e| e.value);
+    let nets: Vec<Network> = slots.iter().map(|&k| unit_network(layout, k)).collect();
+    let mut out = vec![[f64::NAN; 4]; slots.len()];
+    for (o, &f) in peak_freq.iter().enumerate() {
+        if !f.is_finite() {
+            continue;
+        }
+        let s = c64::new(0.0, 2.0 * std::f64::consts::PI * f);
+        for (k, n) in node_derivatives(&net, &nets, s).iter().enumerate() {
+            let dkt = if tyre_slot == Some(slots[k]) {
+                1.0
+            } else {
+                0.0
+            };
+            let (g, dg) = match o {
+                0 => (n.zs, n.dzs),
+                1 => (s * s * n.zs, s * s * n.dzs),
+                2 => (n.zs - n.zu, n.dzs - n.dzu),
+                _ => ((n.zu - 1.0) * kt, n.dzu * kt + (n.zu - 1.0) * dkt),
+            };
+            out[k][o] = (g.conj() * dg).re / g.norm();
+        }
+    }
+    out
 }
 
 #[cfg(test)]

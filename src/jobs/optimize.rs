@@ -411,36 +411,72 @@ pub fn best_of(problem: &Problem, results: &[StartResult]) -> Option<usize> {
         })
 }
 
-/// `d{metric}_d{p}` for every `[rms]` metric and every parameter of the search, at each
-/// answer: the job's exact sensitivities ([`crate::frequency::sensitivity`]); null where the
-/// answer's physics failed. The `[rms]` job only (None for the others).
+/// `d{metric}_d{p}` at each answer for every parameter of the search: of every `[rms]`
+/// metric, or of the linear frequency job's four `{o}_peak` gains — the jobs' exact
+/// sensitivities ([`crate::frequency::sensitivity`]); null where the answer's physics failed.
+/// None for the jobs that have none (the time and periodic jobs).
 pub fn gradient_columns(
     plan: &Plan,
     shared: &Shared,
     problem: &Problem,
     results: &[StartResult],
 ) -> Option<Vec<Column>> {
-    let road = plan.rms.as_ref().filter(|_| problem.stem == "rms")?;
+    use crate::frequency::sensitivity::{peak_gradient, rms_gradient};
     let slots: Vec<usize> = problem.vars.iter().map(|v| v.slot).collect();
-    let grads: Vec<Option<Vec<[f64; 5]>>> = results
-        .iter()
-        .map(|r| {
-            let mut p = r.start.clone();
-            for v in &problem.vars {
-                p.values[v.slot] = value_of(&r.row, &v.name)?;
-            }
-            let layout = plan.layout(&p.layout);
-            crate::frequency::sensitivity::rms_gradient(layout, &p.values, road, &shared.wk, &slots)
-                .ok()
-        })
-        .collect();
+    let at = |r: &StartResult| -> Option<Point> {
+        let mut p = r.start.clone();
+        for v in &problem.vars {
+            p.values[v.slot] = value_of(&r.row, &v.name)?;
+        }
+        Some(p).filter(|_| status_of(&r.row) == "ok")
+    };
+    let (names, grads): (Vec<String>, Vec<Option<Vec<Vec<f64>>>>) = match problem.stem {
+        "rms" => {
+            let road = plan.rms.as_ref()?;
+            let g = results
+                .iter()
+                .map(|r| {
+                    let p = at(r)?;
+                    let g =
+                        rms_gradient(plan.layout(&p.layout), &p.values, road, &shared.wk, &slots);
+                    g.ok().map(|g| g.iter().map(|x| x.to_vec()).collect())
+                })
+                .collect();
+            let names = crate::columns::RMS_METRICS
+                .iter()
+                .map(|m| m.to_string())
+                .collect();
+            (names, g)
+        }
+        "frequency" if plan.linear_frequency() => {
+            let outputs = crate::columns::FREQUENCY_OUTPUTS;
+            let g = results
+                .iter()
+                .map(|r| {
+                    let p = at(r)?;
+                    let f: [f64; 4] = std::array::from_fn(|o| {
+                        value_of(&r.row, &format!("{}_peak_freq", outputs[o])).unwrap_or(f64::NAN)
+                    });
+                    let g = peak_gradient(plan.layout(&p.layout), &p.values, f, &slots);
+                    Some(g.iter().map(|x| x.to_vec()).collect())
+                })
+                .collect();
+            (outputs.iter().map(|o| format!("{o}_peak")).collect(), g)
+        }
+        _ => return None,
+    };
     let mut cols = vec![];
-    for (i, m) in crate::columns::RMS_METRICS.iter().enumerate() {
+    for (i, m) in names.iter().enumerate() {
         for (k, v) in problem.vars.iter().enumerate() {
             cols.push(Column::new(
                 &format!("d{m}_d{}", v.name),
                 true,
-                ColData::F64(grads.iter().map(|g| g.as_ref().map(|g| g[k][i])).collect()),
+                ColData::F64(
+                    grads
+                        .iter()
+                        .map(|g| g.as_ref().map(|g| g[k][i]).filter(|x| x.is_finite()))
+                        .collect(),
+                ),
             ));
         }
     }
