@@ -411,6 +411,9 @@ pub fn best_of(problem: &Problem, results: &[StartResult]) -> Option<usize> {
         })
 }
 
+/// One answer's sensitivities: per parameter, per metric.
+type Sensitivities = Vec<Vec<f64>>;
+
 /// `d{metric}_d{p}` at each answer for every parameter of the search: of every `[rms]`
 /// metric, or of the linear frequency job's four `{o}_peak` gains — the jobs' exact
 /// sensitivities ([`crate::frequency::sensitivity`]); null where the answer's physics failed.
@@ -430,7 +433,7 @@ pub fn gradient_columns(
         }
         Some(p).filter(|_| status_of(&r.row) == "ok")
     };
-    let (names, grads): (Vec<String>, Vec<Option<Vec<Vec<f64>>>>) = match problem.stem {
+    let (names, grads): (Vec<String>, Vec<Option<Sensitivities>>) = match problem.stem {
         "rms" => {
             let road = plan.rms.as_ref()?;
             let g = results
