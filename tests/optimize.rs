@@ -335,7 +335,22 @@ fn exact_gradients_at_the_h2_optimum_meet_the_kkt_conditions() {
     for m in &mu {
         assert!((m - mu[0]).abs() <= 1e-4 * mu[0], "{mu:?}");
     }
-    // The sensitivities are for the [rms] job only.
+    // SLSQP needs exact gradients: not on the time job, nor of a metric without one.
+    for (s, args) in [
+        (
+            "optimize-step.toml",
+            &["--minimize", "acc_rms", "--method", "slsqp"][..],
+        ),
+        (
+            "optimize-frf.toml",
+            &["--minimize", "acc_band_rms", "--method", "slsqp"][..],
+        ),
+    ] {
+        let a = optimize(&spec(s), dir.path(), args).code(2);
+        let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+        assert!(err.contains("--method"), "{err}");
+    }
+    // The sensitivities are for the [rms] and linear frequency jobs only.
     let a = optimize(
         &spec("optimize-step.toml"),
         dir.path(),

@@ -228,6 +228,7 @@ def optimize(
     pareto: Optional[Iterable[str]] = None,
     points: Optional[int] = None,
     gradient: bool = False,
+    method: Optional[str] = None,
     out: Union[str, os.PathLike, None] = None,
     threads: Optional[int] = None,
 ) -> pl.DataFrame:
@@ -237,7 +238,8 @@ def optimize(
     holds bounds such as ``"travel_rms<=0.011"``. With ``pareto=("A", "B")`` (instead of
     ``minimize``) the front refined at ``points`` levels of B, one row per level with its
     ``epsilon`` (``pareto.parquet``). ``gradient=True`` adds the exact sensitivities
-    ``d{metric}_d{p}`` at each answer (the ``[rms]`` job). With ``out`` the map and the result are kept under
+    ``d{metric}_d{p}`` at each answer (the ``[rms]`` job, the linear frequency peaks);
+    ``method="slsqp"`` searches on them (default ``"cobyla"``). With ``out`` the map and the result are kept under
     ``<out>/<name>/`` (a current map there is reused)."""
     with tempfile.TemporaryDirectory(prefix="respmap-") as work:
         work = pathlib.Path(work)
@@ -264,6 +266,8 @@ def optimize(
             args += ["--points", str(points)]
         if gradient:
             args += ["--gradient"]
+        if method is not None:
+            args += ["--method", method]
         if threads is not None:
             args += ["-j", str(threads)]
         with open(os.devnull, "w") as quiet:

@@ -44,6 +44,7 @@ def optimize(
     pareto: Optional[Iterable[str]] = ...,
     points: Optional[int] = ...,
     gradient: bool = ...,
+    method: Optional[str] = ...,
     out: Union[str, os.PathLike[str], None] = ...,
     threads: Optional[int] = ...,
 ) -> pl.DataFrame: ...

@@ -251,6 +251,10 @@ pub struct OptimizeArgs {
     /// The ε levels of --pareto.
     #[arg(long, default_value_t = DEFAULT_FRONT_POINTS)]
     pub(super) points: usize,
+    /// The local method: cobyla (derivative-free, every job) or slsqp (on the exact
+    /// sensitivities: the [rms] job and the linear frequency job's peaks).
+    #[arg(long, default_value = "cobyla", value_parser = ["cobyla", "slsqp"])]
+    pub(super) method: String,
     /// Write the exact sensitivities d{metric}_d{p} of every metric to every searched
     /// parameter at each answer (the [rms] job).
     #[arg(long)]

@@ -7,9 +7,9 @@ use super::best::best_map;
 use super::{load, pool, say, OptimizeArgs};
 use crate::error::{Error, Result};
 use crate::io::parquet::{ColData, ParquetOut};
-use crate::jobs::optimize::{
-    best_of, gradient_columns, optimum_columns, solve, violation, Problem, Var,
-};
+use crate::jobs::gradient::{gradient_columns, names_of};
+use crate::jobs::optimize::{best_of, optimum_columns, violation, Method, Problem, Var};
+use crate::jobs::search::solve;
 use crate::plan::{AxisValues, Plan, DEFAULT_MAX_POINTS};
 use crate::report::best::{metric, Bound};
 use crate::report::chart::num;
@@ -152,6 +152,35 @@ fn starts(map: &MapFile, problem: &Problem, key: &str, k: usize) -> Result<Vec<u
     });
     rows.truncate(k);
     Ok(rows)
+}
+
+/// `problem` with `--method`: SLSQP needs the sensitivities of the objective and of every
+/// bounded metric.
+pub(super) fn with_method(plan: &Plan, mut problem: Problem, method: &str) -> Result<Problem> {
+    if method != "slsqp" {
+        return Ok(problem);
+    }
+    let names = names_of(plan, &problem).ok_or_else(|| {
+        Error::input(
+            "--method",
+            format!(
+                "slsqp runs on exact gradients, which the {} job does not have; use cobyla",
+                problem.stem
+            ),
+        )
+    })?;
+    let metrics =
+        std::iter::once(&problem.objective).chain(problem.bounds.iter().map(|b| &b.metric));
+    for m in metrics {
+        if !names.contains(m) {
+            return Err(Error::input(
+                "--method",
+                format!("slsqp needs the gradient of {m}, which the job does not give (it gives {}); use cobyla", names.join(", ")),
+            ));
+        }
+    }
+    problem.method = Method::Slsqp;
+    Ok(problem)
 }
 
 /// `name=unit;…` for `optimum.parquet`: the job's columns, and the objective's for
@@ -318,7 +347,9 @@ pub(super) fn optimize(a: OptimizeArgs) -> Result<()> {
         bounds,
         vars,
         evaluations: a.max_evaluations,
+        method: Method::Cobyla,
     };
+    let problem = with_method(&plan, problem, &a.method)?;
     let rows = starts(&map, &problem, key, a.starts)?;
     let index = metric(&map, "point", "point")?;
     let points: Vec<_> = rows

@@ -3,11 +3,12 @@
 //! B ≤ ε and the `--subject-to` bounds, for N levels of ε across the grid's Pareto set, each
 //! started from the grid's front point best for its level — to `<out>/<name>/pareto.parquet`.
 
-use super::optimize::{write_optimum, Setup};
+use super::optimize::{with_method, write_optimum, Setup};
 use super::{pool, say, OptimizeArgs};
 use crate::error::{Error, Result};
 use crate::io::parquet::{ColData, Column};
-use crate::jobs::optimize::{optimum_columns, solve_each, Problem};
+use crate::jobs::optimize::{optimum_columns, Problem};
+use crate::jobs::search::solve_each;
 use crate::report::best::{feasible, metric, pareto, Bound};
 use crate::report::chart::num;
 
@@ -84,7 +85,9 @@ pub(super) fn front(a: &OptimizeArgs) -> Result<()> {
             bounds,
             vars: s.vars.clone(),
             evaluations: a.max_evaluations,
+            method: crate::jobs::optimize::Method::Cobyla,
         };
+        let problem = with_method(&s.plan, problem, &a.method)?;
         tasks.push((problem, s.point_of(r)?));
         start_b.push(b_of(r));
     }

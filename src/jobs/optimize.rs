@@ -1,8 +1,8 @@
 //! The constrained optimum between grid points: one job's metrics at any point of the
 //! swept box, run on the same exact paths as the map's rows ([`evaluate`]), and a
-//! derivative-free constrained local search (COBYLA) from each start ([`solve`]). The
-//! starts are the caller's (the best feasible grid points); each runs on the worker pool,
-//! alone and in a fixed order, so the result does not depend on the thread count.
+//! derivative-free constrained local search (COBYLA) from one start ([`solve_cobyla`]), the
+//! rows of `optimum.parquet` and the best of them. The starts are the caller's (the best
+//! feasible grid points); [`super::search`] runs them on the worker pool.
 //!
 //! The search works in unit coordinates u ∈ [0, 1] per parameter (x = lo + u (hi − lo), or
 //! x = lo (hi/lo)^u on a log-spaced axis), with the objective divided by its value at the
@@ -11,8 +11,6 @@
 //! search sees [`FAILED_OBJECTIVE`] and every bound broken by one.
 
 use std::cell::RefCell;
-
-use rayon::prelude::*;
 
 use super::point::{run_frequency, run_point, run_random, run_rms};
 use super::rows::{own_names, FreqRows, MapRows, RandomRows, RmsRows, StepRows};
@@ -84,6 +82,15 @@ pub struct Problem {
     pub vars: Vec<Var>,
     /// Evaluations allowed per start.
     pub evaluations: usize,
+    pub method: Method,
+}
+
+/// The local method: COBYLA (derivative-free, every job) or SLSQP on the job's exact
+/// sensitivities (the `[rms]` job and the linear frequency job's peaks).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    Cobyla,
+    Slsqp,
 }
 
 /// The job's row at one point: the map's columns, one row (status `ok` or the reason).
@@ -174,30 +181,8 @@ struct Seen {
     g: Vec<f64>,
 }
 
-/// Runs the search from every start on the current pool; the answers in the starts' order.
-pub fn solve(
-    plan: &Plan,
-    shared: &Shared,
-    problem: &Problem,
-    starts: &[Point],
-) -> Vec<StartResult> {
-    starts
-        .par_iter()
-        .map(|s| solve_one(plan, shared, problem, s))
-        .collect()
-}
-
-/// Runs each (problem, start) pair on the current pool — the ε-constraint solves of a
-/// Pareto front, one problem each; the answers in the pairs' order.
-pub fn solve_each(plan: &Plan, shared: &Shared, tasks: &[(Problem, Point)]) -> Vec<StartResult> {
-    tasks
-        .par_iter()
-        .map(|(problem, s)| solve_one(plan, shared, problem, s))
-        .collect()
-}
-
 /// The point of `start` moved to unit coordinates `u`.
-fn moved(problem: &Problem, start: &Point, u: &[f64]) -> Point {
+pub(crate) fn moved(problem: &Problem, start: &Point, u: &[f64]) -> Point {
     let mut p = start.clone();
     for (v, &ui) in problem.vars.iter().zip(u) {
         p.values[v.slot] = v.at(ui);
@@ -206,7 +191,7 @@ fn moved(problem: &Problem, start: &Point, u: &[f64]) -> Point {
 }
 
 /// The signed objective (a maximum is the minimum of its negative).
-fn signed(problem: &Problem, x: f64) -> f64 {
+pub(crate) fn signed(problem: &Problem, x: f64) -> f64 {
     if problem.maximize {
         -x
     } else {
@@ -214,7 +199,13 @@ fn signed(problem: &Problem, x: f64) -> f64 {
     }
 }
 
-fn solve_one(plan: &Plan, shared: &Shared, problem: &Problem, start: &Point) -> StartResult {
+/// COBYLA from `start`: two passes, the second from the first's answer (see the module).
+pub(crate) fn solve_cobyla(
+    plan: &Plan,
+    shared: &Shared,
+    problem: &Problem,
+    start: &Point,
+) -> StartResult {
     let first = evaluate(plan, shared, problem.stem, start);
     let f0 = value_of(&first, &problem.objective).unwrap_or(f64::NAN);
     let scale = if f0.is_finite() && f0 != 0.0 {
@@ -313,7 +304,33 @@ fn solve_one(plan: &Plan, shared: &Shared, problem: &Problem, start: &Point) -> 
     }
     // Every run of the job: the start's row, the search's points and the answer's row.
     let evaluations = *count.borrow() + 2;
-    let row = evaluate(plan, shared, problem.stem, &moved(problem, start, &u));
+    answer(
+        plan,
+        shared,
+        problem,
+        start,
+        f0,
+        &u,
+        evaluations,
+        converged,
+        stop,
+    )
+}
+
+/// The start's result at unit coordinates `u`: the job's row there and what it says.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn answer(
+    plan: &Plan,
+    shared: &Shared,
+    problem: &Problem,
+    start: &Point,
+    start_objective: f64,
+    u: &[f64],
+    evaluations: u64,
+    converged: bool,
+    stop: String,
+) -> StartResult {
+    let row = evaluate(plan, shared, problem.stem, &moved(problem, start, u));
     let ok = status_of(&row) == "ok";
     let objective = value_of(&row, &problem.objective);
     let feasible =
@@ -323,7 +340,7 @@ fn solve_one(plan: &Plan, shared: &Shared, problem: &Problem, start: &Point) -> 
             });
     StartResult {
         start: start.clone(),
-        start_objective: f0,
+        start_objective,
         row,
         objective,
         feasible,
@@ -409,79 +426,4 @@ pub fn best_of(problem: &Problem, results: &[StartResult]) -> Option<usize> {
             let (cb, fb) = key(b);
             ca.cmp(&cb).then(fa.total_cmp(&fb)).then(a.cmp(&b))
         })
-}
-
-/// One answer's sensitivities: per parameter, per metric.
-type Sensitivities = Vec<Vec<f64>>;
-
-/// `d{metric}_d{p}` at each answer for every parameter of the search: of every `[rms]`
-/// metric, or of the linear frequency job's four `{o}_peak` gains — the jobs' exact
-/// sensitivities ([`crate::frequency::sensitivity`]); null where the answer's physics failed.
-/// None for the jobs that have none (the time and periodic jobs).
-pub fn gradient_columns(
-    plan: &Plan,
-    shared: &Shared,
-    problem: &Problem,
-    results: &[StartResult],
-) -> Option<Vec<Column>> {
-    use crate::frequency::sensitivity::{peak_gradient, rms_gradient};
-    let slots: Vec<usize> = problem.vars.iter().map(|v| v.slot).collect();
-    let at = |r: &StartResult| -> Option<Point> {
-        let mut p = r.start.clone();
-        for v in &problem.vars {
-            p.values[v.slot] = value_of(&r.row, &v.name)?;
-        }
-        Some(p).filter(|_| status_of(&r.row) == "ok")
-    };
-    let (names, grads): (Vec<String>, Vec<Option<Sensitivities>>) = match problem.stem {
-        "rms" => {
-            let road = plan.rms.as_ref()?;
-            let g = results
-                .iter()
-                .map(|r| {
-                    let p = at(r)?;
-                    let g =
-                        rms_gradient(plan.layout(&p.layout), &p.values, road, &shared.wk, &slots);
-                    g.ok().map(|g| g.iter().map(|x| x.to_vec()).collect())
-                })
-                .collect();
-            let names = crate::columns::RMS_METRICS
-                .iter()
-                .map(|m| m.to_string())
-                .collect();
-            (names, g)
-        }
-        "frequency" if plan.linear_frequency() => {
-            let outputs = crate::columns::FREQUENCY_OUTPUTS;
-            let g = results
-                .iter()
-                .map(|r| {
-                    let p = at(r)?;
-                    let f: [f64; 4] = std::array::from_fn(|o| {
-                        value_of(&r.row, &format!("{}_peak_freq", outputs[o])).unwrap_or(f64::NAN)
-                    });
-                    let g = peak_gradient(plan.layout(&p.layout), &p.values, f, &slots);
-                    Some(g.iter().map(|x| x.to_vec()).collect())
-                })
-                .collect();
-            (outputs.iter().map(|o| format!("{o}_peak")).collect(), g)
-        }
-        _ => return None,
-    };
-    let mut cols = vec![];
-    for (i, m) in names.iter().enumerate() {
-        for (k, v) in problem.vars.iter().enumerate() {
-            cols.push(Column::new(
-                &format!("d{m}_d{}", v.name),
-                true,
-                ColData::F64(
-                    grads
-                        .iter()
-                        .map(|g| g.as_ref().map(|g| g[k][i]).filter(|x| x.is_finite()))
-                        .collect(),
-                ),
-            ));
-        }
-    }
-    Some(cols)
 }

@@ -110,12 +110,13 @@ PROBLEMS = [
 ]
 
 
+@pytest.mark.parametrize("method", ["cobyla", "slsqp"])
 @pytest.mark.parametrize("layout,over,objective,bound", PROBLEMS, ids=[p[0] for p in PROBLEMS])
-def test_optimum_matches_an_independent_nlp_solve(tmp_path, layout, over, objective, bound):
+def test_optimum_matches_an_independent_nlp_solve(tmp_path, layout, over, objective, bound, method):
     spec = tmp_path / "opt.toml"
     spec.write_text(spec_text("opt", layout, over))
     subprocess.run([BIN, "optimize", str(spec), "--minimize", objective, "--subject-to",
-                    f"{bound[0]}<={bound[1]}", "-o", str(tmp_path)], check=True,
+                    f"{bound[0]}<={bound[1]}", "--method", method, "-o", str(tmp_path)], check=True,
                    capture_output=True)
     df = pl.read_parquet(tmp_path / "opt" / "optimum.parquet")
     assert df.schema["feasible"] == pl.Boolean and df.schema["evaluations"] == pl.Int64
