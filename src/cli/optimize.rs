@@ -183,15 +183,19 @@ pub(super) fn with_method(plan: &Plan, mut problem: Problem, method: &str) -> Re
     Ok(problem)
 }
 
+/// The unit of column `name` in a `name=unit;…` text.
+fn unit_in<'a>(units: &'a str, name: &str) -> Option<&'a str> {
+    units
+        .split(';')
+        .find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == name))
+        .map(|(_, u)| u)
+}
+
 /// `name=unit;…` for `optimum.parquet`: the job's columns, and the objective's for
 /// `objective` and `start_objective`.
 fn units_of(plan: &Plan, stem: &str, objective: &str) -> String {
     let mut text = crate::jobs::files::units_text(plan, stem);
-    let unit = text
-        .split(';')
-        .find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == objective))
-        .map(|(_, u)| u.to_string());
-    if let Some(u) = unit {
+    if let Some(u) = unit_in(&text, objective).map(str::to_string) {
         text.push_str(&format!(";objective={u};start_objective={u}"));
     }
     text
@@ -200,13 +204,7 @@ fn units_of(plan: &Plan, stem: &str, objective: &str) -> String {
 /// `d{m}_d{p}=unit;…`: each sensitivity column's unit, the metric's over the parameter's.
 fn gradient_units(plan: &Plan, problem: &Problem, cols: &[crate::io::parquet::Column]) -> String {
     let units = crate::jobs::files::units_text(plan, problem.stem);
-    let unit = |name: &str| {
-        units
-            .split(';')
-            .find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == name))
-            .map_or("1", |(_, u)| u)
-            .to_string()
-    };
+    let unit = |name: &str| unit_in(&units, name).unwrap_or("1").to_string();
     cols.iter()
         .filter_map(|c| {
             let (m, p) = c.name.strip_prefix('d')?.rsplit_once("_d")?;

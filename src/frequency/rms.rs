@@ -34,7 +34,7 @@ pub enum RmsError {
 }
 
 /// −Σ_i Σ_j R_i R̄_j / (p_i + p̄_j): ∫ |G(iω)|² dω/2π of G = Σ R_i/(s − p_i).
-fn h2(terms: &[(c64, c64)]) -> f64 {
+pub(crate) fn h2(terms: &[(c64, c64)]) -> f64 {
     let mut s = c64::new(0.0, 0.0);
     for &(pi, ri) in terms {
         for &(pj, rj) in terms {

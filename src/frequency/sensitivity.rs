@@ -16,7 +16,7 @@
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat};
 
-use super::rms::{RmsError, RmsTerms};
+use super::rms::{h2, RmsError, RmsTerms};
 use crate::comfort::Wk;
 use crate::model::{Layout, Network, Param, Values, GRAVITY, NODE_S, NODE_U};
 use crate::road::RandomRoad;
@@ -98,17 +98,6 @@ pub fn rms_gradient(
         out[k][4] = out[k][3] / load - m[3] * dload / (load * load);
     }
     Ok(out)
-}
-
-/// −Σ_i Σ_j R_i R̄_j / (p_i + p̄_j), as the job computes it.
-fn h2(terms: &[(c64, c64)]) -> f64 {
-    let mut s = c64::new(0.0, 0.0);
-    for &(pi, ri) in terms {
-        for &(pj, rj) in terms {
-            s -= ri * rj.conj() / (pi + pj.conj());
-        }
-    }
-    s.re
 }
 
 /// The network of the one value in slot `slot` at 1: ∂M, ∂C, ∂K and ∂r.
